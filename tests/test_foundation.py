@@ -1,0 +1,80 @@
+"""Foundation: light import, CLI basics, one exception hierarchy."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import xembody
+from xembody import errors
+from xembody.cli import main
+
+HEAVY = ("tensorflow", "robosuite", "mujoco", "torch", "tensorflow_datasets")
+
+
+def test_import_is_light() -> None:
+    code = (
+        "import sys, json, xembody, xembody.robots, xembody.cli; "
+        f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout) == []
+
+
+def test_version_flag(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"xembody {xembody.__version__}"
+
+
+def test_help_lists_only_working_commands(capsys: pytest.CaptureFixture[str]) -> None:
+    from xembody.cli import COMMAND_MODULES
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    for name in COMMAND_MODULES:
+        assert name in text
+
+
+def test_unknown_command_is_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["no-such-command"])
+    assert exc.value.code == 2
+    assert "error:" in capsys.readouterr().err
+
+
+def test_xembody_error_becomes_one_line_and_exit_2() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "xembody", "robots", "show", "pandaa"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: unknown embodiment 'pandaa'")
+    assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("cls", "builtin"),
+    [
+        (errors.UnknownEmbodimentError, LookupError),
+        (errors.ConfigError, ValueError),
+        (errors.RegistryError, ValueError),
+        (errors.URDFError, ValueError),
+        (errors.RecordingError, ValueError),
+        (errors.DatasetError, RuntimeError),
+    ],
+)
+def test_errors_inherit_base_and_builtin(cls: type, builtin: type) -> None:
+    assert issubclass(cls, errors.XEmbodyError)
+    assert issubclass(cls, builtin)
+
+
+def test_closest_suggests() -> None:
+    assert errors.closest("pandaa", ["panda", "ur5e"]) == " (did you mean 'panda'?)"
+    assert errors.closest("zzz", ["panda"]) == ""

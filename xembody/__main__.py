@@ -1,0 +1,5 @@
+"""``python -m xembody`` runs the command line."""
+
+from xembody.cli import main
+
+raise SystemExit(main())

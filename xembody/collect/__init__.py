@@ -1,0 +1,3 @@
+"""xembody.collect (see DESIGN.md)."""
+
+__all__: list[str] = []

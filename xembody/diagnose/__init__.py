@@ -1,0 +1,3 @@
+"""xembody.diagnose (see DESIGN.md)."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""xembody.envs (see DESIGN.md)."""
+
+__all__: list[str] = []

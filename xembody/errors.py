@@ -1,0 +1,72 @@
+"""One exception hierarchy for xembody.
+
+Every error raised on bad user input is an :class:`XEmbodyError`. Subclasses also inherit the
+matching built-in exception, so ``except LookupError`` keeps working for callers who do not know
+xembody. The CLI turns any ``XEmbodyError`` into ``error: <message>`` and exit status 2.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class XEmbodyError(Exception):
+    """Base class of every error xembody raises on purpose."""
+
+
+class ConfigError(XEmbodyError, ValueError):
+    """A configuration value is invalid (names the field, what was expected and what was found)."""
+
+
+class RegistryError(ConfigError):
+    """The embodiment registry file is unreadable or invalid."""
+
+
+class UnknownEmbodimentError(XEmbodyError, LookupError):
+    """An embodiment name is not in the registry."""
+
+
+class URDFError(XEmbodyError, ValueError):
+    """A URDF file cannot be parsed or does not describe a usable arm."""
+
+
+class KinematicsError(XEmbodyError, ValueError):
+    """Kinematic inputs have the wrong shape, or inverse kinematics did not converge."""
+
+
+class RecordingError(XEmbodyError, ValueError):
+    """A native recording is truncated, malformed, or contains invalid numbers."""
+
+
+class DatasetError(XEmbodyError, RuntimeError):
+    """Building, loading or validating a dataset failed."""
+
+
+class EnvError(XEmbodyError, RuntimeError):
+    """A simulated environment could not be built or stepped."""
+
+
+class UsageError(XEmbodyError, ValueError):
+    """A command-line argument is out of range or inconsistent."""
+
+
+def closest(name: str, valid: Iterable[str]) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the closest valid name, or ``""`` if none is close."""
+    matches = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
+    return f" (did you mean {matches[0]!r}?)" if matches else ""
+
+
+__all__ = [
+    "ConfigError",
+    "DatasetError",
+    "EnvError",
+    "KinematicsError",
+    "RecordingError",
+    "RegistryError",
+    "URDFError",
+    "UnknownEmbodimentError",
+    "UsageError",
+    "XEmbodyError",
+    "closest",
+]

@@ -1,0 +1,3 @@
+"""xembody.normalize (see DESIGN.md)."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""xembody.rlds (see DESIGN.md)."""
+
+__all__: list[str] = []

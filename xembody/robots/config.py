@@ -1,0 +1,247 @@
+"""Per-robot configuration: one frozen, validated :class:`RobotConfig` per embodiment.
+
+A config says everything needed to turn a robot's joint-level recording into the common
+representation of ``DESIGN.md``: which URDF and links to run forward kinematics through, the fixed
+transforms from the URDF base link to the canonical base frame (``T_canonical_urdfbase``) and from
+the end-effector link to the tool centre point (``T_ee_tcp``), joint names and limits, the gripper's
+width range in metres, the control rate, the workspace in the canonical frame, and for simulated
+robots how to build it in robosuite.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from xembody.errors import ConfigError
+from xembody.robots.transforms import IDENTITY, Transform
+
+#: Names of the seven dimensions of the common action, in order.
+ACTION_DIMS: tuple[str, ...] = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
+GRIPPER_TYPES: tuple[str, ...] = ("parallel", "none")
+NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
+
+
+def _finite_pair(value: Any, what: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what}: expected [min, max] numbers, found {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ConfigError(f"{what}: expected finite numbers, found [{lo}, {hi}]")
+    if lo > hi:
+        raise ConfigError(f"{what}: min {lo} is greater than max {hi} (inverted range)")
+    return lo, hi
+
+
+def resolve_urdf(urdf: str, root: Path = Path(".")) -> Path:
+    """Resolve a registry ``urdf`` value to a file path (see :attr:`RobotConfig.urdf_path`)."""
+    if urdf.startswith("package:"):
+        dist, _, rest = urdf[len("package:") :].partition("/")
+        if dist == "xembody":
+            return Path(__file__).resolve().parent.parent / rest
+        if dist == "example-robot-data":
+            import sysconfig
+
+            base = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data"
+            return base / "robots" / rest
+        raise ConfigError(
+            f"urdf: unknown package {dist!r} in {urdf!r}; expected 'xembody' or 'example-robot-data'"
+        )
+    path = Path(urdf)
+    return path if path.is_absolute() else (Path(root) / path).resolve()
+
+
+@dataclass(frozen=True)
+class GripperConfig:
+    """The gripper: its type, joints, and the linear map from joint position to opening.
+
+    ``qpos_closed`` / ``qpos_open`` are the position of ``joint_names[0]`` when fully closed and
+    fully open; ``width_range`` is the physical gap between the fingers at those two positions, in
+    metres. Opening in between is interpolated linearly.
+    """
+
+    type: str = "parallel"
+    joint_names: tuple[str, ...] = ()
+    qpos_closed: float = 0.0
+    qpos_open: float = 0.0
+    width_range: tuple[float, float] = (0.0, 0.08)
+
+    def __post_init__(self) -> None:
+        if self.type not in GRIPPER_TYPES:
+            raise ConfigError(
+                f"gripper.type: expected one of {list(GRIPPER_TYPES)}, found {self.type!r}"
+            )
+        object.__setattr__(self, "joint_names", tuple(str(n) for n in self.joint_names))
+        for attr in ("qpos_closed", "qpos_open"):
+            value = float(getattr(self, attr))
+            if not math.isfinite(value):
+                raise ConfigError(f"gripper.{attr}: expected a finite number, found {value}")
+            object.__setattr__(self, attr, value)
+        lo, hi = _finite_pair(self.width_range, "gripper.width_range")
+        if lo < 0:
+            raise ConfigError(f"gripper.width_range: expected widths >= 0 m, found min {lo}")
+        object.__setattr__(self, "width_range", (lo, hi))
+        if self.type == "parallel" and self.joint_names and self.qpos_closed == self.qpos_open:
+            raise ConfigError(
+                "gripper.qpos_open: must differ from qpos_closed for a parallel gripper"
+            )
+
+
+@dataclass(frozen=True)
+class SimulatorSpec:
+    """How to build the robot in a simulator (robosuite robot and gripper names)."""
+
+    backend: str = "robosuite"
+    robot: str = ""
+    gripper: str = ""
+
+    def __post_init__(self) -> None:
+        if self.backend not in ("robosuite", "gymnasium_robotics"):
+            raise ConfigError(
+                f"simulator.backend: expected 'robosuite' or 'gymnasium_robotics', found {self.backend!r}"
+            )
+        if not self.robot:
+            raise ConfigError("simulator.robot: expected the simulator's robot name, found ''")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """One embodiment. Validated on construction; see the module docstring."""
+
+    name: str
+    urdf: str
+    base_link: str
+    ee_link: str
+    joint_names: tuple[str, ...]
+    joint_limits: tuple[tuple[float, float], ...]
+    gripper: GripperConfig = field(default_factory=GripperConfig)
+    T_canonical_urdfbase: Transform = IDENTITY
+    T_ee_tcp: Transform = IDENTITY
+    control_hz: float = 20.0
+    workspace: tuple[tuple[float, float], ...] = ((0.2, 0.8), (-0.4, 0.4), (0.0, 0.6))
+    action_mask: tuple[bool, ...] = (True,) * 7
+    simulator: SimulatorSpec | None = None
+    description: str = ""
+    #: Directory that a relative ``urdf`` path is resolved against (not serialized).
+    root: Path = field(default=Path("."), compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not NAME_PATTERN.match(self.name):
+            raise ConfigError(
+                f"name: expected lowercase letters, digits and '_' starting with a letter, "
+                f"found {self.name!r}"
+            )
+        for attr in ("urdf", "base_link", "ee_link"):
+            if not isinstance(getattr(self, attr), str) or not getattr(self, attr):
+                raise ConfigError(
+                    f"{attr}: expected a non-empty string, found {getattr(self, attr)!r}"
+                )
+        names = tuple(str(n) for n in self.joint_names)
+        if not names:
+            raise ConfigError(
+                "joint_names: expected at least one actuated joint (DoF >= 1), found none"
+            )
+        seen: set[str] = set()
+        for n in names:
+            if n in seen:
+                raise ConfigError(f"joint_names: duplicate joint name {n!r}")
+            seen.add(n)
+        object.__setattr__(self, "joint_names", names)
+        if len(self.joint_limits) != len(names):
+            raise ConfigError(
+                f"joint_limits: expected {len(names)} [lower, upper] pairs (one per joint), "
+                f"found {len(self.joint_limits)}"
+            )
+        limits = tuple(
+            _finite_pair(lim, f"joint_limits[{n}]")
+            for n, lim in zip(names, self.joint_limits, strict=True)
+        )
+        object.__setattr__(self, "joint_limits", limits)
+        rate = float(self.control_hz)
+        if not (math.isfinite(rate) and rate > 0):
+            raise ConfigError(f"control_hz: expected a positive number, found {self.control_hz!r}")
+        object.__setattr__(self, "control_hz", rate)
+        if len(self.workspace) != 3:
+            raise ConfigError(
+                f"workspace: expected [[xmin,xmax],[ymin,ymax],[zmin,zmax]], found {self.workspace!r}"
+            )
+        ws = tuple(
+            _finite_pair(r, f"workspace.{ax}") for ax, r in zip("xyz", self.workspace, strict=True)
+        )
+        object.__setattr__(self, "workspace", ws)
+        mask = tuple(bool(m) for m in self.action_mask)
+        if len(mask) != 7:
+            raise ConfigError(
+                f"action_mask: expected 7 booleans ({', '.join(ACTION_DIMS)}), found {len(mask)}"
+            )
+        object.__setattr__(self, "action_mask", mask)
+        for attr in ("T_canonical_urdfbase", "T_ee_tcp"):
+            if not isinstance(getattr(self, attr), Transform):
+                raise ConfigError(
+                    f"{attr}: expected a Transform, found {type(getattr(self, attr)).__name__}"
+                )
+        object.__setattr__(self, "root", Path(self.root))
+
+    @property
+    def dof(self) -> int:
+        """Number of actuated arm joints."""
+        return len(self.joint_names)
+
+    @property
+    def urdf_path(self) -> Path:
+        """The URDF file.
+
+        ``package:<dist>/<path>`` resolves inside an installed package's data (``package:xembody/``
+        for URDFs shipped with xembody, ``package:example-robot-data/`` for example-robot-data's
+        robots); a relative path resolves against the registry file's directory.
+        """
+        return resolve_urdf(self.urdf, self.root)
+
+    @property
+    def has_wrist_camera(self) -> bool:
+        return self.simulator is not None and self.simulator.backend == "robosuite"
+
+    # ----------------------------------------------------------------- (de)serialization
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "description": self.description,
+            "urdf": self.urdf,
+            "base_link": self.base_link,
+            "ee_link": self.ee_link,
+            "dof": self.dof,
+            "joint_names": list(self.joint_names),
+            "joint_limits": [list(lim) for lim in self.joint_limits],
+            "T_canonical_urdfbase": self.T_canonical_urdfbase.to_dict(),
+            "T_ee_tcp": self.T_ee_tcp.to_dict(),
+            "gripper": {
+                "type": self.gripper.type,
+                "joint_names": list(self.gripper.joint_names),
+                "qpos_closed": self.gripper.qpos_closed,
+                "qpos_open": self.gripper.qpos_open,
+                "width_range": list(self.gripper.width_range),
+            },
+            "control_hz": self.control_hz,
+            "workspace": [list(r) for r in self.workspace],
+            "action_mask": list(self.action_mask),
+        }
+        if self.simulator is not None:
+            out["simulator"] = {
+                "backend": self.simulator.backend,
+                "robot": self.simulator.robot,
+                "gripper": self.simulator.gripper,
+            }
+        return out
+
+
+__all__ = [
+    "ACTION_DIMS",
+    "GRIPPER_TYPES",
+    "GripperConfig",
+    "RobotConfig",
+    "SimulatorSpec",
+    "resolve_urdf",
+]

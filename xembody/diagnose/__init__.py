@@ -1,3 +1,38 @@
-"""xembody.diagnose (see DESIGN.md)."""
+"""Diagnose: does pooling robots in the common representation help behaviour cloning?
 
-__all__: list[str] = []
+Heavy modules (torch, TensorFlow) load on first use of the names below.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from xembody.diagnose.stats import Proportion, Verdict, verdict, wilson_interval
+
+_LAZY = {
+    "DiagnoseConfig": "xembody.diagnose.experiment",
+    "DiagnoseResult": "xembody.diagnose.experiment",
+    "run_diagnostic": "xembody.diagnose.experiment",
+    "load_transitions": "xembody.diagnose.data",
+    "train_bc": "xembody.diagnose.train",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'xembody.diagnose' has no attribute {name!r}")
+
+
+__all__ = [
+    "DiagnoseConfig",
+    "DiagnoseResult",
+    "Proportion",
+    "Verdict",
+    "load_transitions",
+    "run_diagnostic",
+    "train_bc",
+    "verdict",
+    "wilson_interval",
+]

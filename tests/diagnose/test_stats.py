@@ -1,0 +1,44 @@
+"""Wilson intervals, the two-proportion test and verdict labels."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from xembody.diagnose.stats import two_proportion_p_value, verdict, wilson_interval
+
+
+def test_wilson_known_value() -> None:
+    # 8/10 at 95%: the textbook Wilson interval is [0.490, 0.943].
+    p = wilson_interval(8, 10)
+    assert p.rate == pytest.approx(0.8)
+    assert p.low == pytest.approx(0.4902, abs=1e-3)
+    assert p.high == pytest.approx(0.9433, abs=1e-3)
+
+
+def test_wilson_edges_stay_in_unit_interval() -> None:
+    zero, full = wilson_interval(0, 20), wilson_interval(20, 20)
+    assert zero.low == 0.0 and 0.1 < zero.high < 0.2
+    assert full.high == 1.0 and 0.8 < full.low < 0.9
+
+
+def test_wilson_rejects_impossible_counts() -> None:
+    with pytest.raises(ValueError, match="0 <= successes <= trials"):
+        wilson_interval(5, 3)
+
+
+def test_p_value_symmetric_and_significant() -> None:
+    a, b = wilson_interval(18, 20), wilson_interval(6, 20)
+    assert two_proportion_p_value(a, b) == pytest.approx(two_proportion_p_value(b, a))
+    assert two_proportion_p_value(a, b) < 0.001
+    assert math.isclose(two_proportion_p_value(a, a), 1.0)
+
+
+def test_verdict_labels() -> None:
+    single = wilson_interval(18, 20)
+    assert verdict("ur5e", single, wilson_interval(6, 20)).label == "pooling hurts"
+    assert verdict("ur5e", wilson_interval(6, 20), single).label == "pooling helps"
+    same = verdict("ur5e", single, wilson_interval(17, 20))
+    assert same.label == "no significant difference"
+    assert "by -5 points" in same.sentence()

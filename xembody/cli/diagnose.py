@@ -1,0 +1,72 @@
+"""``xembody diagnose``: the pooled-vs-single behaviour-cloning transfer experiment."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from xembody.errors import UsageError
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "diagnose",
+        help="train BC on robot A, on B, and pooled; evaluate offline and in closed loop",
+        description=(
+            "Reads xdemo/<robot> and xdemo/all with tfds.load (build them first with "
+            "'xembody build'), trains one policy per configuration with the same steps and seed, "
+            "and reports success rates with Wilson 95%% intervals and a verdict per robot."
+        ),
+    )
+    p.add_argument("--task", default="Lift")
+    p.add_argument("--robots", default="panda,ur5e", help="comma-separated registry names")
+    p.add_argument("--obs", choices=("lowdim", "image"), default="lowdim")
+    p.add_argument("--episodes-per-robot", type=int, default=None)
+    p.add_argument("--steps", type=int, default=3000, help="gradient steps per configuration")
+    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--chunk", type=int, default=1, help="predict an action chunk of k steps")
+    p.add_argument("--eval-rollouts", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--data-dir", default=None, help="TFDS data dir (default: TFDS's own)")
+    p.add_argument("--out", default="results")
+    p.add_argument("--no-closed-loop", action="store_true", help="offline evaluation only")
+    p.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    robots = tuple(r.strip() for r in args.robots.split(",") if r.strip())
+    if len(robots) < 2:
+        raise UsageError(f"--robots: expected at least two robots, found {args.robots!r}")
+    for flag, value, low in (
+        ("--steps", args.steps, 1),
+        ("--eval-rollouts", args.eval_rollouts, 1),
+        ("--batch-size", args.batch_size, 1),
+        ("--chunk", args.chunk, 1),
+    ):
+        if value < low:
+            raise UsageError(f"{flag}: expected an integer >= {low}, found {value}")
+    from xembody.robots import load_registry
+
+    registry = load_registry()
+    for r in robots:
+        registry[r]  # raises UnknownEmbodimentError with a suggestion
+    from xembody.diagnose.experiment import DiagnoseConfig, run_diagnostic
+
+    config = DiagnoseConfig(
+        task=args.task,
+        robots=robots,
+        obs=args.obs,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        chunk=args.chunk,
+        eval_rollouts=args.eval_rollouts,
+        episodes_per_robot=args.episodes_per_robot,
+        seed=args.seed,
+        data_dir=args.data_dir,
+        out=args.out,
+        closed_loop=not args.no_closed_loop,
+    )
+    result = run_diagnostic(config)
+    print(result.table())
+    print(f"\nwrote {args.out}/diagnose.json, diagnose.txt, diagnose.png")
+    return 0

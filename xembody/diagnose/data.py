@@ -1,0 +1,111 @@
+"""Behaviour-cloning data through the consumer path: ``tfds.load('xdemo/...')``.
+
+A policy sees ``observation/state`` (8) and ``observation/object_state`` (K) — and, for image
+policies, ``observation/image`` (+ ``wrist_image``) — and predicts the stored scaled ``action``
+(optionally a chunk of the next ``k`` actions, the last action repeated past the episode's end).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from xembody.errors import DatasetError
+
+
+@dataclass(frozen=True)
+class Transitions:
+    """Flat training/evaluation arrays for one dataset selection."""
+
+    obs: np.ndarray  # (N, D) float32: state ++ object_state
+    actions: np.ndarray  # (N, 7 * chunk) float32, scaled common actions
+    embodiment: np.ndarray  # (N,) str
+    episode: np.ndarray  # (N,) int, running episode index within this selection
+    images: np.ndarray | None = None  # (N, C, 3, H, W) uint8
+
+    @property
+    def num_episodes(self) -> int:
+        return int(self.episode.max()) + 1 if len(self.episode) else 0
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+    def select(self, embodiment: str) -> Transitions:
+        keep = self.embodiment == embodiment
+        return Transitions(
+            self.obs[keep],
+            self.actions[keep],
+            self.embodiment[keep],
+            self.episode[keep],
+            None if self.images is None else self.images[keep],
+        )
+
+
+def _chunk(actions: np.ndarray, k: int) -> np.ndarray:
+    """``(T, 7) -> (T, 7k)``: row t holds actions t..t+k-1, the last one repeated at the end."""
+    if k == 1:
+        return actions
+    T = len(actions)
+    idx = np.minimum(np.arange(T)[:, None] + np.arange(k)[None, :], T - 1)
+    return actions[idx].reshape(T, -1)
+
+
+def load_transitions(
+    name: str,
+    split: str,
+    *,
+    data_dir: str | Path | None = None,
+    embodiments: Iterable[str] | None = None,
+    chunk: int = 1,
+    image: bool = False,
+    max_episodes: int | None = None,
+) -> Transitions:
+    """Read ``name`` (e.g. ``xdemo/panda`` or ``xdemo/all``) ``split`` with ``tfds.load``."""
+    import tensorflow_datasets as tfds
+
+    keep = None if embodiments is None else set(embodiments)
+    try:
+        ds = tfds.load(name, split=split, data_dir=None if data_dir is None else str(data_dir))
+    except Exception as exc:  # TFDS raises many types; name the dataset and split
+        raise DatasetError(f"cannot load {name!r} split {split!r} from {data_dir}: {exc}") from None
+    obs, acts, embs, eps, imgs = [], [], [], [], []
+    count = 0
+    for episode in tfds.as_numpy(ds):
+        emb = episode["episode_metadata"]["embodiment"].decode()
+        if keep is not None and emb not in keep:
+            continue
+        steps = episode["steps"]
+        o = np.concatenate(
+            [steps["observation"]["state"], steps["observation"]["object_state"]], axis=-1
+        ).astype(np.float32)
+        obs.append(o)
+        acts.append(_chunk(steps["action"].astype(np.float32), chunk))
+        embs.append(np.full(len(o), emb))
+        eps.append(np.full(len(o), count))
+        if image:
+            cams = [steps["observation"]["image"]]
+            if "wrist_image" in steps["observation"]:
+                cams.append(steps["observation"]["wrist_image"])
+            imgs.append(np.stack(cams, axis=1).transpose(0, 1, 4, 2, 3))
+        count += 1
+        if max_episodes is not None and count >= max_episodes:
+            break
+    if not obs:
+        raise DatasetError(
+            f"{name!r} split {split!r} has no episodes"
+            + (f" of {sorted(keep)}" if keep else "")
+            + f" in {data_dir}"
+        )
+    return Transitions(
+        np.concatenate(obs),
+        np.concatenate(acts),
+        np.concatenate(embs),
+        np.concatenate(eps),
+        np.concatenate(imgs) if image else None,
+    )
+
+
+__all__ = ["Transitions", "load_transitions"]

@@ -1,0 +1,81 @@
+"""Offline (action MSE per dimension) and closed-loop (success rate) evaluation of a policy."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from xembody.diagnose.data import Transitions
+from xembody.diagnose.models import ACTION_DIM
+from xembody.diagnose.stats import Proportion, wilson_interval
+
+#: Rollout seeds start here, far from the seeds demonstrations are collected with.
+EVAL_SEED_OFFSET = 1_000_000
+
+
+@torch.no_grad()
+def offline_mse(model: torch.nn.Module, data: Transitions, batch: int = 4096) -> np.ndarray:
+    """Mean squared error per action dimension ``(7,)`` of the first predicted action."""
+    errs = []
+    for start in range(0, len(data), batch):
+        obs = torch.from_numpy(data.obs[start : start + batch])
+        imgs = None if data.images is None else torch.from_numpy(data.images[start : start + batch])
+        pred = model(obs, imgs)[:, :ACTION_DIM].numpy()
+        errs.append((pred - data.actions[start : start + batch, :ACTION_DIM]) ** 2)
+    return np.concatenate(errs).mean(axis=0)
+
+
+def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], np.ndarray]:
+    """Wrap a model as ``obs dict -> scaled action (7,)`` (first action of a chunk, clipped)."""
+
+    @torch.no_grad()
+    def act(obs: dict) -> np.ndarray:
+        x = np.concatenate([obs["state"], obs["object_state"]]).astype(np.float32)[None]
+        imgs = None
+        if image:
+            cams = [obs["image"]] + ([obs["wrist_image"]] if "wrist_image" in obs else [])
+            imgs = torch.from_numpy(np.stack(cams)[None].transpose(0, 1, 4, 2, 3).copy())
+        a = model(torch.from_numpy(x), imgs)[0, :ACTION_DIM].numpy().astype(np.float32)
+        a[:6] = np.clip(a[:6], -1.0, 1.0)
+        a[6] = np.clip(a[6], 0.0, 1.0)
+        return a
+
+    return act
+
+
+def closed_loop_success(
+    act: Callable[[dict], np.ndarray],
+    task: str,
+    robot: str,
+    *,
+    rollouts: int,
+    seed: int = 0,
+    image_size: int | None = None,
+    progress: Callable[[], None] | None = None,
+) -> Proportion:
+    """Success over ``rollouts`` seeded episodes in ``xembody.envs`` (Wilson 95% interval)."""
+    from xembody import envs
+
+    kwargs: dict = {"obs_mode": "lowdim"} if image_size is None else {"image_size": image_size}
+    env = envs.make(task, robot, **kwargs)
+    successes = 0
+    try:
+        for i in range(rollouts):
+            obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed * 10_000 + i)
+            done = False
+            success = False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(act(obs))
+                success = success or bool(info.get("success", False))
+                done = terminated or truncated
+            successes += int(success)
+            if progress is not None:
+                progress()
+    finally:
+        env.close()
+    return wilson_interval(successes, rollouts)
+
+
+__all__ = ["EVAL_SEED_OFFSET", "closed_loop_success", "offline_mse", "policy_fn"]

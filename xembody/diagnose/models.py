@@ -1,0 +1,133 @@
+"""Behaviour-cloning policies (torch): a low-dimensional MLP and a small image policy.
+
+Both predict the scaled 7-D common action (optionally a chunk of ``k`` future actions, flattened
+to ``7 * k``). Inputs are standardized with statistics stored in the model's buffers, so a saved
+policy is self-contained.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+ACTION_DIM = 7
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """What a policy sees and predicts."""
+
+    obs_dim: int
+    chunk: int = 1
+    hidden: int = 256
+    image: bool = False
+    image_size: int = 64
+    cameras: int = 1
+
+
+class _Standardize(nn.Module):
+    mean: torch.Tensor
+    std: torch.Tensor
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("std", torch.ones(dim))
+
+    def fit(self, x: torch.Tensor) -> None:
+        self.mean.copy_(x.mean(0))
+        self.std.copy_(x.std(0).clamp_min(1e-3))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / self.std
+
+
+class LowDimPolicy(nn.Module):
+    """A 2-hidden-layer MLP on ``state`` + ``object_state``: ``(B, obs_dim) -> (B, 7 * chunk)``."""
+
+    def __init__(self, spec: PolicySpec) -> None:
+        super().__init__()
+        self.spec = spec
+        self.norm = _Standardize(spec.obs_dim)
+        self.net = nn.Sequential(
+            nn.Linear(spec.obs_dim, spec.hidden),
+            nn.ReLU(),
+            nn.Linear(spec.hidden, spec.hidden),
+            nn.ReLU(),
+            nn.Linear(spec.hidden, ACTION_DIM * spec.chunk),
+        )
+
+    def forward(self, obs: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
+        return self.net(self.norm(obs))
+
+
+class _BasicBlock(nn.Module):
+    def __init__(self, cin: int, cout: int, stride: int) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(cin, cout, 3, stride, 1, bias=False)
+        self.bn1 = nn.GroupNorm(8, cout)
+        self.conv2 = nn.Conv2d(cout, cout, 3, 1, 1, bias=False)
+        self.bn2 = nn.GroupNorm(8, cout)
+        self.skip = (
+            nn.Sequential(nn.Conv2d(cin, cout, 1, stride, bias=False), nn.GroupNorm(8, cout))
+            if stride != 1 or cin != cout
+            else nn.Identity()
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        y = torch.relu(self.bn1(self.conv1(x)))
+        return torch.relu(self.bn2(self.conv2(y)) + self.skip(x))
+
+
+class ImageEncoder(nn.Module):
+    """A small ResNet-18-style encoder: ``(B, 3, H, W) uint8 -> (B, 128)`` with spatial softmax-free
+    global average pooling. Four stages of basic blocks (32-64-96-128 channels)."""
+
+    def __init__(self, out_dim: int = 128) -> None:
+        super().__init__()
+        widths = (32, 64, 96, out_dim)
+        layers: list[nn.Module] = [nn.Conv2d(3, widths[0], 5, 2, 2, bias=False), nn.ReLU()]
+        cin = widths[0]
+        for k, w in enumerate(widths):
+            layers += [_BasicBlock(cin, w, 1 if k == 0 else 2), _BasicBlock(w, w, 1)]
+            cin = w
+        self.body = nn.Sequential(*layers)
+        self.out_dim = out_dim
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        x = images.float() / 255.0 - 0.5
+        return self.body(x).mean(dim=(2, 3))
+
+
+class ImagePolicy(nn.Module):
+    """Image encoder per camera (shared weights) + state MLP -> scaled action chunk."""
+
+    def __init__(self, spec: PolicySpec) -> None:
+        super().__init__()
+        self.spec = spec
+        self.encoder = ImageEncoder()
+        self.norm = _Standardize(spec.obs_dim)
+        feat = self.encoder.out_dim * spec.cameras + spec.obs_dim
+        self.head = nn.Sequential(
+            nn.Linear(feat, spec.hidden),
+            nn.ReLU(),
+            nn.Linear(spec.hidden, spec.hidden),
+            nn.ReLU(),
+            nn.Linear(spec.hidden, ACTION_DIM * spec.chunk),
+        )
+
+    def forward(self, obs: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
+        if images is None:
+            raise ValueError("ImagePolicy needs images of shape (B, cameras, 3, H, W)")
+        b, c = images.shape[:2]
+        feats = self.encoder(images.flatten(0, 1)).view(b, c * self.encoder.out_dim)
+        return self.head(torch.cat([feats, self.norm(obs)], dim=-1))
+
+
+def make_policy(spec: PolicySpec) -> nn.Module:
+    return ImagePolicy(spec) if spec.image else LowDimPolicy(spec)
+
+
+__all__ = ["ACTION_DIM", "ImageEncoder", "ImagePolicy", "LowDimPolicy", "PolicySpec", "make_policy"]

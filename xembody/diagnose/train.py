@@ -1,0 +1,59 @@
+"""Deterministic behaviour-cloning training loop (MSE on the scaled common action)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from xembody.diagnose.data import Transitions
+from xembody.diagnose.models import PolicySpec, make_policy
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    steps: int = 3000
+    batch_size: int = 256
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    seed: int = 0
+    action_mask: tuple[bool, ...] = (True,) * 7
+
+
+def train_bc(
+    data: Transitions,
+    spec: PolicySpec,
+    config: TrainConfig,
+    *,
+    progress: str | None = None,
+) -> torch.nn.Module:
+    """Train a policy for exactly ``config.steps`` gradient steps; same seed -> same weights."""
+    from tqdm import tqdm
+
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    model = make_policy(spec)
+    obs = torch.from_numpy(data.obs)
+    target = torch.from_numpy(data.actions)
+    images = None if data.images is None else torch.from_numpy(data.images)
+    model.norm.fit(obs)  # type: ignore[operator,union-attr]
+    mask = torch.tensor(config.action_mask * spec.chunk, dtype=torch.float32)
+    optim = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=config.steps)
+    model.train()
+    bar = tqdm(range(config.steps), desc=progress or "train", leave=False, disable=progress is None)
+    for _ in bar:
+        idx = torch.from_numpy(rng.integers(0, len(obs), size=config.batch_size))
+        pred = model(obs[idx], None if images is None else images[idx])
+        loss = (((pred - target[idx]) ** 2) * mask).sum() / (mask.sum() * len(idx))
+        optim.zero_grad(set_to_none=True)
+        loss.backward()
+        optim.step()
+        sched.step()
+        bar.set_postfix(loss=f"{loss.item():.4f}", refresh=False)
+    model.eval()
+    return model
+
+
+__all__ = ["TrainConfig", "train_bc"]

@@ -1,0 +1,64 @@
+"""``xembody demo``: the main job end to end, reusing whatever is already there.
+
+collect (scripted experts, three robots, Lift) -> build ``xdemo`` (each embodiment and ``all``) ->
+validate -> the low-dimensional pooled-vs-single diagnostic. Each stage skips work already done.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser("demo", help="run the main job end to end (collect, build, validate, diagnose)")
+    p.add_argument("--workdir", default="out/demo", help="where everything is written")
+    p.add_argument("--robots", default="panda,ur5e,kinova3")
+    p.add_argument("--task", default="Lift")
+    p.add_argument("--episodes", type=int, default=40, help="episodes per robot")
+    p.add_argument("--sessions", type=int, default=8)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--steps", type=int, default=3000, help="BC gradient steps per configuration")
+    p.add_argument("--eval-rollouts", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(handler=_run)
+
+
+def _stage(title: str) -> None:
+    print(f"\n== {title} ==", flush=True)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from xembody.cli import main as cli
+
+    work = Path(args.workdir)
+    raw, data_dir, results = work / "raw", work / "tensorflow_datasets", work / "results"
+    os.environ.setdefault("TFDS_DATA_DIR", str(data_dir))
+    steps: list[tuple[str, list[str]]] = [
+        ("collect", ["collect", "--task", args.task, "--robots", args.robots,
+                     "--episodes", str(args.episodes), "--sessions", str(args.sessions),
+                     "--workers", str(args.workers), "--out", str(raw), "--seed", str(args.seed),
+                     "--image-size", "64"]),
+        ("build", ["build", "--raw", str(raw), "--data-dir", str(data_dir),
+                   "--configs", "all," + args.robots]),
+        ("validate", ["validate", "xdemo/all", "--data-dir", str(data_dir),
+                      "--plots", str(work / "plots"), "--json", str(work / "validation.json")]),
+        ("diagnose", ["diagnose", "--task", args.task, "--robots", args.robots,
+                      "--steps", str(args.steps), "--eval-rollouts", str(args.eval_rollouts),
+                      "--seed", str(args.seed), "--data-dir", str(data_dir), "--out", str(results)]),
+    ]  # fmt: skip
+    from xembody.cli import COMMAND_MODULES
+
+    for name, argv in steps:
+        if name not in COMMAND_MODULES:
+            print(f"\n== {name}: not available in this version, skipped ==")
+            continue
+        _stage(f"{name}: xembody {' '.join(argv)}")
+        code = cli(argv)
+        if code not in (0, None):
+            print(f"stage {name} failed with exit status {code}")
+            return int(code)
+    print(f"\nEverything is under {work}/: raw recordings {raw}, datasets {data_dir}, results {results}")
+    return 0

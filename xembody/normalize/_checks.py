@@ -1,0 +1,55 @@
+"""Input checks shared by the normalize modules: shapes, dtypes and finiteness.
+
+Every problem raises a :class:`~xembody.errors.XEmbodyError` subclass that names the argument,
+the expected shape and the shape (or bad value) found. Nothing here loops over time steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from xembody.errors import RecordingError, UsageError, closest
+
+ROTATION_ENCODINGS: tuple[str, ...] = ("rpy", "axis_angle")
+
+
+def check_rotation(rotation: str) -> str:
+    """Return ``rotation`` if it is a known rotation encoding, else raise :class:`UsageError`."""
+    if rotation not in ROTATION_ENCODINGS:
+        raise UsageError(
+            f"rotation: expected one of {list(ROTATION_ENCODINGS)}, found {rotation!r}"
+            f"{closest(str(rotation), ROTATION_ENCODINGS)}"
+        )
+    return rotation
+
+
+def float_array(
+    value: object,
+    name: str,
+    tail: Sequence[int | None],
+    *,
+    min_ndim: int | None = None,
+) -> np.ndarray:
+    """``value`` as a finite float64 array whose trailing dimensions are ``tail``.
+
+    ``None`` in ``tail`` accepts any size. ``min_ndim`` (default ``len(tail)``) is the least number
+    of dimensions; any extra leading dimensions are batch dimensions.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise RecordingError(f"{name}: expected a numeric array, found {type(value).__name__} ({exc})")
+    need = len(tail) if min_ndim is None else min_ndim
+    shape_txt = "(..., " + ", ".join("N" if t is None else str(t) for t in tail) + ")"
+    if arr.ndim < need or (
+        tail and any(t is not None and s != t for s, t in zip(arr.shape[-len(tail) :], tail))
+    ):
+        raise RecordingError(f"{name}: expected shape {shape_txt}, found {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise RecordingError(
+            f"{name}: expected finite numbers, found {arr[tuple(bad)]} at index {tuple(bad.tolist())}"
+        )
+    return arr

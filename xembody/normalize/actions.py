@@ -1,0 +1,147 @@
+"""The 7-D common action ``[dx, dy, dz, droll, dpitch, dyaw, gripper]`` and its exact inverse.
+
+For TCP poses ``T_t = [R_t, p_t]`` in the canonical base frame (``DESIGN.md``):
+
+- translation ``p[t+1] - p[t]`` (canonical base frame);
+- rotation ``R_delta = R[t+1] @ R[t].T`` (also in the base frame), encoded as extrinsic x-y-z Euler
+  angles (``rotation="rpy"``, default) or as a rotation vector (``rotation="axis_angle"``);
+- gripper: the absolute target opening in ``[0, 1]`` (1 = open) *commanded at step t*, i.e. while
+  the arm moves from pose ``t`` to pose ``t + 1``.
+
+Action ``t`` is the motion from step ``t`` to ``t + 1``: ``T`` poses give ``T - 1`` actions.
+:func:`integrate_actions` inverts :func:`actions_from_poses` exactly (to float64 rounding).
+These are raw actions (metres, radians); :class:`~xembody.normalize.scaling.ActionScaler` maps them
+to the stored ``[-1, 1]`` action.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xembody.errors import RecordingError
+from xembody.normalize._checks import check_rotation, float_array
+from xembody.normalize.gripper import width_to_opening
+from xembody.normalize.rotations import (
+    matrix_to_rotvec,
+    matrix_to_rpy,
+    rotvec_to_matrix,
+    rpy_to_matrix,
+)
+from xembody.normalize.state import gripper_widths, tcp_poses
+from xembody.robots.config import RobotConfig
+
+
+def _step_gripper(gripper_open: np.ndarray, n_poses: tuple[int, ...]) -> np.ndarray:
+    """Per-action openings ``(..., T-1)`` from ``(..., T)`` (last dropped) or ``(..., T-1)``."""
+    g = float_array(gripper_open, "gripper_open", (), min_ndim=1)
+    *lead, T = n_poses
+    if g.shape == (*lead, T):
+        g = g[..., :-1]
+    elif g.shape != (*lead, T - 1):
+        raise RecordingError(
+            f"gripper_open: expected shape {(*lead, T)} (one per pose; the last is unused) or "
+            f"{(*lead, T - 1)} (one per action), found {g.shape}"
+        )
+    if np.any((g < 0.0) | (g > 1.0)):
+        bad = np.argwhere((g < 0.0) | (g > 1.0))[0]
+        raise RecordingError(
+            f"gripper_open: expected openings in [0, 1] (1 = open), found {g[tuple(bad)]} at "
+            f"index {tuple(bad.tolist())}"
+        )
+    return g
+
+
+def relative_rotations(R: np.ndarray) -> np.ndarray:
+    """``R[t+1] @ R[t].T  # (..., T-1, 3, 3)`` from ``R  # (..., T, 3, 3)``."""
+    return R[..., 1:, :, :] @ np.swapaxes(R[..., :-1, :, :], -1, -2)
+
+
+def actions_from_poses(
+    T_base_tcp: np.ndarray, gripper_open: np.ndarray, rotation: str = "rpy"
+) -> np.ndarray:
+    """Raw 7-D actions ``(..., T-1, 7)`` float64 from TCP poses.
+
+    ``T_base_tcp  # (..., T, 4, 4)`` canonical-frame TCP poses (T >= 1);
+    ``gripper_open  # (..., T)`` or ``(..., T-1)``: target opening in ``[0, 1]`` commanded at
+    step ``t`` (a length-T series drops its last entry, which commands no recorded motion).
+    """
+    check_rotation(rotation)
+    T = float_array(T_base_tcp, "T_base_tcp", (None, 4, 4))
+    if T.shape[-3] < 1:
+        raise RecordingError("T_base_tcp: expected at least one pose, found 0")
+    g = _step_gripper(gripper_open, T.shape[:-2])
+    R_delta = relative_rotations(T[..., :3, :3])
+    out = np.empty((*T.shape[:-3], T.shape[-3] - 1, 7), dtype=np.float64)
+    out[..., :3] = T[..., 1:, :3, 3] - T[..., :-1, :3, 3]
+    out[..., 3:6] = matrix_to_rpy(R_delta) if rotation == "rpy" else matrix_to_rotvec(R_delta)
+    out[..., 6] = g
+    return out
+
+
+def _prefix_products(M: np.ndarray) -> np.ndarray:
+    """``P[k] = M[k] @ M[k-1] @ ... @ M[0]`` for ``M  # (..., N, 3, 3)`` in log2(N) batched steps."""
+    P = M.copy()
+    n = P.shape[-3]
+    shift = 1
+    while shift < n:
+        P[..., shift:, :, :] = P[..., shift:, :, :] @ P[..., :-shift, :, :]
+        shift *= 2
+    return P
+
+
+def integrate_actions(T0: np.ndarray, actions: np.ndarray, rotation: str = "rpy") -> np.ndarray:
+    """TCP poses ``(..., T, 4, 4)`` reached from ``T0  # (..., 4, 4)`` by raw ``actions``.
+
+    ``actions  # (..., T-1, 7)`` raw (unscaled) actions; pose ``t+1`` is
+    ``[R_delta[t] @ R[t], p[t] + dp[t]]``. Exact inverse of :func:`actions_from_poses`. The
+    rotation chain is a parallel prefix product (no per-step Python loop).
+    """
+    check_rotation(rotation)
+    T0 = float_array(T0, "T0", (4, 4))
+    a = float_array(actions, "actions", (None, 7))
+    if a.shape[:-2] != T0.shape[:-2]:
+        raise RecordingError(
+            f"actions: expected batch shape {T0.shape[:-2]} to match T0, found {a.shape[:-2]}"
+        )
+    n = a.shape[-2]
+    R_delta = rpy_to_matrix(a[..., 3:6]) if rotation == "rpy" else rotvec_to_matrix(a[..., 3:6])
+    out = np.zeros((*a.shape[:-2], n + 1, 4, 4), dtype=np.float64)
+    out[..., 3, 3] = 1.0
+    out[..., 0, :, :] = T0
+    if n:
+        out[..., 1:, :3, :3] = _prefix_products(R_delta) @ T0[..., None, :3, :3]
+        out[..., 1:, :3, 3] = T0[..., None, :3, 3] + np.cumsum(a[..., :3], axis=-2)
+    return out
+
+
+def actions_from_joints(
+    config: RobotConfig,
+    q: np.ndarray,
+    gripper_qpos: np.ndarray,
+    *,
+    gripper_open: np.ndarray | None = None,
+    rotation: str = "rpy",
+) -> np.ndarray:
+    """Raw 7-D actions ``(..., T-1, 7)`` float64 from native joint positions (FK first).
+
+    ``q  # (..., T, dof)`` in ``config.joint_names`` order. The gripper target of action ``t`` is
+    ``gripper_open`` when given (``(..., T)`` or ``(..., T-1)``, the commanded opening, e.g.
+    :func:`~xembody.normalize.gripper.robosuite_command_to_opening` of the native command), else
+    the opening *reached* at step ``t + 1`` from ``gripper_qpos  # (..., T)`` or ``(..., T, G)``.
+    Prefer the commanded opening: fingers blocked by a grasped object never reach 0, so the
+    reached opening under-states a close command.
+    """
+    T = tcp_poses(config, q)
+    steps = T.shape[:-2]
+    if gripper_open is None:
+        widths = gripper_widths(config, gripper_qpos, steps)  # (..., T)
+        gripper_open = width_to_opening(config.gripper, widths)[..., 1:]
+    return actions_from_poses(T, gripper_open, rotation)
+
+
+__all__ = [
+    "actions_from_joints",
+    "actions_from_poses",
+    "integrate_actions",
+    "relative_rotations",
+]

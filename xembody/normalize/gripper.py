@@ -1,0 +1,117 @@
+"""Gripper mappings: native joint position <-> width (metres) <-> opening in [0, 1].
+
+Conventions (``DESIGN.md``):
+
+- *width*: the physical gap between the fingers in metres, ``0`` = touching.
+- *opening*: normalized target opening, **1 = fully open, 0 = fully closed**.
+- robosuite's gripper command is ``-1`` = open, ``+1`` = close, so
+  ``opening = (1 - cmd) / 2`` and ``cmd = 1 - 2 * opening``.
+
+A :class:`~xembody.robots.config.GripperConfig` gives the linear map: ``joint_names[0]`` at
+``qpos_closed`` is ``width_range[0]`` (closed) and at ``qpos_open`` is ``width_range[1]`` (open).
+Values outside are clipped to the range. A gripper of type ``"none"`` (or with no joints) has width
+``0`` and opening ``0`` everywhere.
+
+Native gripper positions may be ``(...,)`` (the first gripper joint only) or ``(..., G)`` with one
+column per ``joint_names`` entry; only the first column is used (the others mirror it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xembody.errors import ConfigError, RecordingError
+from xembody.robots.config import GripperConfig
+
+
+def _has_gripper(gripper: GripperConfig) -> bool:
+    return gripper.type != "none" and bool(gripper.joint_names)
+
+
+def _first_joint(gripper: GripperConfig, gripper_qpos: np.ndarray) -> np.ndarray:
+    q = np.asarray(gripper_qpos, dtype=np.float64)
+    if q.ndim >= 2 and q.shape[-1] == len(gripper.joint_names):
+        return q[..., 0]
+    if q.ndim >= 2 and q.shape[-1] != 1:
+        raise RecordingError(
+            f"gripper_qpos: expected shape (T,) or (T, {len(gripper.joint_names)}) for gripper "
+            f"joints {list(gripper.joint_names)}, found {q.shape}"
+        )
+    return q[..., 0] if q.ndim >= 2 else q
+
+
+def qpos_to_width(gripper: GripperConfig, gripper_qpos: np.ndarray) -> np.ndarray:
+    """Finger gap in metres ``(...)`` from native gripper joint positions (clipped to range)."""
+    q = _first_joint(gripper, gripper_qpos)
+    if not np.all(np.isfinite(q)):
+        raise RecordingError("gripper_qpos: expected finite numbers, found NaN or inf")
+    if not _has_gripper(gripper):
+        return np.zeros(q.shape, dtype=np.float64)
+    lo, hi = gripper.width_range
+    frac = (q - gripper.qpos_closed) / (gripper.qpos_open - gripper.qpos_closed)
+    return np.clip(lo + frac * (hi - lo), lo, hi)
+
+
+def width_to_qpos(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
+    """Native position of the first gripper joint ``(...)`` for finger gaps in metres."""
+    if not _has_gripper(gripper):
+        raise ConfigError("gripper.type: 'none' has no joint position to map a width to")
+    lo, hi = gripper.width_range
+    if hi == lo:
+        raise ConfigError(f"gripper.width_range: expected min < max, found [{lo}, {hi}]")
+    w = np.clip(np.asarray(width, dtype=np.float64), lo, hi)
+    return gripper.qpos_closed + (w - lo) / (hi - lo) * (gripper.qpos_open - gripper.qpos_closed)
+
+
+def width_to_opening(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
+    """Opening in ``[0, 1]`` (1 = open) ``(...)`` from finger gaps in metres."""
+    w = np.asarray(width, dtype=np.float64)
+    if not _has_gripper(gripper):
+        return np.zeros(w.shape, dtype=np.float64)
+    lo, hi = gripper.width_range
+    if hi == lo:
+        raise ConfigError(f"gripper.width_range: expected min < max, found [{lo}, {hi}]")
+    return np.clip((w - lo) / (hi - lo), 0.0, 1.0)
+
+
+def opening_to_width(gripper: GripperConfig, opening: np.ndarray) -> np.ndarray:
+    """Finger gap in metres ``(...)`` for openings in ``[0, 1]`` (clipped)."""
+    o = np.clip(np.asarray(opening, dtype=np.float64), 0.0, 1.0)
+    if not _has_gripper(gripper):
+        return np.zeros(o.shape, dtype=np.float64)
+    lo, hi = gripper.width_range
+    return lo + o * (hi - lo)
+
+
+def qpos_to_opening(gripper: GripperConfig, gripper_qpos: np.ndarray) -> np.ndarray:
+    """Opening in ``[0, 1]`` ``(...)`` from native gripper joint positions."""
+    return width_to_opening(gripper, qpos_to_width(gripper, gripper_qpos))
+
+
+def opening_to_qpos(gripper: GripperConfig, opening: np.ndarray) -> np.ndarray:
+    """Native position of the first gripper joint ``(...)`` for openings in ``[0, 1]``."""
+    return width_to_qpos(gripper, opening_to_width(gripper, opening))
+
+
+def robosuite_command_to_opening(command: np.ndarray) -> np.ndarray:
+    """Opening in ``[0, 1]`` from robosuite gripper commands (-1 open, +1 close; clipped)."""
+    c = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
+    return (1.0 - c) / 2.0
+
+
+def opening_to_robosuite_command(opening: np.ndarray) -> np.ndarray:
+    """robosuite gripper command in ``[-1, 1]`` (-1 open, +1 close) from openings in ``[0, 1]``."""
+    o = np.clip(np.asarray(opening, dtype=np.float64), 0.0, 1.0)
+    return 1.0 - 2.0 * o
+
+
+__all__ = [
+    "opening_to_qpos",
+    "opening_to_robosuite_command",
+    "opening_to_width",
+    "qpos_to_opening",
+    "qpos_to_width",
+    "robosuite_command_to_opening",
+    "width_to_opening",
+    "width_to_qpos",
+]

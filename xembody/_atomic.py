@@ -1,0 +1,120 @@
+"""Atomic file writes and inter-process file locks, shared by every stage that writes files.
+
+``atomic_write_text`` / ``atomic_write_bytes`` write to a temporary file in the destination's
+directory, flush and ``fsync`` it, then ``os.replace`` it over the destination and ``fsync`` the
+directory: a reader sees either the old file or the new one, never a partial write, even if the
+writer is killed. A new file gets the mode ``0o666 & ~umask`` (like ``open(path, "w")``); an
+existing file keeps its permission bits.
+
+``locked(path)`` holds an exclusive lock on ``<path>.lock`` (via ``filelock``) so that
+read-modify-write cycles of several processes on the same file are serialized. Re-read the file
+*inside* the lock, then write it atomically, and no concurrent update is lost.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+import stat
+from collections.abc import Iterator
+from pathlib import Path
+
+from xembody.errors import XEmbodyError
+
+#: Default seconds to wait for a lock before giving up.
+DEFAULT_LOCK_TIMEOUT = 60.0
+
+
+def lock_path(path: str | os.PathLike[str]) -> Path:
+    """The lock file that guards ``path``: ``<path>.lock`` in the same directory."""
+    p = Path(path)
+    return p.with_name(p.name + ".lock")
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Replace ``path`` by ``data`` atomically (temp file in the same dir + fsync + os.replace)."""
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise XEmbodyError(f"{target}: cannot write, directory {directory} does not exist")
+    try:
+        mode: int | None = stat.S_IMODE(target.stat().st_mode)
+    except FileNotFoundError:
+        mode = None
+    tmp = directory / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as exc:
+        raise XEmbodyError(f"{target}: cannot create a temporary file ({exc.strerror})") from None
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        if mode is not None:
+            os.chmod(tmp, mode)
+        os.replace(tmp, target)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise XEmbodyError(f"{target}: write failed ({exc.strerror})") from None
+        raise
+    _fsync_directory(directory)
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> None:
+    """Replace ``path`` by ``text`` atomically; see :func:`atomic_write_bytes`."""
+    atomic_write_bytes(path, text.encode(encoding))
+
+
+def _fsync_directory(directory: Path) -> None:
+    """Make the rename durable (best effort: some filesystems cannot open a directory)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def locked(
+    path: str | os.PathLike[str], *, timeout: float = DEFAULT_LOCK_TIMEOUT
+) -> Iterator[Path]:
+    """Hold an exclusive inter-process lock on ``<path>.lock`` for the duration of the block.
+
+    Yields the lock file's path. Raises :class:`~xembody.errors.XEmbodyError` when the lock is not
+    acquired within ``timeout`` seconds. The lock file stays on disk (removing it would race).
+    """
+    import filelock
+
+    lock_file = lock_path(path)
+    if not lock_file.parent.is_dir():
+        raise XEmbodyError(f"{path}: cannot lock, directory {lock_file.parent} does not exist")
+    lock = filelock.FileLock(str(lock_file), timeout=timeout)
+    try:
+        lock.acquire()
+    except filelock.Timeout:
+        raise XEmbodyError(
+            f"{path}: could not acquire the lock {lock_file} within {timeout:g} s "
+            "(is another xembody process writing this file?)"
+        ) from None
+    try:
+        yield lock_file
+    finally:
+        lock.release()
+
+
+__all__ = [
+    "DEFAULT_LOCK_TIMEOUT",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "lock_path",
+    "locked",
+]

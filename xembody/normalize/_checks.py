@@ -40,11 +40,16 @@ def float_array(
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise RecordingError(f"{name}: expected a numeric array, found {type(value).__name__} ({exc})")
+        raise RecordingError(
+            f"{name}: expected a numeric array, found {type(value).__name__} ({exc})"
+        ) from None
     need = len(tail) if min_ndim is None else min_ndim
     shape_txt = "(..., " + ", ".join("N" if t is None else str(t) for t in tail) + ")"
     if arr.ndim < need or (
-        tail and any(t is not None and s != t for s, t in zip(arr.shape[-len(tail) :], tail))
+        tail
+        and any(
+            t is not None and s != t for s, t in zip(arr.shape[-len(tail) :], tail, strict=True)
+        )
     ):
         raise RecordingError(f"{name}: expected shape {shape_txt}, found {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -82,9 +82,7 @@ class Trajectory:
         if self.joint_positions is not None:
             q = float_array(self.joint_positions, "joint_positions", (None,))
             if q.ndim != 2 or q.shape[0] != n:
-                raise RecordingError(
-                    f"joint_positions: expected shape ({n}, dof), found {q.shape}"
-                )
+                raise RecordingError(f"joint_positions: expected shape ({n}, dof), found {q.shape}")
             object.__setattr__(self, "joint_positions", q)
         object.__setattr__(self, "timestamps", t)
 
@@ -106,7 +104,7 @@ def resample_trajectory(
         )
     t = trajectory.timestamps
     t0, t_end = float(t[0]), float(t[-1])
-    count = int(math.floor((t_end - t0) * rate + 1e-9 * rate)) + 1
+    count = math.floor((t_end - t0) * rate + 1e-9 * rate) + 1
     t_new = t0 + np.arange(count, dtype=np.float64) / rate
     if t.shape[0] == 1:
         idx = np.zeros(count, dtype=np.int64)

@@ -46,7 +46,9 @@ def tcp_poses(config: RobotConfig, q: np.ndarray) -> np.ndarray:
     return kinematics_for(config).fk(flat).reshape(*arr.shape[:-1], 4, 4)
 
 
-def gripper_widths(config: RobotConfig, gripper_qpos: np.ndarray, steps: tuple[int, ...]) -> np.ndarray:
+def gripper_widths(
+    config: RobotConfig, gripper_qpos: np.ndarray, steps: tuple[int, ...]
+) -> np.ndarray:
     """Finger gaps ``steps``-shaped from native gripper positions ``steps`` or ``(*steps, G)``."""
     g = np.asarray(gripper_qpos, dtype=np.float64)
     if g.shape != steps and g.shape[:-1] != steps:

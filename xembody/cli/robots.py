@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -17,6 +18,7 @@ def register(subparsers: Any) -> None:
     p_show.add_argument("name")
     p_show.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
     p_show.set_defaults(handler=_show)
+    _add_register_parser(sub)
     parser.set_defaults(handler=lambda args: parser.print_help() or 0)
 
 
@@ -77,3 +79,141 @@ def _print_table(rows: Sequence[Sequence[str]]) -> None:
         print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip())
         if k == 0:
             print("  ".join("-" * w for w in widths))
+
+
+# ------------------------------------------------------------------ robots register (H3)
+def _add_register_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "register",
+        help="validate a URDF and add the robot to a user registry",
+        description=(
+            "Validate a URDF arm (chain, joint limits, DoF, reach) and add it to the user registry "
+            "given by --registry or $XEMBODY_REGISTRY (one of them is required; the built-in "
+            "registry is written only when --registry names it). Without --workspace the "
+            "workspace is estimated from the reach R: x 0.2R..0.7R, y -0.4R..0.4R, z 0..0.58R."
+        ),
+    )
+    p.add_argument("name", help="registry key: lowercase letters, digits, '_'")
+    p.add_argument("--urdf", required=True, help="URDF file of the arm")
+    p.add_argument("--ee-link", required=True, help="end-effector link (the TCP hangs off it)")
+    p.add_argument("--base-link", help="base link (default: the root link above --ee-link)")
+    p.add_argument(
+        "--gripper-width",
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        required=True,
+        help="finger opening range in metres (0 0: no gripper)",
+    )
+    p.add_argument("--gripper-joints", nargs="+", default=[], metavar="J", help="gripper joints")
+    p.add_argument(
+        "--gripper-qpos",
+        nargs=2,
+        metavar=("CLOSED", "OPEN"),
+        help="position of the first gripper joint when closed / open (default: from its limits, "
+        "the one nearer zero is closed)",
+    )
+    p.add_argument("--control-hz", default="20", help="control rate in Hz (default 20)")
+    p.add_argument(
+        "--workspace",
+        nargs=6,
+        metavar=("XMIN", "XMAX", "YMIN", "YMAX", "ZMIN", "ZMAX"),
+        help="workspace box in the canonical base frame, metres",
+    )
+    p.add_argument(
+        "--base-transform",
+        nargs=7,
+        metavar=("X", "Y", "Z", "QX", "QY", "QZ", "QW"),
+        help="T_canonical_urdfbase: the URDF base link's pose in the canonical base frame",
+    )
+    p.add_argument(
+        "--tcp-offset",
+        nargs="+",
+        metavar="V",
+        help="T_ee_tcp: X Y Z [QX QY QZ QW], the TCP's pose in the end-effector link frame",
+    )
+    p.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    p.add_argument("--description", default="", help="one-line description")
+    p.set_defaults(handler=_register)
+
+
+def _numbers(flag: str, values: Sequence[str]) -> list[float]:
+    from xembody.errors import UsageError
+
+    out = []
+    for text in values:
+        try:
+            v = float(text)
+        except ValueError:
+            raise UsageError(f"{flag}: expected a number, found {text!r}") from None
+        if not math.isfinite(v):
+            raise UsageError(f"{flag}: expected a finite number, found {text!r}")
+        out.append(v)
+    return out
+
+
+def _transform(flag: str, values: Sequence[str]) -> Any:
+    from xembody.errors import ConfigError, UsageError
+    from xembody.robots.transforms import Transform
+
+    v = _numbers(flag, values)
+    if len(v) not in (3, 7):
+        raise UsageError(f"{flag}: expected X Y Z [QX QY QZ QW] (3 or 7 numbers), found {len(v)}")
+    q = v[3:] if len(v) == 7 else [0.0, 0.0, 0.0, 1.0]
+    norm = math.sqrt(sum(c * c for c in q))
+    if abs(norm - 1.0) > 1e-3:
+        raise UsageError(f"{flag}: quaternion QX QY QZ QW must have unit norm, found {norm:.6g}")
+    try:
+        return Transform(tuple(v[:3]), tuple(c / norm for c in q))  # type: ignore[arg-type]
+    except ConfigError as exc:
+        raise UsageError(f"{flag}: {exc}") from None
+
+
+def _register(args: argparse.Namespace) -> int:
+    from xembody.errors import UsageError
+    from xembody.robots.register import register_robot
+    from xembody.robots.transforms import IDENTITY
+
+    lo, hi = _numbers("--gripper-width", args.gripper_width)
+    if lo < 0 or hi < 0:
+        raise UsageError(f"--gripper-width: widths must be >= 0 m, found {lo:g} {hi:g}")
+    if lo > hi:
+        raise UsageError(f"--gripper-width: MIN {lo:g} is greater than MAX {hi:g}")
+    (hz,) = _numbers("--control-hz", [args.control_hz])
+    if hz <= 0:
+        raise UsageError(f"--control-hz: expected a positive rate in Hz, found {args.control_hz}")
+    workspace = None
+    if args.workspace is not None:
+        w = _numbers("--workspace", args.workspace)
+        workspace = [(w[0], w[1]), (w[2], w[3]), (w[4], w[5])]
+        for axis, (a, b) in zip("xyz", workspace, strict=True):
+            if a >= b:
+                raise UsageError(
+                    f"--workspace: {axis.upper()}MIN {a:g} must be less than {axis.upper()}MAX {b:g}"
+                )
+    qpos = None
+    if args.gripper_qpos is not None:
+        closed, opened = _numbers("--gripper-qpos", args.gripper_qpos)
+        qpos = (closed, opened)
+    base = (
+        IDENTITY
+        if args.base_transform is None
+        else _transform("--base-transform", args.base_transform)
+    )
+    tcp = IDENTITY if args.tcp_offset is None else _transform("--tcp-offset", args.tcp_offset)
+    result = register_robot(
+        args.name,
+        urdf=args.urdf,
+        ee_link=args.ee_link,
+        base_link=args.base_link,
+        gripper_width=(lo, hi),
+        gripper_joints=args.gripper_joints,
+        gripper_qpos=qpos,
+        control_hz=hz,
+        workspace=workspace,
+        base_transform=base,
+        tcp_offset=tcp,
+        registry=args.registry,
+        description=args.description,
+    )
+    print("\n".join(result.summary_lines()))
+    return 0

@@ -122,9 +122,14 @@ def _parse_entry(name: str, data: Any, root: Path, problems: list[str]) -> Robot
 
     for key in ("urdf", "base_link", "ee_link", "description"):
         if key in data:
-            kwargs[key] = data[key]
+            if isinstance(data[key], str) and (data[key] or key == "description"):
+                kwargs[key] = data[key]
+            else:
+                problems.append(
+                    f"{where}, field {key!r}: expected a non-empty string, found {data[key]!r}"
+                )
     if "joint_names" in data:
-        attempt("joint_names", lambda: tuple(data["joint_names"]))
+        attempt("joint_names", lambda: _strings(data["joint_names"]))
     if "joint_limits" in data:
         attempt("joint_limits", lambda: tuple(tuple(v) for v in data["joint_limits"]))
     for key in ("T_canonical_urdfbase", "T_ee_tcp"):
@@ -143,27 +148,52 @@ def _parse_entry(name: str, data: Any, root: Path, problems: list[str]) -> Robot
         )
     if "simulator" in data:
         attempt("simulator", lambda: SimulatorSpec(**data["simulator"]))
-    for key in ("control_hz",):
-        if key in data:
-            kwargs[key] = data[key]
+    if "control_hz" in data:
+        hz = data["control_hz"]
+        if isinstance(hz, bool) or not isinstance(hz, int | float):
+            problems.append(f"{where}, field 'control_hz': expected a number of Hz, found {hz!r}")
+        else:
+            kwargs["control_hz"] = hz
     if "workspace" in data:
         attempt("workspace", lambda: tuple(tuple(v) for v in data["workspace"]))
     if "action_mask" in data:
-        attempt("action_mask", lambda: tuple(data["action_mask"]))
-    if "dof" in data and "joint_names" in data and data["dof"] != len(data["joint_names"]):
+        attempt("action_mask", lambda: _booleans(data["action_mask"]))
+    names = data.get("joint_names")
+    if "dof" in data and isinstance(names, list) and data["dof"] != len(names):
         problems.append(
-            f"{where}, field 'dof': {data['dof']} does not match the {len(data['joint_names'])} "
-            "joint_names"
+            f"{where}, field 'dof': {data['dof']!r} does not match the {len(names)} joint_names"
         )
     if len(problems) > before:
         return None
     try:
-        return RobotConfig(**kwargs)
+        config = RobotConfig(**kwargs)
     except ConfigError as exc:
         problems.append(f"{where}: {exc}")
-    except TypeError as exc:
-        problems.append(f"{where}: {exc}")
-    return None
+        return None
+    except (TypeError, ValueError, OverflowError) as exc:
+        problems.append(f"{where}: invalid value ({exc})")
+        return None
+    try:
+        urdf_file = config.urdf_path
+    except ConfigError as exc:
+        problems.append(f"{where}, field 'urdf': {exc}")
+        return None
+    if not urdf_file.is_file():
+        problems.append(f"{where}, field 'urdf': file not found: {urdf_file}")
+        return None
+    return config
+
+
+def _strings(value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ConfigError(f"expected a list of strings, found {value!r}")
+    return tuple(value)
+
+
+def _booleans(value: Any) -> tuple[bool, ...]:
+    if not isinstance(value, list) or not all(isinstance(v, bool) for v in value):
+        raise ConfigError(f"expected a list of 7 true/false values, found {value!r}")
+    return tuple(value)
 
 
 @dataclass(frozen=True)
@@ -200,7 +230,7 @@ class Registry(Mapping[str, RobotConfig]):
         )
 
 
-def read_registry_file(path: Path) -> dict[str, RobotConfig]:
+def read_registry_file(path: str | os.PathLike[str]) -> dict[str, RobotConfig]:
     """Parse and validate one registry file; raise :class:`RegistryError` listing every problem."""
     path = Path(path)
     try:
@@ -211,6 +241,16 @@ def read_registry_file(path: Path) -> dict[str, RobotConfig]:
         raise RegistryError(f"{path}: cannot read registry ({exc.strerror})") from None
     except UnicodeDecodeError:
         raise RegistryError(f"{path}: registry is not UTF-8 text") from None
+    return parse_registry_text(text, path)
+
+
+def parse_registry_text(text: str, path: str | os.PathLike[str]) -> dict[str, RobotConfig]:
+    """Validate the text of a registry file at ``path`` (relative URDFs resolve against its dir).
+
+    Raises :class:`RegistryError` naming ``path``; one problem is reported on one line, several
+    as a list, each naming the entry and the field.
+    """
+    path = Path(path)
     if not text.strip():
         raise RegistryError(
             f"{path}: registry file is empty (expected a JSON object with 'schema')"
@@ -223,6 +263,10 @@ def read_registry_file(path: Path) -> dict[str, RobotConfig]:
         raise RegistryError(
             f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
         ) from None
+    except RecursionError:
+        raise RegistryError(f"{path}: not valid JSON (nested too deeply)") from None
+    except ValueError as exc:  # e.g. an integer literal longer than Python accepts
+        raise RegistryError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(data, dict):
         raise RegistryError(
             f"{path}: expected a JSON object at the top level, found {type(data).__name__}"
@@ -231,7 +275,7 @@ def read_registry_file(path: Path) -> dict[str, RobotConfig]:
     schema = data.get("schema")
     if schema is None:
         problems.append("field 'schema': missing (required)")
-    elif schema != SCHEMA_VERSION:
+    elif type(schema) is not int or schema != SCHEMA_VERSION:
         problems.append(f"field 'schema': expected version {SCHEMA_VERSION}, found {schema!r}")
     entries = data.get("embodiments")
     if not isinstance(entries, dict):
@@ -247,9 +291,11 @@ def read_registry_file(path: Path) -> dict[str, RobotConfig]:
         config = _parse_entry(name, entry, path.parent, problems)
         if config is not None:
             configs[name] = config
+    if len(problems) == 1:
+        raise RegistryError(f"{path}: {problems[0]}")
     if problems:
         listing = "\n  - ".join(problems)
-        raise RegistryError(f"{path}: {len(problems)} problem(s):\n  - {listing}")
+        raise RegistryError(f"{path}: {len(problems)} problems:\n  - {listing}")
     return configs
 
 
@@ -272,7 +318,26 @@ def registry_to_json(configs: Mapping[str, RobotConfig]) -> str:
         "schema": SCHEMA_VERSION,
         "embodiments": {n: configs[n].to_dict() for n in sorted(configs)},
     }
-    return json.dumps(body, indent=2) + "\n"
+    return format_registry_json(body)
+
+
+def format_registry_json(body: Any) -> str:
+    """JSON text with 2-space indentation, lists of plain values kept on one line."""
+
+    def dump(value: Any, indent: int) -> str:
+        pad, inner = " " * indent, " " * (indent + 2)
+        if isinstance(value, dict):
+            if not value:
+                return "{}"
+            items = [f"{inner}{json.dumps(k)}: {dump(v, indent + 2)}" for k, v in value.items()]
+            return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+        if isinstance(value, list):
+            if all(not isinstance(v, dict | list) for v in value):
+                return "[" + ", ".join(json.dumps(v) for v in value) + "]"
+            return "[\n" + ",\n".join(inner + dump(v, indent + 2) for v in value) + "\n" + pad + "]"
+        return json.dumps(value)
+
+    return dump(body, 0) + "\n"
 
 
 def user_registry_path(explicit: str | os.PathLike[str] | None = None) -> Path | None:
@@ -316,8 +381,10 @@ __all__ = [
     "REGISTRY_ENV",
     "SCHEMA_VERSION",
     "Registry",
+    "format_registry_json",
     "get_robot",
     "load_registry",
+    "parse_registry_text",
     "read_registry_file",
     "registry_to_json",
     "user_registry_path",

@@ -12,8 +12,9 @@ A :class:`~xembody.robots.config.GripperConfig` gives the linear map: ``joint_na
 Values outside are clipped to the range. A gripper of type ``"none"`` (or with no joints) has width
 ``0`` and opening ``0`` everywhere.
 
-Native gripper positions may be ``(...,)`` (the first gripper joint only) or ``(..., G)`` with one
-column per ``joint_names`` entry; only the first column is used (the others mirror it).
+Native gripper positions are ``(..., G)`` with one column per ``joint_names`` entry, or
+``(..., 1)`` / ``(T,)`` holding the first gripper joint only; only the first column is used (the
+others mirror it). A batched first-joint-only input must carry the trailing ``1``.
 """
 
 from __future__ import annotations

@@ -56,7 +56,8 @@ def gripper_widths(
             f"gripper_qpos: expected shape {steps} or {(*steps, len(config.gripper.joint_names))} "
             f"(one row per joint row), found {g.shape}"
         )
-    return qpos_to_width(config.gripper, g)
+    # (*steps,) holds the first gripper joint only: make that explicit for batched inputs
+    return qpos_to_width(config.gripper, g[..., None] if g.shape == steps else g)
 
 
 def state_from_joints(config: RobotConfig, q: np.ndarray, gripper_qpos: np.ndarray) -> np.ndarray:

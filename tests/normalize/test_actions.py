@@ -1,0 +1,157 @@
+"""Pose-level 7-D actions: known answers, exact inverse, shapes and errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from normalize_helpers import pose_trajectories
+from scipy.spatial.transform import Rotation
+
+from xembody.errors import RecordingError, UsageError
+from xembody.normalize import (
+    actions_from_poses,
+    integrate_actions,
+    rotvec_to_matrix,
+    rpy_to_matrix,
+    state_from_poses,
+)
+
+DOWN = np.diag([1.0, -1.0, -1.0])  # gripper pointing down: 180 deg about canonical x
+
+
+def pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+@settings(max_examples=80, deadline=None)
+@given(pose_trajectories(), st.sampled_from(["rpy", "axis_angle"]))
+def test_integrate_inverts_actions(T: np.ndarray, rotation: str) -> None:
+    g = np.linspace(0.0, 1.0, T.shape[0])
+    a = actions_from_poses(T, g, rotation=rotation)
+    assert a.shape == (T.shape[0] - 1, 7) and a.dtype == np.float64
+    np.testing.assert_allclose(integrate_actions(T[0], a, rotation=rotation), T, atol=1e-9)
+    np.testing.assert_array_equal(a[:, 6], g[:-1])
+
+
+def test_integrate_is_batched_and_long_chains_stay_exact() -> None:
+    rng = np.random.default_rng(0)
+    n = 1000
+    R = Rotation.random(n, random_state=1).as_matrix().reshape(4, 250, 3, 3)
+    T = np.tile(np.eye(4), (4, 250, 1, 1))
+    T[..., :3, :3], T[..., :3, 3] = R, rng.normal(size=(4, 250, 3))
+    for rotation in ("rpy", "axis_angle"):
+        a = actions_from_poses(T, np.ones((4, 250)), rotation=rotation)
+        assert a.shape == (4, 249, 7)
+        np.testing.assert_allclose(integrate_actions(T[:, 0], a, rotation), T, atol=1e-9)
+        np.testing.assert_allclose(a[1], actions_from_poses(T[1], np.ones(250), rotation))
+
+
+def test_pure_translation_known_answer() -> None:
+    T = np.stack([pose(DOWN, [0.5, 0.0, 0.2]), pose(DOWN, [0.51, 0.0, 0.2])])
+    a = actions_from_poses(T, np.array([1.0]))
+    np.testing.assert_allclose(a, [[0.01, 0, 0, 0, 0, 0, 1.0]], atol=1e-15)
+
+
+def test_pure_yaw_known_answer_in_base_frame() -> None:
+    Rz = Rotation.from_euler("z", 0.1).as_matrix()
+    T = np.stack([pose(DOWN, [0.5, 0, 0.2]), pose(Rz @ DOWN, [0.5, 0, 0.2])])
+    for rotation in ("rpy", "axis_angle"):
+        a = actions_from_poses(T, np.array([0.0, 0.0]), rotation)
+        np.testing.assert_allclose(a, [[0, 0, 0, 0, 0, 0.1, 0.0]], atol=1e-15)
+
+
+def test_delta_is_expressed_in_the_base_frame_not_the_tool_frame() -> None:
+    # a roll about the base x axis applied to a tool rotated 90 deg about z
+    R0 = Rotation.from_euler("z", np.pi / 2).as_matrix()
+    R1 = Rotation.from_euler("x", 0.2).as_matrix() @ R0
+    a = actions_from_poses(np.stack([pose(R0, np.zeros(3)), pose(R1, np.zeros(3))]), np.ones(2))
+    np.testing.assert_allclose(a[0, 3:6], [0.2, 0.0, 0.0], atol=1e-15)
+
+
+def test_roll_then_pitch_delta_matches_scipy_euler() -> None:
+    D = Rotation.from_euler("y", -0.2).as_matrix() @ Rotation.from_euler("x", 0.3).as_matrix()
+    a = actions_from_poses(np.stack([pose(DOWN, np.zeros(3)), pose(D @ DOWN, np.zeros(3))]), [1, 1])
+    np.testing.assert_allclose(a[0, 3:6], [0.3, -0.2, 0.0], atol=1e-15)
+    np.testing.assert_allclose(rpy_to_matrix(a[0, 3:6]), D, atol=1e-15)
+    ref = Rotation.from_euler("xyz", [0.3, -0.2, 0.0]).as_matrix()
+    np.testing.assert_allclose(D, ref, atol=1e-15)
+
+
+def test_rpy_and_axis_angle_actions_agree_to_first_order() -> None:
+    rng = np.random.default_rng(3)
+    steps = rotvec_to_matrix(rng.normal(size=(50, 3)) * 1e-3)
+    R = [DOWN]
+    for D in steps:
+        R.append(D @ R[-1])
+    T = np.stack([pose(Ri, np.zeros(3)) for Ri in R])
+    a_rpy = actions_from_poses(T, np.ones(51), "rpy")
+    a_rv = actions_from_poses(T, np.ones(51), "axis_angle")
+    err = np.abs(a_rpy[:, 3:6] - a_rv[:, 3:6]).max()
+    assert 0 < err < 1e-5  # O(angle^2) = 1e-6 scale, not identical
+
+
+def test_single_pose_gives_no_actions_and_gripper_per_action_is_accepted() -> None:
+    T = pose(DOWN, np.zeros(3))[None]
+    assert actions_from_poses(T, np.array([1.0])).shape == (0, 7)
+    assert integrate_actions(T[0], np.zeros((0, 7))).shape == (1, 4, 4)
+    T2 = np.stack([T[0], T[0]])
+    np.testing.assert_array_equal(actions_from_poses(T2, np.array([0.25]))[:, 6], [0.25])
+
+
+def test_errors_are_pinned() -> None:
+    T = np.tile(np.eye(4), (3, 1, 1))
+    with pytest.raises(
+        UsageError,
+        match=r"rotation: expected one of \['rpy', 'axis_angle'\], found 'rpyy' \(did you mean 'rpy'\?\)",
+    ):
+        actions_from_poses(T, np.ones(3), rotation="rpyy")
+    with pytest.raises(
+        RecordingError, match=r"gripper_open: expected shape \(3,\) .* or \(2,\) .*found \(5,\)"
+    ):
+        actions_from_poses(T, np.ones(5))
+    with pytest.raises(
+        RecordingError,
+        match=r"gripper_open: expected openings in \[0, 1\] \(1 = open\), found -1.0 at index \(1,\)",
+    ):
+        actions_from_poses(T, np.array([1.0, -1.0, 0.0]))
+    with pytest.raises(
+        RecordingError, match=r"T_base_tcp: expected shape \(\.\.\., N, 4, 4\), found \(3, 3, 3\)"
+    ):
+        actions_from_poses(np.zeros((3, 3, 3)), np.ones(3))
+    bad = T.copy()
+    bad[1, 0, 3] = np.nan
+    with pytest.raises(
+        RecordingError, match=r"T_base_tcp: expected finite numbers, found nan at index \(1, 0, 3\)"
+    ):
+        actions_from_poses(bad, np.ones(3))
+    with pytest.raises(
+        RecordingError, match=r"actions: expected batch shape \(\) to match T0, found \(2,\)"
+    ):
+        integrate_actions(np.eye(4), np.zeros((2, 3, 7)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(pose_trajectories())
+def test_state_quaternions_are_unit_with_nonnegative_w(T: np.ndarray) -> None:
+    w = np.linspace(0.0, 0.08, T.shape[0])
+    s = state_from_poses(T, w)
+    assert s.shape == (T.shape[0], 8) and s.dtype == np.float32
+    np.testing.assert_allclose(
+        np.linalg.norm(s[:, 3:7].astype(np.float64), axis=-1), 1.0, atol=1e-6
+    )
+    assert np.all(s[:, 6] >= 0)
+    np.testing.assert_allclose(s[:, :3], T[:, :3, 3], atol=1e-6)
+    np.testing.assert_allclose(s[:, 7], w, atol=1e-7)
+
+
+def test_state_of_a_downward_gripper() -> None:
+    s = state_from_poses(pose(DOWN, [0.5, -0.1, 0.2])[None], np.array([0.04]))
+    np.testing.assert_allclose(s[0], [0.5, -0.1, 0.2, 1.0, 0.0, 0.0, 0.0, 0.04], atol=1e-7)
+    with pytest.raises(
+        RecordingError, match=r"gripper_width: expected shape \(1,\) \(one per pose\), found \(2,\)"
+    ):
+        state_from_poses(pose(DOWN, np.zeros(3))[None], np.zeros(2))

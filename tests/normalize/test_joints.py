@@ -1,0 +1,122 @@
+"""Joint-level state and actions through real URDF kinematics (Panda and UR5).
+
+The cross-embodiment property: two arms with different joints executing the same TCP trajectory
+(solved by IK) produce the same 8-D states and 7-D actions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from xembody.errors import RecordingError
+from xembody.normalize import (
+    actions_from_joints,
+    actions_from_poses,
+    integrate_actions,
+    rotvec_to_matrix,
+    state_from_joints,
+    state_from_poses,
+    width_to_qpos,
+)
+from xembody.robots import RobotConfig
+
+SEEDS = {
+    "panda_erd": np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]),
+    "ur5_erd": np.array([np.pi, -1.2, 1.6, -1.97, -1.57, 0.0]),
+}
+
+
+def tcp_trajectory(n: int = 40) -> np.ndarray:
+    """A smooth canonical-frame TCP path ``(n, 4, 4)`` in front of the base, gripper down."""
+    s = np.linspace(0.0, 1.0, n)
+    pos = np.stack([0.45 + 0.1 * s, 0.1 * np.sin(3 * s), 0.3 - 0.1 * s**2], axis=-1)
+    rv = np.stack([0.2 * s, -0.15 * s, 0.6 * np.sin(2 * s)], axis=-1)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = rotvec_to_matrix(rv) @ np.diag([1.0, -1.0, -1.0])
+    T[:, :3, 3] = pos
+    return T
+
+
+@pytest.fixture(scope="module")
+def solved(panda: RobotConfig, ur5: RobotConfig) -> dict[str, tuple[RobotConfig, np.ndarray]]:
+    from xembody.robots.kinematics import kinematics_for
+
+    target = tcp_trajectory()
+    out = {}
+    for cfg in (panda, ur5):
+        kin = kinematics_for(cfg)
+        first = kin.ik(target[0], SEEDS[cfg.name], tol_pos=1e-10, tol_rot=1e-10, max_iters=300)
+        res = kin.ik(target, first.q, tol_pos=1e-10, tol_rot=1e-10, max_iters=300, damping=1e-4)
+        assert bool(first.converged) and res.converged.all(), cfg.name
+        out[cfg.name] = (cfg, res.q)
+    return out
+
+
+def test_same_tcp_trajectory_gives_same_states_and_actions(solved: dict) -> None:
+    target = tcp_trajectory()
+    n = target.shape[0]
+    width = np.linspace(0.08, 0.0, n)  # closing, in metres: each robot has its own qpos map
+    opening = np.linspace(1.0, 0.0, n)
+    states, actions, joints = {}, {}, {}
+    for name, (cfg, q) in solved.items():
+        gq = width_to_qpos(cfg.gripper, width)
+        states[name] = state_from_joints(cfg, q, gq)
+        actions[name] = actions_from_joints(cfg, q, gq, gripper_open=opening)
+        joints[name] = q
+    assert joints["panda_erd"].shape[1] != joints["ur5_erd"].shape[1]
+    np.testing.assert_allclose(states["panda_erd"], states["ur5_erd"], atol=1e-6)
+    np.testing.assert_allclose(actions["panda_erd"], actions["ur5_erd"], atol=1e-6)
+    ref = actions_from_poses(target, opening)
+    np.testing.assert_allclose(actions["panda_erd"], ref, atol=1e-6)
+    np.testing.assert_allclose(states["ur5_erd"], state_from_poses(target, width), atol=1e-6)
+    # the motion is real: about 1 cm and a few hundredths of a radian per step
+    assert 0.002 < np.abs(ref[:, :3]).max() < 0.02 and np.abs(ref[:, 3:6]).max() > 0.01
+
+
+def test_joint_actions_integrate_back_to_fk(solved: dict) -> None:
+    from xembody.robots.kinematics import kinematics_for
+
+    for cfg, q in solved.values():
+        T = kinematics_for(cfg).fk(q)
+        for rotation in ("rpy", "axis_angle"):
+            a = actions_from_joints(cfg, q, np.zeros(len(q)), rotation=rotation)
+            np.testing.assert_allclose(integrate_actions(T[0], a, rotation), T, atol=1e-9)
+
+
+def test_gripper_action_defaults_to_the_opening_reached_next_step(panda: RobotConfig) -> None:
+    q = np.tile(SEEDS["panda_erd"], (4, 1))
+    gq = np.array([[0.04, 0.04], [0.03, 0.03], [0.01, 0.01], [0.0, 0.0]])  # both fingers
+    a = actions_from_joints(panda, q, gq)
+    np.testing.assert_allclose(a[:, 6], [0.75, 0.25, 0.0])
+    np.testing.assert_allclose(a[:, :6], 0.0, atol=1e-12)
+    s = state_from_joints(panda, q, gq)
+    np.testing.assert_allclose(s[:, 7], [0.08, 0.06, 0.02, 0.0], atol=1e-7)
+
+
+def test_batched_joint_input(panda: RobotConfig) -> None:
+    rng = np.random.default_rng(0)
+    lim = np.array(panda.joint_limits)
+    q = rng.uniform(lim[:, 0], lim[:, 1], size=(3, 5, 7))
+    g = rng.uniform(0, 0.04, size=(3, 5))
+    s = state_from_joints(panda, q, g)
+    a = actions_from_joints(panda, q, g)
+    assert s.shape == (3, 5, 8) and a.shape == (3, 4, 7)
+    np.testing.assert_allclose(s[2], state_from_joints(panda, q[2], g[2]))
+    np.testing.assert_allclose(a[1], actions_from_joints(panda, q[1], g[1]))
+
+
+def test_joint_input_errors(panda: RobotConfig) -> None:
+    q = np.tile(SEEDS["panda_erd"], (4, 1))
+    with pytest.raises(RecordingError, match=r"q: expected shape \(\.\.\., 7\), found \(4, 6\)"):
+        state_from_joints(panda, q[:, :6], np.zeros(4))
+    with pytest.raises(
+        RecordingError, match=r"gripper_qpos: expected shape \(4,\) or \(4, 2\) .*found \(3,\)"
+    ):
+        state_from_joints(panda, q, np.zeros(3))
+    bad = q.copy()
+    bad[2, 3] = np.inf
+    with pytest.raises(
+        RecordingError, match=r"q: expected finite numbers, found inf at index \(2, 3\)"
+    ):
+        actions_from_joints(panda, bad, np.zeros(4))

@@ -1,0 +1,110 @@
+"""From the scaled common action to a tracked target TCP pose (pure numpy, no simulator).
+
+robosuite's delta OSC adds each command to the *achieved* pose, so the achieved displacement of
+one command differs between robots. :class:`TargetPoseTracker` instead keeps a target TCP pose in
+the canonical base frame and moves it by each commanded delta; the simulator's controller is then
+driven towards that target (absolute pose goals). Integration follows DESIGN.md:
+
+- translation: ``p_target += a[0:3] * translation_bound`` (canonical base frame, metres);
+- rotation: ``R_target = R_delta @ R_target`` with ``R_delta`` the extrinsic x-y-z Euler angles
+  ``a[3:6] * rotation_bound`` (radians).
+
+The target never runs further than ``max_lead`` metres / ``max_lead_rot`` radians ahead of the
+achieved pose (anti wind-up when an arm is blocked by contact or joint limits).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Declared action bounds (DESIGN.md): one unit of scaled action is this much motion per step.
+TRANSLATION_BOUND_M = 0.05
+ROTATION_BOUND_RAD = 0.5
+
+
+def euler_xyz_to_matrix(euler: np.ndarray) -> np.ndarray:
+    """``R  # (3, 3)`` of extrinsic x-y-z Euler angles ``(roll, pitch, yaw)``: Rz @ Ry @ Rx."""
+    r, p, y = (float(v) for v in euler)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return Rz @ Ry @ Rx
+
+
+def matrix_to_euler_xyz(R: np.ndarray) -> np.ndarray:
+    """Extrinsic x-y-z Euler angles ``(roll, pitch, yaw)  # (3,)`` of ``R  # (3, 3)``."""
+    pitch = np.arcsin(np.clip(-R[2, 0], -1.0, 1.0))
+    roll = np.arctan2(R[2, 1], R[2, 2])
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+def rotation_angle(R: np.ndarray) -> float:
+    """Angle (rad) of the rotation ``R  # (3, 3)``."""
+    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
+    """Axis-angle vector ``(3,)`` of ``R  # (3, 3)`` (robust near 0 and pi)."""
+    from scipy.spatial.transform import Rotation
+
+    return np.asarray(Rotation.from_matrix(R).as_rotvec(), dtype=np.float64)
+
+
+def gripper_to_robosuite(g: float) -> float:
+    """Common gripper target (1 = open, 0 = closed) -> robosuite command (-1 open, +1 close)."""
+    return float(np.clip(1.0 - 2.0 * float(g), -1.0, 1.0))
+
+
+@dataclass
+class TargetPoseTracker:
+    """Keeps ``T_canonical_target  # (4, 4)``, the TCP pose the controller is driven towards."""
+
+    translation_bound: float = TRANSLATION_BOUND_M
+    rotation_bound: float = ROTATION_BOUND_RAD
+    max_lead: float = 0.10
+    max_lead_rot: float = 0.6
+    workspace: tuple[tuple[float, float], ...] | None = None
+
+    def __post_init__(self) -> None:
+        self.T_target = np.eye(4)
+
+    def reset(self, T_canonical_tcp: np.ndarray) -> None:
+        """Start tracking from the achieved pose ``T_canonical_tcp  # (4, 4)``."""
+        self.T_target = np.array(T_canonical_tcp, dtype=np.float64)
+
+    def update(self, action: np.ndarray, T_canonical_tcp: np.ndarray) -> np.ndarray:
+        """Move the target by the scaled action ``(7,)`` (gripper ignored); return the target.
+
+        ``T_canonical_tcp  # (4, 4)`` is the achieved pose, used only for the lead limit.
+        """
+        a = np.clip(np.asarray(action, dtype=np.float64)[:6], -1.0, 1.0)
+        T = self.T_target.copy()
+        p = T[:3, 3] + a[:3] * self.translation_bound
+        if self.workspace is not None:
+            lo = np.array([w[0] for w in self.workspace])
+            hi = np.array([w[1] for w in self.workspace])
+            p = np.clip(p, lo, hi)
+        achieved_p = T_canonical_tcp[:3, 3]
+        lead = p - achieved_p
+        dist = float(np.linalg.norm(lead))
+        if dist > self.max_lead:
+            p = achieved_p + lead * (self.max_lead / dist)
+        R = euler_xyz_to_matrix(a[3:] * self.rotation_bound) @ T[:3, :3]
+        R_achieved = T_canonical_tcp[:3, :3]
+        R_lead = R @ R_achieved.T
+        angle = rotation_angle(R_lead)
+        if angle > self.max_lead_rot:
+            rv = matrix_to_rotvec(R_lead)
+            from scipy.spatial.transform import Rotation
+
+            R = Rotation.from_rotvec(rv * (self.max_lead_rot / angle)).as_matrix() @ R_achieved
+        # re-orthonormalize against drift of repeated products
+        u, _, vt = np.linalg.svd(R)
+        T[:3, :3] = u @ vt
+        T[:3, 3] = p
+        self.T_target = T
+        return T.copy()

@@ -1,0 +1,261 @@
+"""Scripted experts, written once in the common action space (no per-robot branches).
+
+Each expert reads only the observation (``state``: TCP pose in the canonical frame + opening,
+``object_state``: object poses in the same frame) and returns the scaled 7-D common action. It
+steers the TCP straight down (TCP z along canonical -z) with the fingers' closing axis (TCP y)
+aligned to a face of the object, approaches, grasps and moves through waypoints.
+
+``failure_fraction`` makes that fraction of episodes (drawn per episode from the expert's seeded
+generator) go wrong realistically: the grasp is aimed a few centimetres beside the object, or the
+object is released too early. ``action_noise`` adds Gaussian noise (in scaled units) to the
+translation of every action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from xembody.envs.control import (
+    ROTATION_BOUND_RAD,
+    TRANSLATION_BOUND_M,
+    matrix_to_euler_xyz,
+)
+from xembody.envs.tasks import get_task
+from xembody.errors import UsageError
+from xembody.robots.transforms import quat_xyzw_to_matrix
+
+OPEN, CLOSED = 1.0, 0.0
+FAILURE_MODES: tuple[str, ...] = ("miss_grasp", "early_release")
+
+
+def _yaw_of(R: np.ndarray) -> float:
+    """Yaw (rad) of the object's x axis about canonical z."""
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def down_rotation(closing_angle: float) -> np.ndarray:
+    """TCP rotation pointing straight down with its y (closing) axis at ``closing_angle`` in xy."""
+    c, s = np.cos(closing_angle), np.sin(closing_angle)
+    y = np.array([c, s, 0.0])
+    z = np.array([0.0, 0.0, -1.0])
+    x = np.cross(y, z)
+    return np.stack([x, y, z], axis=1)
+
+
+def _wrap(angle: float, period: float) -> float:
+    return float((angle + period / 2) % period - period / 2)
+
+
+@dataclass
+class _Episode:
+    phase: int = 0
+    count: int = 0
+    failure: str | None = None
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    closing_angle: float | None = None
+    anchor: np.ndarray | None = None
+
+
+class ScriptedExpert:
+    """Waypoint pick(-and-place) expert; subclasses define the waypoints of one task."""
+
+    task: str = ""
+    #: max translation per step, scaled units (1 = 0.05 m)
+    max_speed: float = 0.3
+    gain: float = 0.3
+    rot_gain: float = 0.5
+    #: max rotation per step, scaled units (1 = 0.5 rad)
+    max_rot_speed: float = 0.1
+
+    def __init__(
+        self, seed: int | None = None, *, failure_fraction: float = 0.0, action_noise: float = 0.0
+    ) -> None:
+        if not 0.0 <= failure_fraction <= 1.0:
+            raise UsageError(
+                f"failure_fraction: expected a number in [0, 1], found {failure_fraction}"
+            )
+        if action_noise < 0:
+            raise UsageError(f"action_noise: expected >= 0, found {action_noise}")
+        self.rng = np.random.default_rng(seed)
+        self.failure_fraction = float(failure_fraction)
+        self.action_noise = float(action_noise)
+        self.ep = _Episode()
+        self._started = False
+
+    # ------------------------------------------------------------------ episode control
+    def reset(self) -> None:
+        """Start a new episode (draws whether and how it will fail)."""
+        self.ep = _Episode()
+        self._started = True
+        if self.rng.random() < self.failure_fraction:
+            self.ep.failure = str(self.rng.choice(FAILURE_MODES))
+            ang = self.rng.uniform(0, 2 * np.pi)
+            self.ep.offset = 0.045 * np.array([np.cos(ang), np.sin(ang), 0.0])
+
+    @property
+    def will_fail(self) -> bool:
+        return self.ep.failure is not None
+
+    # ------------------------------------------------------------------ primitives
+    def _move(
+        self, p: np.ndarray, R: np.ndarray, goal: np.ndarray, R_goal: np.ndarray, grip: float
+    ) -> np.ndarray:
+        a = np.zeros(7)
+        d = (goal - p) / TRANSLATION_BOUND_M * self.gain
+        n = np.linalg.norm(d)
+        if n > self.max_speed:
+            d *= self.max_speed / n
+        a[:3] = d
+        euler = matrix_to_euler_xyz(R_goal @ R.T)
+        a[3:6] = np.clip(
+            euler / ROTATION_BOUND_RAD * self.rot_gain, -self.max_rot_speed, self.max_rot_speed
+        )
+        a[6] = grip
+        if self.action_noise > 0:
+            a[:3] += self.rng.normal(0.0, self.action_noise, 3)
+        return np.clip(a, [-1] * 6 + [0], [1] * 7).astype(np.float32)
+
+    def _grasp_rotation(
+        self, R_tcp: np.ndarray, R_obj: np.ndarray, symmetric: int = 4
+    ) -> np.ndarray:
+        """Down rotation whose closing axis is the object face normal nearest the current one."""
+        if self.ep.closing_angle is None:
+            current = float(np.arctan2(R_tcp[1, 1], R_tcp[0, 1]))
+            period = 2 * np.pi / symmetric
+            face = _yaw_of(R_obj)
+            self.ep.closing_angle = current + _wrap(face - current, period)
+        return down_rotation(self.ep.closing_angle)
+
+    def _advance(self, done: bool, min_count: int = 0) -> None:
+        self.ep.count += 1
+        if done and self.ep.count >= min_count:
+            self.ep.phase += 1
+            self.ep.count = 0
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The scaled common action ``(7,)`` float32 for observation ``obs``."""
+        if not self._started:
+            self.reset()
+        state = np.asarray(obs["state"], dtype=np.float64)
+        objects = np.asarray(obs["object_state"], dtype=np.float64).reshape(-1, 7)
+        p, R = state[:3], quat_xyzw_to_matrix(state[3:7])
+        return self._policy(p, np.asarray(R), float(state[7]), objects)
+
+    def _policy(
+        self, p: np.ndarray, R: np.ndarray, width: float, objects: np.ndarray
+    ) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ shared pick sequence
+    def _pick(
+        self, p: np.ndarray, R: np.ndarray, obj: np.ndarray, grasp_dz: float
+    ) -> np.ndarray | None:
+        """Phases 0-2 (hover, descend, close); returns None once the object is held."""
+        ep = self.ep
+        obj_p = obj[:3]
+        R_obj = np.asarray(quat_xyzw_to_matrix(obj[3:7]))
+        R_goal = self._grasp_rotation(R, R_obj)
+        aim = obj_p + (ep.offset if ep.failure == "miss_grasp" else 0.0)
+        rot_err = np.degrees(np.arccos(np.clip((np.trace(R_goal @ R.T) - 1) / 2, -1, 1)))
+        if ep.phase == 0:  # hover above
+            goal = aim + np.array([0.0, 0.0, 0.10])
+            err = goal - p
+            self._advance(np.linalg.norm(err[:2]) < 0.01 and abs(err[2]) < 0.02 and rot_err < 4)
+            return self._move(p, R, goal, R_goal, OPEN)
+        if ep.phase == 1:  # descend
+            goal = aim + np.array([0.0, 0.0, grasp_dz])
+            err = goal - p
+            self._advance(
+                (np.linalg.norm(err[:2]) < 0.006 and abs(err[2]) < 0.006) or ep.count > 60
+            )
+            return self._move(p, R, goal, R_goal, OPEN)
+        if ep.phase == 2:  # close
+            goal = aim + np.array([0.0, 0.0, grasp_dz])
+            self._advance(True, min_count=12)
+            return self._move(p, R, goal, R_goal, CLOSED)
+        return None
+
+
+class LiftExpert(ScriptedExpert):
+    """Lift: grasp the cube and raise it 15 cm."""
+
+    task = "Lift"
+
+    def _policy(
+        self, p: np.ndarray, R: np.ndarray, width: float, objects: np.ndarray
+    ) -> np.ndarray:
+        cube = objects[0]
+        if self.ep.anchor is None:
+            self.ep.anchor = cube[:3].copy()
+        a = self._pick(p, R, cube, grasp_dz=0.005)
+        if a is not None:
+            return a
+        R_goal = down_rotation(self.ep.closing_angle or 0.0)
+        goal = self.ep.anchor + np.array([0.0, 0.0, 0.15])
+        grip = CLOSED
+        if self.ep.failure == "early_release" and p[2] > self.ep.anchor[2] + 0.02:
+            grip = OPEN
+        return self._move(p, R, goal, R_goal, grip)
+
+
+class StackExpert(ScriptedExpert):
+    """Stack: grasp cube A, carry it above cube B, lower it onto B and let go."""
+
+    task = "Stack"
+
+    def _policy(
+        self, p: np.ndarray, R: np.ndarray, width: float, objects: np.ndarray
+    ) -> np.ndarray:
+        cube_a, cube_b = objects[0], objects[1]
+        ep = self.ep
+        a = self._pick(p, R, cube_a, grasp_dz=0.005)
+        if a is not None:
+            return a
+        R_goal = down_rotation(ep.closing_angle or 0.0)
+        top_b = cube_b[:3] + np.array([0.0, 0.0, 0.025 + 0.02])  # B half size + A half size
+        carry_z = top_b[2] + 0.06
+        grip = CLOSED
+        if ep.failure == "early_release" and ep.phase >= 4:
+            grip = OPEN
+        if ep.phase == 3:  # lift
+            goal = np.array([p[0], p[1], carry_z])
+            if ep.anchor is None:
+                ep.anchor = p.copy()
+            goal[:2] = ep.anchor[:2]
+            self._advance(abs(goal[2] - p[2]) < 0.015)
+            return self._move(p, R, goal, R_goal, grip)
+        # the cube's offset in the hand: place the cube (not the TCP) above B
+        hold = p - cube_a[:3]
+        if ep.phase == 4:  # carry above B
+            goal = top_b + hold + np.array([0.0, 0.0, 0.06])
+            err = goal - p
+            self._advance(np.linalg.norm(err[:2]) < 0.006 and abs(err[2]) < 0.02)
+            return self._move(p, R, goal, R_goal, grip)
+        if ep.phase == 5:  # lower onto B
+            goal = top_b + hold + np.array([0.0, 0.0, 0.006])
+            err = goal - p
+            self._advance((np.linalg.norm(err) < 0.005) or ep.count > 40)
+            return self._move(p, R, goal, R_goal, grip)
+        if ep.phase == 6:  # release
+            self._advance(True, min_count=10)
+            return self._move(p, R, p, R_goal, OPEN)
+        goal = top_b + hold + np.array([0.0, 0.0, 0.08])  # retreat
+        return self._move(p, R, goal, R_goal, OPEN)
+
+
+EXPERTS: dict[str, type[ScriptedExpert]] = {"Lift": LiftExpert, "Stack": StackExpert}
+
+
+def make_expert(
+    task: str, seed: int | None = None, *, failure_fraction: float = 0.0, action_noise: float = 0.0
+) -> ScriptedExpert:
+    """The scripted expert of ``task``, seeded. Call ``reset()`` at each episode start."""
+    get_task(task)
+    if task not in EXPERTS:
+        raise UsageError(f"task {task!r}: no scripted expert; experts exist for {sorted(EXPERTS)}")
+    return EXPERTS[task](seed, failure_fraction=failure_fraction, action_noise=action_noise)
+
+
+__all__ = ["EXPERTS", "LiftExpert", "ScriptedExpert", "StackExpert", "down_rotation", "make_expert"]

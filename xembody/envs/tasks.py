@@ -1,0 +1,72 @@
+"""Task specifications: which robosuite environment, instruction, horizon and objects.
+
+A :class:`TaskSpec` is plain data (no simulator import). Objects are listed in the order their
+poses appear in the observation ``object_state``: ``7 * len(objects)`` numbers, each object's
+position (m) and quaternion (xyzw, qw >= 0) in the robot's canonical base frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from xembody.errors import UsageError, closest
+
+
+@dataclass(frozen=True)
+class TaskObject:
+    """One pose in ``object_state``: a robosuite body (``kind="body"``) or a fixed site."""
+
+    name: str
+    sim_name: str
+    kind: str = "body"
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One task: robosuite env name, canonical instruction, horizon (steps) and tracked objects."""
+
+    name: str
+    robosuite_env: str
+    instruction: str
+    horizon: int
+    objects: tuple[TaskObject, ...]
+    robosuite_kwargs: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def object_state_dim(self) -> int:
+        return 7 * len(self.objects)
+
+
+TASKS: dict[str, TaskSpec] = {
+    "Lift": TaskSpec(
+        name="Lift",
+        robosuite_env="Lift",
+        instruction="pick up the red cube",
+        horizon=200,
+        objects=(TaskObject("cube", "cube_main"),),
+    ),
+    "Stack": TaskSpec(
+        name="Stack",
+        robosuite_env="Stack",
+        instruction="stack the red cube on the green cube",
+        horizon=300,
+        objects=(TaskObject("cubeA", "cubeA_main"), TaskObject("cubeB", "cubeB_main")),
+    ),
+    "PickPlaceCan": TaskSpec(
+        name="PickPlaceCan",
+        robosuite_env="PickPlaceCan",
+        instruction="put the can in the bin on the left",
+        horizon=400,
+        objects=(TaskObject("can", "Can_main"), TaskObject("target_bin", "bin2", kind="body")),
+    ),
+}
+
+
+def get_task(name: str) -> TaskSpec:
+    """The :class:`TaskSpec` called ``name`` (exact name, e.g. ``"Lift"``)."""
+    try:
+        return TASKS[name]
+    except KeyError:
+        raise UsageError(
+            f"task: expected one of {sorted(TASKS)}, found {name!r}{closest(name, TASKS)}"
+        ) from None

@@ -1,0 +1,83 @@
+"""``xembody collect``: scripted demonstrations across robots, in each robot's native format."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from xembody.errors import UsageError
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "collect",
+        help="record scripted demonstrations on several robots (resumable, parallel)",
+        description=(
+            "Records expert episodes into <out>/<robot>/<task>/session_<k>.h5. Re-running the "
+            "same command collects only what is missing; a killed run loses at most the "
+            "episodes in flight."
+        ),
+    )
+    p.add_argument("--task", default="Lift", help="task, or comma-separated tasks")
+    p.add_argument("--robots", default="panda,ur5e,kinova3")
+    p.add_argument("--episodes", type=int, default=50, help="episodes per robot and task")
+    p.add_argument("--sessions", type=int, default=5, help="collection sessions per robot and task")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default="data/raw")
+    p.add_argument("--image-size", type=int, default=128)
+    p.add_argument("--no-images", action="store_true", help="record no camera images")
+    p.add_argument("--failure-fraction", type=float, default=0.15)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--replay", metavar="FILE", help="replay a recording and check it reproduces")
+    p.add_argument("--episode", type=int, default=None, help="with --replay: one episode id")
+    p.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.replay:
+        from xembody.collect.replay import replay
+
+        reports = replay(args.replay, args.episode)
+        for r in reports:
+            print(r.summary())
+        return 0 if all(r.ok for r in reports) else 1
+    from xembody.collect.collector import CollectConfig, collect
+    from xembody.collect.worker import WorkerOptions
+    from xembody.robots import load_registry
+
+    if args.episodes < 1:
+        raise UsageError(f"--episodes: expected an integer >= 1, found {args.episodes}")
+    if not 16 <= args.image_size <= 512:
+        raise UsageError(f"--image-size: expected an integer in [16, 512], found {args.image_size}")
+    robots = tuple(r.strip() for r in args.robots.split(",") if r.strip())
+    tasks = tuple(t.strip() for t in args.task.split(",") if t.strip())
+    registry = load_registry()
+    for r in robots:
+        registry[r]
+    from xembody.envs import get_task
+
+    for t in tasks:
+        get_task(t)
+    config = CollectConfig(
+        tasks=tasks,
+        robots=robots,
+        episodes=args.episodes,
+        sessions=args.sessions,
+        workers=args.workers,
+        out=args.out,
+        seed=args.seed,
+        options=WorkerOptions(
+            image_size=args.image_size,
+            cameras=() if args.no_images else ("image", "wrist_image"),
+            failure_fraction=args.failure_fraction,
+        ),
+    )
+    summary = collect(config)
+    print(
+        f"recorded {summary.recorded} episodes ({summary.steps} steps) in {summary.seconds:.0f} s, "
+        f"skipped {summary.skipped} already finished"
+    )
+    for key, (s, n) in sorted(summary.successes.items()):
+        print(f"  {key:24s} {s:4d}/{n:<4d} successful ({100 * s / n:.0f}%)")
+    print(f"recordings under {args.out}/")
+    return 0

@@ -1,0 +1,108 @@
+"""Replay a recorded episode and check that its joint trajectory is reproduced.
+
+Two independent checks:
+
+* **state replay** — the recorded MuJoCo model (``sim/model_xml``) is loaded with plain MuJoCo,
+  every recorded ``sim/qpos`` is set and propagated (``mj_forward``), and the arm's joints are read
+  back by name: this proves the simulator state, the joint names and ``joint_positions`` agree.
+* **action replay** — the environment is reset with the episode's seed and the recorded common
+  actions are executed again: this proves the recording is reproducible from its seed and actions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from xembody.collect.recording import Episode, read_episode, read_header
+from xembody.errors import RecordingError
+
+
+@dataclass(frozen=True)
+class ReplayReport:
+    file: str
+    episode_id: int
+    steps: int
+    state_max_error: float  # rad, sim-state replay vs recorded joint_positions
+    action_max_error: float  # rad, action replay vs recorded joint_positions
+    state_tolerance: float = 1e-9
+    action_tolerance: float = 1e-4
+
+    @property
+    def ok(self) -> bool:
+        return (
+            self.state_max_error <= self.state_tolerance
+            and self.action_max_error <= self.action_tolerance
+        )
+
+    def summary(self) -> str:
+        verdict = "reproduced" if self.ok else "NOT reproduced"
+        return (
+            f"{self.file} episode_{self.episode_id} ({self.steps} steps): {verdict}; "
+            f"state replay max |dq| = {self.state_max_error:.2e} rad (tol {self.state_tolerance:g}), "
+            f"action replay max |dq| = {self.action_max_error:.2e} rad (tol {self.action_tolerance:g})"
+        )
+
+
+def _state_replay(episode: Episode) -> float:
+    import mujoco
+
+    if episode.sim_model_xml is None or episode.sim_qpos is None:
+        raise RecordingError(
+            f"{episode.source}, episode_{episode.meta.episode_id}, field 'sim': no simulator "
+            "state recorded (collect with simulator state to replay)"
+        )
+    model = mujoco.MjModel.from_xml_string(episode.sim_model_xml)
+    data = mujoco.MjData(model)
+    names = [model.joint(i).name for i in range(model.njnt)]
+    addr = []
+    for joint in episode.meta.joint_names:
+        match = [i for i, n in enumerate(names) if n == joint or n.endswith("_" + joint)]
+        if not match:
+            raise RecordingError(
+                f"{episode.source}, episode_{episode.meta.episode_id}, field 'joint_names': "
+                f"joint {joint!r} not in the recorded model"
+            )
+        addr.append(int(model.jnt_qposadr[match[0]]))
+    q = np.empty_like(episode.joint_positions)
+    for t, qpos in enumerate(episode.sim_qpos):
+        data.qpos[:] = qpos
+        mujoco.mj_forward(model, data)
+        q[t] = data.qpos[addr]
+    return float(np.max(np.abs(q - episode.joint_positions)))
+
+
+def _action_replay(episode: Episode) -> float:
+    from xembody.envs import make
+
+    env = make(episode.meta.task, episode.meta.robot, obs_mode="lowdim")
+    try:
+        env.reset(seed=episode.meta.seed)
+        inner = env.unwrapped
+        q = [inner.joint_state().astype(np.float64)]
+        for action in episode.common_action[:-1]:
+            env.step(action.astype(np.float32))
+            q.append(inner.joint_state().astype(np.float64))
+    finally:
+        env.close()
+    return float(np.max(np.abs(np.stack(q) - episode.joint_positions)))
+
+
+def replay(path: str | Path, episode_id: int | None = None) -> list[ReplayReport]:
+    """Replay one episode (or every episode) of a recording file."""
+    header = read_header(path)
+    ids = header.episode_ids if episode_id is None else (int(episode_id),)
+    reports = []
+    for i in ids:
+        episode = read_episode(path, i, images=False, sim=True)
+        reports.append(
+            ReplayReport(
+                str(path), i, episode.num_steps, _state_replay(episode), _action_replay(episode)
+            )
+        )
+    return reports
+
+
+__all__ = ["ReplayReport", "replay"]

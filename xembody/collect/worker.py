@@ -1,0 +1,131 @@
+"""Record one episode: the scripted expert acting in ``xembody.envs``, saved in native form.
+
+Runs inside a worker process with its own simulator and GL context; environments are cached per
+(task, robot) and reused with soft resets.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.collect.recording import Episode, EpisodeMeta, RecordingWriter
+from xembody.collect.schedule import EpisodeJob
+
+PARTS_DIR = ".parts"
+EXPERT_NAME = "xembody.envs.experts/v1"
+
+
+@dataclass(frozen=True)
+class WorkerOptions:
+    image_size: int = 128
+    cameras: tuple[str, ...] = ("image", "wrist_image")
+    failure_fraction: float = 0.15
+    record_sim_state: bool = True
+
+
+@dataclass(frozen=True)
+class JobResult:
+    job: EpisodeJob
+    part: str
+    steps: int
+    success: bool
+    seconds: float
+
+
+def part_path(out: Path, job: EpisodeJob) -> Path:
+    return Path(out) / PARTS_DIR / job.session_key / f"episode_{job.episode_id}.h5"
+
+
+_ENVS: dict[tuple[str, str, int, tuple[str, ...]], Any] = {}
+
+
+def _env(task: str, robot: str, options: WorkerOptions) -> Any:
+    key = (task, robot, options.image_size, options.cameras)
+    if key not in _ENVS:
+        from xembody.envs import make
+
+        if options.cameras:
+            _ENVS[key] = make(task, robot, image_size=options.image_size, cameras=options.cameras)
+        else:
+            _ENVS[key] = make(task, robot, obs_mode="lowdim")
+    return _ENVS[key]
+
+
+def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResult:
+    """Run one seeded expert episode and write it to its part file (atomically)."""
+    from xembody.envs import make_expert
+
+    start = time.perf_counter()
+    env = _env(job.task, job.robot, options)
+    inner = env.unwrapped
+    rob = inner.rs_env.robots[0]
+    vel_idx = np.asarray(rob._ref_joint_vel_indexes)
+    sim = inner.rs_env.sim
+    expert = make_expert(job.task, seed=job.seed, failure_fraction=options.failure_fraction)
+    expert.reset()
+    obs, info = env.reset(seed=job.seed)
+    q, qd, grip, raw, common, reward, objs, qpos, qvel = ([] for _ in range(9))
+    frames: dict[str, list[np.ndarray]] = {c: [] for c in options.cameras}
+    success = terminated = False
+    while True:
+        q.append(inner.joint_state().astype(np.float64))
+        qd.append(np.array(sim.data.qvel[vel_idx], dtype=np.float64))
+        grip.append(np.array(sim.data.qpos[inner._gripper_qpos_idx], dtype=np.float64))
+        objs.append(np.asarray(obs["object_state"], dtype=np.float64))
+        qpos.append(np.array(sim.data.qpos, dtype=np.float64))
+        qvel.append(np.array(sim.data.qvel, dtype=np.float64))
+        for c in options.cameras:
+            frames[c].append(obs[c])
+        action = np.asarray(expert.act(obs), dtype=np.float64)
+        obs, r, term, trunc, info = env.step(action.astype(np.float32))
+        common.append(action)
+        raw.append(np.asarray(info["raw_action"], dtype=np.float64))
+        reward.append(float(r))
+        success = success or bool(info["success"])
+        if term or trunc:
+            terminated = bool(term)
+            break
+    T = len(q)
+    meta = EpisodeMeta(
+        robot=job.robot,
+        task=job.task,
+        session=job.session,
+        episode_id=job.episode_id,
+        joint_names=tuple(inner.robot.config.joint_names),
+        control_hz=float(inner.robot.config.control_hz),
+        instruction=inner.language_instruction,
+        seed=job.seed,
+        success=success,
+        terminated=terminated,
+        expert=EXPERT_NAME,
+    )
+    episode = Episode(
+        meta=meta,
+        joint_positions=np.stack(q),
+        joint_velocities=np.stack(qd),
+        gripper_qpos=np.stack(grip),
+        raw_action=np.stack(raw),
+        common_action=np.stack(common),
+        timestamps=np.arange(T, dtype=np.float64) / meta.control_hz,
+        reward=np.asarray(reward),
+        object_state=np.stack(objs),
+        images={c: np.stack(v) for c, v in frames.items()},
+        sim_qpos=np.stack(qpos) if options.record_sim_state else None,
+        sim_qvel=np.stack(qvel) if options.record_sim_state else None,
+        sim_model_xml=sim.model.get_xml() if options.record_sim_state else None,
+    )
+    path = part_path(Path(out), job)
+    writer = RecordingWriter(
+        path, robot=job.robot, task=job.task, session=job.session, overwrite=True
+    )
+    with writer:
+        writer.append(episode)
+    return JobResult(job, str(path), T, success, time.perf_counter() - start)
+
+
+__all__ = ["PARTS_DIR", "JobResult", "WorkerOptions", "part_path", "record_episode"]

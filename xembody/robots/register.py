@@ -42,8 +42,8 @@ from typing import Any
 from xembody._atomic import atomic_write_text, locked
 from xembody.errors import ConfigError, RegistryError, URDFError, UsageError
 from xembody.robots.config import NAME_PATTERN, GripperConfig, RobotConfig
+from xembody.robots import registry as _registry
 from xembody.robots.registry import (
-    BUILTIN_REGISTRY,
     OXE_DATASET_NAMES,
     REGISTRY_ENV,
     SCHEMA_VERSION,
@@ -104,9 +104,9 @@ def resolve_registry_path(registry: str | os.PathLike[str] | None) -> Path:
             "(the package's built-in registry is never written implicitly)"
         )
     path = Path(env)
-    if path.resolve() == BUILTIN_REGISTRY:
+    if path.resolve() == _registry.BUILTIN_REGISTRY.resolve():
         raise UsageError(
-            f"${REGISTRY_ENV}: points at the built-in registry {BUILTIN_REGISTRY}; name it with "
+            f"${REGISTRY_ENV}: points at the built-in registry {path}; name it with "
             "--registry to write it on purpose"
         )
     return path
@@ -126,9 +126,10 @@ def _existing(path: Path) -> tuple[str | None, dict[str, RobotConfig]]:
 
 
 def _builtin_names(path: Path) -> set[str]:
-    if path.resolve() == BUILTIN_REGISTRY.resolve():
+    builtin = _registry.BUILTIN_REGISTRY
+    if path.resolve() == builtin.resolve():
         return set()  # writing the built-in file itself: its entries are checked as user entries
-    return set(read_registry_file(BUILTIN_REGISTRY))
+    return set(read_registry_file(builtin))
 
 
 def check_name(name: str, *, builtins: set[str], user: set[str], registry_path: Path) -> None:
@@ -145,7 +146,8 @@ def check_name(name: str, *, builtins: set[str], user: set[str], registry_path: 
         )
     if name in builtins:
         raise ConfigError(
-            f"name: {name!r} is already registered as a built-in robot ({BUILTIN_REGISTRY})"
+            f"name: {name!r} is already registered as a built-in robot "
+            f"({_registry.BUILTIN_REGISTRY})"
         )
     if name in user:
         raise ConfigError(f"name: {name!r} is already registered in {registry_path}")

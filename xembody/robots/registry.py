@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -168,7 +169,11 @@ def _parse_entry(name: str, data: Any, root: Path, problems: list[str]) -> Robot
     try:
         config = RobotConfig(**kwargs)
     except ConfigError as exc:
-        problems.append(f"{where}: {exc}")
+        match = re.match(r"^([A-Za-z_][\w.]*(?:\[[^\]]*\])?): (.*)$", str(exc), re.DOTALL)
+        if match:
+            problems.append(f"{where}, field {match.group(1)!r}: {match.group(2)}")
+        else:
+            problems.append(f"{where}: {exc}")
         return None
     except (TypeError, ValueError, OverflowError) as exc:
         problems.append(f"{where}: invalid value ({exc})")

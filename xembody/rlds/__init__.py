@@ -1,3 +1,37 @@
-"""xembody.rlds (see DESIGN.md)."""
+"""xembody.rlds: the TFDS builder ``xdemo`` (RLDS episodes) and ``xembody build``.
 
-__all__: list[str] = []
+``import xembody.rlds`` is light; TensorFlow Datasets loads when the builder is used. Names below
+are imported on first access.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "BuildSummary": "xembody.rlds.build",
+    "ConfigBuildResult": "xembody.rlds.build",
+    "build": "xembody.rlds.build",
+    "default_data_dir": "xembody.rlds.build",
+    "FeatureLayout": "xembody.rlds.features",
+    "feature_spec": "xembody.rlds.features",
+    "tfds_features": "xembody.rlds.features",
+    "BuildPlan": "xembody.rlds.plan",
+    "QuarantinedEpisode": "xembody.rlds.plan",
+    "make_plan": "xembody.rlds.plan",
+    "assign_sessions": "xembody.rlds.splits",
+    "Xdemo": "xembody.rlds.xdemo",
+    "XdemoConfig": "xembody.rlds.xdemo",
+    "synthetic_episode": "xembody.rlds.synthetic",
+    "write_synthetic_recordings": "xembody.rlds.synthetic",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'xembody.rlds' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)

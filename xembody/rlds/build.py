@@ -1,0 +1,245 @@
+"""Build ``xdemo`` configs into a TFDS data dir without ever breaking the previous version.
+
+Each config is prepared into a private temporary data dir (``<data_dir>/.xdemo-build-*``, same
+file system) and only after TFDS finished and the side files were written is its version directory
+swapped in: the old ``xdemo/<config>/1.0.0`` is renamed aside, the new one renamed into place, the
+old one deleted. A build that fails or is interrupted removes its temporary dir and leaves the old
+version untouched; a crash between the two renames is repaired by the next build (the aside copy
+is put back). The data dir is the standard TFDS one (``$TFDS_DATA_DIR`` or
+``~/tensorflow_datasets``), so ``tfds.load('xdemo/<config>', data_dir=...)`` reads the result
+without importing xembody.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from xembody.errors import DatasetError, UnknownEmbodimentError, closest
+
+DATASET_NAME = "xdemo"
+TMP_PREFIX = ".xdemo-build-"
+ASIDE_PREFIX = ".aside-"
+
+
+def default_data_dir() -> Path:
+    """``$TFDS_DATA_DIR`` or ``~/tensorflow_datasets`` (TFDS's own default)."""
+    env = os.environ.get("TFDS_DATA_DIR")
+    return Path(env).expanduser() if env else Path("~/tensorflow_datasets").expanduser()
+
+
+@dataclass(frozen=True)
+class ConfigBuildResult:
+    """What one config's build wrote."""
+
+    config: str
+    version_dir: Path
+    splits: dict[str, int]
+    num_episodes: int
+    num_steps: int
+    num_quarantined: int
+    num_bytes: int
+    seconds: float
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.num_steps / self.seconds if self.seconds > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class BuildSummary:
+    """All configs of one ``xembody build``."""
+
+    data_dir: Path
+    results: tuple[ConfigBuildResult, ...]
+
+    def table(self) -> str:
+        rows = [
+            ["config", "episodes", "steps", "train", "val", "test", "mini", "quarantined", "MB",
+             "s", "steps/s"],
+        ]  # fmt: skip
+        for r in self.results:
+            rows.append(
+                [
+                    r.config,
+                    str(r.num_episodes),
+                    str(r.num_steps),
+                    *(str(r.splits.get(s, 0)) for s in ("train", "val", "test", "mini")),
+                    str(r.num_quarantined),
+                    f"{r.num_bytes / 1e6:.2f}",
+                    f"{r.seconds:.1f}",
+                    f"{r.steps_per_second:.0f}",
+                ]
+            )
+        widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+        lines = ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in
+                           enumerate(zip(row, widths, strict=True))) for row in rows]  # fmt: skip
+        lines.insert(1, "  ".join("-" * w for w in widths))
+        return "\n".join(lines)
+
+
+def resolve_configs(names: Sequence[str] | None) -> list[str]:
+    """Validate config names against the registry (``None`` / ``["all"]`` -> ``["all"]``)."""
+    from xembody.robots.registry import load_registry
+
+    valid = [*load_registry(), "all"]
+    chosen = list(names) if names else ["all"]
+    for name in chosen:
+        if name not in valid:
+            raise UnknownEmbodimentError(
+                f"--configs: unknown config {name!r}{closest(name, valid)}; "
+                f"expected any of {', '.join(valid)}"
+            )
+    return list(dict.fromkeys(chosen))
+
+
+def _dir_bytes(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+
+
+def _repair(config_dir: Path, version: str) -> None:
+    """Put back an aside copy left by a crash between the two renames of a swap."""
+    final = config_dir / version
+    if final.exists() or not config_dir.is_dir():
+        return
+    asides = sorted(config_dir.glob(f"{ASIDE_PREFIX}{version}-*"))
+    if asides:
+        os.rename(asides[-1], final)
+
+
+def swap_in(new_version_dir: Path, final: Path) -> None:
+    """Replace ``final`` by ``new_version_dir`` (two renames on one file system)."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    aside = final.with_name(f"{ASIDE_PREFIX}{final.name}-{secrets.token_hex(4)}")
+    had_old = final.exists()
+    if had_old:
+        os.rename(final, aside)
+    try:
+        os.rename(new_version_dir, final)
+    except OSError:
+        if had_old:
+            os.rename(aside, final)
+        raise
+    if had_old:
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+def build_config(
+    config: str,
+    raw_dir: Path,
+    data_dir: Path,
+    *,
+    image_size: int | None = None,
+    beam: bool = False,
+    workers: int = 1,
+    progress: bool = False,
+) -> ConfigBuildResult:
+    """Build one config atomically (see the module docstring)."""
+    import tensorflow_datasets as tfds
+
+    from xembody._atomic import locked
+    from xembody.rlds.xdemo import XDEMO_VERSION, Xdemo, import_beam
+
+    if beam:
+        import_beam()
+    start = time.perf_counter()
+    data_dir.mkdir(parents=True, exist_ok=True)
+    tmp_root = data_dir / f"{TMP_PREFIX}{config}-{os.getpid()}-{secrets.token_hex(4)}"
+    try:
+        builder = Xdemo(
+            config=config,
+            data_dir=str(tmp_root),
+            raw_dir=raw_dir,
+            image_size=image_size,
+            beam=beam,
+            workers=workers,
+            progress=progress,
+        )
+        download_config = tfds.download.DownloadConfig(
+            manual_dir=str(raw_dir), beam_options=_beam_options(workers) if beam else None
+        )
+        builder.download_and_prepare(download_config=download_config)
+        built = Path(str(builder.data_path))
+        splits = {name: int(s.num_examples) for name, s in builder.info.splits.items()}
+        plan = builder._plan
+        num_steps = sum(e.num_steps for e in plan.episodes.values()) if plan else 0
+        num_quarantined = len(plan.quarantine) if plan else 0
+        num_episodes = len(plan.episodes) if plan else 0
+        num_bytes = _dir_bytes(built)
+        final = data_dir / DATASET_NAME / config / XDEMO_VERSION
+        with locked(data_dir / f".{DATASET_NAME}-{config}"):
+            _repair(final.parent, XDEMO_VERSION)
+            swap_in(built, final)
+    finally:
+        shutil.rmtree(tmp_root, ignore_errors=True)
+    return ConfigBuildResult(
+        config=config,
+        version_dir=final,
+        splits=splits,
+        num_episodes=num_episodes,
+        num_steps=num_steps,
+        num_quarantined=num_quarantined,
+        num_bytes=num_bytes,
+        seconds=time.perf_counter() - start,
+    )
+
+
+def _beam_options(workers: int) -> Any:
+    from apache_beam.options.pipeline_options import PipelineOptions
+
+    flags = ["--runner=DirectRunner", f"--direct_num_workers={max(1, workers)}"]
+    if workers > 1:
+        flags.append("--direct_running_mode=multi_processing")
+    return PipelineOptions(flags=flags)
+
+
+def build(
+    raw_dir: str | os.PathLike[str],
+    *,
+    data_dir: str | os.PathLike[str] | None = None,
+    configs: Sequence[str] | None = None,
+    image_size: int | None = None,
+    beam: bool = False,
+    workers: int = 1,
+    progress: bool = False,
+) -> BuildSummary:
+    """Build ``configs`` (default ``["all"]``) from ``raw_dir`` into ``data_dir``."""
+    raw = Path(raw_dir)
+    if not raw.is_dir():
+        raise DatasetError(f"--raw: recording directory {raw} not found")
+    if image_size is not None and int(image_size) < 1:
+        raise DatasetError(f"--image-size: expected a positive integer, found {image_size}")
+    if int(workers) < 1:
+        raise DatasetError(f"--workers: expected a positive integer, found {workers}")
+    target = Path(data_dir).expanduser() if data_dir else default_data_dir()
+    results = [
+        build_config(
+            name,
+            raw,
+            target,
+            image_size=image_size,
+            beam=beam,
+            workers=workers,
+            progress=progress,
+        )
+        for name in resolve_configs(configs)
+    ]
+    return BuildSummary(target, tuple(results))
+
+
+__all__ = [
+    "DATASET_NAME",
+    "BuildSummary",
+    "ConfigBuildResult",
+    "build",
+    "build_config",
+    "default_data_dir",
+    "resolve_configs",
+    "swap_in",
+]

@@ -1,0 +1,136 @@
+"""The generated dataset card (``DATASET_CARD.md``), in the sections of Datasheets for Datasets."""
+
+from __future__ import annotations
+
+from xembody._version import __version__
+from xembody.rlds.plan import BuildPlan
+from xembody.rlds.splits import MINI_EPISODES
+
+DESCRIPTION = """\
+xembody demonstrations from several robot arms in one representation: an 8-D TCP state
+[x, y, z, qx, qy, qz, qw, gripper_width] from URDF forward kinematics and a scaled 7-D SE(3)
+delta action [dx, dy, dz, droll, dpitch, dyaw, gripper] in each robot's canonical base frame,
+beside the lossless native joint state and command. One config per embodiment and `all` (pooled).
+"""
+
+_DIMS = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
+
+
+def _table(rows: list[list[str]]) -> str:
+    head, *body = rows
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    return "\n".join(lines)
+
+
+def dataset_card(
+    plan: BuildPlan, config_name: str, image_size: tuple[int, int], split_sizes: dict[str, int]
+) -> str:
+    """Markdown text of the card for one built config."""
+    counts = plan.counts()
+    rows = [["embodiment", "task", "episodes", "successes", "success rate", "steps"]]
+    for (robot, task), c in counts.items():
+        rate = c["successes"] / c["episodes"] if c["episodes"] else 0.0
+        rows.append(
+            [robot, task, str(c["episodes"]), str(c["successes"]), f"{rate:.1%}", str(c["steps"])]
+        )
+    split_rows = [["split", "episodes"]] + [[k, str(v)] for k, v in sorted(split_sizes.items())]
+    stats_text = "No train episodes: no statistics."
+    if plan.statistics is not None:
+        s = plan.statistics.to_dict()
+        stat_rows = [["set", "dim", "mean", "std", "min", "max", "q01", "q99"]]
+        sets = [(name, s["embodiments"][name]) for name in sorted(s["embodiments"])]
+        sets.append(("pooled", s["all"]))
+        for name, entry in sets:
+            a = entry["action"]
+            for d, dim in enumerate(_DIMS):
+                stat_rows.append(
+                    [name, dim]
+                    + [f"{a[k][d]:+.4f}" for k in ("mean", "std", "min", "max", "q01", "q99")]
+                )
+        stats_text = (
+            "Stored (scaled) action over the train split, all steps "
+            f"({s['all']['num_transitions']} transitions, {s['all']['num_trajectories']} "
+            "trajectories):\n\n" + _table(stat_rows)
+        )
+    clipped = ", ".join(f"{d}={n}" for d, n in zip(_DIMS, plan.clipped_count.tolist(), strict=True))
+    quarantine = "\n".join(
+        f"- `{q.file_path}` episode {q.episode_id}: {'; '.join(q.reasons)}" for q in plan.quarantine
+    )
+    return f"""# xdemo/{config_name} — dataset card
+
+Version 1.0.0, built by xembody {__version__}. Embodiments: {", ".join(plan.embodiments)}.
+
+## Motivation
+
+Demonstrations recorded on different robot arms are not comparable as recorded: joint spaces,
+base frames, tool frames, gripper conventions and command spaces differ. `xdemo` stores every
+robot's episodes in one representation so that they can be pooled and compared, and so that a
+diagnostic can measure whether pooling robots helps or hurts a policy.
+
+## Composition
+
+Each example is one episode (RLDS): `steps` with `observation/{{image, wrist_image, state,
+joint_state, object_state, timestamp}}` (`joint_state_mask` in `all`), `action`, `raw_action`,
+`reward`, `discount`, `is_first`, `is_last`, `is_terminal`, `language_instruction`, and
+`episode_metadata/{{embodiment, task, success, terminated, episode_id, session_id, file_path, dof,
+has_image, has_wrist_image}}`. Images are {image_size[0]}x{image_size[1]} uint8, upright.
+
+{_table(rows)}
+
+Splits (by collection session, never by episode):
+
+{_table(split_rows)}
+
+## Collection process
+
+Episodes were recorded as native xembody recordings (`<robot>/<task>/session_<k>.h5`, one per
+session: joint positions and velocities, native gripper joints, the native command, the commanded
+common action, timestamps, rewards, object state, camera frames and simulator state) by scripted
+experts. Step t holds the observation at t and the action taken at t.
+
+## Preprocessing
+
+- `state[t] = [p_t, quat_xyzw(R_t) (qw >= 0), width_t]` with `T_t = [R_t, p_t] =
+  T_canonical_urdfbase · FK(q_t) · T_ee_tcp` and `width_t` the finger gap from the gripper joint.
+- For t < T-1: `raw[t] = [p_(t+1) - p_t, rpy(R_(t+1) · R_t^T), g_t]` (rpy: extrinsic x-y-z), with
+  `g_t` the commanded gripper opening (1 = open, 0 = closed) of the recording. Motion is recomputed
+  from the joints; the recorded common action is not copied.
+- Last step: `raw[T-1] = [0, 0, 0, 0, 0, 0, g_(T-1)]` (zero motion, last gripper target).
+- `action = clip(raw / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`, gripper in [0, 1]. Entries
+  clipped per dimension: {clipped}.
+- `joint_state` and `raw_action` are copied exactly (float64). Images are resized bilinearly.
+- Episodes failing a check (unreadable, NaN, length mismatch, joint limits exceeded by more than
+  0.01 rad, wrong joint names, control rate differing from the registry, gripper command outside
+  [0, 1], fewer than 2 steps) are left out and listed in `quarantine.json`
+  ({len(plan.quarantine)} here).
+- Splits: each session `s = <robot>/<task>/session_<k>` gets `u = sha256(s)[:64 bits] / 2^64`;
+  u < 0.85 train, < 0.95 val, else test. If a robot has no train session its smallest-u session
+  moves to train; with 3+ sessions an empty test, then val, split takes the largest-u train
+  session. `test_<robot>` (in `all`) are a robot's test sessions; `mini` holds the
+  {MINI_EPISODES} train episodes per (embodiment, task) with the smallest sha256 of the episode id.
+
+## Action statistics
+
+{stats_text}
+
+## Uses
+
+Training and evaluating policies on one embodiment or pooled across embodiments in the common
+action space; comparing demonstrations across robots; normalizing with `dataset_statistics.json`
+(per embodiment and pooled, also under Octo's `p01`/`p99` names).
+
+## Limitations
+
+- Simulated (robosuite / MuJoCo) scripted demonstrations, not human teleoperation.
+- The common action describes TCP motion; robots with fewer than 6 controllable DoF cannot follow
+  every action. Fixed bounds clip motions above 5 cm or 0.5 rad per step.
+- Statistics cover the train split only.
+
+## Quarantined episodes
+
+{quarantine or "None."}
+"""
+
+
+__all__ = ["DESCRIPTION", "dataset_card"]

@@ -1,0 +1,237 @@
+"""One native episode -> one ``xdemo`` example, and the checks that quarantine an episode.
+
+Formulas (also in the dataset card), for an episode of ``T`` steps:
+
+- ``state[t] = [p_t, quat_xyzw(R_t), width_t]`` with ``T_t = [R_t, p_t]`` the TCP pose from URDF
+  forward kinematics of ``joint_positions[t]`` (``xembody.normalize.state_from_joints``) and
+  ``width_t`` the finger gap from ``gripper_qpos[t]``.
+- for ``t < T - 1``: ``raw[t] = [p_{t+1} - p_t, rpy(R_{t+1} R_t^T), g_t]`` where ``g_t`` is the
+  *commanded* gripper opening ``common_action[t, 6]`` (1 = open) of the recording (the reached
+  opening under-states a close command on a grasped object); motion is recomputed from the
+  joints, never copied from the recorded ``common_action``.
+- the last step (``t = T - 1``) has no next pose: ``raw[T-1] = [0, 0, 0, 0, 0, 0, g_{T-1}]``
+  (zero motion, the last gripper target).
+- ``action[t] = clip(raw[t] / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`` (gripper in [0, 1]).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from xembody.collect.recording import Episode
+from xembody.errors import XEmbodyError
+from xembody.robots.config import RobotConfig
+
+#: Joint positions may exceed the registry limits by this much (rad) before quarantine.
+JOINT_LIMIT_TOLERANCE = 0.01
+MIN_STEPS = 2
+WRIST_CAMERA_HINTS = ("eye_in_hand", "wrist")
+THIRD_PERSON_PREFERENCE = ("agentview", "frontview", "birdview")
+
+
+def wrist_camera(images: Mapping[str, Any]) -> str | None:
+    """The eye-in-hand camera's name among ``images`` (by name), or None."""
+    for name in sorted(images):
+        if any(h in name for h in WRIST_CAMERA_HINTS):
+            return name
+    return None
+
+
+def third_person_camera(images: Mapping[str, Any]) -> str | None:
+    """The third-person camera: ``agentview`` (then frontview, birdview), else the first other."""
+    wrist = wrist_camera(images)
+    for name in THIRD_PERSON_PREFERENCE:
+        if name in images:
+            return name
+    others = sorted(n for n in images if n != wrist)
+    return others[0] if others else None
+
+
+def check_episode(config: RobotConfig, episode: Episode) -> list[str]:
+    """Every reason to leave ``episode`` out of the dataset (empty: it is fine).
+
+    Shapes, NaN and zero length are already checked when the episode is read.
+    """
+    meta = episode.meta
+    problems: list[str] = []
+    if meta.robot != config.name:
+        problems.append(f"robot: recorded {meta.robot!r}, expected {config.name!r}")
+    if tuple(meta.joint_names) != config.joint_names:
+        problems.append(
+            f"joint_names: recorded {list(meta.joint_names)}, registry has {list(config.joint_names)}"
+        )
+        return problems
+    if episode.num_steps < MIN_STEPS:
+        problems.append(f"length: {episode.num_steps} step(s), need at least {MIN_STEPS}")
+    if abs(meta.control_hz - config.control_hz) > 1e-6:
+        problems.append(
+            f"control_hz: recorded {meta.control_hz:g} Hz, registry {config.control_hz:g} Hz "
+            "(resample before building)"
+        )
+    limits = np.asarray(config.joint_limits)  # (dof, 2)
+    q = episode.joint_positions
+    low = q < limits[:, 0] - JOINT_LIMIT_TOLERANCE
+    high = q > limits[:, 1] + JOINT_LIMIT_TOLERANCE
+    if low.any() or high.any():
+        step, joint = (int(v) for v in np.argwhere(low | high)[0])
+        lo, hi = limits[joint]
+        problems.append(
+            f"joint limits: {config.joint_names[joint]} = {q[step, joint]:+.4f} rad at step {step} "
+            f"outside [{lo:+.4f}, {hi:+.4f}] (+/- {JOINT_LIMIT_TOLERANCE} rad)"
+        )
+    grip = episode.common_action[:, 6]
+    if np.any((grip < 0) | (grip > 1)):
+        step = int(np.argwhere((grip < 0) | (grip > 1))[0][0])
+        problems.append(
+            f"common_action gripper: {grip[step]:g} at step {step}, expected an opening in [0, 1]"
+        )
+    return problems
+
+
+@dataclass(frozen=True, eq=False)
+class ConvertedEpisode:
+    """The numeric part of one example (no images).
+
+    ``state  # (T, 8) f32``, ``action  # (T, 7) f32`` scaled, ``clipped_count``/``outlier_count
+    # (7,)`` from the scaler.
+    """
+
+    state: np.ndarray
+    action: np.ndarray
+    clipped_count: np.ndarray
+    outlier_count: np.ndarray
+
+
+def convert_numeric(
+    config: RobotConfig, episode: Episode, rotation: str = "rpy"
+) -> ConvertedEpisode:
+    """State and scaled action of ``episode`` by the module's formulas."""
+    from xembody.normalize.actions import actions_from_joints
+    from xembody.normalize.scaling import ActionScaler
+    from xembody.normalize.state import state_from_joints
+
+    q, gq = episode.joint_positions, episode.gripper_qpos
+    if gq.shape[1] == 0:
+        gq = np.zeros((episode.num_steps,))
+    state = state_from_joints(config, q, gq)  # (T, 8) f32
+    g_cmd = episode.common_action[:, 6]  # (T,) commanded opening
+    raw = np.zeros((episode.num_steps, 7), dtype=np.float64)
+    raw[:-1] = actions_from_joints(config, q, gq, gripper_open=g_cmd, rotation=rotation)
+    raw[-1, 6] = g_cmd[-1]
+    scaled = ActionScaler(rotation=rotation).scale(raw)
+    return ConvertedEpisode(
+        state=np.asarray(state, dtype=np.float32),
+        action=np.asarray(scaled.scaled, dtype=np.float32),
+        clipped_count=scaled.clipped_count,
+        outlier_count=scaled.outlier_count,
+    )
+
+
+def resize_frames(frames: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """``(T, H, W, 3) uint8`` frames resized to ``size = (H', W')`` (bilinear, PIL)."""
+    if frames.shape[1:3] == tuple(size):
+        return frames
+    from PIL import Image
+
+    height, width = size
+    return np.stack(
+        [np.asarray(Image.fromarray(f).resize((width, height), Image.Resampling.BILINEAR)) for f in frames]
+    ).astype(np.uint8)
+
+
+def check_flags(is_first: np.ndarray, is_last: np.ndarray, is_terminal: np.ndarray) -> list[str]:
+    """Problems with the step flags of one episode (``DESIGN.md``: first/last/terminal rules)."""
+    problems = []
+    steps = len(is_first)
+    if steps == 0 or not is_first[0] or is_first[1:].any():
+        problems.append("is_first: must be true on the first step only")
+    if steps == 0 or not is_last[-1] or is_last[:-1].any():
+        problems.append("is_last: must be true on the last step only")
+    if is_terminal[:-1].any():
+        problems.append("is_terminal: may only be true on the last step")
+    return problems
+
+
+def episode_example(
+    config: RobotConfig,
+    episode: Episode,
+    numeric: ConvertedEpisode,
+    *,
+    image_size: tuple[int, int],
+    joint_dim: int,
+    pooled: bool,
+) -> dict[str, Any]:
+    """The TFDS example dict of one episode (images resized to ``image_size``)."""
+    T = episode.num_steps
+    meta = episode.meta
+    blank = np.zeros((T, *image_size, 3), dtype=np.uint8)
+    main_cam, wrist_cam = third_person_camera(episode.images), wrist_camera(episode.images)
+    image = resize_frames(episode.images[main_cam], image_size) if main_cam else blank
+    wrist = resize_frames(episode.images[wrist_cam], image_size) if wrist_cam else blank
+    joint_state = np.zeros((T, joint_dim), dtype=np.float64)
+    joint_state[:, : config.dof] = episode.joint_positions
+    is_first = np.arange(T) == 0
+    is_last = np.arange(T) == T - 1
+    is_terminal = is_last & bool(meta.terminated)
+    problems = check_flags(is_first, is_last, is_terminal)
+    if problems:  # pragma: no cover - constructed above; kept as the documented invariant
+        raise XEmbodyError(f"{meta.key}: {'; '.join(problems)}")
+    mask = np.arange(joint_dim) < config.dof
+    steps = []
+    for t in range(T):
+        observation: dict[str, Any] = {
+            "image": image[t],
+            "wrist_image": wrist[t],
+            "state": numeric.state[t],
+            "joint_state": joint_state[t],
+            "object_state": episode.object_state[t],
+            "timestamp": episode.timestamps[t],
+        }
+        if pooled:
+            observation["joint_state_mask"] = mask
+        steps.append(
+            {
+                "observation": observation,
+                "action": numeric.action[t],
+                "raw_action": episode.raw_action[t],
+                "reward": np.float32(episode.reward[t]),
+                "discount": np.float32(1.0),
+                "is_first": bool(is_first[t]),
+                "is_last": bool(is_last[t]),
+                "is_terminal": bool(is_terminal[t]),
+                "language_instruction": meta.instruction,
+            }
+        )
+    return {
+        "steps": steps,
+        "episode_metadata": {
+            "embodiment": meta.robot,
+            "task": meta.task,
+            "success": meta.success,
+            "terminated": meta.terminated,
+            "episode_id": meta.key,
+            "session_id": meta.session_id,
+            "file_path": episode.source,
+            "dof": np.int32(config.dof),
+            "has_image": main_cam is not None,
+            "has_wrist_image": wrist_cam is not None,
+        },
+    }
+
+
+__all__ = [
+    "JOINT_LIMIT_TOLERANCE",
+    "MIN_STEPS",
+    "ConvertedEpisode",
+    "check_episode",
+    "check_flags",
+    "convert_numeric",
+    "episode_example",
+    "resize_frames",
+    "third_person_camera",
+    "wrist_camera",
+]

@@ -1,0 +1,100 @@
+"""Splits by collection session: train / val / test, per-embodiment test sets, and ``mini``.
+
+Rule (per embodiment; sessions are ``<robot>/<task>/session_<k>`` ids):
+
+1. Each session gets ``u = int(sha256(session_id)[:16 hex], 16) / 2**64`` in ``[0, 1)``:
+   ``u < 0.85`` -> train, ``0.85 <= u < 0.95`` -> val, ``u >= 0.95`` -> test. A session keeps its
+   split when other sessions are added or removed.
+2. Few sessions: if no session landed in train, the session with the smallest ``u`` moves to
+   train. With 3 or more sessions, an empty test split takes the train session with the largest
+   ``u``, then an empty val split the next largest, as long as train keeps at least one session.
+   So 1 session -> train; 2 sessions -> train (+ val or test only if the hash puts one there);
+   3+ sessions -> at least one session in each of train, val, test.
+3. ``test_<robot>`` (in ``xdemo/all``) is that robot's test sessions.
+4. ``mini``: per (embodiment, task), the :data:`MINI_EPISODES` train episodes with the smallest
+   ``sha256(episode_id)`` (a deterministic subset of train, for smoke tests).
+
+Splits without episodes are not declared (TFDS cannot write an empty split).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import defaultdict
+from collections.abc import Iterable, Mapping
+
+TRAIN, VAL, TEST, MINI = "train", "val", "test", "mini"
+FRACTIONS: tuple[tuple[str, float], ...] = ((TRAIN, 0.85), (VAL, 0.10), (TEST, 0.05))
+MINI_EPISODES = 2
+
+
+def unit_hash(text: str) -> float:
+    """``sha256(text)`` mapped to ``[0, 1)`` (first 64 bits)."""
+    return int(hashlib.sha256(text.encode("utf-8")).hexdigest()[:16], 16) / 2.0**64
+
+
+def _by_hash(u: float) -> str:
+    edge = 0.0
+    for name, fraction in FRACTIONS:
+        edge += fraction
+        if u < edge:
+            return name
+    return TEST
+
+
+def assign_sessions(sessions: Iterable[tuple[str, str]]) -> dict[str, str]:
+    """``{session_id: split}`` for ``(embodiment, session_id)`` pairs, by the module's rule."""
+    per_robot: dict[str, set[str]] = defaultdict(set)
+    for robot, session in sessions:
+        per_robot[robot].add(session)
+    out: dict[str, str] = {}
+    for robot in sorted(per_robot):
+        ranked = sorted(per_robot[robot], key=lambda s: (unit_hash(s), s))
+        split = {s: _by_hash(unit_hash(s)) for s in ranked}
+        if TRAIN not in split.values():
+            split[ranked[0]] = TRAIN
+        if len(ranked) >= 3:
+            for wanted in (TEST, VAL):
+                train = [s for s in ranked if split[s] == TRAIN]
+                if wanted not in split.values() and len(train) > 1:
+                    split[train[-1]] = wanted
+        out.update(split)
+    return out
+
+
+def mini_subset(train_episodes: Iterable[tuple[str, str, str]]) -> set[str]:
+    """Episode ids of ``mini`` from ``(embodiment, task, episode_id)`` train episodes."""
+    groups: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for robot, task, episode_id in train_episodes:
+        groups[(robot, task)].append(episode_id)
+    chosen: set[str] = set()
+    for ids in groups.values():
+        chosen.update(sorted(ids, key=lambda e: (unit_hash(e), e))[:MINI_EPISODES])
+    return chosen
+
+
+def split_names(
+    assignment: Mapping[str, str], robots_with_test: Iterable[str], pooled: bool
+) -> list[str]:
+    """The declared split names, in order (only non-empty ones)."""
+    present = set(assignment.values())
+    names = [s for s in (TRAIN, VAL, TEST) if s in present]
+    if TRAIN in present:
+        names.append(MINI)
+    if pooled:
+        names += [f"test_{r}" for r in sorted(set(robots_with_test))]
+    return names
+
+
+__all__ = [
+    "FRACTIONS",
+    "MINI",
+    "MINI_EPISODES",
+    "TEST",
+    "TRAIN",
+    "VAL",
+    "assign_sessions",
+    "mini_subset",
+    "split_names",
+    "unit_hash",
+]

@@ -1,0 +1,330 @@
+"""The TFDS builder ``xdemo``: one config per registered embodiment, plus the pooled ``all``.
+
+Configs are generated from the registry (:func:`xembody.robots.load_registry`, built-ins plus
+``$XEMBODY_REGISTRY``); every config's features come from :func:`xembody.rlds.features.feature_spec`.
+The raw recordings are read from, in order: the ``raw_dir`` argument, ``$XEMBODY_RAW_DIR``, or the
+TFDS manual dir (``tfds build xembody/rlds/xdemo.py --manual_dir data/raw``). Image size: the
+``image_size`` argument, ``$XEMBODY_IMAGE_SIZE``, the size of an already prepared version, the
+third-person camera size of the first recording, else 128.
+
+Beside the TFDS files each version directory gets ``dataset_statistics.json`` (train split),
+``quarantine.json`` (episodes left out, with reasons) and ``DATASET_CARD.md``; the statistics,
+action bounds, conventions and quarantine summary are also in ``DatasetInfo.metadata``.
+
+This module imports TensorFlow Datasets at import time; ``xembody.rlds`` does not import it eagerly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, ClassVar
+
+import tensorflow_datasets as tfds
+
+from xembody.errors import DatasetError
+from xembody.rlds.features import feature_spec, tfds_features
+from xembody.rlds.plan import BuildPlan, make_plan, per_embodiment_test_splits
+from xembody.robots.registry import load_registry
+
+XDEMO_VERSION = "1.0.0"
+POOLED_CONFIG = "all"
+RAW_DIR_ENV = "XEMBODY_RAW_DIR"
+IMAGE_SIZE_ENV = "XEMBODY_IMAGE_SIZE"
+DEFAULT_IMAGE_SIZE = 128
+STATISTICS_FILE = "dataset_statistics.json"
+QUARANTINE_FILE = "quarantine.json"
+CARD_FILE = "DATASET_CARD.md"
+
+MANUAL_INSTRUCTIONS = """\
+Put native xembody recordings in the manual dir, one HDF5 file per session:
+<manual_dir>/<robot>/<task>/session_<k>.h5 (as written by `xembody collect`), or set
+$XEMBODY_RAW_DIR to that directory.
+"""
+
+
+class XdemoConfig(tfds.core.BuilderConfig):
+    """A builder config: which embodiments it holds and the joint-state width."""
+
+    def __init__(
+        self, *, embodiments: tuple[str, ...], joint_dim: int, pooled: bool, **kwargs: Any
+    ) -> None:
+        super().__init__(**kwargs)
+        self.embodiments = embodiments
+        self.joint_dim = joint_dim
+        self.pooled = pooled
+
+
+def make_configs() -> list[XdemoConfig]:
+    """One config per registered embodiment (named after its key) and ``all``."""
+    registry = load_registry()
+    max_dof = max((c.dof for c in registry.values()), default=1)
+    configs = [
+        XdemoConfig(
+            name=name,
+            version=XDEMO_VERSION,
+            description=f"{name} demonstrations ({registry[name].dof}-DoF), common 8-D state and "
+            "7-D action",
+            embodiments=(name,),
+            joint_dim=registry[name].dof,
+            pooled=False,
+        )
+        for name in registry
+    ]
+    configs.append(
+        XdemoConfig(
+            name=POOLED_CONFIG,
+            version=XDEMO_VERSION,
+            description="all embodiments pooled in one schema (joint_state padded to "
+            f"{max_dof} with joint_state_mask)",
+            embodiments=tuple(registry),
+            joint_dim=max_dof,
+            pooled=True,
+        )
+    )
+    return configs
+
+
+def _first_image_size(raw_dir: str | None) -> tuple[int, int] | None:
+    if not raw_dir or not Path(raw_dir).is_dir():
+        return None
+    import h5py
+
+    from xembody.collect.recording import list_recordings
+    from xembody.rlds.convert import third_person_camera
+
+    for path in list_recordings(raw_dir)[:5]:
+        try:
+            with h5py.File(path, "r") as f:
+                for name in f:
+                    images = f[name].get("images", {})
+                    camera = third_person_camera(images)
+                    if camera is not None:
+                        shape = images[camera].shape
+                        return int(shape[1]), int(shape[2])
+        except (OSError, KeyError):
+            continue
+    return None
+
+
+class Xdemo(tfds.core.GeneratorBasedBuilder):
+    """xembody demonstrations in RLDS form (see the module docstring)."""
+
+    VERSION = tfds.core.Version(XDEMO_VERSION)
+    RELEASE_NOTES: ClassVar[dict[str, str]] = {
+        XDEMO_VERSION: "First release: 8-D TCP state, scaled 7-D SE(3) delta action."
+    }
+    BUILDER_CONFIGS = make_configs()
+    DEFAULT_CONFIG_NAME = POOLED_CONFIG
+    MANUAL_DOWNLOAD_INSTRUCTIONS = MANUAL_INSTRUCTIONS
+
+    @tfds.core.utils.classproperty
+    @classmethod
+    def code_path(cls) -> Any:
+        # TFDS's default probes `importlib_resources`, which is not installed (and not needed).
+        from etils import epath
+
+        return epath.Path(__file__)
+
+    def __init__(
+        self,
+        *,
+        raw_dir: str | os.PathLike[str] | None = None,
+        image_size: int | tuple[int, int] | None = None,
+        beam: bool = False,
+        workers: int = 1,
+        progress: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        self._raw_dir = str(raw_dir) if raw_dir else os.environ.get(RAW_DIR_ENV) or None
+        if isinstance(image_size, int):
+            image_size = (image_size, image_size)
+        env_size = os.environ.get(IMAGE_SIZE_ENV)
+        if image_size is None and env_size:
+            try:
+                image_size = (int(env_size), int(env_size))
+            except ValueError:
+                raise DatasetError(
+                    f"${IMAGE_SIZE_ENV}: expected an integer, found {env_size!r}"
+                ) from None
+        self._image_size = image_size
+        self._beam = bool(beam)
+        self._workers = int(workers)
+        self._progress = bool(progress)
+        self._plan: BuildPlan | None = None
+        super().__init__(**kwargs)
+
+    @property
+    def xdemo_config(self) -> XdemoConfig:
+        config = self.builder_config
+        assert isinstance(config, XdemoConfig)  # set by BUILDER_CONFIGS
+        return config
+
+    def _resolve_image_size(self) -> tuple[int, int]:
+        if self._image_size is not None:
+            return (int(self._image_size[0]), int(self._image_size[1]))
+        prepared = Path(str(self.data_path)) / "features.json"
+        if prepared.exists():
+            text = prepared.read_text(encoding="utf-8")
+            shape = _find_image_shape(json.loads(text))
+            if shape is not None:
+                return shape
+        return _first_image_size(self._raw_dir) or (DEFAULT_IMAGE_SIZE, DEFAULT_IMAGE_SIZE)
+
+    def _info(self) -> tfds.core.DatasetInfo:
+        from xembody.rlds.card import DESCRIPTION
+
+        config = self.xdemo_config
+        layout = feature_spec(config.joint_dim, self._resolve_image_size(), pooled=config.pooled)
+        return tfds.core.DatasetInfo(
+            builder=self,
+            description=DESCRIPTION,
+            features=tfds_features(layout),
+            homepage="https://github.com/xembody/xembody",
+            metadata=tfds.core.MetadataDict(),
+        )
+
+    def _raw_root(self, dl_manager: Any) -> str:
+        if self._raw_dir:
+            return self._raw_dir
+        try:
+            return os.fspath(dl_manager.manual_dir)
+        except (AssertionError, ValueError) as exc:
+            raise DatasetError(
+                f"no raw recordings: pass raw_dir, set ${RAW_DIR_ENV} or --manual_dir ({exc})"
+            ) from None
+
+    def _split_generators(self, dl_manager: Any) -> dict[str, Any]:
+        from xembody.rlds.metadata import dataset_metadata
+
+        config = self.xdemo_config
+        registry = load_registry()
+        missing = [n for n in config.embodiments if n not in registry]
+        if missing:
+            raise DatasetError(
+                f"config {config.name!r}: embodiments {missing} are no longer in the registry"
+            )
+        raw = self._raw_root(dl_manager)
+        self._raw_dir = raw
+        plan = make_plan(
+            raw,
+            {n: registry[n] for n in config.embodiments},
+            workers=self._workers,
+            progress=self._progress,
+        )
+        self._plan = plan
+        if not plan.splits:
+            reasons = "; ".join(
+                f"{q.file_path} episode {q.episode_id}: {q.reasons[0]}" for q in plan.quarantine[:3]
+            )
+            raise DatasetError(
+                f"config {config.name!r}: no valid episodes for {list(config.embodiments)} under "
+                f"{raw}" + (f" (quarantined: {reasons})" if reasons else "")
+            )
+        self.info.metadata.update(dataset_metadata(plan, config.name, self._resolve_image_size()))
+        splits = dict(plan.splits)
+        if config.pooled:
+            splits.update(per_embodiment_test_splits(plan))
+        return {name: self._generate_examples(keys) for name, keys in splits.items()}
+
+    def _generate_examples(self, keys: tuple[str, ...]) -> Any:  # type: ignore[override]
+        plan = self._plan
+        if plan is None:  # pragma: no cover - TFDS calls _split_generators first
+            raise DatasetError("xdemo: _generate_examples called before _split_generators")
+        config = self.xdemo_config
+        registry = load_registry()
+        jobs = [
+            (
+                key,
+                plan.episodes[key].file_path,
+                plan.episodes[key].episode_id,
+                registry[plan.episodes[key].embodiment],
+                plan.episodes[key].numeric,
+            )
+            for key in keys
+        ]
+        options = (self._resolve_image_size(), config.joint_dim, config.pooled)
+        if self._beam:
+            beam = import_beam()
+            return beam.Create(jobs) | beam.Map(_make_example, options)
+        return (_make_example(job, options) for job in jobs)
+
+    def _download_and_prepare(self, dl_manager: Any, download_config: Any) -> None:  # type: ignore[override]
+        super()._download_and_prepare(dl_manager, download_config)
+        from xembody.rlds.card import dataset_card
+
+        plan = self._plan
+        if plan is None:
+            return
+        target = Path(str(self.data_path))
+        target.mkdir(parents=True, exist_ok=True)
+        if plan.statistics is not None:
+            plan.statistics.save(target / STATISTICS_FILE)
+            (target / STATISTICS_FILE).chmod(0o644)
+        quarantine = {
+            "config": self.xdemo_config.name,
+            "num_quarantined": len(plan.quarantine),
+            "episodes": [q.to_dict() for q in plan.quarantine],
+        }
+        (target / QUARANTINE_FILE).write_text(json.dumps(quarantine, indent=2) + "\n")
+        split_sizes = {name: int(split.num_examples) for name, split in self.info.splits.items()}
+        (target / CARD_FILE).write_text(
+            dataset_card(plan, self.xdemo_config.name, self._resolve_image_size(), split_sizes)
+        )
+
+
+def _make_example(job: tuple[Any, ...], options: tuple[Any, ...]) -> tuple[str, dict[str, Any]]:
+    """Second pass for one episode: read pixels, assemble the example (runs in Beam workers too)."""
+    from xembody.collect.recording import read_episode
+    from xembody.rlds.convert import episode_example
+
+    key, path, episode_id, config, numeric = job
+    image_size, joint_dim, pooled = options
+    episode = read_episode(path, episode_id, images=True, sim=False)
+    example = episode_example(
+        config, episode, numeric, image_size=image_size, joint_dim=joint_dim, pooled=pooled
+    )
+    return key, example
+
+
+def import_beam() -> Any:
+    """``apache_beam``, or a :class:`DatasetError` saying how to install it."""
+    try:
+        import apache_beam as beam
+    except ImportError:
+        raise DatasetError(
+            "--beam needs Apache Beam, which is not installed; install the optional extra "
+            "`pip install 'xembody[beam]'` (apache-beam==2.78.0) or build without --beam"
+        ) from None
+    return beam
+
+
+def _find_image_shape(features_json: Any) -> tuple[int, int] | None:
+    """The ``observation/image`` (H, W) recorded in a prepared ``features.json``, if any."""
+    stack = [features_json]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, dict):
+            image = node.get("image")
+            if isinstance(image, dict) and "image" in image:
+                dims = image["image"].get("shape", {}).get("dimensions")
+                if dims and len(dims) == 3:
+                    return int(dims[0]), int(dims[1])
+            stack.extend(node.values())
+        elif isinstance(node, list):
+            stack.extend(node)
+    return None
+
+
+__all__ = [
+    "CARD_FILE",
+    "POOLED_CONFIG",
+    "QUARANTINE_FILE",
+    "STATISTICS_FILE",
+    "XDEMO_VERSION",
+    "Xdemo",
+    "XdemoConfig",
+    "import_beam",
+    "make_configs",
+]

@@ -109,9 +109,9 @@ class Normalizer:
             dtype = x.dtype if x.is_floating_point() else torch.float32
             kw = {"dtype": dtype, "device": x.device}
             return (
-                torch.as_tensor(self.offset, **kw),
-                torch.as_tensor(self.scale, **kw),
-                torch.as_tensor(self.mask, device=x.device),
+                torch.tensor(self.offset.copy(), **kw),
+                torch.tensor(self.scale.copy(), **kw),
+                torch.tensor(self.mask.copy(), device=x.device),
             )
         return self.offset, self.scale, self.mask
 

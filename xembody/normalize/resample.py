@@ -3,7 +3,7 @@
 Positions (and joint positions) are interpolated linearly, orientations by slerp along the shorter
 arc, and the gripper by zero-order hold (the latest sample at or before each new time; default) or
 by the nearest sample. New times are ``t0 + k / rate_hz`` for every ``k`` with the time not past
-the last sample (a 1e-9 s tolerance absorbs rounding). Vectorized: one ``searchsorted`` for all new
+the last sample (a 1e-9 s tolerance, :data:`TIME_TOLERANCE`, absorbs rounding). Vectorized: one ``searchsorted`` for all new
 times, no per-step loop.
 """
 
@@ -19,6 +19,8 @@ from xembody.normalize._checks import float_array
 from xembody.normalize.rotations import canonical_quat_xyzw, quat_slerp
 
 GRIPPER_MODES: tuple[str, ...] = ("hold", "nearest")
+#: Seconds within which two times count as equal (absorbs rounding of ``k / rate_hz``).
+TIME_TOLERANCE = 1e-9
 
 
 def check_timestamps(timestamps: np.ndarray) -> np.ndarray:
@@ -104,7 +106,7 @@ def resample_trajectory(
         )
     t = trajectory.timestamps
     t0, t_end = float(t[0]), float(t[-1])
-    count = math.floor((t_end - t0) * rate + 1e-9 * rate) + 1
+    count = math.floor((t_end - t0 + TIME_TOLERANCE) * rate) + 1
     t_new = t0 + np.arange(count, dtype=np.float64) / rate
     if t.shape[0] == 1:
         idx = np.zeros(count, dtype=np.int64)
@@ -120,7 +122,9 @@ def resample_trajectory(
         return x[idx] + f * (x[nxt] - x[idx])
 
     if gripper_mode == "hold":
-        g_idx = np.where(frac >= 1.0, nxt, idx)
+        # a sample within TIME_TOLERANCE after a new time counts as at it: k / rate and the
+        # recorded k * dt differ by rounding, and resampling at the native rate must be identity
+        g_idx = np.searchsorted(t, t_new + TIME_TOLERANCE, side="right") - 1
     else:
         g_idx = np.where(frac > 0.5, nxt, idx)
     q = trajectory.joint_positions
@@ -148,4 +152,11 @@ def resample(
     return resample_trajectory(traj, rate_hz, gripper_mode=gripper_mode)
 
 
-__all__ = ["GRIPPER_MODES", "Trajectory", "check_timestamps", "resample", "resample_trajectory"]
+__all__ = [
+    "GRIPPER_MODES",
+    "TIME_TOLERANCE",
+    "Trajectory",
+    "check_timestamps",
+    "resample",
+    "resample_trajectory",
+]

@@ -1,0 +1,455 @@
+"""The simulator's own reading of a robosuite robot: its MuJoCo model, grip site and finger pads.
+
+This is what the URDF kinematics are checked against (``DESIGN.md``: the simulator's reading is the
+reference, never the source of the 8-D state). :class:`SimReference` builds the robot the way
+robosuite builds it for a task (a ``Lift`` environment: the robot on its default mount in front of
+the table, default gripper unless told otherwise; no renderer, no cameras) and keeps the raw
+``mujoco.MjModel`` / ``mujoco.MjData``.
+
+Frames:
+
+- world: MuJoCo's world frame.
+- canonical (``DESIGN.md``): origin at the robot's base mount (the ``robot0_base`` body origin),
+  z up (world z), x the horizontal direction from the base toward the table centre, y = z × x.
+  ``T_world_canonical`` is measured from the sim, and :attr:`SimReference.base_frame_check`
+  reports how the base body's own axes compare with it.
+- grip site: robosuite's ``gripper0_right_grip_site`` (the grasp point between the fingers).
+
+Importing this module imports no simulator; building a :class:`SimReference` imports robosuite.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from xembody.errors import EnvError, KinematicsError, closest
+
+__all__ = [
+    "ROBOSUITE_ROBOTS",
+    "BaseFrameCheck",
+    "GripperGeometry",
+    "GripperRange",
+    "SimReference",
+    "TCPAxes",
+    "sim_reference",
+    "tcp_axes_from_geometry",
+]
+
+#: Registry key -> robosuite robot name, for the seven built-in arms.
+ROBOSUITE_ROBOTS: dict[str, str] = {
+    "panda": "Panda",
+    "ur5e": "UR5e",
+    "kinova3": "Kinova3",
+    "iiwa": "IIWA",
+    "jaco": "Jaco",
+    "sawyer": "Sawyer",
+    "xarm7": "XArm7",
+}
+
+ROBOT_PREFIX = "robot0_"
+GRIPPER_PREFIX = "gripper0_right_"
+BASE_BODY = "robot0_base"
+GRIP_SITE = "gripper0_right_grip_site"
+
+
+@dataclass(frozen=True)
+class BaseFrameCheck:
+    """How the sim's base body and table sit relative to the canonical frame.
+
+    ``base_x_angle_deg``: angle between the base body's x axis and canonical x (toward the table);
+    ``base_z_angle_deg``: angle between the base body's z axis and world up;
+    ``table_direction``: unit vector base -> table centre in the canonical frame (x > 0 means the
+    table is in front); ``table_found``: whether the env has a ``table`` body.
+    """
+
+    base_x_angle_deg: float
+    base_z_angle_deg: float
+    table_direction: tuple[float, float, float]
+    table_found: bool
+
+
+@dataclass(frozen=True)
+class GripperGeometry:
+    """Gripper geometry measured in the sim, in the canonical frame, per configuration.
+
+    ``approach  # (T, 3)`` unit vectors from the gripper's root body origin to the midpoint of the
+    finger pads; ``closing  # (T, 3)`` unit vectors from the left pad group's centre to the right
+    pad group's centre, made orthogonal to ``approach``; ``pad_mid  # (T, 3)`` that midpoint;
+    ``site  # (T, 4, 4)`` the grip site pose ``T_canonical_site``.
+    """
+
+    approach: np.ndarray
+    closing: np.ndarray
+    pad_mid: np.ndarray
+    site: np.ndarray
+
+
+@dataclass(frozen=True)
+class GripperRange:
+    """Gripper driven fully open and fully closed by its actuator (nothing between the fingers).
+
+    ``qpos_open`` / ``qpos_closed``: position of the first gripper joint; ``width_open`` /
+    ``width_closed``: :meth:`SimReference.pad_width` in metres at those positions.
+    """
+
+    joint: str
+    qpos_open: float
+    qpos_closed: float
+    width_open: float
+    width_closed: float
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class TCPAxes:
+    """TCP axes derived from the gripper geometry at one pose (see :func:`tcp_axes_from_geometry`).
+
+    ``R_site_tcp  # (3, 3)``: the TCP axes (columns x, y, z) in the grip-site frame, a signed
+    permutation of the site axes; ``closing_site  # (3,)``: the site axis from the left pads to the
+    right pads (used to measure the opening); ``approach_residual_deg`` /
+    ``closing_residual_deg``: angle between the chosen z / ±y axis and the measured direction.
+    """
+
+    R_site_tcp: np.ndarray
+    closing_site: np.ndarray
+    approach_residual_deg: float
+    closing_residual_deg: float
+
+
+def _snap(v: np.ndarray, exclude: tuple[int, ...] = ()) -> tuple[int, float]:
+    """Index and sign of the basis axis nearest the unit vector ``v`` (skipping ``exclude``)."""
+    scores = np.abs(v).astype(np.float64)
+    scores[list(exclude)] = -1.0
+    i = int(np.argmax(scores))
+    return i, float(np.sign(v[i]) or 1.0)
+
+
+def tcp_axes_from_geometry(geometry: GripperGeometry, forward: np.ndarray | None = None) -> TCPAxes:
+    """TCP axes from the gripper geometry measured at a reference pose (row 0 of ``geometry``).
+
+    z is the grip-site axis nearest the measured approach direction (gripper root -> pad
+    midpoint). y is the remaining site axis nearest the measured closing direction (left pads ->
+    right pads). Its sign is the one convention that makes the TCP orientation comparable across
+    robots: at the reference pose (the robot's robosuite default pose) the TCP x axis = y × z
+    points along ``forward`` (canonical +x), so that a gripper pointing down with fingers closing
+    along canonical y reads as 180 deg about canonical x (``DESIGN.md``).
+    """
+    forward = np.array([1.0, 0.0, 0.0]) if forward is None else np.asarray(forward, float)
+    R_cs = geometry.site[0, :3, :3]
+    a_s = R_cs.T @ geometry.approach[0]
+    c_s = R_cs.T @ geometry.closing[0]
+    iz, sz = _snap(a_s)
+    iy, sy = _snap(c_s, exclude=(iz,))
+    z = np.zeros(3)
+    z[iz] = sz
+    closing = np.zeros(3)
+    closing[iy] = sy
+    y = closing.copy()
+    x = np.cross(y, z)
+    along = float((R_cs @ x) @ forward)
+    if abs(along) < 0.3:
+        raise EnvError(
+            f"TCP axes: at the reference pose the TCP x axis is nearly perpendicular to forward "
+            f"(cos {along:.2f}); cannot choose the closing-axis sign"
+        )
+    if along < 0:
+        y, x = -y, -x
+    R = np.stack([x, y, z], axis=1)
+    ang = lambda u, v: float(np.degrees(np.arccos(np.clip(abs(u @ v), -1.0, 1.0))))  # noqa: E731
+    return TCPAxes(
+        R_site_tcp=R,
+        closing_site=closing,
+        approach_residual_deg=ang(a_s, z),
+        closing_residual_deg=ang(c_s, y),
+    )
+
+
+class SimReference:
+    """One robosuite robot in its ``Lift`` environment, posed joint by joint (see module doc).
+
+    ``robot`` is the robosuite robot name (``"Panda"``), ``gripper`` a robosuite gripper name or
+    ``"default"``.
+    """
+
+    def __init__(self, robot: str, gripper: str = "default") -> None:
+        from xembody._runtime import import_robosuite
+
+        suite = import_robosuite()
+        import mujoco
+
+        self._mujoco = mujoco
+        valid = sorted(suite.ALL_ROBOTS) if hasattr(suite, "ALL_ROBOTS") else []
+        if valid and robot not in valid:
+            raise EnvError(
+                f"simulator.robot: unknown robosuite robot {robot!r}{closest(robot, valid)}"
+            )
+        try:
+            self.env = suite.make(
+                "Lift",
+                robots=robot,
+                gripper_types=gripper,
+                has_renderer=False,
+                has_offscreen_renderer=False,
+                use_camera_obs=False,
+                ignore_done=True,
+            )
+        except Exception as exc:  # robosuite raises bare Exceptions for unknown grippers etc.
+            raise EnvError(
+                f"simulator: cannot build robosuite Lift with robot {robot!r} and gripper "
+                f"{gripper!r} ({type(exc).__name__}: {exc})"
+            ) from None
+        self.robot = robot
+        r = self.env.robots[0]
+        self.gripper_model = r.gripper["right"]
+        self.gripper = type(self.gripper_model).__name__
+        self.model: Any = self.env.sim.model._model
+        self.data: Any = mujoco.MjData(self.model)
+        self.data.qpos[:] = self.env.sim.data._data.qpos
+        m = self.model
+        self.arm_joints: tuple[str, ...] = tuple(r.robot_joints)
+        self.gripper_joints: tuple[str, ...] = tuple(self.gripper_model.joints)
+        self.init_qpos = np.array(r.init_qpos, dtype=np.float64)  # (dof,)
+        self._arm_qadr = np.array([m.jnt_qposadr[self._id("joint", j)] for j in self.arm_joints])
+        self._arm_jid = np.array([self._id("joint", j) for j in self.arm_joints])
+        self.ee_body = r.robot_model.eef_name["right"]  # e.g. robot0_right_hand
+        self.gripper_root_body = self.gripper_model.root_body
+        self._site = self._id("site", GRIP_SITE)
+        self._base = self._id("body", BASE_BODY)
+        self.left_pad_geoms = self._pad_geoms("left")
+        self.right_pad_geoms = self._pad_geoms("right")
+        self._left_pads = [self._id("geom", g) for g in self.left_pad_geoms]
+        self._right_pads = [self._id("geom", g) for g in self.right_pad_geoms]
+        self._gripper_root = self._id("body", self.gripper_root_body)
+        self._gripper_action = r._action_split_indexes["right_gripper"]
+        self.T_world_canonical, self.base_frame_check = self._canonical_frame()
+
+    # ------------------------------------------------------------------ helpers
+    def _id(self, kind: str, name: str) -> int:
+        mujoco = self._mujoco
+        obj = {
+            "joint": mujoco.mjtObj.mjOBJ_JOINT,
+            "body": mujoco.mjtObj.mjOBJ_BODY,
+            "site": mujoco.mjtObj.mjOBJ_SITE,
+            "geom": mujoco.mjtObj.mjOBJ_GEOM,
+        }[kind]
+        i = int(mujoco.mj_name2id(self.model, obj, name))
+        if i < 0:
+            raise EnvError(f"robosuite {self.robot}: no {kind} named {name!r} in the MuJoCo model")
+        return i
+
+    def _pad_geoms(self, side: str) -> tuple[str, ...]:
+        """The gripper's ``<side>_fingerpad`` geoms (robosuite's ``important_geoms``).
+
+        Where robosuite names geoms the model does not have (robosuite 1.5's XArm7Gripper lists
+        ``finger1_pad_collision``; its model has ``left_finger_pad_1``...), fall back to the
+        gripper geoms whose name starts with ``<side>_`` and contains ``pad``.
+        """
+        mujoco = self._mujoco
+        listed = tuple(self.gripper_model.important_geoms.get(f"{side}_fingerpad", ()))
+        geom = mujoco.mjtObj.mjOBJ_GEOM
+        if listed and all(mujoco.mj_name2id(self.model, geom, g) >= 0 for g in listed):
+            return listed
+        names = [str(mujoco.mj_id2name(self.model, geom, i)) for i in range(self.model.ngeom)]
+        found = tuple(
+            n
+            for n in names
+            if n.startswith(GRIPPER_PREFIX + side + "_") and "pad" in n[len(GRIPPER_PREFIX) :]
+        )
+        if not found:
+            raise EnvError(
+                f"robosuite {self.robot} + {self.gripper}: no {side} finger-pad geoms "
+                f"(important_geoms lists {list(listed)}, none named {side}_*pad*)"
+            )
+        return found
+
+    def name(self, kind: str, i: int) -> str:
+        mujoco = self._mujoco
+        obj = {
+            "joint": mujoco.mjtObj.mjOBJ_JOINT,
+            "body": mujoco.mjtObj.mjOBJ_BODY,
+            "geom": mujoco.mjtObj.mjOBJ_GEOM,
+        }[kind]
+        return str(mujoco.mj_id2name(self.model, obj, i))
+
+    def _canonical_frame(self) -> tuple[np.ndarray, BaseFrameCheck]:
+        m, d = self.model, self.data
+        self._mujoco.mj_kinematics(m, d)
+        p_base = d.xpos[self._base].copy()
+        R_base = d.xmat[self._base].reshape(3, 3).copy()
+        table = int(self._mujoco.mj_name2id(m, self._mujoco.mjtObj.mjOBJ_BODY, "table"))
+        fwd = d.xpos[table] - p_base if table >= 0 else R_base[:, 0].copy()
+        fwd[2] = 0.0
+        x = _unit(fwd)
+        z = np.array([0.0, 0.0, 1.0])
+        y = np.cross(z, x)
+        T = np.eye(4)
+        T[:3, :3] = np.stack([x, y, z], axis=1)
+        T[:3, 3] = p_base
+        dir_c = T[:3, :3].T @ _unit((d.xpos[table] - p_base) if table >= 0 else R_base[:, 0].copy())
+        check = BaseFrameCheck(
+            base_x_angle_deg=float(np.degrees(np.arccos(np.clip(R_base[:, 0] @ x, -1, 1)))),
+            base_z_angle_deg=float(np.degrees(np.arccos(np.clip(R_base[:, 2] @ z, -1, 1)))),
+            table_direction=tuple(float(v) for v in dir_c),  # type: ignore[arg-type]
+            table_found=table >= 0,
+        )
+        return T, check
+
+    def joint_ranges(self) -> list[tuple[float, float] | None]:
+        """Arm joint ranges from ``jnt_range`` (radians); ``None`` for unlimited joints."""
+        m = self.model
+        return [
+            (float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])) if m.jnt_limited[j] else None
+            for j in self._arm_jid
+        ]
+
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=np.float64)
+        q2 = q[None] if q.ndim == 1 else q
+        if q2.ndim != 2 or q2.shape[1] != len(self.arm_joints) or not np.all(np.isfinite(q2)):
+            raise KinematicsError(
+                f"q: expected finite joint positions of shape (T, {len(self.arm_joints)}) for "
+                f"robosuite {self.robot}, found shape {q.shape}"
+            )
+        return q2
+
+    def _pose(self, qi: np.ndarray) -> None:
+        self.data.qpos[self._arm_qadr] = qi
+        self._mujoco.mj_kinematics(self.model, self.data)
+
+    def _to_canonical(self, p: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
+        Tc = self.T_world_canonical
+        pc = Tc[:3, :3].T @ (p - Tc[:3, 3])
+        if R is None:
+            return pc
+        out = np.eye(4)
+        out[:3, :3] = Tc[:3, :3].T @ R
+        out[:3, 3] = pc
+        return out
+
+    # ------------------------------------------------------------------ readings
+    def grip_site_poses(self, q: np.ndarray) -> np.ndarray:
+        """``T_canonical_site  # (T, 4, 4)`` of the grip site for arm joints ``q  # (T, dof)``."""
+        qb = self._check_q(q)
+        out = np.empty((qb.shape[0], 4, 4))
+        d = self.data
+        for i, qi in enumerate(qb):
+            self._pose(qi)
+            out[i] = self._to_canonical(
+                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
+            )
+        return out
+
+    def body_poses(self, q: np.ndarray, body: str) -> np.ndarray:
+        """``T_canonical_body  # (T, 4, 4)`` of a named body for arm joints ``q  # (T, dof)``."""
+        qb = self._check_q(q)
+        b = self._id("body", body)
+        out = np.empty((qb.shape[0], 4, 4))
+        d = self.data
+        for i, qi in enumerate(qb):
+            self._pose(qi)
+            out[i] = self._to_canonical(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy())
+        return out
+
+    def gripper_geometry(self, q: np.ndarray) -> GripperGeometry:
+        """Approach and closing directions from the finger pads (canonical frame) at ``q``."""
+        qb = self._check_q(q)
+        n = qb.shape[0]
+        approach, closing, mid = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        site = np.empty((n, 4, 4))
+        d = self.data
+        for i, qi in enumerate(qb):
+            self._pose(qi)
+            left = self._to_canonical(d.geom_xpos[self._left_pads].mean(axis=0))
+            right = self._to_canonical(d.geom_xpos[self._right_pads].mean(axis=0))
+            root = self._to_canonical(d.xpos[self._gripper_root].copy())
+            mid[i] = 0.5 * (left + right)
+            a = _unit(mid[i] - root)
+            c = right - left
+            c = _unit(c - (c @ a) * a)
+            approach[i], closing[i] = a, c
+            site[i] = self._to_canonical(
+                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
+            )
+        return GripperGeometry(approach=approach, closing=closing, pad_mid=mid, site=site)
+
+    def pad_width(self, closing_site: np.ndarray) -> float:
+        """Opening in metres between the finger pads along ``closing_site  # (3,)``.
+
+        ``closing_site`` is a unit vector in the grip-site frame pointing from the left pads to
+        the right pads. The width is the smallest gap between a left and a right pad box measured
+        along that axis (inner face to inner face), clipped at 0 (fingers that touch or cross).
+        Uses the current ``data`` (call after posing).
+        """
+        d, m = self.data, self.model
+        c = d.site_xmat[self._site].reshape(3, 3) @ np.asarray(closing_site, dtype=np.float64)
+        best = np.inf
+        for a in self._left_pads:
+            for b in self._right_pads:
+                h = 0.0
+                for g in (a, b):
+                    if int(m.geom_type[g]) != int(self._mujoco.mjtGeom.mjGEOM_BOX):
+                        raise EnvError(
+                            f"robosuite {self.robot}: finger pad geom {self.name('geom', g)!r} "
+                            "is not a box; pad width is defined for box pads"
+                        )
+                    R = d.geom_xmat[g].reshape(3, 3)
+                    h += float(np.abs(R.T @ c) @ m.geom_size[g])
+                best = min(best, float((d.geom_xpos[b] - d.geom_xpos[a]) @ c) - h)
+        return max(best, 0.0)
+
+    def measure_gripper_range(
+        self, closing_site: np.ndarray, *, max_steps: int = 400, settle: float = 1e-4
+    ) -> GripperRange:
+        """Drive the gripper fully open, then fully closed (arm command zero, nothing grasped).
+
+        Each phase runs robosuite control steps until the first gripper joint moves less than
+        ``settle`` over 10 steps (at most ``max_steps``), then reads that joint's position and
+        :meth:`pad_width` along ``closing_site``.
+        """
+        env = self.env
+        env.reset()
+        j0 = self.gripper_joints[0]
+        adr = self.model.jnt_qposadr[self._id("joint", j0)]
+        start, end = self._gripper_action
+        results = {}
+        for label, cmd in (("open", -1.0), ("closed", 1.0)):
+            action = np.zeros(env.action_dim)
+            action[start:end] = cmd
+            sim_data = env.sim.data._data
+            last = float(sim_data.qpos[adr])
+            for i in range(1, max_steps + 1):
+                env.step(action)
+                if i % 10 == 0:
+                    now = float(sim_data.qpos[adr])
+                    if abs(now - last) < settle:
+                        break
+                    last = now
+            self.data.qpos[:] = sim_data.qpos
+            self._mujoco.mj_kinematics(self.model, self.data)
+            results[label] = (float(sim_data.qpos[adr]), self.pad_width(closing_site))
+        env.reset()
+        self.data.qpos[:] = env.sim.data._data.qpos
+        self._mujoco.mj_kinematics(self.model, self.data)
+        return GripperRange(
+            joint=j0,
+            qpos_open=results["open"][0],
+            qpos_closed=results["closed"][0],
+            width_open=results["open"][1],
+            width_closed=results["closed"][1],
+        )
+
+    def close(self) -> None:
+        self.env.close()
+
+
+@functools.cache
+def sim_reference(robot: str, gripper: str = "default") -> SimReference:
+    """A cached :class:`SimReference` per (robosuite robot, gripper) in this process."""
+    return SimReference(robot, gripper)

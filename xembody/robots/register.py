@@ -41,8 +41,8 @@ from typing import Any
 
 from xembody._atomic import atomic_write_text, locked
 from xembody.errors import ConfigError, RegistryError, URDFError, UsageError
-from xembody.robots.config import NAME_PATTERN, GripperConfig, RobotConfig
 from xembody.robots import registry as _registry
+from xembody.robots.config import NAME_PATTERN, GripperConfig, RobotConfig
 from xembody.robots.registry import (
     OXE_DATASET_NAMES,
     REGISTRY_ENV,

@@ -17,6 +17,7 @@ from xembody.normalize import (
     rotvec_to_matrix,
     state_from_joints,
     state_from_poses,
+    states_and_actions_from_joints,
     width_to_qpos,
 )
 from xembody.robots import RobotConfig
@@ -102,6 +103,9 @@ def test_batched_joint_input(panda: RobotConfig) -> None:
     s = state_from_joints(panda, q, g)
     a = actions_from_joints(panda, q, g)
     assert s.shape == (3, 5, 8) and a.shape == (3, 4, 7)
+    s2, a2 = states_and_actions_from_joints(panda, q, g)
+    np.testing.assert_array_equal(s2, s)
+    np.testing.assert_array_equal(a2, a)
     np.testing.assert_allclose(s[2], state_from_joints(panda, q[2], g[2]))
     np.testing.assert_allclose(a[1], actions_from_joints(panda, q[1], g[1]))
 

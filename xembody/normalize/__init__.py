@@ -15,6 +15,7 @@ from xembody.normalize.actions import (
     actions_from_poses,
     integrate_actions,
     relative_rotations,
+    states_and_actions_from_joints,
 )
 from xembody.normalize.gripper import (
     opening_to_qpos,
@@ -85,6 +86,7 @@ __all__ = [
     "rpy_to_matrix",
     "state_from_joints",
     "state_from_poses",
+    "states_and_actions_from_joints",
     "tcp_poses",
     "width_to_opening",
     "width_to_qpos",

@@ -27,7 +27,7 @@ from xembody.normalize.rotations import (
     rotvec_to_matrix,
     rpy_to_matrix,
 )
-from xembody.normalize.state import gripper_widths, tcp_poses
+from xembody.normalize.state import gripper_widths, state_from_poses, tcp_poses
 from xembody.robots.config import RobotConfig
 
 
@@ -139,9 +139,30 @@ def actions_from_joints(
     return actions_from_poses(T, gripper_open, rotation)
 
 
+def states_and_actions_from_joints(
+    config: RobotConfig,
+    q: np.ndarray,
+    gripper_qpos: np.ndarray,
+    *,
+    gripper_open: np.ndarray | None = None,
+    rotation: str = "rpy",
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(state  # (..., T, 8) float32, action  # (..., T-1, 7) float64)`` with one FK pass.
+
+    Same values as :func:`~xembody.normalize.state.state_from_joints` and
+    :func:`actions_from_joints` (same arguments), at the cost of one forward kinematics.
+    """
+    T = tcp_poses(config, q)
+    widths = gripper_widths(config, gripper_qpos, T.shape[:-2])  # (..., T)
+    if gripper_open is None:
+        gripper_open = width_to_opening(config.gripper, widths)[..., 1:]
+    return state_from_poses(T, widths), actions_from_poses(T, gripper_open, rotation)
+
+
 __all__ = [
     "actions_from_joints",
     "actions_from_poses",
     "integrate_actions",
     "relative_rotations",
+    "states_and_actions_from_joints",
 ]

@@ -4,6 +4,7 @@ one ``error:`` line and the registry left byte-identical, concurrent registratio
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing
 import os
 import re
@@ -30,6 +31,7 @@ from xembody.robots.register import (
     urdf_entry,
 )
 from xembody.robots.registry import load_registry, read_registry_file
+from xembody.robots.transforms import Transform
 
 BAD = Path(__file__).parent / "bad_inputs"
 GOOD = BAD / "good_arm.urdf"
@@ -76,7 +78,11 @@ def test_register_example_robots_then_fk(
     from xembody.robots.urdf_validation import _load_with_yourdfpy, _parse_structure, _parse_xml
 
     reg = tmp_path / "user.json"
-    result = register_robot(name, urdf=ERD / rel, ee_link=ee, registry=reg, **extra)
+    base = Transform((0.1, 0.0, 0.05), (0.0, 0.0, math.sin(0.3), math.cos(0.3)))
+    tcp = Transform((0.0, 0.0, 0.05))
+    result = register_robot(
+        name, urdf=ERD / rel, ee_link=ee, registry=reg, base_transform=base, tcp_offset=tcp, **extra
+    )
     assert result.workspace_estimated
     config = load_registry(reg)[name]
     assert config == result.config and config.dof == dof
@@ -95,9 +101,11 @@ def test_register_example_robots_then_fk(
     from xembody.robots.urdf_validation import _chain
 
     _, _, chain_joints = _chain(path, links, joints, parent, config.base_link, ee)
-    T_numpy, _ = _load_with_yourdfpy(path, data, chain_joints).fk(q, np.eye(4), np.eye(4))
+    T_numpy, _ = _load_with_yourdfpy(path, data, chain_joints).fk(q, base.matrix, tcp.matrix)
     np.testing.assert_allclose(T, T_numpy, rtol=0, atol=1e-6)
-    assert np.linalg.norm(T[:, :3, 3], axis=1).max() <= result.report.reach + 0.2
+    np.testing.assert_allclose(config.T_canonical_urdfbase.matrix, base.matrix, atol=1e-12)
+    np.testing.assert_allclose(config.T_ee_tcp.matrix, tcp.matrix, atol=1e-12)
+    assert np.linalg.norm(T[:, :3, 3], axis=1).max() <= result.report.reach + 1e-9
 
 
 def test_gripper_and_mask_from_urdf(builtin: Path, tmp_path: Path) -> None:

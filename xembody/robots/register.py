@@ -346,9 +346,10 @@ def register_robot(
         entries[name] = config.to_dict()
         body["embodiments"] = {n: entries[n] for n in sorted(entries)}
         new_text = format_registry_json(body)
-        parse_registry_text(new_text, path)  # the whole file must still validate
+        stored = parse_registry_text(new_text, path)[name]  # the whole file must still validate
         atomic_write_text(path, new_text)
-    return Registration(config, report, path, estimated)
+    # the config as stored (transforms are written rounded to 1e-12)
+    return Registration(stored, report, path, estimated)
 
 
 __all__ = [

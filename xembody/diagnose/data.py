@@ -73,11 +73,12 @@ def load_transitions(
         raise DatasetError(f"cannot load {name!r} split {split!r} from {data_dir}: {exc}") from None
     obs, acts, embs, eps, imgs = [], [], [], [], []
     count = 0
-    for episode in tfds.as_numpy(ds):
-        emb = episode["episode_metadata"]["embodiment"].decode()
+    for episode in ds:
+        emb = episode["episode_metadata"]["embodiment"].numpy().decode()
         if keep is not None and emb not in keep:
             continue
-        steps = episode["steps"]
+        # One batch holds the whole episode: arrays instead of a per-step Python loop.
+        steps = next(iter(tfds.as_numpy(episode["steps"].batch(1_000_000))))
         o = np.concatenate(
             [steps["observation"]["state"], steps["observation"]["object_state"]], axis=-1
         ).astype(np.float32)
@@ -87,7 +88,8 @@ def load_transitions(
         eps.append(np.full(len(o), count))
         if image:
             cams = [steps["observation"]["image"]]
-            if "wrist_image" in steps["observation"]:
+            meta = episode["episode_metadata"]
+            if "has_wrist_image" not in meta or bool(meta["has_wrist_image"].numpy()):
                 cams.append(steps["observation"]["wrist_image"])
             imgs.append(np.stack(cams, axis=1).transpose(0, 1, 4, 2, 3))
         count += 1

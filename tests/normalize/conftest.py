@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from normalize_helpers import panda_config, ur5_config
 
+from normalize.normalize_helpers import panda_config, ur5_config
 from xembody.robots import RobotConfig
 
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from normalize_helpers import pose_trajectories
 from scipy.spatial.transform import Rotation
 
+from normalize.normalize_helpers import pose_trajectories
 from xembody.errors import RecordingError, UsageError
 from xembody.normalize import (
     actions_from_poses,

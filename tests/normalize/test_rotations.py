@@ -6,9 +6,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from normalize_helpers import rotations
 from scipy.spatial.transform import Rotation
 
+from normalize.normalize_helpers import rotations
 from xembody.normalize import (
     canonical_quat_xyzw,
     matrix_to_rotvec,

@@ -106,8 +106,8 @@ experts. Step t holds the observation at t and the action taken at t.
   ({len(plan.quarantine)} here).
 - Splits: each session `s = <robot>/<task>/session_<k>` gets `u = sha256(s)[:64 bits] / 2^64`;
   u < 0.85 train, < 0.95 val, else test. If a robot has no train session its smallest-u session
-  moves to train; with 3+ sessions an empty test, then val, split takes the largest-u train
-  session. `test_<robot>` (in `all`) are a robot's test sessions; `mini` holds the
+  moves to train; with 3+ sessions an empty test, then val, split takes the largest-u session
+  of the bigger of train and val. `test_<robot>` (in `all`) are a robot's test sessions; `mini` holds the
   {MINI_EPISODES} train episodes per (embodiment, task) with the smallest sha256 of the episode id.
 
 ## Action statistics

@@ -139,7 +139,10 @@ def resize_frames(frames: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 
     height, width = size
     return np.stack(
-        [np.asarray(Image.fromarray(f).resize((width, height), Image.Resampling.BILINEAR)) for f in frames]
+        [
+            np.asarray(Image.fromarray(f).resize((width, height), Image.Resampling.BILINEAR))
+            for f in frames
+        ]
     ).astype(np.uint8)
 
 

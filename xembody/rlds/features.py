@@ -6,7 +6,8 @@
 zero-padded to the largest DoF in the registry, with ``observation/joint_state_mask`` (true for a
 real joint) and ``episode_metadata/dof``. ``raw_action`` and ``observation/object_state`` are
 variable-length float64 vectors (``Tensor(shape=(None,), encoding='bytes')``): lossless whatever
-the native command or task object layout; within one episode their length is constant.
+the native command or task object layout; within one episode their length is constant. Every
+float64 feature uses ``encoding='bytes'``: TFDS's default ``float_list`` would round it to float32.
 """
 
 from __future__ import annotations
@@ -78,7 +79,10 @@ def tfds_features(layout: FeatureLayout) -> Any:
         ),
         "state": f.Tensor(shape=(8,), dtype=np.float32, doc=STEP_DOCS["observation/state"]),
         "joint_state": f.Tensor(
-            shape=(layout.joint_dim,), dtype=np.float64, doc=STEP_DOCS["observation/joint_state"]
+            shape=(layout.joint_dim,),
+            dtype=np.float64,
+            encoding="bytes",  # lossless: the default float_list would round to float32
+            doc=STEP_DOCS["observation/joint_state"],
         ),
         "object_state": f.Tensor(
             shape=(None,),
@@ -86,7 +90,9 @@ def tfds_features(layout: FeatureLayout) -> Any:
             encoding="bytes",
             doc=STEP_DOCS["observation/object_state"],
         ),
-        "timestamp": f.Scalar(dtype=np.float64, doc=STEP_DOCS["observation/timestamp"]),
+        "timestamp": f.Tensor(
+            shape=(), dtype=np.float64, encoding="bytes", doc=STEP_DOCS["observation/timestamp"]
+        ),
     }
     if layout.pooled:
         observation["joint_state_mask"] = f.Tensor(

@@ -4,12 +4,12 @@ Rule (per embodiment; sessions are ``<robot>/<task>/session_<k>`` ids):
 
 1. Each session gets ``u = int(sha256(session_id)[:16 hex], 16) / 2**64`` in ``[0, 1)``:
    ``u < 0.85`` -> train, ``0.85 <= u < 0.95`` -> val, ``u >= 0.95`` -> test. A session keeps its
-   split when other sessions are added or removed.
+   split when other sessions are added (unless rule 2 moved it).
 2. Few sessions: if no session landed in train, the session with the smallest ``u`` moves to
-   train. With 3 or more sessions, an empty test split takes the train session with the largest
-   ``u``, then an empty val split the next largest, as long as train keeps at least one session.
-   So 1 session -> train; 2 sessions -> train (+ val or test only if the hash puts one there);
-   3+ sessions -> at least one session in each of train, val, test.
+   train. With 3 or more sessions, an empty test split, then an empty val split, takes the
+   largest-``u`` session of the bigger of train and val (ties: train). So 1 session -> train;
+   2 sessions -> train (+ val or test only if the hash puts one there); 3+ sessions -> at least
+   one session in each of train, val and test.
 3. ``test_<robot>`` (in ``xdemo/all``) is that robot's test sessions.
 4. ``mini``: per (embodiment, task), the :data:`MINI_EPISODES` train episodes with the smallest
    ``sha256(episode_id)`` (a deterministic subset of train, for smoke tests).
@@ -55,9 +55,11 @@ def assign_sessions(sessions: Iterable[tuple[str, str]]) -> dict[str, str]:
             split[ranked[0]] = TRAIN
         if len(ranked) >= 3:
             for wanted in (TEST, VAL):
-                train = [s for s in ranked if split[s] == TRAIN]
-                if wanted not in split.values() and len(train) > 1:
-                    split[train[-1]] = wanted
+                if wanted in split.values():
+                    continue
+                pools = {n: [s for s in ranked if split[s] == n] for n in (TRAIN, VAL, TEST)}
+                donor = max((TRAIN, VAL), key=lambda n: len(pools[n]))  # ties: train
+                split[pools[donor][-1]] = wanted
         out.update(split)
     return out
 

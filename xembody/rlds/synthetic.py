@@ -33,14 +33,18 @@ def synthetic_episode(
     seed: int = 0,
     instruction: str | None = None,
     success: bool = True,
+    wrist: bool | None = None,
 ) -> Episode:
-    """One episode of ``steps`` steps for ``config`` (see the module docstring)."""
+    """One episode of ``steps`` steps for ``config`` (see the module docstring).
+
+    ``wrist``: record the eye-in-hand camera (default: ``config.has_wrist_camera``).
+    """
     rng = np.random.default_rng([seed, session, episode_id, steps])
     limits = np.asarray(config.joint_limits, dtype=np.float64)  # (dof, 2)
     lo, hi = limits[:, 0], limits[:, 1]
     mid, half = (lo + hi) / 2, (hi - lo) / 2 * 0.6
     t = np.arange(steps, dtype=np.float64) / config.control_hz  # (T,)
-    freq = rng.uniform(0.05, 0.3, size=(2, config.dof))
+    freq = rng.uniform(0.03, 0.15, size=(2, config.dof))
     phase = rng.uniform(0, 2 * np.pi, size=(2, config.dof))
     wave = 0.6 * np.sin(2 * np.pi * freq[0] * t[:, None] + phase[0])
     wave += 0.4 * np.sin(2 * np.pi * freq[1] * t[:, None] + phase[1])
@@ -58,7 +62,8 @@ def synthetic_episode(
     reward = closing * (1.0 if success else 0.0)
     images: dict[str, np.ndarray] = {}
     if image_size:
-        cameras = [THIRD_PERSON_CAMERA] + ([WRIST_CAMERA] if config.has_wrist_camera else [])
+        with_wrist = config.has_wrist_camera if wrist is None else wrist
+        cameras = [THIRD_PERSON_CAMERA] + ([WRIST_CAMERA] if with_wrist else [])
         yy, xx = np.mgrid[0:image_size, 0:image_size]
         for c, camera in enumerate(cameras):
             base = xx[None] * 7 + yy[None] * 3 + np.arange(steps)[:, None, None] * 5 + c * 40
@@ -104,6 +109,7 @@ def write_synthetic_recordings(
     steps: int = 20,
     image_size: int | None = 16,
     seed: int = 0,
+    wrist: bool | None = None,
 ) -> list[Path]:
     """Write ``sessions`` files of ``episodes`` episodes per (robot, task); return their paths."""
     paths: list[Path] = []
@@ -125,6 +131,7 @@ def write_synthetic_recordings(
                                 image_size=image_size,
                                 seed=seed,
                                 success=episode_id % 2 == 0,
+                                wrist=wrist,
                             )
                         )
                 paths.append(path)

@@ -1,0 +1,398 @@
+"""The ``xdemo`` builder end to end: build from synthetic recordings of a 7-DoF and a 6-DoF robot,
+load in a fresh process without xembody, check splits, statistics, quarantine, RLDS/Octo layout,
+and that a failed build keeps the previous version."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+import pytest
+
+from xembody.collect.recording import RecordingWriter, read_episode
+from xembody.errors import DatasetError, UnknownEmbodimentError
+from xembody.rlds.splits import assign_sessions
+from xembody.rlds.synthetic import synthetic_episode, write_synthetic_recordings
+from xembody.robots.registry import load_registry
+
+ROBOTS = ("panda", "ur5e")  # 7-DoF and 6-DoF
+SESSIONS, EPISODES, STEPS, IMAGE = 5, 2, 8, 12
+
+
+@pytest.fixture(scope="module")
+def raw_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    registry = load_registry()
+    raw = tmp_path_factory.mktemp("raw")
+    write_synthetic_recordings(
+        raw, [registry["panda"]], sessions=SESSIONS, episodes=EPISODES, steps=STEPS, image_size=20
+    )
+    # the 6-DoF robot records no wrist camera: its wrist_image must be zeros
+    write_synthetic_recordings(
+        raw,
+        [registry["ur5e"]],
+        sessions=SESSIONS,
+        episodes=EPISODES,
+        steps=STEPS,
+        image_size=20,
+        wrist=False,
+    )
+    # bad episodes: NaN joints, a joint beyond its limit, and a truncated file
+    with h5py.File(raw / "panda" / "lift" / "session_1.h5", "r+") as f:
+        f["episode_1/joint_positions"][3, 0] = np.nan
+    ur5e = registry["ur5e"]
+    bad = synthetic_episode(ur5e, task="lift", session=SESSIONS, episode_id=0, steps=STEPS)
+    q = bad.joint_positions.copy()
+    q[2, 1] = ur5e.joint_limits[1][1] + 0.5
+    with RecordingWriter.for_session(raw, "ur5e", "lift", SESSIONS) as w:
+        w.append(synthetic_episode(ur5e, session=SESSIONS, episode_id=1, steps=STEPS, wrist=False))
+        w.append(dataclasses.replace(bad, joint_positions=q))
+    good = raw / "panda" / "lift" / "session_0.h5"
+    (raw / "panda" / "lift" / f"session_{SESSIONS}.h5").write_bytes(
+        good.read_bytes()[: good.stat().st_size // 2]
+    )
+    return raw
+
+
+@pytest.fixture(scope="module")
+def built(raw_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    import tensorflow_datasets as tfds
+
+    from xembody.rlds.build import build
+
+    tfds.disable_progress_bar()
+    data = tmp_path_factory.mktemp("tfds")
+    summary = build(raw_dir, data_dir=data, configs=["all", "ur5e"], image_size=IMAGE)
+    return {"data": data, "summary": summary}
+
+
+LOADER = textwrap.dedent(
+    """
+    import importlib.util, json, pathlib, sys, types
+    import numpy as np
+    import tensorflow as tf
+    import tensorflow_datasets as tfds
+    data_dir = sys.argv[1]
+    out = {"configs": {}}
+    for config in ("all", "ur5e"):
+        builder = tfds.builder(f"xdemo/{config}", data_dir=data_dir)
+        info = {"builder": type(builder).__name__, "splits": {}, "metadata": sorted(builder.info.metadata)}
+        for split in builder.info.splits:
+            ds = tfds.load(f"xdemo/{config}", data_dir=data_dir, split=split)
+            episodes = []
+            for ep in ds:
+                md = {k: v.numpy() for k, v in ep["episode_metadata"].items()}
+                md = {k: v.decode() if isinstance(v, bytes) else v.item() for k, v in md.items()}
+                steps = list(ep["steps"])
+                md["num_steps"] = len(steps)
+                md["flags"] = [[bool(s[f]) for s in steps] for f in ("is_first", "is_last", "is_terminal")]
+                md["action"] = np.stack([s["action"].numpy() for s in steps]).tolist()
+                md["state"] = np.stack([s["observation"]["state"].numpy() for s in steps]).tolist()
+                md["joint_state"] = np.stack([s["observation"]["joint_state"].numpy() for s in steps]).tolist()
+                md["raw_action_len"] = int(steps[0]["raw_action"].shape[0])
+                md["wrist_max"] = int(max(int(tf.reduce_max(s["observation"]["wrist_image"])) for s in steps))
+                md["image_max"] = int(max(int(tf.reduce_max(s["observation"]["image"])) for s in steps))
+                md["instruction"] = steps[0]["language_instruction"].numpy().decode()
+                if "joint_state_mask" in steps[0]["observation"]:
+                    md["mask"] = steps[0]["observation"]["joint_state_mask"].numpy().tolist()
+                episodes.append(md)
+            info["splits"][split] = episodes
+        spec = tfds.load(f"xdemo/{config}", data_dir=data_dir, split="train").element_spec
+        steps = spec["steps"].element_spec
+        info["spec"] = {
+            "image": [steps["observation"]["image"].dtype.name, steps["observation"]["image"].shape.as_list()],
+            "wrist_image": [steps["observation"]["wrist_image"].dtype.name, steps["observation"]["wrist_image"].shape.as_list()],
+            "state": [steps["observation"]["state"].dtype.name, steps["observation"]["state"].shape.as_list()],
+            "joint_state": [steps["observation"]["joint_state"].dtype.name, steps["observation"]["joint_state"].shape.as_list()],
+            "action": [steps["action"].dtype.name, steps["action"].shape.as_list()],
+            "raw_action": [steps["raw_action"].dtype.name, steps["raw_action"].shape.as_list()],
+            "language_instruction": [steps["language_instruction"].dtype.name, []],
+            "reward": [steps["reward"].dtype.name, []],
+            "is_first": [steps["is_first"].dtype.name, []],
+        }
+        out["configs"][config] = info
+    # Octo / dlimp style: trajectories as dicts of tensors, images decoded by the loader
+    builder = tfds.builder("xdemo/all", data_dir=data_dir)
+    ds = builder.as_dataset(split="train", decoders={"steps": tfds.decode.SkipDecoding()})
+    traj = next(iter(ds))["steps"]
+    image = tf.io.decode_image(traj["observation"]["image"][0], expand_animations=False)
+    out["octo"] = {"image": [image.dtype.name, image.shape.as_list()],
+                   "action": [traj["action"].dtype.name, traj["action"].shape.as_list()],
+                   "language_instruction": traj["language_instruction"].dtype.name}
+    # The rlds library's transformations. rlds/__init__ imports rlds.transformations.pattern, which
+    # needs dm-reverb (no build for TF 2.17); load the pure-TF modules without that __init__.
+    root = pathlib.Path(importlib.util.find_spec("rlds").origin).parent
+    for name, path in (("rlds", root), ("rlds.transformations", root / "transformations")):
+        module = types.ModuleType(name)
+        module.__path__ = [str(path)]
+        sys.modules[name] = module
+    from rlds import rlds_types
+    from rlds.transformations import flexible_batch, nested_ops
+    episodes = tfds.load("xdemo/all", data_dir=data_dir, split="train")
+    out["rlds"] = {
+        "lengths": [int(nested_ops.episode_length(e[rlds_types.STEPS])) for e in episodes],
+        "sum": {k: float(v) for k, v in nested_ops.sum_dataset(
+            episodes.flat_map(lambda e: e[rlds_types.STEPS]),
+            lambda s: {"steps": tf.constant(1.0), "first": tf.cast(s[rlds_types.IS_FIRST], tf.float32)},
+        ).items()},
+        "batch": next(iter(flexible_batch.batch(
+            episodes.flat_map(lambda e: e[rlds_types.STEPS]).map(lambda s: {"a": s["action"]}),
+            size=4, shift=4, drop_remainder=True)))["a"].shape.as_list(),
+    }
+    out["xembody_imported"] = any(m == "xembody" or m.startswith("xembody.") for m in sys.modules)
+    print("JSON" + json.dumps(out))
+    """
+)
+
+
+@pytest.fixture(scope="module")
+def loaded(built: dict[str, Any]) -> dict[str, Any]:
+    """Everything read back by a fresh process that never imports xembody."""
+    proc = subprocess.run(
+        [sys.executable, "-c", LOADER, str(built["data"])],
+        capture_output=True,
+        text=True,
+        cwd="/",
+        env={"TF_CPP_MIN_LOG_LEVEL": "3", "PATH": "/usr/bin:/bin"},
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    line = next(l for l in proc.stdout.splitlines() if l.startswith("JSON"))
+    return json.loads(line[4:])
+
+
+def _episodes(loaded: dict[str, Any], config: str, split: str) -> list[dict[str, Any]]:
+    return loaded["configs"][config]["splits"][split]
+
+
+def test_fresh_process_loads_without_xembody(loaded: dict[str, Any]) -> None:
+    assert loaded["xembody_imported"] is False
+    for config in ("all", "ur5e"):
+        info = loaded["configs"][config]
+        assert info["builder"] == "ReadOnlyBuilder"
+        for key in ("statistics", "action_bounds", "conventions", "wrist_camera"):
+            assert key in info["metadata"]
+    spec = loaded["configs"]["all"]["spec"]
+    assert spec["image"] == ["uint8", [IMAGE, IMAGE, 3]]
+    assert spec["wrist_image"] == ["uint8", [IMAGE, IMAGE, 3]]
+    assert spec["state"] == ["float32", [8]]
+    assert spec["action"] == ["float32", [7]]
+    assert spec["joint_state"] == ["float64", [7]]  # padded to the registry's max DoF
+    assert spec["raw_action"] == ["float64", [None]]
+    assert spec["language_instruction"][0] == "string"
+    assert spec["reward"][0] == "float32" and spec["is_first"][0] == "bool"
+    assert loaded["configs"]["ur5e"]["spec"]["joint_state"] == ["float64", [6]]
+
+
+def test_octo_and_rlds_compatibility(loaded: dict[str, Any]) -> None:
+    assert loaded["octo"]["image"] == ["uint8", [IMAGE, IMAGE, 3]]
+    assert loaded["octo"]["action"][0] == "float32" and loaded["octo"]["action"][1][1] == 7
+    assert loaded["octo"]["language_instruction"] == "string"
+    train = _episodes(loaded, "all", "train")
+    assert loaded["rlds"]["lengths"] == [e["num_steps"] for e in train]
+    assert loaded["rlds"]["sum"] == {"steps": float(STEPS * len(train)), "first": len(train)}
+    assert loaded["rlds"]["batch"] == [4, 7]
+
+
+def test_splits_by_session(loaded: dict[str, Any]) -> None:
+    splits = loaded["configs"]["all"]["splits"]
+    sessions = {s: {e["session_id"] for e in splits[s]} for s in ("train", "val", "test")}
+    assert not (sessions["train"] & sessions["val"] or sessions["train"] & sessions["test"])
+    assert not sessions["val"] & sessions["test"]
+    every = {
+        (e["embodiment"], e["session_id"]) for s in ("train", "val", "test") for e in splits[s]
+    }
+    expected = assign_sessions(every)
+    for split, ids in sessions.items():
+        assert all(expected[s] == split for s in ids)
+    for robot in ROBOTS:  # 5 good sessions per robot: every split holds one of each robot
+        assert {e["embodiment"] for e in splits["train"]} >= {robot}
+        per_robot_test = {e["episode_id"] for e in splits[f"test_{robot}"]}
+        assert per_robot_test == {
+            e["episode_id"] for e in splits["test"] if e["embodiment"] == robot
+        }
+        assert per_robot_test
+    train_ids = {e["episode_id"] for e in splits["train"]}
+    mini = [e["episode_id"] for e in splits["mini"]]
+    assert set(mini) <= train_ids and len(mini) == 2 * len(ROBOTS)
+    # the per-embodiment config uses the same rule, so the same sessions
+    ur5e = loaded["configs"]["ur5e"]["splits"]
+    assert {e["session_id"] for e in ur5e["test"]} == {e["session_id"] for e in splits["test_ur5e"]}
+
+
+def test_step_flags_state_action_and_images(loaded: dict[str, Any], raw_dir: Path) -> None:
+    from xembody.normalize.actions import actions_from_joints
+    from xembody.normalize.scaling import ActionScaler
+    from xembody.normalize.state import state_from_joints
+
+    registry = load_registry()
+    for split, episodes in loaded["configs"]["all"]["splits"].items():
+        for e in episodes:
+            first, last, terminal = e["flags"]
+            assert first == [True] + [False] * (e["num_steps"] - 1), split
+            assert last == [False] * (e["num_steps"] - 1) + [True]
+            assert terminal == [False] * (e["num_steps"] - 1) + [e["terminated"]]
+            assert e["mask"] == [True] * e["dof"] + [False] * (7 - e["dof"])
+            assert e["image_max"] > 0
+            assert (e["wrist_max"] > 0) == e["has_wrist_image"] == (e["embodiment"] == "panda")
+            assert e["instruction"] == "lift"
+    e = _episodes(loaded, "all", "train")[0]
+    config = registry[e["embodiment"]]
+    episode_id = int(e["episode_id"].rsplit("_", 1)[1])
+    native = read_episode(e["file_path"], episode_id)
+    assert Path(e["file_path"]).is_relative_to(raw_dir)
+    np.testing.assert_array_equal(
+        np.asarray(e["joint_state"])[:, : config.dof], native.joint_positions
+    )
+    state = state_from_joints(config, native.joint_positions, native.gripper_qpos)
+    np.testing.assert_allclose(e["state"], state, atol=1e-6)
+    raw = actions_from_joints(
+        config,
+        native.joint_positions,
+        native.gripper_qpos,
+        gripper_open=native.common_action[:, 6],
+    )
+    expected = ActionScaler().scale(raw).scaled
+    action = np.asarray(e["action"])
+    np.testing.assert_allclose(action[:-1], expected, atol=1e-6)
+    np.testing.assert_array_equal(action[-1, :6], 0.0)  # last step: zero motion
+    assert action[-1, 6] == pytest.approx(native.common_action[-1, 6])
+    assert e["raw_action_len"] == native.raw_action.shape[1]
+    assert not np.allclose(action[:-1, :6], native.common_action[:-1, :6])  # recomputed
+
+
+def test_statistics_file(built: dict[str, Any], loaded: dict[str, Any]) -> None:
+    version_dir = built["data"] / "xdemo" / "all" / "1.0.0"
+    stats = json.loads((version_dir / "dataset_statistics.json").read_text())
+    assert sorted(stats["embodiments"]) == list(ROBOTS)
+    train = _episodes(loaded, "all", "train")
+    for robot in ROBOTS:
+        mine = [e for e in train if e["embodiment"] == robot]
+        actions = np.concatenate([e["action"] for e in mine])
+        entry = stats["embodiments"][robot]
+        assert entry["num_trajectories"] == len(mine)
+        assert entry["num_transitions"] == len(actions)
+        np.testing.assert_allclose(entry["action"]["mean"], actions.mean(0), atol=1e-6)
+        np.testing.assert_allclose(entry["action"]["max"], actions.max(0), atol=1e-6)
+        assert entry["action"]["p99"] == entry["action"]["q99"]
+        assert len(entry["state"]["p01"]) == 8
+    assert stats["all"]["num_trajectories"] == len(train)
+    card = (version_dir / "DATASET_CARD.md").read_text()
+    for section in ("## Motivation", "## Composition", "## Collection process", "## Preprocessing",
+                    "## Uses", "## Limitations"):  # fmt: skip
+        assert section in card
+    assert "| panda | lift |" in card and "0.05, 0.05, 0.05, 0.5, 0.5, 0.5" in card
+
+
+def test_quarantine_report(built: dict[str, Any]) -> None:
+    version_dir = built["data"] / "xdemo" / "all" / "1.0.0"
+    report = json.loads((version_dir / "quarantine.json").read_text())
+    assert report["num_quarantined"] == 3
+    reasons = {
+        (Path(q["file_path"]).name, q["embodiment"], q["episode_id"]): " ".join(q["reasons"])
+        for q in report["episodes"]
+    }
+    assert "NaN or inf at step 3" in reasons[("session_1.h5", "panda", 1)]
+    assert "field 'joint_positions'" in reasons[("session_1.h5", "panda", 1)]
+    joint = load_registry()["ur5e"].joint_names[1]
+    assert f"joint limits: {joint} = " in reasons[(f"session_{SESSIONS}.h5", "ur5e", 0)]
+    assert "cannot open recording" in reasons[(f"session_{SESSIONS}.h5", "panda", None)]
+    results = {r.config: r for r in built["summary"].results}
+    assert results["all"].num_quarantined == 3 and results["ur5e"].num_quarantined == 1
+    # every good session of both robots, less the NaN episode, plus the good one of session 5
+    assert results["all"].num_episodes == 2 * SESSIONS * EPISODES - 1 + 1
+    assert "quarantined" in built["summary"].table()
+
+
+def test_failed_build_keeps_previous_version(
+    built: dict[str, Any], raw_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import tensorflow_datasets as tfds
+
+    from xembody.rlds import xdemo
+    from xembody.rlds.build import build
+
+    version_dir = built["data"] / "xdemo" / "ur5e" / "1.0.0"
+    before = {p.name: p.read_bytes() for p in version_dir.iterdir()}
+    real = xdemo._make_example
+    calls = {"n": 0}
+
+    def failing(job: Any, options: Any) -> Any:
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise OSError("disk full (injected)")
+        return real(job, options)
+
+    monkeypatch.setattr(xdemo, "_make_example", failing)
+    with pytest.raises(Exception, match="injected"):
+        build(raw_dir, data_dir=built["data"], configs=["ur5e"], image_size=IMAGE)
+    assert calls["n"] == 3
+    after = {p.name: p.read_bytes() for p in version_dir.iterdir()}
+    assert after == before
+    assert not [p for p in built["data"].iterdir() if p.name.startswith(".xdemo-build-")]
+    builder = tfds.builder_from_directory(str(version_dir))
+    episodes = list(builder.as_dataset(split="train"))
+    assert len(episodes) == builder.info.splits["train"].num_examples > 0
+    assert {e["episode_metadata"]["embodiment"].numpy() for e in episodes} == {b"ur5e"}
+
+
+def test_rebuild_replaces_version_and_cli(built: dict[str, Any], raw_dir: Path, tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    from xembody.cli import main
+    from xembody.rlds.xdemo import _find_image_shape
+
+    data = tmp_path / "tfds"
+    assert main(["build", "--raw", str(raw_dir), "--data-dir", str(data), "--configs", "ur5e",
+                 "--image-size", "6", "--no-progress"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "config" in out and "ur5e" in out and "1 episode(s) quarantined" in out
+    features = data / "xdemo" / "ur5e" / "1.0.0" / "features.json"
+    assert _find_image_shape(json.loads(features.read_text())) == (6, 6)
+    assert main(["build", "--raw", str(raw_dir), "--data-dir", str(data), "--configs", "ur5e",
+                 "--image-size", "5", "--no-progress"]) == 0  # fmt: skip
+    assert _find_image_shape(json.loads(features.read_text())) == (5, 5)
+    assert [p.name for p in (data / "xdemo" / "ur5e").iterdir()] == ["1.0.0"]
+    assert main(["build", "--raw", str(raw_dir), "--configs", "pandaa"]) == 2
+    assert "unknown config 'pandaa' (did you mean 'panda'?)" in capsys.readouterr().err
+
+
+def test_configs_come_from_the_registry() -> None:
+    from xembody.rlds.xdemo import Xdemo
+
+    registry = load_registry()
+    names = [c.name for c in Xdemo.BUILDER_CONFIGS]
+    assert names == [*registry, "all"]
+    by_name = {c.name: c for c in Xdemo.BUILDER_CONFIGS}
+    assert by_name["all"].joint_dim == max(c.dof for c in registry.values())
+    assert by_name["ur5e"].joint_dim == 6 and not by_name["ur5e"].pooled
+    assert by_name["all"].embodiments == tuple(registry)
+
+
+def test_beam_without_apache_beam_is_a_clear_error(raw_dir: Path, tmp_path: Path) -> None:
+    from xembody.rlds.build import build
+
+    try:
+        import apache_beam  # noqa: F401
+    except ImportError:
+        with pytest.raises(DatasetError, match=r"apache-beam==2\.78\.0"):
+            build(raw_dir, data_dir=tmp_path, configs=["ur5e"], beam=True)
+    else:  # pragma: no cover - only where the beam extra is installed
+        summary = build(raw_dir, data_dir=tmp_path, configs=["ur5e"], beam=True, image_size=4)
+        assert summary.results[0].num_episodes > 0
+
+
+def test_bad_arguments(raw_dir: Path, tmp_path: Path) -> None:
+    from xembody.rlds.build import build
+
+    with pytest.raises(UnknownEmbodimentError, match="unknown config 'al'"):
+        build(raw_dir, data_dir=tmp_path, configs=["al"])
+    with pytest.raises(DatasetError, match=r"recording directory .* not found"):
+        build(tmp_path / "none", data_dir=tmp_path)
+    with pytest.raises(DatasetError, match="--image-size: expected a positive integer"):
+        build(raw_dir, data_dir=tmp_path, image_size=0)

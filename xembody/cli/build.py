@@ -1,0 +1,73 @@
+"""``xembody build``: native recordings -> the TFDS dataset ``xdemo`` (per embodiment + ``all``)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "build",
+        help="build the TFDS dataset xdemo from native recordings",
+        description="Build xdemo/<config> from <raw>/<robot>/<task>/session_<k>.h5 into a TFDS "
+        "data dir. The previous version stays loadable until the new one is complete.",
+    )
+    parser.add_argument("--raw", required=True, help="directory of native recordings")
+    parser.add_argument(
+        "--data-dir", help="TFDS data dir (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)"
+    )
+    parser.add_argument(
+        "--configs", default="all", help="comma-separated configs: all and/or embodiment names"
+    )
+    parser.add_argument("--image-size", type=int, help="resize images to N x N pixels")
+    parser.add_argument("--beam", action="store_true", help="run through Apache Beam")
+    parser.add_argument(
+        "--workers", type=int, default=1, help="processes for reading recordings (and Beam)"
+    )
+    parser.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.set_defaults(handler=_build)
+
+
+def _build(args: argparse.Namespace) -> int:
+    import os
+
+    from xembody.errors import UsageError
+
+    if args.registry:
+        os.environ["XEMBODY_REGISTRY"] = args.registry
+    if args.image_size is not None and args.image_size < 1:
+        raise UsageError(f"--image-size: expected a positive integer, found {args.image_size}")
+    if args.workers < 1:
+        raise UsageError(f"--workers: expected a positive integer, found {args.workers}")
+    configs = [c.strip() for c in args.configs.split(",") if c.strip()]
+    if not configs:
+        raise UsageError(f"--configs: expected config names, found {args.configs!r}")
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+    from xembody.rlds.build import build, resolve_configs
+
+    resolve_configs(configs)  # fail on a bad name before TensorFlow loads
+    if args.no_progress:
+        import tensorflow_datasets as tfds
+
+        tfds.disable_progress_bar()
+    summary = build(
+        args.raw,
+        data_dir=args.data_dir,
+        configs=configs,
+        image_size=args.image_size,
+        beam=args.beam,
+        workers=args.workers,
+        progress=not args.no_progress,
+    )
+    print()
+    print(summary.table())
+    quarantined = sum(r.num_quarantined for r in summary.results)
+    print(
+        f"\n{len(summary.results)} config(s) in {summary.data_dir}; {quarantined} episode(s) "
+        "quarantined (see quarantine.json beside the data)"
+    )
+    for r in summary.results:
+        print(f"  xdemo/{r.config}: {r.version_dir}")
+    return 0

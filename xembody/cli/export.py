@@ -1,0 +1,38 @@
+"""``xembody export lerobot``: write a built xdemo config as a LeRobotDataset v3.0 directory."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser("export", help="export a built dataset to another format")
+    sub = parser.add_subparsers(dest="export_format", metavar="FORMAT")
+    p = sub.add_parser(
+        "lerobot",
+        help="write xdemo/<config> as a LeRobotDataset v3.0 directory",
+        description="Write a built xdemo/<config> as a LeRobotDataset v3.0 directory "
+        "(meta/info.json, meta/stats.json, meta/tasks.parquet, meta/episodes/, data/; camera "
+        "frames as PNG inside the data parquet).",
+    )
+    p.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument(
+        "--data-dir",
+        help="TFDS data dir holding xdemo (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    p.set_defaults(handler=_lerobot)
+    parser.set_defaults(handler=lambda args: parser.print_help() or 2)
+
+
+def _lerobot(args: argparse.Namespace) -> int:
+    from xembody.interchange.lerobot_export import export_lerobot
+
+    summary = export_lerobot(
+        args.dataset, args.out, data_dir=args.data_dir, overwrite=args.overwrite
+    )
+    for line in summary.lines():
+        print(line)
+    return 0

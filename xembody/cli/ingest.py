@@ -1,0 +1,67 @@
+"""``xembody ingest``: convert user recordings of a registered robot into native recordings."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+FORMAT_HELP = (
+    "robomimic: data/demo_N/{obs/robot0_joint_pos, obs/robot0_gripper_qpos, obs/*_image, actions}; "
+    "hdf5 / npz: xembody's plain layout (docs/interchange.md); lerobot: a LeRobot v3 directory"
+)
+
+
+def register(subparsers: Any) -> None:
+    from xembody.interchange.ingest import FORMATS
+
+    parser = subparsers.add_parser(
+        "ingest",
+        help="convert recordings of a registered robot into native recordings",
+        description="Convert recordings of a registered robot (robomimic HDF5, plain HDF5/NPZ, "
+        "LeRobot v3) into native xembody recordings <out>/<robot>/<task>/session_<k>.h5, which "
+        "`xembody build` turns into xdemo/<robot> and includes in xdemo/all. Joints are matched "
+        "by name, other rates are resampled to the robot's control rate.",
+    )
+    parser.add_argument("--robot", required=True, help="registered robot name")
+    parser.add_argument("--format", required=True, choices=FORMATS, help=FORMAT_HELP)
+    parser.add_argument("--input", required=True, help="file or directory to read")
+    parser.add_argument("--out", default="data/raw", help="raw recording directory (data/raw)")
+    parser.add_argument("--task", help="task name (default: what the recording says)")
+    parser.add_argument("--instruction", help="language instruction (default: the task's)")
+    parser.add_argument("--fps", type=float, help="source rate in Hz when it has no timestamps")
+    parser.add_argument("--session", type=int, help="session number (default: next free one)")
+    parser.add_argument(
+        "--episodes-per-session", type=int, help="start a new session every N episodes"
+    )
+    parser.add_argument(
+        "--flip-images",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="flip frames upside down (default: yes for robomimic, whose robosuite frames are "
+        "stored bottom-up; no otherwise)",
+    )
+    parser.add_argument("--overwrite", action="store_true", help="replace existing session files")
+    parser.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    parser.set_defaults(handler=_ingest)
+
+
+def _ingest(args: argparse.Namespace) -> int:
+    from xembody.interchange.ingest import ingest
+
+    summary = ingest(
+        args.robot,
+        args.format,
+        args.input,
+        args.out,
+        task=args.task,
+        instruction=args.instruction,
+        fps=args.fps,
+        session=args.session,
+        episodes_per_session=args.episodes_per_session,
+        registry=args.registry,
+        flip_images=args.flip_images,
+        overwrite=args.overwrite,
+    )
+    for line in summary.lines():
+        print(line)
+    return 0

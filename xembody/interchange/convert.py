@@ -1,0 +1,228 @@
+"""One :class:`SourceEpisode` -> one native :class:`~xembody.collect.recording.Episode`.
+
+Rules (also in ``docs/interchange.md``), for a registered robot ``config``:
+
+- **Joints by name.** Each registry joint is looked up among the source's joint names: exact name
+  first, else the one source name that ends with ``_<name>`` or ``<name>`` ends with ``_<source>``
+  (``robot0_joint1`` matches ``joint1``). Missing joints raise :class:`RecordingError` listing
+  what is missing and what the source has; extra source columns are dropped (a source column named
+  like a gripper joint of the registry becomes the gripper state). A source without names must
+  have exactly DoF columns, taken in registry order.
+- **Rate.** Times are ``timestamps`` (or ``k / fps``). Unless they already lie on the robot's
+  control grid (``t0 + k / control_hz`` within :data:`GRID_TOLERANCE` of a period), the episode is
+  resampled to ``control_hz`` by :func:`xembody.normalize.resample` (joints linear, TCP slerp,
+  everything else - gripper, images, actions, reward, object state - by zero-order hold). Native
+  timestamps start at 0 and are exactly ``k / control_hz``.
+- **Gripper.** ``gripper_qpos`` (a different column count: the first column is the first
+  gripper joint, repeated for the others), else ``gripper_width`` mapped by the registry's linear
+  width -> qpos map, else zero columns for a robot without gripper joints; a robot with gripper
+  joints but a source without gripper state is an error.
+- **Commanded opening** ``g[t]`` in [0, 1]: ``gripper_command`` if the source has it, else the
+  opening reached at ``t + 1`` (the last step keeps its own).
+- **Filled fields.** ``joint_velocities``: the source's, else ``np.gradient`` of the joints over
+  time. ``common_action``: recomputed from the joints exactly as the builder does
+  (``[p[t+1]-p[t], rpy(R[t+1] R[t]^T), g[t]]``, last step zero motion, scaled by 0.05 m / 0.5 rad).
+  ``raw_action``: the source's ``actions`` if any, else the joint targets ``[q[t+1], g[t]]``
+  (``q[T-1]`` on the last step). ``reward``: the source's, else zeros. ``object_state``: the
+  source's, else ``(T, 0)``. No simulator state. ``success``: the source's flag, else any reward
+  > 0; ``terminated`` = the source's flag, else ``success``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xembody.collect.recording import Episode, EpisodeMeta
+from xembody.errors import RecordingError, UsageError
+from xembody.interchange.source import SourceEpisode
+from xembody.robots.config import RobotConfig
+
+#: Times within this fraction of a control period of the grid count as already on it.
+GRID_TOLERANCE = 1e-3
+
+
+def match_joints(
+    wanted: tuple[str, ...], found: tuple[str, ...], where: str, what: str = "joint"
+) -> list[int]:
+    """Column index in ``found`` of every name in ``wanted`` (see the module docstring)."""
+    index: list[int] = []
+    missing: list[str] = []
+    for name in wanted:
+        if name in found:
+            index.append(found.index(name))
+            continue
+        loose = [i for i, f in enumerate(found) if f.endswith("_" + name) or name.endswith("_" + f)]
+        if len(loose) == 1:
+            index.append(loose[0])
+        else:
+            missing.append(name)
+    if missing:
+        raise RecordingError(
+            f"{where}, field 'joint_names': {what}s {missing} of the robot are not in the "
+            f"recording; the recording has {list(found)} (the robot needs {list(wanted)})"
+        )
+    return index
+
+
+def on_grid(t: np.ndarray, rate_hz: float) -> bool:
+    """True if ``t  # (T,)`` is ``t[0] + k / rate_hz`` within :data:`GRID_TOLERANCE` periods."""
+    grid = t[0] + np.arange(t.shape[0]) / rate_hz
+    return bool(np.max(np.abs(t - grid)) * rate_hz <= GRID_TOLERANCE)
+
+
+def source_times(source: SourceEpisode, fps: float | None) -> np.ndarray:
+    """Sample times ``(T,)`` of ``source``: its timestamps, else ``k / fps`` (``fps`` wins)."""
+    if source.timestamps is not None:
+        from xembody.normalize.resample import check_timestamps
+
+        try:
+            return check_timestamps(source.timestamps)
+        except RecordingError as exc:
+            raise RecordingError(f"{source.where}, field {exc}") from None
+    rate = fps if fps is not None else source.fps
+    if rate is None:
+        raise UsageError(
+            f"{source.where}: the recording has no timestamps and no rate; pass --fps HZ"
+        )
+    if not (np.isfinite(rate) and rate > 0):
+        raise UsageError(f"--fps: expected a positive number of Hz, found {rate!r}")
+    return np.arange(source.num_samples, dtype=np.float64) / float(rate)
+
+
+def _gripper_state(config: RobotConfig, source: SourceEpisode, q_cols: np.ndarray) -> np.ndarray:
+    """Native gripper positions ``(T, G)`` (see the module docstring)."""
+    from xembody.normalize.gripper import width_to_qpos
+
+    grip = config.gripper
+    n = len(grip.joint_names)
+    steps = source.num_samples
+    if n == 0 or grip.type == "none":
+        return np.zeros((steps, 0))
+    g = source.gripper_qpos
+    if g is None and source.joint_names is not None:
+        hits = [i for i, name in enumerate(source.joint_names) if name in grip.joint_names]
+        if hits:
+            g = q_cols[:, hits]
+    if g is not None:
+        if g.shape[1] == n:
+            return g
+        return np.repeat(g[:, :1], n, axis=1)
+    if source.gripper_width is not None:
+        first = width_to_qpos(grip, source.gripper_width)
+        return np.repeat(first[:, None], n, axis=1)
+    raise RecordingError(
+        f"{source.where}, field 'gripper': robot {config.name!r} has gripper joints "
+        f"{list(grip.joint_names)} but the recording has no gripper state (expected gripper "
+        "joint positions or a gripper width in metres)"
+    )
+
+
+def to_native(
+    config: RobotConfig,
+    source: SourceEpisode,
+    *,
+    task: str,
+    session: int,
+    episode_id: int,
+    instruction: str = "",
+    fps: float | None = None,
+    expert: str = "ingest",
+) -> Episode:
+    """The native episode of ``source`` for robot ``config`` (see the module docstring)."""
+    from xembody.normalize.actions import actions_from_joints
+    from xembody.normalize.gripper import qpos_to_opening
+    from xembody.normalize.scaling import ActionScaler
+
+    where = source.where
+    cols = source.joint_positions
+    if source.joint_names is None:
+        if cols.shape[1] != config.dof:
+            raise RecordingError(
+                f"{where}, field 'joint_positions': {cols.shape[1]} unnamed columns, robot "
+                f"{config.name!r} has {config.dof} joints {list(config.joint_names)} (name the "
+                "columns to select joints from a wider vector)"
+            )
+        index = list(range(config.dof))
+    else:
+        index = match_joints(config.joint_names, source.joint_names, where)
+    q = cols[:, index]
+    qd = None if source.joint_velocities is None else source.joint_velocities[:, index]
+    gq = _gripper_state(config, source, cols)
+    t = source_times(source, fps)
+    steps = t.shape[0]
+    sample = np.arange(steps)
+    rate = config.control_hz
+    if on_grid(t, rate):
+        t_new = np.arange(steps, dtype=np.float64) / rate
+    else:
+        from xembody.normalize.resample import resample
+        from xembody.normalize.state import tcp_poses
+        from xembody.robots.transforms import matrix_to_quat_xyzw
+
+        poses = tcp_poses(config, q)
+        # the sample index rides along as a held "gripper" column: it picks the held rows of
+        # every other field (gripper, images, actions, ...) with the resampler's own hold rule
+        traj = resample(
+            t,
+            poses[:, :3, 3],
+            matrix_to_quat_xyzw(poses[:, :3, :3]),
+            sample.astype(np.float64),
+            rate,
+            joint_positions=q,
+        )
+        sample = np.rint(traj.gripper).astype(np.int64)
+        assert traj.joint_positions is not None  # passed in above
+        q = traj.joint_positions
+        qd = None if qd is None else qd[sample]
+        gq = gq[sample]
+        t_new = np.arange(len(traj), dtype=np.float64) / rate
+    steps = q.shape[0]
+    if qd is None:
+        qd = np.gradient(q, t_new, axis=0) if steps > 1 else np.zeros_like(q)
+    if source.gripper_command is not None:
+        g_cmd = np.clip(source.gripper_command[sample], 0.0, 1.0)
+    else:
+        reached = qpos_to_opening(config.gripper, gq) if gq.shape[1] else np.zeros(steps)
+        g_cmd = np.concatenate([reached[1:], reached[-1:]])
+    raw = np.zeros((steps, 7))
+    if steps > 1:
+        grip_for_fk = gq if gq.shape[1] else np.zeros((steps,))
+        raw[:-1] = actions_from_joints(config, q, grip_for_fk, gripper_open=g_cmd)
+    raw[-1, 6] = g_cmd[-1]
+    common = ActionScaler().scale(raw).scaled
+    if source.actions is not None:
+        raw_action = source.actions[sample]
+    else:
+        raw_action = np.concatenate([np.concatenate([q[1:], q[-1:]]), g_cmd[:, None]], axis=1)
+    reward = np.zeros(steps) if source.reward is None else source.reward[sample]
+    objects = np.zeros((steps, 0)) if source.object_state is None else source.object_state[sample]
+    success = bool(np.any(reward > 0)) if source.success is None else bool(source.success)
+    terminated = success if source.terminated is None else bool(source.terminated)
+    meta = EpisodeMeta(
+        robot=config.name,
+        task=task,
+        session=session,
+        episode_id=episode_id,
+        joint_names=config.joint_names,
+        control_hz=rate,
+        instruction=instruction,
+        success=success,
+        terminated=terminated,
+        expert=expert,
+    )
+    return Episode(
+        meta=meta,
+        joint_positions=q,
+        joint_velocities=qd,
+        gripper_qpos=gq,
+        raw_action=raw_action,
+        common_action=common,
+        timestamps=t_new,
+        reward=reward,
+        object_state=objects,
+        images={cam: frames[sample] for cam, frames in source.images.items()},
+        source=where,
+    )
+
+
+__all__ = ["GRID_TOLERANCE", "match_joints", "on_grid", "source_times", "to_native"]

@@ -1,0 +1,231 @@
+"""Reader for LeRobotDataset v3 directories (``meta/info.json``, ``data/chunk-*/file-*.parquet``).
+
+Features used, by name (``info.json`` ``features``):
+
+- joints: ``observation.joint_state`` if present (xembody exports), else ``observation.state``;
+  its ``names`` (a list, or ``{"motors": [...]}``) name the columns; names ending in ``.pos`` also
+  match without it. A per-robot xembody export names its registry joints; a pooled (``all``)
+  export is read for the one ``--robot``: its episodes only, first DoF columns, registry order.
+- gripper: a joint column named like a registry gripper joint, else a ``gripper_width`` column of
+  ``observation.state`` (metres; xembody exports); commanded opening: the ``gripper`` column of
+  ``action`` when the dataset is an xembody export (its action is the common action).
+- ``raw_action`` (xembody exports; cut to each episode's ``xembody/raw_action_dim``), else
+  ``action``: kept as ``raw_action``.
+- ``next.reward`` -> reward; ``observation.object_state`` (cut to ``xembody/object_state_dim``).
+- ``image`` features (PNG/JPEG bytes in the parquet) -> cameras named after the key's last part
+  (``observation.images.wrist_image`` -> ``wrist_image``); an xembody export's all-zero stand-ins
+  (``xembody/has_image`` false) are dropped. ``video`` features are decoded with OpenCV when it is
+  installed (frames at ``from_timestamp + frame_index / fps`` of the episode's mp4).
+- times: ``timestamp``; rate ``fps``. Task text: the episode's first task (-> instruction).
+  xembody exports also restore the task name, session, success and terminated flags.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.errors import DatasetError, RecordingError
+from xembody.interchange import lerobot_format as lr
+from xembody.interchange.source import SourceEpisode
+from xembody.robots.config import RobotConfig
+
+
+def _names(spec: dict[str, Any]) -> list[str] | None:
+    names = spec.get("names")
+    if isinstance(names, dict):
+        names = next(iter(names.values()), None) if len(names) == 1 else None
+    if isinstance(names, list) and all(isinstance(n, str) for n in names):
+        return [n.removesuffix(".pos") for n in names]
+    return None
+
+
+def _session_number(session_id: str) -> int | None:
+    tail = session_id.rsplit("/", 1)[-1]
+    if tail.startswith("session_") and tail[len("session_") :].isdigit():
+        return int(tail[len("session_") :])
+    return None
+
+
+class _VideoFrames:
+    """Frames of ``videos/<key>/chunk-*/file-*.mp4`` files, decoded once per file (OpenCV)."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self._cache: dict[Path, np.ndarray] = {}
+
+    def frames(self, path: Path) -> np.ndarray:
+        if path not in self._cache:
+            try:
+                import cv2
+            except ImportError:
+                raise DatasetError(
+                    f"{path}: video features need OpenCV (cv2) to decode; it is not installed"
+                ) from None
+            capture = cv2.VideoCapture(str(path))
+            frames = []
+            ok, frame = capture.read()
+            while ok:
+                frames.append(frame[:, :, ::-1])
+                ok, frame = capture.read()
+            capture.release()
+            if not frames:
+                raise DatasetError(f"{path}: no frames could be decoded")
+            self._cache = {path: np.stack(frames)}
+        return self._cache[path]
+
+
+def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode]:
+    """Every episode of a LeRobot v3 dataset (those of ``config`` for a pooled xembody export)."""
+    info = lr.read_info(root)
+    features: dict[str, Any] = info["features"]
+    fps = float(info["fps"])
+    xembody_meta: dict[str, Any] = {}
+    if (root / lr.XEMBODY_META_PATH).is_file():
+        xembody_meta = json.loads((root / lr.XEMBODY_META_PATH).read_text(encoding="utf-8"))
+    ours = bool(xembody_meta)
+    pooled = bool(xembody_meta.get("pooled", False))
+    data = lr.read_parquet_dir(root, "data")
+    episodes = lr.read_parquet_dir(root, lr.EPISODES_DIR).to_pylist()
+    tasks = lr.read_tasks(root)
+    for column in ("episode_index", "frame_index"):
+        if column not in data.column_names:
+            raise DatasetError(f"{root}/data: column {column!r} missing")
+
+    joint_key = "observation.joint_state" if "observation.joint_state" in features else (
+        "observation.state"
+    )  # fmt: skip
+    if joint_key not in features:
+        raise DatasetError(
+            f"{root / lr.INFO_PATH}, field 'features': no joint positions (expected "
+            f"'observation.joint_state' or 'observation.state'; found {sorted(features)})"
+        )
+    joint_names = None if pooled else _names(features[joint_key])
+    state_names = _names(features.get("observation.state", {})) or []
+    raw_key = "raw_action" if "raw_action" in features else (
+        "action" if "action" in features else None
+    )  # fmt: skip
+    image_keys = [k for k, v in features.items() if v.get("dtype") == "image"]
+    video_keys = [k for k, v in features.items() if v.get("dtype") == "video"]
+    videos = _VideoFrames(root)
+
+    episode_column = lr.column_array(data, "episode_index").astype(np.int64)
+    order = np.argsort(episode_column, kind="stable")
+    sorted_ids = episode_column[order]
+    for row in sorted(episodes, key=lambda r: int(r["episode_index"])):
+        index = int(row["episode_index"])
+        where = f"{root}, episode {index}"
+        if pooled and row.get("xembody/embodiment") != config.name:
+            continue
+        lo, hi = np.searchsorted(sorted_ids, [index, index + 1])
+        rows = order[lo:hi]
+        if rows.size == 0:
+            raise DatasetError(f"{where}: no frames in {root}/data")
+        frame_index = lr.column_array(data, "frame_index", rows).astype(np.int64)
+        rows = rows[np.argsort(frame_index, kind="stable")]
+        length = row.get("length")
+        if length is not None and int(length) != rows.size:
+            raise DatasetError(
+                f"{where}: meta/episodes says length {length}, data has {rows.size} frames"
+            )
+        q = lr.column_array(data, joint_key, rows)
+        if q.ndim == 1:
+            q = q[:, None]
+        names = joint_names
+        if pooled:
+            q = q[:, : config.dof]
+            names = list(config.joint_names)
+        gripper_width = None
+        if "gripper_width" in state_names and joint_key != "observation.state":
+            state = lr.column_array(data, "observation.state", rows)
+            gripper_width = state[:, state_names.index("gripper_width")]
+        command = None
+        if ours and "action" in features:
+            action_names = _names(features["action"]) or []
+            if "gripper" in action_names:
+                action = lr.column_array(data, "action", rows)
+                command = action[:, action_names.index("gripper")]
+        actions = None
+        if raw_key is not None:
+            actions = lr.column_array(data, raw_key, rows)
+            if actions.ndim == 1:
+                actions = actions[:, None]
+            if ours and "xembody/raw_action_dim" in row:
+                actions = actions[:, : int(row["xembody/raw_action_dim"])]
+        objects = None
+        if "observation.object_state" in features:
+            objects = lr.column_array(data, "observation.object_state", rows)
+            if ours and "xembody/object_state_dim" in row:
+                objects = objects[:, : int(row["xembody/object_state_dim"])]
+        reward = lr.column_array(data, "next.reward", rows) if "next.reward" in features else None
+        images: dict[str, np.ndarray] = {}
+        for key in image_keys:
+            camera = key.rsplit(".", 1)[-1]
+            if ours and row.get(f"xembody/has_{camera}") is False:
+                continue
+            cells = data.column(key).take(rows).to_pylist()
+            images[camera] = np.stack(
+                [lr.decode_image(c["bytes"], f"{where}, {key}") for c in cells]
+            )
+        for key in video_keys:
+            images[key.rsplit(".", 1)[-1]] = _video(root, info, row, key, rows.size, fps, videos)
+        task_list = row.get("tasks") or []
+        if not task_list and "task_index" in data.column_names:
+            first = int(lr.column_array(data, "task_index", rows[:1])[0])
+            task_list = [tasks.get(first, "")]
+        session_id = str(row.get("xembody/session_id", ""))
+        yield SourceEpisode(
+            where=where,
+            joint_positions=q,
+            joint_names=None if names is None else tuple(names),
+            timestamps=lr.column_array(data, "timestamp", rows)
+            if "timestamp" in data.column_names
+            else None,
+            fps=fps,
+            gripper_width=gripper_width,
+            gripper_command=command,
+            actions=actions,
+            reward=reward,
+            object_state=objects,
+            images=images,
+            success=row.get("xembody/success"),
+            terminated=row.get("xembody/terminated"),
+            task=row.get("xembody/task"),
+            instruction=str(task_list[0]) if task_list else None,
+            session=_session_number(session_id),
+            episode_id=_episode_number(str(row.get("xembody/episode_id", ""))),
+        )
+
+
+def _episode_number(episode_id: str) -> int | None:
+    tail = episode_id.rsplit("/", 1)[-1]
+    if tail.startswith("episode_") and tail[len("episode_") :].isdigit():
+        return int(tail[len("episode_") :])
+    return None
+
+
+def _video(
+    root: Path, info: dict[str, Any], row: dict[str, Any], key: str, length: int, fps: float,
+    videos: _VideoFrames,
+) -> np.ndarray:  # fmt: skip
+    pattern = info.get("video_path") or lr.VIDEO_PATH
+    chunk = int(row.get(f"videos/{key}/chunk_index", 0))
+    file = int(row.get(f"videos/{key}/file_index", 0))
+    path = root / pattern.format(video_key=key, chunk_index=chunk, file_index=file)
+    if not path.is_file():
+        raise DatasetError(f"{root}, episode {row['episode_index']}: video {path} not found")
+    frames = videos.frames(path)
+    first = round(float(row.get(f"videos/{key}/from_timestamp", 0.0)) * fps)
+    if first + length > frames.shape[0]:
+        raise RecordingError(
+            f"{path}: episode {row['episode_index']} needs frames {first}..{first + length - 1}, "
+            f"the video has {frames.shape[0]}"
+        )
+    return np.ascontiguousarray(frames[first : first + length])
+
+
+__all__ = ["read_lerobot"]

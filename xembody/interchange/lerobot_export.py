@@ -1,0 +1,428 @@
+"""``xembody export lerobot``: a built ``xdemo/<config>`` as a LeRobotDataset v3.0 directory.
+
+The prepared TFDS directory ``<data_dir>/xdemo/<config>/<version>`` is read with
+``tfds.builder_from_directory`` (no builder code, no registry needed). Episodes are written in split
+order train, val, test (``info.json`` ``splits`` gives the episode ranges; ``mini`` and
+``test_<robot>`` are subsets and are not repeated). Layout: :mod:`xembody.interchange.lerobot_format`.
+
+Frame features (``meta/info.json``):
+
+===============================  =========  ===========================================
+``observation.state``            float32    (8,) ``[x, y, z, qx, qy, qz, qw, gripper_width]``
+``observation.joint_state``      float64    (J,) native joints (registry names; ``all``:
+                                            padded to the largest DoF, ``joint_<i>``)
+``observation.joint_state_mask`` bool       (J,) ``all`` only: true for a real joint
+``observation.object_state``     float64    (K,) only if any episode has objects; zero-padded
+``action``                       float32    (7,) scaled common action (``DESIGN.md``)
+``raw_action``                   float64    (A,) robot-native command, zero-padded to the
+                                            longest; per-episode length in the episodes table
+``next.reward``                  float32    reward for the action taken at this frame
+``next.done``                    bool       true on the last frame of an episode
+``is_terminal``                  bool       episode ended by success/failure on this frame
+``observation.images.image``     image      third-person camera (PNG in the parquet)
+``observation.images.wrist_image`` image    eye-in-hand camera (only if any episode has one)
+===============================  =========  ===========================================
+
+plus LeRobot's ``timestamp`` (``frame_index / fps``), ``frame_index``, ``episode_index``,
+``index`` and ``task_index``. The LeRobot *task* is the language instruction. The episodes table
+carries LeRobot's columns and ``xembody/...`` columns (embodiment, task, episode and session ids,
+success, terminated, split, dof, raw_action_dim, object_state_dim, has_image, has_wrist_image,
+file_path) so :mod:`xembody.interchange.ingest` can restore native episodes exactly;
+``meta/xembody.json`` keeps the xdemo metadata (conventions, action bounds, source version).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.errors import DatasetError
+from xembody.interchange import lerobot_format as lr
+
+SPLIT_ORDER: tuple[str, ...] = ("train", "val", "test")
+#: At most this many frames per episode are decoded for the image statistics.
+IMAGE_STAT_FRAMES = 16
+
+
+@dataclass(frozen=True)
+class ExportSummary:
+    """What :func:`export_lerobot` wrote."""
+
+    root: Path
+    config: str
+    num_episodes: int
+    num_frames: int
+    num_tasks: int
+    fps: int
+    cameras: tuple[str, ...]
+    num_bytes: int
+    seconds: float
+
+    def lines(self) -> list[str]:
+        return [
+            f"wrote LeRobot v3.0 dataset {self.root} from xdemo/{self.config}",
+            f"  {self.num_episodes} episodes, {self.num_frames} frames, {self.num_tasks} tasks, "
+            f"{self.fps} fps, cameras: {', '.join(self.cameras) or 'none'}",
+            f"  {self.num_bytes / 1e6:.2f} MB in {self.seconds:.1f} s",
+        ]
+
+
+def parse_dataset_name(name: str) -> str:
+    """``"xdemo/<config>"`` (or a bare ``<config>``) -> ``<config>``."""
+    parts = name.strip("/").split("/")
+    if len(parts) == 2 and parts[0] == "xdemo" and parts[1]:
+        return parts[1]
+    if len(parts) == 1 and parts[0] and parts[0] != "xdemo":
+        return parts[0]
+    raise DatasetError(f"dataset: expected 'xdemo/<config>' (e.g. xdemo/panda), found {name!r}")
+
+
+def version_dir(data_dir: Path, config: str) -> Path:
+    """The newest prepared version directory of ``xdemo/<config>`` under ``data_dir``."""
+    from xembody.errors import closest
+
+    config_dir = data_dir / "xdemo" / config
+    versions = sorted(
+        (p for p in config_dir.glob("*.*.*") if (p / "features.json").is_file()),
+        key=lambda p: tuple(int(v) if v.isdigit() else 0 for v in p.name.split(".")),
+    )
+    if not versions:
+        built = sorted(p.name for p in (data_dir / "xdemo").glob("*") if not p.name.startswith("."))
+        raise DatasetError(
+            f"xdemo/{config}: no prepared version under {config_dir}"
+            f"{closest(config, built)}; built configs in {data_dir / 'xdemo'}: "
+            f"{', '.join(built) or 'none'} (run `xembody build` first)"
+        )
+    return versions[-1]
+
+
+def _episodes(builder: Any, split: str) -> Iterator[dict[str, Any]]:
+    """Episodes of one split, steps batched into arrays; images left PNG-encoded."""
+    import tensorflow_datasets as tfds
+
+    skip = tfds.decode.SkipDecoding()
+    decoders = {"steps": {"observation": {"image": skip, "wrist_image": skip}}}
+    ds = builder.as_dataset(split=split, shuffle_files=False, decoders=decoders)
+    ds = ds.map(lambda e: {**e, "steps": e["steps"].batch(1 << 30).get_single_element()})
+    yield from tfds.as_numpy(ds)
+
+
+def _text(value: Any) -> str:
+    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
+
+
+def _pad(rows: np.ndarray, width: int) -> np.ndarray:
+    out = np.zeros((rows.shape[0], width), dtype=np.float64)
+    out[:, : rows.shape[1]] = rows
+    return out
+
+
+def export_lerobot(
+    dataset: str,
+    out: str | os.PathLike[str],
+    *,
+    data_dir: str | os.PathLike[str] | None = None,
+    overwrite: bool = False,
+) -> ExportSummary:
+    """Write ``xdemo/<config>`` from ``data_dir`` as a LeRobot v3.0 dataset at ``out``.
+
+    ``data_dir`` defaults to ``$TFDS_DATA_DIR`` or ``~/tensorflow_datasets``. The dataset is
+    written to ``<out>.tmp-<pid>`` and renamed onto ``out``; an existing ``out`` is replaced only
+    with ``overwrite``.
+    """
+    import tensorflow_datasets as tfds
+
+    from xembody.rlds.build import default_data_dir
+
+    start = time.perf_counter()
+    config = parse_dataset_name(dataset)
+    root_in = Path(data_dir).expanduser() if data_dir else default_data_dir()
+    source = version_dir(root_in, config)
+    target = Path(out)
+    if target.exists() and not overwrite:
+        raise DatasetError(f"--out: {target} already exists (pass --overwrite to replace it)")
+    builder = tfds.builder_from_directory(str(source))
+    meta = dict(builder.info.metadata or {})
+    splits = [s for s in SPLIT_ORDER if s in builder.info.splits]
+    if not splits:
+        raise DatasetError(f"{source}: no train/val/test split to export")
+
+    episodes: list[dict[str, Any]] = []
+    for split in splits:
+        for ep in _episodes(builder, split):
+            ep["split"] = split
+            episodes.append(ep)
+    if not episodes:
+        raise DatasetError(f"{source}: the dataset has no episodes")
+    pooled = "joint_state_mask" in episodes[0]["steps"]["observation"]
+    fps = _rate(episodes)
+    joint_dim = int(episodes[0]["steps"]["observation"]["joint_state"].shape[1])
+    raw_dim = max(int(e["steps"]["raw_action"].shape[1]) for e in episodes)
+    obj_dim = max(int(e["steps"]["observation"]["object_state"].shape[1]) for e in episodes)
+    has_image = any(bool(e["episode_metadata"]["has_image"]) for e in episodes)
+    has_wrist = any(bool(e["episode_metadata"]["has_wrist_image"]) for e in episodes)
+    image_shape = [int(v) for v in meta.get("image_size", (0, 0))] + [3]
+    if image_shape[0] == 0:
+        image_shape = list(builder.info.features["steps"]["observation"]["image"].shape)
+    joint_names = _joint_names(config, joint_dim, pooled)
+
+    features: dict[str, dict[str, Any]] = {
+        "observation.state": {"dtype": "float32", "shape": [8],
+                              "names": ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_width"]},
+        "observation.joint_state": {"dtype": "float64", "shape": [joint_dim], "names": joint_names},
+    }  # fmt: skip
+    if pooled:
+        features["observation.joint_state_mask"] = {
+            "dtype": "bool", "shape": [joint_dim], "names": joint_names,
+        }  # fmt: skip
+    if obj_dim:
+        features["observation.object_state"] = {
+            "dtype": "float64", "shape": [obj_dim], "names": [f"object_{i}" for i in range(obj_dim)]
+        }  # fmt: skip
+    features["action"] = {
+        "dtype": "float32", "shape": [7],
+        "names": ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"],
+    }  # fmt: skip
+    features["raw_action"] = {
+        "dtype": "float64", "shape": [raw_dim], "names": [f"raw_{i}" for i in range(raw_dim)]
+    }  # fmt: skip
+    features["next.reward"] = {"dtype": "float32", "shape": [1], "names": None}
+    features["next.done"] = {"dtype": "bool", "shape": [1], "names": None}
+    features["is_terminal"] = {"dtype": "bool", "shape": [1], "names": None}
+    cameras: list[str] = []
+    for camera, present in (("image", has_image), ("wrist_image", has_wrist)):
+        if present:
+            cameras.append(camera)
+            features[f"observation.images.{camera}"] = {
+                "dtype": "image", "shape": image_shape, "names": ["height", "width", "channels"]
+            }  # fmt: skip
+    features.update({k: dict(v) for k, v in lr.DEFAULT_FEATURES.items()})
+
+    tasks: list[str] = []
+    columns: dict[str, list[Any]] = {name: [] for name in features}
+    rows: list[dict[str, Any]] = []
+    image_samples: dict[str, list[np.ndarray]] = {c: [] for c in cameras}
+    index = 0
+    for episode_index, ep in enumerate(episodes):
+        steps, info = ep["steps"], ep["episode_metadata"]
+        obs = steps["observation"]
+        T = int(steps["action"].shape[0])
+        instruction = _text(steps["language_instruction"][0]) if T else ""
+        if instruction not in tasks:
+            tasks.append(instruction)
+        task_index = tasks.index(instruction)
+        frame_index = np.arange(T, dtype=np.int64)
+        per_episode: dict[str, Any] = {
+            "observation.state": obs["state"].astype(np.float32),
+            "observation.joint_state": obs["joint_state"].astype(np.float64),
+            "action": steps["action"].astype(np.float32),
+            "raw_action": _pad(steps["raw_action"], raw_dim),
+            "next.reward": steps["reward"].astype(np.float32),
+            "next.done": frame_index == T - 1,
+            "is_terminal": steps["is_terminal"].astype(bool),
+            "timestamp": (frame_index / fps).astype(np.float32),
+            "frame_index": frame_index,
+            "episode_index": np.full(T, episode_index, dtype=np.int64),
+            "index": np.arange(index, index + T, dtype=np.int64),
+            "task_index": np.full(T, task_index, dtype=np.int64),
+        }
+        if pooled:
+            per_episode["observation.joint_state_mask"] = obs["joint_state_mask"].astype(bool)
+        if obj_dim:
+            per_episode["observation.object_state"] = _pad(obs["object_state"], obj_dim)
+        for camera in cameras:
+            encoded = [bytes(b) for b in obs[camera]]
+            per_episode[f"observation.images.{camera}"] = [
+                {"bytes": b, "path": lr.IMAGE_PATH.format(
+                    image_key=f"observation.images.{camera}", episode_index=episode_index,
+                    frame_index=i)}
+                for i, b in enumerate(encoded)
+            ]  # fmt: skip
+            pick = np.unique(np.linspace(0, T - 1, min(T, IMAGE_STAT_FRAMES)).astype(int))
+            image_samples[camera].extend(
+                lr.decode_image(encoded[i], f"{source}, episode {episode_index}") for i in pick
+            )
+        for name, values in per_episode.items():
+            if isinstance(values, list):
+                columns[name].extend(values)
+            else:
+                columns[name].append(values)
+        row: dict[str, Any] = {
+            "episode_index": episode_index,
+            "tasks": [instruction],
+            "length": T,
+            "data/chunk_index": 0,
+            "data/file_index": 0,
+            "dataset_from_index": index,
+            "dataset_to_index": index + T,
+            "meta/episodes/chunk_index": 0,
+            "meta/episodes/file_index": 0,
+            "xembody/embodiment": _text(info["embodiment"]),
+            "xembody/task": _text(info["task"]),
+            "xembody/episode_id": _text(info["episode_id"]),
+            "xembody/session_id": _text(info["session_id"]),
+            "xembody/success": bool(info["success"]),
+            "xembody/terminated": bool(info["terminated"]),
+            "xembody/split": ep["split"],
+            "xembody/dof": int(info["dof"]),
+            "xembody/raw_action_dim": int(steps["raw_action"].shape[1]),
+            "xembody/object_state_dim": int(obs["object_state"].shape[1]),
+            "xembody/has_image": bool(info["has_image"]),
+            "xembody/has_wrist_image": bool(info["has_wrist_image"]),
+            "xembody/file_path": _text(info["file_path"]),
+        }
+        for name, values in per_episode.items():
+            if features[name]["dtype"] in ("float32", "float64", "int64", "bool"):
+                stats = lr.feature_stats(np.asarray(values).reshape(T, -1))
+                for stat, value in stats.items():
+                    row[f"stats/{name}/{stat}"] = value
+        rows.append(row)
+        index += T
+
+    frame_columns: dict[str, Any] = {}
+    for name, parts in columns.items():
+        if features[name]["dtype"] == "image":
+            frame_columns[name] = parts
+        else:
+            frame_columns[name] = np.concatenate([np.asarray(p) for p in parts])
+    stats_all: dict[str, Any] = {}
+    for name, values in frame_columns.items():
+        if features[name]["dtype"] in ("float32", "float64", "int64", "bool"):
+            stats_all[name] = lr.feature_stats(np.asarray(values).reshape(index, -1))
+    for camera in cameras:
+        stats_all[f"observation.images.{camera}"] = lr.image_stats(
+            np.stack(image_samples[camera]), index
+        )
+    split_ranges: dict[str, str] = {}
+    for split in splits:
+        ids = [i for i, e in enumerate(episodes) if e["split"] == split]
+        if ids:
+            split_ranges[split] = f"{ids[0]}:{ids[-1] + 1}"
+    robot_type = (
+        config
+        if not pooled
+        else "mixed:" + "+".join(sorted({r["xembody/embodiment"] for r in rows}))
+    )
+    info_json = {
+        "codebase_version": lr.CODEBASE_VERSION,
+        "robot_type": robot_type,
+        "total_episodes": len(episodes),
+        "total_frames": index,
+        "total_tasks": len(tasks),
+        "chunks_size": lr.CHUNKS_SIZE,
+        "data_files_size_in_mb": lr.DATA_FILES_SIZE_IN_MB,
+        "video_files_size_in_mb": lr.VIDEO_FILES_SIZE_IN_MB,
+        "fps": fps,
+        "splits": split_ranges,
+        "data_path": lr.DATA_PATH,
+        "video_path": None,
+        "features": features,
+    }
+    xembody_meta = {
+        "source": f"xdemo/{config}",
+        "source_version": source.name,
+        "source_dir": str(source),
+        "pooled": pooled,
+        "xdemo_metadata": _jsonable(meta),
+    }
+
+    tmp = target.with_name(f"{target.name}.tmp-{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        lr.write_frames(tmp / lr.DATA_PATH.format(chunk_index=0, file_index=0), features,
+                        frame_columns)  # fmt: skip
+        _write_episodes(tmp / lr.EPISODES_PATH.format(chunk_index=0, file_index=0), rows)
+        lr.write_tasks(tmp / lr.TASKS_PATH, tasks)
+        lr.write_json(tmp / lr.STATS_PATH, stats_all)
+        lr.write_json(tmp / lr.XEMBODY_META_PATH, xembody_meta)
+        lr.write_json(tmp / lr.INFO_PATH, info_json)
+        if target.exists():
+            shutil.rmtree(target)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(tmp, target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    size = sum(p.stat().st_size for p in target.rglob("*") if p.is_file())
+    return ExportSummary(
+        root=target,
+        config=config,
+        num_episodes=len(episodes),
+        num_frames=index,
+        num_tasks=len(tasks),
+        fps=fps,
+        cameras=tuple(f"observation.images.{c}" for c in cameras),
+        num_bytes=size,
+        seconds=time.perf_counter() - start,
+    )
+
+
+def _rate(episodes: list[dict[str, Any]]) -> int:
+    """The one control rate (Hz, integer) of the exported episodes, from their timestamps."""
+    rates = set()
+    for ep in episodes:
+        t = np.asarray(ep["steps"]["observation"]["timestamp"], dtype=np.float64)
+        if t.shape[0] > 1:
+            rates.add(round(1.0 / float(np.median(np.diff(t))), 6))
+    if not rates:
+        return 20
+    if len(rates) > 1:
+        raise DatasetError(
+            f"xdemo: episodes at different rates {sorted(rates)} Hz; LeRobot needs one fps"
+        )
+    rate = rates.pop()
+    if abs(rate - round(rate)) > 1e-6:
+        raise DatasetError(f"xdemo: rate {rate} Hz is not an integer; LeRobot needs an integer fps")
+    return round(rate)
+
+
+def _joint_names(config: str, joint_dim: int, pooled: bool) -> list[str]:
+    """Registry joint names of a per-robot config (if it still matches), else ``joint_<i>``."""
+    from xembody.errors import XEmbodyError
+    from xembody.robots.registry import load_registry
+
+    if not pooled:
+        try:
+            registry = load_registry()
+        except XEmbodyError:  # names are a convenience; the data do not depend on them
+            registry = None
+        if (
+            registry is not None
+            and config in registry.entries
+            and registry[config].dof == joint_dim
+        ):
+            return list(registry[config].joint_names)
+    return [f"joint_{i}" for i in range(joint_dim)]
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    return value
+
+
+def _write_episodes(path: Path, rows: list[dict[str, Any]]) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    names = list(rows[0])
+    table = pa.table({name: [row.get(name) for row in rows] for name in names})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, path, compression="snappy")
+
+
+__all__ = ["ExportSummary", "export_lerobot", "parse_dataset_name", "version_dir"]

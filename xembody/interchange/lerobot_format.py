@@ -1,0 +1,300 @@
+"""The LeRobotDataset v3.0 on-disk layout, as far as xembody writes and reads it.
+
+Checked against the published layout (``lerobot/datasets/utils.py`` and
+``dataset_metadata.py`` of huggingface/lerobot, ``CODEBASE_VERSION = "v3.0"``)::
+
+    <root>/meta/info.json                                  codebase_version, fps, robot_type,
+                                                           features {dtype, shape, names}, paths
+    <root>/meta/stats.json                                 per feature: min, max, mean, std, count,
+                                                           q01, q10, q50, q90, q99
+    <root>/meta/tasks.parquet                              index ``task`` (text) -> ``task_index``
+    <root>/meta/episodes/chunk-000/file-000.parquet        one row per episode: episode_index,
+                                                           tasks, length, data/chunk_index,
+                                                           data/file_index, dataset_from_index,
+                                                           dataset_to_index, meta/episodes/...,
+                                                           stats/<feature>/<stat>
+    <root>/data/chunk-000/file-000.parquet                 one row per frame
+
+Frame columns always include LeRobot's defaults ``timestamp`` (float32), ``frame_index``,
+``episode_index``, ``index``, ``task_index`` (int64). Image features (``dtype: "image"``) are
+stored inside the data parquet as the Hugging Face ``datasets.Image`` struct ``{bytes: PNG,
+path}``, which is how LeRobot v3 keeps ``image`` features (``videos/`` holds only ``video``
+features). The parquet files carry the ``huggingface`` schema metadata so ``datasets`` restores
+the feature types. Only pyarrow and PIL are needed (no lerobot, no pandas).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.errors import DatasetError
+
+CODEBASE_VERSION = "v3.0"
+INFO_PATH = "meta/info.json"
+STATS_PATH = "meta/stats.json"
+TASKS_PATH = "meta/tasks.parquet"
+EPISODES_DIR = "meta/episodes"
+XEMBODY_META_PATH = "meta/xembody.json"
+CHUNK_FILE_PATTERN = "chunk-{chunk_index:03d}/file-{file_index:03d}"
+DATA_PATH = "data/" + CHUNK_FILE_PATTERN + ".parquet"
+EPISODES_PATH = EPISODES_DIR + "/" + CHUNK_FILE_PATTERN + ".parquet"
+VIDEO_PATH = "videos/{video_key}/" + CHUNK_FILE_PATTERN + ".mp4"
+IMAGE_PATH = "images/{image_key}/episode-{episode_index:06d}/frame-{frame_index:06d}.png"
+CHUNKS_SIZE = 1000
+DATA_FILES_SIZE_IN_MB = 100
+VIDEO_FILES_SIZE_IN_MB = 500
+QUANTILES: tuple[float, ...] = (0.01, 0.10, 0.50, 0.90, 0.99)
+
+DEFAULT_FEATURES: dict[str, dict[str, Any]] = {
+    "timestamp": {"dtype": "float32", "shape": [1], "names": None},
+    "frame_index": {"dtype": "int64", "shape": [1], "names": None},
+    "episode_index": {"dtype": "int64", "shape": [1], "names": None},
+    "index": {"dtype": "int64", "shape": [1], "names": None},
+    "task_index": {"dtype": "int64", "shape": [1], "names": None},
+}
+
+
+def encode_png(frame: np.ndarray) -> bytes:
+    """PNG bytes of one ``(H, W, 3) uint8`` frame."""
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    Image.fromarray(np.asarray(frame, dtype=np.uint8)).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def decode_image(data: bytes, where: str) -> np.ndarray:
+    """``(H, W, 3) uint8`` from encoded image bytes (PNG, JPEG, ...)."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(io.BytesIO(data)) as image:
+            return np.asarray(image.convert("RGB"), dtype=np.uint8)
+    except (UnidentifiedImageError, OSError) as exc:
+        raise DatasetError(f"{where}: cannot decode image ({exc})") from None
+
+
+def _hf_feature(spec: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``datasets`` feature dict (``Features.to_dict`` form) of one LeRobot feature."""
+    dtype, shape = spec["dtype"], list(spec["shape"])
+    if dtype in ("image", "video"):
+        return {"_type": "Image"}
+    value = {"dtype": "string" if dtype == "string" else dtype, "_type": "Value"}
+    if shape == [1]:
+        return value
+    if len(shape) == 1:
+        return {"feature": value, "length": int(shape[0]), "_type": "Sequence"}
+    return {"shape": shape, "dtype": dtype, "_type": f"Array{len(shape)}D"}
+
+
+def hf_schema_metadata(features: Mapping[str, Mapping[str, Any]]) -> dict[bytes, bytes]:
+    """The ``huggingface`` parquet schema metadata for ``features`` (``datasets`` reads it)."""
+    body = {"info": {"features": {k: _hf_feature(v) for k, v in features.items()}}}
+    return {b"huggingface": json.dumps(body).encode("utf-8")}
+
+
+def arrow_column(spec: Mapping[str, Any], values: Any) -> Any:
+    """A pyarrow array for one frame column: scalars, fixed-size lists, or image structs."""
+    import pyarrow as pa
+
+    dtype, shape = spec["dtype"], list(spec["shape"])
+    if dtype in ("image", "video"):
+        kind = pa.struct([("bytes", pa.binary()), ("path", pa.string())])
+        return pa.array(values, type=kind)
+    arrow_type = {"float32": pa.float32(), "float64": pa.float64(), "int64": pa.int64(),
+                  "bool": pa.bool_(), "string": pa.string()}[dtype]  # fmt: skip
+    if shape == [1]:
+        return pa.array(np.asarray(values).reshape(-1), type=arrow_type)
+    array = np.ascontiguousarray(values).reshape(-1, int(np.prod(shape)))
+    flat = pa.array(array.reshape(-1), type=arrow_type)
+    return pa.FixedSizeListArray.from_arrays(flat, int(shape[0]))
+
+
+def write_frames(
+    path: Path, features: Mapping[str, Mapping[str, Any]], columns: Mapping[str, Any]
+) -> None:
+    """Write one data parquet file from per-feature column values (feature order kept)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays = [arrow_column(features[name], columns[name]) for name in features]
+    table = pa.table(arrays, names=list(features))
+    table = table.replace_schema_metadata(hf_schema_metadata(features))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, path, compression="snappy")
+
+
+def write_tasks(path: Path, tasks: Sequence[str]) -> None:
+    """``meta/tasks.parquet``: pandas-style frame, index ``task``, column ``task_index``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pandas_meta = {
+        "index_columns": ["task"],
+        "column_indexes": [{"name": None, "field_name": None, "pandas_type": "unicode",
+                            "numpy_type": "object", "metadata": {"encoding": "UTF-8"}}],
+        "columns": [
+            {"name": "task_index", "field_name": "task_index", "pandas_type": "int64",
+             "numpy_type": "int64", "metadata": None},
+            {"name": "task", "field_name": "task", "pandas_type": "unicode",
+             "numpy_type": "object", "metadata": None},
+        ],
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.2.3",
+    }  # fmt: skip
+    table = pa.table(
+        {
+            "task_index": pa.array(range(len(tasks)), type=pa.int64()),
+            "task": pa.array(list(tasks), type=pa.string()),
+        }
+    ).replace_schema_metadata({b"pandas": json.dumps(pandas_meta).encode("utf-8")})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, path)
+
+
+def write_json(path: Path, body: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(body, indent=4, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def feature_stats(values: np.ndarray) -> dict[str, Any]:
+    """LeRobot statistics of ``values  # (N, ...)`` over axis 0 (JSON-ready lists)."""
+    x = np.asarray(values, dtype=np.float64)
+    stats: dict[str, Any] = {
+        "min": x.min(axis=0).tolist(),
+        "max": x.max(axis=0).tolist(),
+        "mean": x.mean(axis=0).tolist(),
+        "std": x.std(axis=0).tolist(),
+        "count": [int(x.shape[0])],
+    }
+    for q in QUANTILES:
+        stats[f"q{round(q * 100):02d}"] = np.quantile(x, q, axis=0).tolist()
+    return stats
+
+
+def image_stats(frames: np.ndarray, count: int) -> dict[str, Any]:
+    """Per-channel statistics ``(3, 1, 1)`` in [0, 1] of sampled frames ``(N, H, W, 3)``."""
+    x = np.asarray(frames, dtype=np.float64).transpose(3, 0, 1, 2).reshape(3, -1) / 255.0
+    shape = (3, 1, 1)
+    stats: dict[str, Any] = {
+        "min": x.min(axis=1).reshape(shape).tolist(),
+        "max": x.max(axis=1).reshape(shape).tolist(),
+        "mean": x.mean(axis=1).reshape(shape).tolist(),
+        "std": x.std(axis=1).reshape(shape).tolist(),
+        "count": [int(count)],
+    }
+    for q in QUANTILES:
+        stats[f"q{round(q * 100):02d}"] = np.quantile(x, q, axis=1).reshape(shape).tolist()
+    return stats
+
+
+# ------------------------------------------------------------------------------------ reading
+def read_info(root: Path) -> dict[str, Any]:
+    """``meta/info.json`` of a LeRobot dataset, checked for a v3 codebase version."""
+    path = root / INFO_PATH
+    if not path.is_file():
+        raise DatasetError(f"{root}: not a LeRobot dataset ({INFO_PATH} not found)")
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: invalid JSON ({exc})") from None
+    if not isinstance(info, dict):
+        raise DatasetError(f"{path}: expected a JSON object, found {type(info).__name__}")
+    for key in ("codebase_version", "fps", "features"):
+        if key not in info:
+            raise DatasetError(f"{path}, field {key!r}: missing")
+    version = str(info["codebase_version"])
+    if not version.startswith("v3."):
+        raise DatasetError(
+            f"{path}, field 'codebase_version': expected a LeRobot v3 dataset ('v3.x'), found "
+            f"{version!r} (convert it with lerobot's convert_dataset_v21_to_v30 first)"
+        )
+    if not isinstance(info["features"], dict):
+        raise DatasetError(f"{path}, field 'features': expected an object")
+    return info
+
+
+def read_parquet_dir(root: Path, sub: str) -> Any:
+    """All ``<root>/<sub>/chunk-*/file-*.parquet`` files as one pyarrow table (sorted order)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    paths = sorted((root / sub).glob("chunk-*/file-*.parquet"))
+    if not paths:
+        raise DatasetError(f"{root}: no parquet files under {sub}/chunk-*/file-*.parquet")
+    tables = []
+    for path in paths:
+        try:
+            tables.append(pq.read_table(path))
+        except (OSError, pa.ArrowInvalid) as exc:
+            raise DatasetError(f"{path}: cannot read parquet ({exc})") from None
+    try:
+        return pa.concat_tables(tables, promote_options="default")
+    except pa.ArrowInvalid as exc:
+        raise DatasetError(f"{root}/{sub}: parquet files do not share one schema ({exc})") from None
+
+
+def read_tasks(root: Path) -> dict[int, str]:
+    """``{task_index: task}`` from ``meta/tasks.parquet`` (empty if absent)."""
+    import pyarrow.parquet as pq
+
+    path = root / TASKS_PATH
+    if not path.is_file():
+        return {}
+    table = pq.read_table(path)
+    if "task" not in table.column_names or "task_index" not in table.column_names:
+        raise DatasetError(
+            f"{path}: expected columns 'task' and 'task_index', found {table.column_names}"
+        )
+    return {
+        int(i): str(t)
+        for i, t in zip(
+            table.column("task_index").to_pylist(), table.column("task").to_pylist(), strict=True
+        )
+    }
+
+
+def column_array(table: Any, name: str, rows: np.ndarray | None = None) -> np.ndarray:
+    """A numeric frame column as ``(N,)`` or ``(N, n)`` numpy (fixed- or variable-size lists)."""
+    import pyarrow as pa
+
+    column = table.column(name).combine_chunks()
+    if rows is not None:
+        column = column.take(pa.array(rows))
+    if pa.types.is_fixed_size_list(column.type):
+        size = column.type.list_size
+        return column.flatten().to_numpy(zero_copy_only=False).reshape(len(column), size)
+    if pa.types.is_list(column.type) or pa.types.is_large_list(column.type):
+        return np.asarray(column.to_pylist(), dtype=np.float64)
+    return column.to_numpy(zero_copy_only=False)
+
+
+__all__ = [
+    "CODEBASE_VERSION",
+    "DATA_PATH",
+    "DEFAULT_FEATURES",
+    "EPISODES_PATH",
+    "INFO_PATH",
+    "STATS_PATH",
+    "TASKS_PATH",
+    "XEMBODY_META_PATH",
+    "arrow_column",
+    "column_array",
+    "decode_image",
+    "encode_png",
+    "feature_stats",
+    "hf_schema_metadata",
+    "image_stats",
+    "read_info",
+    "read_parquet_dir",
+    "read_tasks",
+    "write_frames",
+    "write_json",
+    "write_tasks",
+]

@@ -1,0 +1,133 @@
+"""A format-neutral episode read from a user recording, before it becomes a native episode.
+
+Every reader in :mod:`xembody.interchange.ingest` produces :class:`SourceEpisode` objects: the
+arrays exactly as the source holds them (its own joint order and names, its own rate), plus what
+the source says about the episode. :func:`xembody.interchange.convert.to_native` turns one into a
+native :class:`~xembody.collect.recording.Episode` of a registered robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from xembody.errors import RecordingError
+
+
+@dataclass(frozen=True, eq=False)
+class SourceEpisode:
+    """One episode of ``T`` samples as a source recording holds it.
+
+    ``where``: a human-readable location (``<file>, demo_3``) used in every error message.
+    ``joint_positions  # (T, n)`` with ``joint_names  # (n,)`` naming its columns (``None``: the
+    source has no names; the columns are then taken in registry order and must number DoF).
+    ``timestamps  # (T,)`` seconds (``None``: uniform at ``fps``). ``joint_velocities  # (T, n)``
+    same columns as ``joint_positions`` (or ``None``). Gripper, any of: ``gripper_qpos  # (T, G)``
+    native gripper joint positions, ``gripper_width  # (T,)`` finger gap in metres;
+    ``gripper_command  # (T,)`` commanded opening in [0, 1] (1 = open). ``actions  # (T, A)``
+    the source's own commands; ``reward  # (T,)``; ``object_state  # (T, K)``;
+    ``images[camera]  # (T, H, W, 3) uint8`` upright. ``success``/``terminated``/``task``/
+    ``instruction``/``session``: what the source says (``None``: it does not say).
+    """
+
+    where: str
+    joint_positions: np.ndarray
+    joint_names: tuple[str, ...] | None = None
+    timestamps: np.ndarray | None = None
+    fps: float | None = None
+    joint_velocities: np.ndarray | None = None
+    gripper_qpos: np.ndarray | None = None
+    gripper_width: np.ndarray | None = None
+    gripper_command: np.ndarray | None = None
+    actions: np.ndarray | None = None
+    reward: np.ndarray | None = None
+    object_state: np.ndarray | None = None
+    images: Mapping[str, np.ndarray] = field(default_factory=dict)
+    success: bool | None = None
+    terminated: bool | None = None
+    task: str | None = None
+    instruction: str | None = None
+    session: int | None = None
+    episode_id: int | None = None
+
+    def __post_init__(self) -> None:
+        q = _floats(self.where, "joint_positions", self.joint_positions, 2)
+        steps = q.shape[0]
+        if steps == 0:
+            raise RecordingError(f"{self.where}, field 'joint_positions': no samples")
+        object.__setattr__(self, "joint_positions", q)
+        if self.joint_names is not None:
+            names = tuple(str(n) for n in self.joint_names)
+            if len(names) != q.shape[1]:
+                raise RecordingError(
+                    f"{self.where}, field 'joint_names': {len(names)} names for "
+                    f"{q.shape[1]} joint_positions columns"
+                )
+            object.__setattr__(self, "joint_names", names)
+        for name, ndim in (
+            ("timestamps", 1),
+            ("joint_velocities", 2),
+            ("gripper_qpos", 2),
+            ("gripper_width", 1),
+            ("gripper_command", 1),
+            ("actions", 2),
+            ("reward", 1),
+            ("object_state", 2),
+        ):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            array = _floats(self.where, name, value, ndim)
+            if array.shape[0] != steps:
+                raise RecordingError(
+                    f"{self.where}, field {name!r}: expected {steps} rows (one per "
+                    f"joint_positions sample), found {array.shape[0]}"
+                )
+            object.__setattr__(self, name, array)
+        if self.joint_velocities is not None and self.joint_velocities.shape != q.shape:
+            raise RecordingError(
+                f"{self.where}, field 'joint_velocities': expected shape {q.shape} (like "
+                f"joint_positions), found {self.joint_velocities.shape}"
+            )
+        images: dict[str, np.ndarray] = {}
+        for camera, frames in self.images.items():
+            array = np.asarray(frames)
+            if array.dtype != np.uint8 or array.ndim != 4 or array.shape[3] != 3:
+                raise RecordingError(
+                    f"{self.where}, field 'images/{camera}': expected (T, H, W, 3) uint8, found "
+                    f"{array.shape} {array.dtype}"
+                )
+            if array.shape[0] != steps:
+                raise RecordingError(
+                    f"{self.where}, field 'images/{camera}': expected {steps} frames, found "
+                    f"{array.shape[0]}"
+                )
+            images[str(camera)] = array
+        object.__setattr__(self, "images", images)
+
+    @property
+    def num_samples(self) -> int:
+        return int(self.joint_positions.shape[0])
+
+
+def _floats(where: str, name: str, value: object, ndim: int) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise RecordingError(f"{where}, field {name!r}: expected numbers") from None
+    if ndim == 2 and array.ndim == 1:
+        array = array[:, None]
+    if array.ndim != ndim:
+        want = "(T,)" if ndim == 1 else "(T, n)"
+        raise RecordingError(f"{where}, field {name!r}: expected shape {want}, found {array.shape}")
+    if not np.all(np.isfinite(array)):
+        step = int(np.argwhere(~np.isfinite(array))[0][0])
+        raise RecordingError(
+            f"{where}, field {name!r}: expected finite numbers, found NaN or inf at sample {step}"
+        )
+    return array
+
+
+__all__ = ["SourceEpisode"]

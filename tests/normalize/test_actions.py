@@ -128,6 +128,20 @@ def test_errors_are_pinned() -> None:
         RecordingError, match=r"T_base_tcp: expected finite numbers, found nan at index \(1, 0, 3\)"
     ):
         actions_from_poses(bad, np.ones(3))
+    skew = T.copy()
+    skew[2, :3, :3] *= 1.01
+    with pytest.raises(
+        RecordingError,
+        match=r"T_base_tcp: expected rigid transforms \(orthonormal rotation, last row \[0, 0, 0, 1\]\), found \|R R\^T - I\| = 0.0201 and last-row error 0 at index \(2,\)",
+    ):
+        actions_from_poses(skew, np.ones(3))
+    mirror = T.copy()
+    mirror[1, 2, 2] = -1.0
+    with pytest.raises(
+        RecordingError,
+        match=r"T_base_tcp: expected proper rotations \(determinant \+1\), found a reflection at index \(1,\)",
+    ):
+        state_from_poses(mirror, np.zeros(3))
     with pytest.raises(
         RecordingError, match=r"actions: expected batch shape \(\) to match T0, found \(2,\)"
     ):

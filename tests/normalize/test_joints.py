@@ -39,19 +39,41 @@ def tcp_trajectory(n: int = 40) -> np.ndarray:
     return T
 
 
-@pytest.fixture(scope="module")
-def solved(panda: RobotConfig, ur5: RobotConfig) -> dict[str, tuple[RobotConfig, np.ndarray]]:
+def registered_second_robot() -> list[str]:
+    """One built-in registry arm other than the Panda, once the built-ins are registered."""
+    from xembody.robots import load_registry
+
+    names = list(load_registry())
+    return [n for n in ("ur5e", "kinova3", "iiwa", "xarm7", "sawyer", "jaco") if n in names][:1]
+
+
+def solve(cfg: RobotConfig, target: np.ndarray) -> np.ndarray:
+    """Joint trajectory ``(T, dof)`` whose TCP follows ``target`` (IK to 1e-10), or fail."""
     from xembody.robots.kinematics import kinematics_for
 
-    target = tcp_trajectory()
-    out = {}
-    for cfg in (panda, ur5):
-        kin = kinematics_for(cfg)
-        first = kin.ik(target[0], SEEDS[cfg.name], tol_pos=1e-10, tol_rot=1e-10, max_iters=300)
+    kin = kinematics_for(cfg)
+    lim = np.array(cfg.joint_limits)
+    rng = np.random.default_rng(0)
+    seeds = [SEEDS[cfg.name]] if cfg.name in SEEDS else []
+    seeds += [np.clip(np.zeros(cfg.dof), lim[:, 0], lim[:, 1]), lim.mean(axis=1)]
+    seeds += list(rng.uniform(lim[:, 0], lim[:, 1], size=(16, cfg.dof)))
+    for seed in seeds:
+        first = kin.ik(target[0], seed, tol_pos=1e-10, tol_rot=1e-10, max_iters=300)
+        if not bool(first.converged):
+            continue
         res = kin.ik(target, first.q, tol_pos=1e-10, tol_rot=1e-10, max_iters=300, damping=1e-4)
-        assert bool(first.converged) and res.converged.all(), cfg.name
-        out[cfg.name] = (cfg, res.q)
-    return out
+        if res.converged.all():
+            return res.q
+    raise AssertionError(f"{cfg.name}: IK found no joint trajectory for the test path")
+
+
+@pytest.fixture(scope="module")
+def solved(panda: RobotConfig, ur5: RobotConfig) -> dict[str, tuple[RobotConfig, np.ndarray]]:
+    from xembody.robots import get_robot
+
+    target = tcp_trajectory()
+    robots = [panda, ur5] + [get_robot(n) for n in registered_second_robot()]
+    return {cfg.name: (cfg, solve(cfg, target)) for cfg in robots}
 
 
 def test_same_tcp_trajectory_gives_same_states_and_actions(solved: dict) -> None:
@@ -66,8 +88,10 @@ def test_same_tcp_trajectory_gives_same_states_and_actions(solved: dict) -> None
         actions[name] = actions_from_joints(cfg, q, gq, gripper_open=opening)
         joints[name] = q
     assert joints["panda_erd"].shape[1] != joints["ur5_erd"].shape[1]
-    np.testing.assert_allclose(states["panda_erd"], states["ur5_erd"], atol=1e-6)
-    np.testing.assert_allclose(actions["panda_erd"], actions["ur5_erd"], atol=1e-6)
+    assert len(solved) == 2 + len(registered_second_robot())
+    for name in solved:
+        np.testing.assert_allclose(states[name], states["panda_erd"], atol=1e-6, err_msg=name)
+        np.testing.assert_allclose(actions[name], actions["panda_erd"], atol=1e-6, err_msg=name)
     ref = actions_from_poses(target, opening)
     np.testing.assert_allclose(actions["panda_erd"], ref, atol=1e-6)
     np.testing.assert_allclose(states["ur5_erd"], state_from_poses(target, width), atol=1e-6)

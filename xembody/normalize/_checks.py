@@ -44,7 +44,7 @@ def float_array(
             f"{name}: expected a numeric array, found {type(value).__name__} ({exc})"
         ) from None
     need = len(tail) if min_ndim is None else min_ndim
-    shape_txt = "(..., " + ", ".join("N" if t is None else str(t) for t in tail) + ")"
+    shape_txt = "(" + ", ".join(["...", *("N" if t is None else str(t) for t in tail)]) + ")"
     if arr.ndim < need or (
         tail
         and any(
@@ -58,3 +58,31 @@ def float_array(
             f"{name}: expected finite numbers, found {arr[tuple(bad)]} at index {tuple(bad.tolist())}"
         )
     return arr
+
+
+#: Largest accepted deviation of a pose's rotation from orthonormal (``|R R^T - I|``, max entry).
+ORTHONORMAL_TOLERANCE = 1e-6
+
+
+def check_poses(T: np.ndarray, name: str) -> np.ndarray:
+    """``T  # (..., 4, 4)`` if every matrix is a rigid transform, else :class:`RecordingError`.
+
+    Rotation blocks must be orthonormal to :data:`ORTHONORMAL_TOLERANCE` with determinant +1 and
+    the last row ``[0, 0, 0, 1]``; the error names the first offending index.
+    """
+    R = T[..., :3, :3]
+    dev = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-2, -1), initial=0.0)
+    bottom = np.abs(T[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1, initial=0.0)
+    bad = (dev > ORTHONORMAL_TOLERANCE) | (bottom > ORTHONORMAL_TOLERANCE)
+    if T.size and np.any(bad):
+        i = tuple(np.argwhere(bad)[0].tolist())
+        raise RecordingError(
+            f"{name}: expected rigid transforms (orthonormal rotation, last row [0, 0, 0, 1]), "
+            f"found |R R^T - I| = {dev[i]:.3g} and last-row error {bottom[i]:.3g} at index {i}"
+        )
+    if T.size and np.any(np.linalg.det(R) < 0):
+        i = tuple(np.argwhere(np.linalg.det(R) < 0)[0].tolist())
+        raise RecordingError(
+            f"{name}: expected proper rotations (determinant +1), found a reflection at index {i}"
+        )
+    return T

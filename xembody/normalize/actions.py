@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from xembody.errors import RecordingError
-from xembody.normalize._checks import check_rotation, float_array
+from xembody.normalize._checks import check_poses, check_rotation, float_array
 from xembody.normalize.gripper import width_to_opening
 from xembody.normalize.rotations import (
     matrix_to_rotvec,
@@ -66,7 +66,7 @@ def actions_from_poses(
     step ``t`` (a length-T series drops its last entry, which commands no recorded motion).
     """
     check_rotation(rotation)
-    T = float_array(T_base_tcp, "T_base_tcp", (None, 4, 4))
+    T = check_poses(float_array(T_base_tcp, "T_base_tcp", (None, 4, 4)), "T_base_tcp")
     if T.shape[-3] < 1:
         raise RecordingError("T_base_tcp: expected at least one pose, found 0")
     g = _step_gripper(gripper_open, T.shape[:-2])
@@ -97,7 +97,7 @@ def integrate_actions(T0: np.ndarray, actions: np.ndarray, rotation: str = "rpy"
     rotation chain is a parallel prefix product (no per-step Python loop).
     """
     check_rotation(rotation)
-    T0 = float_array(T0, "T0", (4, 4))
+    T0 = check_poses(float_array(T0, "T0", (4, 4)), "T0")
     a = float_array(actions, "actions", (None, 7))
     if a.shape[:-2] != T0.shape[:-2]:
         raise RecordingError(

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from xembody.errors import RecordingError
-from xembody.normalize._checks import float_array
+from xembody.normalize._checks import check_poses, float_array
 from xembody.normalize.gripper import qpos_to_width
 from xembody.robots.config import RobotConfig
 from xembody.robots.transforms import matrix_to_quat_xyzw
@@ -24,7 +24,7 @@ def state_from_poses(T_base_tcp: np.ndarray, gripper_width: np.ndarray) -> np.nd
     ``T_base_tcp  # (..., T, 4, 4)`` TCP poses in the canonical base frame;
     ``gripper_width  # (..., T)`` finger gap in metres (stored as given).
     """
-    T = float_array(T_base_tcp, "T_base_tcp", (4, 4))
+    T = check_poses(float_array(T_base_tcp, "T_base_tcp", (4, 4)), "T_base_tcp")
     width = float_array(gripper_width, "gripper_width", ())
     if width.shape != T.shape[:-2]:
         raise RecordingError(

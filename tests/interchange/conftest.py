@@ -1,0 +1,42 @@
+"""Shared fixtures: a user registry holding a robot that is not built in (Unitree Z1 from
+example-robot-data, 6 arm joints + one gripper joint), registered with the public API."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from xembody.robots.config import RobotConfig
+
+ROBOT = "z1arm"
+Z1_URDF = "z1_description/urdf/z1.urdf"
+
+
+def example_robot_data(relative: str) -> Path:
+    from xembody.robots.config import resolve_urdf
+
+    return resolve_urdf(f"package:example-robot-data/{relative}")
+
+
+@pytest.fixture(scope="session")
+def z1_registry(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from xembody.robots.register import register_robot
+
+    path = tmp_path_factory.mktemp("registry") / "registry.json"
+    register_robot(
+        ROBOT,
+        urdf=example_robot_data(Z1_URDF),
+        ee_link="gripperStator",
+        gripper_joints=["jointGripper"],
+        gripper_width=(0.0, 0.08),
+        registry=path,
+    )
+    return path
+
+
+@pytest.fixture(scope="session")
+def z1(z1_registry: Path) -> RobotConfig:
+    from xembody.robots.registry import load_registry
+
+    return load_registry(z1_registry)[ROBOT]

@@ -148,3 +148,16 @@ def test_joint_input_errors(panda: RobotConfig) -> None:
         RecordingError, match=r"q: expected finite numbers, found inf at index \(2, 3\)"
     ):
         actions_from_joints(panda, bad, np.zeros(4))
+
+
+def test_robot_without_gripper(panda: RobotConfig) -> None:
+    import dataclasses
+
+    from xembody.robots import GripperConfig
+
+    bare = dataclasses.replace(panda, name="bare", gripper=GripperConfig(type="none"))
+    q = np.tile(SEEDS["panda_erd"], (4, 1))
+    s, a = states_and_actions_from_joints(bare, q, np.zeros((4, 0)))
+    np.testing.assert_array_equal(s[:, 7], 0.0)
+    np.testing.assert_array_equal(a[:, 6], 0.0)
+    np.testing.assert_allclose(s[:, :7], state_from_joints(panda, q, np.zeros(4))[:, :7])

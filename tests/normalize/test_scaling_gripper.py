@@ -115,6 +115,7 @@ def test_gripper_none_and_errors(panda: RobotConfig) -> None:
     none = GripperConfig(type="none")
     np.testing.assert_array_equal(qpos_to_width(none, np.ones(3)), 0.0)
     np.testing.assert_array_equal(width_to_opening(none, np.ones(3)), 0.0)
+    np.testing.assert_array_equal(qpos_to_width(none, np.zeros((5, 0))), np.zeros(5))
     with pytest.raises(ConfigError, match=r"gripper.type: 'none' has no joint position"):
         width_to_qpos(none, np.zeros(2))
     with pytest.raises(

@@ -14,7 +14,8 @@ Values outside are clipped to the range. A gripper of type ``"none"`` (or with n
 
 Native gripper positions are ``(..., G)`` with one column per ``joint_names`` entry, or
 ``(..., 1)`` / ``(T,)`` holding the first gripper joint only; only the first column is used (the
-others mirror it). A batched first-joint-only input must carry the trailing ``1``.
+others mirror it). A batched first-joint-only input must carry the trailing ``1``. A robot
+without a gripper may pass ``(..., 0)``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ def _has_gripper(gripper: GripperConfig) -> bool:
 
 def _first_joint(gripper: GripperConfig, gripper_qpos: np.ndarray) -> np.ndarray:
     q = np.asarray(gripper_qpos, dtype=np.float64)
+    if q.ndim >= 2 and q.shape[-1] == 0 and not _has_gripper(gripper):
+        return np.zeros(q.shape[:-1])  # no gripper joints recorded for a robot without gripper
     if q.ndim >= 2 and q.shape[-1] == len(gripper.joint_names):
         return q[..., 0]
     if q.ndim >= 2 and q.shape[-1] != 1:

@@ -3,7 +3,7 @@
 - xembody: :func:`xembody.normalize.states_and_actions_from_joints` (one batched URDF FK, then the
   vectorized state / SE(3)-delta math) followed by :class:`~xembody.normalize.ActionScaler`.
 - per-step loop: the naive way, FK of one configuration at a time plus per-step state and delta
-  math (same functions, one step each).
+  math in plain numpy (no input checks); its results are checked equal to the batched path's.
 - MuJoCo: ``mj_kinematics`` of the same URDF, one configuration at a time from Python (the
   physical reference; FK only, no state or action math). Its TCP positions are also compared with
   xembody's to check that both compute the same kinematics.
@@ -104,6 +104,7 @@ def run() -> list[BenchRow]:
         tcp_poses,
     )
     from xembody.normalize.gripper import qpos_to_opening, qpos_to_width
+    from xembody.normalize.rotations import matrix_to_quat_xyzw, matrix_to_rpy
     from xembody.robots.kinematics import kinematics_for
 
     torch.set_num_threads(1)
@@ -122,16 +123,31 @@ def run() -> list[BenchRow]:
 
     q_loop, g_loop = q.reshape(-1, config.dof)[:LOOP_STATES], g.reshape(-1)[:LOOP_STATES]
 
+    grip = config.gripper
+    (w_lo, w_hi), bounds = grip.width_range, scaler.bounds
+
+    def step_math(prev: np.ndarray | None, T: np.ndarray, gq: float) -> tuple[Any, Any]:
+        """One step of state and action math, plain numpy, no input checks (the naive way)."""
+        frac = (gq - grip.qpos_closed) / (grip.qpos_open - grip.qpos_closed)
+        w = min(max(w_lo + frac * (w_hi - w_lo), w_lo), w_hi)
+        state = np.concatenate([T[:3, 3], matrix_to_quat_xyzw(T[:3, :3]), [w]]).astype(np.float32)
+        if prev is None:
+            return state, None
+        rpy = matrix_to_rpy(T[:3, :3] @ prev[:3, :3].T)
+        opening = (w - w_lo) / (w_hi - w_lo)
+        raw = np.concatenate([T[:3, 3] - prev[:3, 3], rpy, [opening]])
+        scaled = np.clip(raw / bounds, -1.0, 1.0)
+        scaled[6] = min(max(raw[6], 0.0), 1.0)
+        return state, scaled
+
     def loop() -> tuple[np.ndarray, np.ndarray]:
         states, actions, prev = [], [], None
         for t in range(LOOP_STATES):
-            T = kin.fk(q_loop[t])  # (4, 4)
-            w = qpos_to_width(config.gripper, g_loop[t : t + 1])
-            states.append(state_from_poses(T[None], w)[0])
-            if prev is not None:
-                o = qpos_to_opening(config.gripper, g_loop[t : t + 1])
-                a = actions_from_poses(np.stack([prev, T]), o)
-                actions.append(scaler.scale(a).scaled[0])
+            T = kin.fk(q_loop[t])  # (4, 4): FK of one configuration
+            state, action = step_math(prev, T, float(g_loop[t]))
+            states.append(state)
+            if action is not None:
+                actions.append(action)
             prev = T
         return np.stack(states), np.stack(actions)
 
@@ -183,12 +199,13 @@ def run() -> list[BenchRow]:
         state_from_poses(T_all, w_all)
         scaler.scale(actions_from_poses(T_all, o_all))
 
-    T_flat, w_flat, o_flat = T_all.reshape(-1, 4, 4), w_all.reshape(-1), o_all.reshape(-1)
+    T_flat, g_flat = T_all.reshape(-1, 4, 4), g.reshape(-1)
 
     def pose_loop() -> None:
-        for t in range(1, LOOP_STATES):
-            state_from_poses(T_flat[t : t + 1], w_flat[t : t + 1])
-            scaler.scale(actions_from_poses(T_flat[t - 1 : t + 1], o_flat[t - 1 : t]))
+        prev = None
+        for t in range(LOOP_STATES):
+            step_math(prev, T_flat[t], float(g_flat[t]))
+            prev = T_flat[t]
 
     t_pose = best_of(pose_math, 5)
     t_pose_loop = best_of(pose_loop, 2)
@@ -212,7 +229,7 @@ def run() -> list[BenchRow]:
         BenchRow(
             "pose-level state+action math only (FK excluded)",
             n_states / t_pose,
-            (LOOP_STATES - 1) / t_pose_loop,
+            LOOP_STATES / t_pose_loop,
             "same math one step at a time",
             "states/s",
         ),

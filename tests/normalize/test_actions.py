@@ -169,3 +169,16 @@ def test_state_of_a_downward_gripper() -> None:
         RecordingError, match=r"gripper_width: expected shape \(1,\) \(one per pose\), found \(2,\)"
     ):
         state_from_poses(pose(DOWN, np.zeros(3))[None], np.zeros(2))
+
+
+def test_qw_sign_rule_flips_near_gripper_down_but_actions_do_not() -> None:
+    """Documents the DESIGN sign rule's discontinuity at the gripper-down pose (state.py)."""
+    tilt = np.array([1e-4, -1e-4])  # +-0.1 mrad about x
+    R = np.stack([rotvec_to_matrix(np.array([t, 0.0, 0.0])) @ DOWN for t in tilt])
+    T = np.stack([pose(Ri, np.zeros(3)) for Ri in R])
+    s = state_from_poses(T, np.zeros(2))
+    assert np.all(s[:, 6] >= 0)
+    assert np.linalg.norm(s[1, 3:7] - s[0, 3:7]) > 1.9  # components jump ...
+    assert abs(float(np.dot(s[0, 3:7], s[1, 3:7]))) > 0.999  # ... the rotation does not
+    a = actions_from_poses(T, np.ones(2), "axis_angle")
+    np.testing.assert_allclose(a[0, 3:6], [-2e-4, 0.0, 0.0], atol=1e-12)

@@ -3,6 +3,13 @@
 Position in metres and xyzw orientation (unit norm, ``qw >= 0``) of the TCP in the canonical base
 frame, and the physical finger gap in metres. Always computed from joint positions by URDF forward
 kinematics (:func:`state_from_joints`); :func:`state_from_poses` is the pose-level half.
+
+Caveat of the ``qw >= 0`` sign rule (kept as ``DESIGN.md`` states it): it is discontinuous at
+180-degree rotations, and the canonical gripper-down TCP orientation *is* one (180 deg about x,
+``q = (1, 0, 0, 0)``). Near it, a tilt of a fraction of a milliradian about x flips the stored
+quaternion between about ``(1, 0, 0, 0)`` and ``(-1, 0, 0, 0)``. The rotation is the same; the
+actions (computed from matrices) are unaffected. Consumers comparing or regressing state
+quaternions should compare rotations (``|q1 . q2|``), not raw components.
 """
 
 from __future__ import annotations

@@ -19,6 +19,7 @@ def register(subparsers: Any) -> None:
     p_show.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
     p_show.set_defaults(handler=_show)
     _add_register_parser(sub)
+    _add_calibrate_parser(sub)
     parser.set_defaults(handler=lambda args: parser.print_help() or 0)
 
 
@@ -217,3 +218,40 @@ def _register(args: argparse.Namespace) -> int:
     )
     print("\n".join(result.summary_lines()))
     return 0
+
+
+def _add_calibrate_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "calibrate",
+        help="measure how far one common action moves a simulated robot (per axis)",
+        description="Command each motion axis for 10 steps from a fixed pose and compare the "
+        "achieved TCP motion with the commanded one; exit 1 if any axis is off by more than "
+        "the tolerance or the orientation drifts.",
+    )
+    p.add_argument("name", nargs="?", help="registered robot (omit with --all)")
+    p.add_argument("--all", action="store_true", help="every simulated robot")
+    p.add_argument("--tolerance", type=float, default=10.0, help="allowed error in %% (10)")
+    p.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    p.set_defaults(handler=_calibrate)
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from xembody.errors import UsageError
+
+    if bool(args.name) == bool(args.all):
+        raise UsageError("robots calibrate: give one robot NAME or --all, not both or neither")
+    from xembody.envs import BUILTIN_SIM_ROBOTS
+    from xembody.envs.calibration import calibrate, format_reports
+    from xembody.envs.robots import resolve_robot
+    from xembody.robots import load_registry
+
+    if args.all:
+        reg = load_registry(args.registry)
+        names = [n for n in reg if reg[n].simulator and reg[n].simulator.backend == "robosuite"]
+        names += [n for n in BUILTIN_SIM_ROBOTS if n not in names]
+    else:
+        names = [resolve_robot(args.name, args.registry).name]
+    reports = [calibrate(n, tolerance_pct=args.tolerance, registry=args.registry) for n in names]
+    print(format_reports(reports))
+    return 0 if all(r.passed for r in reports) else 1
+

@@ -9,6 +9,10 @@ driven towards that target (absolute pose goals). Integration follows DESIGN.md:
 - rotation: ``R_target = R_delta @ R_target`` with ``R_delta`` the extrinsic x-y-z Euler angles
   ``a[3:6] * rotation_bound`` (radians).
 
+The pose sent to the controller is the target plus ``lead_steps`` times the target's last
+per-step change (velocity feed-forward): it cancels the tracking lag of a moving target and has
+no effect once the target stops.
+
 The target never runs further than ``max_lead`` metres / ``max_lead_rot`` radians ahead of the
 achieved pose (anti wind-up when an arm is blocked by contact or joint limits).
 """
@@ -68,13 +72,26 @@ class TargetPoseTracker:
     max_lead: float = 0.10
     max_lead_rot: float = 0.6
     workspace: tuple[tuple[float, float], ...] | None = None
+    lead_steps: float = 1.0
 
     def __post_init__(self) -> None:
         self.T_target = np.eye(4)
+        self.T_previous = np.eye(4)
 
     def reset(self, T_canonical_tcp: np.ndarray) -> None:
         """Start tracking from the achieved pose ``T_canonical_tcp  # (4, 4)``."""
         self.T_target = np.array(T_canonical_tcp, dtype=np.float64)
+        self.T_previous = self.T_target.copy()
+
+    def command_pose(self) -> np.ndarray:
+        """``T_canonical_command  # (4, 4)``: the target with velocity feed-forward."""
+        from scipy.spatial.transform import Rotation
+
+        T = self.T_target.copy()
+        T[:3, 3] += self.lead_steps * (self.T_target[:3, 3] - self.T_previous[:3, 3])
+        rv = matrix_to_rotvec(self.T_target[:3, :3] @ self.T_previous[:3, :3].T)
+        T[:3, :3] = Rotation.from_rotvec(self.lead_steps * rv).as_matrix() @ self.T_target[:3, :3]
+        return T
 
     def update(self, action: np.ndarray, T_canonical_tcp: np.ndarray) -> np.ndarray:
         """Move the target by the scaled action ``(7,)`` (gripper ignored); return the target.
@@ -106,5 +123,6 @@ class TargetPoseTracker:
         u, _, vt = np.linalg.svd(R)
         T[:3, :3] = u @ vt
         T[:3, 3] = p
+        self.T_previous = self.T_target
         self.T_target = T
         return T.copy()

@@ -64,6 +64,19 @@ def pose_to_vec7(T: np.ndarray) -> np.ndarray:
     return np.concatenate([T[:3, 3], np.asarray(matrix_to_quat_xyzw(T[:3, :3]))])
 
 
+#: robosuite grippers integrate the +-1 command at ``speed`` per step; all but the Jaco hand use
+#: 0.2 (closed in ~10 steps). Slower ones are raised to this so one gripper command acts alike.
+GRIPPER_SPEED = 0.2
+
+
+def _normalize_gripper_speed(gripper: Any) -> None:
+    """Raise a robosuite gripper's per-step speed to :data:`GRIPPER_SPEED` (Jaco: 0.01)."""
+    cls = type(gripper)
+    speed = getattr(gripper, "speed", GRIPPER_SPEED)
+    if isinstance(speed, (int, float)) and speed < GRIPPER_SPEED:
+        gripper.__class__ = type(cls.__name__, (cls,), {"speed": property(lambda _: GRIPPER_SPEED)})
+
+
 class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     """A robosuite task on one robot, observed and commanded in the common spaces.
 
@@ -112,6 +125,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.dof = len(rob.joint_indexes)
         self._qpos_idx = np.array(rob._ref_joint_pos_indexes)
         gripper = rob.gripper["right"]
+        _normalize_gripper_speed(gripper)
         self._gripper_dof = int(gripper.dof)
         self._gripper_qpos_idx = np.array(rob._ref_gripper_joint_pos_indexes["right"])
         self._site_id = int(rob.eef_site_id["right"])
@@ -165,7 +179,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             kp=kp,
             damping_ratio=damping_ratio,
             interpolation=None,
-            uncouple_pos_ori=True,
+            uncouple_pos_ori=False,  # decoupled OSC rings on Kinova3 / Jaco / IIWA
         )
         rgb = self.obs_mode == "rgb" and bool(self.cameras)
         offscreen = rgb or self.render_mode == "rgb_array"
@@ -312,8 +326,9 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def command_for(self, action: np.ndarray) -> np.ndarray:
         """Update the target by ``action  # (7,)`` and return the robosuite command it gives."""
-        T_target = self.tracker.update(action, self._T_canonical_tcp)
-        T_world_site = self.T_world_canonical @ T_target @ _inv(self.T_site_tcp)
+        self.tracker.update(action, self._T_canonical_tcp)
+        T_command = self.tracker.command_pose()
+        T_world_site = self.T_world_canonical @ T_command @ _inv(self.T_site_tcp)
         grip = gripper_to_robosuite(float(action[6]))
         return np.concatenate(
             [

@@ -1,0 +1,252 @@
+"""Calibration of the common action on a simulated robot: does one command move every arm alike?
+
+From a fixed start pose in the shared workspace (TCP pointing down at ``CALIBRATION_POSE``, the
+canonical base frame), each of the six motion axes gets a constant command for ``steps`` steps,
+then ``settle`` steps of zero command. The achieved TCP motion (URDF FK of the joint state) is
+compared with the commanded one:
+
+- translation rows: commanded metres, achieved metres along the axis (after settling, and at the
+  last commanded step), error %, off-axis drift (mm) and rotation drift (deg);
+- rotation rows: commanded degrees, achieved degrees about the axis, error %, position drift of the
+  TCP (mm) and rotation drift about the other axes (deg).
+
+A final row holds zero command for ``hold_steps`` steps and reports the drift. A robot passes when
+every axis is within ``tolerance`` (10 %) and every rotation drift at zero rotation command is
+below ``max_rot_drift_deg`` (1 deg).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from xembody.envs.control import (
+    ROTATION_BOUND_RAD,
+    TRANSLATION_BOUND_M,
+    matrix_to_rotvec,
+    rotation_angle,
+)
+from xembody.errors import UsageError
+
+AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
+#: Start TCP position in the canonical base frame (m): 16 cm above the table's centre line.
+CALIBRATION_POSE: tuple[float, float, float] = (0.50, 0.0, 0.06)
+
+
+@dataclass(frozen=True)
+class CalibrationRow:
+    """One axis of one robot (units: m for x/y/z, deg for roll/pitch/yaw)."""
+
+    robot: str
+    axis: str
+    commanded: float
+    achieved: float
+    achieved_at_last_step: float
+    off_axis_mm: float
+    rot_drift_deg: float
+
+    @property
+    def error_pct(self) -> float:
+        return 100.0 * (self.achieved / self.commanded - 1.0) if self.commanded else 0.0
+
+    @property
+    def lag_pct(self) -> float:
+        return (
+            100.0 * (self.achieved_at_last_step / self.commanded - 1.0) if self.commanded else 0.0
+        )
+
+
+@dataclass(frozen=True)
+class CalibrationReport:
+    """All rows of one robot and the pass/fail verdict."""
+
+    robot: str
+    rows: tuple[CalibrationRow, ...]
+    hold_pos_drift_mm: float
+    hold_rot_drift_deg: float
+    hold_steps: int
+    tolerance_pct: float
+    max_rot_drift_deg: float
+
+    @property
+    def failures(self) -> list[str]:
+        out = []
+        for r in self.rows:
+            if abs(r.error_pct) > self.tolerance_pct:
+                out.append(f"{r.axis}: error {r.error_pct:+.1f}% > {self.tolerance_pct:g}%")
+            if r.axis in ("x", "y", "z") and r.rot_drift_deg > self.max_rot_drift_deg:
+                out.append(f"{r.axis}: rotation drift {r.rot_drift_deg:.2f} deg")
+        if self.hold_rot_drift_deg > self.max_rot_drift_deg:
+            out.append(f"hold: rotation drift {self.hold_rot_drift_deg:.3f} deg")
+        return out
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+
+def _move_to(env: Any, goal_p: np.ndarray, R_goal: np.ndarray, max_steps: int = 80) -> None:
+    """Drive the TCP of ``env`` to ``goal_p`` / ``R_goal`` (canonical frame), then hold 10 steps."""
+    from xembody.envs.control import matrix_to_euler_xyz
+
+    for _ in range(max_steps):
+        T = env.fk_T_canonical_tcp()
+        err = goal_p - T[:3, 3]
+        rot = matrix_to_euler_xyz(R_goal @ T[:3, :3].T)
+        a = np.zeros(7, dtype=np.float32)
+        a[:3] = np.clip(err / TRANSLATION_BOUND_M * 0.3, -0.3, 0.3)
+        a[3:6] = np.clip(rot / ROTATION_BOUND_RAD * 0.5, -0.1, 0.1)
+        a[6] = 1.0
+        if np.linalg.norm(err) < 0.003 and np.degrees(np.linalg.norm(rot)) < 1.0:
+            break
+        env.step(a)
+    hold = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
+    for _ in range(10):
+        env.step(hold)
+
+
+def calibrate(
+    robot: str,
+    *,
+    translation_cmd: float = 0.2,
+    rotation_cmd: float = 0.1,
+    steps: int = 10,
+    settle: int = 10,
+    hold_steps: int = 100,
+    tolerance_pct: float = 10.0,
+    max_rot_drift_deg: float = 1.0,
+    axes: Sequence[str] = AXES,
+    env: Any = None,
+    registry: str | None = None,
+) -> CalibrationReport:
+    """Measure the common-action calibration of ``robot`` (see the module docstring).
+
+    ``axes`` picks a subset of :data:`AXES`; ``env`` reuses an existing ``XEmbodyEnv``.
+    """
+    bad = [a for a in axes if a not in AXES]
+    if bad:
+        raise UsageError(f"axes: expected names from {list(AXES)}, found {bad}")
+    from xembody.envs.env import XEmbodyEnv
+    from xembody.envs.experts import down_rotation
+
+    own = env is None
+    env = env or XEmbodyEnv("Lift", robot, obs_mode="lowdim", registry=registry)
+    try:
+        env.reset(seed=0)
+        T = env.fk_T_canonical_tcp()
+        current = float(np.arctan2(T[1, 1], T[0, 1]))
+        R_start = down_rotation(current)
+        start_p = np.array(CALIBRATION_POSE)
+        hold = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
+        rows = []
+        for i, axis in enumerate(AXES):
+            if axis not in axes:
+                continue
+            env.reset(seed=0)
+            _move_to(env, start_p, R_start)
+            T0 = env.fk_T_canonical_tcp()
+            a = hold.copy()
+            a[i] = translation_cmd if i < 3 else rotation_cmd
+            for _ in range(steps):
+                env.step(a)
+            T_last = env.fk_T_canonical_tcp()
+            for _ in range(settle):
+                env.step(hold)
+            T1 = env.fk_T_canonical_tcp()
+            if i < 3:
+                cmd = translation_cmd * TRANSLATION_BOUND_M * steps
+                d, d_last = T1[:3, 3] - T0[:3, 3], T_last[:3, 3] - T0[:3, 3]
+                rows.append(
+                    CalibrationRow(
+                        robot, axis, cmd, float(d[i]), float(d_last[i]),
+                        1000.0 * float(np.linalg.norm(np.delete(d, i))),
+                        float(np.degrees(rotation_angle(T1[:3, :3] @ T0[:3, :3].T))),
+                    )
+                )  # fmt: skip
+            else:
+                j = i - 3
+                cmd = float(np.degrees(rotation_cmd * ROTATION_BOUND_RAD * steps))
+                rv = np.degrees(matrix_to_rotvec(T1[:3, :3] @ T0[:3, :3].T))
+                rv_last = np.degrees(matrix_to_rotvec(T_last[:3, :3] @ T0[:3, :3].T))
+                rows.append(
+                    CalibrationRow(
+                        robot, axis, cmd, float(rv[j]), float(rv_last[j]),
+                        1000.0 * float(np.linalg.norm(T1[:3, 3] - T0[:3, 3])),
+                        float(np.linalg.norm(np.delete(rv, j))),
+                    )
+                )  # fmt: skip
+        env.reset(seed=0)
+        _move_to(env, start_p, R_start)
+        T0 = env.fk_T_canonical_tcp()
+        for _ in range(hold_steps):
+            env.step(hold)
+        T1 = env.fk_T_canonical_tcp()
+        return CalibrationReport(
+            robot=env.robot.name,
+            rows=tuple(rows),
+            hold_pos_drift_mm=1000.0 * float(np.linalg.norm(T1[:3, 3] - T0[:3, 3])),
+            hold_rot_drift_deg=float(np.degrees(rotation_angle(T1[:3, :3] @ T0[:3, :3].T))),
+            hold_steps=hold_steps,
+            tolerance_pct=tolerance_pct,
+            max_rot_drift_deg=max_rot_drift_deg,
+        )
+    finally:
+        if own:
+            env.close()
+
+
+def format_reports(reports: Sequence[CalibrationReport]) -> str:
+    """The calibration table: one line per robot and axis, then one verdict line per robot."""
+    head = (
+        "robot",
+        "axis",
+        "commanded",
+        "achieved",
+        "error",
+        "at last step",
+        "off-axis",
+        "rot drift",
+    )
+    lines = [head]
+    for rep in reports:
+        for r in rep.rows:
+            unit, k = ("m", 1.0) if r.axis in ("x", "y", "z") else ("deg", 1.0)
+            lines.append(
+                (
+                    rep.robot,
+                    r.axis,
+                    f"{r.commanded * k:+.4f} {unit}"
+                    if unit == "m"
+                    else f"{r.commanded:+.2f} {unit}",
+                    f"{r.achieved:+.4f} {unit}" if unit == "m" else f"{r.achieved:+.2f} {unit}",
+                    f"{r.error_pct:+.1f}%",
+                    f"{r.lag_pct:+.1f}%",
+                    f"{r.off_axis_mm:.1f} mm",
+                    f"{r.rot_drift_deg:.2f} deg",
+                )
+            )
+        lines.append(
+            (
+                rep.robot,
+                f"hold {rep.hold_steps}",
+                "0",
+                "-",
+                "-",
+                "-",
+                f"{rep.hold_pos_drift_mm:.2f} mm",
+                f"{rep.hold_rot_drift_deg:.3f} deg",
+            )
+        )
+    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
+    out = []
+    for n, row in enumerate(lines):
+        out.append("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip())
+        if n == 0:
+            out.append("  ".join("-" * w for w in widths))
+    for rep in reports:
+        verdict = "PASS" if rep.passed else "FAIL: " + "; ".join(rep.failures)
+        out.append(f"{rep.robot}: {verdict}")
+    return "\n".join(out)

@@ -1,6 +1,7 @@
 """xembody.interchange: user recordings in (``xembody ingest``), LeRobot datasets out.
 
-- :func:`ingest` (:mod:`xembody.interchange.ingest`): robomimic HDF5, the plain HDF5/NPZ layout
+- :func:`xembody.interchange.ingest.ingest` (the ``ingest`` subpackage; the function is not
+  re-exported here because the subpackage has its name): robomimic HDF5, the plain HDF5/NPZ layout
   and LeRobot v3 directories of a registered robot -> native recordings for ``xembody build``.
 - :func:`export_lerobot` (:mod:`xembody.interchange.lerobot_export`): a built ``xdemo/<config>``
   -> a LeRobotDataset v3.0 directory.
@@ -18,7 +19,6 @@ from xembody.interchange.source import SourceEpisode
 _LAZY = {
     "FORMATS": "xembody.interchange.ingest",
     "IngestSummary": "xembody.interchange.ingest",
-    "ingest": "xembody.interchange.ingest",
     "read_source": "xembody.interchange.ingest",
     "to_native": "xembody.interchange.convert",
     "ExportSummary": "xembody.interchange.lerobot_export",
@@ -40,7 +40,6 @@ __all__ = [
     "IngestSummary",
     "SourceEpisode",
     "export_lerobot",
-    "ingest",
     "read_source",
     "to_native",
 ]

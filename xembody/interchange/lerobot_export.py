@@ -137,8 +137,6 @@ def export_lerobot(
     written to ``<out>.tmp-<pid>`` and renamed onto ``out``; an existing ``out`` is replaced only
     with ``overwrite``.
     """
-    import tensorflow_datasets as tfds
-
     from xembody.rlds.build import default_data_dir
 
     start = time.perf_counter()
@@ -148,6 +146,8 @@ def export_lerobot(
     target = Path(out)
     if target.exists() and not overwrite:
         raise DatasetError(f"--out: {target} already exists (pass --overwrite to replace it)")
+    import tensorflow_datasets as tfds
+
     builder = tfds.builder_from_directory(str(source))
     meta = dict(builder.info.metadata or {})
     splits = [s for s in SPLIT_ORDER if s in builder.info.splits]

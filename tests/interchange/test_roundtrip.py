@@ -1,0 +1,143 @@
+"""Ingest -> build -> export LeRobot -> ingest -> build, for a robot registered from a URDF that is
+not built in (the Z1), plus the LeRobot v3.0 layout of the export.
+
+The pipeline runs once, in a fresh process (``roundtrip_job.py``: the ``xdemo`` configs are made
+from ``$XEMBODY_REGISTRY`` at import time); its numbers come back as JSON."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from xembody.errors import DatasetError
+from xembody.interchange import lerobot_format as lr
+from xembody.interchange.lerobot_export import export_lerobot, parse_dataset_name, version_dir
+
+JOB = Path(__file__).with_name("roundtrip_job.py")
+ROBOT = "z1arm"
+
+
+@pytest.fixture(scope="module")
+def job(tmp_path_factory: pytest.TempPathFactory, z1_registry: Path) -> tuple[Path, dict[str, Any]]:
+    work = tmp_path_factory.mktemp("roundtrip")
+    env = dict(os.environ, XEMBODY_REGISTRY=str(z1_registry), TF_CPP_MIN_LOG_LEVEL="2")
+    proc = subprocess.run(
+        [sys.executable, str(JOB), str(work)], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    return work, json.loads((work / "result.json").read_text())
+
+
+def test_export_then_ingest_reproduces_the_dataset(job: tuple[Path, dict[str, Any]]) -> None:
+    result = job[1]
+    assert result["exports"][ROBOT] == {"cli_status": 0}
+    assert result["exports"]["all"] == {"episodes": 6, "frames": 3 * 17 + 3 * 19}
+    for name in ("per_robot", "pooled_vs_robot"):
+        r = result[name]
+        assert r["episodes"] == [6, 6] and r["lengths_equal"], name
+        assert r["lengths"] == [17, 17, 17, 19, 19, 19]  # 41 and 46 samples at 50 Hz, name
+        assert r["max_abs"]["state"] <= 1e-6 and r["max_abs"]["action"] <= 1e-6, name
+        assert r["max_abs"]["joint_state"] == 0.0 and r["max_abs"]["raw_action"] == 0.0, name
+        assert r["images_equal"] and r["splits_equal"], name
+        assert r["splits"] == ["test", "train", "val"], name  # sessions kept: splits kept
+
+
+def test_native_recordings_survive_the_round_trip(job: tuple[Path, dict[str, Any]]) -> None:
+    for native in (job[1]["native"], job[1]["native"]["pooled"]):
+        assert [a for a, _ in native["files"]] == [b for _, b in native["files"]]
+        assert len(native["files"]) == 3
+        assert native["joint_positions"] == 0.0
+        assert native["raw_action"] == 0.0 and native["object_state"] == 0.0
+        assert native["gripper_qpos"] <= 1e-6  # via the float32 gripper_width of the state
+        assert native["flags_equal"]
+        wrist = [["agentview", "robot0_eye_in_hand"], ["image", "wrist_image"]]
+        assert native["cameras"][:2] == [wrist, wrist]
+        assert native["cameras"][2:] == [[["agentview"], ["image"]]] * 4  # zeros not revived
+
+
+def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
+    import pyarrow.parquet as pq
+
+    root = job[0] / f"lerobot_{ROBOT}"
+    info = json.loads((root / lr.INFO_PATH).read_text())
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 20
+    assert info["robot_type"] == ROBOT and info["total_episodes"] == 6
+    assert info["total_frames"] == 108 and info["total_tasks"] == 1
+    assert info["data_path"] == "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+    assert set(info["splits"]) == {"train", "val", "test"}
+    features = info["features"]
+    assert features["observation.state"]["names"][-1] == "gripper_width"
+    assert features["observation.joint_state"]["names"] == [f"joint{i}" for i in range(1, 7)]
+    assert features["raw_action"]["shape"] == [5]  # longest native command (3 + session 2)
+    assert features["observation.images.image"] == {
+        "dtype": "image", "shape": [16, 16, 3], "names": ["height", "width", "channels"]
+    }  # fmt: skip
+    for key in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
+        assert features[key]["shape"] == [1]
+
+    data = pq.read_table(root / "data/chunk-000/file-000.parquet")
+    assert data.num_rows == info["total_frames"]
+    assert data.column_names == list(features)
+    assert b"huggingface" in data.schema.metadata
+    frame_index = data.column("frame_index").to_numpy()
+    timestamp = data.column("timestamp").to_numpy()
+    np.testing.assert_allclose(timestamp, frame_index / 20.0, atol=1e-6)
+    np.testing.assert_array_equal(data.column("index").to_numpy(), np.arange(data.num_rows))
+    cell = data.column("observation.images.image")[0].as_py()
+    assert cell["bytes"][:4] == b"\x89PNG"
+    assert lr.decode_image(cell["bytes"], "test").shape == (16, 16, 3)
+
+    episodes = pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    assert [e["episode_index"] for e in episodes] == list(range(6))
+    ends = [e["dataset_to_index"] for e in episodes]
+    starts = [e["dataset_from_index"] for e in episodes]
+    assert starts == [0, *ends[:-1]] and ends[-1] == info["total_frames"]
+    assert all(e["tasks"] == ["pour"] for e in episodes)
+    assert {e["xembody/raw_action_dim"] for e in episodes} == {3, 4, 5}
+    assert "stats/action/mean" in episodes[0]
+
+    tasks = pq.read_table(root / lr.TASKS_PATH)
+    pandas_meta = json.loads(tasks.schema.metadata[b"pandas"])
+    assert pandas_meta["index_columns"] == ["task"]
+    assert lr.read_tasks(root) == {0: "pour"}
+
+    stats = json.loads((root / lr.STATS_PATH).read_text())
+    action = np.concatenate([np.asarray(v) for v in data.column("action").to_pylist()]).reshape(
+        -1, 7
+    )
+    np.testing.assert_allclose(stats["action"]["mean"], action.mean(axis=0), atol=1e-6)
+    assert stats["action"]["count"] == [108]
+    assert np.asarray(stats["observation.images.image"]["mean"]).shape == (3, 1, 1)
+    for key in ("min", "max", "mean", "std", "q01", "q99"):
+        assert key in stats["observation.state"]
+
+
+def test_export_errors(tmp_path: Path) -> None:
+    with pytest.raises(DatasetError, match=r"expected 'xdemo/<config>'.*found 'tfds/xdemo/x'"):
+        parse_dataset_name("tfds/xdemo/x")
+    assert parse_dataset_name("xdemo/panda") == parse_dataset_name("panda") == "panda"
+    (tmp_path / "xdemo" / "z1arm" / "1.0.0").mkdir(parents=True)
+    (tmp_path / "xdemo" / "z1arm" / "1.0.0" / "features.json").write_text("{}")
+    assert version_dir(tmp_path, "z1arm").name == "1.0.0"
+    with pytest.raises(DatasetError, match=r"xdemo/z1: no prepared version.*did you mean 'z1arm'"):
+        version_dir(tmp_path, "z1")
+    (tmp_path / "out").mkdir()
+    with pytest.raises(DatasetError, match=r"--out: .*out already exists \(pass --overwrite"):
+        export_lerobot("xdemo/z1arm", tmp_path / "out", data_dir=tmp_path)
+
+
+def test_lerobot_reader_errors(tmp_path: Path, z1) -> None:
+    from xembody.interchange.ingest import read_source
+
+    with pytest.raises(DatasetError, match=r"not a LeRobot dataset \(meta/info.json not found\)"):
+        list(read_source("lerobot", tmp_path, z1))
+    lr.write_json(tmp_path / lr.INFO_PATH, {"codebase_version": "v2.1", "fps": 30, "features": {}})
+    with pytest.raises(DatasetError, match=r"expected a LeRobot v3 dataset .*found 'v2.1'"):
+        list(read_source("lerobot", tmp_path, z1))

@@ -70,18 +70,34 @@ def check_poses(T: np.ndarray, name: str) -> np.ndarray:
     Rotation blocks must be orthonormal to :data:`ORTHONORMAL_TOLERANCE` with determinant +1 and
     the last row ``[0, 0, 0, 1]``; the error names the first offending index.
     """
+    if T.size == 0:
+        return T
     R = T[..., :3, :3]
-    dev = np.abs(R @ np.swapaxes(R, -1, -2) - np.eye(3)).max(axis=(-2, -1), initial=0.0)
-    bottom = np.abs(T[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1, initial=0.0)
+    rows = [R[..., i, :] for i in range(3)]
+    # entries of R R^T - I from row dot products (elementwise: faster than batched matmul)
+    dev = np.zeros(T.shape[:-2])
+    for i in range(3):
+        for k in range(i, 3):
+            dot = rows[i][..., 0] * rows[k][..., 0] + rows[i][..., 1] * rows[k][..., 1]
+            dot = dot + rows[i][..., 2] * rows[k][..., 2]
+            dev = np.maximum(dev, np.abs(dot - 1.0) if i == k else np.abs(dot))
+    bottom = np.maximum(np.abs(T[..., 3, :3]).max(axis=-1), np.abs(T[..., 3, 3] - 1.0))
+    # determinant as the triple product r0 . (r1 x r2) of the rows
+    r0, r1, r2 = rows
+    det = (
+        r0[..., 0] * (r1[..., 1] * r2[..., 2] - r1[..., 2] * r2[..., 1])
+        + r0[..., 1] * (r1[..., 2] * r2[..., 0] - r1[..., 0] * r2[..., 2])
+        + r0[..., 2] * (r1[..., 0] * r2[..., 1] - r1[..., 1] * r2[..., 0])
+    )
     bad = (dev > ORTHONORMAL_TOLERANCE) | (bottom > ORTHONORMAL_TOLERANCE)
-    if T.size and np.any(bad):
+    if np.any(bad):
         i = tuple(np.argwhere(bad)[0].tolist())
         raise RecordingError(
             f"{name}: expected rigid transforms (orthonormal rotation, last row [0, 0, 0, 1]), "
             f"found |R R^T - I| = {dev[i]:.3g} and last-row error {bottom[i]:.3g} at index {i}"
         )
-    if T.size and np.any(np.linalg.det(R) < 0):
-        i = tuple(np.argwhere(np.linalg.det(R) < 0)[0].tolist())
+    if np.any(det < 0):
+        i = tuple(np.argwhere(det < 0)[0].tolist())
         raise RecordingError(
             f"{name}: expected proper rotations (determinant +1), found a reflection at index {i}"
         )

@@ -91,14 +91,14 @@ def check_poses(T: np.ndarray, name: str) -> np.ndarray:
     )
     bad = (dev > ORTHONORMAL_TOLERANCE) | (bottom > ORTHONORMAL_TOLERANCE)
     if np.any(bad):
-        i = tuple(np.argwhere(bad)[0].tolist())
+        at = tuple(np.argwhere(bad)[0].tolist())
         raise RecordingError(
             f"{name}: expected rigid transforms (orthonormal rotation, last row [0, 0, 0, 1]), "
-            f"found |R R^T - I| = {dev[i]:.3g} and last-row error {bottom[i]:.3g} at index {i}"
+            f"found |R R^T - I| = {dev[at]:.3g} and last-row error {bottom[at]:.3g} at index {at}"
         )
     if np.any(det < 0):
-        i = tuple(np.argwhere(det < 0)[0].tolist())
+        at = tuple(np.argwhere(det < 0)[0].tolist())
         raise RecordingError(
-            f"{name}: expected proper rotations (determinant +1), found a reflection at index {i}"
+            f"{name}: expected proper rotations (determinant +1), found a reflection at index {at}"
         )
     return T

@@ -66,13 +66,15 @@ def joint_trajectories(config: Any, rng: np.random.Generator) -> tuple[np.ndarra
     return q, g
 
 
-def best_of(fn: Any, repeats: int) -> float:
-    times = []
+def interleaved_best(fns: dict[str, Any], repeats: int) -> dict[str, float]:
+    """Best time of each function, timed in turns: load from other processes hits all alike."""
+    best = dict.fromkeys(fns, float("inf"))
     for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - start)
+    return best
 
 
 def mujoco_model(config: Any) -> tuple[Any, Any, int]:
@@ -119,7 +121,6 @@ def run() -> list[BenchRow]:
         return state, scaler.scale(action).scaled
 
     state_b, action_b = batched()
-    t_batched = best_of(batched, 5)
 
     q_loop, g_loop = q.reshape(-1, config.dof)[:LOOP_STATES], g.reshape(-1)[:LOOP_STATES]
 
@@ -152,7 +153,6 @@ def run() -> list[BenchRow]:
         return np.stack(states), np.stack(actions)
 
     state_l, action_l = loop()
-    t_loop = best_of(loop, 2)
     # same numbers as the batched path (first episode; actions inside one episode only)
     np.testing.assert_allclose(state_l[:STEPS], state_b[0], atol=1e-6)
     np.testing.assert_allclose(action_l[: STEPS - 1], action_b[0], atol=1e-6)
@@ -173,7 +173,7 @@ def run() -> list[BenchRow]:
             mujoco.mj_kinematics(model, data)
             pos[i] = data.xpos[body]
 
-    t_mj = best_of(mj, 3)
+    mj()  # fills pos for the comparison below
     # physical reference: MuJoCo's ee body frame + the fixed TCP offset == xembody's TCP
     xmat = np.empty((n_states, 3, 3))
     for i in range(0, n_states, max(1, n_states // 200)):
@@ -207,8 +207,10 @@ def run() -> list[BenchRow]:
             step_math(prev, T_flat[t], float(g_flat[t]))
             prev = T_flat[t]
 
-    t_pose = best_of(pose_math, 5)
-    t_pose_loop = best_of(pose_loop, 2)
+    best = interleaved_best({"batched": batched, "mujoco": mj, "pose": pose_math}, 7)
+    t_batched, t_mj, t_pose = best["batched"], best["mujoco"], best["pose"]
+    slow = interleaved_best({"loop": loop, "pose_loop": pose_loop}, 2)
+    t_loop, t_pose_loop = slow["loop"], slow["pose_loop"]
 
     rate_b = n_states / t_batched
     return [

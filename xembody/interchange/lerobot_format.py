@@ -83,7 +83,7 @@ def decode_image(data: bytes, where: str) -> np.ndarray:
 def _hf_feature(spec: Mapping[str, Any]) -> dict[str, Any]:
     """The ``datasets`` feature dict (``Features.to_dict`` form) of one LeRobot feature."""
     dtype, shape = spec["dtype"], list(spec["shape"])
-    if dtype in ("image", "video"):
+    if dtype == "image":
         return {"_type": "Image"}
     value = {"dtype": "string" if dtype == "string" else dtype, "_type": "Value"}
     if shape == [1]:
@@ -119,13 +119,17 @@ def arrow_column(spec: Mapping[str, Any], values: Any) -> Any:
 def write_frames(
     path: Path, features: Mapping[str, Mapping[str, Any]], columns: Mapping[str, Any]
 ) -> None:
-    """Write one data parquet file from per-feature column values (feature order kept)."""
+    """Write one data parquet file from per-feature column values (feature order kept).
+
+    ``video`` features are not columns of the data files (they live in ``videos/``): skipped.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    arrays = [arrow_column(features[name], columns[name]) for name in features]
-    table = pa.table(arrays, names=list(features))
-    table = table.replace_schema_metadata(hf_schema_metadata(features))
+    stored = {k: v for k, v in features.items() if v["dtype"] != "video"}  # videos: mp4 files
+    arrays = [arrow_column(stored[name], columns[name]) for name in stored]
+    table = pa.table(arrays, names=list(stored))
+    table = table.replace_schema_metadata(hf_schema_metadata(stored))
     path.parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(table, path, compression="snappy")
 

@@ -182,9 +182,7 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode]:
             where=where,
             joint_positions=q,
             joint_names=None if names is None else tuple(names),
-            timestamps=lr.column_array(data, "timestamp", rows)
-            if "timestamp" in data.column_names
-            else None,
+            timestamps=_times(data, rows, fps),
             fps=fps,
             gripper_width=gripper_width,
             gripper_command=command,
@@ -199,6 +197,19 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode]:
             session=_session_number(session_id),
             episode_id=_episode_number(str(row.get("xembody/episode_id", ""))),
         )
+
+
+def _times(data: Any, rows: np.ndarray, fps: float) -> np.ndarray | None:
+    """Frame times in seconds, float64. LeRobot stores float32 ``frame_index / fps``: times that
+    lie on that grid (within 1e-3 of a frame) are snapped to it exactly, undoing float32 rounding
+    that would otherwise move zero-order holds at coinciding sample times."""
+    if "timestamp" not in data.column_names:
+        return None
+    t = lr.column_array(data, "timestamp", rows).astype(np.float64)
+    frames = np.rint(t * fps)
+    if np.all(np.abs(t * fps - frames) <= 1e-3):
+        return frames / fps
+    return t
 
 
 def _episode_number(episode_id: str) -> int | None:

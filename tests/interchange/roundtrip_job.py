@@ -53,12 +53,12 @@ def load(data_dir: Path, config: str) -> dict[str, dict[str, Any]]:
     """``{episode_id: arrays}`` of every split except the subsets (mini, test_<robot>)."""
     import tensorflow_datasets as tfds
 
-    builder = tfds.builder_from_directory(str(data_dir / "xdemo" / config / "1.0.0"))
+    builder = tfds.builder(f"xdemo/{config}", data_dir=str(data_dir))
     out: dict[str, dict[str, Any]] = {}
     for split in ("train", "val", "test"):
         if split not in builder.info.splits:
             continue
-        for ep in tfds.as_numpy(builder.as_dataset(split=split)):
+        for ep in tfds.as_numpy(tfds.load(f"xdemo/{config}", data_dir=str(data_dir), split=split)):
             steps = list(ep["steps"])
             key = ep["episode_metadata"]["episode_id"].decode()
             out[key] = {

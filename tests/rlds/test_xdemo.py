@@ -320,7 +320,7 @@ def test_failed_build_keeps_previous_version(
 
     version_dir = built["data"] / "xdemo" / "ur5e" / "1.0.0"
     before = {p.name: p.read_bytes() for p in version_dir.iterdir()}
-    real = xdemo._make_example
+    real = xdemo.make_example
     calls = {"n": 0}
 
     def failing(job: Any, options: Any) -> Any:
@@ -329,7 +329,7 @@ def test_failed_build_keeps_previous_version(
             raise OSError("disk full (injected)")
         return real(job, options)
 
-    monkeypatch.setattr(xdemo, "_make_example", failing)
+    monkeypatch.setattr(xdemo, "make_example", failing)
     with pytest.raises(Exception, match="injected"):
         build(raw_dir, data_dir=built["data"], configs=["ur5e"], image_size=IMAGE)
     assert calls["n"] == 3

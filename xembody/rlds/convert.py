@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody.collect.recording import Episode
+from xembody.collect.recording import Episode, read_episode
 from xembody.errors import XEmbodyError
 from xembody.robots.config import RobotConfig
 
@@ -110,17 +110,19 @@ def convert_numeric(
     config: RobotConfig, episode: Episode, rotation: str = "rpy"
 ) -> ConvertedEpisode:
     """State and scaled action of ``episode`` by the module's formulas."""
-    from xembody.normalize.actions import actions_from_joints
+    from xembody.normalize.actions import actions_from_poses
     from xembody.normalize.scaling import ActionScaler
-    from xembody.normalize.state import state_from_joints
+    from xembody.normalize.state import gripper_widths, state_from_poses, tcp_poses
 
     q, gq = episode.joint_positions, episode.gripper_qpos
     if gq.shape[1] == 0:
         gq = np.zeros((episode.num_steps,))
-    state = state_from_joints(config, q, gq)  # (T, 8) f32
+    # == state_from_joints / actions_from_joints, sharing one forward-kinematics pass
+    T_base_tcp = tcp_poses(config, q)  # (T, 4, 4)
+    state = state_from_poses(T_base_tcp, gripper_widths(config, gq, (episode.num_steps,)))
     g_cmd = episode.common_action[:, 6]  # (T,) commanded opening
     raw = np.zeros((episode.num_steps, 7), dtype=np.float64)
-    raw[:-1] = actions_from_joints(config, q, gq, gripper_open=g_cmd, rotation=rotation)
+    raw[:-1] = actions_from_poses(T_base_tcp, g_cmd, rotation)
     raw[-1, 6] = g_cmd[-1]
     scaled = ActionScaler(rotation=rotation).scale(raw)
     return ConvertedEpisode(
@@ -146,6 +148,20 @@ def resize_frames(frames: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     ).astype(np.uint8)
 
 
+def encode_png(frames: np.ndarray) -> list[bytes]:
+    """PNG bytes of each ``(H, W, 3) uint8`` frame (PIL; TFDS stores such bytes as they are)."""
+    import io
+
+    from PIL import Image
+
+    out = []
+    for frame in frames:
+        buffer = io.BytesIO()
+        Image.fromarray(frame).save(buffer, format="PNG")
+        out.append(buffer.getvalue())
+    return out
+
+
 def check_flags(is_first: np.ndarray, is_last: np.ndarray, is_terminal: np.ndarray) -> list[str]:
     """Problems with the step flags of one episode (``DESIGN.md``: first/last/terminal rules)."""
     problems = []
@@ -167,14 +183,22 @@ def episode_example(
     image_size: tuple[int, int],
     joint_dim: int,
     pooled: bool,
+    png: bool = False,
 ) -> dict[str, Any]:
-    """The TFDS example dict of one episode (images resized to ``image_size``)."""
+    """The TFDS example dict of one episode (images resized to ``image_size``).
+
+    ``png=True`` encodes the images here (PIL), e.g. in a worker process, instead of leaving
+    arrays for TFDS to encode.
+    """
     T = episode.num_steps
     meta = episode.meta
     blank = np.zeros((T, *image_size, 3), dtype=np.uint8)
     main_cam, wrist_cam = third_person_camera(episode.images), wrist_camera(episode.images)
     image = resize_frames(episode.images[main_cam], image_size) if main_cam else blank
     wrist = resize_frames(episode.images[wrist_cam], image_size) if wrist_cam else blank
+    frames: tuple[Any, Any] = (image, wrist)
+    if png:
+        frames = (encode_png(image), encode_png(wrist))
     joint_state = np.zeros((T, joint_dim), dtype=np.float64)
     joint_state[:, : config.dof] = episode.joint_positions
     is_first = np.arange(T) == 0
@@ -187,8 +211,8 @@ def episode_example(
     steps = []
     for t in range(T):
         observation: dict[str, Any] = {
-            "image": image[t],
-            "wrist_image": wrist[t],
+            "image": frames[0][t],
+            "wrist_image": frames[1][t],
             "state": numeric.state[t],
             "joint_state": joint_state[t],
             "object_state": episode.object_state[t],
@@ -226,6 +250,21 @@ def episode_example(
     }
 
 
+def make_example(job: tuple[Any, ...], options: tuple[Any, ...]) -> tuple[str, dict[str, Any]]:
+    """Second pass for one episode: read pixels, assemble ``(key, example)``.
+
+    ``job = (key, file, episode_id, config, numeric)``, ``options = (image_size, joint_dim,
+    pooled, png)``. Runs in worker processes and Beam workers too (no TensorFlow import here).
+    """
+    key, path, episode_id, config, numeric = job
+    image_size, joint_dim, pooled, png = options
+    episode = read_episode(path, episode_id, images=True, sim=False)
+    example = episode_example(
+        config, episode, numeric, image_size=image_size, joint_dim=joint_dim, pooled=pooled, png=png
+    )
+    return key, example
+
+
 __all__ = [
     "JOINT_LIMIT_TOLERANCE",
     "MIN_STEPS",
@@ -233,7 +272,9 @@ __all__ = [
     "check_episode",
     "check_flags",
     "convert_numeric",
+    "encode_png",
     "episode_example",
+    "make_example",
     "resize_frames",
     "third_person_camera",
     "wrist_camera",

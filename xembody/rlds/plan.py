@@ -9,6 +9,7 @@ runs forward kinematics once per episode.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from collections import Counter, defaultdict
 from collections.abc import Mapping
@@ -190,7 +191,8 @@ def make_plan(
             todo.append((path, robot))
     bar = _progress(len(todo), "reading recordings", progress)
     if workers > 1 and len(todo) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        context = multiprocessing.get_context("spawn")  # never fork a process running TF
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             futures = [
                 (p, r, pool.submit(_process_file, str(p), configs[r], rotation)) for p, r in todo
             ]

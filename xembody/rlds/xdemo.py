@@ -5,7 +5,8 @@ Configs are generated from the registry (:func:`xembody.robots.load_registry`, b
 The raw recordings are read from, in order: the ``raw_dir`` argument, ``$XEMBODY_RAW_DIR``, or the
 TFDS manual dir (``tfds build xembody/rlds/xdemo.py --manual_dir data/raw``). Image size: the
 ``image_size`` argument, ``$XEMBODY_IMAGE_SIZE``, the size of an already prepared version, the
-third-person camera size of the first recording, else 128.
+third-person camera size of the first recording under ``raw_dir`` / ``$XEMBODY_RAW_DIR``, else
+128 (the manual dir is not known yet when TFDS asks for the features).
 
 Beside the TFDS files each version directory gets ``dataset_statistics.json`` (train split),
 ``quarantine.json`` (episodes left out, with reasons) and ``DATASET_CARD.md``; the statistics,
@@ -18,12 +19,14 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, ClassVar
 
 import tensorflow_datasets as tfds
 
 from xembody.errors import DatasetError
+from xembody.rlds.convert import make_example
 from xembody.rlds.features import feature_spec, tfds_features
 from xembody.rlds.plan import BuildPlan, make_plan, per_embodiment_test_splits
 from xembody.robots.registry import load_registry
@@ -162,8 +165,12 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         return config
 
     def _resolve_image_size(self) -> tuple[int, int]:
-        if self._image_size is not None:
-            return (int(self._image_size[0]), int(self._image_size[1]))
+        """(H, W) of both cameras, fixed at the first call (``_info``) for this builder."""
+        if self._image_size is None:
+            self._image_size = self._find_image_size()
+        return (int(self._image_size[0]), int(self._image_size[1]))
+
+    def _find_image_size(self) -> tuple[int, int]:
         prepared = Path(str(self.data_path)) / "features.json"
         if prepared.exists():
             text = prepared.read_text(encoding="utf-8")
@@ -244,11 +251,15 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
             )
             for key in keys
         ]
-        options = (self._resolve_image_size(), config.joint_dim, config.pooled)
         if self._beam:
             beam = import_beam()
-            return beam.Create(jobs) | beam.Map(_make_example, options)
-        return (_make_example(job, options) for job in jobs)
+            options = (self._resolve_image_size(), config.joint_dim, config.pooled, True)
+            return beam.Create(jobs) | beam.Map(make_example, options)
+        if self._workers > 1 and len(jobs) > 1:
+            options = (self._resolve_image_size(), config.joint_dim, config.pooled, True)
+            return _parallel_examples(jobs, options, self._workers)
+        options = (self._resolve_image_size(), config.joint_dim, config.pooled, False)
+        return (make_example(job, options) for job in jobs)
 
     def _download_and_prepare(self, dl_manager: Any, download_config: Any) -> None:  # type: ignore[override]
         super()._download_and_prepare(dl_manager, download_config)
@@ -274,18 +285,17 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         )
 
 
-def _make_example(job: tuple[Any, ...], options: tuple[Any, ...]) -> tuple[str, dict[str, Any]]:
-    """Second pass for one episode: read pixels, assemble the example (runs in Beam workers too)."""
-    from xembody.collect.recording import read_episode
-    from xembody.rlds.convert import episode_example
+def _parallel_examples(
+    jobs: list[tuple[Any, ...]], options: tuple[Any, ...], workers: int
+) -> Iterator[tuple[str, dict[str, Any]]]:
+    """Examples made (pixels read, resized, PNG-encoded) by ``workers`` spawned processes."""
+    import functools
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
 
-    key, path, episode_id, config, numeric = job
-    image_size, joint_dim, pooled = options
-    episode = read_episode(path, episode_id, images=True, sim=False)
-    example = episode_example(
-        config, episode, numeric, image_size=image_size, joint_dim=joint_dim, pooled=pooled
-    )
-    return key, example
+    context = multiprocessing.get_context("spawn")  # never fork a process that runs TensorFlow
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        yield from pool.map(functools.partial(make_example, options=options), jobs)
 
 
 def import_beam() -> Any:

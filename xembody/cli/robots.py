@@ -19,6 +19,7 @@ def register(subparsers: Any) -> None:
     p_show.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
     p_show.set_defaults(handler=_show)
     _add_register_parser(sub)
+    _add_check_parser(sub)
     _add_calibrate_parser(sub)
     parser.set_defaults(handler=lambda args: parser.print_help() or 0)
 
@@ -218,6 +219,46 @@ def _register(args: argparse.Namespace) -> int:
     )
     print("\n".join(result.summary_lines()))
     return 0
+
+
+def _add_check_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "check",
+        help="check URDF kinematics against the simulator (FK vs grip site, TCP axes)",
+        description=(
+            "Compare URDF forward kinematics with the robosuite grip site over random joint "
+            "configurations within the limits; pass at <= 0.5 mm and <= 0.05 deg. Exit 1 if "
+            "any robot fails."
+        ),
+    )
+    p.add_argument("name", nargs="?", help="embodiment to check")
+    p.add_argument("--all", action="store_true", help="check every robosuite embodiment")
+    p.add_argument("--samples", type=int, default=200, help="random configurations (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    p.set_defaults(handler=_check)
+
+
+def _check(args: argparse.Namespace) -> int:
+    from xembody.errors import UsageError
+    from xembody.robots import load_registry
+
+    if (args.name is None) == (not args.all):
+        raise UsageError("robots check: give one robot NAME or --all (not both)")
+    if args.samples < 1:
+        raise UsageError(f"robots check: --samples must be >= 1, found {args.samples}")
+    reg = load_registry(args.registry)
+    if args.all:
+        configs = [reg[n] for n in reg.simulated("robosuite")]
+        if not configs:
+            raise UsageError("robots check --all: no embodiment with a robosuite simulator")
+    else:
+        configs = [reg[args.name]]
+    from xembody.robots.check import check_robots
+
+    report = check_robots(configs, samples=args.samples, seed=args.seed)
+    print(report.table())
+    return 0 if report.passed else 1
 
 
 def _add_calibrate_parser(sub: Any) -> None:

@@ -228,6 +228,10 @@ class SimReference:
         self._right_pads = [self._id("geom", g) for g in self.right_pad_geoms]
         self._gripper_root = self._id("body", self.gripper_root_body)
         self._gripper_action = r._action_split_indexes["right_gripper"]
+        self._gripper_qadr = np.array(
+            [m.jnt_qposadr[self._id("joint", j)] for j in self.gripper_joints]
+        )
+        self._open_qpos: np.ndarray | None = None
         self.T_world_canonical, self.base_frame_check = self._canonical_frame()
 
     # ------------------------------------------------------------------ helpers
@@ -357,9 +361,45 @@ class SimReference:
             out[i] = self._to_canonical(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy())
         return out
 
-    def gripper_geometry(self, q: np.ndarray) -> GripperGeometry:
-        """Approach and closing directions from the finger pads (canonical frame) at ``q``."""
+    def open_gripper_qpos(self) -> np.ndarray:
+        """Gripper joint positions ``(n_gripper_joints,)`` with the gripper driven fully open.
+
+        Measured once (robosuite control steps with the open command until the first gripper
+        joint settles) and cached; :meth:`gripper_geometry` poses the fingers with it.
+        """
+        if self._open_qpos is None:
+            self._drive_gripper(-1.0)
+            sim_qpos = self.env.sim.data._data.qpos
+            self._open_qpos = np.array(sim_qpos[self._gripper_qadr], dtype=np.float64)
+            self.env.reset()
+            self.data.qpos[:] = self.env.sim.data._data.qpos
+        return self._open_qpos.copy()
+
+    def _drive_gripper(self, cmd: float, max_steps: int = 400, settle: float = 1e-4) -> None:
+        env = self.env
+        start, end = self._gripper_action
+        action = np.zeros(env.action_dim)
+        action[start:end] = cmd
+        sim_data = env.sim.data._data
+        adr = self._gripper_qadr[0]
+        last = float(sim_data.qpos[adr])
+        for i in range(1, max_steps + 1):
+            env.step(action)
+            if i % 10 == 0:
+                now = float(sim_data.qpos[adr])
+                if abs(now - last) < settle:
+                    break
+                last = now
+
+    def gripper_geometry(self, q: np.ndarray, *, open_gripper: bool = True) -> GripperGeometry:
+        """Approach and closing directions from the finger pads (canonical frame) at ``q``.
+
+        The fingers are posed fully open (:meth:`open_gripper_qpos`) unless ``open_gripper`` is
+        false (then they keep their current positions).
+        """
         qb = self._check_q(q)
+        if open_gripper:
+            self.data.qpos[self._gripper_qadr] = self.open_gripper_qpos()
         n = qb.shape[0]
         approach, closing, mid = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         site = np.empty((n, 4, 4))
@@ -416,21 +456,11 @@ class SimReference:
         env = self.env
         env.reset()
         j0 = self.gripper_joints[0]
-        adr = self.model.jnt_qposadr[self._id("joint", j0)]
-        start, end = self._gripper_action
+        adr = self._gripper_qadr[0]
         results = {}
         for label, cmd in (("open", -1.0), ("closed", 1.0)):
-            action = np.zeros(env.action_dim)
-            action[start:end] = cmd
+            self._drive_gripper(cmd, max_steps, settle)
             sim_data = env.sim.data._data
-            last = float(sim_data.qpos[adr])
-            for i in range(1, max_steps + 1):
-                env.step(action)
-                if i % 10 == 0:
-                    now = float(sim_data.qpos[adr])
-                    if abs(now - last) < settle:
-                        break
-                    last = now
             self.data.qpos[:] = sim_data.qpos
             self._mujoco.mj_kinematics(self.model, self.data)
             results[label] = (float(sim_data.qpos[adr]), self.pad_width(closing_site))

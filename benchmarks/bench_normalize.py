@@ -100,9 +100,8 @@ def run() -> list[BenchRow]:
 
     from xembody.normalize import (
         ActionScaler,
-        actions_from_poses,
-        state_from_poses,
         states_and_actions_from_joints,
+        states_and_actions_from_poses,
         tcp_poses,
     )
     from xembody.normalize.gripper import qpos_to_opening, qpos_to_width
@@ -196,8 +195,8 @@ def run() -> list[BenchRow]:
     o_all = qpos_to_opening(config.gripper, g[..., None])[..., 1:]
 
     def pose_math() -> None:
-        state_from_poses(T_all, w_all)
-        scaler.scale(actions_from_poses(T_all, o_all))
+        _, action = states_and_actions_from_poses(T_all, w_all, o_all)
+        scaler.scale(action)
 
     T_flat, g_flat = T_all.reshape(-1, 4, 4), g.reshape(-1)
 

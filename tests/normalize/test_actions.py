@@ -182,3 +182,18 @@ def test_qw_sign_rule_flips_near_gripper_down_but_actions_do_not() -> None:
     assert abs(float(np.dot(s[0, 3:7], s[1, 3:7]))) > 0.999  # ... the rotation does not
     a = actions_from_poses(T, np.ones(2), "axis_angle")
     np.testing.assert_allclose(a[0, 3:6], [-2e-4, 0.0, 0.0], atol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(pose_trajectories(), st.sampled_from(["rpy", "axis_angle"]))
+def test_combined_path_equals_separate_functions(T: np.ndarray, rotation: str) -> None:
+    from xembody.normalize import relative_rotations, states_and_actions_from_poses
+
+    w = np.linspace(0.0, 0.08, T.shape[0])
+    g = np.linspace(1.0, 0.0, T.shape[0])
+    s, a = states_and_actions_from_poses(T, w, g, rotation)
+    np.testing.assert_array_equal(s, state_from_poses(T, w))
+    np.testing.assert_array_equal(a, actions_from_poses(T, g, rotation))
+    # the quaternion product is the matrix delta R[t+1] R[t]^T
+    decode = rpy_to_matrix if rotation == "rpy" else rotvec_to_matrix
+    np.testing.assert_allclose(decode(a[:, 3:6]), relative_rotations(T[:, :3, :3]), atol=1e-12)

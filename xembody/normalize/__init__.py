@@ -16,6 +16,7 @@ from xembody.normalize.actions import (
     integrate_actions,
     relative_rotations,
     states_and_actions_from_joints,
+    states_and_actions_from_poses,
 )
 from xembody.normalize.gripper import (
     opening_to_qpos,
@@ -33,6 +34,8 @@ from xembody.normalize.rotations import (
     canonical_quat_xyzw,
     matrix_to_rotvec,
     matrix_to_rpy,
+    quat_conjugate,
+    quat_multiply,
     quat_slerp,
     quat_to_rotvec,
     quat_to_rpy,
@@ -74,6 +77,8 @@ __all__ = [
     "opening_to_width",
     "qpos_to_opening",
     "qpos_to_width",
+    "quat_conjugate",
+    "quat_multiply",
     "quat_slerp",
     "quat_to_rotvec",
     "quat_to_rpy",
@@ -87,6 +92,7 @@ __all__ = [
     "state_from_joints",
     "state_from_poses",
     "states_and_actions_from_joints",
+    "states_and_actions_from_poses",
     "tcp_poses",
     "width_to_opening",
     "width_to_qpos",

@@ -22,13 +22,16 @@ from xembody.errors import RecordingError
 from xembody.normalize._checks import check_poses, check_rotation, float_array
 from xembody.normalize.gripper import width_to_opening
 from xembody.normalize.rotations import (
-    matrix_to_rotvec,
-    matrix_to_rpy,
+    quat_conjugate,
+    quat_multiply,
+    quat_to_rotvec,
+    quat_to_rpy,
     rotvec_to_matrix,
     rpy_to_matrix,
 )
-from xembody.normalize.state import gripper_widths, state_from_poses, tcp_poses
+from xembody.normalize.state import assemble_state, gripper_widths, tcp_poses
 from xembody.robots.config import RobotConfig
+from xembody.robots.transforms import matrix_to_quat_xyzw
 
 
 def _step_gripper(gripper_open: np.ndarray, n_poses: tuple[int, ...]) -> np.ndarray:
@@ -66,16 +69,51 @@ def actions_from_poses(
     step ``t`` (a length-T series drops its last entry, which commands no recorded motion).
     """
     check_rotation(rotation)
+    T = _checked_poses(T_base_tcp)
+    return _assemble_actions(T, matrix_to_quat_xyzw(T[..., :3, :3]), gripper_open, rotation)
+
+
+def _checked_poses(T_base_tcp: np.ndarray) -> np.ndarray:
     T = check_poses(float_array(T_base_tcp, "T_base_tcp", (None, 4, 4)), "T_base_tcp")
     if T.shape[-3] < 1:
         raise RecordingError("T_base_tcp: expected at least one pose, found 0")
+    return T
+
+
+def _assemble_actions(
+    T: np.ndarray, quats: np.ndarray, gripper_open: np.ndarray, rotation: str
+) -> np.ndarray:
+    """Actions from checked poses ``T`` and their quaternions ``quats  # (..., T, 4)``.
+
+    ``R[t+1] R[t]^T`` is taken as the quaternion product ``q[t+1] ⊗ conj(q[t])`` (the same
+    rotation, without a second matrix-to-quaternion conversion).
+    """
     g = _step_gripper(gripper_open, T.shape[:-2])
-    R_delta = relative_rotations(T[..., :3, :3])
+    q_delta = quat_multiply(quats[..., 1:, :], quat_conjugate(quats[..., :-1, :]))
     out = np.empty((*T.shape[:-3], T.shape[-3] - 1, 7), dtype=np.float64)
     out[..., :3] = T[..., 1:, :3, 3] - T[..., :-1, :3, 3]
-    out[..., 3:6] = matrix_to_rpy(R_delta) if rotation == "rpy" else matrix_to_rotvec(R_delta)
+    out[..., 3:6] = quat_to_rpy(q_delta) if rotation == "rpy" else quat_to_rotvec(q_delta)
     out[..., 6] = g
     return out
+
+
+def states_and_actions_from_poses(
+    T_base_tcp: np.ndarray,
+    gripper_width: np.ndarray,
+    gripper_open: np.ndarray,
+    rotation: str = "rpy",
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(state  # (..., T, 8) float32, action  # (..., T-1, 7) float64)`` from TCP poses.
+
+    The values of :func:`~xembody.normalize.state.state_from_poses` and
+    :func:`actions_from_poses`, sharing one check and one quaternion conversion.
+    """
+    check_rotation(rotation)
+    T = _checked_poses(T_base_tcp)
+    quats = matrix_to_quat_xyzw(T[..., :3, :3])
+    return assemble_state(T, quats, gripper_width), _assemble_actions(
+        T, quats, gripper_open, rotation
+    )
 
 
 def _prefix_products(M: np.ndarray) -> np.ndarray:
@@ -156,7 +194,7 @@ def states_and_actions_from_joints(
     widths = gripper_widths(config, gripper_qpos, T.shape[:-2])  # (..., T)
     if gripper_open is None:
         gripper_open = width_to_opening(config.gripper, widths)[..., 1:]
-    return state_from_poses(T, widths), actions_from_poses(T, gripper_open, rotation)
+    return states_and_actions_from_poses(T, widths, gripper_open, rotation)
 
 
 __all__ = [
@@ -165,4 +203,5 @@ __all__ = [
     "integrate_actions",
     "relative_rotations",
     "states_and_actions_from_joints",
+    "states_and_actions_from_poses",
 ]

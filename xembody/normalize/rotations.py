@@ -27,6 +27,26 @@ def canonical_quat_xyzw(q: np.ndarray) -> np.ndarray:
     return np.where(q[..., 3:4] < 0, -q, q)
 
 
+def quat_multiply(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Hamilton products ``q1 ⊗ q2  # (..., 4)`` of xyzw quaternions (rotation ``R1 @ R2``)."""
+    q1 = np.asarray(q1, dtype=np.float64)
+    q2 = np.asarray(q2, dtype=np.float64)
+    x1, y1, z1, w1 = q1[..., 0], q1[..., 1], q1[..., 2], q1[..., 3]
+    x2, y2, z2, w2 = q2[..., 0], q2[..., 1], q2[..., 2], q2[..., 3]
+    out = np.empty(np.broadcast_shapes(q1.shape, q2.shape), dtype=np.float64)
+    out[..., 0] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    out[..., 1] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    out[..., 2] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    out[..., 3] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    return out
+
+
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """Conjugates ``(..., 4)`` of xyzw quaternions (the inverse rotation for unit quaternions)."""
+    q = np.asarray(q, dtype=np.float64)
+    return np.concatenate([-q[..., :3], q[..., 3:]], axis=-1)
+
+
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` from extrinsic x-y-z angles ``(..., 3)`` (radians)."""
     rpy = np.asarray(rpy, dtype=np.float64)
@@ -139,6 +159,8 @@ __all__ = [
     "matrix_to_quat_xyzw",
     "matrix_to_rotvec",
     "matrix_to_rpy",
+    "quat_conjugate",
+    "quat_multiply",
     "quat_slerp",
     "quat_to_rotvec",
     "quat_to_rpy",

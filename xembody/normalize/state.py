@@ -32,16 +32,21 @@ def state_from_poses(T_base_tcp: np.ndarray, gripper_width: np.ndarray) -> np.nd
     ``gripper_width  # (..., T)`` finger gap in metres (stored as given).
     """
     T = check_poses(float_array(T_base_tcp, "T_base_tcp", (4, 4)), "T_base_tcp")
+    return assemble_state(T, matrix_to_quat_xyzw(T[..., :3, :3]), gripper_width)
+
+
+def assemble_state(T: np.ndarray, quats: np.ndarray, gripper_width: np.ndarray) -> np.ndarray:
+    """States ``(..., T, 8)`` float32 from checked poses, their xyzw quaternions and widths."""
     width = float_array(gripper_width, "gripper_width", ())
     if width.shape != T.shape[:-2]:
         raise RecordingError(
             f"gripper_width: expected shape {T.shape[:-2]} (one per pose), found {width.shape}"
         )
-    out = np.empty((*T.shape[:-2], 8), dtype=np.float64)
+    out = np.empty((*T.shape[:-2], 8), dtype=np.float32)
     out[..., :3] = T[..., :3, 3]
-    out[..., 3:7] = matrix_to_quat_xyzw(T[..., :3, :3])
+    out[..., 3:7] = quats
     out[..., 7] = width
-    return out.astype(np.float32)
+    return out
 
 
 def tcp_poses(config: RobotConfig, q: np.ndarray) -> np.ndarray:
@@ -78,4 +83,11 @@ def state_from_joints(config: RobotConfig, q: np.ndarray, gripper_qpos: np.ndarr
     return state_from_poses(T, gripper_widths(config, gripper_qpos, T.shape[:-2]))
 
 
-__all__ = ["STATE_DIMS", "gripper_widths", "state_from_joints", "state_from_poses", "tcp_poses"]
+__all__ = [
+    "STATE_DIMS",
+    "assemble_state",
+    "gripper_widths",
+    "state_from_joints",
+    "state_from_poses",
+    "tcp_poses",
+]

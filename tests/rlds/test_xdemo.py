@@ -310,8 +310,11 @@ def test_quarantine_report(built: dict[str, Any]) -> None:
     assert "quarantined" in built["summary"].table()
 
 
-def test_failed_build_keeps_previous_version(
-    built: dict[str, Any], raw_dir: Path, monkeypatch: pytest.MonkeyPatch
+@pytest.mark.parametrize(
+    "failure", [OSError("disk full (injected)"), KeyboardInterrupt("interrupted (injected)")]
+)
+def test_failed_or_interrupted_build_keeps_previous_version(
+    built: dict[str, Any], raw_dir: Path, monkeypatch: pytest.MonkeyPatch, failure: BaseException
 ) -> None:
     import tensorflow_datasets as tfds
 
@@ -326,11 +329,11 @@ def test_failed_build_keeps_previous_version(
     def failing(job: Any, options: Any) -> Any:
         calls["n"] += 1
         if calls["n"] == 3:
-            raise OSError("disk full (injected)")
+            raise failure
         return real(job, options)
 
     monkeypatch.setattr(xdemo, "make_example", failing)
-    with pytest.raises(Exception, match="injected"):
+    with pytest.raises(type(failure), match="injected"):
         build(raw_dir, data_dir=built["data"], configs=["ur5e"], image_size=IMAGE)
     assert calls["n"] == 3
     after = {p.name: p.read_bytes() for p in version_dir.iterdir()}
@@ -396,3 +399,37 @@ def test_bad_arguments(raw_dir: Path, tmp_path: Path) -> None:
         build(tmp_path / "none", data_dir=tmp_path)
     with pytest.raises(DatasetError, match="--image-size: expected a positive integer"):
         build(raw_dir, data_dir=tmp_path, image_size=0)
+
+
+def test_swap_repairs_a_crash_between_the_two_renames(tmp_path: Path) -> None:
+    from xembody.rlds.build import _repair, swap_in
+
+    config_dir = tmp_path / "xdemo" / "panda"
+    old, new = config_dir / "1.0.0", tmp_path / "new"
+    old.mkdir(parents=True)
+    (old / "v").write_text("old")
+    new.mkdir()
+    (new / "v").write_text("new")
+    swap_in(new, old)
+    assert (old / "v").read_text() == "new" and not new.exists()
+    assert [p.name for p in config_dir.iterdir()] == ["1.0.0"]
+    # a crash after the first rename leaves only the aside copy: the next build puts it back
+    old.rename(config_dir / ".aside-1.0.0-deadbeef")
+    _repair(config_dir, "1.0.0")
+    assert (old / "v").read_text() == "new"
+
+
+def test_step_flag_check() -> None:
+    from xembody.rlds.convert import check_flags
+
+    ok = np.array([True, False, False]), np.array([False, False, True]), np.zeros(3, bool)
+    assert check_flags(*ok) == []
+    assert check_flags(np.array([False, True, False]), ok[1], ok[2]) == [
+        "is_first: must be true on the first step only"
+    ]
+    assert check_flags(ok[0], np.array([True, False, True]), ok[2]) == [
+        "is_last: must be true on the last step only"
+    ]
+    assert check_flags(ok[0], ok[1], np.array([True, False, False])) == [
+        "is_terminal: may only be true on the last step"
+    ]

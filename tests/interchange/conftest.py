@@ -1,5 +1,7 @@
-"""Shared fixtures: a user registry holding a robot that is not built in (Unitree Z1 from
-example-robot-data, 6 arm joints + one gripper joint), registered with the public API."""
+"""Shared fixtures: a user registry holding robots that are not built in, registered with the
+public API: the Unitree Z1 of example-robot-data (6 arm joints + one gripper joint; the robot the
+tests record) and example-robot-data's 7-DoF Panda as ``panda7`` (never recorded: it makes
+``xdemo/all`` pad ``joint_state`` to 7, whatever the built-ins are)."""
 
 from __future__ import annotations
 
@@ -29,6 +31,14 @@ def z1_registry(tmp_path_factory: pytest.TempPathFactory) -> Path:
         urdf=example_robot_data(Z1_URDF),
         ee_link="gripperStator",
         gripper_joints=["jointGripper"],
+        gripper_width=(0.0, 0.08),
+        registry=path,
+    )
+    register_robot(
+        "panda7",
+        urdf=example_robot_data("panda_description/urdf/panda.urdf"),
+        ee_link="panda_hand",
+        gripper_joints=["panda_finger_joint1"],
         gripper_width=(0.0, 0.08),
         registry=path,
     )

@@ -119,6 +119,21 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
         assert key in stats["observation.state"]
 
 
+def test_pooled_export_pads_joints(job: tuple[Path, dict[str, Any]]) -> None:
+    root = job[0] / "lerobot_all"
+    info = json.loads((root / lr.INFO_PATH).read_text())
+    features = info["features"]
+    assert info["robot_type"] == f"mixed:{ROBOT}"
+    assert features["observation.joint_state"]["shape"] == [7]  # panda7 is registered
+    assert features["observation.joint_state"]["names"] == [f"joint_{i}" for i in range(7)]
+    assert features["observation.joint_state_mask"]["dtype"] == "bool"
+    data = lr.read_parquet_dir(root, "data")
+    mask = lr.column_array(data, "observation.joint_state_mask")
+    joints = lr.column_array(data, "observation.joint_state")
+    assert mask[:, :6].all() and not mask[:, 6].any()
+    assert np.all(joints[:, 6] == 0.0)
+
+
 def test_export_errors(tmp_path: Path) -> None:
     with pytest.raises(DatasetError, match=r"expected 'xdemo/<config>'.*found 'tfds/xdemo/x'"):
         parse_dataset_name("tfds/xdemo/x")

@@ -3,7 +3,8 @@
 Data: synthetic Panda recordings (:mod:`xembody.rlds.synthetic`), 4 sessions x 5 episodes x 100
 steps, two 64x64 cameras.
 
-- build: ``xembody.rlds.build.build`` of ``xdemo/panda`` (reading HDF5, URDF FK, checks, splits,
+- build (after a one-episode warm-up build, so imports and URDF loading are not timed):
+  ``xembody.rlds.build.build`` of ``xdemo/panda`` (reading HDF5, URDF FK, checks, splits,
   statistics, PNG encoding, TFDS writing and shuffling, side files, atomic swap) vs writing the
   very same serialized examples (read back from the built files) with a raw
   ``tf.io.TFRecordWriter``: the I/O floor. Steps per second and MB (of TFRecord bytes) per second.
@@ -77,6 +78,7 @@ def run() -> list[BenchRow]:
     import tensorflow as tf
     import tensorflow_datasets as tfds
 
+    import xembody.rlds.plan as plan_module
     from xembody.rlds.build import build
     from xembody.rlds.synthetic import write_synthetic_recordings
     from xembody.robots import get_robot
@@ -93,6 +95,11 @@ def run() -> list[BenchRow]:
             steps=STEPS,
             image_size=IMAGE,
         )
+        # warm-up on a one-episode copy: torch, the URDF and TensorFlow load outside the timing
+        warm = Path(tmp) / "warm"
+        write_synthetic_recordings(warm, [get_robot(CONFIG)], sessions=1, episodes=1, steps=5)
+        build(warm, data_dir=Path(tmp) / "warm_tfds", configs=[CONFIG], image_size=IMAGE)
+        plan_module._CACHE.clear()  # the timed build runs forward kinematics itself
         start = time.perf_counter()
         summary = build(raw, data_dir=data, configs=[CONFIG], image_size=IMAGE)
         build_s = time.perf_counter() - start
@@ -107,11 +114,11 @@ def run() -> list[BenchRow]:
             for r in records:
                 writer.write(r)
         raw_write_s = time.perf_counter() - start
-        rows.append(BenchRow("xdemo build", steps / build_s, steps / raw_write_s,
+        rows.append(BenchRow("xdemo build (warm)", steps / build_s, steps / raw_write_s,
                              "raw TFRecordWriter", "steps/s"))  # fmt: skip
         rows.append(
             BenchRow(
-                "xdemo build",
+                "xdemo build (warm)",
                 record_bytes / 1e6 / build_s,
                 record_bytes / 1e6 / raw_write_s,
                 "raw TFRecordWriter",

@@ -27,7 +27,14 @@ def configure_simulation_runtime() -> None:
     warnings.filterwarnings("ignore", category=DeprecationWarning, module="robosuite")
 
     class _DropOptional(logging.Filter):
-        _NOISE = ("private macro", "macros_private", "mink", "mimicgen", "No private macro")
+        _NOISE = (
+            "private macro",
+            "macros_private",
+            "setup_macros",
+            "robosuite_models",
+            "mink",
+            "mimicgen",
+        )
 
         def filter(self, record: logging.LogRecord) -> bool:
             message = record.getMessage()

@@ -433,3 +433,17 @@ def test_step_flag_check() -> None:
     assert check_flags(ok[0], ok[1], np.array([True, False, False])) == [
         "is_terminal: may only be true on the last step"
     ]
+
+
+def test_camera_roles_by_name() -> None:
+    from xembody.rlds.convert import third_person_camera, wrist_camera
+
+    collector = {"image": 0, "wrist_image": 0}
+    robosuite = {"robot0_eye_in_hand": 0, "frontview": 0, "agentview": 0}
+    assert (third_person_camera(collector), wrist_camera(collector)) == ("image", "wrist_image")
+    assert (third_person_camera(robosuite), wrist_camera(robosuite)) == (
+        "agentview",
+        "robot0_eye_in_hand",
+    )
+    assert (third_person_camera({"side": 0}), wrist_camera({"side": 0})) == ("side", None)
+    assert third_person_camera({}) is None

@@ -30,7 +30,7 @@ from xembody.robots.config import RobotConfig
 JOINT_LIMIT_TOLERANCE = 0.01
 MIN_STEPS = 2
 WRIST_CAMERA_HINTS = ("eye_in_hand", "wrist")
-THIRD_PERSON_PREFERENCE = ("agentview", "frontview", "birdview")
+THIRD_PERSON_PREFERENCE = ("image", "agentview", "frontview", "birdview")
 
 
 def wrist_camera(images: Mapping[str, Any]) -> str | None:
@@ -42,7 +42,7 @@ def wrist_camera(images: Mapping[str, Any]) -> str | None:
 
 
 def third_person_camera(images: Mapping[str, Any]) -> str | None:
-    """The third-person camera: ``agentview`` (then frontview, birdview), else the first other."""
+    """The third-person camera: ``image`` or ``agentview`` (then frontview, birdview), else another."""
     wrist = wrist_camera(images)
     for name in THIRD_PERSON_PREFERENCE:
         if name in images:

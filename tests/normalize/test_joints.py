@@ -20,7 +20,7 @@ from xembody.normalize import (
     states_and_actions_from_joints,
     width_to_qpos,
 )
-from xembody.robots import RobotConfig
+from xembody.robots import RobotConfig, matrix_to_quat_xyzw, quat_xyzw_to_matrix
 
 SEEDS = {
     "panda_erd": np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]),
@@ -39,12 +39,11 @@ def tcp_trajectory(n: int = 40) -> np.ndarray:
     return T
 
 
-def registered_second_robot() -> list[str]:
-    """One built-in registry arm other than the Panda, once the built-ins are registered."""
-    from xembody.robots import load_registry
+def builtin_robots() -> list[RobotConfig]:
+    """Every built-in registry arm (each follows the same test path once registered)."""
+    from xembody.robots import BUILTIN_REGISTRY, read_registry_file
 
-    names = list(load_registry())
-    return [n for n in ("ur5e", "kinova3", "iiwa", "xarm7", "sawyer", "jaco") if n in names][:1]
+    return [cfg for _, cfg in sorted(read_registry_file(BUILTIN_REGISTRY).items())]
 
 
 def solve(cfg: RobotConfig, target: np.ndarray) -> np.ndarray:
@@ -67,19 +66,36 @@ def solve(cfg: RobotConfig, target: np.ndarray) -> np.ndarray:
     raise AssertionError(f"{cfg.name}: IK found no joint trajectory for the test path")
 
 
+def assert_same_states(s: np.ndarray, ref: np.ndarray, name: str) -> None:
+    """Equal 8-D states; the quaternion up to sign only where ``qw`` is ~0 (see state.py).
+
+    At ``qw = 0`` (the gripper-down orientation) ``q`` and ``-q`` both satisfy ``qw >= 0``, so an
+    IK residual of 1e-11 decides the sign; elsewhere the stored components must agree.
+    """
+    np.testing.assert_allclose(s[:, :3], ref[:, :3], atol=1e-6, err_msg=name)
+    np.testing.assert_allclose(s[:, 7], ref[:, 7], atol=1e-6, err_msg=name)
+    dot = np.abs(np.sum(s[:, 3:7].astype(np.float64) * ref[:, 3:7], axis=-1))
+    np.testing.assert_allclose(dot, 1.0, atol=1e-6, err_msg=name)
+    stable = np.abs(ref[:, 6]) > 1e-3
+    assert stable.sum() >= len(ref) - 2
+    np.testing.assert_allclose(s[stable], ref[stable], atol=1e-6, err_msg=name)
+
+
 @pytest.fixture(scope="module")
 def solved(panda: RobotConfig, ur5: RobotConfig) -> dict[str, tuple[RobotConfig, np.ndarray]]:
-    from xembody.robots import get_robot
-
     target = tcp_trajectory()
-    robots = [panda, ur5] + [get_robot(n) for n in registered_second_robot()]
+    robots = [panda, ur5, *builtin_robots()]
     return {cfg.name: (cfg, solve(cfg, target)) for cfg in robots}
 
 
 def test_same_tcp_trajectory_gives_same_states_and_actions(solved: dict) -> None:
     target = tcp_trajectory()
     n = target.shape[0]
-    width = np.linspace(0.08, 0.0, n)  # closing, in metres: each robot has its own qpos map
+    # closing, in metres, within every robot's range: each robot has its own qpos -> width map
+    lo = max(cfg.gripper.width_range[0] for cfg, _ in solved.values())
+    hi = min(cfg.gripper.width_range[1] for cfg, _ in solved.values())
+    assert hi - lo > 0.03
+    width = np.linspace(hi, lo, n)
     opening = np.linspace(1.0, 0.0, n)
     states, actions, joints = {}, {}, {}
     for name, (cfg, q) in solved.items():
@@ -88,13 +104,15 @@ def test_same_tcp_trajectory_gives_same_states_and_actions(solved: dict) -> None
         actions[name] = actions_from_joints(cfg, q, gq, gripper_open=opening)
         joints[name] = q
     assert joints["panda_erd"].shape[1] != joints["ur5_erd"].shape[1]
-    assert len(solved) == 2 + len(registered_second_robot())
+    assert len(solved) == 2 + len(builtin_robots())
+    ref_state = state_from_poses(target, width)
     for name in solved:
-        np.testing.assert_allclose(states[name], states["panda_erd"], atol=1e-6, err_msg=name)
+        assert_same_states(states[name], ref_state, name)
         np.testing.assert_allclose(actions[name], actions["panda_erd"], atol=1e-6, err_msg=name)
     ref = actions_from_poses(target, opening)
     np.testing.assert_allclose(actions["panda_erd"], ref, atol=1e-6)
-    np.testing.assert_allclose(states["ur5_erd"], state_from_poses(target, width), atol=1e-6)
+    # the path starts exactly gripper-down, where qw = 0 and the DESIGN sign rule is ambiguous
+    assert abs(float(ref_state[0, 6])) < 1e-6
     # the motion is real: about 1 cm and a few hundredths of a radian per step
     assert 0.002 < np.abs(ref[:, :3]).max() < 0.02 and np.abs(ref[:, 3:6]).max() > 0.01
 
@@ -104,9 +122,16 @@ def test_joint_actions_integrate_back_to_fk(solved: dict) -> None:
 
     for cfg, q in solved.values():
         T = kinematics_for(cfg).fk(q)
+        # the poses the states describe: FK rotations as unit quaternions (FK itself is
+        # orthonormal only to ~1e-7 for some URDFs; a rotation cannot reproduce the rest)
+        T_rot = T.copy()
+        T_rot[:, :3, :3] = quat_xyzw_to_matrix(matrix_to_quat_xyzw(T[:, :3, :3]))
+        np.testing.assert_allclose(T_rot, T, atol=1e-5, err_msg=cfg.name)
         for rotation in ("rpy", "axis_angle"):
             a = actions_from_joints(cfg, q, np.zeros(len(q)), rotation=rotation)
-            np.testing.assert_allclose(integrate_actions(T[0], a, rotation), T, atol=1e-9)
+            np.testing.assert_allclose(
+                integrate_actions(T_rot[0], a, rotation), T_rot, atol=1e-9, err_msg=cfg.name
+            )
 
 
 def test_gripper_action_defaults_to_the_opening_reached_next_step(panda: RobotConfig) -> None:

@@ -61,7 +61,9 @@ def float_array(
 
 
 #: Largest accepted deviation of a pose's rotation from orthonormal (``|R R^T - I|``, max entry).
-ORTHONORMAL_TOLERANCE = 1e-6
+#: Catches transposed, scaled or garbled matrices; URDF FK through pytorch-kinematics already
+#: shows ~1e-7 (rpy offsets near pi/2 lose float64 precision in its parser), so not tighter.
+ORTHONORMAL_TOLERANCE = 1e-5
 
 
 def check_poses(T: np.ndarray, name: str) -> np.ndarray:

@@ -1,0 +1,104 @@
+"""What every check reads: the loaded episodes, their robot configs, and FK-derived arrays.
+
+Derived once per embodiment (one batched FK call): ``fk[episode_id]  # (T, 4, 4)``, the canonical
+TCP poses by URDF forward kinematics of the stored ``observation/joint_state`` (first ``dof``
+columns), and ``recomputed[episode_id]  # (T, 7)``, the raw (unscaled, unclipped) action implied by
+those poses (``DESIGN.md`` formulas; the gripper dimension is the stored commanded opening, which
+joint positions cannot reproduce; the last step is zero motion). Episodes of robots missing from
+the registry, or with non-finite joints, have neither.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from xembody.rlds.validate.load import EpisodeData, LoadedDataset
+from xembody.robots.config import RobotConfig
+
+#: Per-dimension bounds of the stored action (``DESIGN.md``): scaled = raw / bound.
+ACTION_BOUNDS = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0])
+ACTION_DIMS = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
+STATE_DIMS = ("x", "y", "z", "qx", "qy", "qz", "qw", "gripper_width")
+
+
+@dataclass(frozen=True, eq=False)
+class Context:
+    """Input of every check (see the module docstring)."""
+
+    data: LoadedDataset
+    configs: Mapping[str, RobotConfig]
+    episodes: Mapping[str, tuple[EpisodeData, ...]]
+    fk: Mapping[str, np.ndarray] = field(default_factory=dict)
+    recomputed: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def embodiments(self) -> tuple[str, ...]:
+        return tuple(self.episodes)
+
+    def dof(self, embodiment: str) -> int | None:
+        config = self.configs.get(embodiment)
+        return config.dof if config is not None else None
+
+
+def arm_joints(ep: EpisodeData, dof: int) -> np.ndarray | None:
+    """``q  # (T, dof)`` of ``ep`` (padding dropped), or None when absent or too narrow."""
+    if ep.joint_state is None or ep.joint_state.ndim != 2 or ep.joint_state.shape[1] < dof:
+        return None
+    return np.asarray(ep.joint_state[:, :dof], dtype=np.float64)
+
+
+def recompute_raw(T_fk: np.ndarray, gripper: np.ndarray) -> np.ndarray:
+    """Raw actions ``(T, 7)`` from TCP poses ``(T, 4, 4)`` and stored openings ``(T,)``."""
+    from xembody.normalize.actions import actions_from_poses
+
+    steps = T_fk.shape[0]
+    g = np.clip(np.nan_to_num(np.asarray(gripper, dtype=np.float64), nan=0.0), 0.0, 1.0)
+    raw = np.zeros((steps, 7), dtype=np.float64)
+    if steps > 1:
+        raw[:-1] = actions_from_poses(T_fk, g, rotation="rpy")
+    raw[-1, 6] = g[-1]
+    return raw
+
+
+def make_context(data: LoadedDataset, configs: Mapping[str, RobotConfig]) -> Context:
+    """Group ``data`` by embodiment and run FK for every episode of a registered robot."""
+    from xembody.robots.kinematics import kinematics_for
+
+    grouped = {k: tuple(v) for k, v in data.by_embodiment().items()}
+    fk: dict[str, np.ndarray] = {}
+    recomputed: dict[str, np.ndarray] = {}
+    for name, episodes in grouped.items():
+        config = configs.get(name)
+        if config is None:
+            continue
+        usable = []
+        for ep in episodes:
+            q = arm_joints(ep, config.dof)
+            if q is not None and q.shape[0] > 0 and np.all(np.isfinite(q)):
+                usable.append((ep, q))
+        if not usable:
+            continue
+        q_all = np.concatenate([q for _, q in usable])
+        T_all = kinematics_for(config).fk(q_all)  # (sum T, 4, 4)
+        start = 0
+        for ep, q in usable:
+            T_ep = T_all[start : start + q.shape[0]]
+            start += q.shape[0]
+            fk[ep.episode_id] = T_ep
+            if ep.action is not None and ep.action.shape == (q.shape[0], 7):
+                recomputed[ep.episode_id] = recompute_raw(T_ep, ep.action[:, 6])
+    return Context(data=data, configs=dict(configs), episodes=grouped, fk=fk, recomputed=recomputed)
+
+
+__all__ = [
+    "ACTION_BOUNDS",
+    "ACTION_DIMS",
+    "STATE_DIMS",
+    "Context",
+    "arm_joints",
+    "make_context",
+    "recompute_raw",
+]

@@ -1,0 +1,257 @@
+"""Cross-embodiment checks: do the robots' data of one task agree in the common representation?
+
+For each task with two or more robots, each robot is compared with the *other* robots pooled
+(with two robots both are named: the data cannot tell which one is off):
+
+- ``cross.action_range``: robust translation span (q01..q99 of the stored dx, dy, dz, motion
+  steps) within a factor 1.5 of the others' (warning otherwise).
+- ``cross.action_sign``: a motion dimension whose quantiles match the *mirror* of the others'
+  (``-Q(1-p)``) far better than the others themselves: a likely sign error (error).
+- ``cross.workspace``: the median TCP position at the grasp (first step the commanded opening
+  drops below 0.5; the median TCP of the episode if it never does) lies within 0.1 m of the other
+  robots' median (error otherwise: an offset base frame).
+- ``cross.gripper_gap``: the physical finger gap at opening 0.5 per robot (from the config's width
+  range) and the spread across robots (warning when the largest is > 1.5x the smallest).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+
+from xembody.rlds.validate.context import ACTION_DIMS, Context
+from xembody.rlds.validate.load import EpisodeData
+from xembody.rlds.validate.report import ALL, Finding, Severity
+
+RANGE_FACTOR = 1.5
+#: Spans (scaled units) below this are noise, not motion: not compared.
+MIN_SPAN = 0.02
+MIRROR_RATIO = 0.5  # d_mirror < MIRROR_RATIO * d_same ...
+MIRROR_MIN_GAP = 0.2  # ... and d_same > MIRROR_MIN_GAP * the others' span
+QUANTILES = np.linspace(0.05, 0.95, 19)
+GRASP_DISTANCE = 0.1  # m
+GAP_FACTOR = 1.5
+
+
+def _by_task(ctx: Context) -> dict[str, dict[str, list[EpisodeData]]]:
+    out: dict[str, dict[str, list[EpisodeData]]] = defaultdict(lambda: defaultdict(list))
+    for name, episodes in ctx.episodes.items():
+        for ep in episodes:
+            out[ep.task][name].append(ep)
+    return {t: dict(r) for t, r in sorted(out.items()) if len(r) >= 2}
+
+
+def _motion(episodes: list[EpisodeData]) -> np.ndarray:
+    """Stored motion actions ``(N, 6)`` without each episode's final zero-motion step."""
+    parts = [ep.action[:-1, :6] for ep in episodes if ep.action is not None and ep.num_steps > 1]
+    a = np.concatenate(parts).astype(np.float64) if parts else np.zeros((0, 6))
+    return a[np.all(np.isfinite(a), axis=1)]
+
+
+def check_action_range(ctx: Context) -> list[Finding]:
+    """``cross.action_range``: translation spans within a factor 1.5 of the other robots'."""
+    findings = []
+    for task, robots in _by_task(ctx).items():
+        motion = {r: _motion(eps) for r, eps in robots.items()}
+        for robot, a in motion.items():
+            others = np.concatenate([m for r, m in motion.items() if r != robot])
+            if len(a) < 5 or len(others) < 5:
+                continue
+            parts, flagged = [], []
+            for d in range(3):
+                span = float(np.quantile(a[:, d], 0.99) - np.quantile(a[:, d], 0.01))
+                ref = float(np.quantile(others[:, d], 0.99) - np.quantile(others[:, d], 0.01))
+                parts.append(f"{ACTION_DIMS[d]} {span:.3f}/{ref:.3f}")
+                if max(span, ref) < MIN_SPAN:
+                    continue
+                ratio = span / max(ref, 1e-9)
+                if ratio > RANGE_FACTOR or ratio < 1 / RANGE_FACTOR:
+                    flagged.append(f"{ACTION_DIMS[d]} span {span:.3f} vs {ref:.3f} ({ratio:.2f}x)")
+            if flagged:
+                findings.append(
+                    Finding(
+                        "cross.action_range",
+                        robot,
+                        "warning",
+                        f"task {task!r}: translation range differs from the other robots' by "
+                        f"more than {RANGE_FACTOR}x: " + "; ".join(flagged),
+                        flagged,
+                    )
+                )
+            else:
+                findings.append(
+                    Finding(
+                        "cross.action_range",
+                        robot,
+                        "info",
+                        f"task {task!r}: q01..q99 span (this/others) " + ", ".join(parts),
+                        None,
+                    )
+                )
+    return findings
+
+
+def mirror_distances(a: np.ndarray, ref: np.ndarray) -> tuple[float, float, float]:
+    """``(d_same, d_mirror, ref_span)``: mean quantile distance of ``a`` to ``ref`` and of the
+    mirrored ``-a`` to ``ref``, and the span of ``ref`` (q05..q95)."""
+    qa, qr = np.quantile(a, QUANTILES), np.quantile(ref, QUANTILES)
+    d_same = float(np.mean(np.abs(qa - qr)))
+    d_mirror = float(np.mean(np.abs(-qa[::-1] - qr)))
+    return d_same, d_mirror, float(qr[-1] - qr[0])
+
+
+def check_action_sign(ctx: Context) -> list[Finding]:
+    """``cross.action_sign``: a dimension that is the mirror image of the other robots'."""
+    findings = []
+    for task, robots in _by_task(ctx).items():
+        motion = {r: _motion(eps) for r, eps in robots.items()}
+        for robot, a in motion.items():
+            others = np.concatenate([m for r, m in motion.items() if r != robot])
+            if len(a) < 10 or len(others) < 10:
+                continue
+            flagged = []
+            values = {}
+            for d in range(6):
+                d_same, d_mirror, span = mirror_distances(a[:, d], others[:, d])
+                values[ACTION_DIMS[d]] = [d_same, d_mirror]
+                scale = max(span, float(np.quantile(a[:, d], 0.95) - np.quantile(a[:, d], 0.05)))
+                if (
+                    scale >= MIN_SPAN
+                    and d_mirror < MIRROR_RATIO * d_same
+                    and d_same > MIRROR_MIN_GAP * scale
+                ):
+                    flagged.append(
+                        f"{ACTION_DIMS[d]} (median {np.median(a[:, d]):+.3f} vs "
+                        f"{np.median(others[:, d]):+.3f}; quantile distance {d_same:.3f}, "
+                        f"mirrored {d_mirror:.3f})"
+                    )
+            if flagged:
+                findings.append(
+                    Finding(
+                        "cross.action_sign",
+                        robot,
+                        "error",
+                        f"task {task!r}: likely sign error, distribution mirrors the other "
+                        "robots': " + "; ".join(flagged),
+                        values,
+                    )
+                )
+            else:
+                findings.append(
+                    Finding(
+                        "cross.action_sign",
+                        robot,
+                        "info",
+                        f"task {task!r}: no dimension mirrors the other robots'",
+                        values,
+                    )
+                )
+    return findings
+
+
+def grasp_points(episodes: list[EpisodeData]) -> np.ndarray:
+    """Per-episode TCP position ``(E, 3)`` at the first close command (or the median TCP)."""
+    points = []
+    for ep in episodes:
+        if ep.state is None or ep.action is None or ep.num_steps == 0:
+            continue
+        p = ep.state[:, :3].astype(np.float64)
+        g = ep.action[:, 6]
+        closing = np.flatnonzero((g[1:] < 0.5) & (g[:-1] >= 0.5)) + 1
+        point = p[closing[0]] if closing.size else np.median(p, axis=0)
+        if np.all(np.isfinite(point)):
+            points.append(point)
+    return np.array(points).reshape(-1, 3)
+
+
+def check_workspace(ctx: Context) -> list[Finding]:
+    """``cross.workspace``: grasp positions of one task cluster across robots (< 0.1 m)."""
+    findings = []
+    for task, robots in _by_task(ctx).items():
+        points = {r: grasp_points(eps) for r, eps in robots.items()}
+        for robot, pts in points.items():
+            others = np.concatenate([p for r, p in points.items() if r != robot])
+            if not len(pts) or not len(others):
+                continue
+            mine, ref = np.median(pts, axis=0), np.median(others, axis=0)
+            dist = float(np.linalg.norm(mine - ref))
+            fmt = lambda v: "(" + ", ".join(f"{x:+.3f}" for x in v) + ")"  # noqa: E731
+            value = {"median": mine, "others": ref, "distance_m": dist}
+            if dist > GRASP_DISTANCE:
+                findings.append(
+                    Finding(
+                        "cross.workspace",
+                        robot,
+                        "error",
+                        f"task {task!r}: median grasp TCP {fmt(mine)} m is {dist:.3f} m from "
+                        f"the other robots' {fmt(ref)}: offset base frame?",
+                        value,
+                    )
+                )
+            else:
+                findings.append(
+                    Finding(
+                        "cross.workspace",
+                        robot,
+                        "info",
+                        f"task {task!r}: median grasp TCP {fmt(mine)} m, {dist:.3f} m from "
+                        "the other robots'",
+                        value,
+                    )
+                )
+    return findings
+
+
+def check_gripper_gap(ctx: Context) -> list[Finding]:
+    """``cross.gripper_gap``: finger gap at opening 0.5 per robot, and the spread."""
+    from xembody.normalize.gripper import opening_to_width
+
+    findings = []
+    gaps = {}
+    for name in ctx.episodes:
+        config = ctx.configs.get(name)
+        if config is None:
+            continue
+        gap = float(opening_to_width(config.gripper, np.array(0.5)))
+        gaps[name] = gap
+        lo, hi = config.gripper.width_range
+        findings.append(
+            Finding(
+                "cross.gripper_gap",
+                name,
+                "info",
+                f"opening 0.5 = {gap * 1000:.1f} mm (width range {lo * 1000:.1f}.."
+                f"{hi * 1000:.1f} mm)",
+                gap,
+            )
+        )
+    if len(gaps) >= 2:
+        lo_gap, hi_gap = min(gaps.values()), max(gaps.values())
+        spread = hi_gap - lo_gap
+        ratio = hi_gap / lo_gap if lo_gap > 0 else float("inf")
+        severity: Severity = "warning" if ratio > GAP_FACTOR else "info"
+        findings.append(
+            Finding(
+                "cross.gripper_gap",
+                ALL,
+                severity,
+                f"gap at opening 0.5: {lo_gap * 1000:.1f}..{hi_gap * 1000:.1f} mm, spread "
+                f"{spread * 1000:.1f} mm ({ratio:.2f}x)",
+                {"gaps_m": gaps, "spread_m": spread},
+            )
+        )
+    return findings
+
+
+CHECKS = (check_action_range, check_action_sign, check_workspace, check_gripper_gap)
+
+__all__ = [
+    "CHECKS",
+    "check_action_range",
+    "check_action_sign",
+    "check_gripper_gap",
+    "check_workspace",
+    "grasp_points",
+    "mirror_distances",
+]

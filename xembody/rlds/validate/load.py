@@ -1,0 +1,368 @@
+"""Read an ``xdemo`` config the way a consumer does, into per-episode numpy arrays.
+
+The version directory (``<data_dir>/xdemo/<config>/<version>``) is opened with
+``tfds.builder_from_directory`` (what ``tfds.load`` does for a dataset whose code is not
+imported), so what is validated is exactly what a consumer reads. Images are decoded step by step
+inside the TF pipeline and reduced to their shape and pixel statistics; everything else is kept.
+This module imports TensorFlow inside its functions only.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.errors import DatasetError, UsageError
+
+DATASET = "xdemo"
+#: Splits that are subsets of others (read for the split checks, never validated twice).
+SUBSET_SPLITS = ("mini",)
+SUBSET_PREFIX = "test_"
+PRIMARY_SPLITS = ("train", "val", "test")
+_STEP_BATCH = 1024
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeData:
+    """One episode as read from TFDS.
+
+    Arrays are per step (``T`` steps): ``state  # (T, 8) f32``, ``joint_state  # (T, J) f64``,
+    ``joint_state_mask  # (T, J) bool`` (pooled configs; else None), ``action  # (T, 7) f32``,
+    ``reward``/``discount  # (T,) f32``, ``is_first``/``is_last``/``is_terminal  # (T,) bool``,
+    ``timestamp  # (T,) f64``, ``language  # (T,) str``. ``steps`` holds the remaining per-step
+    summaries (``raw_action_len``, ``raw_action_finite``, ``object_state_len``,
+    ``object_state_finite``, ``image_shape  # (T, 3)``, ``image_max``, ``image_mean``, same for
+    ``wrist_image``). A missing feature is ``None`` (reported by ``structure.features``).
+    """
+
+    split: str
+    metadata: Mapping[str, Any]
+    state: np.ndarray | None
+    joint_state: np.ndarray | None
+    joint_state_mask: np.ndarray | None
+    action: np.ndarray | None
+    reward: np.ndarray | None
+    discount: np.ndarray | None
+    is_first: np.ndarray | None
+    is_last: np.ndarray | None
+    is_terminal: np.ndarray | None
+    timestamp: np.ndarray | None
+    language: np.ndarray | None
+    steps: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def num_steps(self) -> int:
+        for arr in (self.action, self.state, self.is_first, self.timestamp):
+            if arr is not None:
+                return int(arr.shape[0])
+        return 0
+
+    @property
+    def embodiment(self) -> str:
+        return str(self.metadata.get("embodiment", "?"))
+
+    @property
+    def task(self) -> str:
+        return str(self.metadata.get("task", "?"))
+
+    @property
+    def episode_id(self) -> str:
+        return str(self.metadata.get("episode_id", "?"))
+
+    def where(self, step: int | None = None) -> str:
+        """``<episode_id>`` or ``<episode_id> step <t>`` for messages."""
+        return self.episode_id if step is None else f"{self.episode_id} step {int(step)}"
+
+
+@dataclass(frozen=True, eq=False)
+class LoadedDataset:
+    """A validated config's episodes and side information.
+
+    ``features``: flat ``{"steps/observation/state": (shape, dtype-name)}`` of the dataset;
+    ``split_ids``: episode ids per split (all declared splits, subsets included);
+    ``metadata``: ``metadata.json``; ``statistics``: ``dataset_statistics.json`` (or None).
+    """
+
+    name: str
+    config: str
+    version_dir: Path
+    split: str
+    episodes: tuple[EpisodeData, ...]
+    features: Mapping[str, tuple[tuple[int | None, ...], str]]
+    split_ids: Mapping[str, tuple[str, ...]]
+    metadata: Mapping[str, Any]
+    statistics: Mapping[str, Any] | None
+
+    def by_embodiment(self) -> dict[str, list[EpisodeData]]:
+        out: dict[str, list[EpisodeData]] = {}
+        for ep in self.episodes:
+            out.setdefault(ep.embodiment, []).append(ep)
+        return dict(sorted(out.items()))
+
+
+def parse_name(name: str) -> tuple[str, str, str | None]:
+    """``xdemo/<config>[:<version>]`` -> (dataset, config, version or None)."""
+    text = name.strip()
+    version = None
+    if ":" in text:
+        text, version = text.split(":", 1)
+    parts = text.split("/")
+    if len(parts) != 2 or not all(parts):
+        raise UsageError(
+            f"dataset name: expected 'xdemo/<config>' (e.g. xdemo/all), found {name!r}"
+        )
+    if parts[0] != DATASET:
+        raise UsageError(f"dataset name: expected the dataset {DATASET!r}, found {parts[0]!r}")
+    return parts[0], parts[1], version
+
+
+def _version_key(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split("."))
+    except ValueError:
+        return (-1,)
+
+
+def resolve_version_dir(name: str, data_dir: str | os.PathLike[str] | None = None) -> Path:
+    """The directory of ``name`` (newest version when none is given) under ``data_dir``."""
+    dataset, config, version = parse_name(name)
+    if data_dir is None:
+        env = os.environ.get("TFDS_DATA_DIR")
+        root = Path(env).expanduser() if env else Path("~/tensorflow_datasets").expanduser()
+    else:
+        root = Path(data_dir).expanduser()
+    config_dir = root / dataset / config
+    if not config_dir.is_dir():
+        found = (
+            sorted(p.name for p in (root / dataset).iterdir()) if (root / dataset).is_dir() else []
+        )
+        from xembody.errors import closest
+
+        hint = closest(config, found) if found else ""
+        raise DatasetError(
+            f"{name}: no prepared config at {config_dir}{hint}"
+            + (f" (found configs: {', '.join(found)})" if found else "; build it first")
+        )
+    versions = sorted(
+        (p.name for p in config_dir.iterdir() if p.is_dir() and not p.name.startswith(".")),
+        key=_version_key,
+    )
+    if version is not None:
+        if version not in versions:
+            raise DatasetError(
+                f"{name}: version {version} not found in {config_dir} (found: {versions})"
+            )
+        chosen = version
+    elif versions:
+        chosen = versions[-1]
+    else:
+        raise DatasetError(f"{name}: {config_dir} holds no version directory")
+    path = config_dir / chosen
+    if not (path / "dataset_info.json").exists():
+        raise DatasetError(f"{name}: {path} has no dataset_info.json (incomplete build?)")
+    return path
+
+
+def flatten_tensor_info(
+    info: Any, prefix: str = ""
+) -> dict[str, tuple[tuple[int | None, ...], str]]:
+    """``{"steps/action": ((7,), "float32")}`` from TFDS's nested ``get_tensor_info()``."""
+    out: dict[str, tuple[tuple[int | None, ...], str]] = {}
+    if isinstance(info, Mapping):
+        for key, value in info.items():
+            out.update(flatten_tensor_info(value, f"{prefix}{key}/"))
+        return out
+    import tensorflow as tf
+
+    dtype = tf.as_dtype(info.tf_dtype).name
+    out[prefix.rstrip("/")] = (tuple(info.shape), dtype)
+    return out
+
+
+def _step_summary(tf: Any, obs_keys: set[str], step_keys: set[str]) -> Any:
+    """A ``tf.data`` map of one step to the arrays the checks use (images reduced)."""
+
+    def fn(step: Any) -> dict[str, Any]:
+        obs = step["observation"] if "observation" in step_keys else {}
+        out: dict[str, Any] = {}
+        for key in ("state", "joint_state", "joint_state_mask", "timestamp"):
+            if key in obs_keys:
+                out[key] = obs[key]
+        for key in (
+            "action",
+            "reward",
+            "discount",
+            "is_first",
+            "is_last",
+            "is_terminal",
+            "language_instruction",
+        ):
+            if key in step_keys:
+                out[key] = step[key]
+        for key, source, present in (
+            ("raw_action", step, "raw_action" in step_keys),
+            ("object_state", obs, "object_state" in obs_keys),
+        ):
+            if present:
+                value = source[key]
+                out[f"{key}_len"] = tf.shape(value)[0]
+                out[f"{key}_finite"] = tf.reduce_all(tf.math.is_finite(value))
+        for camera in ("image", "wrist_image"):
+            if camera in obs_keys:
+                pixels = tf.io.decode_image(obs[camera], expand_animations=False)
+                out[f"{camera}_shape"] = tf.shape(pixels)
+                out[f"{camera}_max"] = tf.reduce_max(pixels)
+                out[f"{camera}_mean"] = tf.reduce_mean(tf.cast(pixels, tf.float32))
+        return out
+
+    return fn
+
+
+def _read_json(path: Path) -> Any:
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise DatasetError(f"{path}: not readable JSON ({exc})") from None
+
+
+def _text(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", errors="replace")
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def load_dataset(
+    name: str, data_dir: str | os.PathLike[str] | None = None, split: str = "all"
+) -> LoadedDataset:
+    """Read ``name`` (``xdemo/<config>``) from ``data_dir``; ``split``: ``all`` or a split name.
+
+    ``all`` is the union of train, val and test (``mini`` and ``test_<robot>`` are subsets and
+    are only read for their episode ids).
+    """
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+    import tensorflow as tf
+    import tensorflow_datasets as tfds
+
+    version_dir = resolve_version_dir(name, data_dir)
+    _, config, _ = parse_name(name)
+    try:
+        builder = tfds.builder_from_directory(str(version_dir))
+    except Exception as exc:  # TFDS raises many types for a broken directory
+        raise DatasetError(f"{name}: TFDS cannot open {version_dir}: {exc}") from None
+    declared = list(builder.info.splits.keys())
+    if split == "all":
+        wanted = [s for s in declared if s in PRIMARY_SPLITS]
+        if not wanted:
+            wanted = [s for s in declared if s not in SUBSET_SPLITS]
+    elif split in declared:
+        wanted = [split]
+    else:
+        from xembody.errors import closest
+
+        raise UsageError(
+            f"--split: {name} has no split {split!r}{closest(split, declared)}; expected all or "
+            f"one of {', '.join(declared)}"
+        )
+    features = flatten_tensor_info(builder.info.features.get_tensor_info())
+    step_keys = {k.split("/")[1] for k in features if k.startswith("steps/")}
+    obs_keys = {k.split("/")[2] for k in features if k.startswith("steps/observation/")}
+    decoders: dict[str, Any] = {}
+    cams = [c for c in ("image", "wrist_image") if c in obs_keys]
+    if cams:
+        decoders = {"steps": {"observation": {c: tfds.decode.SkipDecoding() for c in cams}}}
+    summary = _step_summary(tf, obs_keys, step_keys)
+
+    def batch_episode(ep: Any) -> dict[str, Any]:
+        steps = ep["steps"].map(summary).batch(_STEP_BATCH)
+        return {"steps": steps, "episode_metadata": ep.get("episode_metadata", {})}
+
+    episodes: list[EpisodeData] = []
+    split_ids: dict[str, tuple[str, ...]] = {}
+    for split_name in declared:
+        if split_name in wanted:
+            ds = builder.as_dataset(
+                split=split_name, decoders=decoders or None, shuffle_files=False
+            )
+            ids = []
+            try:
+                for ep in tfds.as_numpy(ds.map(batch_episode)):
+                    episode = _episode(split_name, ep)
+                    episodes.append(episode)
+                    ids.append(episode.episode_id)
+            except tf.errors.OpError as exc:
+                raise DatasetError(
+                    f"{name}: reading split {split_name!r} failed: {exc.message.splitlines()[0]}"
+                ) from None
+            split_ids[split_name] = tuple(ids)
+        else:
+            ds = builder.as_dataset(
+                split=split_name, decoders=decoders or None, shuffle_files=False
+            )
+            meta = ds.map(lambda ep: ep["episode_metadata"]["episode_id"])
+            split_ids[split_name] = tuple(_text(v) for v in tfds.as_numpy(meta))
+    metadata = _read_json(version_dir / "metadata.json") or {}
+    statistics = _read_json(version_dir / "dataset_statistics.json")
+    return LoadedDataset(
+        name=name,
+        config=config,
+        version_dir=version_dir,
+        split=split,
+        episodes=tuple(episodes),
+        features=features,
+        split_ids=split_ids,
+        metadata=metadata,
+        statistics=statistics,
+    )
+
+
+def _episode(split: str, ep: Mapping[str, Any]) -> EpisodeData:
+    parts = list(ep["steps"])  # batches of at most _STEP_BATCH steps
+    if parts:
+        steps = {k: np.concatenate([np.asarray(p[k]) for p in parts]) for k in parts[0]}
+    else:
+        steps = {}
+    meta = {k: _text(v) for k, v in dict(ep.get("episode_metadata", {})).items()}
+
+    def take(key: str) -> np.ndarray | None:
+        value = steps.pop(key, None)
+        return None if value is None else np.asarray(value)
+
+    language = take("language_instruction")
+    if language is not None:
+        language = np.array([_text(v) for v in language], dtype=object)
+    return EpisodeData(
+        split=split,
+        metadata=meta,
+        state=take("state"),
+        joint_state=take("joint_state"),
+        joint_state_mask=take("joint_state_mask"),
+        action=take("action"),
+        reward=take("reward"),
+        discount=take("discount"),
+        is_first=take("is_first"),
+        is_last=take("is_last"),
+        is_terminal=take("is_terminal"),
+        timestamp=take("timestamp"),
+        language=language,
+        steps={k: np.asarray(v) for k, v in steps.items()},
+    )
+
+
+__all__ = [
+    "EpisodeData",
+    "LoadedDataset",
+    "flatten_tensor_info",
+    "load_dataset",
+    "parse_name",
+    "resolve_version_dir",
+]

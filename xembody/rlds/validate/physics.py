@@ -1,0 +1,544 @@
+"""Physics checks: joint limits, workspace, FK consistency, actions vs states, gripper, timing.
+
+Check ids: ``physics.joint_limits`` (``joint_state`` inside the registry's URDF limits),
+``physics.workspace`` (TCP inside ``config.workspace``), ``physics.fk`` (stored ``state`` equals
+the URDF FK of stored ``joint_state``: 1e-5 m, 1e-4 rad), ``physics.actions`` (the stored action
+equals the one recomputed from the joints wherever that is not clipped; last step zero motion),
+``physics.integration`` (integrating the unscaled stored actions from each stored state reproduces
+the next stored state, where not clipped), ``physics.gripper`` (the commanded opening moves with the
+measured finger width, i.e. 1 = open) and ``physics.timestamps`` (increasing, period within 20 % of
+the control rate).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xembody.rlds.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context, arm_joints
+from xembody.rlds.validate.load import EpisodeData
+from xembody.rlds.validate.report import Finding, Severity
+
+#: Beyond a limit by more than this (rad or m) is an error (the builder's quarantine tolerance).
+JOINT_LIMIT_TOL = 0.01
+POS_TOL = 1e-5  # m
+ROT_TOL = 1e-4  # rad
+#: Scaled-action tolerance per dimension (1e-5 m / 0.05, 1e-4 rad / 0.5).
+ACTION_TOL = np.array([POS_TOL / 0.05] * 3 + [ROT_TOL / 0.5] * 3)
+#: More than this fraction of steps outside the workspace is an error (a frame problem).
+WORKSPACE_ERROR_FRACTION = 0.5
+PERIOD_TOL = 0.2
+GRIPPER_LAGS = (0, 1, 2, 3, 5)
+GRIPPER_INVERTED_CORR = -0.3
+
+
+def _angle(q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+    """Rotation angle (rad) between unit quaternions ``(..., 4)`` (sign-insensitive)."""
+    na = q_a / np.maximum(np.linalg.norm(q_a, axis=-1, keepdims=True), 1e-12)
+    nb = q_b / np.maximum(np.linalg.norm(q_b, axis=-1, keepdims=True), 1e-12)
+    dot = np.clip(np.abs(np.sum(na * nb, axis=-1)), 0.0, 1.0)
+    return 2.0 * np.arccos(dot)
+
+
+def _state_poses(state: np.ndarray) -> np.ndarray:
+    """``T  # (T, 4, 4)`` from stored states (quaternion normalized)."""
+    from xembody.robots.transforms import quat_xyzw_to_matrix
+
+    q = state[:, 3:7].astype(np.float64)
+    q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-12)
+    T = np.tile(np.eye(4), (state.shape[0], 1, 1))
+    T[:, :3, :3] = quat_xyzw_to_matrix(q)
+    T[:, :3, 3] = state[:, :3]
+    return T
+
+
+def _ratio(stored: np.ndarray, reference: np.ndarray) -> float:
+    """Least-squares ``k`` in ``stored = k * reference`` (NaN if the reference is ~0)."""
+    den = float(np.sum(reference * reference))
+    return float(np.sum(stored * reference) / den) if den > 1e-12 else float("nan")
+
+
+def _diagnose_dims(stored: np.ndarray, reference: np.ndarray, bad: np.ndarray) -> str:
+    """``dy: stored = -1.00 x expected`` for the dimensions in ``bad``."""
+    parts = []
+    for d in np.flatnonzero(bad):
+        k = _ratio(stored[:, d], reference[:, d])
+        if np.isfinite(k) and abs(k + 1) < 0.05:
+            parts.append(f"{ACTION_DIMS[d]} sign flipped (stored = {k:+.2f} x expected)")
+        elif np.isfinite(k) and abs(k - 1) > 0.05:
+            parts.append(f"{ACTION_DIMS[d]} scaled (stored = {k:+.2f} x expected)")
+        else:
+            parts.append(f"{ACTION_DIMS[d]} differs")
+    return "; ".join(parts)
+
+
+def check_joint_limits(ctx: Context) -> list[Finding]:
+    """``physics.joint_limits``: each joint inside [lower, upper] (+-0.01 tolerated, warned)."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        config = ctx.configs.get(name)
+        if config is None:
+            continue
+        limits = np.asarray(config.joint_limits)  # (dof, 2)
+        worst = np.zeros(config.dof)
+        first: dict[int, str] = {}
+        for ep in episodes:
+            q = arm_joints(ep, config.dof)
+            if q is None:
+                continue
+            over = np.maximum(limits[:, 0] - q, q - limits[:, 1])  # (T, dof), > 0 outside
+            over = np.where(np.isfinite(over), over, 0.0)
+            worst = np.maximum(worst, over.max(axis=0))
+            for j in np.flatnonzero(over.max(axis=0) > JOINT_LIMIT_TOL):
+                if j not in first:
+                    t = int(np.argmax(over[:, j]))
+                    first[j] = (
+                        f"{config.joint_names[j]} = {q[t, j]:+.4f} outside "
+                        f"[{limits[j, 0]:+.4f}, {limits[j, 1]:+.4f}] at {ep.where(t)}"
+                    )
+        errors = [first[j] for j in sorted(first)]
+        slight = [
+            config.joint_names[j] for j in np.flatnonzero((worst > 0) & (worst <= JOINT_LIMIT_TOL))
+        ]
+        if errors:
+            findings.append(
+                Finding(
+                    "physics.joint_limits",
+                    name,
+                    "error",
+                    f"{len(errors)} joint(s) beyond the URDF limits: " + "; ".join(errors),
+                    {config.joint_names[j]: worst[j] for j in sorted(first)},
+                )
+            )
+        if slight:
+            findings.append(
+                Finding(
+                    "physics.joint_limits",
+                    name,
+                    "warning",
+                    f"within {JOINT_LIMIT_TOL} of the limits but outside: {', '.join(slight)}",
+                    worst,
+                )
+            )
+        if not errors and not slight:
+            margin = -worst.max() if worst.size else 0.0
+            findings.append(
+                Finding(
+                    "physics.joint_limits",
+                    name,
+                    "info",
+                    f"all {config.dof} joints inside the URDF limits (closest {margin:.3f})",
+                    margin,
+                )
+            )
+    return findings
+
+
+def check_workspace(ctx: Context) -> list[Finding]:
+    """``physics.workspace``: TCP positions inside ``config.workspace`` (canonical frame)."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        config = ctx.configs.get(name)
+        states = [ep.state for ep in episodes if ep.state is not None]
+        if config is None or not states:
+            continue
+        p = np.concatenate(states)[:, :3].astype(np.float64)
+        p = p[np.all(np.isfinite(p), axis=1)]
+        if not p.size:
+            continue
+        ws = np.asarray(config.workspace)  # (3, 2)
+        outside = np.any((p < ws[:, 0]) | (p > ws[:, 1]), axis=1)
+        frac = float(outside.mean())
+        box = ", ".join(
+            f"{ax} {lo:+.2f}..{hi:+.2f}"
+            for ax, lo, hi in zip("xyz", p.min(0), p.max(0), strict=True)
+        )
+        declared = ", ".join(
+            f"{ax} {lo:+.2f}..{hi:+.2f}" for ax, (lo, hi) in zip("xyz", ws, strict=True)
+        )
+        if frac == 0:
+            findings.append(
+                Finding(
+                    "physics.workspace",
+                    name,
+                    "info",
+                    f"TCP inside the workspace ({box} m within {declared})",
+                    0.0,
+                )
+            )
+        else:
+            severity: Severity = "error" if frac > WORKSPACE_ERROR_FRACTION else "warning"
+            findings.append(
+                Finding(
+                    "physics.workspace",
+                    name,
+                    severity,
+                    f"TCP outside the declared workspace on {frac:.0%} of {len(p)} steps "
+                    f"(TCP {box} m; declared {declared})",
+                    frac,
+                )
+            )
+    return findings
+
+
+def _fk_diagnosis(stored: np.ndarray, T_fk: np.ndarray) -> str:
+    from xembody.robots.transforms import matrix_to_quat_xyzw
+
+    hints = []
+    q_fk = matrix_to_quat_xyzw(T_fk[:, :3, :3])
+    q_st = stored[:, 3:7].astype(np.float64)
+    if np.median(_angle(q_st[:, [1, 2, 3, 0]], q_fk)) < 1e-3:
+        hints.append("stored quaternion is wxyz, expected xyzw")
+    offset = np.median(stored[:, :3] - T_fk[:, :3, 3], axis=0)
+    spread = np.abs(stored[:, :3] - T_fk[:, :3, 3] - offset).max()
+    if np.linalg.norm(offset) > 10 * POS_TOL and spread < 0.1 * np.linalg.norm(offset):
+        hints.append(
+            "positions offset by a constant (" + ", ".join(f"{v:+.3f}" for v in offset) + ") m"
+        )
+    return ("; " + "; ".join(hints)) if hints else ""
+
+
+def check_fk(ctx: Context) -> list[Finding]:
+    """``physics.fk``: stored ``state`` = URDF FK of stored ``joint_state``."""
+    from xembody.robots.transforms import matrix_to_quat_xyzw
+
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        if name not in ctx.configs:
+            continue
+        pos_err = rot_err = 0.0
+        bad: list[tuple[EpisodeData, int, float, float]] = []
+        checked = 0
+        for ep in episodes:
+            T_fk = ctx.fk.get(ep.episode_id)
+            if T_fk is None or ep.state is None or ep.state.shape[0] != T_fk.shape[0]:
+                continue
+            checked += 1
+            s = ep.state.astype(np.float64)
+            dp = np.linalg.norm(s[:, :3] - T_fk[:, :3, 3], axis=1)
+            dr = _angle(s[:, 3:7], matrix_to_quat_xyzw(T_fk[:, :3, :3]))
+            dp, dr = np.nan_to_num(dp, nan=np.inf), np.nan_to_num(dr, nan=np.inf)
+            pos_err, rot_err = max(pos_err, float(dp.max())), max(rot_err, float(dr.max()))
+            wrong = (dp > POS_TOL) | (dr > ROT_TOL)
+            if wrong.any():
+                t = int(np.flatnonzero(wrong)[0])
+                bad.append((ep, t, float(dp.max()), float(dr.max())))
+        if not checked:
+            continue
+        value = {"max_pos_err_m": pos_err, "max_rot_err_rad": rot_err}
+        if bad:
+            ep, t, _, _ = bad[0]
+            hint = _fk_diagnosis(np.asarray(ep.state), ctx.fk[ep.episode_id])
+            findings.append(
+                Finding(
+                    "physics.fk",
+                    name,
+                    "error",
+                    f"state != FK(joint_state) in {len(bad)}/{checked} episode(s): max "
+                    f"{pos_err * 1000:.3g} mm, {rot_err:.3g} rad (first at {ep.where(t)})" + hint,
+                    value,
+                )
+            )
+        else:
+            findings.append(
+                Finding(
+                    "physics.fk",
+                    name,
+                    "info",
+                    f"state = FK(joint_state) within {pos_err * 1000:.2g} mm, {rot_err:.2g} rad "
+                    f"({checked} episodes)",
+                    value,
+                )
+            )
+    return findings
+
+
+def check_actions(ctx: Context) -> list[Finding]:
+    """``physics.actions``: stored action = recomputed from joints (unclipped steps); last = 0."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        stored_all, ref_all, bad_eps, last_bad = [], [], [], []
+        for ep in episodes:
+            raw = ctx.recomputed.get(ep.episode_id)
+            if raw is None or ep.action is None:
+                continue
+            ref = raw / ACTION_BOUNDS
+            keep = np.all(np.abs(ref[:-1, :6]) <= 1.0, axis=1) & np.all(
+                np.isfinite(ep.action[:-1, :6]), axis=1
+            )
+            stored, expected = ep.action[:-1, :6][keep].astype(np.float64), ref[:-1, :6][keep]
+            stored_all.append(stored)
+            ref_all.append(expected)
+            if stored.size and np.any(np.abs(stored - expected) > ACTION_TOL):
+                bad_eps.append(ep)
+            if np.any(ep.action[-1, :6] != 0):
+                last_bad.append(ep)
+        if not stored_all:
+            continue
+        stored, expected = np.concatenate(stored_all), np.concatenate(ref_all)
+        err = np.abs(stored - expected).max(0) if stored.size else np.zeros(6)
+        value = {"max_err_scaled": err, "steps": int(stored.shape[0])}
+        if bad_eps:
+            dims = err > ACTION_TOL
+            findings.append(
+                Finding(
+                    "physics.actions",
+                    name,
+                    "error",
+                    f"stored action != action recomputed from joint_state (FK) in "
+                    f"{len(bad_eps)}/{len(episodes)} episode(s): "
+                    + _diagnose_dims(stored, expected, dims),
+                    value,
+                )
+            )
+        if last_bad:
+            findings.append(
+                Finding(
+                    "physics.actions",
+                    name,
+                    "error",
+                    f"{len(last_bad)} episode(s) end with non-zero motion (last step must be "
+                    f"zero motion), e.g. {last_bad[0].episode_id}",
+                    len(last_bad),
+                )
+            )
+        if not bad_eps and not last_bad:
+            findings.append(
+                Finding(
+                    "physics.actions",
+                    name,
+                    "info",
+                    f"stored = recomputed from joints on {stored.shape[0]} unclipped steps "
+                    f"(max error {err.max():.1g} scaled); last step zero motion",
+                    value,
+                )
+            )
+    return findings
+
+
+def check_integration(ctx: Context) -> list[Finding]:
+    """``physics.integration``: ``integrate(state[t], unscale(action[t])) = state[t+1]``."""
+    from xembody.normalize.actions import integrate_actions
+
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        pos_err = rot_err = 0.0
+        bad = []
+        stored_d, state_d = [], []
+        checked = 0
+        for ep in episodes:
+            if ep.state is None or ep.action is None or ep.num_steps < 2:
+                continue
+            a = ep.action[:-1].astype(np.float64)
+            keep = np.all(np.abs(a[:, :6]) < 1.0 - 1e-6, axis=1) & np.all(np.isfinite(a), axis=1)
+            keep &= np.all(np.isfinite(ep.state[:-1]), axis=1) & np.all(
+                np.isfinite(ep.state[1:]), axis=1
+            )
+            if not keep.any():
+                continue
+            checked += 1
+            T = _state_poses(ep.state.astype(np.float64))
+            raw = a[keep] * ACTION_BOUNDS
+            pred = integrate_actions(T[:-1][keep], raw[:, None, :])[:, 1]  # (K, 4, 4)
+            target = T[1:][keep]
+            dp = np.linalg.norm(pred[:, :3, 3] - target[:, :3, 3], axis=1)
+            R_err = np.einsum("kij,kjl->kil", pred[:, :3, :3], np.swapaxes(target[:, :3, :3], 1, 2))
+            dr = np.arccos(np.clip((np.trace(R_err, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+            pos_err, rot_err = max(pos_err, float(dp.max())), max(rot_err, float(dr.max()))
+            stored_d.append(raw[:, :3])
+            state_d.append(target[:, :3, 3] - T[:-1][keep][:, :3, 3])
+            if dp.max() > POS_TOL or dr.max() > ROT_TOL:
+                bad.append(ep)
+        if not checked:
+            continue
+        value = {"max_pos_err_m": pos_err, "max_rot_err_rad": rot_err}
+        if bad:
+            s, d = np.concatenate(stored_d), np.concatenate(state_d)
+            dims = np.zeros(7, dtype=bool)
+            dims[:3] = np.abs(s - d).max(0) > POS_TOL
+            hint = _diagnose_dims(s, d, dims[:3]) if dims.any() else "rotation differs"
+            findings.append(
+                Finding(
+                    "physics.integration",
+                    name,
+                    "error",
+                    f"integrated actions miss the next state in {len(bad)}/{checked} "
+                    f"episode(s): max {pos_err * 1000:.3g} mm, {rot_err:.3g} rad; {hint}",
+                    value,
+                )
+            )
+        else:
+            findings.append(
+                Finding(
+                    "physics.integration",
+                    name,
+                    "info",
+                    f"integrated actions reproduce the states within {pos_err * 1000:.2g} mm, "
+                    f"{rot_err:.2g} rad (unclipped steps)",
+                    value,
+                )
+            )
+    return findings
+
+
+def _lagged_corr(g: np.ndarray, o: np.ndarray, lag: int) -> float:
+    a, b = (g[:-lag], o[lag:]) if lag else (g, o)
+    if a.size < 3 or np.std(a) < 1e-9 or np.std(b) < 1e-9:
+        return float("nan")
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def check_gripper(ctx: Context) -> list[Finding]:
+    """``physics.gripper``: commanded opening correlates positively with the finger width."""
+    from xembody.normalize.gripper import width_to_opening
+
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        config = ctx.configs.get(name)
+        if config is None or config.gripper.type == "none":
+            continue
+        corrs = {lag: [] for lag in GRIPPER_LAGS}  # type: dict[int, list[float]]
+        for ep in episodes:
+            if ep.action is None or ep.state is None:
+                continue
+            g = ep.action[:, 6].astype(np.float64)
+            o = width_to_opening(config.gripper, ep.state[:, 7].astype(np.float64))
+            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(o))):
+                continue
+            for lag in GRIPPER_LAGS:
+                c = _lagged_corr(g, o, lag)
+                if np.isfinite(c):
+                    corrs[lag].append(c)
+        medians = {lag: float(np.median(v)) for lag, v in corrs.items() if v}
+        if not medians:
+            findings.append(
+                Finding(
+                    "physics.gripper",
+                    name,
+                    "info",
+                    "gripper command or width never changes within an episode: not checked",
+                )
+            )
+            continue
+        best_lag = max(medians, key=lambda k: medians[k])
+        best = medians[best_lag]
+        if best < GRIPPER_INVERTED_CORR:
+            findings.append(
+                Finding(
+                    "physics.gripper",
+                    name,
+                    "error",
+                    f"commanded opening anti-correlates with the finger width (corr "
+                    f"{best:+.2f}): gripper inverted? (1 must be open)",
+                    medians,
+                )
+            )
+        elif best < -GRIPPER_INVERTED_CORR:
+            findings.append(
+                Finding(
+                    "physics.gripper",
+                    name,
+                    "warning",
+                    f"commanded opening barely follows the finger width (best corr {best:+.2f} "
+                    f"at lag {best_lag})",
+                    medians,
+                )
+            )
+        else:
+            findings.append(
+                Finding(
+                    "physics.gripper",
+                    name,
+                    "info",
+                    f"commanded opening follows the finger width (corr {best:+.2f} at lag "
+                    f"{best_lag} steps): 1 = open",
+                    medians,
+                )
+            )
+    return findings
+
+
+def check_timestamps(ctx: Context) -> list[Finding]:
+    """``physics.timestamps``: strictly increasing; period within 20 % of ``1 / control_hz``."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        config = ctx.configs.get(name)
+        if config is None:
+            continue
+        period = 1.0 / config.control_hz
+        errors, warnings = [], []
+        medians = []
+        for ep in episodes:
+            ts = ep.timestamp
+            if ts is None or ts.size < 2 or not np.all(np.isfinite(ts)):
+                continue
+            dt = np.diff(ts)
+            if np.any(dt <= 0):
+                t = int(np.flatnonzero(dt <= 0)[0]) + 1
+                errors.append(f"not increasing at {ep.where(t)} ({ts[t - 1]:.4f} -> {ts[t]:.4f})")
+                continue
+            med = float(np.median(dt))
+            medians.append(med)
+            if abs(med - period) > PERIOD_TOL * period:
+                errors.append(
+                    f"{ep.episode_id}: period {med * 1000:.1f} ms, expected "
+                    f"{period * 1000:.1f} ms ({config.control_hz:g} Hz)"
+                )
+            off = np.abs(dt - period) > PERIOD_TOL * period
+            if off.any() and abs(med - period) <= PERIOD_TOL * period:
+                warnings.append(f"{ep.episode_id}: {int(off.sum())} step(s) off the period")
+            if abs(ts[0]) > 0.5 * period:
+                warnings.append(f"{ep.episode_id}: starts at {ts[0]:.3f} s, expected 0")
+        if errors:
+            findings.append(
+                Finding(
+                    "physics.timestamps",
+                    name,
+                    "error",
+                    f"{len(errors)} episode(s): " + "; ".join(errors[:2]),
+                    len(errors),
+                )
+            )
+        if warnings:
+            findings.append(
+                Finding(
+                    "physics.timestamps",
+                    name,
+                    "warning",
+                    f"{len(warnings)} episode(s): " + "; ".join(warnings[:2]),
+                    len(warnings),
+                )
+            )
+        if not errors and not warnings and medians:
+            findings.append(
+                Finding(
+                    "physics.timestamps",
+                    name,
+                    "info",
+                    f"increasing, period {np.median(medians) * 1000:.1f} ms "
+                    f"({config.control_hz:g} Hz)",
+                    float(np.median(medians)),
+                )
+            )
+    return findings
+
+
+CHECKS = (
+    check_joint_limits,
+    check_workspace,
+    check_fk,
+    check_actions,
+    check_integration,
+    check_gripper,
+    check_timestamps,
+)
+
+__all__ = [
+    "CHECKS",
+    "check_actions",
+    "check_fk",
+    "check_gripper",
+    "check_integration",
+    "check_joint_limits",
+    "check_timestamps",
+    "check_workspace",
+]

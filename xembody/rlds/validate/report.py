@@ -1,0 +1,207 @@
+"""Findings and the validation report: a terminal table, a JSON document, an exit status.
+
+Every check emits at least one :class:`Finding` per embodiment it looked at: ``info`` when the
+check passed (the message says what was measured), ``warning`` for something a person should look
+at, ``error`` for a violated convention. :attr:`ValidationReport.ok` is false when any finding is
+an error (``xembody validate`` then exits with status 1); warnings never fail a dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+Severity = Literal["error", "warning", "info"]
+SEVERITIES: tuple[Severity, ...] = ("error", "warning", "info")
+#: Status column of :meth:`ValidationReport.table` per severity.
+STATUS: dict[str, str] = {"error": "ERROR", "warning": "warn", "info": "ok"}
+#: ``embodiment`` of a finding about the whole dataset.
+ALL = "all"
+
+
+def _json_ready(value: Any) -> Any:
+    """``value`` as plain JSON types (numpy scalars/arrays -> numbers/lists, NaN -> None)."""
+    if value is None or isinstance(value, bool | str):
+        return value
+    if isinstance(value, Mapping):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if hasattr(value, "tolist"):
+        return _json_ready(value.tolist())
+    if isinstance(value, int):
+        return int(value)
+    if isinstance(value, float):
+        return float(value) if math.isfinite(value) else None
+    return str(value)
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One result of one check for one embodiment (or :data:`ALL`).
+
+    ``check`` is a dotted id (``physics.fk``); ``value`` the measured number(s), JSON-ready.
+    """
+
+    check: str
+    embodiment: str
+    severity: Severity
+    message: str
+    value: Any = None
+
+    def __post_init__(self) -> None:
+        if self.severity not in SEVERITIES:
+            from xembody.errors import UsageError
+
+            raise UsageError(
+                f"Finding.severity: expected one of {', '.join(SEVERITIES)}, found "
+                f"{self.severity!r}"
+            )
+        object.__setattr__(self, "value", _json_ready(self.value))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "check": self.check,
+            "embodiment": self.embodiment,
+            "severity": self.severity,
+            "message": self.message,
+            "value": self.value,
+        }
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """All findings of one ``validate_dataset`` run.
+
+    ``episodes``/``steps``: per embodiment counts of what was read; ``plots``: PNG files written.
+    """
+
+    dataset: str
+    version_dir: str
+    split: str
+    findings: tuple[Finding, ...]
+    episodes: Mapping[str, int] = field(default_factory=dict)
+    steps: Mapping[str, int] = field(default_factory=dict)
+    plots: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        """No finding is an error."""
+        return not any(f.severity == "error" for f in self.findings)
+
+    @property
+    def errors(self) -> tuple[Finding, ...]:
+        return tuple(f for f in self.findings if f.severity == "error")
+
+    @property
+    def warnings(self) -> tuple[Finding, ...]:
+        return tuple(f for f in self.findings if f.severity == "warning")
+
+    def select(
+        self,
+        check: str | None = None,
+        embodiment: str | None = None,
+        severity: Severity | None = None,
+    ) -> tuple[Finding, ...]:
+        """Findings whose check starts with ``check`` (and match the other fields when given)."""
+        return tuple(
+            f
+            for f in self.findings
+            if (check is None or f.check == check or f.check.startswith(check + "."))
+            and (embodiment is None or f.embodiment == embodiment)
+            and (severity is None or f.severity == severity)
+        )
+
+    def counts(self) -> dict[str, int]:
+        return {s: sum(f.severity == s for f in self.findings) for s in SEVERITIES}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "dataset": self.dataset,
+            "version_dir": self.version_dir,
+            "split": self.split,
+            "ok": self.ok,
+            "counts": self.counts(),
+            "episodes": dict(self.episodes),
+            "steps": dict(self.steps),
+            "plots": list(self.plots),
+            "findings": [f.to_dict() for f in self.findings],
+        }
+
+    def to_json(self, indent: int | None = 2) -> str:
+        return json.dumps(self.to_dict(), indent=indent) + "\n"
+
+    def table(self, *, width: int = 100, verbose: bool = True) -> str:
+        """``check | embodiment | status | detail`` rows (``verbose=False``: problems only)."""
+        rows = [("check", "embodiment", "status", "detail")]
+        shown = [f for f in self.findings if verbose or f.severity != "info"]
+        rows += [(f.check, f.embodiment, STATUS[f.severity], f.message) for f in shown]
+        w0 = max(len(r[0]) for r in rows)
+        w1 = max(len(r[1]) for r in rows)
+        w2 = max(len(r[2]) for r in rows)
+        detail_width = max(30, width - w0 - w1 - w2 - 9)
+        lines = []
+        for i, (check, emb, status, detail) in enumerate(rows):
+            chunks = _wrap(detail, detail_width)
+            lines.append(f"{check:<{w0}} | {emb:<{w1}} | {status:<{w2}} | {chunks[0]}")
+            pad = f"{'':<{w0}} | {'':<{w1}} | {'':<{w2}} | "
+            lines += [pad + c for c in chunks[1:]]
+            if i == 0:
+                lines.append(
+                    f"{'-' * w0}-+-{'-' * w1}-+-{'-' * w2}-+-{'-' * min(detail_width, 40)}"
+                )
+        c = self.counts()
+        eps = ", ".join(f"{k} {v}" for k, v in self.episodes.items())
+        lines.append("")
+        lines.append(
+            f"{self.dataset} ({self.split}): {sum(self.episodes.values())} episodes ({eps}); "
+            f"{c['error']} error(s), {c['warning']} warning(s), {c['info']} passed -> "
+            + ("OK" if self.ok else "FAILED")
+        )
+        return "\n".join(lines)
+
+
+def _wrap(text: str, width: int) -> list[str]:
+    """``text`` in lines of at most ``width`` characters, broken at spaces."""
+    words = text.split(" ")
+    lines: list[str] = []
+    current = ""
+    for word in words:
+        if current and len(current) + 1 + len(word) > width:
+            lines.append(current)
+            current = word
+        else:
+            current = f"{current} {word}" if current else word
+    lines.append(current)
+    return lines
+
+
+def sort_findings(findings: Iterable[Finding], order: Iterable[str]) -> tuple[Finding, ...]:
+    """Findings grouped by check in ``order`` (others after), then by embodiment (``all`` last)."""
+    rank = {name: i for i, name in enumerate(order)}
+    items = list(findings)
+    return tuple(
+        sorted(
+            items,
+            key=lambda f: (
+                rank.get(f.check, len(rank)),
+                f.check,
+                f.embodiment == ALL,
+                f.embodiment,
+            ),
+        )
+    )
+
+
+__all__ = [
+    "ALL",
+    "SEVERITIES",
+    "STATUS",
+    "Finding",
+    "Severity",
+    "ValidationReport",
+    "sort_findings",
+]

@@ -1,0 +1,436 @@
+"""Structure checks: features, splits, step flags, terminal flags, language, episode metadata.
+
+Check ids: ``structure.features`` (keys, shapes, dtypes against :mod:`xembody.rlds.features`),
+``structure.splits`` (an episode / session in one split only; ``mini`` inside train;
+``test_<robot>`` = that robot's test episodes), ``structure.flags`` (one ``is_first`` on step 0,
+one ``is_last`` on the last step), ``structure.terminal`` (``is_terminal`` only on the last step,
+equal to ``episode_metadata/terminated``), ``structure.language`` (an instruction on every step,
+constant per episode, identical per task across robots), ``structure.metadata`` (registered
+embodiment, DoF and joint mask, zero padding, discount, constant raw_action/object_state lengths)
+and ``structure.images`` (shapes, blank cameras).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+
+from xembody.rlds.validate.context import Context
+from xembody.rlds.validate.load import PRIMARY_SPLITS, EpisodeData
+from xembody.rlds.validate.report import ALL, Finding
+
+
+def _examples(items: list[str], limit: int = 2) -> str:
+    shown = "; ".join(items[:limit])
+    return shown + (f"; ... ({len(items) - limit} more)" if len(items) > limit else "")
+
+
+def expected_features(ctx: Context) -> dict[str, tuple[tuple[int | None, ...], str]]:
+    """The flat feature spec the dataset should have (joint width and image size as found)."""
+    from xembody.rlds.features import feature_spec, tfds_features
+    from xembody.rlds.validate.load import flatten_tensor_info
+
+    found = ctx.data.features
+    joint = found.get("steps/observation/joint_state", ((1,), ""))[0]
+    image = found.get("steps/observation/image", ((1, 1, 3), ""))[0]
+    joint_dim = int(joint[0]) if joint and joint[0] else 1
+    size = (int(image[0] or 1), int(image[1] or 1)) if len(image) == 3 else (1, 1)
+    pooled = "steps/observation/joint_state_mask" in found or ctx.data.config == "all"
+    layout = feature_spec(joint_dim, size, pooled=pooled)
+    return flatten_tensor_info(tfds_features(layout).get_tensor_info())
+
+
+def check_features(ctx: Context) -> list[Finding]:
+    """``structure.features``: required keys present with the spec's shapes and dtypes."""
+    expected = expected_features(ctx)
+    found = ctx.data.features
+    findings: list[Finding] = []
+    missing = [k for k in expected if k not in found]
+    wrong = [
+        f"{k}: expected {expected[k][0]} {expected[k][1]}, found {found[k][0]} {found[k][1]}"
+        for k in expected
+        if k in found and found[k] != expected[k]
+    ]
+    extra = [k for k in found if k not in expected]
+    if missing:
+        findings.append(
+            Finding(
+                "structure.features",
+                ALL,
+                "error",
+                f"missing features: {', '.join(missing)}",
+                missing,
+            )
+        )
+    if wrong:
+        findings.append(Finding("structure.features", ALL, "error", _examples(wrong, 4), wrong))
+    joint = found.get("steps/observation/joint_state")
+    if joint is not None and joint[0]:
+        width = int(joint[0][0] or 0)
+        dofs = {n: c.dof for n, c in ctx.configs.items() if n in ctx.episodes}
+        narrow = [f"{n} ({d} DoF)" for n, d in dofs.items() if d > width]
+        if narrow:
+            findings.append(
+                Finding(
+                    "structure.features",
+                    ALL,
+                    "error",
+                    f"observation/joint_state has {width} columns, fewer than the DoF of "
+                    f"{', '.join(narrow)}",
+                    width,
+                )
+            )
+        elif (
+            ctx.data.config != "all" and ctx.data.config in dofs and dofs[ctx.data.config] != width
+        ):
+            findings.append(
+                Finding(
+                    "structure.features",
+                    ALL,
+                    "error",
+                    f"observation/joint_state has {width} columns; xdemo/{ctx.data.config} "
+                    f"has {dofs[ctx.data.config]} DoF",
+                    width,
+                )
+            )
+    if not findings:
+        note = f"; extra: {', '.join(extra)}" if extra else ""
+        findings.append(
+            Finding(
+                "structure.features",
+                ALL,
+                "info",
+                f"{len(expected)} features with the expected shapes and dtypes{note}",
+                len(expected),
+            )
+        )
+    return findings
+
+
+def check_splits(ctx: Context) -> list[Finding]:
+    """``structure.splits``: no episode or session in two splits; subset splits consistent."""
+    ids = ctx.data.split_ids
+    problems: list[str] = []
+    owner: dict[str, str] = {}
+    session_owner: dict[str, set[str]] = defaultdict(set)
+    for split in PRIMARY_SPLITS:
+        for eid in ids.get(split, ()):
+            if eid in owner:
+                problems.append(f"episode {eid} in both {owner[eid]} and {split}")
+            owner.setdefault(eid, split)
+            session_owner[eid.rsplit("/", 1)[0]].add(split)
+        dup = len(ids.get(split, ())) - len(set(ids.get(split, ())))
+        if dup:
+            problems.append(f"{split}: {dup} duplicated episode id(s)")
+    for session, splits in sorted(session_owner.items()):
+        if len(splits) > 1:
+            problems.append(f"session {session} split across {', '.join(sorted(splits))}")
+    if "mini" in ids:
+        outside = sorted(set(ids["mini"]) - set(ids.get("train", ())))
+        if outside:
+            problems.append(f"mini: {len(outside)} episode(s) not in train, e.g. {outside[0]}")
+    test = set(ids.get("test", ()))
+    for split, members in ids.items():
+        if split.startswith("test_"):
+            robot = split[len("test_") :]
+            want = {e for e in test if e.split("/", 1)[0] == robot}
+            if set(members) != want:
+                problems.append(
+                    f"{split}: {len(members)} episode(s), expected the {len(want)} test episodes "
+                    f"of {robot}"
+                )
+    if problems:
+        return [Finding("structure.splits", ALL, "error", _examples(problems, 3), problems)]
+    sizes = ", ".join(f"{k} {len(v)}" for k, v in ids.items())
+    return [
+        Finding(
+            "structure.splits",
+            ALL,
+            "info",
+            f"splits by session; {sizes}",
+            dict((k, len(v)) for k, v in ids.items()),
+        )
+    ]
+
+
+def _flag_problems(ep: EpisodeData) -> list[str]:
+    out = []
+    T = ep.num_steps
+    for name, arr, want in (("is_first", ep.is_first, 0), ("is_last", ep.is_last, T - 1)):
+        if arr is None:
+            continue
+        where = np.flatnonzero(arr)
+        if len(where) == 0:
+            out.append(f"{ep.episode_id}: no {name} (expected on step {want})")
+        elif len(where) > 1:
+            out.append(f"{ep.episode_id}: {name} on {len(where)} steps {where[:4].tolist()}")
+        elif where[0] != want:
+            out.append(f"{ep.episode_id}: {name} on step {int(where[0])}, expected {want}")
+    return out
+
+
+def check_flags(ctx: Context) -> list[Finding]:
+    """``structure.flags``: exactly one ``is_first`` (step 0) and one ``is_last`` (last step)."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        problems = [p for ep in episodes for p in _flag_problems(ep)]
+        bad = sum(bool(_flag_problems(ep)) for ep in episodes)
+        if problems:
+            findings.append(
+                Finding(
+                    "structure.flags",
+                    name,
+                    "error",
+                    f"{bad}/{len(episodes)} episode(s) with wrong is_first/is_last: "
+                    + _examples(problems),
+                    bad,
+                )
+            )
+        else:
+            findings.append(
+                Finding(
+                    "structure.flags",
+                    name,
+                    "info",
+                    f"{len(episodes)} episodes: one is_first on step 0, one is_last on the "
+                    "last step",
+                    0,
+                )
+            )
+    return findings
+
+
+def check_terminal(ctx: Context) -> list[Finding]:
+    """``structure.terminal``: only on the last step, and exactly when ``terminated``."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        problems = []
+        n_term = 0
+        for ep in episodes:
+            if ep.is_terminal is None or ep.num_steps == 0:
+                continue
+            terminated = bool(ep.metadata.get("terminated", False))
+            success = bool(ep.metadata.get("success", False))
+            n_term += terminated
+            early = np.flatnonzero(ep.is_terminal[:-1])
+            if len(early):
+                problems.append(f"{ep.episode_id}: is_terminal on step {int(early[0])} (not last)")
+            if bool(ep.is_terminal[-1]) != terminated:
+                problems.append(
+                    f"{ep.episode_id}: last is_terminal={bool(ep.is_terminal[-1])} but "
+                    f"terminated={terminated}"
+                )
+            if success and not terminated:
+                problems.append(f"{ep.episode_id}: success=True but terminated=False")
+        if problems:
+            findings.append(
+                Finding("structure.terminal", name, "error", _examples(problems), len(problems))
+            )
+        else:
+            findings.append(
+                Finding(
+                    "structure.terminal",
+                    name,
+                    "info",
+                    f"{n_term} terminated (success/failure), {len(episodes) - n_term} by time "
+                    "limit; is_terminal matches",
+                    n_term,
+                )
+            )
+    return findings
+
+
+def check_language(ctx: Context) -> list[Finding]:
+    """``structure.language``: present and constant per episode, one instruction per task."""
+    findings = []
+    per_task: dict[str, dict[str, set[str]]] = defaultdict(lambda: defaultdict(set))
+    for name, episodes in ctx.episodes.items():
+        problems = []
+        for ep in episodes:
+            if ep.language is None:
+                continue
+            texts = {str(t) for t in ep.language}
+            empty = [i for i, t in enumerate(ep.language) if not str(t).strip()]
+            if empty:
+                problems.append(f"{ep.episode_id}: empty instruction on {len(empty)} step(s)")
+            if len(texts) > 1:
+                problems.append(f"{ep.episode_id}: {len(texts)} different instructions")
+            per_task[ep.task][name].update(t for t in texts if t.strip())
+        if problems:
+            findings.append(
+                Finding("structure.language", name, "error", _examples(problems), len(problems))
+            )
+        else:
+            findings.append(
+                Finding(
+                    "structure.language",
+                    name,
+                    "info",
+                    "an instruction on every step, constant per episode",
+                    0,
+                )
+            )
+    for task, robots in sorted(per_task.items()):
+        distinct = sorted({t for ts in robots.values() for t in ts})
+        if len(distinct) > 1:
+            detail = "; ".join(f"{r}: {sorted(ts)}" for r, ts in sorted(robots.items()))
+            findings.append(
+                Finding(
+                    "structure.language",
+                    ALL,
+                    "error",
+                    f"task {task!r} has {len(distinct)} instructions across robots ({detail})",
+                    distinct,
+                )
+            )
+        elif distinct:
+            findings.append(
+                Finding(
+                    "structure.language",
+                    ALL,
+                    "info",
+                    f"task {task!r}: {distinct[0]!r} on {len(robots)} robot(s)",
+                    distinct,
+                )
+            )
+    return findings
+
+
+def check_metadata(ctx: Context) -> list[Finding]:
+    """``structure.metadata``: embodiment registered, DoF, joint mask/padding, discount, lengths."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        config = ctx.configs.get(name)
+        problems: list[str] = []
+        warnings: list[str] = []
+        if config is None:
+            findings.append(
+                Finding(
+                    "structure.metadata",
+                    name,
+                    "error",
+                    f"embodiment {name!r} is not in the registry: physics checks skipped "
+                    "(pass --registry)",
+                    None,
+                )
+            )
+            continue
+        for ep in episodes:
+            dof = ep.metadata.get("dof")
+            if dof is not None and int(dof) != config.dof:
+                problems.append(f"{ep.episode_id}: dof {dof}, registry {config.dof}")
+            if ep.joint_state is not None and ep.joint_state.shape[1] > config.dof:
+                pad = ep.joint_state[:, config.dof :]
+                if np.any(pad != 0):
+                    problems.append(f"{ep.episode_id}: joint_state padding is not zero")
+            if ep.joint_state_mask is not None:
+                want = np.arange(ep.joint_state_mask.shape[1]) < config.dof
+                if not np.all(ep.joint_state_mask == want[None]):
+                    problems.append(
+                        f"{ep.episode_id}: joint_state_mask is not {config.dof} x true then false"
+                    )
+            if ep.discount is not None and np.any(ep.discount != 1.0):
+                warnings.append(
+                    f"{ep.episode_id}: discount != 1 on {int(np.sum(ep.discount != 1.0))} step(s)"
+                )
+            for key in ("raw_action_len", "object_state_len"):
+                lengths = ep.steps.get(key)
+                if lengths is not None and len(np.unique(lengths)) > 1:
+                    problems.append(
+                        f"{ep.episode_id}: {key[:-4]} length varies within the episode "
+                        f"{sorted(set(lengths.tolist()))[:4]}"
+                    )
+        if problems:
+            findings.append(
+                Finding("structure.metadata", name, "error", _examples(problems), len(problems))
+            )
+        if warnings:
+            findings.append(
+                Finding("structure.metadata", name, "warning", _examples(warnings), len(warnings))
+            )
+        if not problems and not warnings:
+            findings.append(
+                Finding(
+                    "structure.metadata",
+                    name,
+                    "info",
+                    f"registered, {config.dof} DoF, joint mask/padding, discount and lengths "
+                    "consistent",
+                    config.dof,
+                )
+            )
+    return findings
+
+
+def check_images(ctx: Context) -> list[Finding]:
+    """``structure.images``: decoded shapes match the features; blank cameras as declared."""
+    findings = []
+    shapes = {
+        cam: ctx.data.features.get(f"steps/observation/{cam}", ((), ""))[0]
+        for cam in ("image", "wrist_image")
+    }
+    for name, episodes in ctx.episodes.items():
+        problems: list[str] = []
+        warnings: list[str] = []
+        for ep in episodes:
+            for cam, flag in (("image", "has_image"), ("wrist_image", "has_wrist_image")):
+                shape = ep.steps.get(f"{cam}_shape")
+                peak = ep.steps.get(f"{cam}_max")
+                if shape is None or peak is None or len(shape) == 0:
+                    continue
+                want = np.array([s if s is not None else -1 for s in shapes[cam]])
+                if want.size == 3 and np.any((shape != want[None]) & (want[None] >= 0)):
+                    problems.append(f"{ep.episode_id}: {cam} decodes to {shape[0].tolist()}")
+                declared = ep.metadata.get(flag)
+                if declared is False and np.any(peak > 0):
+                    problems.append(f"{ep.episode_id}: {flag}=False but {cam} is not all zeros")
+                if declared is True and np.all(peak == 0):
+                    warnings.append(f"{ep.episode_id}: {flag}=True but {cam} is all zeros")
+                mean = ep.steps.get(f"{cam}_mean")
+                if declared and mean is not None and len(mean) > 2 and np.ptp(mean) == 0:
+                    warnings.append(f"{ep.episode_id}: {cam} never changes over the episode")
+        if problems:
+            findings.append(
+                Finding("structure.images", name, "error", _examples(problems), len(problems))
+            )
+        if warnings:
+            findings.append(
+                Finding("structure.images", name, "warning", _examples(warnings), len(warnings))
+            )
+        if not problems and not warnings:
+            wrist = [ep.metadata.get("has_wrist_image") for ep in episodes]
+            findings.append(
+                Finding(
+                    "structure.images",
+                    name,
+                    "info",
+                    f"{shapes['image']} images decode; wrist camera "
+                    f"{'present' if all(wrist) else 'absent (zeros)' if not any(wrist) else 'mixed'}",
+                    None,
+                )
+            )
+    return findings
+
+
+CHECKS = (
+    check_features,
+    check_splits,
+    check_flags,
+    check_terminal,
+    check_language,
+    check_metadata,
+    check_images,
+)
+
+__all__ = [
+    "CHECKS",
+    "check_features",
+    "check_flags",
+    "check_images",
+    "check_language",
+    "check_metadata",
+    "check_splits",
+    "check_terminal",
+    "expected_features",
+]

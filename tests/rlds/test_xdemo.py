@@ -288,6 +288,10 @@ def test_statistics_file(built: dict[str, Any], loaded: dict[str, Any]) -> None:
                     "## Uses", "## Limitations"):  # fmt: skip
         assert section in card
     assert "| panda | lift |" in card and "0.05, 0.05, 0.05, 0.5, 0.5, 0.5" in card
+    assert '- `lift`: "lift"\n' in card
+    metadata = json.loads((version_dir / "metadata.json").read_text())
+    assert metadata["instructions"] == {"lift": ["lift"]}
+    assert metadata["wrist_camera"]["panda"] is True and metadata["wrist_camera"]["ur5e"] is False
 
 
 def test_quarantine_report(built: dict[str, Any]) -> None:

@@ -53,6 +53,15 @@ def dataset_card(
             f"({s['all']['num_transitions']} transitions, {s['all']['num_trajectories']} "
             "trajectories):\n\n" + _table(stat_rows)
         )
+    instructions: dict[str, set[str]] = {}
+    for ep in plan.episodes.values():
+        instructions.setdefault(ep.task, set()).add(ep.instruction)
+    language = "\n".join(
+        f"- `{task}`: "
+        + " / ".join(f'"{i}"' for i in sorted(v))
+        + ("" if len(v) == 1 else " (**more than one instruction for this task**)")
+        for task, v in sorted(instructions.items())
+    )
     clipped = ", ".join(f"{d}={n}" for d, n in zip(_DIMS, plan.clipped_count.tolist(), strict=True))
     quarantine = "\n".join(
         f"- `{q.file_path}` episode {q.episode_id}: {'; '.join(q.reasons)}" for q in plan.quarantine
@@ -81,6 +90,10 @@ has_image, has_wrist_image}}`. Images are {image_size[0]}x{image_size[1]} uint8,
 Splits (by collection session, never by episode):
 
 {_table(split_rows)}
+
+Language instructions (one canonical instruction per task, identical on every robot):
+
+{language}
 
 ## Collection process
 

@@ -44,8 +44,10 @@ def dataset_metadata(
 
     statistics = plan.statistics.to_dict() if plan.statistics is not None else None
     wrist: dict[str, bool] = {}
+    instructions: dict[str, set[str]] = {}
     for ep in plan.episodes.values():
         wrist[ep.embodiment] = wrist.get(ep.embodiment, False) or ep.has_wrist_image
+        instructions.setdefault(ep.task, set()).add(ep.instruction)
     return {
         "xembody_version": __version__,
         "config": config_name,
@@ -55,6 +57,8 @@ def dataset_metadata(
         "conventions": CONVENTIONS,
         "statistics": statistics,
         "wrist_camera": {name: wrist.get(name, False) for name in plan.embodiments},
+        # DESIGN: one canonical instruction per task on every robot; more than one is a defect
+        "instructions": {task: sorted(v) for task, v in sorted(instructions.items())},
         "splits": {name: len(keys) for name, keys in plan.splits.items()},
         "num_quarantined": len(plan.quarantine),
         "action_clipped_count": plan.clipped_count.tolist(),

@@ -59,6 +59,7 @@ class PlannedEpisode:
     num_steps: int
     has_wrist_image: bool
     numeric: ConvertedEpisode
+    instruction: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,6 +232,7 @@ def make_plan(
                 num_steps=int(numeric.state.shape[0]),
                 has_wrist_image=wrist_camera(dict.fromkeys(cameras)) is not None,
                 numeric=numeric,
+                instruction=meta.instruction,
             )
             clipped += numeric.clipped_count
             outliers += numeric.outlier_count

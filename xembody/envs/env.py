@@ -21,7 +21,8 @@ The canonical base frame in the simulator is the pose of the robot's base body `
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -40,8 +41,12 @@ from xembody.robots.transforms import matrix_to_quat_xyzw
 #: Observation key -> robosuite camera name.
 CAMERAS: dict[str, str] = {"image": "agentview", "wrist_image": "robot0_eye_in_hand"}
 OBS_MODES: tuple[str, ...] = ("rgb", "lowdim")
-#: OSC gains used for target tracking (see ``xembody robots calibrate``).
-DEFAULT_KP = 1000.0
+_ACTION_LOW = np.array([-1.0] * 6 + [0.0], dtype=np.float32)
+_ACTION_HIGH = np.ones(7, dtype=np.float32)
+#: OSC stiffness for target tracking (see ``xembody robots calibrate``): stiff in position (small
+#: tracking lag), softer in orientation (stiff orientation gains saturate the 9 N m wrists of
+#: Sawyer and push the TCP centimetres off its path).
+DEFAULT_KP: tuple[float, ...] = (1000.0, 1000.0, 1000.0, 200.0, 200.0, 200.0)
 DEFAULT_DAMPING = 1.0
 
 
@@ -83,7 +88,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     The robosuite environment is ``self.rs_env`` (composition). See the module docstring.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}  # noqa: RUF012 (gymnasium API)
 
     def __init__(
         self,
@@ -98,7 +103,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         render_mode: str | None = None,
         horizon: int | None = None,
         registry: str | None = None,
-        kp: float = DEFAULT_KP,
+        kp: float | Sequence[float] = DEFAULT_KP,
         damping_ratio: float = DEFAULT_DAMPING,
     ) -> None:
         self.task: TaskSpec = get_task(task)
@@ -155,13 +160,12 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         spaces["object_state"] = gym.spaces.Box(
             -np.inf, np.inf, (self.task.object_state_dim,), np.float32
         )
-        self.observation_space = gym.spaces.Dict(spaces)
-        low = np.array([-1.0] * 6 + [0.0], dtype=np.float32)
-        self.action_space = gym.spaces.Box(low, np.ones(7, dtype=np.float32), dtype=np.float32)
+        self.observation_space = gym.spaces.Dict(spaces)  # type: ignore[assignment]
+        self.action_space = gym.spaces.Box(_ACTION_LOW, _ACTION_HIGH, dtype=np.float32)
         self._seed = seed
 
     # ---------------------------------------------------------------- construction
-    def _build(self, kp: float, damping_ratio: float) -> Any:
+    def _build(self, kp: float | Sequence[float], damping_ratio: float) -> Any:
         from xembody._runtime import import_robosuite
 
         rs = import_robosuite()
@@ -176,7 +180,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             type="OSC_POSE",
             input_type="absolute",
             input_ref_frame="world",
-            kp=kp,
+            kp=list(kp) if isinstance(kp, Sequence) else float(kp),
             damping_ratio=damping_ratio,
             interpolation=None,
             uncouple_pos_ori=False,  # decoupled OSC rings on Kinova3 / Jaco / IIWA
@@ -221,7 +225,10 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         cfg = self.robot.config
         if cfg is not None and cfg.gripper.joint_names and cfg.gripper.type == "parallel":
             want = cfg.gripper.joint_names[0]
-            match = [j for j in joints if j == want or j.endswith(want)]
+            match = [
+                j for j in joints if j == want or j == f"{rob.gripper['right'].naming_prefix}{want}"
+            ]
+            match = match or [j for j in joints if j.endswith(f"_{want}")]
             if not match:
                 raise EnvError(
                     f"robot {cfg.name!r}: registry field 'gripper.joint_names[0]' = {want!r} is "
@@ -282,6 +289,12 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return np.concatenate(out).astype(np.float32)
 
     def _observe(self, rs_obs: dict[str, Any]) -> dict[str, np.ndarray]:
+        # body / site poses after mj_step lag qpos by one substep; recompute them from qpos so that
+        # object_state and the simulator's grip site match joint_state exactly
+        import mujoco
+
+        sim = self.rs_env.sim
+        mujoco.mj_kinematics(sim.model._model, sim.data._data)
         q = self.joint_state()
         T = self.fk_T_canonical_tcp(q)
         self._T_canonical_tcp = T
@@ -346,7 +359,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise UsageError(f"action: expected shape (7,), found {a.shape}")
         if not np.all(np.isfinite(a)):
             raise UsageError(f"action: expected finite numbers, found {a.tolist()}")
-        a = np.clip(a, self.action_space.low, self.action_space.high)
+        a = np.clip(a, _ACTION_LOW, _ACTION_HIGH)
         raw = self.command_for(a)
         rs_obs, _, _, _ = self.rs_env.step(raw)
         self._step += 1

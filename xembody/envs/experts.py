@@ -7,7 +7,7 @@ aligned to a face of the object, approaches, grasps and moves through waypoints.
 
 ``failure_fraction`` makes that fraction of episodes (drawn per episode from the expert's seeded
 generator) go wrong realistically: the grasp is aimed a few centimetres beside the object, or the
-object is released too early. ``action_noise`` adds Gaussian noise (in scaled units) to the
+object is released too early (as the lift starts; in Stack while carrying). ``action_noise`` adds Gaussian noise (in scaled units) to the
 translation of every action.
 """
 
@@ -56,6 +56,7 @@ class _Episode:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     closing_angle: float | None = None
     anchor: np.ndarray | None = None
+    retries: int = 0
 
 
 class ScriptedExpert:
@@ -66,6 +67,8 @@ class ScriptedExpert:
     max_speed: float = 0.3
     gain: float = 0.3
     rot_gain: float = 0.5
+    #: max translation per step on the final approach to a grasp
+    approach_speed: float = 0.15
     #: max rotation per step, scaled units (1 = 0.5 rad)
     max_rot_speed: float = 0.1
 
@@ -92,7 +95,7 @@ class ScriptedExpert:
         if self.rng.random() < self.failure_fraction:
             self.ep.failure = str(self.rng.choice(FAILURE_MODES))
             ang = self.rng.uniform(0, 2 * np.pi)
-            self.ep.offset = 0.045 * np.array([np.cos(ang), np.sin(ang), 0.0])
+            self.ep.offset = 0.07 * np.array([np.cos(ang), np.sin(ang), 0.0])
 
     @property
     def will_fail(self) -> bool:
@@ -100,13 +103,20 @@ class ScriptedExpert:
 
     # ------------------------------------------------------------------ primitives
     def _move(
-        self, p: np.ndarray, R: np.ndarray, goal: np.ndarray, R_goal: np.ndarray, grip: float
+        self,
+        p: np.ndarray,
+        R: np.ndarray,
+        goal: np.ndarray,
+        R_goal: np.ndarray,
+        grip: float,
+        speed: float | None = None,
     ) -> np.ndarray:
         a = np.zeros(7)
         d = (goal - p) / TRANSLATION_BOUND_M * self.gain
         n = np.linalg.norm(d)
-        if n > self.max_speed:
-            d *= self.max_speed / n
+        limit = self.max_speed if speed is None else speed
+        if n > limit:
+            d *= limit / n
         a[:3] = d
         euler = matrix_to_euler_xyz(R_goal @ R.T)
         a[3:6] = np.clip(
@@ -128,7 +138,17 @@ class ScriptedExpert:
             self.ep.closing_angle = current + _wrap(face - current, period)
         return down_rotation(self.ep.closing_angle)
 
-    def _advance(self, done: bool, min_count: int = 0) -> None:
+    def _retry_if_dropped(self, p: np.ndarray, obj_p: np.ndarray) -> bool:
+        """Start over from the hover phase when the held object is no longer in the hand.
+
+        Perturbed (failing) episodes never retry. Returns True when restarting.
+        """
+        if self.ep.failure is not None or np.linalg.norm(obj_p - p) < 0.04:
+            return False
+        self.ep = _Episode(failure=None, retries=self.ep.retries + 1)
+        return True
+
+    def _advance(self, done: bool | np.bool_, min_count: int = 0) -> None:
         self.ep.count += 1
         if done and self.ep.count >= min_count:
             self.ep.phase += 1
@@ -170,7 +190,7 @@ class ScriptedExpert:
             self._advance(
                 (np.linalg.norm(err[:2]) < 0.006 and abs(err[2]) < 0.006) or ep.count > 60
             )
-            return self._move(p, R, goal, R_goal, OPEN)
+            return self._move(p, R, goal, R_goal, OPEN, speed=self.approach_speed)
         if ep.phase == 2:  # close
             goal = aim + np.array([0.0, 0.0, grasp_dz])
             self._advance(True, min_count=12)
@@ -192,11 +212,13 @@ class LiftExpert(ScriptedExpert):
         a = self._pick(p, R, cube, grasp_dz=0.005)
         if a is not None:
             return a
+        if p[2] > self.ep.anchor[2] + 0.03 and self._retry_if_dropped(p, cube[:3]):
+            return self._policy(p, R, width, objects)
         R_goal = down_rotation(self.ep.closing_angle or 0.0)
         goal = self.ep.anchor + np.array([0.0, 0.0, 0.15])
         grip = CLOSED
-        if self.ep.failure == "early_release" and p[2] > self.ep.anchor[2] + 0.02:
-            grip = OPEN
+        if self.ep.failure == "early_release":
+            grip = OPEN  # lets go as the lift starts
         return self._move(p, R, goal, R_goal, grip)
 
 
@@ -219,6 +241,8 @@ class StackExpert(ScriptedExpert):
         grip = CLOSED
         if ep.failure == "early_release" and ep.phase >= 4:
             grip = OPEN
+        if ep.phase in (4, 5) and self._retry_if_dropped(p, cube_a[:3]):
+            return self._policy(p, R, width, objects)
         if ep.phase == 3:  # lift
             goal = np.array([p[0], p[1], carry_z])
             if ep.anchor is None:
@@ -227,7 +251,7 @@ class StackExpert(ScriptedExpert):
             self._advance(abs(goal[2] - p[2]) < 0.015)
             return self._move(p, R, goal, R_goal, grip)
         # the cube's offset in the hand: place the cube (not the TCP) above B
-        hold = p - cube_a[:3]
+        hold = np.clip(p - cube_a[:3], -0.03, 0.03)
         if ep.phase == 4:  # carry above B
             goal = top_b + hold + np.array([0.0, 0.0, 0.06])
             err = goal - p

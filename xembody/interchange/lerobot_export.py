@@ -4,6 +4,9 @@ The prepared TFDS directory ``<data_dir>/xdemo/<config>/<version>`` is read with
 ``tfds.builder_from_directory`` (no builder code, no registry needed). Episodes are written in split
 order train, val, test (``info.json`` ``splits`` gives the episode ranges; ``mini`` and
 ``test_<robot>`` are subsets and are not repeated). Layout: :mod:`xembody.interchange.lerobot_format`.
+Two passes over the TFDS files: the first keeps the numeric arrays (small), the second streams the
+PNG frames into ``data/chunk-CCC/file-FFF.parquet`` files that roll over at LeRobot's 100 MB, so
+memory does not grow with the pixels.
 
 Frame features (``meta/info.json``):
 
@@ -47,6 +50,7 @@ from xembody.errors import DatasetError
 from xembody.interchange import lerobot_format as lr
 
 SPLIT_ORDER: tuple[str, ...] = ("train", "val", "test")
+CAMERAS: tuple[str, ...] = ("image", "wrist_image")
 #: At most this many frames per episode are decoded for the image statistics.
 IMAGE_STAT_FRAMES = 16
 
@@ -103,15 +107,28 @@ def version_dir(data_dir: Path, config: str) -> Path:
     return versions[-1]
 
 
-def _episodes(builder: Any, split: str) -> Iterator[dict[str, Any]]:
-    """Episodes of one split, steps batched into arrays; images left PNG-encoded."""
+def _episodes(builder: Any, split: str, *, images: bool) -> Iterator[dict[str, Any]]:
+    """Episodes of one split in file order, steps batched into arrays.
+
+    ``images=False``: everything but the camera frames (dropped episode by episode, so a pass
+    holds no pixels). ``images=True``: only the episode id and the still PNG-encoded frames
+    ``{"episode_id", "image", "wrist_image"}``.
+    """
     import tensorflow_datasets as tfds
 
     skip = tfds.decode.SkipDecoding()
     decoders = {"steps": {"observation": {"image": skip, "wrist_image": skip}}}
     ds = builder.as_dataset(split=split, shuffle_files=False, decoders=decoders)
+    # one batch holding every step (batch sizes beyond the episode length cost nothing here;
+    # a map over the steps before batching would make TF preallocate the full batch size)
     ds = ds.map(lambda e: {**e, "steps": e["steps"].batch(1 << 30).get_single_element()})
-    yield from tfds.as_numpy(ds)
+    for episode in tfds.as_numpy(ds):
+        observation = episode["steps"]["observation"]
+        frames = {camera: observation.pop(camera) for camera in CAMERAS}
+        if images:
+            yield {"episode_id": episode["episode_metadata"]["episode_id"], **frames}
+        else:
+            yield episode
 
 
 def _text(value: Any) -> str:
@@ -156,7 +173,7 @@ def export_lerobot(
 
     episodes: list[dict[str, Any]] = []
     for split in splits:
-        for ep in _episodes(builder, split):
+        for ep in _episodes(builder, split, images=False):
             ep["split"] = split
             episodes.append(ep)
     if not episodes:
@@ -206,138 +223,86 @@ def export_lerobot(
     features.update({k: dict(v) for k, v in lr.DEFAULT_FEATURES.items()})
 
     tasks: list[str] = []
-    columns: dict[str, list[Any]] = {name: [] for name in features}
-    rows: list[dict[str, Any]] = []
-    image_samples: dict[str, list[np.ndarray]] = {c: [] for c in cameras}
-    index = 0
-    for episode_index, ep in enumerate(episodes):
-        steps, info = ep["steps"], ep["episode_metadata"]
-        obs = steps["observation"]
-        T = int(steps["action"].shape[0])
-        instruction = _text(steps["language_instruction"][0]) if T else ""
-        if instruction not in tasks:
-            tasks.append(instruction)
-        task_index = tasks.index(instruction)
-        frame_index = np.arange(T, dtype=np.int64)
-        per_episode: dict[str, Any] = {
-            "observation.state": obs["state"].astype(np.float32),
-            "observation.joint_state": obs["joint_state"].astype(np.float64),
-            "action": steps["action"].astype(np.float32),
-            "raw_action": _pad(steps["raw_action"], raw_dim),
-            "next.reward": steps["reward"].astype(np.float32),
-            "next.done": frame_index == T - 1,
-            "is_terminal": steps["is_terminal"].astype(bool),
-            "timestamp": (frame_index / fps).astype(np.float32),
-            "frame_index": frame_index,
-            "episode_index": np.full(T, episode_index, dtype=np.int64),
-            "index": np.arange(index, index + T, dtype=np.int64),
-            "task_index": np.full(T, task_index, dtype=np.int64),
-        }
-        if pooled:
-            per_episode["observation.joint_state_mask"] = obs["joint_state_mask"].astype(bool)
-        if obj_dim:
-            per_episode["observation.object_state"] = _pad(obs["object_state"], obj_dim)
-        for camera in cameras:
-            encoded = [bytes(b) for b in obs[camera]]
-            per_episode[f"observation.images.{camera}"] = [
-                {"bytes": b, "path": lr.IMAGE_PATH.format(
-                    image_key=f"observation.images.{camera}", episode_index=episode_index,
-                    frame_index=i)}
-                for i, b in enumerate(encoded)
-            ]  # fmt: skip
-            pick = np.unique(np.linspace(0, T - 1, min(T, IMAGE_STAT_FRAMES)).astype(int))
-            image_samples[camera].extend(
-                lr.decode_image(encoded[i], f"{source}, episode {episode_index}") for i in pick
-            )
-        for name, values in per_episode.items():
-            if isinstance(values, list):
-                columns[name].extend(values)
-            else:
-                columns[name].append(values)
-        row: dict[str, Any] = {
-            "episode_index": episode_index,
-            "tasks": [instruction],
-            "length": T,
-            "data/chunk_index": 0,
-            "data/file_index": 0,
-            "dataset_from_index": index,
-            "dataset_to_index": index + T,
-            "meta/episodes/chunk_index": 0,
-            "meta/episodes/file_index": 0,
-            "xembody/embodiment": _text(info["embodiment"]),
-            "xembody/task": _text(info["task"]),
-            "xembody/episode_id": _text(info["episode_id"]),
-            "xembody/session_id": _text(info["session_id"]),
-            "xembody/success": bool(info["success"]),
-            "xembody/terminated": bool(info["terminated"]),
-            "xembody/split": ep["split"],
-            "xembody/dof": int(info["dof"]),
-            "xembody/raw_action_dim": int(steps["raw_action"].shape[1]),
-            "xembody/object_state_dim": int(obs["object_state"].shape[1]),
-            "xembody/has_image": bool(info["has_image"]),
-            "xembody/has_wrist_image": bool(info["has_wrist_image"]),
-            "xembody/file_path": _text(info["file_path"]),
-        }
-        for name, values in per_episode.items():
-            if features[name]["dtype"] in ("float32", "float64", "int64", "bool"):
-                stats = lr.feature_stats(np.asarray(values).reshape(T, -1))
-                for stat, value in stats.items():
-                    row[f"stats/{name}/{stat}"] = value
-        rows.append(row)
-        index += T
-
-    frame_columns: dict[str, Any] = {}
-    for name, parts in columns.items():
-        if features[name]["dtype"] == "image":
-            frame_columns[name] = parts
-        else:
-            frame_columns[name] = np.concatenate([np.asarray(p) for p in parts])
-    stats_all: dict[str, Any] = {}
-    for name, values in frame_columns.items():
-        if features[name]["dtype"] in ("float32", "float64", "int64", "bool"):
-            stats_all[name] = lr.feature_stats(np.asarray(values).reshape(index, -1))
-    for camera in cameras:
-        stats_all[f"observation.images.{camera}"] = lr.image_stats(
-            np.stack(image_samples[camera]), index
-        )
-    split_ranges: dict[str, str] = {}
-    for split in splits:
-        ids = [i for i, e in enumerate(episodes) if e["split"] == split]
-        if ids:
-            split_ranges[split] = f"{ids[0]}:{ids[-1] + 1}"
-    robot_type = (
-        config
-        if not pooled
-        else "mixed:" + "+".join(sorted({r["xembody/embodiment"] for r in rows}))
-    )
-    info_json = {
-        "codebase_version": lr.CODEBASE_VERSION,
-        "robot_type": robot_type,
-        "total_episodes": len(episodes),
-        "total_frames": index,
-        "total_tasks": len(tasks),
-        "chunks_size": lr.CHUNKS_SIZE,
-        "data_files_size_in_mb": lr.DATA_FILES_SIZE_IN_MB,
-        "video_files_size_in_mb": lr.VIDEO_FILES_SIZE_IN_MB,
-        "fps": fps,
-        "splits": split_ranges,
-        "data_path": lr.DATA_PATH,
-        "video_path": None,
-        "features": features,
-    }
-    xembody_meta = {
-        "source": f"xdemo/{config}",
-        "source_version": source.name,
-        "source_dir": str(source),
-        "pooled": pooled,
-        "xdemo_metadata": _jsonable(meta),
-    }
+    for ep in episodes:
+        steps = ep["steps"]
+        text = _text(steps["language_instruction"][0]) if len(steps["action"]) else ""
+        ep["instruction"] = text
+        if text not in tasks:
+            tasks.append(text)
 
     tmp = target.with_name(f"{target.name}.tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
+    numeric: dict[str, list[np.ndarray]] = {}
+    rows: list[dict[str, Any]] = []
+    image_samples: dict[str, list[np.ndarray]] = {c: [] for c in cameras}
+    writer = lr.FrameFileWriter(tmp, features, lr.DATA_FILES_SIZE_IN_MB)
     try:
-        lr.write_frames(tmp / lr.DATA_PATH.format(chunk_index=0, file_index=0), features,
-                        frame_columns)  # fmt: skip
+        index = 0
+        pixels = (p for split in splits for p in _episodes(builder, split, images=True))
+        for episode_index, (ep, frames) in enumerate(zip(episodes, pixels, strict=True)):
+            info = ep["episode_metadata"]
+            if frames["episode_id"] != info["episode_id"]:
+                raise DatasetError(  # pragma: no cover - TFDS reads files in a fixed order
+                    f"{source}: second pass met episode {frames['episode_id']!r}, expected "
+                    f"{info['episode_id']!r}"
+                )
+            columns = _frame_columns(ep, episode_index, index, tasks, fps, raw_dim, obj_dim, pooled)
+            for name, values in columns.items():
+                numeric.setdefault(name, []).append(values)
+            T = len(columns["frame_index"])
+            for camera in cameras:
+                key = f"observation.images.{camera}"
+                encoded = [bytes(b) for b in frames[camera]]
+                columns[key] = [
+                    {"bytes": b, "path": lr.IMAGE_PATH.format(
+                        image_key=key, episode_index=episode_index, frame_index=i)}
+                    for i, b in enumerate(encoded)
+                ]  # fmt: skip
+                pick = np.unique(np.linspace(0, T - 1, min(T, IMAGE_STAT_FRAMES)).astype(int))
+                image_samples[camera].extend(
+                    lr.decode_image(encoded[i], f"{source}, episode {episode_index}") for i in pick
+                )
+            chunk, file = writer.write(columns)
+            rows.append(_episode_row(ep, episode_index, index, T, chunk, file, columns, features))
+            index += T
+        writer.close()
+
+        stats_all: dict[str, Any] = {}
+        for name, parts in numeric.items():
+            values = np.concatenate([np.asarray(p).reshape(len(p), -1) for p in parts])
+            stats_all[name] = lr.feature_stats(values)
+        for camera in cameras:
+            stats_all[f"observation.images.{camera}"] = lr.image_stats(
+                np.stack(image_samples[camera]), index
+            )
+        split_ranges: dict[str, str] = {}
+        for split in splits:
+            ids = [i for i, e in enumerate(episodes) if e["split"] == split]
+            if ids:
+                split_ranges[split] = f"{ids[0]}:{ids[-1] + 1}"
+        embodiments = sorted({r["xembody/embodiment"] for r in rows})
+        info_json = {
+            "codebase_version": lr.CODEBASE_VERSION,
+            "robot_type": config if not pooled else "mixed:" + "+".join(embodiments),
+            "total_episodes": len(episodes),
+            "total_frames": index,
+            "total_tasks": len(tasks),
+            "chunks_size": lr.CHUNKS_SIZE,
+            "data_files_size_in_mb": lr.DATA_FILES_SIZE_IN_MB,
+            "video_files_size_in_mb": lr.VIDEO_FILES_SIZE_IN_MB,
+            "fps": fps,
+            "splits": split_ranges,
+            "data_path": lr.DATA_PATH,
+            "video_path": None,
+            "features": features,
+        }
+        xembody_meta = {
+            "source": f"xdemo/{config}",
+            "source_version": source.name,
+            "source_dir": str(source),
+            "pooled": pooled,
+            "xdemo_metadata": _jsonable(meta),
+        }
         _write_episodes(tmp / lr.EPISODES_PATH.format(chunk_index=0, file_index=0), rows)
         lr.write_tasks(tmp / lr.TASKS_PATH, tasks)
         lr.write_json(tmp / lr.STATS_PATH, stats_all)
@@ -348,6 +313,7 @@ def export_lerobot(
         target.parent.mkdir(parents=True, exist_ok=True)
         os.replace(tmp, target)
     finally:
+        writer.close()
         shutil.rmtree(tmp, ignore_errors=True)
     size = sum(p.stat().st_size for p in target.rglob("*") if p.is_file())
     return ExportSummary(
@@ -361,6 +327,75 @@ def export_lerobot(
         num_bytes=size,
         seconds=time.perf_counter() - start,
     )
+
+
+def _frame_columns(
+    ep: dict[str, Any], episode_index: int, first: int, tasks: list[str], fps: int,
+    raw_dim: int, obj_dim: int, pooled: bool,
+) -> dict[str, Any]:  # fmt: skip
+    """The numeric frame columns of one episode (see the module docstring for the features)."""
+    steps = ep["steps"]
+    obs = steps["observation"]
+    T = int(steps["action"].shape[0])
+    frame_index = np.arange(T, dtype=np.int64)
+    columns: dict[str, Any] = {
+        "observation.state": obs["state"].astype(np.float32),
+        "observation.joint_state": obs["joint_state"].astype(np.float64),
+    }
+    if pooled:
+        columns["observation.joint_state_mask"] = obs["joint_state_mask"].astype(bool)
+    if obj_dim:
+        columns["observation.object_state"] = _pad(obs["object_state"], obj_dim)
+    columns.update({
+        "action": steps["action"].astype(np.float32),
+        "raw_action": _pad(steps["raw_action"], raw_dim),
+        "next.reward": steps["reward"].astype(np.float32),
+        "next.done": frame_index == T - 1,
+        "is_terminal": steps["is_terminal"].astype(bool),
+        "timestamp": (frame_index / fps).astype(np.float32),
+        "frame_index": frame_index,
+        "episode_index": np.full(T, episode_index, dtype=np.int64),
+        "index": np.arange(first, first + T, dtype=np.int64),
+        "task_index": np.full(T, tasks.index(ep["instruction"]), dtype=np.int64),
+    })  # fmt: skip
+    return columns
+
+
+def _episode_row(
+    ep: dict[str, Any], episode_index: int, first: int, T: int, chunk: int, file: int,
+    columns: dict[str, Any], features: dict[str, dict[str, Any]],
+) -> dict[str, Any]:  # fmt: skip
+    """One row of ``meta/episodes``: LeRobot's columns, per-episode stats, ``xembody/...``."""
+    info, steps = ep["episode_metadata"], ep["steps"]
+    row: dict[str, Any] = {
+        "episode_index": episode_index,
+        "tasks": [ep["instruction"]],
+        "length": T,
+        "data/chunk_index": chunk,
+        "data/file_index": file,
+        "dataset_from_index": first,
+        "dataset_to_index": first + T,
+        "meta/episodes/chunk_index": 0,
+        "meta/episodes/file_index": 0,
+        "xembody/embodiment": _text(info["embodiment"]),
+        "xembody/task": _text(info["task"]),
+        "xembody/episode_id": _text(info["episode_id"]),
+        "xembody/session_id": _text(info["session_id"]),
+        "xembody/success": bool(info["success"]),
+        "xembody/terminated": bool(info["terminated"]),
+        "xembody/split": ep["split"],
+        "xembody/dof": int(info["dof"]),
+        "xembody/raw_action_dim": int(steps["raw_action"].shape[1]),
+        "xembody/object_state_dim": int(steps["observation"]["object_state"].shape[1]),
+        "xembody/has_image": bool(info["has_image"]),
+        "xembody/has_wrist_image": bool(info["has_wrist_image"]),
+        "xembody/file_path": _text(info["file_path"]),
+    }
+    for name, values in columns.items():
+        if features[name]["dtype"] in ("float32", "float64", "int64", "bool"):
+            for stat, value in lr.feature_stats(np.asarray(values).reshape(T, -1)).items():
+                row[f"stats/{name}/{stat}"] = value
+    return row
 
 
 def _rate(episodes: list[dict[str, Any]]) -> int:

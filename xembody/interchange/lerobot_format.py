@@ -123,15 +123,64 @@ def write_frames(
 
     ``video`` features are not columns of the data files (they live in ``videos/``): skipped.
     """
-    import pyarrow as pa
     import pyarrow.parquet as pq
+
+    table = frames_table(features, columns)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, path, compression="snappy")
+
+
+def frames_table(features: Mapping[str, Mapping[str, Any]], columns: Mapping[str, Any]) -> Any:
+    """A pyarrow table of frame columns (``video`` features skipped), with the HF metadata."""
+    import pyarrow as pa
 
     stored = {k: v for k, v in features.items() if v["dtype"] != "video"}  # videos: mp4 files
     arrays = [arrow_column(stored[name], columns[name]) for name in stored]
     table = pa.table(arrays, names=list(stored))
-    table = table.replace_schema_metadata(hf_schema_metadata(stored))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    pq.write_table(table, path, compression="snappy")
+    return table.replace_schema_metadata(hf_schema_metadata(stored))
+
+
+class FrameFileWriter:
+    """Append episodes' frames to ``data/chunk-CCC/file-FFF.parquet`` files, LeRobot style.
+
+    A file is closed and the next one started when it holds at least ``max_mb`` megabytes of
+    frame data (PNG bytes plus numeric payload), so no file is much larger than that; after
+    :data:`CHUNKS_SIZE` files the chunk index advances. :meth:`write` returns the
+    ``(chunk_index, file_index)`` that received the episode (one episode never spans files).
+    """
+
+    def __init__(
+        self, root: Path, features: Mapping[str, Mapping[str, Any]], max_mb: float
+    ) -> None:
+        self.root = root
+        self.features = features
+        self.max_bytes = float(max_mb) * 1024 * 1024
+        self.chunk, self.file = 0, 0
+        self._writer: Any = None
+        self._bytes = 0.0
+
+    def write(self, columns: Mapping[str, Any]) -> tuple[int, int]:
+        import pyarrow.parquet as pq
+
+        table = frames_table(self.features, columns)
+        if self._writer is not None and self._bytes >= self.max_bytes:
+            self._writer.close()
+            self._writer, self._bytes = None, 0.0
+            self.file += 1
+            if self.file == CHUNKS_SIZE:
+                self.chunk, self.file = self.chunk + 1, 0
+        if self._writer is None:
+            path = self.root / DATA_PATH.format(chunk_index=self.chunk, file_index=self.file)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer = pq.ParquetWriter(path, table.schema, compression="snappy")
+        self._writer.write_table(table)
+        self._bytes += table.nbytes
+        return self.chunk, self.file
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
 
 
 def write_tasks(path: Path, tasks: Sequence[str]) -> None:
@@ -288,11 +337,13 @@ __all__ = [
     "STATS_PATH",
     "TASKS_PATH",
     "XEMBODY_META_PATH",
+    "FrameFileWriter",
     "arrow_column",
     "column_array",
     "decode_image",
     "encode_png",
     "feature_stats",
+    "frames_table",
     "hf_schema_metadata",
     "image_stats",
     "read_info",

@@ -19,7 +19,7 @@ from xembody._version import __version__
 from xembody.errors import XEmbodyError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("robots", "collect", "build", "ingest", "export")
+COMMAND_MODULES: tuple[str, ...] = ("robots", "collect", "build", "ingest", "export", "validate")
 
 
 class _Parser(argparse.ArgumentParser):

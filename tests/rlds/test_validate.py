@@ -1,0 +1,351 @@
+"""``xembody validate`` by fault injection: one thing wrong per dataset, and the validator names it.
+
+Every dataset is built by the real builder (``xembody.rlds.build.build``) from IK-generated
+recordings of one shared pick task on the built-in ``panda`` and ``ur5e``
+(:mod:`validate_recordings`); a fault is injected by patching one step of the builder (its numeric
+conversion, its example assembly, its quarantine check) or the registry it reads, and the
+validator only reads the TFDS files, as a consumer would.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+import shutil
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from validate_recordings import TASK, task_episodes, write_task_recordings
+
+from xembody.collect.recording import RecordingWriter, recording_path
+from xembody.errors import DatasetError, UsageError
+from xembody.rlds.validate import Finding, ValidationReport, validate_dataset
+from xembody.robots.registry import load_registry
+
+ROBOTS = ("panda", "ur5e")
+NAME = "xdemo/all"
+
+
+@pytest.fixture(scope="module")
+def raw(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("validate_raw")
+    registry = load_registry()
+    write_task_recordings(root, [registry[r] for r in ROBOTS], sessions=2, episodes=2, steps=30)
+    return root
+
+
+def _build(raw: Path, data_dir: Path) -> Path:
+    from xembody.rlds import plan
+    from xembody.rlds.build import build
+
+    plan._CACHE.clear()  # patched conversions must not be served from the per-process cache
+    build(raw, data_dir=data_dir, configs=["all"], image_size=16)
+    plan._CACHE.clear()
+    return data_dir
+
+
+@pytest.fixture(scope="module")
+def clean(raw: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ValidationReport]:
+    data_dir = _build(raw, tmp_path_factory.mktemp("validate_clean"))
+    return data_dir, validate_dataset(NAME, data_dir)
+
+
+def _problems(report: ValidationReport) -> list[Finding]:
+    return [f for f in report.findings if f.severity != "info"]
+
+
+def test_unmodified_dataset_passes_every_check(clean: tuple[Path, ValidationReport]) -> None:
+    _, report = clean
+    assert report.ok, report.table(verbose=False)
+    assert report.errors == () and report.warnings == ()
+    assert report.episodes == {"panda": 4, "ur5e": 4} and report.steps == {
+        "panda": 120,
+        "ur5e": 120,
+    }
+    from xembody.rlds.validate.run import check_ids
+
+    ran = {f.check for f in report.findings}
+    assert ran == set(check_ids())  # every check reported (an "ok" line when it passed)
+    fk = report.select("physics.fk", "panda")[0]
+    assert fk.value["max_pos_err_m"] < 1e-6
+    gap = report.select("cross.gripper_gap", "all")[0]
+    assert gap.value["gaps_m"]["panda"] == pytest.approx(0.078733 / 2)
+    table = report.table()
+    assert table.splitlines()[0].split(" | ") == [
+        "check".ljust(20),
+        "embodiment",
+        "status",
+        "detail",
+    ]
+    assert "0 error(s), 0 warning(s)" in table and table.rstrip().endswith("OK")
+    doc = json.loads(report.to_json())
+    assert doc["ok"] is True and doc["counts"]["error"] == 0
+    assert {tuple(sorted(f)) for f in doc["findings"]} == {
+        ("check", "embodiment", "message", "severity", "value")
+    }
+
+
+# ------------------------------------------------------------------ fault injection machinery
+def _corrupt_numeric(robot: str, fn: Callable[[np.ndarray, np.ndarray], None]) -> Any:
+    """A patched ``plan.convert_numeric`` that edits ``(state, action)`` of ``robot``'s episodes."""
+    from xembody.rlds import plan
+    from xembody.rlds.convert import ConvertedEpisode
+
+    original = plan.convert_numeric
+
+    def patched(config: Any, episode: Any, rotation: str = "rpy") -> ConvertedEpisode:
+        out = original(config, episode, rotation)
+        if config.name != robot:
+            return out
+        state, action = out.state.copy(), out.action.copy()
+        fn(state, action)
+        return ConvertedEpisode(state, action, out.clipped_count, out.outlier_count)
+
+    return patched
+
+
+def _corrupt_example(key: str, fn: Callable[[list[dict[str, Any]]], None]) -> Any:
+    """A patched ``convert.episode_example`` that edits the steps of the episode ``key``."""
+    from xembody.rlds import convert
+
+    original = convert.episode_example
+
+    def patched(config: Any, episode: Any, numeric: Any, **kwargs: Any) -> dict[str, Any]:
+        example = original(config, episode, numeric, **kwargs)
+        if episode.meta.key == key:
+            fn(example["steps"])
+        return example
+
+    return patched
+
+
+@contextmanager
+def _patched(target: str, value: Any) -> Iterator[None]:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(target, value)
+        yield
+
+
+def _flip_dy(state: np.ndarray, action: np.ndarray) -> None:
+    action[:, 1] *= -1
+
+
+def _wxyz(state: np.ndarray, action: np.ndarray) -> None:
+    state[:, 3:7] = state[:, [6, 3, 4, 5]]
+
+
+def _invert_gripper(state: np.ndarray, action: np.ndarray) -> None:
+    action[:, 6] = 1.0 - action[:, 6]
+
+
+def _double_translation(state: np.ndarray, action: np.ndarray) -> None:
+    action[:, :3] = np.clip(2.0 * action[:, :3], -1.0, 1.0)
+
+
+def _drop_is_last(steps: list[dict[str, Any]]) -> None:
+    steps[-1]["is_last"] = False
+
+
+def _nan_action(steps: list[dict[str, Any]]) -> None:
+    steps[7]["action"] = steps[7]["action"].copy()
+    steps[7]["action"][2] = np.nan
+
+
+VICTIM_EPISODE = f"panda/{TASK}/session_0/episode_0"
+
+FAULTS: dict[str, tuple[str, Any]] = {
+    "dy_flipped": ("xembody.rlds.plan.convert_numeric", _corrupt_numeric("ur5e", _flip_dy)),
+    "quaternion_wxyz": ("xembody.rlds.plan.convert_numeric", _corrupt_numeric("panda", _wxyz)),
+    "gripper_inverted": (
+        "xembody.rlds.plan.convert_numeric",
+        _corrupt_numeric("panda", _invert_gripper),
+    ),
+    "translation_2x": (
+        "xembody.rlds.plan.convert_numeric",
+        _corrupt_numeric("ur5e", _double_translation),
+    ),
+    "missing_is_last": (
+        "xembody.rlds.convert.episode_example",
+        _corrupt_example(VICTIM_EPISODE, _drop_is_last),
+    ),
+    "nan_action": (
+        "xembody.rlds.convert.episode_example",
+        _corrupt_example(f"ur5e/{TASK}/session_1/episode_0", _nan_action),
+    ),
+}
+
+
+def _errors(report: ValidationReport) -> dict[tuple[str, str], str]:
+    return {(f.check, f.embodiment): f.message for f in report.errors}
+
+
+@pytest.fixture(scope="module")
+def faulty(raw: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, ValidationReport]:
+    """One dataset per fault in :data:`FAULTS`, built and validated."""
+    reports = {}
+    for name, (target, patch) in FAULTS.items():
+        data_dir = tmp_path_factory.mktemp(f"validate_{name}")
+        with _patched(target, patch):
+            _build(raw, data_dir)
+        reports[name] = validate_dataset(NAME, data_dir)
+    return reports
+
+
+def test_flipped_dy_is_named_as_a_sign_error(faulty: dict[str, ValidationReport]) -> None:
+    report = faulty["dy_flipped"]
+    errors = _errors(report)
+    assert not report.ok
+    assert "dy sign flipped (stored = -1.00 x expected)" in errors[("physics.actions", "ur5e")]
+    assert "dy sign flipped" in errors[("physics.integration", "ur5e")]
+    sign = errors[("cross.action_sign", "ur5e")]
+    assert "likely sign error" in sign and "dy (median -" in sign and "dx" not in sign
+    # the physics of the other robot are untouched; with two robots the mirror names both
+    assert {e for _, e in errors if _ != "cross.action_sign"} == {"ur5e"}
+
+
+def test_wxyz_quaternion_is_named(faulty: dict[str, ValidationReport]) -> None:
+    errors = _errors(faulty["quaternion_wxyz"])
+    assert "stored quaternion is wxyz, expected xyzw" in errors[("physics.fk", "panda")]
+    assert ("physics.fk", "ur5e") not in errors
+
+
+def test_inverted_gripper_is_named(faulty: dict[str, ValidationReport]) -> None:
+    errors = _errors(faulty["gripper_inverted"])
+    assert set(errors) == {("physics.gripper", "panda")}
+    assert "anti-correlates with the finger width" in errors[("physics.gripper", "panda")]
+    assert "gripper inverted? (1 must be open)" in errors[("physics.gripper", "panda")]
+
+
+def test_doubled_translation_is_named(faulty: dict[str, ValidationReport]) -> None:
+    report = faulty["translation_2x"]
+    errors = _errors(report)
+    assert "dx scaled (stored = +2.00 x expected)" in errors[("physics.actions", "ur5e")]
+    assert "dz scaled (stored = +2.00 x expected)" in errors[("physics.integration", "ur5e")]
+    ranges = report.select("cross.action_range", "ur5e", "warning")
+    assert ranges and re.search(r"dx span 0\.\d+ vs 0\.\d+ \((1\.9|2\.0)\dx\)", ranges[0].message)
+    assert not report.select("physics", "panda", "error")
+
+
+def test_missing_is_last_is_named(faulty: dict[str, ValidationReport]) -> None:
+    errors = _errors(faulty["missing_is_last"])
+    assert set(errors) == {("structure.flags", "panda")}
+    assert (
+        f"1/4 episode(s) with wrong is_first/is_last: {VICTIM_EPISODE}: no is_last"
+        in (errors[("structure.flags", "panda")])
+    )
+
+
+def test_nan_action_is_named(faulty: dict[str, ValidationReport]) -> None:
+    errors = _errors(faulty["nan_action"])
+    assert errors[("numbers.finite", "ur5e")] == (
+        f"action: NaN/Inf on 1 step(s), first at ur5e/{TASK}/session_1/episode_0 step 7"
+    )
+    assert {e for _, e in errors} == {"ur5e"}
+
+
+def test_offset_base_frame_is_named(raw: Path, tmp_path: Path) -> None:
+    """ur5e's ``T_canonical_urdfbase`` 0.5 m off: consistent data, wrong place."""
+    from xembody.robots import registry as registry_module
+
+    body = json.loads(registry_module.BUILTIN_REGISTRY.read_text())
+    T = body["embodiments"]["ur5e"].setdefault("T_canonical_urdfbase", {})
+    translation = list(T.get("translation", [0.0, 0.0, 0.0]))
+    T["translation"] = [translation[0] + 0.5, *translation[1:]]
+    shifted = tmp_path / "registry.json"
+    shifted.write_text(json.dumps(body))
+    with _patched("xembody.robots.registry.BUILTIN_REGISTRY", shifted):
+        report = validate_dataset(NAME, _build(raw, tmp_path / "data"))
+    errors = _errors(report)
+    assert set(errors) == {
+        ("physics.workspace", "ur5e"),
+        ("cross.workspace", "ur5e"),
+        ("cross.workspace", "panda"),
+    }
+    assert (
+        "TCP outside the declared workspace on 100% of 120 steps"
+        in (errors[("physics.workspace", "ur5e")])
+    )
+    assert "offset base frame?" in errors[("cross.workspace", "ur5e")]
+    assert report.select("cross.workspace", "ur5e")[0].value["distance_m"] == pytest.approx(
+        0.5, abs=0.03
+    )
+
+
+def test_joint_beyond_limit_is_named(raw: Path, tmp_path: Path) -> None:
+    """A joint 0.1 rad past its limit, consistent FK (the builder's quarantine is bypassed)."""
+    from xembody.rlds import plan
+
+    config = load_registry()["panda"]
+    raw2 = tmp_path / "raw"
+    shutil.copytree(raw, raw2)
+    episodes = task_episodes(config, session=0, episodes=2, steps=30)
+    q = episodes[0].joint_positions.copy()
+    q[12:16, 6] = config.joint_limits[6][1] + 0.1
+    episodes[0] = dataclasses.replace(episodes[0], joint_positions=q)
+    with RecordingWriter(
+        recording_path(raw2, "panda", TASK, 0), robot="panda", task=TASK, session=0,
+        overwrite=True,
+    ) as writer:  # fmt: skip
+        for ep in episodes:
+            writer.append(ep)
+    original = plan.check_episode
+
+    def lenient(cfg: Any, episode: Any) -> list[str]:
+        return [r for r in original(cfg, episode) if not r.startswith("joint limits")]
+
+    with _patched("xembody.rlds.plan.check_episode", lenient):
+        report = validate_dataset(NAME, _build(raw2, tmp_path / "data"))
+    errors = _errors(report)
+    assert set(errors) == {("physics.joint_limits", "panda")}
+    assert errors[("physics.joint_limits", "panda")].startswith(
+        "1 joint(s) beyond the URDF limits: panda_joint7 = +2.9973 outside [-2.8973, +2.8973] at "
+        f"{VICTIM_EPISODE} step 12"
+    )
+    assert report.select("physics.fk", "panda")[0].severity == "info"  # consistent, only illegal
+
+
+# ------------------------------------------------------------------------------------ the CLI
+def test_cli_table_json_plots_and_exit_status(
+    clean: tuple[Path, ValidationReport],
+    faulty: dict[str, ValidationReport],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from xembody.cli import main
+
+    data_dir, _ = clean
+    args = ["validate", NAME, "--data-dir", str(data_dir)]
+    code = main([*args, "--json", str(tmp_path / "r.json"), "--plots", str(tmp_path / "plots")])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "physics.fk           | panda      | ok     | state = FK(joint_state)" in out
+    assert json.loads((tmp_path / "r.json").read_text())["ok"] is True
+    pngs = sorted(p.name for p in (tmp_path / "plots").iterdir())
+    assert pngs == ["actions.png", "states.png", "tcp_trajectories.png"]
+    assert all((tmp_path / "plots" / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
+    nan_dir = Path(faulty["nan_action"].version_dir).parents[2]
+    assert main(["validate", NAME, "--data-dir", str(nan_dir), "--problems-only"]) == 1
+    out = capsys.readouterr().out
+    assert "numbers.finite | ur5e       | ERROR  | action: NaN/Inf on 1 step(s)" in out
+    assert "| ok " not in out and out.rstrip().endswith("FAILED")
+    assert main(["validate", "xdemo/al", "--data-dir", str(data_dir)]) == 2
+    assert "error: xdemo/al: no prepared config" in capsys.readouterr().err
+
+
+def test_split_and_name_errors(clean: tuple[Path, ValidationReport]) -> None:
+    data_dir, _ = clean
+    train = validate_dataset(NAME, data_dir, split="train")
+    assert train.ok and sum(train.episodes.values()) == 6  # 2 sessions of 8 hashed into val
+    with pytest.raises(UsageError, match=r"--split: xdemo/all has no split 'trian' \(did you mean"):
+        validate_dataset(NAME, data_dir, split="trian")
+    with pytest.raises(UsageError, match=r"dataset name: expected 'xdemo/<config>'"):
+        validate_dataset("all", data_dir)
+    with pytest.raises(DatasetError, match=r"xdemo/all: no prepared config at .*build it first"):
+        validate_dataset(NAME, data_dir / "elsewhere")
+    with pytest.raises(UsageError, match=r"Finding.severity: expected one of error, warning"):
+        Finding("x", "all", "fatal", "m")  # type: ignore[arg-type]

@@ -249,7 +249,7 @@ def _check(args: argparse.Namespace) -> int:
         raise UsageError(f"robots check: --samples must be >= 1, found {args.samples}")
     reg = load_registry(args.registry)
     if args.all:
-        configs = [reg[n] for n in reg.simulated("robosuite")]
+        configs = [reg[n] for n in reg.simulated("robosuite") + reg.simulated("gymnasium_robotics")]
         if not configs:
             raise UsageError("robots check --all: no embodiment with a robosuite simulator")
     else:
@@ -295,4 +295,3 @@ def _calibrate(args: argparse.Namespace) -> int:
     reports = [calibrate(n, tolerance_pct=args.tolerance, registry=args.registry) for n in names]
     print(format_reports(reports))
     return 0 if all(r.passed for r in reports) else 1
-

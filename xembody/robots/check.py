@@ -1,6 +1,7 @@
 """``xembody robots check``: URDF kinematics against the simulator's own reading.
 
-For a robot with a robosuite simulator spec, over ``samples`` random joint configurations drawn
+For a robot with a robosuite simulator spec (or gymnasium-robotics' Fetch, through
+:mod:`xembody.robots.fetch_reference`), over ``samples`` random joint configurations drawn
 uniformly within the config's joint limits:
 
 - **pose**: ``Kinematics.fk(q)`` (``T_canonical_tcp``) against the grip site in the sim composed
@@ -11,7 +12,8 @@ uniformly within the config's joint limits:
 - **TCP axes**: TCP z against the approach direction and TCP y against the finger closing
   direction, both measured from the finger pads in the sim (``SimReference.gripper_geometry``,
   gripper fully open), as angles in deg (closing is sign-free).
-- **base frame**: the sim base body's z axis is world up and its x axis points at the table.
+- **base frame**: the sim base body's z axis is world up and canonical x points at the table
+  (within ``TABLE_TOL_DEG``).
 - **default pose**: the TCP orientation at robosuite's ``init_qpos``, reported as a quaternion and
   as its angle from the canonical "pointing down, fingers closing along y" orientation (180 deg
   about canonical x).
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -45,6 +48,11 @@ ROT_TOL_DEG = 0.05
 #: TCP axes vs finger-pad geometry: catches swapped (90 deg) or flipped (180 deg) axes; the
 #: three-finger Jaco's thumb sits a few mm off the index/pinky symmetry plane (about 5 deg).
 AXIS_TOL_DEG = 10.0
+#: Table centre vs canonical x, deg: robosuite's canonical x points at it by construction; Fetch's
+#: (the robot base's forward axis) misses gymnasium-robotics' table centre by 0.59 deg.
+TABLE_TOL_DEG = 1.0
+#: Simulator backends the check can build (robosuite; gymnasium-robotics' Fetch).
+CHECKED_BACKENDS = ("robosuite", "gymnasium_robotics")
 #: The canonical TCP orientation: pointing down, fingers closing along canonical y.
 R_TCP_DOWN = np.diag([1.0, -1.0, -1.0])
 
@@ -151,14 +159,20 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
     from xembody.robots.kinematics import kinematics_for
     from xembody.robots.sim_reference import sim_reference, tcp_axes_from_geometry
 
-    if config.simulator is None or config.simulator.backend != "robosuite":
+    if config.simulator is None or config.simulator.backend not in CHECKED_BACKENDS:
         raise ConfigError(
             f"entry {config.name!r}, field 'simulator': the check needs a robosuite simulator "
-            f"spec, found {config.simulator!r}"
+            f"spec (or gymnasium_robotics), found {config.simulator!r}"
         )
     if samples < 1:
         raise ConfigError(f"samples: expected at least 1, found {samples}")
-    sim = sim_reference(config.simulator.robot, config.simulator.gripper or "default")
+    sim: Any
+    if config.simulator.backend == "gymnasium_robotics":
+        from xembody.robots.fetch_reference import fetch_sim_reference
+
+        sim = fetch_sim_reference(config.simulator.robot)
+    else:
+        sim = sim_reference(config.simulator.robot, config.simulator.gripper or "default")
     kin = kinematics_for(config)
     failures: list[str] = []
     if len(sim.arm_joints) != config.dof:
@@ -201,7 +215,8 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
     bf = sim.base_frame_check
     if bf.base_z_angle_deg > 1e-3:
         failures.append(f"base body z axis is {bf.base_z_angle_deg:.4f} deg from world up")
-    if not (bf.table_found and bf.table_direction[0] > 0 and abs(bf.table_direction[1]) < 1e-6):
+    lateral_deg = float(np.degrees(np.arctan2(abs(bf.table_direction[1]), bf.table_direction[0])))
+    if not (bf.table_found and bf.table_direction[0] > 0 and lateral_deg < TABLE_TOL_DEG):
         failures.append(f"table is not straight ahead of the base (direction {bf.table_direction})")
 
     q_xyzw = matrix_to_quat_xyzw(T_home[:3, :3])
@@ -232,5 +247,7 @@ def check_robots(
 
 
 def simulated(configs: Sequence[RobotConfig]) -> list[RobotConfig]:
-    """The configs that have a robosuite simulator spec."""
-    return [c for c in configs if c.simulator is not None and c.simulator.backend == "robosuite"]
+    """The configs that have a simulator spec the check can build."""
+    return [
+        c for c in configs if c.simulator is not None and c.simulator.backend in CHECKED_BACKENDS
+    ]

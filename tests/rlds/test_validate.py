@@ -203,7 +203,7 @@ def test_flipped_dy_is_named_as_a_sign_error(faulty: dict[str, ValidationReport]
     assert "dy sign flipped (stored = -1.00 x expected)" in errors[("physics.actions", "ur5e")]
     assert "dy sign flipped" in errors[("physics.integration", "ur5e")]
     sign = errors[("cross.action_sign", "ur5e")]
-    assert "likely sign error" in sign and "dy (median -" in sign and "dx" not in sign
+    assert "likely sign error" in sign and "dy (mean -" in sign and "dx" not in sign
     # the physics of the other robot are untouched; with two robots the mirror names both
     assert {e for _, e in errors if _ != "cross.action_sign"} == {"ur5e"}
 

@@ -28,6 +28,9 @@ HOME = {
     "ur5e": (-0.47, -1.735, 2.480, -2.275, -1.590, -1.991),
 }
 CUBE_WIDTH = 0.04  # m
+#: The grasp is tilted 0.15 rad from straight down: exactly top-down has qw = 0, where the
+#: qw >= 0 convention flips the quaternion's sign between steps (``numbers.quaternion`` warns).
+TILT = 0.15
 
 
 def _rot_z(yaw: np.ndarray) -> np.ndarray:
@@ -60,7 +63,9 @@ def task_poses(rng: np.random.Generator, steps: int) -> tuple[np.ndarray, np.nda
     path.append(cube + s_lift[:, None] * (lift - cube))
     p = np.concatenate(path)  # (T, 3)
     yaw = np.concatenate([[0.0], yaw_end * s_app, np.full(steps - 1 - n_app, yaw_end)])
-    R = _rot_z(yaw) @ np.diag([1.0, -1.0, -1.0])  # top-down: 180 deg about x, then yaw
+    tilt = np.pi - TILT  # about x: top-down less TILT, so that qw stays away from 0
+    Rx = np.array([[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
+    R = _rot_z(yaw) @ Rx
     T = np.tile(np.eye(4), (steps, 1, 1))
     T[:, :3, :3], T[:, :3, 3] = R, p
     close_at = 1 + n_app + n_down

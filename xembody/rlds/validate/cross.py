@@ -5,8 +5,9 @@ For each task with two or more robots, each robot is compared with the *other* r
 
 - ``cross.action_range``: robust translation span (q01..q99 of the stored dx, dy, dz, motion
   steps) within a factor 1.5 of the others' (warning otherwise).
-- ``cross.action_sign``: a motion dimension whose quantiles match the *mirror* of the others'
-  (``-Q(1-p)``) far better than the others themselves: a likely sign error (error).
+- ``cross.action_sign``: a motion dimension with a clear sign (mean off zero) whose quantiles
+  match the *mirror* of the others' (``-Q(1-p)``) far better than the others themselves, the two
+  means having opposite signs: a likely sign error (error).
 - ``cross.workspace``: the median TCP position at the grasp (first step the commanded opening
   drops below 0.5; the median TCP of the episode if it never does) lies within 0.1 m of the other
   robots' median (error otherwise: an offset base frame).
@@ -29,6 +30,10 @@ RANGE_FACTOR = 1.5
 MIN_SPAN = 0.02
 MIRROR_RATIO = 0.5  # d_mirror < MIRROR_RATIO * d_same ...
 MIRROR_MIN_GAP = 0.2  # ... and d_same > MIRROR_MIN_GAP * the others' span
+#: Only a dimension with a clear sign can be mirrored: |mean| >= 0.01 (0.5 mm or 5 mrad per
+#: step) and >= 0.2 standard deviations, on both sides, with opposite signs.
+MIN_MEAN = 0.01
+OFF_CENTRE = 0.2
 QUANTILES = np.linspace(0.05, 0.95, 19)
 GRASP_DISTANCE = 0.1  # m
 GAP_FACTOR = 1.5
@@ -101,6 +106,12 @@ def mirror_distances(a: np.ndarray, ref: np.ndarray) -> tuple[float, float, floa
     return d_same, d_mirror, float(qr[-1] - qr[0])
 
 
+def _off_centre(x: np.ndarray) -> bool:
+    """The distribution has a clear sign: ``|mean| >= MIN_MEAN`` and ``>= OFF_CENTRE * std``."""
+    mean, std = float(np.mean(x)), float(np.std(x))
+    return abs(mean) >= MIN_MEAN and abs(mean) >= OFF_CENTRE * std
+
+
 def check_action_sign(ctx: Context) -> list[Finding]:
     """``cross.action_sign``: a dimension that is the mirror image of the other robots'."""
     findings = []
@@ -115,15 +126,16 @@ def check_action_sign(ctx: Context) -> list[Finding]:
             for d in range(6):
                 d_same, d_mirror, span = mirror_distances(a[:, d], others[:, d])
                 values[ACTION_DIMS[d]] = [d_same, d_mirror]
-                scale = max(span, float(np.quantile(a[:, d], 0.95) - np.quantile(a[:, d], 0.05)))
                 if (
-                    scale >= MIN_SPAN
+                    _off_centre(a[:, d])
+                    and _off_centre(others[:, d])
+                    and np.sign(a[:, d].mean()) != np.sign(others[:, d].mean())
                     and d_mirror < MIRROR_RATIO * d_same
-                    and d_same > MIRROR_MIN_GAP * scale
+                    and d_same > MIRROR_MIN_GAP * max(span, MIN_SPAN)
                 ):
                     flagged.append(
-                        f"{ACTION_DIMS[d]} (median {np.median(a[:, d]):+.3f} vs "
-                        f"{np.median(others[:, d]):+.3f}; quantile distance {d_same:.3f}, "
+                        f"{ACTION_DIMS[d]} (mean {a[:, d].mean():+.3f} vs "
+                        f"{others[:, d].mean():+.3f}; quantile distance {d_same:.3f}, "
                         f"mirrored {d_mirror:.3f})"
                     )
             if flagged:

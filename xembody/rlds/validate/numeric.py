@@ -226,7 +226,7 @@ def check_gripper(ctx: Context) -> list[Finding]:
 
 
 def check_quaternion(ctx: Context) -> list[Finding]:
-    """``numbers.quaternion``: unit norm and ``qw >= 0`` on every step."""
+    """``numbers.quaternion``: unit norm and ``qw >= 0``; sign flips between steps (warning)."""
     findings = []
     for name, episodes in ctx.episodes.items():
         states = [ep.state for ep in episodes if ep.state is not None]
@@ -247,9 +247,25 @@ def check_quaternion(ctx: Context) -> list[Finding]:
                 f"qw < 0 on {int(neg.sum())}/{int(ok.sum())} step(s) (xyzw with qw >= 0 expected; "
                 "stored wxyz?)"
             )
+        flips = 0
+        for s in states:
+            qs = s[:, 3:7].astype(np.float64)
+            flips += int(np.sum(np.sum(qs[1:] * qs[:-1], axis=1) < -0.5))
         if problems:
             findings.append(
                 Finding("numbers.quaternion", name, "error", "; ".join(problems), int(neg.sum()))
+            )
+        elif flips:
+            findings.append(
+                Finding(
+                    "numbers.quaternion",
+                    name,
+                    "warning",
+                    f"unit, qw >= 0, but the quaternion changes sign between {flips} pair(s) of "
+                    "consecutive steps (qw ~ 0, e.g. gripper pointing down): the same rotation, "
+                    "a jump for a learner",
+                    flips,
+                )
             )
         else:
             findings.append(

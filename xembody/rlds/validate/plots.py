@@ -32,6 +32,8 @@ def _histograms(
     ctx: Context, key: str, dims: tuple[str, ...], units: tuple[str, ...], path: Path, title: str
 ) -> Path:
     plt = _pyplot()
+    from matplotlib.ticker import MaxNLocator
+
     cols = 4
     rows = int(np.ceil(len(dims) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
@@ -72,12 +74,14 @@ def _histograms(
         ax.set_title(dim)
         ax.set_xlabel(units[d])
         ax.set_yticks([])
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
     for d in range(len(dims), rows * cols):
         axes[d // cols][d % cols].axis("off")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower right", ncol=1, fontsize=10, frameon=False)
-    fig.suptitle(title, fontsize=13)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    fig.suptitle(title, fontsize=13, y=0.99)
+    fig.legend(handles, labels, loc="upper center", ncol=max(1, len(labels)), fontsize=10,
+               frameon=False, bbox_to_anchor=(0.5, 0.95))  # fmt: skip
+    fig.tight_layout(rect=(0, 0, 1, 0.90))
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path

@@ -349,3 +349,60 @@ def test_split_and_name_errors(clean: tuple[Path, ValidationReport]) -> None:
         validate_dataset(NAME, data_dir / "elsewhere")
     with pytest.raises(UsageError, match=r"Finding.severity: expected one of error, warning"):
         Finding("x", "all", "fatal", "m")  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------ unit checks on hand-made episodes (no TF)
+def _context(actions: dict[str, np.ndarray], states: dict[str, np.ndarray] | None = None) -> Any:
+    from xembody.rlds.validate.context import Context
+    from xembody.rlds.validate.load import EpisodeData, LoadedDataset
+
+    episodes = {}
+    for robot, action in actions.items():
+        T = action.shape[0]
+        state = states[robot] if states else np.tile([0.5, 0, 0, 1, 0, 0, 0, 0.04], (T, 1))
+        meta = {
+            "embodiment": robot,
+            "task": "pick",
+            "episode_id": f"{robot}/pick/session_0/episode_0",
+        }
+        none: dict[str, Any] = dict.fromkeys(
+            ("joint_state", "joint_state_mask", "reward", "discount", "is_first", "is_last",
+             "is_terminal", "timestamp", "language"),
+        )  # fmt: skip
+        episodes[robot] = (
+            EpisodeData(split="train", metadata=meta, state=state.astype(np.float32),
+                        action=action.astype(np.float32), **none),
+        )  # fmt: skip
+    data = LoadedDataset(NAME, "all", Path("."), "all", tuple(e for v in episodes.values() for e in v),
+                         {}, {}, {}, None)  # fmt: skip
+    return Context(data=data, configs={}, episodes=episodes)
+
+
+def test_sign_check_ignores_dimensions_without_a_clear_sign() -> None:
+    """Real Lift data: dy is +-3 mm noise around 0 on both robots; mirrored or not, no sign."""
+    from xembody.rlds.validate.cross import check_action_sign
+
+    rng = np.random.default_rng(0)
+    a, b = np.zeros((60, 7)), np.zeros((60, 7))
+    a[:, 1] = rng.normal(-0.002, 0.015, 60) + np.where(np.arange(60) % 7 == 0, -0.03, 0.0)
+    b[:, 1] = -a[:, 1]  # an exact mirror, but of noise
+    assert all(f.severity == "info" for f in check_action_sign(_context({"r1": a, "r2": b})))
+    a[:, 1] = np.abs(rng.normal(0.2, 0.1, 60))  # a clear positive motion ...
+    b[:, 1] = -a[:, 1] * rng.uniform(0.9, 1.1, 60)  # ... mirrored
+    flagged = [f.embodiment for f in check_action_sign(_context({"r1": a, "r2": b}))
+               if f.severity == "error"]  # fmt: skip
+    assert flagged == ["r1", "r2"]
+
+
+def test_quaternion_sign_flips_between_steps_warn() -> None:
+    from xembody.rlds.validate.numeric import check_quaternion
+
+    state = np.tile([0.5, 0, 0, 1.0, 0, 0, 0, 0.04], (6, 1))
+    state[3:, 3] = -1.0  # the same rotation (qw = 0), the other sign
+    (finding,) = check_quaternion(_context({"r1": np.zeros((6, 7))}, {"r1": state}))
+    assert finding.severity == "warning" and finding.value == 1
+    assert "changes sign between 1 pair(s) of consecutive steps" in finding.message
+    state[3:, 6] = -0.2  # qw < 0: an error
+    state[3:, 3] = np.sqrt(1 - 0.04)
+    (finding,) = check_quaternion(_context({"r1": np.zeros((6, 7))}, {"r1": state}))
+    assert finding.severity == "error" and "qw < 0 on 3/6 step(s)" in finding.message

@@ -23,7 +23,20 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--image-size", type=int, help="resize images to N x N pixels")
     parser.add_argument("--beam", action="store_true", help="run through Apache Beam")
     parser.add_argument(
-        "--workers", type=int, default=1, help="processes for reading recordings (and Beam)"
+        "--workers",
+        type=int,
+        default=1,
+        help="processes for reading recordings and making examples (with --beam: DirectRunner "
+        "workers, multi-processing when > 1)",
+    )
+    parser.add_argument(
+        "--beam-options",
+        help="extra Beam pipeline flags passed through, space-separated, leading -- optional: "
+        '--beam-options "runner=FlinkRunner flink_master=host:8081" (default runner: the local '
+        "DirectRunner)",
+    )
+    parser.add_argument(
+        "--verbose", action="store_true", help="keep TFDS's own messages and progress bars"
     )
     parser.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -48,6 +61,8 @@ def _build(args: argparse.Namespace) -> int:
     from xembody.rlds.build import build, resolve_configs
 
     resolve_configs(configs)  # fail on a bad name before TensorFlow loads
+    if args.beam_options and not args.beam:
+        raise UsageError("--beam-options: only used with --beam")
     if args.no_progress:
         import tensorflow_datasets as tfds
 
@@ -60,6 +75,8 @@ def _build(args: argparse.Namespace) -> int:
         beam=args.beam,
         workers=args.workers,
         progress=not args.no_progress,
+        beam_options=args.beam_options,
+        verbose=args.verbose,
     )
     print()
     print(summary.table())

@@ -12,11 +12,12 @@ without importing xembody.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import secrets
 import shutil
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -139,15 +140,22 @@ def build_config(
     beam: bool = False,
     workers: int = 1,
     progress: bool = False,
+    beam_options: str | Sequence[str] | None = None,
+    verbose: bool = False,
 ) -> ConfigBuildResult:
-    """Build one config atomically (see the module docstring)."""
+    """Build one config atomically (see the module docstring).
+
+    ``beam``: make the examples in an Apache Beam pipeline (``beam_options``: extra pipeline
+    flags, see :func:`beam_pipeline_options`). ``progress``: one xembody bar for the config.
+    ``verbose``: keep TFDS's own messages and progress bars (silenced otherwise).
+    """
     import tensorflow_datasets as tfds
 
     from xembody._atomic import locked
     from xembody.rlds.xdemo import XDEMO_VERSION, Xdemo, import_beam
 
     if beam:
-        import_beam()
+        import_beam(quiet=not verbose)
     start = time.perf_counter()
     data_dir.mkdir(parents=True, exist_ok=True)
     tmp_root = data_dir / f"{TMP_PREFIX}{config}-{os.getpid()}-{secrets.token_hex(4)}"
@@ -160,11 +168,15 @@ def build_config(
             beam=beam,
             workers=workers,
             progress=progress,
+            quiet=not verbose,
         )
+        options = beam_pipeline_options(workers, beam_options, quiet=not verbose) if beam else None
         download_config = tfds.download.DownloadConfig(
-            manual_dir=str(raw_dir), beam_options=_beam_options(workers) if beam else None
+            manual_dir=str(raw_dir), beam_options=options
         )
-        builder.download_and_prepare(download_config=download_config)
+        quiet_workers = beam and not verbose and _is_local(options)
+        with _tfds_output(verbose), _workers_stderr_to_log(quiet_workers, tmp_root):
+            builder.download_and_prepare(download_config=download_config)
         built = Path(str(builder.data_path))
         splits = {name: int(s.num_examples) for name, s in builder.info.splits.items()}
         plan = builder._plan
@@ -190,13 +202,96 @@ def build_config(
     )
 
 
-def _beam_options(workers: int) -> Any:
+def beam_pipeline_options(
+    workers: int = 1, extra: str | Sequence[str] | None = None, *, quiet: bool = True
+) -> Any:
+    """Beam ``PipelineOptions``: ``extra`` flags (a shell-quoted string or a list) passed through.
+
+    A flag may be written without its leading ``--`` (``"runner=FlinkRunner parallelism=8"``).
+    Without ``--runner`` in ``extra``: the local DirectRunner, ``--direct_num_workers=workers``,
+    multi-processing when ``workers > 1``. ``quiet`` adds
+    ``--default_sdk_harness_log_level=WARNING`` (the workers' INFO chatter) unless ``extra`` sets it.
+    """
+    import shlex
+
     from apache_beam.options.pipeline_options import PipelineOptions
 
-    flags = ["--runner=DirectRunner", f"--direct_num_workers={max(1, workers)}"]
-    if workers > 1:
-        flags.append("--direct_running_mode=multi_processing")
+    tokens = shlex.split(extra) if isinstance(extra, str) else list(extra or [])
+    flags = [t if t.startswith("-") else f"--{t}" for t in tokens]  # "runner=X" is "--runner=X"
+    names = {f.lstrip("-").split("=", 1)[0] for f in flags}
+    if "runner" not in names:
+        flags = ["--runner=DirectRunner", *flags]
+        if "direct_num_workers" not in names:
+            flags.append(f"--direct_num_workers={max(1, workers)}")
+        if workers > 1 and "direct_running_mode" not in names:
+            flags.append("--direct_running_mode=multi_processing")
+    if quiet and "default_sdk_harness_log_level" not in names:
+        flags.append("--default_sdk_harness_log_level=WARNING")
     return PipelineOptions(flags=flags)
+
+
+def _is_local(options: Any) -> bool:
+    from xembody.rlds.xdemo import _is_local_runner
+
+    return _is_local_runner(options)
+
+
+@contextlib.contextmanager
+def _workers_stderr_to_log(enabled: bool, tmp_root: Path) -> Iterator[None]:
+    """Beam's local worker processes (which inherit file descriptor 2) log to a file.
+
+    Their start-up notices and harness logs would bury the progress bar. ``sys.stderr`` (the bar,
+    this process's own messages) keeps the terminal; on failure the log's tail is printed there.
+    """
+    if not enabled:
+        yield
+        return
+    import sys
+
+    tmp_root.mkdir(parents=True, exist_ok=True)
+    log_path = tmp_root / "beam-workers.log"
+    sys.stderr.flush()
+    saved_fd = os.dup(2)
+    saved_stderr = sys.stderr
+    terminal = os.fdopen(os.dup(saved_fd), "w", buffering=1, encoding="utf-8", errors="replace")
+    with open(log_path, "ab") as log:
+        os.dup2(log.fileno(), 2)
+    sys.stderr = terminal
+    failed = False
+    try:
+        yield
+    except BaseException:
+        failed = True
+        raise
+    finally:
+        os.dup2(saved_fd, 2)
+        os.close(saved_fd)
+        sys.stderr = saved_stderr
+        terminal.close()
+        if failed:
+            tail = log_path.read_text(errors="replace").splitlines()[-20:]
+            if tail:
+                print("Beam worker log (last lines):", *tail, sep="\n", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def _tfds_output(verbose: bool) -> Iterator[None]:
+    """TFDS's progress bars and INFO logging off for the block unless ``verbose``."""
+    if verbose:
+        yield
+        return
+    from absl import logging as absl_logging
+    from tensorflow_datasets.core.utils import tqdm_utils
+
+    was_active = bool(getattr(tqdm_utils, "_active", True))
+    level = absl_logging.get_verbosity()
+    tqdm_utils.display_progress_bar(False)
+    absl_logging.set_verbosity(absl_logging.WARNING)
+    try:
+        yield
+    finally:
+        tqdm_utils.display_progress_bar(was_active)
+        absl_logging.set_verbosity(level)
 
 
 def build(
@@ -208,8 +303,13 @@ def build(
     beam: bool = False,
     workers: int = 1,
     progress: bool = False,
+    beam_options: str | Sequence[str] | None = None,
+    verbose: bool = False,
 ) -> BuildSummary:
-    """Build ``configs`` (default ``["all"]``) from ``raw_dir`` into ``data_dir``."""
+    """Build ``configs`` (default ``["all"]``) from ``raw_dir`` into ``data_dir``.
+
+    Arguments as for :func:`build_config`; ``beam_options`` without ``beam`` is an error.
+    """
     raw = Path(raw_dir)
     if not raw.is_dir():
         raise DatasetError(f"--raw: recording directory {raw} not found")
@@ -217,6 +317,8 @@ def build(
         raise DatasetError(f"--image-size: expected a positive integer, found {image_size}")
     if int(workers) < 1:
         raise DatasetError(f"--workers: expected a positive integer, found {workers}")
+    if beam_options and not beam:
+        raise DatasetError("--beam-options: only used with --beam")
     target = Path(data_dir).expanduser() if data_dir else default_data_dir()
     results = [
         build_config(
@@ -227,6 +329,8 @@ def build(
             beam=beam,
             workers=workers,
             progress=progress,
+            beam_options=beam_options,
+            verbose=verbose,
         )
         for name in resolve_configs(configs)
     ]
@@ -237,6 +341,7 @@ __all__ = [
     "DATASET_NAME",
     "BuildSummary",
     "ConfigBuildResult",
+    "beam_pipeline_options",
     "build",
     "build_config",
     "default_data_dir",

@@ -148,8 +148,31 @@ def resize_frames(frames: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     ).astype(np.uint8)
 
 
-def encode_png(frames: np.ndarray) -> list[bytes]:
-    """PNG bytes of each ``(H, W, 3) uint8`` frame (PIL; TFDS stores such bytes as they are)."""
+#: zlib level of the stored PNGs: 1 is ~3-5x faster to write than PIL's default 6 and ~15 %
+#: larger; PNG is lossless at every level, so the decoded images are the same.
+PNG_COMPRESSION = 1
+
+
+def encode_png(frames: Any, compression: int = PNG_COMPRESSION) -> list[bytes]:
+    """Lossless PNG bytes of each ``(H, W, 3) uint8`` frame (OpenCV, PIL if OpenCV is missing).
+
+    TFDS stores such bytes as they are (``tfds.features.Image(encoding_format="png")``).
+    """
+    try:
+        import cv2
+    except ImportError:  # pragma: no cover - opencv comes with robosuite
+        return _encode_png_pil(frames, compression)
+    params = [cv2.IMWRITE_PNG_COMPRESSION, int(compression)]
+    out = []
+    for frame in frames:
+        ok, buffer = cv2.imencode(".png", np.ascontiguousarray(frame[..., ::-1]), params)
+        if not ok:  # pragma: no cover - only on a malformed array
+            raise XEmbodyError(f"PNG encoding failed for a frame of shape {frame.shape}")
+        out.append(buffer.tobytes())
+    return out
+
+
+def _encode_png_pil(frames: Any, compression: int) -> list[bytes]:
     import io
 
     from PIL import Image
@@ -157,7 +180,7 @@ def encode_png(frames: np.ndarray) -> list[bytes]:
     out = []
     for frame in frames:
         buffer = io.BytesIO()
-        Image.fromarray(frame).save(buffer, format="PNG")
+        Image.fromarray(frame).save(buffer, format="PNG", compress_level=int(compression))
         out.append(buffer.getvalue())
     return out
 
@@ -187,8 +210,10 @@ def episode_example(
 ) -> dict[str, Any]:
     """The TFDS example dict of one episode (images resized to ``image_size``).
 
-    ``png=True`` encodes the images here (PIL), e.g. in a worker process, instead of leaving
-    arrays for TFDS to encode.
+    ``png=True`` encodes the images here (:func:`encode_png`, zlib level
+    :data:`PNG_COMPRESSION`), also in worker processes, instead of leaving arrays for TFDS to
+    encode (TensorFlow's ``encode_png``, level 6, about 3x slower); the decoded pixels are the same.
+    A missing camera's zero frames are encoded once.
     """
     T = episode.num_steps
     meta = episode.meta
@@ -198,7 +223,11 @@ def episode_example(
     wrist = resize_frames(episode.images[wrist_cam], image_size) if wrist_cam else blank
     frames: tuple[Any, Any] = (image, wrist)
     if png:
-        frames = (encode_png(image), encode_png(wrist))
+        blank_png = encode_png(blank[:1])[0]
+        frames = (
+            encode_png(image) if main_cam else [blank_png] * T,
+            encode_png(wrist) if wrist_cam else [blank_png] * T,
+        )
     joint_state = np.zeros((T, joint_dim), dtype=np.float64)
     joint_state[:, : config.dof] = episode.joint_positions
     is_first = np.arange(T) == 0
@@ -268,6 +297,7 @@ def make_example(job: tuple[Any, ...], options: tuple[Any, ...]) -> tuple[str, d
 __all__ = [
     "JOINT_LIMIT_TOLERANCE",
     "MIN_STEPS",
+    "PNG_COMPRESSION",
     "ConvertedEpisode",
     "check_episode",
     "check_flags",

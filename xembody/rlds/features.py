@@ -72,10 +72,16 @@ def tfds_features(layout: FeatureLayout) -> Any:
     f = tfds.features
     observation: dict[str, Any] = {
         "image": f.Image(
-            shape=layout.image_shape, dtype=np.uint8, doc=STEP_DOCS["observation/image"]
+            shape=layout.image_shape,
+            dtype=np.uint8,
+            encoding_format="png",  # lossless; the builder writes the PNG bytes itself
+            doc=STEP_DOCS["observation/image"],
         ),
         "wrist_image": f.Image(
-            shape=layout.image_shape, dtype=np.uint8, doc=STEP_DOCS["observation/wrist_image"]
+            shape=layout.image_shape,
+            dtype=np.uint8,
+            encoding_format="png",  # lossless; the builder writes the PNG bytes itself
+            doc=STEP_DOCS["observation/wrist_image"],
         ),
         "state": f.Tensor(shape=(8,), dtype=np.float32, doc=STEP_DOCS["observation/state"]),
         "joint_state": f.Tensor(

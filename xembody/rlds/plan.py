@@ -291,7 +291,7 @@ def _progress(total: int, desc: str, enabled: bool) -> Any:
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="file")
+    return tqdm(total=total, desc=desc, unit="file", leave=False)
 
 
 __all__ = [

@@ -18,6 +18,7 @@ This module imports TensorFlow Datasets at import time; ``xembody.rlds`` does no
 from __future__ import annotations
 
 import json
+import logging
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -138,6 +139,7 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         beam: bool = False,
         workers: int = 1,
         progress: bool = False,
+        quiet: bool = False,
         **kwargs: Any,
     ) -> None:
         self._raw_dir = str(raw_dir) if raw_dir else os.environ.get(RAW_DIR_ENV) or None
@@ -155,7 +157,10 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         self._beam = bool(beam)
         self._workers = int(workers)
         self._progress = bool(progress)
+        self._quiet = bool(quiet)
         self._plan: BuildPlan | None = None
+        self._bar: Any = None
+        self._marker_dir: str | None = None
         super().__init__(**kwargs)
 
     @property
@@ -233,9 +238,13 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         splits = dict(plan.splits)
         if config.pooled:
             splits.update(per_embodiment_test_splits(plan))
-        return {name: self._generate_examples(keys) for name, keys in splits.items()}
+        if self._progress:
+            from xembody.rlds.progress import episode_bar
 
-    def _generate_examples(self, keys: tuple[str, ...]) -> Any:  # type: ignore[override]
+            self._bar = episode_bar(sum(len(k) for k in splits.values()), f"xdemo/{config.name}")
+        return {name: self._generate_examples(keys, name) for name, keys in splits.items()}
+
+    def _generate_examples(self, keys: tuple[str, ...], split: str = "") -> Any:  # type: ignore[override]
         plan = self._plan
         if plan is None:  # pragma: no cover - TFDS calls _split_generators first
             raise DatasetError("xdemo: _generate_examples called before _split_generators")
@@ -251,18 +260,49 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
             )
             for key in keys
         ]
+        # PNG made here (or in the workers) at a fast zlib level; TFDS stores the bytes as they are
+        options = (self._resolve_image_size(), config.joint_dim, config.pooled, True)
         if self._beam:
             beam = import_beam()
-            options = (self._resolve_image_size(), config.joint_dim, config.pooled, True)
-            return beam.Create(jobs) | beam.Map(make_example, options)
+            return (
+                beam.Create(jobs)
+                | beam.Reshuffle()  # spread the episodes over the workers
+                | beam.Map(beam_example, options, self._marker_dir, split)
+            )
         if self._workers > 1 and len(jobs) > 1:
-            options = (self._resolve_image_size(), config.joint_dim, config.pooled, True)
-            return _parallel_examples(jobs, options, self._workers)
-        options = (self._resolve_image_size(), config.joint_dim, config.pooled, False)
-        return (make_example(job, options) for job in jobs)
+            examples = _parallel_examples(jobs, options, self._workers)
+        else:
+            examples = (make_example(job, options) for job in jobs)
+        return _counted(examples, self._bar)
+
+    def _log_download_bytes(self) -> None:
+        if not self._quiet:
+            super()._log_download_bytes()
+
+    def _log_download_done(self) -> None:
+        if not self._quiet:
+            super()._log_download_done()
 
     def _download_and_prepare(self, dl_manager: Any, download_config: Any) -> None:  # type: ignore[override]
-        super()._download_and_prepare(dl_manager, download_config)
+        from xembody.rlds.progress import MarkerCounter
+
+        if download_config.beam_options is not None or download_config.beam_runner is not None:
+            self._beam = True  # e.g. `tfds build --beam_pipeline_options=...`
+        counter = None
+        if self._beam and self._progress and _is_local_runner(download_config.beam_options):
+            counter = MarkerCounter()  # Beam workers touch one file per finished episode
+            self._marker_dir = counter.directory
+        try:
+            if counter is not None:
+                counter.start(lambda: self._bar)
+            super()._download_and_prepare(dl_manager, download_config)
+        finally:
+            if counter is not None:
+                counter.stop()
+                self._marker_dir = None
+            if self._bar is not None:
+                self._bar.close()
+                self._bar = None
         from xembody.rlds.card import dataset_card
 
         plan = self._plan
@@ -298,8 +338,47 @@ def _parallel_examples(
         yield from pool.map(functools.partial(make_example, options=options), jobs)
 
 
-def import_beam() -> Any:
-    """``apache_beam``, or a :class:`DatasetError` saying how to install it."""
+def _counted(examples: Iterator[Any], bar: Any) -> Iterator[Any]:
+    for example in examples:
+        yield example
+        if bar is not None:
+            bar.update(1)
+
+
+def beam_example(
+    job: tuple[Any, ...], options: tuple[Any, ...], marker_dir: str | None, split: str = ""
+) -> tuple[str, dict[str, Any]]:
+    """:func:`make_example` in a Beam worker; marks (split, key) done in ``marker_dir`` if given."""
+    example = make_example(job, options)
+    if marker_dir:
+        from xembody.rlds.progress import touch_marker
+
+        touch_marker(marker_dir, f"{split}/{job[0]}")
+    return example
+
+
+def _is_local_runner(beam_options: Any) -> bool:
+    """Whether the Beam runner runs on this machine (DirectRunner / unset)."""
+    if beam_options is None:
+        return True
+    runner = beam_options.get_all_options().get("runner")
+    return runner in (None, "DirectRunner", "direct", "PrismRunner")
+
+
+class _DropApitoolsNotice(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "apitools not found" not in record.getMessage()
+
+
+def import_beam(quiet: bool = True) -> Any:
+    """``apache_beam``, or a :class:`DatasetError` saying how to install it.
+
+    ``quiet``: drop Beam's import-time notice that the optional GCP BigQuery client is missing.
+    """
+    root = logging.getLogger()
+    notice = _DropApitoolsNotice()
+    if quiet:
+        root.addFilter(notice)
     try:
         import apache_beam as beam
     except ImportError:
@@ -307,6 +386,8 @@ def import_beam() -> Any:
             "--beam needs Apache Beam, which is not installed; install the optional extra "
             "`pip install 'xembody[beam]'` (apache-beam==2.78.0) or build without --beam"
         ) from None
+    finally:
+        root.removeFilter(notice)
     return beam
 
 

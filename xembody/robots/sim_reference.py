@@ -3,8 +3,8 @@
 This is what the URDF kinematics are checked against (``DESIGN.md``: the simulator's reading is the
 reference, never the source of the 8-D state). :class:`SimReference` builds the robot the way
 robosuite builds it for a task (a ``Lift`` environment: the robot on its default mount in front of
-the table, default gripper unless told otherwise; no renderer, no cameras) and keeps the raw
-``mujoco.MjModel`` / ``mujoco.MjData``.
+the table, default gripper unless told otherwise; no renderer, no cameras, no initialization
+noise, soft resets) and keeps the raw ``mujoco.MjModel`` plus its own ``mujoco.MjData``.
 
 Frames:
 
@@ -199,6 +199,9 @@ class SimReference:
                 has_offscreen_renderer=False,
                 use_camera_obs=False,
                 ignore_done=True,
+                # deterministic, cheap resets: no random joint noise, no model rebuild
+                initialization_noise=None,
+                hard_reset=False,
             )
         except Exception as exc:  # robosuite raises bare Exceptions for unknown grippers etc.
             raise EnvError(

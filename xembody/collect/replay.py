@@ -59,7 +59,9 @@ def _state_replay(episode: Episode) -> float:
     names = [model.joint(i).name for i in range(model.njnt)]
     addr = []
     for joint in episode.meta.joint_names:
-        match = [i for i, n in enumerate(names) if n == joint or n.endswith("_" + joint)]
+        match = [
+            i for i, n in enumerate(names) if n == joint or n.endswith(("_" + joint, ":" + joint))
+        ]
         if not match:
             raise RecordingError(
                 f"{episode.source}, episode_{episode.meta.episode_id}, field 'joint_names': "

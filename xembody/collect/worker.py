@@ -7,6 +7,7 @@ Runs inside a worker process with its own simulator and GL context; environments
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,6 +57,23 @@ def _env(task: str, robot: str, options: WorkerOptions) -> Any:
     return _ENVS[key]
 
 
+def _native_sim(inner: Any) -> tuple[Callable[[], np.ndarray], Any, Callable[[], str]]:
+    """(arm joint velocities, MuJoCo data with ``qpos``/``qvel``, model XML) of an env.
+
+    robosuite environments (``rs_env``) and gymnasium-robotics' Fetch (``FetchEnv``: its own
+    ``joint_velocities``, ``data`` and ``model_xml``).
+    """
+    if hasattr(inner, "rs_env"):
+        vel_idx = np.asarray(inner.rs_env.robots[0]._ref_joint_vel_indexes)
+        sim = inner.rs_env.sim
+
+        def velocities() -> np.ndarray:
+            return np.array(sim.data.qvel[vel_idx], dtype=np.float64)
+
+        return velocities, sim.data, sim.model.get_xml
+    return inner.joint_velocities, inner.data, inner.model_xml
+
+
 def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResult:
     """Run one seeded expert episode and write it to its part file (atomically)."""
     from xembody.envs import make_expert
@@ -63,23 +81,23 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
     start = time.perf_counter()
     env = _env(job.task, job.robot, options)
     inner = env.unwrapped
-    rob = inner.rs_env.robots[0]
-    vel_idx = np.asarray(rob._ref_joint_vel_indexes)
-    sim = inner.rs_env.sim
+    joint_velocities, sim_data, model_xml = _native_sim(inner)
+    # cameras the robot has (Fetch's wrist_image is zeros: not recorded)
+    cameras = tuple(getattr(inner, "recorded_cameras", options.cameras))
     expert = make_expert(job.task, seed=job.seed, failure_fraction=options.failure_fraction)
     expert.reset()
     obs, info = env.reset(seed=job.seed)
     q, qd, grip, raw, common, reward, objs, qpos, qvel = ([] for _ in range(9))
-    frames: dict[str, list[np.ndarray]] = {c: [] for c in options.cameras}
+    frames: dict[str, list[np.ndarray]] = {c: [] for c in cameras}
     success = terminated = False
     while True:
         q.append(inner.joint_state().astype(np.float64))
-        qd.append(np.array(sim.data.qvel[vel_idx], dtype=np.float64))
-        grip.append(np.array(sim.data.qpos[inner._gripper_qpos_idx], dtype=np.float64))
+        qd.append(joint_velocities())
+        grip.append(np.array(sim_data.qpos[inner._gripper_qpos_idx], dtype=np.float64))
         objs.append(np.asarray(obs["object_state"], dtype=np.float64))
-        qpos.append(np.array(sim.data.qpos, dtype=np.float64))
-        qvel.append(np.array(sim.data.qvel, dtype=np.float64))
-        for c in options.cameras:
+        qpos.append(np.array(sim_data.qpos, dtype=np.float64))
+        qvel.append(np.array(sim_data.qvel, dtype=np.float64))
+        for c in cameras:
             frames[c].append(obs[c])
         action = np.asarray(expert.act(obs), dtype=np.float64)
         obs, r, term, trunc, info = env.step(action.astype(np.float32))
@@ -117,7 +135,7 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
         images={c: np.stack(v) for c, v in frames.items()},
         sim_qpos=np.stack(qpos) if options.record_sim_state else None,
         sim_qvel=np.stack(qvel) if options.record_sim_state else None,
-        sim_model_xml=sim.model.get_xml() if options.record_sim_state else None,
+        sim_model_xml=model_xml() if options.record_sim_state else None,
     )
     path = part_path(Path(out), job)
     writer = RecordingWriter(

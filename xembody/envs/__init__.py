@@ -1,13 +1,15 @@
 """Robosuite arms as Gymnasium environments in the common spaces, and scripted experts.
 
 Importing this package registers ``xembody/<Task>-<Robot>-v0`` for every task x built-in robot
-(string entry points; robosuite loads only when an environment is made).
+and ``xembody/{Lift,Reach}-Fetch-v0`` (string entry points; robosuite and gymnasium-robotics load
+only when an environment is made).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from xembody.envs.fetch import register_fetch_envs
 from xembody.envs.registration import env_id, env_ids, register_envs
 from xembody.envs.robots import BUILTIN_SIM_ROBOTS, resolve_robot
 from xembody.envs.tasks import TASKS, TaskSpec, get_task
@@ -32,7 +34,17 @@ def make(task: str, robot: str, **kwargs: Any) -> Any:
 
     Keyword arguments: ``image_size=128``, ``cameras=("image", "wrist_image")``,
     ``obs_mode="rgb" | "lowdim"``, ``seed=None``, ``render_quality="fast" | "full"``, ``horizon``.
+    A robot whose registry backend is ``gymnasium_robotics`` (``fetch``) gets
+    :class:`~xembody.envs.fetch.FetchEnv` instead.
     """
+    from xembody.robots.registry import load_registry
+
+    reg = load_registry(kwargs.get("registry"))
+    sim = reg[robot].simulator if robot in reg else None
+    if sim is not None and sim.backend == "gymnasium_robotics":
+        from xembody.envs.fetch import FetchEnv
+
+        return FetchEnv(task, robot, **kwargs)
     from xembody.envs.env import XEmbodyEnv
 
     return XEmbodyEnv(task, robot, **kwargs)
@@ -51,3 +63,4 @@ def __getattr__(name: str) -> Any:
 
 
 register_envs()
+register_fetch_envs()

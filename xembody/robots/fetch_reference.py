@@ -125,10 +125,13 @@ def build_fetch_env(
             f"simulator.robot: expected a Fetch scene, one of {sorted(FETCH_SCENES)}, found "
             f"{scene!r}{closest(scene, FETCH_SCENES)}"
         ) from None
+    import contextlib
+    import io
     import os
     import warnings
 
-    with warnings.catch_warnings():
+    # gymnasium_robotics prints a notice about its Adroit envs to stderr on import
+    with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
         warnings.simplefilter("ignore")
         import gymnasium_robotics.envs.fetch as fetch_pkg
         from gymnasium_robotics.envs.fetch.fetch_env import MujocoFetchEnv

@@ -406,3 +406,20 @@ def test_quaternion_sign_flips_between_steps_warn() -> None:
     state[3:, 3] = np.sqrt(1 - 0.04)
     (finding,) = check_quaternion(_context({"r1": np.zeros((6, 7))}, {"r1": state}))
     assert finding.severity == "error" and "qw < 0 on 3/6 step(s)" in finding.message
+
+
+def test_stale_statistics_are_named(clean: tuple[Path, ValidationReport], tmp_path: Path) -> None:
+    data_dir, _ = clean
+    copy = tmp_path / "data"
+    shutil.copytree(data_dir, copy)
+    (path,) = copy.glob("xdemo/all/*/dataset_statistics.json")
+    stats = json.loads(path.read_text())
+    stats["embodiments"]["ur5e"]["num_trajectories"] += 1
+    stats["embodiments"]["ur5e"]["action"]["mean"][1] += 0.01
+    path.write_text(json.dumps(stats))
+    errors = _errors(validate_dataset(NAME, copy))
+    assert set(errors) == {("structure.statistics", "ur5e")}
+    assert errors[("structure.statistics", "ur5e")] == (
+        "dataset_statistics.json is stale: num_trajectories 3, train has 2; action mean differs "
+        "from the train split"
+    )

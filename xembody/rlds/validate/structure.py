@@ -7,12 +7,14 @@ one ``is_last`` on the last step), ``structure.terminal`` (``is_terminal`` only 
 equal to ``episode_metadata/terminated``), ``structure.language`` (an instruction on every step,
 constant per episode, identical per task across robots), ``structure.metadata`` (registered
 embodiment, DoF and joint mask, zero padding, discount, constant raw_action/object_state lengths)
-and ``structure.images`` (shapes, blank cameras).
+and ``structure.images`` (shapes, blank cameras), ``structure.statistics``
+(``dataset_statistics.json`` counts, mean, min and max against the train episodes).
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
+from typing import Any
 
 import numpy as np
 
@@ -206,6 +208,7 @@ def check_terminal(ctx: Context) -> list[Finding]:
     findings = []
     for name, episodes in ctx.episodes.items():
         problems = []
+        late: list[str] = []
         n_term = 0
         for ep in episodes:
             if ep.is_terminal is None or ep.num_steps == 0:
@@ -222,12 +225,23 @@ def check_terminal(ctx: Context) -> list[Finding]:
                     f"terminated={terminated}"
                 )
             if success and not terminated:
-                problems.append(f"{ep.episode_id}: success=True but terminated=False")
+                late.append(ep.episode_id)
+        if late:
+            findings.append(
+                Finding(
+                    "structure.terminal",
+                    name,
+                    "warning",
+                    f"{len(late)} successful episode(s) ended by the time limit (terminated=False), "
+                    f"e.g. {late[0]}",
+                    len(late),
+                )
+            )
         if problems:
             findings.append(
                 Finding("structure.terminal", name, "error", _examples(problems), len(problems))
             )
-        else:
+        elif not late:
             findings.append(
                 Finding(
                     "structure.terminal",
@@ -413,8 +427,78 @@ def check_images(ctx: Context) -> list[Finding]:
     return findings
 
 
+#: Tolerances for dataset_statistics.json against the train episodes (float32 data).
+STAT_ATOL = 1e-4
+
+
+def _stat_problems(entry: Any, actions: np.ndarray, states: np.ndarray, episodes: int) -> list[str]:
+    out = []
+    if not isinstance(entry, dict):
+        return ["entry missing"]
+    if entry.get("num_trajectories") != episodes:
+        out.append(f"num_trajectories {entry.get('num_trajectories')}, train has {episodes}")
+    if entry.get("num_transitions") != actions.shape[0]:
+        out.append(f"num_transitions {entry.get('num_transitions')}, train has {actions.shape[0]}")
+    for key, data in (("action", actions), ("state", states)):
+        feature = entry.get(key, {})
+        for stat, value in (("mean", data.mean(0)), ("min", data.min(0)), ("max", data.max(0))):
+            stored = np.asarray(feature.get(stat, []), dtype=np.float64)
+            if stored.shape != value.shape or not np.allclose(stored, value, atol=STAT_ATOL):
+                out.append(f"{key} {stat} differs from the train split")
+    return out
+
+
+def check_statistics(ctx: Context) -> list[Finding]:
+    """``structure.statistics``: dataset_statistics.json matches the train episodes."""
+    train = [ep for eps in ctx.episodes.values() for ep in eps if ep.split == "train"]
+    if not train or ctx.data.split not in ("all", "train"):
+        return []
+    stats = ctx.data.statistics
+    if not isinstance(stats, dict):
+        return [
+            Finding("structure.statistics", ALL, "warning", "dataset_statistics.json is missing")
+        ]
+    findings = []
+    groups: dict[str, list[EpisodeData]] = defaultdict(list)
+    for ep in train:
+        groups[ep.embodiment].append(ep)
+    usable = [ep for ep in train if ep.action is not None and ep.state is not None]
+    if len(usable) != len(train):
+        return []
+    entries = dict(stats.get("embodiments", {}))
+    for name, eps in [*sorted(groups.items()), (ALL, train)]:
+        entry = stats.get("all") if name == ALL else entries.get(name)
+        a = np.concatenate([np.asarray(ep.action, dtype=np.float64) for ep in eps])
+        st = np.concatenate([np.asarray(ep.state, dtype=np.float64) for ep in eps])
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(st))):
+            continue
+        problems = _stat_problems(entry, a, st, len(eps))
+        if problems:
+            findings.append(
+                Finding(
+                    "structure.statistics",
+                    name,
+                    "error",
+                    "dataset_statistics.json is stale: " + "; ".join(problems[:3]),
+                    problems,
+                )
+            )
+        else:
+            findings.append(
+                Finding(
+                    "structure.statistics",
+                    name,
+                    "info",
+                    f"statistics match the {len(eps)} train episodes ({a.shape[0]} steps)",
+                    len(eps),
+                )
+            )
+    return findings
+
+
 CHECKS = (
     check_features,
+    check_statistics,
     check_splits,
     check_flags,
     check_terminal,
@@ -431,6 +515,7 @@ __all__ = [
     "check_language",
     "check_metadata",
     "check_splits",
+    "check_statistics",
     "check_terminal",
     "expected_features",
 ]

@@ -11,6 +11,12 @@ steps, two 64x64 cameras.
 - read: ``tfds.load('xdemo/panda')`` iterating every step of every episode (all features decoded)
   vs a raw ``TFRecordDataset`` with ``tf.io.parse_single_example`` (VarLen specs) and PNG decoding
   of both cameras. Steps per second.
+- PNG: the builder's encoder (:func:`xembody.rlds.convert.encode_png`, OpenCV, zlib level 1) vs
+  TensorFlow's ``encode_png`` (what ``tfds.features.Image`` does with an array; level 6), frames
+  per second on the recordings' 64x64 frames.
+- Beam: ``build(..., beam=True)`` with the local DirectRunner, 2 multi-processing workers vs 1
+  (in-memory) worker, steps per second (after a warm-up Beam build). On 2 shared cores the
+  worker start-up (each imports TensorFlow, torch) dominates a build this small.
 """
 
 from __future__ import annotations
@@ -142,7 +148,47 @@ def run() -> list[BenchRow]:
             raise RuntimeError(f"read {read_steps} steps via TFDS, {raw_steps} raw, wrote {steps}")
         rows.append(BenchRow("xdemo read (tfds.load, all steps)", read_steps / tfds_read_s,
                              raw_steps / raw_read_s, "TFRecordDataset+parse+PNG", "steps/s"))  # fmt: skip
+        rows.append(_png_row(raw))
+        rows.append(_beam_row(raw, warm, Path(tmp), steps))
     return rows
+
+
+def _png_row(raw: Path) -> BenchRow:
+    """Frames/s of the builder's PNG encoder vs TensorFlow's (the TFDS default)."""
+    import tensorflow as tf
+
+    from xembody.collect.recording import list_recordings, read_episode
+    from xembody.rlds.convert import encode_png
+
+    frames = read_episode(list_recordings(raw)[0], 0).images["agentview"]  # (T, H, W, 3)
+    encode_png(frames[:2])
+    tf.io.encode_png(frames[0])
+    start = time.perf_counter()
+    encode_png(frames)
+    ours = time.perf_counter() - start
+    start = time.perf_counter()
+    for frame in frames:
+        tf.io.encode_png(frame).numpy()
+    theirs = time.perf_counter() - start
+    return BenchRow(f"PNG encode {frames.shape[1]}x{frames.shape[2]}", len(frames) / ours,
+                    len(frames) / theirs, "tf.io.encode_png (TFDS)", "frames/s")  # fmt: skip
+
+
+def _beam_row(raw: Path, warm: Path, tmp: Path, steps: int) -> BenchRow:
+    """Steps/s of the Beam build with 2 workers vs 1."""
+    import xembody.rlds.plan as plan_module
+    from xembody.rlds.build import build
+
+    build(warm, data_dir=tmp / "warm_beam", configs=[CONFIG], image_size=IMAGE, beam=True)
+    seconds = {}
+    for workers in (1, 2):
+        plan_module._CACHE.clear()
+        start = time.perf_counter()
+        build(raw, data_dir=tmp / f"beam{workers}", configs=[CONFIG], image_size=IMAGE,
+              beam=True, workers=workers)  # fmt: skip
+        seconds[workers] = time.perf_counter() - start
+    return BenchRow("xdemo build --beam, 2 workers", steps / seconds[2], steps / seconds[1],
+                    "--beam, 1 worker", "steps/s")  # fmt: skip
 
 
 if __name__ == "__main__":

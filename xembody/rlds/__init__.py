@@ -12,6 +12,7 @@ from typing import Any
 _EXPORTS = {
     "BuildSummary": "xembody.rlds.build",
     "ConfigBuildResult": "xembody.rlds.build",
+    "beam_pipeline_options": "xembody.rlds.build",
     "build": "xembody.rlds.build",
     "default_data_dir": "xembody.rlds.build",
     "FeatureLayout": "xembody.rlds.features",

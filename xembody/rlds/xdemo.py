@@ -3,7 +3,8 @@
 Configs are generated from the registry (:func:`xembody.robots.load_registry`, built-ins plus
 ``$XEMBODY_REGISTRY``); every config's features come from :func:`xembody.rlds.features.feature_spec`.
 The raw recordings are read from, in order: the ``raw_dir`` argument, ``$XEMBODY_RAW_DIR``, or the
-TFDS manual dir (``tfds build xembody/rlds/xdemo.py --manual_dir data/raw``). Image size: the
+TFDS manual dir (``tfds build xembody/rlds/datasets/xdemo --config panda --manual_dir
+data/raw``, see :mod:`xembody.rlds.datasets.xdemo.xdemo_dataset_builder`). Image size: the
 ``image_size`` argument, ``$XEMBODY_IMAGE_SIZE``, the size of an already prepared version, the
 third-person camera size of the first recording under ``raw_dir`` / ``$XEMBODY_RAW_DIR``, else
 128 (the manual dir is not known yet when TFDS asks for the features).

@@ -57,6 +57,18 @@ def validate_dataset(
         findings.append(Finding("structure.features", "all", "error", f"{name}: no episodes"))
     for check in checks if checks is not None else all_checks():
         findings.extend(check(ctx))
+    tasks = {ep.task for ep in data.episodes}
+    robots_per_task = {t: {ep.embodiment for ep in data.episodes if ep.task == t} for t in tasks}
+    if tasks and all(len(r) < 2 for r in robots_per_task.values()):
+        findings.append(
+            Finding(
+                "cross.action_range",
+                "all",
+                "info",
+                f"no task ({', '.join(sorted(tasks))}) has two or more robots: the "
+                "cross-embodiment distribution checks do not apply",
+            )
+        )
     plots: tuple[str, ...] = ()
     if plots_dir is not None and data.episodes:
         from xembody.rlds.validate.plots import write_plots

@@ -138,7 +138,9 @@ def test_per_embodiment_and_pooled_statistics(tmp_path: Path) -> None:
         "quantile_error_bound",
         "count",
     }
-    assert set(entry["action"]) == keys and len(entry["state"]["mean"]) == 8
+    # the action entry also records the embodiment's action_mask (default: all dims commanded)
+    assert set(entry["action"]) == keys | {"mask"} and len(entry["state"]["mean"]) == 8
+    assert entry["action"]["mask"] == [True] * 7 and set(entry["state"]) == keys
     assert entry["action"]["p01"] == entry["action"]["q01"]
 
     path = stats.save(tmp_path / "sub" / "dataset_statistics.json")

@@ -26,6 +26,7 @@ JSON-serializable result (``dataset_statistics.json``, ``DESIGN.md``).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 import os
@@ -41,6 +42,7 @@ from xembody.errors import DatasetError, RecordingError, UsageError
 from xembody.normalize._checks import float_array
 
 SCHEMA = 1
+_FIELDS = ("mean", "std", "min", "max", "q01", "q99", "quantile_error_bound")
 DEFAULT_BINS = 8192
 _MIN_EXPONENT = -1074
 
@@ -275,9 +277,12 @@ class FeatureStatistics:
     q99: tuple[float, ...]
     quantile_error_bound: tuple[float, ...]
     count: int
+    #: action only: true for a dimension the embodiment commands (registry ``action_mask``); in
+    #: the pooled entry, true where any embodiment does (Octo's ``mask``). ``None``: not recorded.
+    mask: tuple[bool, ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "mean": list(self.mean),
             "std": list(self.std),
             "min": list(self.min),
@@ -289,6 +294,9 @@ class FeatureStatistics:
             "quantile_error_bound": list(self.quantile_error_bound),
             "count": self.count,
         }
+        if self.mask is not None:
+            out["mask"] = [bool(m) for m in self.mask]
+        return out
 
     @classmethod
     def from_dict(cls, data: Any, where: str) -> FeatureStatistics:
@@ -303,7 +311,18 @@ class FeatureStatistics:
             raise DatasetError(
                 f"{where}: expected lists of one length, found lengths {sorted(dims)}"
             )
-        return cls(**values, count=int(data.get("count", 0)))
+        mask = data.get("mask")
+        if mask is not None and (
+            not isinstance(mask, list)
+            or len(mask) != dims.pop()
+            or not all(isinstance(m, bool) for m in mask)
+        ):
+            raise DatasetError(f"{where}.mask: expected one boolean per dimension, found {mask!r}")
+        return cls(
+            **values,
+            count=int(data.get("count", 0)),
+            mask=None if mask is None else tuple(mask),
+        )
 
 
 @dataclass(frozen=True)
@@ -440,9 +459,14 @@ class DatasetStatistics:
 class StatisticsAccumulator:
     """Streams episodes into per-embodiment action/state summaries; pools them exactly.
 
-    ``add_episode(embodiment, action, state)`` with ``action  # (T_a, 7)`` (the stored, scaled
-    actions, one per transition) and ``state  # (T_s, 8)``. ``merge`` folds in another accumulator
+    ``add_episode(embodiment, action, state, action_mask)`` with ``action  # (T_a, 7)`` (the
+    stored, scaled actions, one per transition), ``state  # (T_s, 8)`` and the embodiment's
+    ``action_mask  # (7,)`` (registry; default all true). ``merge`` folds in another accumulator
     (e.g. from a parallel worker). ``result()`` gives :class:`DatasetStatistics`.
+
+    Masked action dimensions (``fetch``'s rotation: not commanded) are left out of the pooled
+    action statistics: pooled dimension ``d`` summarizes only the embodiments whose mask has ``d``
+    (all of them where none has). Each action entry records its ``mask``.
     """
 
     def __init__(
@@ -454,6 +478,7 @@ class StatisticsAccumulator:
         self._action: dict[str, RunningStatistics] = {}
         self._state: dict[str, RunningStatistics] = {}
         self._episodes: dict[str, int] = {}
+        self._masks: dict[str, tuple[bool, ...]] = {}
 
     def _slot(self, embodiment: str) -> tuple[RunningStatistics, RunningStatistics]:
         if not isinstance(embodiment, str) or not embodiment or embodiment in (POOLED, "pooled"):
@@ -466,7 +491,27 @@ class StatisticsAccumulator:
             self._episodes[embodiment] = 0
         return self._action[embodiment], self._state[embodiment]
 
-    def add_episode(self, embodiment: str, action: np.ndarray, state: np.ndarray) -> None:
+    def _set_mask(self, embodiment: str, action_mask: Sequence[bool] | None) -> None:
+        mask = (True,) * self.action_dim if action_mask is None else tuple(map(bool, action_mask))
+        if len(mask) != self.action_dim:
+            raise UsageError(
+                f"action_mask: expected {self.action_dim} booleans, found {len(mask)} "
+                f"for {embodiment!r}"
+            )
+        known = self._masks.setdefault(embodiment, mask)
+        if known != mask:
+            raise UsageError(
+                f"action_mask: embodiment {embodiment!r} has mask {list(known)}, found "
+                f"{list(mask)} (one mask per embodiment)"
+            )
+
+    def add_episode(
+        self,
+        embodiment: str,
+        action: np.ndarray,
+        state: np.ndarray,
+        action_mask: Sequence[bool] | None = None,
+    ) -> None:
         a = float_array(action, "action", (self.action_dim,))
         s = float_array(state, "state", (self.state_dim,))
         if a.ndim != 2 or s.ndim != 2:
@@ -475,6 +520,7 @@ class StatisticsAccumulator:
                 f"(T, {self.state_dim}), found {a.shape} and {s.shape}"
             )
         acc_a, acc_s = self._slot(embodiment)
+        self._set_mask(embodiment, action_mask)
         acc_a.update(a, "action")
         acc_s.update(s, "state")
         self._episodes[embodiment] += 1
@@ -487,6 +533,7 @@ class StatisticsAccumulator:
             )
         for name in other._action:
             acc_a, acc_s = self._slot(name)
+            self._set_mask(name, other._masks.get(name))
             acc_a.merge(other._action[name])
             acc_s.merge(other._state[name])
             self._episodes[name] += other._episodes[name]
@@ -496,9 +543,34 @@ class StatisticsAccumulator:
         return tuple(sorted(self._action))
 
     def _entry(
-        self, a: RunningStatistics, s: RunningStatistics, episodes: int
+        self, a: RunningStatistics, s: RunningStatistics, episodes: int, mask: tuple[bool, ...]
     ) -> EmbodimentStatistics:
-        return EmbodimentStatistics(a.summary(), s.summary(), a.count, episodes)
+        action = dataclasses.replace(a.summary(), mask=mask)
+        return EmbodimentStatistics(action, s.summary(), a.count, episodes)
+
+    def _pooled_action(self, pooled: RunningStatistics) -> FeatureStatistics:
+        """Pooled action statistics, dimension ``d`` over the embodiments that command ``d``."""
+        names = self.embodiments
+        full = pooled.summary()
+        values = {k: list(getattr(full, k)) for k in _FIELDS}
+        groups: dict[tuple[str, ...], list[int]] = {}
+        for d in range(self.action_dim):
+            members = tuple(n for n in names if self._masks[n][d]) or names
+            groups.setdefault(members, []).append(d)
+        for members, dims in groups.items():
+            if members == names:
+                continue
+            part = RunningStatistics(self.action_dim, bins=self.bins)
+            for n in members:
+                part.merge(self._action[n])
+            summary = part.summary()
+            for d in dims:
+                for k in _FIELDS:
+                    values[k][d] = getattr(summary, k)[d]
+        mask = tuple(any(self._masks[n][d] for n in names) for d in range(self.action_dim))
+        return FeatureStatistics(
+            **{k: tuple(v) for k, v in values.items()}, count=full.count, mask=mask
+        )
 
     def result(self, metadata: Mapping[str, Any] | None = None) -> DatasetStatistics:
         if not self._action:
@@ -509,8 +581,15 @@ class StatisticsAccumulator:
         for name in self.embodiments:
             pooled_a.merge(self._action[name])
             pooled_s.merge(self._state[name])
-            per[name] = self._entry(self._action[name], self._state[name], self._episodes[name])
-        pooled = self._entry(pooled_a, pooled_s, sum(self._episodes.values()))
+            per[name] = self._entry(
+                self._action[name], self._state[name], self._episodes[name], self._masks[name]
+            )
+        pooled = EmbodimentStatistics(
+            self._pooled_action(pooled_a),
+            pooled_s.summary(),
+            pooled_a.count,
+            sum(self._episodes.values()),
+        )
         return DatasetStatistics(per, pooled, dict(metadata or {}))
 
 

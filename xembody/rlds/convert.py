@@ -273,6 +273,7 @@ def episode_example(
             "session_id": meta.session_id,
             "file_path": episode.source,
             "dof": np.int32(config.dof),
+            "action_mask": np.asarray(config.action_mask, dtype=np.bool_),
             "has_image": main_cam is not None,
             "has_wrist_image": wrist_cam is not None,
         },

@@ -8,6 +8,8 @@ real joint) and ``episode_metadata/dof``. ``raw_action`` and ``observation/objec
 variable-length float64 vectors (``Tensor(shape=(None,), encoding='bytes')``): lossless whatever
 the native command or task object layout; within one episode their length is constant. Every
 float64 feature uses ``encoding='bytes'``: TFDS's default ``float_list`` would round it to float32.
+``episode_metadata/action_mask`` (7 bools, every config) is the embodiment's registry
+``action_mask``: which action dimensions it commands.
 """
 
 from __future__ import annotations
@@ -32,6 +34,13 @@ STEP_DOCS: dict[str, str] = {
     "is_last": "true on the last step only",
     "is_terminal": "true on the last step when the episode ended by success or failure",
     "language_instruction": "one canonical instruction per task",
+}
+
+
+METADATA_DOCS: dict[str, str] = {
+    "episode_metadata/action_mask": "registry action_mask: true for an action dimension the "
+    "embodiment commands; false dims (e.g. fetch's rotation) carry no command and are left out "
+    "of losses, pooled statistics and cross-embodiment checks",
 }
 
 
@@ -126,6 +135,9 @@ def tfds_features(layout: FeatureLayout) -> Any:
         "session_id": f.Text(doc="<robot>/<task>/session_<k>: the unit of splitting"),
         "file_path": f.Text(doc="native recording the episode was built from"),
         "dof": f.Scalar(dtype=np.int32, doc="number of arm joints of the embodiment"),
+        "action_mask": f.Tensor(
+            shape=(7,), dtype=np.bool_, doc=METADATA_DOCS["episode_metadata/action_mask"]
+        ),
         "has_image": f.Scalar(dtype=np.bool_, doc="false: observation/image is all zeros"),
         "has_wrist_image": f.Scalar(
             dtype=np.bool_, doc="false: observation/wrist_image is all zeros (no wrist camera)"
@@ -134,4 +146,4 @@ def tfds_features(layout: FeatureLayout) -> Any:
     return f.FeaturesDict({"steps": f.Dataset(steps), "episode_metadata": f.FeaturesDict(metadata)})
 
 
-__all__ = ["STEP_DOCS", "FeatureLayout", "feature_spec", "tfds_features"]
+__all__ = ["METADATA_DOCS", "STEP_DOCS", "FeatureLayout", "feature_spec", "tfds_features"]

@@ -234,8 +234,10 @@ def make_plan(
                 numeric=numeric,
                 instruction=meta.instruction,
             )
-            clipped += numeric.clipped_count
-            outliers += numeric.outlier_count
+            # masked dims (not commanded, e.g. fetch's rotation) are not counted
+            mask = np.asarray(configs[robot].action_mask, dtype=np.int64)
+            clipped += numeric.clipped_count * mask
+            outliers += numeric.outlier_count * mask
 
     session_split = assign_sessions({(e.embodiment, e.session_id) for e in episodes.values()})
     ordered = sorted(episodes)
@@ -255,7 +257,12 @@ def make_plan(
         acc = StatisticsAccumulator()
         for key in train:
             ep = episodes[key]
-            acc.add_episode(ep.embodiment, ep.numeric.action, ep.numeric.state)
+            acc.add_episode(
+                ep.embodiment,
+                ep.numeric.action,
+                ep.numeric.state,
+                configs[ep.embodiment].action_mask,
+            )
         statistics = acc.result({"split": TRAIN, "action": "stored (scaled) action, all T steps"})
     return BuildPlan(
         embodiments=tuple(configs),

@@ -38,6 +38,11 @@ class Context:
     def embodiments(self) -> tuple[str, ...]:
         return tuple(self.episodes)
 
+    def action_mask(self, embodiment: str) -> np.ndarray:
+        """``(7,) bool``: the action dimensions ``embodiment`` commands (registry; all if unknown)."""
+        config = self.configs.get(embodiment)
+        return np.array(config.action_mask if config is not None else (True,) * 7, dtype=bool)
+
     def dof(self, embodiment: str) -> int | None:
         config = self.configs.get(embodiment)
         return config.dof if config is not None else None

@@ -1,7 +1,8 @@
 """Cross-embodiment checks: do the robots' data of one task agree in the common representation?
 
 For each task with two or more robots, each robot is compared with the *other* robots pooled
-(with two robots both are named: the data cannot tell which one is off):
+(with two robots both are named: the data cannot tell which one is off). Dimensions a robot does
+not command (registry ``action_mask`` false, e.g. a translation-only arm's rotation) are left out:
 
 - ``cross.action_range``: robust translation span (q01..q99 of the stored dx, dy, dz, motion
   steps) within a factor 1.5 of the others' (warning otherwise).
@@ -47,26 +48,44 @@ def _by_task(ctx: Context) -> dict[str, dict[str, list[EpisodeData]]]:
     return {t: dict(r) for t, r in sorted(out.items()) if len(r) >= 2}
 
 
-def _motion(episodes: list[EpisodeData]) -> np.ndarray:
-    """Stored motion actions ``(N, 6)`` without each episode's final zero-motion step."""
+def _motion(episodes: list[EpisodeData], mask: np.ndarray) -> np.ndarray:
+    """Stored motion actions ``(N, 6)`` without each episode's final zero-motion step.
+
+    Dimensions the robot does not command (``action_mask`` false) are NaN; rows with a
+    non-finite commanded dimension are dropped.
+    """
     parts = [ep.action[:-1, :6] for ep in episodes if ep.action is not None and ep.num_steps > 1]
     a = np.concatenate(parts).astype(np.float64) if parts else np.zeros((0, 6))
-    return a[np.all(np.isfinite(a), axis=1)]
+    a = a[np.all(np.isfinite(a[:, mask[:6]]), axis=1)]
+    a[:, ~mask[:6]] = np.nan
+    return a
+
+
+def _column(a: np.ndarray, d: int) -> np.ndarray:
+    x = a[:, d]
+    return x[np.isfinite(x)]
+
+
+def _motions(ctx: Context, robots: dict[str, list[EpisodeData]]) -> dict[str, np.ndarray]:
+    return {r: _motion(eps, ctx.action_mask(r)) for r, eps in robots.items()}
 
 
 def check_action_range(ctx: Context) -> list[Finding]:
     """``cross.action_range``: translation spans within a factor 1.5 of the other robots'."""
     findings = []
     for task, robots in _by_task(ctx).items():
-        motion = {r: _motion(eps) for r, eps in robots.items()}
+        motion = _motions(ctx, robots)
         for robot, a in motion.items():
             others = np.concatenate([m for r, m in motion.items() if r != robot])
             if len(a) < 5 or len(others) < 5:
                 continue
             parts, flagged = [], []
             for d in range(3):
-                span = float(np.quantile(a[:, d], 0.99) - np.quantile(a[:, d], 0.01))
-                ref = float(np.quantile(others[:, d], 0.99) - np.quantile(others[:, d], 0.01))
+                x, y = _column(a, d), _column(others, d)
+                if len(x) < 5 or len(y) < 5:
+                    continue  # not commanded by this robot or by all the others
+                span = float(np.quantile(x, 0.99) - np.quantile(x, 0.01))
+                ref = float(np.quantile(y, 0.99) - np.quantile(y, 0.01))
                 parts.append(f"{ACTION_DIMS[d]} {span:.3f}/{ref:.3f}")
                 if max(span, ref) < MIN_SPAN:
                     continue
@@ -116,7 +135,7 @@ def check_action_sign(ctx: Context) -> list[Finding]:
     """``cross.action_sign``: a dimension that is the mirror image of the other robots'."""
     findings = []
     for task, robots in _by_task(ctx).items():
-        motion = {r: _motion(eps) for r, eps in robots.items()}
+        motion = _motions(ctx, robots)
         for robot, a in motion.items():
             others = np.concatenate([m for r, m in motion.items() if r != robot])
             if len(a) < 10 or len(others) < 10:
@@ -124,18 +143,21 @@ def check_action_sign(ctx: Context) -> list[Finding]:
             flagged = []
             values = {}
             for d in range(6):
-                d_same, d_mirror, span = mirror_distances(a[:, d], others[:, d])
+                x, y = _column(a, d), _column(others, d)
+                if len(x) < 10 or len(y) < 10:
+                    continue  # not commanded by this robot or by all the others
+                d_same, d_mirror, span = mirror_distances(x, y)
                 values[ACTION_DIMS[d]] = [d_same, d_mirror]
                 if (
-                    _off_centre(a[:, d])
-                    and _off_centre(others[:, d])
-                    and np.sign(a[:, d].mean()) != np.sign(others[:, d].mean())
+                    _off_centre(x)
+                    and _off_centre(y)
+                    and np.sign(x.mean()) != np.sign(y.mean())
                     and d_mirror < MIRROR_RATIO * d_same
                     and d_same > MIRROR_MIN_GAP * max(span, MIN_SPAN)
                 ):
                     flagged.append(
-                        f"{ACTION_DIMS[d]} (mean {a[:, d].mean():+.3f} vs "
-                        f"{others[:, d].mean():+.3f}; quantile distance {d_same:.3f}, "
+                        f"{ACTION_DIMS[d]} (mean {x.mean():+.3f} vs "
+                        f"{y.mean():+.3f}; quantile distance {d_same:.3f}, "
                         f"mirrored {d_mirror:.3f})"
                     )
             if flagged:

@@ -118,7 +118,8 @@ def check_clipping(ctx: Context) -> list[Finding]:
         if not raws:
             continue
         scaled = np.concatenate(raws) / ACTION_BOUNDS
-        motion = np.abs(scaled[:, :6])
+        # dimensions the robot does not command are not counted (as in the builder's metadata)
+        motion = np.abs(scaled[:, :6]) * ctx.action_mask(name)[:6]
         clipped = np.zeros(7, dtype=np.int64)
         clipped[:6] = (motion > 1.0).sum(0)
         outliers = (motion > OUTLIER).sum(0)

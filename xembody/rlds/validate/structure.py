@@ -344,6 +344,12 @@ def check_metadata(ctx: Context) -> list[Finding]:
                     problems.append(
                         f"{ep.episode_id}: joint_state_mask is not {config.dof} x true then false"
                     )
+            mask = ep.metadata.get("action_mask")
+            if mask is not None and tuple(bool(m) for m in np.ravel(mask)) != config.action_mask:
+                problems.append(
+                    f"{ep.episode_id}: action_mask {np.ravel(mask).astype(int).tolist()}, registry "
+                    f"{[int(m) for m in config.action_mask]}"
+                )
             if ep.discount is not None and np.any(ep.discount != 1.0):
                 warnings.append(
                     f"{ep.episode_id}: discount != 1 on {int(np.sum(ep.discount != 1.0))} step(s)"
@@ -431,7 +437,21 @@ def check_images(ctx: Context) -> list[Finding]:
 STAT_ATOL = 1e-4
 
 
-def _stat_problems(entry: Any, actions: np.ndarray, states: np.ndarray, episodes: int) -> list[str]:
+def _masked_stats(data: np.ndarray, rows: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-dimension mean/min/max of ``data  # (N, D)`` over the rows where ``rows  # (N, D)``."""
+    out = {k: np.full(data.shape[1], np.nan) for k in ("mean", "min", "max")}
+    for d in range(data.shape[1]):
+        x = data[rows[:, d], d]
+        if x.size:
+            out["mean"][d], out["min"][d], out["max"][d] = x.mean(), x.min(), x.max()
+    return out
+
+
+def _stat_problems(
+    entry: Any, actions: np.ndarray, commanded: np.ndarray, states: np.ndarray, episodes: int
+) -> list[str]:
+    """Differences between a statistics entry and the train data (``commanded  # (N, 7)``: the
+    action dimensions each row's robot commands; only those enter the action statistics)."""
     out = []
     if not isinstance(entry, dict):
         return ["entry missing"]
@@ -439,11 +459,17 @@ def _stat_problems(entry: Any, actions: np.ndarray, states: np.ndarray, episodes
         out.append(f"num_trajectories {entry.get('num_trajectories')}, train has {episodes}")
     if entry.get("num_transitions") != actions.shape[0]:
         out.append(f"num_transitions {entry.get('num_transitions')}, train has {actions.shape[0]}")
-    for key, data in (("action", actions), ("state", states)):
+    everywhere = np.ones_like(states, dtype=bool)
+    for key, data, rows in (("action", actions, commanded), ("state", states, everywhere)):
         feature = entry.get(key, {})
-        for stat, value in (("mean", data.mean(0)), ("min", data.min(0)), ("max", data.max(0))):
+        mask = np.asarray(feature.get("mask", [True] * data.shape[1]), dtype=bool)
+        expected = _masked_stats(data, rows)
+        for stat, value in expected.items():
             stored = np.asarray(feature.get(stat, []), dtype=np.float64)
-            if stored.shape != value.shape or not np.allclose(stored, value, atol=STAT_ATOL):
+            check = mask & np.isfinite(value)
+            if stored.shape != value.shape or not np.allclose(
+                stored[check], value[check], atol=STAT_ATOL
+            ):
                 out.append(f"{key} {stat} differs from the train split")
     return out
 
@@ -472,7 +498,10 @@ def check_statistics(ctx: Context) -> list[Finding]:
         st = np.concatenate([np.asarray(ep.state, dtype=np.float64) for ep in eps])
         if not (np.all(np.isfinite(a)) and np.all(np.isfinite(st))):
             continue
-        problems = _stat_problems(entry, a, st, len(eps))
+        commanded = np.concatenate(
+            [np.tile(ctx.action_mask(ep.embodiment), (ep.num_steps, 1)) for ep in eps]
+        )
+        problems = _stat_problems(entry, a, commanded, st, len(eps))
         if problems:
             findings.append(
                 Finding(

@@ -352,7 +352,11 @@ def test_split_and_name_errors(clean: tuple[Path, ValidationReport]) -> None:
 
 
 # ------------------------------------------------------ unit checks on hand-made episodes (no TF)
-def _context(actions: dict[str, np.ndarray], states: dict[str, np.ndarray] | None = None) -> Any:
+def _context(
+    actions: dict[str, np.ndarray],
+    states: dict[str, np.ndarray] | None = None,
+    configs: dict[str, Any] | None = None,
+) -> Any:
     from xembody.rlds.validate.context import Context
     from xembody.rlds.validate.load import EpisodeData, LoadedDataset
 
@@ -375,7 +379,7 @@ def _context(actions: dict[str, np.ndarray], states: dict[str, np.ndarray] | Non
         )  # fmt: skip
     data = LoadedDataset(NAME, "all", Path("."), "all", tuple(e for v in episodes.values() for e in v),
                          {}, {}, {}, None)  # fmt: skip
-    return Context(data=data, configs={}, episodes=episodes)
+    return Context(data=data, configs=configs or {}, episodes=episodes)
 
 
 def test_sign_check_ignores_dimensions_without_a_clear_sign() -> None:
@@ -423,3 +427,22 @@ def test_stale_statistics_are_named(clean: tuple[Path, ValidationReport], tmp_pa
         "dataset_statistics.json is stale: num_trajectories 3, train has 2; action mean differs "
         "from the train split"
     )
+
+
+def test_cross_checks_leave_out_dimensions_a_robot_does_not_command() -> None:
+    """fetch commands no rotation (registry action_mask): its droll is not compared."""
+    from xembody.rlds.validate.cross import check_action_sign
+
+    registry = load_registry()
+    rng = np.random.default_rng(1)
+    a, b = np.zeros((60, 7)), np.zeros((60, 7))
+    a[:, 1] = a[:, 3] = np.abs(rng.normal(0.2, 0.1, 60))
+    b[:, 1], b[:, 3] = a[:, 1], -a[:, 3]  # droll mirrored, dy the same
+    configs = {"panda": registry["panda"], "fetch": registry["fetch"]}
+    assert not registry["fetch"].action_mask[3]
+    findings = check_action_sign(_context({"panda": a, "fetch": b}, configs=configs))
+    assert [f.severity for f in findings] == ["info", "info"]
+    assert all("droll" not in f.value for f in findings)
+    configs["fetch"] = registry["ur5e"]  # a robot that does command rotation: now flagged
+    findings = check_action_sign(_context({"panda": a, "fetch": b}, configs=configs))
+    assert [f.severity for f in findings] == ["error", "error"] and "droll" in findings[0].message

@@ -446,3 +446,16 @@ def test_cross_checks_leave_out_dimensions_a_robot_does_not_command() -> None:
     configs["fetch"] = registry["ur5e"]  # a robot that does command rotation: now flagged
     findings = check_action_sign(_context({"panda": a, "fetch": b}, configs=configs))
     assert [f.severity for f in findings] == ["error", "error"] and "droll" in findings[0].message
+
+
+def test_import_is_light() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, xembody.rlds.validate, xembody.rlds.validate.report, xembody.cli.validate; "
+        "print([m for m in ('tensorflow', 'torch', 'mujoco', 'robosuite', 'matplotlib') "
+        "if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

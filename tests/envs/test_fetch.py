@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import gymnasium as gym
@@ -19,7 +20,7 @@ R_DOWN = np.diag([1.0, -1.0, -1.0])
 
 
 @pytest.fixture(scope="module")
-def lift() -> FetchEnv:
+def lift() -> Iterator[FetchEnv]:
     env = xe.make("Lift", "fetch", obs_mode="lowdim")
     yield env
     env.close()
@@ -35,6 +36,7 @@ def test_ids_are_registered() -> None:
 @pytest.mark.parametrize("task", ["Lift", "Reach"])
 def test_check_env_rgb(task: str) -> None:
     env = gym.make(fetch_env_id(task), image_size=32).unwrapped
+    assert isinstance(env, FetchEnv)
     try:
         check_env(env, skip_render_check=True)
         obs, info = env.reset(seed=2)

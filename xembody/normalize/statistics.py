@@ -519,8 +519,8 @@ class StatisticsAccumulator:
                 f"add_episode: expected action (T, {self.action_dim}) and state "
                 f"(T, {self.state_dim}), found {a.shape} and {s.shape}"
             )
-        acc_a, acc_s = self._slot(embodiment)
         self._set_mask(embodiment, action_mask)
+        acc_a, acc_s = self._slot(embodiment)
         acc_a.update(a, "action")
         acc_s.update(s, "state")
         self._episodes[embodiment] += 1

@@ -1,10 +1,18 @@
-"""URDF kinematics: FK shapes and batching, TCP Jacobian, IK round trip, input errors, exporter."""
+"""URDF kinematics: FK shapes and batching, float64 FK vs pytorch-kinematics and MuJoCo, TCP
+Jacobian, IK round trip, input errors, exporter."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
+import subprocess
+import sys
 import textwrap
+import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from xembody.errors import KinematicsError, URDFError
-from xembody.robots import get_robot
+from xembody.robots import get_robot, load_registry
 from xembody.robots.config import RobotConfig
 from xembody.robots.kinematics import Kinematics, kinematics_for, rotation_error
 from xembody.robots.mjcf_export import export_serial_urdf, matrix_to_rpy, rpy_to_matrix
@@ -31,7 +39,7 @@ def _random_q(kin: Kinematics, n: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(kin.lower, kin.upper, size=(n, kin.dof))
 
 
-def _fd_jacobian(kin: Kinematics, q: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+def _fd_jacobian(kin: Kinematics, q: np.ndarray, eps: float = 1e-5) -> np.ndarray:
     J = np.zeros((q.shape[0], 6, kin.dof))
     for i in range(kin.dof):
         dq = np.zeros(kin.dof)
@@ -58,7 +66,7 @@ def test_fk_shapes_batch_and_dtype(kin: Kinematics) -> None:
     np.testing.assert_array_equal(T[:, 3], np.tile([0.0, 0.0, 0.0, 1.0], (16, 1)))
     R = T[:, :3, :3]
     np.testing.assert_allclose(
-        R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-6
+        R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-13
     )
     assert kin.fk(np.zeros((0, kin.dof))).shape == (0, 4, 4)
 
@@ -94,7 +102,9 @@ def test_fk_torch_matches_and_is_differentiable(kin: Kinematics) -> None:
     np.testing.assert_allclose(T.detach().numpy(), kin.fk(q), atol=1e-12)
     T[:, 0, 3].sum().backward()  # d x_tcp / d q = first Jacobian row
     assert qt.grad is not None
-    np.testing.assert_allclose(qt.grad.numpy(), kin.jacobian(q)[:, 0, :], atol=1e-8)
+    np.testing.assert_allclose(qt.grad.numpy(), kin.jacobian(q)[:, 0, :], atol=1e-12)
+    T32 = kin.fk_torch(torch.tensor(q, dtype=torch.float32))
+    assert T32.dtype == torch.float64  # computed in the Kinematics dtype, not the input's
     assert kin.fk_torch(qt[0].detach()).shape == (4, 4)
 
 
@@ -102,7 +112,7 @@ def test_jacobian_matches_finite_differences(kin: Kinematics) -> None:
     q = _random_q(kin, 10, seed=3)
     J = kin.jacobian(q)
     assert J.shape == (10, 6, kin.dof) and J.dtype == np.float64
-    np.testing.assert_allclose(J, _fd_jacobian(kin, q), atol=1e-6)
+    np.testing.assert_allclose(J, _fd_jacobian(kin, q), atol=1e-9)
     assert kin.jacobian(q[0]).shape == (6, kin.dof)
 
 
@@ -256,7 +266,7 @@ def test_exporter_matches_mujoco_with_offsets_refs_and_slides(tmp_path: Path) ->
         T = kin.fk(qi)
         errs_p.append(np.linalg.norm(T[:3, 3] - p))
         errs_r.append(rotation_error(T[:3, :3], R))
-    assert max(errs_p) < 1e-6 and max(errs_r) < 1e-6
+    assert max(errs_p) < 1e-12 and max(errs_r) < 1e-12  # float64 end to end
 
 
 def test_exporter_errors_name_the_body() -> None:
@@ -276,3 +286,148 @@ def test_exporter_errors_name_the_body() -> None:
     )
     with pytest.raises(URDFError, match=r"joint 'r_j1': type mjJNT_BALL has no URDF equivalent"):
         export_serial_urdf(ball, "r_base", "r_tip", robot_name="toy")
+
+
+# ------------------------------------------------------------------ references: pk and MuJoCo
+BUILTIN = tuple(load_registry())
+
+
+def _pk_chain(cfg: RobotConfig) -> Any:
+    """pytorch-kinematics' serial chain of ``cfg`` in float64 (its URDF parse is float32)."""
+    import pytorch_kinematics as pk
+
+    with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
+        warnings.simplefilter("ignore")
+        full = pk.build_chain_from_urdf(cfg.urdf_path.read_bytes())
+    return pk.SerialChain(full, cfg.ee_link, cfg.base_link).to(dtype=torch.float64)
+
+
+def _mujoco_base_ee(cfg: RobotConfig, q: np.ndarray) -> np.ndarray:
+    """``T_base_ee  # (N, 4, 4)`` by MuJoCo's own URDF import (float64) and ``mj_kinematics``."""
+    import mujoco
+
+    root = ET.fromstring(cfg.urdf_path.read_bytes())
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for el in link.findall(tag):
+                link.remove(el)
+    ext = ET.SubElement(root, "mujoco")
+    ET.SubElement(
+        ext,
+        "compiler",
+        {
+            "fusestatic": "false",
+            "discardvisual": "true",
+            "boundmass": "1e-3",
+            "boundinertia": "1e-6",
+        },
+    )
+    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    data = mujoco.MjData(model)
+    adr = [model.jnt_qposadr[model.joint(n).id] for n in cfg.joint_names]
+    base, ee = model.body(cfg.base_link).id, model.body(cfg.ee_link).id
+    out = np.zeros((len(q), 4, 4))
+    for i, qi in enumerate(q):
+        data.qpos[adr] = qi
+        mujoco.mj_kinematics(model, data)
+        R_b = data.xmat[base].reshape(3, 3)
+        out[i, :3, :3] = R_b.T @ data.xmat[ee].reshape(3, 3)
+        out[i, :3, 3] = R_b.T @ (data.xpos[ee] - data.xpos[base])
+        out[i, 3, 3] = 1.0
+    return out
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_fk_and_jacobian_match_pytorch_kinematics_and_mujoco(name: str) -> None:
+    """Every built-in robot: pk agrees to its float32 floor, MuJoCo's URDF import to 1e-12."""
+    cfg = get_robot(name)
+    kin = kinematics_for(cfg)
+    q = _random_q(kin, 200, seed=8)
+    T = kin.fk(q)
+    chain = _pk_chain(cfg)
+    perm = [cfg.joint_names.index(n) for n in chain.get_joint_parameter_names()]
+    th = torch.tensor(q[:, perm])
+    with torch.no_grad():
+        J_pk, T_pk_ee = chain.jacobian(th, ret_eef_pose=True)
+    T_pk = kin.T_canonical_urdfbase @ T_pk_ee.numpy() @ kin.T_ee_tcp
+    assert np.abs(T[:, :3, 3] - T_pk[:, :3, 3]).max() < 1e-6
+    assert rotation_error(T[:, :3, :3], T_pk[:, :3, :3]).max() < 1e-6
+    # pk's Jacobian is of the ee_link origin in the URDF base frame, columns in chain order
+    J = kin.jacobian(q[:20])
+    J_ee = np.zeros_like(J)
+    J_ee[:, :, perm] = J_pk.numpy()[:20]
+    r = (T[:20, :3, 3] - (kin.T_canonical_urdfbase @ T_pk_ee.numpy()[:20])[:, :3, 3])[:, :, None]
+    R_cu = kin.T_canonical_urdfbase[:3, :3]
+    J_ref_v = R_cu @ J_ee[:, :3] + np.cross(R_cu @ J_ee[:, 3:], r, axis=1)
+    np.testing.assert_allclose(J[:, :3], J_ref_v, atol=1e-6)
+    np.testing.assert_allclose(J[:, 3:], R_cu @ J_ee[:, 3:], atol=1e-6)
+    np.testing.assert_allclose(J[:5], _fd_jacobian(kin, q[:5]), atol=1e-9)
+    # MuJoCo compiles the same URDF in float64: agreement far below pk's float32 floor
+    T_mj = kin.T_canonical_urdfbase @ _mujoco_base_ee(cfg, q[:50]) @ kin.T_ee_tcp
+    assert np.abs(T[:50, :3, 3] - T_mj[:, :3, 3]).max() < 1e-12
+    assert rotation_error(T[:50, :3, :3], T_mj[:, :3, :3]).max() < 1e-12
+
+
+URDF_TEMPLATE = """<robot name="toy">
+  <link name="base"/><link name="l1"/><link name="tip"/><link name="other"/>
+  <joint name="j1" type="{type}">
+    <parent link="base"/><child link="l1"/>
+    <origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>{extra}
+  </joint>
+  <joint name="j2" type="revolute">
+    <parent link="l1"/><child link="tip"/><axis xyz="0 1 0"/>
+  </joint>
+</robot>
+"""
+
+
+def _toy(tmp_path: Path, **fields: str) -> RobotConfig:
+    values = {"type": "revolute", "xyz": "0 0 0.1", "axis": "0 0 1", "extra": ""} | fields
+    path = tmp_path / "toy.urdf"
+    path.write_text(URDF_TEMPLATE.format(**values))
+    return RobotConfig(
+        name="toy", urdf=str(path), base_link="base", ee_link="tip", joint_names=("j1", "j2"),
+        joint_limits=((-1.0, 1.0), (-1.0, 1.0)),
+    )  # fmt: skip
+
+
+def test_prismatic_and_oblique_axes(tmp_path: Path) -> None:
+    """A slide along an oblique axis, a hinge about y, no <origin>: closed-form poses."""
+    kin = Kinematics(_toy(tmp_path, type="prismatic", axis="0 3 4"))
+    T = kin.fk(np.array([[0.5, 0.0], [0.0, np.pi / 2]]))
+    np.testing.assert_allclose(T[0, :3, 3], [0.0, 0.3, 0.1 + 0.4], atol=1e-15)
+    np.testing.assert_allclose(T[1, :3, :3], [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], atol=1e-15)
+    J = kin.jacobian(np.array([0.2, 0.3]))
+    np.testing.assert_allclose(J[:, 0], [0.0, 0.6, 0.8, 0.0, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(J[3:, 1], [0.0, 1.0, 0.0], atol=1e-15)
+
+
+def test_urdf_chain_problems_name_the_joint(tmp_path: Path) -> None:
+    with pytest.raises(URDFError, match=r"joint 'j1' of the chain 'base' -> 'tip': type 'planar'"):
+        Kinematics(_toy(tmp_path, type="planar"))
+    with pytest.raises(URDFError, match=r"joint 'j1', <origin xyz>: expected 3 finite .*'0 0'"):
+        Kinematics(_toy(tmp_path, xyz="0 0"))
+    with pytest.raises(URDFError, match=r"joint 'j1', <axis xyz>: expected a non-zero axis"):
+        Kinematics(_toy(tmp_path, axis="0 0 0"))
+    with pytest.raises(URDFError, match=r"joint 'j1' .* is a <mimic> joint"):
+        Kinematics(_toy(tmp_path, extra='<mimic joint="j2"/>'))
+    cfg = dataclasses.replace(_toy(tmp_path), base_link="other")
+    with pytest.raises(
+        URDFError,
+        match=r"no serial chain from base_link 'other' to ee_link 'tip' .*root link 'base'",
+    ):
+        Kinematics(cfg)
+    (tmp_path / "bad.urdf").write_text("<robot><link name='base'>")
+    with pytest.raises(URDFError, match=r"bad.urdf: cannot parse URDF \(XML"):
+        Kinematics(dataclasses.replace(cfg, urdf=str(tmp_path / "bad.urdf")))
+
+
+def test_import_does_not_load_torch() -> None:
+    code = (
+        "import sys, numpy as np; from xembody.robots import get_robot; "
+        "from xembody.robots.kinematics import kinematics_for; "
+        "kinematics_for(get_robot('panda')).fk(np.zeros(7)); "
+        "print('torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

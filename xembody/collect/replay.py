@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +47,48 @@ class ReplayReport:
         )
 
 
+ARM_JOINT_PREFIX = "robot0_"  # robosuite's arm joints (its gripper joints start with gripper0_)
+
+
+def _arm_qpos_addresses(model: Any, episode: Episode) -> list[int]:
+    """qpos addresses of the recorded ``joint_names`` in the recorded MuJoCo model.
+
+    By name first: exact, or the model's ``<prefix>_<name>`` / ``<prefix>:<name>``. When a name
+    has no match (the registry names panda's joints ``panda_joint1..7``, robosuite
+    ``robot0_joint1..7``), by position instead: the arm joints are the model's hinge and slide
+    joints named ``robot0_*`` in model order, and config joint ``i`` is the ``i``-th of them.
+    """
+    import mujoco
+
+    joint_names = list(episode.meta.joint_names)
+    names = [model.joint(i).name for i in range(model.njnt)]
+    by_name: list[int] = []
+    for joint in joint_names:
+        match = [
+            i for i, n in enumerate(names) if n == joint or n.endswith(("_" + joint, ":" + joint))
+        ]
+        if not match:
+            break
+        by_name.append(match[0])
+    if len(by_name) == len(joint_names):
+        return [int(model.jnt_qposadr[i]) for i in by_name]
+    moving = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+    arm = [
+        i
+        for i, n in enumerate(names)
+        if n.startswith(ARM_JOINT_PREFIX) and model.jnt_type[i] in moving
+    ]
+    if len(arm) < len(joint_names):
+        missing = joint_names[len(by_name)]
+        raise RecordingError(
+            f"{episode.source}, episode_{episode.meta.episode_id}, field 'joint_names': "
+            f"joint {missing!r} not in the recorded model, and mapping by position needs "
+            f"{len(joint_names)} hinge/slide joints named {ARM_JOINT_PREFIX}* but the model has "
+            f"{len(arm)} ({[names[i] for i in arm]})"
+        )
+    return [int(model.jnt_qposadr[i]) for i in arm[: len(joint_names)]]
+
+
 def _state_replay(episode: Episode) -> float:
     import mujoco
 
@@ -56,18 +99,7 @@ def _state_replay(episode: Episode) -> float:
         )
     model = mujoco.MjModel.from_xml_string(episode.sim_model_xml)
     data = mujoco.MjData(model)
-    names = [model.joint(i).name for i in range(model.njnt)]
-    addr = []
-    for joint in episode.meta.joint_names:
-        match = [
-            i for i, n in enumerate(names) if n == joint or n.endswith(("_" + joint, ":" + joint))
-        ]
-        if not match:
-            raise RecordingError(
-                f"{episode.source}, episode_{episode.meta.episode_id}, field 'joint_names': "
-                f"joint {joint!r} not in the recorded model"
-            )
-        addr.append(int(model.jnt_qposadr[match[0]]))
+    addr = _arm_qpos_addresses(model, episode)
     q = np.empty_like(episode.joint_positions)
     for t, qpos in enumerate(episode.sim_qpos):
         data.qpos[:] = qpos

@@ -25,6 +25,9 @@ class Transitions:
     embodiment: np.ndarray  # (N,) str
     episode: np.ndarray  # (N,) int, running episode index within this selection
     images: np.ndarray | None = None  # (N, C, 3, H, W) uint8
+    #: (N, 7) bool, the episode's ``episode_metadata/action_mask`` (false: dimension not
+    #: commanded by that embodiment, e.g. fetch's rotation; left out of the loss). None: all true.
+    mask: np.ndarray | None = None
 
     @property
     def num_episodes(self) -> int:
@@ -41,6 +44,7 @@ class Transitions:
             self.embodiment[keep],
             self.episode[keep],
             None if self.images is None else self.images[keep],
+            None if self.mask is None else self.mask[keep],
         )
 
 
@@ -72,6 +76,7 @@ def load_transitions(
     except Exception as exc:  # TFDS raises many types; name the dataset and split
         raise DatasetError(f"cannot load {name!r} split {split!r} from {data_dir}: {exc}") from None
     obs, acts, embs, eps, imgs = [], [], [], [], []
+    masks: list[np.ndarray] = []
     count = 0
     for episode in ds:
         emb = episode["episode_metadata"]["embodiment"].numpy().decode()
@@ -86,6 +91,9 @@ def load_transitions(
         acts.append(_chunk(steps["action"].astype(np.float32), chunk))
         embs.append(np.full(len(o), emb))
         eps.append(np.full(len(o), count))
+        stored = episode["episode_metadata"].get("action_mask")
+        dims = np.ones(7, dtype=bool) if stored is None else stored.numpy().astype(bool)
+        masks.append(np.tile(dims, (len(o), 1)))
         if image:
             cams = [steps["observation"]["image"]]
             meta = episode["episode_metadata"]
@@ -107,6 +115,7 @@ def load_transitions(
         np.concatenate(embs),
         np.concatenate(eps),
         np.concatenate(imgs) if image else None,
+        np.concatenate(masks),
     )
 
 

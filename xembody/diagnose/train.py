@@ -38,7 +38,12 @@ def train_bc(
     target = torch.from_numpy(data.actions)
     images = None if data.images is None else torch.from_numpy(data.images)
     model.norm.fit(obs)  # type: ignore[operator,union-attr]
-    mask = torch.tensor(config.action_mask * spec.chunk, dtype=torch.float32)
+    mask = torch.tensor(config.action_mask * spec.chunk, dtype=torch.float32)  # (7 * chunk,)
+    if data.mask is not None:  # per sample: the dataset's episode_metadata/action_mask
+        per = np.tile(data.mask, (1, spec.chunk)).astype(np.float32)  # (N, 7 * chunk)
+        sample_mask = torch.from_numpy(per) * mask
+    else:
+        sample_mask = mask.expand(len(obs), -1)
     optim = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=config.steps)
     model.train()
@@ -46,7 +51,8 @@ def train_bc(
     for _ in bar:
         idx = torch.from_numpy(rng.integers(0, len(obs), size=config.batch_size))
         pred = model(obs[idx], None if images is None else images[idx])
-        loss = (((pred - target[idx]) ** 2) * mask).sum() / (mask.sum() * len(idx))
+        m = sample_mask[idx]
+        loss = (((pred - target[idx]) ** 2) * m).sum() / m.sum().clamp(min=1.0)
         optim.zero_grad(set_to_none=True)
         loss.backward()
         optim.step()

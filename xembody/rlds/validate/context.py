@@ -39,7 +39,15 @@ class Context:
         return tuple(self.episodes)
 
     def action_mask(self, embodiment: str) -> np.ndarray:
-        """``(7,) bool``: the action dimensions ``embodiment`` commands (registry; all if unknown)."""
+        """``(7,) bool``: the action dimensions ``embodiment`` commands.
+
+        The dataset's ``episode_metadata/action_mask`` where stored, else the registry's (all
+        dimensions if the robot is unknown).
+        """
+        for ep in self.episodes.get(embodiment, ()):
+            stored = ep.metadata.get("action_mask")
+            if stored is not None and np.size(stored) == 7:
+                return np.asarray(stored, dtype=bool).reshape(7)
         config = self.configs.get(embodiment)
         return np.array(config.action_mask if config is not None else (True,) * 7, dtype=bool)
 

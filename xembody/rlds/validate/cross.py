@@ -199,13 +199,38 @@ def grasp_points(episodes: list[EpisodeData]) -> np.ndarray:
     return np.array(points).reshape(-1, 3)
 
 
+def _scene(ctx: Context, robot: str) -> str:
+    """The simulator backend ``robot`` was recorded in (its scene layout), ``"?"`` if unknown."""
+    config = ctx.configs.get(robot)
+    return config.simulator.backend if config is not None and config.simulator else "?"
+
+
 def check_workspace(ctx: Context) -> list[Finding]:
-    """``cross.workspace``: grasp positions of one task cluster across robots (< 0.1 m)."""
+    """``cross.workspace``: grasp positions of one task cluster across robots (< 0.1 m).
+
+    Only robots of one scene layout are compared (same simulator backend): gymnasium-robotics'
+    Fetch table sits 0.36 m below its arm mount, robosuite's tables a few cm below theirs.
+    """
     findings = []
     for task, robots in _by_task(ctx).items():
         points = {r: grasp_points(eps) for r, eps in robots.items()}
         for robot, pts in points.items():
-            others = np.concatenate([p for r, p in points.items() if r != robot])
+            same = [
+                p for r, p in points.items() if r != robot and _scene(ctx, r) == _scene(ctx, robot)
+            ]
+            if not same:
+                findings.append(
+                    Finding(
+                        "cross.workspace",
+                        robot,
+                        "info",
+                        f"task {task!r}: no other robot in the {_scene(ctx, robot)} scene; grasp "
+                        "positions not compared (table and base pose differ between scenes)",
+                        {"scene": _scene(ctx, robot)},
+                    )
+                )
+                continue
+            others = np.concatenate(same)
             if not len(pts) or not len(others):
                 continue
             mine, ref = np.median(pts, axis=0), np.median(others, axis=0)

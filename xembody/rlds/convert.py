@@ -163,9 +163,14 @@ def encode_png(frames: Any, compression: int = PNG_COMPRESSION) -> list[bytes]:
     except ImportError:  # pragma: no cover - opencv comes with robosuite
         return _encode_png_pil(frames, compression)
     params = [cv2.IMWRITE_PNG_COMPRESSION, int(compression)]
+    rgb = np.ascontiguousarray(frames, dtype=np.uint8)  # (T, H, W, 3)
+    if rgb.size == 0:
+        return []
+    # OpenCV's channel order, all frames as one tall image (SIMD; a [..., ::-1] copy is 10x slower)
+    bgr = cv2.cvtColor(rgb.reshape(-1, *rgb.shape[2:]), cv2.COLOR_RGB2BGR).reshape(rgb.shape)
     out = []
-    for frame in frames:
-        ok, buffer = cv2.imencode(".png", np.ascontiguousarray(frame[..., ::-1]), params)
+    for frame in bgr:
+        ok, buffer = cv2.imencode(".png", frame, params)
         if not ok:  # pragma: no cover - only on a malformed array
             raise XEmbodyError(f"PNG encoding failed for a frame of shape {frame.shape}")
         out.append(buffer.tobytes())

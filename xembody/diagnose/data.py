@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from xembody.diagnose.models import policy_features
 from xembody.errors import DatasetError
 
 
@@ -20,7 +21,7 @@ from xembody.errors import DatasetError
 class Transitions:
     """Flat training/evaluation arrays for one dataset selection."""
 
-    obs: np.ndarray  # (N, D) float32: state ++ object_state
+    obs: np.ndarray  # (N, D) float32: policy_features(state, object_state)
     actions: np.ndarray  # (N, 7 * chunk) float32, scaled common actions
     embodiment: np.ndarray  # (N,) str
     episode: np.ndarray  # (N,) int, running episode index within this selection
@@ -48,6 +49,17 @@ class Transitions:
         )
 
 
+_STEP_BATCH = 512
+
+
+def _concat_batches(batches: list[dict]) -> dict:
+    """Concatenate a list of nested step batches along the first axis."""
+    first = batches[0]
+    if isinstance(first, dict):
+        return {k: _concat_batches([b[k] for b in batches]) for k in first}
+    return np.concatenate(batches) if len(batches) > 1 else first
+
+
 def _chunk(actions: np.ndarray, k: int) -> np.ndarray:
     """``(T, 7) -> (T, 7k)``: row t holds actions t..t+k-1, the last one repeated at the end."""
     if k == 1:
@@ -72,7 +84,16 @@ def load_transitions(
 
     keep = None if embodiments is None else set(embodiments)
     try:
-        ds = tfds.load(name, split=split, data_dir=None if data_dir is None else str(data_dir))
+        skip = tfds.decode.SkipDecoding()
+        decoders = (
+            None if image else {"steps": {"observation": {"image": skip, "wrist_image": skip}}}
+        )
+        ds = tfds.load(
+            name,
+            split=split,
+            data_dir=None if data_dir is None else str(data_dir),
+            decoders=decoders,
+        )
     except Exception as exc:  # TFDS raises many types; name the dataset and split
         raise DatasetError(f"cannot load {name!r} split {split!r} from {data_dir}: {exc}") from None
     obs, acts, embs, eps, imgs = [], [], [], [], []
@@ -82,11 +103,10 @@ def load_transitions(
         emb = episode["episode_metadata"]["embodiment"].numpy().decode()
         if keep is not None and emb not in keep:
             continue
-        # One batch holds the whole episode: arrays instead of a per-step Python loop.
-        steps = next(iter(tfds.as_numpy(episode["steps"].batch(1_000_000))))
-        o = np.concatenate(
-            [steps["observation"]["state"], steps["observation"]["object_state"]], axis=-1
-        ).astype(np.float32)
+        # Whole batches of steps: arrays instead of a per-step Python loop.
+        batches = list(tfds.as_numpy(episode["steps"].batch(_STEP_BATCH)))
+        steps = _concat_batches(batches)
+        o = policy_features(steps["observation"]["state"], steps["observation"]["object_state"])
         obs.append(o)
         acts.append(_chunk(steps["action"].astype(np.float32), chunk))
         embs.append(np.full(len(o), emb))

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from xembody.diagnose.data import Transitions
-from xembody.diagnose.models import ACTION_DIM
+from xembody.diagnose.models import ACTION_DIM, policy_features
 from xembody.diagnose.stats import Proportion, wilson_interval
 
 #: Rollout seeds start here, far from the seeds demonstrations are collected with.
@@ -16,15 +16,27 @@ EVAL_SEED_OFFSET = 1_000_000
 
 
 @torch.no_grad()
-def offline_mse(model: torch.nn.Module, data: Transitions, batch: int = 4096) -> np.ndarray:
-    """Mean squared error per action dimension ``(7,)`` of the first predicted action."""
+def squared_errors(model: torch.nn.Module, data: Transitions, batch: int = 4096) -> np.ndarray:
+    """Squared error ``(N, 7)`` of the first predicted action on every transition."""
     errs = []
     for start in range(0, len(data), batch):
         obs = torch.from_numpy(data.obs[start : start + batch])
         imgs = None if data.images is None else torch.from_numpy(data.images[start : start + batch])
         pred = model(obs, imgs)[:, :ACTION_DIM].numpy()
         errs.append((pred - data.actions[start : start + batch, :ACTION_DIM]) ** 2)
-    return np.concatenate(errs).mean(axis=0)
+    return np.concatenate(errs)
+
+
+def offline_mse(model: torch.nn.Module, data: Transitions) -> np.ndarray:
+    """Mean squared error per action dimension ``(7,)`` of the first predicted action."""
+    return squared_errors(model, data).mean(axis=0)
+
+
+def episode_mse(model: torch.nn.Module, data: Transitions) -> np.ndarray:
+    """Mean squared error ``(E, 7)`` per test episode (the unit of the paired comparison)."""
+    err = squared_errors(model, data)
+    episodes = np.unique(data.episode)
+    return np.stack([err[data.episode == e].mean(axis=0) for e in episodes])
 
 
 def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], np.ndarray]:
@@ -32,7 +44,7 @@ def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], n
 
     @torch.no_grad()
     def act(obs: dict) -> np.ndarray:
-        x = np.concatenate([obs["state"], obs["object_state"]]).astype(np.float32)[None]
+        x = policy_features(obs["state"][None], obs["object_state"][None])
         imgs = None
         if image:
             cams = [obs["image"]] + ([obs["wrist_image"]] if "wrist_image" in obs else [])
@@ -78,4 +90,11 @@ def closed_loop_success(
     return wilson_interval(successes, rollouts)
 
 
-__all__ = ["EVAL_SEED_OFFSET", "closed_loop_success", "offline_mse", "policy_fn"]
+__all__ = [
+    "EVAL_SEED_OFFSET",
+    "closed_loop_success",
+    "episode_mse",
+    "offline_mse",
+    "policy_fn",
+    "squared_errors",
+]

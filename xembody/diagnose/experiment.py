@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from xembody.diagnose.data import Transitions
-from xembody.diagnose.stats import Proportion, Verdict, verdict
+from xembody.diagnose.stats import OfflineVerdict, Proportion, Verdict, offline_verdict, verdict
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,7 @@ class TrainingRun:
     kind: str  # "single" | "pooled" | "leave-one-out"
     num_transitions: int
     mse: dict[str, list[float]] = field(default_factory=dict)  # eval robot -> per-dim MSE
+    episode_mse: dict[str, list[float]] = field(default_factory=dict)  # robot -> per test episode
     success: dict[str, Proportion] = field(default_factory=dict)  # eval robot -> success
 
 
@@ -51,6 +52,7 @@ class DiagnoseResult:
     config: DiagnoseConfig
     runs: tuple[TrainingRun, ...]
     verdicts: tuple[Verdict, ...]
+    offline_verdicts: tuple[OfflineVerdict, ...] = ()
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=2, default=float)
@@ -79,6 +81,7 @@ class DiagnoseResult:
         lines.insert(1, "  ".join("-" * w for w in widths))
         lines.append("")
         lines += [v.sentence() for v in self.verdicts]
+        lines += [v.sentence() for v in self.offline_verdicts]
         return "\n".join(lines)
 
 
@@ -97,7 +100,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     from tqdm import tqdm
 
     from xembody.diagnose.data import load_transitions
-    from xembody.diagnose.evaluate import closed_loop_success, offline_mse, policy_fn
+    from xembody.diagnose.evaluate import closed_loop_success, episode_mse, policy_fn
     from xembody.diagnose.models import PolicySpec
     from xembody.diagnose.train import TrainConfig, train_bc
 
@@ -142,7 +145,9 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
             else _concat([pooled_all[r] for r in train_robots])
         )
         model = train_bc(data, spec, train_cfg, progress=f"train {name}")
-        mse = {r: offline_mse(model, test[r]).tolist() for r in config.robots}
+        per_episode = {r: episode_mse(model, test[r]) for r in config.robots}
+        mse = {r: e.mean(axis=0).tolist() for r, e in per_episode.items()}
+        ep_mse = {r: e.mean(axis=1).tolist() for r, e in per_episode.items()}
         success: dict[str, Proportion] = {}
         if config.closed_loop:
             act = policy_fn(model, image=image)
@@ -151,7 +156,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
                     act, config.task, r, rollouts=config.eval_rollouts, seed=config.seed,
                     progress=lambda: bar.update(1),
                 )  # fmt: skip
-        runs.append(TrainingRun(name, train_robots, kind, len(data), mse, success))
+        runs.append(TrainingRun(name, train_robots, kind, len(data), mse, ep_mse, success))
     bar.close()
     verdicts = []
     pooled = next(r for r in runs if r.kind == "pooled")
@@ -160,7 +165,13 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
             r = run.train_robots[0]
             if r in run.success and r in pooled.success:
                 verdicts.append(verdict(r, run.success[r], pooled.success[r]))
-    result = DiagnoseResult(config, tuple(runs), tuple(verdicts))
+    offline = tuple(
+        offline_verdict(run.train_robots[0], run.episode_mse[run.train_robots[0]],
+                        pooled.episode_mse[run.train_robots[0]])
+        for run in runs
+        if run.kind == "single"
+    )  # fmt: skip
+    result = DiagnoseResult(config, tuple(runs), tuple(verdicts), offline)
     write_outputs(result, Path(config.out))
     return result
 
@@ -219,7 +230,10 @@ def plot_success(result: DiagnoseResult, path: Path) -> None:
     ax.set_ylabel("closed-loop success (%)")
     ax.set_ylim(0, 105)
     ax.set_title(f"{result.config.task}: single vs pooled BC ({result.config.obs})")
-    ax.legend(fontsize=7, loc="lower right")
+    if runs:
+        ax.legend(fontsize=7, loc="lower right")
+    else:
+        ax.text(0.5, 0.5, "no closed-loop evaluation", ha="center", transform=ax.transAxes)
     fig.tight_layout()
     tmp = path.with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=120)

@@ -9,10 +9,38 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
 ACTION_DIM = 7
+
+
+def _rot6(quat_xyzw: np.ndarray) -> np.ndarray:
+    """First two columns of the rotation matrix ``(..., 6)``: continuous, and equal for q and -q."""
+    x, y, z, w = (quat_xyzw[..., i] for i in range(4))
+    c0 = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)], axis=-1)
+    c1 = np.stack([2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)], axis=-1)
+    return np.concatenate([c0, c1], axis=-1)
+
+
+def policy_features(state: np.ndarray, object_state: np.ndarray) -> np.ndarray:
+    """Policy input ``(T, 10 + 12 K)`` from ``state (T, 8)`` and ``object_state (T, 7 K)``.
+
+    Quaternions become 6-D rotation features: DESIGN's ``qw >= 0`` state quaternion flips sign
+    (``qx`` jumps between +1 and -1) right at the gripper-down pose every robot works in, which a
+    network cannot learn across; the rotation matrix has no such jump. Each object contributes its
+    position relative to the TCP, its position, and its rotation features.
+    """
+    state = np.asarray(state, dtype=np.float64)
+    objects = np.asarray(object_state, dtype=np.float64)
+    T = state.shape[0]
+    tcp = state[:, :3]
+    parts = [tcp, _rot6(state[:, 3:7]), state[:, 7:8]]
+    for k in range(objects.shape[1] // 7):
+        o = objects[:, 7 * k : 7 * k + 7]
+        parts += [o[:, :3] - tcp, o[:, :3], _rot6(o[:, 3:7])]
+    return np.concatenate(parts, axis=-1).reshape(T, -1).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -130,4 +158,12 @@ def make_policy(spec: PolicySpec) -> nn.Module:
     return ImagePolicy(spec) if spec.image else LowDimPolicy(spec)
 
 
-__all__ = ["ACTION_DIM", "ImageEncoder", "ImagePolicy", "LowDimPolicy", "PolicySpec", "make_policy"]
+__all__ = [
+    "ACTION_DIM",
+    "ImageEncoder",
+    "ImagePolicy",
+    "LowDimPolicy",
+    "PolicySpec",
+    "make_policy",
+    "policy_features",
+]

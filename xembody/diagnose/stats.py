@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Proportion:
@@ -75,4 +77,53 @@ def verdict(robot: str, single: Proportion, pooled: Proportion, alpha: float = 0
     return Verdict(robot, single, pooled, diff, p, label)
 
 
-__all__ = ["Proportion", "Verdict", "two_proportion_p_value", "verdict", "wilson_interval"]
+@dataclass(frozen=True)
+class OfflineVerdict:
+    """Whether pooling changed one robot's held-out action MSE (paired over test episodes)."""
+
+    robot: str
+    single_mse: float
+    pooled_mse: float
+    ratio: float  # pooled / single
+    p_value: float
+    episodes: int
+    label: str
+
+    def sentence(self) -> str:
+        return (
+            f"{self.robot} (offline): {self.label}, MSE x{self.ratio:.2f} "
+            f"(single {self.single_mse:.4f}, pooled {self.pooled_mse:.4f}, "
+            f"{self.episodes} test episodes, p={self.p_value:.3f})"
+        )
+
+
+def offline_verdict(
+    robot: str, single: list[float], pooled: list[float], alpha: float = 0.05
+) -> OfflineVerdict:
+    """Paired t-test of per-episode MSE (single vs pooled policy on the same test episodes)."""
+    from scipy import stats
+
+    a, b = np.asarray(single, dtype=np.float64), np.asarray(pooled, dtype=np.float64)
+    if a.shape != b.shape or a.size == 0:
+        raise ValueError(
+            f"expected two equal, non-empty per-episode lists, found {a.size}, {b.size}"
+        )
+    p = float(stats.ttest_rel(b, a).pvalue) if a.size > 1 and np.any(a != b) else 1.0
+    p = 1.0 if not math.isfinite(p) else p
+    ratio = float(b.mean() / a.mean()) if a.mean() > 0 else float("inf")
+    if p < alpha:
+        label = "pooling hurts" if b.mean() > a.mean() else "pooling helps"
+    else:
+        label = "no significant difference"
+    return OfflineVerdict(robot, float(a.mean()), float(b.mean()), ratio, p, int(a.size), label)
+
+
+__all__ = [
+    "OfflineVerdict",
+    "Proportion",
+    "Verdict",
+    "offline_verdict",
+    "two_proportion_p_value",
+    "verdict",
+    "wilson_interval",
+]

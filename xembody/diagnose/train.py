@@ -19,6 +19,8 @@ class TrainConfig:
     weight_decay: float = 1e-4
     seed: int = 0
     action_mask: tuple[bool, ...] = (True,) * 7
+    #: torch intra-op threads; small policies train fastest (and reproducibly) on one.
+    threads: int = 1
 
 
 def train_bc(
@@ -31,6 +33,7 @@ def train_bc(
     """Train a policy for exactly ``config.steps`` gradient steps; same seed -> same weights."""
     from tqdm import tqdm
 
+    torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     model = make_policy(spec)

@@ -1,0 +1,115 @@
+"""The diagnostic must see broken normalization: one robot's ``dy`` sign-flipped in the dataset.
+
+Real robosuite demonstrations (panda and ur5e, Lift, scripted expert) go through the consumer path
+twice: once built correctly, once with panda's ``dy`` negated in the builder's numeric conversion.
+On the correct dataset pooling does not hurt ur5e; on the broken one the pooled policy's ``dy``
+error on ur5e's held-out episodes is several times the single-robot policy's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from xembody.collect.collector import CollectConfig, collect
+from xembody.collect.worker import WorkerOptions
+from xembody.diagnose.experiment import DiagnoseConfig, DiagnoseResult, run_diagnostic
+
+ROBOTS = ("panda", "ur5e")
+DY = 1
+
+
+@pytest.fixture(scope="module")
+def raw(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("diag_raw")
+    options = WorkerOptions(cameras=(), failure_fraction=0.0, record_sim_state=False)
+    config = CollectConfig(
+        tasks=("Lift",), robots=ROBOTS, episodes=12, sessions=6, workers=1, out=str(out),
+        options=options, seed=11,
+    )  # fmt: skip
+    collect(config, progress=False)
+    return out
+
+
+def _build(raw: Path, data_dir: Path) -> None:
+    from xembody.rlds import plan
+    from xembody.rlds.build import build
+
+    plan._CACHE.clear()  # a patched conversion must not be served from the per-process cache
+    build(raw, data_dir=data_dir, configs=["all", *ROBOTS], image_size=16)
+    plan._CACHE.clear()
+
+
+def _flip_panda_dy() -> Any:
+    from xembody.rlds import plan
+    from xembody.rlds.convert import ConvertedEpisode
+
+    original = plan.convert_numeric
+
+    def patched(config: Any, episode: Any, rotation: str = "rpy") -> ConvertedEpisode:
+        out = original(config, episode, rotation)
+        if config.name != "panda":
+            return out
+        action = out.action.copy()
+        action[:, DY] *= -1
+        return ConvertedEpisode(out.state, action, out.clipped_count, out.outlier_count)
+
+    return patched
+
+
+def _diagnose(data_dir: Path, out: Path) -> DiagnoseResult:
+    config = DiagnoseConfig(
+        task="Lift", robots=ROBOTS, steps=800, batch_size=128, seed=0, data_dir=str(data_dir),
+        out=str(out), closed_loop=False,
+    )  # fmt: skip
+    return run_diagnostic(config)
+
+
+def _dy_mse(result: DiagnoseResult, run: str, robot: str) -> float:
+    return next(r for r in result.runs if r.name == run).mse[robot][DY]
+
+
+@pytest.fixture(scope="module")
+def results(
+    raw: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[DiagnoseResult, DiagnoseResult]:
+    good_dir, bad_dir = tmp_path_factory.mktemp("good"), tmp_path_factory.mktemp("bad")
+    _build(raw, good_dir)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("xembody.rlds.plan.convert_numeric", _flip_panda_dy())
+        _build(raw, bad_dir)
+    return _diagnose(good_dir, good_dir / "results"), _diagnose(bad_dir, bad_dir / "results")
+
+
+def test_pooling_does_not_hurt_on_the_correct_dataset(
+    results: tuple[DiagnoseResult, DiagnoseResult],
+) -> None:
+    good, _ = results
+    # On correct data the partner's dy (the dimension that is broken below) is learnt as well
+    # from the pool as from ur5e alone. (Other dimensions may differ: the robots' controllers
+    # track differently, a real embodiment gap the overall verdict reports.)
+    assert _dy_mse(good, "pooled", "ur5e") < 1.5 * _dy_mse(good, "ur5e", "ur5e") + 1e-4
+
+
+def test_flipped_dy_makes_pooling_hurt_the_partner(
+    results: tuple[DiagnoseResult, DiagnoseResult],
+) -> None:
+    good, bad = results
+    single = _dy_mse(bad, "ur5e", "ur5e")
+    pooled = _dy_mse(bad, "pooled", "ur5e")
+    assert pooled > 3 * single, (pooled, single)
+    assert pooled > 3 * _dy_mse(good, "pooled", "ur5e")
+    # The single-robot ur5e policy does not see panda's data: identical in both builds.
+    assert single == pytest.approx(_dy_mse(good, "ur5e", "ur5e"), rel=1e-6)
+
+
+def test_outputs_written(results: tuple[DiagnoseResult, DiagnoseResult], tmp_path: Path) -> None:
+    good, _ = results
+    out = Path(good.config.out)
+    for name in ("diagnose.json", "diagnose.txt", "diagnose.png"):
+        assert (out / name).stat().st_size > 0
+    assert "pooled (pooled)" in (out / "diagnose.txt").read_text()
+    assert np.isfinite([v.ratio for v in good.offline_verdicts]).all()

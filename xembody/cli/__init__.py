@@ -19,7 +19,16 @@ from xembody._version import __version__
 from xembody.errors import XEmbodyError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("robots", "collect", "build", "ingest", "export", "validate")
+COMMAND_MODULES: tuple[str, ...] = (
+    "robots",
+    "collect",
+    "build",
+    "validate",
+    "diagnose",
+    "ingest",
+    "export",
+    "demo",
+)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -13,7 +13,9 @@ from typing import Any
 
 
 def register(subparsers: Any) -> None:
-    p = subparsers.add_parser("demo", help="run the main job end to end (collect, build, validate, diagnose)")
+    p = subparsers.add_parser(
+        "demo", help="run the main job end to end (collect, build, validate, diagnose)"
+    )
     p.add_argument("--workdir", default="out/demo", help="where everything is written")
     p.add_argument("--robots", default="panda,ur5e,kinova3")
     p.add_argument("--task", default="Lift")
@@ -60,5 +62,7 @@ def _run(args: argparse.Namespace) -> int:
         if code not in (0, None):
             print(f"stage {name} failed with exit status {code}")
             return int(code)
-    print(f"\nEverything is under {work}/: raw recordings {raw}, datasets {data_dir}, results {results}")
+    print(
+        f"\nEverything is under {work}/: raw recordings {raw}, datasets {data_dir}, results {results}"
+    )
     return 0

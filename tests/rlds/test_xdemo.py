@@ -88,7 +88,7 @@ LOADER = textwrap.dedent(
             episodes = []
             for ep in ds:
                 md = {k: v.numpy() for k, v in ep["episode_metadata"].items()}
-                md = {k: v.decode() if isinstance(v, bytes) else v.item() for k, v in md.items()}
+                md = {k: v.decode() if isinstance(v, bytes) else v.tolist() for k, v in md.items()}
                 steps = list(ep["steps"])
                 md["num_steps"] = len(steps)
                 md["flags"] = [[bool(s[f]) for s in steps] for f in ("is_first", "is_last", "is_terminal")]

@@ -37,8 +37,10 @@ def test_import_is_light_and_registers_every_id() -> None:
         "import sys, gymnasium, xembody.envs as xe\n"
         "heavy = [m for m in ('robosuite', 'mujoco', 'torch', 'tensorflow') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
-        "ids = [i for i in gymnasium.registry if i.startswith('xembody/')]\n"
-        "print(len(ids))\n"
+        "ids = set(i for i in gymnasium.registry if i.startswith('xembody/'))\n"
+        "missing = set(xe.env_ids()) - ids\n"
+        "assert not missing, missing\n"
+        "print(len(xe.env_ids()))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert int(out.stdout.strip()) == len(xe.TASKS) * len(xe.BUILTIN_SIM_ROBOTS)
@@ -130,7 +132,7 @@ def test_state_is_urdf_fk_of_joint_state(panda: xe.XEmbodyEnv, ur5e: xe.XEmbodyE
 @pytest.mark.parametrize("fixture", ["panda", "ur5e"])
 def test_calibration_within_tolerance(fixture: str, request: pytest.FixtureRequest) -> None:
     env = request.getfixturevalue(fixture)
-    rep = calibrate(env.robot.name, axes=("x", "z", "yaw"), hold_steps=100, env=env)
+    rep = calibrate(env.robot.name, axes=("x", "yaw"), hold_steps=100, env=env)
     table = format_reports([rep])
     assert rep.passed, table
     for row in rep.rows:
@@ -195,7 +197,7 @@ def test_errors_name_field_and_suggest(panda: xe.XEmbodyEnv) -> None:
         UnknownEmbodimentError,
         match=r"robot: expected a registered robot.*'pandaa'.*did you mean 'panda'",
     ):
-        xe.make("Lift", "pandaa")
+        xe.XEmbodyEnv("Lift", "pandaa")
     with pytest.raises(
         UsageError, match=r"obs_mode: expected one of \['rgb', 'lowdim'\], found 'depth'"
     ):

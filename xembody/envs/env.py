@@ -145,8 +145,9 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                     f"robot {self.robot.name!r}: registry joint_names has {self._kin.dof} joints, "
                     f"robosuite {self.robot.robosuite_robot} has {self.dof}"
                 )
-        ws = self.robot.config.workspace if self.robot.config is not None else None
-        self.tracker = TargetPoseTracker(workspace=ws)
+        # no workspace clamp: the registry's workspace boxes are conservative summaries and
+        # exclude task regions the arms do reach (e.g. xarm7 x <= 0.46 m, the cube sits at 0.56 m)
+        self.tracker = TargetPoseTracker()
         self.T_site_tcp = np.eye(4)
         self._step = 0
         self._T_canonical_tcp = np.eye(4)
@@ -217,6 +218,20 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.render_quality == "fast":
             apply_fast_rendering(env)
         return env
+
+    def _replace_objects(self) -> None:
+        """Re-place the task's constrained object inside its reachable region (seeded)."""
+        if self.task.placement is None:
+            return
+        name, (x0, x1), (y0, y1) = self.task.placement
+        env = self.rs_env
+        obj = next(o for o in env.objects if o.name == name)
+        sim = env.sim
+        adr = sim.model.get_joint_qpos_addr(obj.joints[0])[0]
+        sim.data.qpos[adr] = self.np_random.uniform(x0, x1)
+        sim.data.qpos[adr + 1] = self.np_random.uniform(y0, y1)
+        sim.data.qvel[sim.model.get_joint_qvel_addr(obj.joints[0])[0] :][:6] = 0.0
+        sim.forward()
 
     def _gripper_width_map(self) -> tuple[int, float, float, float, float]:
         """(sim qpos index, qpos_closed, qpos_open, width_closed, width_open) for the opening."""
@@ -329,6 +344,9 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         super().reset(seed=seed)
         self._seed_robosuite()
         rs_obs = self.rs_env.reset()
+        if self.task.placement is not None:
+            self._replace_objects()
+            rs_obs = self.rs_env._get_observations(force_update=True)
         self._step = 0
         T_site = self.sim_T_canonical_site()
         T_tcp = self.fk_T_canonical_tcp()

@@ -218,7 +218,11 @@ class LiftExpert(ScriptedExpert):
         goal = self.ep.anchor + np.array([0.0, 0.0, 0.15])
         grip = CLOSED
         if self.ep.failure == "early_release":
-            grip = OPEN  # lets go as the lift starts
+            # lets go before lifting: open in place, then lift the empty hand
+            if self.ep.count < 8:
+                self._advance(False)
+                return self._move(p, R, p, R_goal, OPEN)
+            grip = OPEN
         return self._move(p, R, goal, R_goal, grip)
 
 
@@ -269,7 +273,58 @@ class StackExpert(ScriptedExpert):
         return self._move(p, R, goal, R_goal, OPEN)
 
 
-EXPERTS: dict[str, type[ScriptedExpert]] = {"Lift": LiftExpert, "Stack": StackExpert}
+class PickPlaceCanExpert(ScriptedExpert):
+    """PickPlaceCan: grasp the can, carry it over its compartment of the left bin, drop it in."""
+
+    task = "PickPlaceCan"
+
+    def _policy(
+        self, p: np.ndarray, R: np.ndarray, width: float, objects: np.ndarray
+    ) -> np.ndarray:
+        can, target = objects[0], objects[1].copy()
+        # aim at the compartment's corner region nearest the robot (the centre is ~0.86 m out)
+        target[:2] -= (0.06, 0.07)
+        ep = self.ep
+        a = self._pick(p, R, can, grasp_dz=0.01)
+        if a is not None:
+            return a
+        R_goal = down_rotation(ep.closing_angle or 0.0)
+        carry_z = target[2] + 0.22
+        grip = CLOSED
+        if ep.failure == "early_release" and ep.phase >= 4:
+            grip = OPEN
+        if ep.phase in (4, 5) and self._retry_if_dropped(p, can[:3]):
+            return self._policy(p, R, width, objects)
+        if ep.phase == 3:  # lift straight up
+            if ep.anchor is None:
+                ep.anchor = p.copy()
+            goal = np.array([ep.anchor[0], ep.anchor[1], carry_z])
+            self._advance(abs(goal[2] - p[2]) < 0.02)
+            return self._move(p, R, goal, R_goal, grip)
+        hold = np.clip(p - can[:3], -0.03, 0.03)
+        if ep.phase == 4:  # carry over the compartment
+            goal = np.array([target[0], target[1], carry_z]) + np.array([hold[0], hold[1], 0.0])
+            err = goal - p
+            self._advance(np.linalg.norm(err[:2]) < 0.01 and abs(err[2]) < 0.03)
+            return self._move(p, R, goal, R_goal, grip)
+        if ep.phase == 5:  # lower until the can is a few cm above the bin floor
+            goal = np.array([target[0], target[1], target[2] + 0.13]) + np.array(
+                [hold[0], hold[1], 0.0]
+            )
+            self._advance(abs(goal[2] - p[2]) < 0.01 or ep.count > 40)
+            return self._move(p, R, goal, R_goal, grip)
+        if ep.phase == 6:  # release
+            self._advance(True, min_count=8)
+            return self._move(p, R, p, R_goal, OPEN)
+        goal = np.array([p[0], p[1], carry_z])  # retreat up
+        return self._move(p, R, goal, R_goal, OPEN)
+
+
+EXPERTS: dict[str, type[ScriptedExpert]] = {
+    "Lift": LiftExpert,
+    "Stack": StackExpert,
+    "PickPlaceCan": PickPlaceCanExpert,
+}
 
 
 def make_expert(
@@ -282,4 +337,12 @@ def make_expert(
     return EXPERTS[task](seed, failure_fraction=failure_fraction, action_noise=action_noise)
 
 
-__all__ = ["EXPERTS", "LiftExpert", "ScriptedExpert", "StackExpert", "down_rotation", "make_expert"]
+__all__ = [
+    "EXPERTS",
+    "LiftExpert",
+    "PickPlaceCanExpert",
+    "ScriptedExpert",
+    "StackExpert",
+    "down_rotation",
+    "make_expert",
+]

@@ -14,7 +14,8 @@ from xembody.errors import UsageError, closest
 
 @dataclass(frozen=True)
 class TaskObject:
-    """One pose in ``object_state``: a robosuite body (``kind="body"``) or a fixed site."""
+    """One pose in ``object_state``: a robosuite body (``kind="body"``), or for ``"bin_target"``
+    the centre of the target bin compartment of the named object (identity orientation)."""
 
     name: str
     sim_name: str
@@ -31,6 +32,9 @@ class TaskSpec:
     horizon: int
     objects: tuple[TaskObject, ...]
     robosuite_kwargs: tuple[tuple[str, object], ...] = ()
+    #: (robosuite object name, x_range, y_range): after robosuite's reset the object is re-placed
+    #: uniformly (seeded) in this world-frame region (m), which every built-in arm reaches
+    placement: tuple[str, tuple[float, float], tuple[float, float]] | None = None
 
     @property
     def object_state_dim(self) -> int:
@@ -56,8 +60,9 @@ TASKS: dict[str, TaskSpec] = {
         name="PickPlaceCan",
         robosuite_env="PickPlaceCan",
         instruction="put the can in the bin on the left",
-        horizon=400,
-        objects=(TaskObject("can", "Can_main"), TaskObject("target_bin", "bin2", kind="body")),
+        horizon=300,
+        objects=(TaskObject("can", "Can_main"), TaskObject("target", "can", kind="bin_target")),
+        placement=("Can", (0.04, 0.16), (-0.23, -0.13)),
     ),
 }
 

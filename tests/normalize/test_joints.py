@@ -40,10 +40,15 @@ def tcp_trajectory(n: int = 40) -> np.ndarray:
 
 
 def builtin_robots() -> list[RobotConfig]:
-    """Every built-in registry arm (each follows the same test path once registered)."""
+    """Every built-in robosuite arm (they share the test path's workspace; fetch's table sits
+    0.37 m below its shoulder and the path is out of its reach)."""
     from xembody.robots import BUILTIN_REGISTRY, read_registry_file
 
-    return [cfg for _, cfg in sorted(read_registry_file(BUILTIN_REGISTRY).items())]
+    return [
+        cfg
+        for _, cfg in sorted(read_registry_file(BUILTIN_REGISTRY).items())
+        if cfg.simulator is None or cfg.simulator.backend == "robosuite"
+    ]
 
 
 def solve(cfg: RobotConfig, target: np.ndarray) -> np.ndarray:

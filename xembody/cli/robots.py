@@ -288,7 +288,7 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     if args.all:
         reg = load_registry(args.registry)
-        names = [n for n in reg if reg[n].simulator and reg[n].simulator.backend == "robosuite"]
+        names = [n for n in reg if getattr(reg[n].simulator, "backend", None) == "robosuite"]
         names += [n for n in BUILTIN_SIM_ROBOTS if n not in names]
     else:
         names = [resolve_robot(args.name, args.registry).name]

@@ -39,8 +39,32 @@ def episode_mse(model: torch.nn.Module, data: Transitions) -> np.ndarray:
     return np.stack([err[data.episode == e].mean(axis=0) for e in episodes])
 
 
+class ChunkEnsemble:
+    """Temporal ensembling of action chunks: the action for step t averages every chunk that
+    predicted it, weighted ``exp(-m * age)`` (ACT's scheme). Call :meth:`reset` per episode."""
+
+    def __init__(self, chunk: int, m: float = 0.1) -> None:
+        self.chunk, self.m = chunk, m
+        self.reset()
+
+    def reset(self) -> None:
+        self.t = 0
+        self.pending: list[tuple[int, np.ndarray]] = []  # (start step, (chunk, 7))
+
+    def __call__(self, chunk_actions: np.ndarray) -> np.ndarray:
+        self.pending = [(s, c) for s, c in self.pending if s + self.chunk > self.t]
+        self.pending.append((self.t, chunk_actions.reshape(self.chunk, ACTION_DIM)))
+        preds = np.stack([c[self.t - s] for s, c in self.pending])  # oldest first
+        w = np.exp(-self.m * np.arange(len(preds)))
+        self.t += 1
+        return (w[:, None] * preds).sum(0) / w.sum()
+
+
 def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], np.ndarray]:
-    """Wrap a model as ``obs dict -> scaled action (7,)`` (first action of a chunk, clipped)."""
+    """Wrap a model as ``obs dict -> scaled action (7,)``, clipped; a chunk model's predictions
+    are temporally ensembled (the returned function has ``reset()`` for each new episode)."""
+    chunk = int(getattr(getattr(model, "spec", None), "chunk", 1))
+    ensemble = ChunkEnsemble(chunk) if chunk > 1 else None
 
     @torch.no_grad()
     def act(obs: dict) -> np.ndarray:
@@ -49,11 +73,13 @@ def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], n
         if image:
             cams = [obs["image"]] + ([obs["wrist_image"]] if "wrist_image" in obs else [])
             imgs = torch.from_numpy(np.stack(cams)[None].transpose(0, 1, 4, 2, 3).copy())
-        a = model(torch.from_numpy(x), imgs)[0, :ACTION_DIM].numpy().astype(np.float32)
+        out = model(torch.from_numpy(x), imgs)[0].numpy().astype(np.float64)
+        a = (out[:ACTION_DIM] if ensemble is None else ensemble(out)).astype(np.float32)
         a[:6] = np.clip(a[:6], -1.0, 1.0)
         a[6] = np.clip(a[6], 0.0, 1.0)
         return a
 
+    act.reset = ensemble.reset if ensemble is not None else (lambda: None)  # type: ignore[attr-defined]
     return act
 
 
@@ -76,6 +102,7 @@ def closed_loop_success(
     try:
         for i in range(rollouts):
             obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed * 10_000 + i)
+            getattr(act, "reset", lambda: None)()
             done = False
             success = False
             while not done:

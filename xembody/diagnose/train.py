@@ -21,6 +21,9 @@ class TrainConfig:
     action_mask: tuple[bool, ...] = (True,) * 7
     #: torch intra-op threads; small policies train fastest (and reproducibly) on one.
     threads: int = 1
+    #: Gaussian noise (in standardized units) added to the inputs of each batch: a cheap guard
+    #: against the compounding errors of behaviour cloning in closed loop.
+    obs_noise: float = 0.0
 
 
 def train_bc(
@@ -53,7 +56,11 @@ def train_bc(
     bar = tqdm(range(config.steps), desc=progress or "train", leave=False, disable=progress is None)
     for _ in bar:
         idx = torch.from_numpy(rng.integers(0, len(obs), size=config.batch_size))
-        pred = model(obs[idx], None if images is None else images[idx])
+        x = obs[idx]
+        if config.obs_noise > 0:
+            noise = torch.from_numpy(rng.standard_normal(x.shape).astype(np.float32))
+            x = x + noise * config.obs_noise * model.norm.std  # type: ignore[union-attr,operator]
+        pred = model(x, None if images is None else images[idx])
         m = sample_mask[idx]
         loss = (((pred - target[idx]) ** 2) * m).sum() / m.sum().clamp(min=1.0)
         optim.zero_grad(set_to_none=True)

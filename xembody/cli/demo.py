@@ -19,7 +19,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workdir", default="out/demo", help="where everything is written")
     p.add_argument("--robots", default="panda,ur5e,kinova3")
     p.add_argument("--task", default="Lift")
-    p.add_argument("--episodes", type=int, default=100, help="episodes per robot")
+    p.add_argument("--episodes", type=int, default=80, help="episodes per robot")
     p.add_argument("--sessions", type=int, default=10)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--steps", type=int, default=3000, help="BC gradient steps per configuration")

@@ -36,8 +36,13 @@ from typing import Any
 
 import numpy as np
 
-from xembody.errors import EnvError, KinematicsError, closest
-from xembody.robots.sim_reference import BaseFrameCheck, GripperGeometry, GripperRange
+from xembody.errors import EnvError, closest
+from xembody.robots.sim_reference import (
+    BaseFrameCheck,
+    GripperGeometry,
+    GripperRange,
+    MujocoArmReadings,
+)
 
 __all__ = [
     "ARM_JOINTS",
@@ -170,7 +175,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-class FetchSimReference:
+class FetchSimReference(MujocoArmReadings):
     """The Fetch arm in its gymnasium-robotics scene, posed joint by joint (see module doc).
 
     Offers what :func:`xembody.robots.check.check_robot` reads from a robosuite
@@ -206,18 +211,12 @@ class FetchSimReference:
         self._wrist = self._id("body", WRIST_BODY)
         self.T_world_canonical, self.base_frame_check = self._canonical_frame()
 
-    def _id(self, kind: str, name: str) -> int:
-        mujoco = self._mujoco
-        obj = {
-            "joint": mujoco.mjtObj.mjOBJ_JOINT,
-            "body": mujoco.mjtObj.mjOBJ_BODY,
-            "site": mujoco.mjtObj.mjOBJ_SITE,
-            "geom": mujoco.mjtObj.mjOBJ_GEOM,
-        }[kind]
-        i = int(mujoco.mj_name2id(self.model, obj, name))
-        if i < 0:
-            raise EnvError(f"gymnasium-robotics {self.robot}: no {kind} named {name!r}")
-        return i
+    def _missing(self, kind: str, name: str) -> str:
+        return f"gymnasium-robotics {self.robot}: no {kind} named {name!r}"
+
+    @property
+    def _q_owner(self) -> str:
+        return "Fetch"
 
     def _canonical_frame(self) -> tuple[np.ndarray, BaseFrameCheck]:
         m, d = self.model, self.data
@@ -239,57 +238,12 @@ class FetchSimReference:
         )
         return T, check
 
-    def joint_ranges(self) -> list[tuple[float, float] | None]:
-        """Arm joint ranges from ``jnt_range`` (radians); ``None`` for unlimited joints."""
-        m = self.model
-        return [
-            (float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])) if m.jnt_limited[j] else None
-            for j in self._arm_jid
-        ]
-
-    def _check_q(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64)
-        q2 = q[None] if q.ndim == 1 else q
-        if q2.ndim != 2 or q2.shape[1] != len(ARM_JOINTS) or not np.all(np.isfinite(q2)):
-            raise KinematicsError(
-                f"q: expected finite joint positions of shape (T, {len(ARM_JOINTS)}) for "
-                f"Fetch, found shape {q.shape}"
-            )
-        return q2
-
-    def _pose(self, qi: np.ndarray) -> None:
-        self.data.qpos[self._arm_qadr] = qi
-        self._mujoco.mj_kinematics(self.model, self.data)
-
     def _to_canonical(self, p: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
         Tc = self.T_world_canonical
         out = np.eye(4)
         out[:3, 3] = Tc[:3, :3].T @ (p - Tc[:3, 3])
         if R is not None:
             out[:3, :3] = Tc[:3, :3].T @ R
-        return out
-
-    def grip_site_poses(self, q: np.ndarray) -> np.ndarray:
-        """``T_canonical_site  # (T, 4, 4)`` of ``robot0:grip`` for arm joints ``q  # (T, 7)``."""
-        qb = self._check_q(q)
-        out = np.empty((qb.shape[0], 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            out[i] = self._to_canonical(
-                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
-            )
-        return out
-
-    def body_poses(self, q: np.ndarray, body: str) -> np.ndarray:
-        """``T_canonical_body  # (T, 4, 4)`` of a named body for arm joints ``q  # (T, 7)``."""
-        qb = self._check_q(q)
-        b = self._id("body", body)
-        out = np.empty((qb.shape[0], 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            out[i] = self._to_canonical(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy())
         return out
 
     def gripper_geometry(self, q: np.ndarray, *, open_gripper: bool = True) -> GripperGeometry:

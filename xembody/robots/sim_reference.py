@@ -171,7 +171,93 @@ def tcp_axes_from_geometry(geometry: GripperGeometry, forward: np.ndarray | None
     )
 
 
-class SimReference:
+class MujocoArmReadings:
+    """Pose readings shared by the simulator references (robosuite arms and Fetch).
+
+    A subclass sets ``_mujoco``, ``model``, ``data``, ``arm_joints``, ``_arm_jid``, ``_arm_qadr``,
+    ``_site`` and ``T_world_canonical``, and defines ``_to_canonical``, ``_missing`` (the message
+    for a name not in the model) and ``_q_owner`` (who the joint positions are for, in errors).
+    """
+
+    _mujoco: Any
+    model: Any
+    data: Any
+    arm_joints: tuple[str, ...]
+    _arm_jid: np.ndarray
+    _arm_qadr: np.ndarray
+    _site: int
+    T_world_canonical: np.ndarray
+
+    def _missing(self, kind: str, name: str) -> str:
+        raise NotImplementedError
+
+    @property
+    def _q_owner(self) -> str:
+        raise NotImplementedError
+
+    def _to_canonical(self, p: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
+        raise NotImplementedError
+
+    def _id(self, kind: str, name: str) -> int:
+        mujoco = self._mujoco
+        obj = {
+            "joint": mujoco.mjtObj.mjOBJ_JOINT,
+            "body": mujoco.mjtObj.mjOBJ_BODY,
+            "site": mujoco.mjtObj.mjOBJ_SITE,
+            "geom": mujoco.mjtObj.mjOBJ_GEOM,
+        }[kind]
+        i = int(mujoco.mj_name2id(self.model, obj, name))
+        if i < 0:
+            raise EnvError(self._missing(kind, name))
+        return i
+
+    def joint_ranges(self) -> list[tuple[float, float] | None]:
+        """Arm joint ranges from ``jnt_range`` (radians); ``None`` for unlimited joints."""
+        m = self.model
+        return [
+            (float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])) if m.jnt_limited[j] else None
+            for j in self._arm_jid
+        ]
+
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=np.float64)
+        q2 = q[None] if q.ndim == 1 else q
+        if q2.ndim != 2 or q2.shape[1] != len(self.arm_joints) or not np.all(np.isfinite(q2)):
+            raise KinematicsError(
+                f"q: expected finite joint positions of shape (T, {len(self.arm_joints)}) for "
+                f"{self._q_owner}, found shape {q.shape}"
+            )
+        return q2
+
+    def _pose(self, qi: np.ndarray) -> None:
+        self.data.qpos[self._arm_qadr] = qi
+        self._mujoco.mj_kinematics(self.model, self.data)
+
+    def grip_site_poses(self, q: np.ndarray) -> np.ndarray:
+        """``T_canonical_site  # (T, 4, 4)`` of the grip site for arm joints ``q  # (T, dof)``."""
+        qb = self._check_q(q)
+        out = np.empty((qb.shape[0], 4, 4))
+        d = self.data
+        for i, qi in enumerate(qb):
+            self._pose(qi)
+            out[i] = self._to_canonical(
+                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
+            )
+        return out
+
+    def body_poses(self, q: np.ndarray, body: str) -> np.ndarray:
+        """``T_canonical_body  # (T, 4, 4)`` of a named body for arm joints ``q  # (T, dof)``."""
+        qb = self._check_q(q)
+        b = self._id("body", body)
+        out = np.empty((qb.shape[0], 4, 4))
+        d = self.data
+        for i, qi in enumerate(qb):
+            self._pose(qi)
+            out[i] = self._to_canonical(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy())
+        return out
+
+
+class SimReference(MujocoArmReadings):
     """One robosuite robot in its ``Lift`` environment, posed joint by joint (see module doc).
 
     ``robot`` is the robosuite robot name (``"Panda"``), ``gripper`` a robosuite gripper name or
@@ -238,18 +324,12 @@ class SimReference:
         self.T_world_canonical, self.base_frame_check = self._canonical_frame()
 
     # ------------------------------------------------------------------ helpers
-    def _id(self, kind: str, name: str) -> int:
-        mujoco = self._mujoco
-        obj = {
-            "joint": mujoco.mjtObj.mjOBJ_JOINT,
-            "body": mujoco.mjtObj.mjOBJ_BODY,
-            "site": mujoco.mjtObj.mjOBJ_SITE,
-            "geom": mujoco.mjtObj.mjOBJ_GEOM,
-        }[kind]
-        i = int(mujoco.mj_name2id(self.model, obj, name))
-        if i < 0:
-            raise EnvError(f"robosuite {self.robot}: no {kind} named {name!r} in the MuJoCo model")
-        return i
+    def _missing(self, kind: str, name: str) -> str:
+        return f"robosuite {self.robot}: no {kind} named {name!r} in the MuJoCo model"
+
+    @property
+    def _q_owner(self) -> str:
+        return f"robosuite {self.robot}"
 
     def _pad_geoms(self, side: str) -> tuple[str, ...]:
         """The gripper's ``<side>_fingerpad`` geoms (robosuite's ``important_geoms``).
@@ -308,28 +388,6 @@ class SimReference:
         )
         return T, check
 
-    def joint_ranges(self) -> list[tuple[float, float] | None]:
-        """Arm joint ranges from ``jnt_range`` (radians); ``None`` for unlimited joints."""
-        m = self.model
-        return [
-            (float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])) if m.jnt_limited[j] else None
-            for j in self._arm_jid
-        ]
-
-    def _check_q(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64)
-        q2 = q[None] if q.ndim == 1 else q
-        if q2.ndim != 2 or q2.shape[1] != len(self.arm_joints) or not np.all(np.isfinite(q2)):
-            raise KinematicsError(
-                f"q: expected finite joint positions of shape (T, {len(self.arm_joints)}) for "
-                f"robosuite {self.robot}, found shape {q.shape}"
-            )
-        return q2
-
-    def _pose(self, qi: np.ndarray) -> None:
-        self.data.qpos[self._arm_qadr] = qi
-        self._mujoco.mj_kinematics(self.model, self.data)
-
     def _to_canonical(self, p: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
         Tc = self.T_world_canonical
         pc = Tc[:3, :3].T @ (p - Tc[:3, 3])
@@ -341,29 +399,6 @@ class SimReference:
         return out
 
     # ------------------------------------------------------------------ readings
-    def grip_site_poses(self, q: np.ndarray) -> np.ndarray:
-        """``T_canonical_site  # (T, 4, 4)`` of the grip site for arm joints ``q  # (T, dof)``."""
-        qb = self._check_q(q)
-        out = np.empty((qb.shape[0], 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            out[i] = self._to_canonical(
-                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
-            )
-        return out
-
-    def body_poses(self, q: np.ndarray, body: str) -> np.ndarray:
-        """``T_canonical_body  # (T, 4, 4)`` of a named body for arm joints ``q  # (T, dof)``."""
-        qb = self._check_q(q)
-        b = self._id("body", body)
-        out = np.empty((qb.shape[0], 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            out[i] = self._to_canonical(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy())
-        return out
-
     def open_gripper_qpos(self) -> np.ndarray:
         """Gripper joint positions ``(n_gripper_joints,)`` with the gripper driven fully open.
 

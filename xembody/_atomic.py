@@ -14,6 +14,7 @@ read-modify-write cycles of several processes on the same file are serialized. R
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import secrets
 import stat
@@ -69,6 +70,36 @@ def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "
     atomic_write_bytes(path, text.encode(encoding))
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # exists, owned by someone else
+    return True
+
+
+def remove_stale_temp_files(path: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files that killed writers of ``path`` left behind; return them.
+
+    Only ``.<name>.<pid>.<hex>.tmp`` files (the names :func:`atomic_write_bytes` uses) whose
+    process no longer exists are removed. Call it while holding :func:`locked` on ``path``.
+    """
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    removed: list[Path] = []
+    prefix = f".{target.name}."
+    for tmp in directory.glob(f".{glob.escape(target.name)}.*.tmp"):
+        middle = tmp.name[len(prefix) : -len(".tmp")].split(".")
+        if len(middle) != 2 or not middle[0].isdigit() or _pid_alive(int(middle[0])):
+            continue
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+            removed.append(tmp)
+    return removed
+
+
 def _fsync_directory(directory: Path) -> None:
     """Make the rename durable (best effort: some filesystems cannot open a directory)."""
     try:
@@ -117,4 +148,5 @@ __all__ = [
     "atomic_write_text",
     "lock_path",
     "locked",
+    "remove_stale_temp_files",
 ]

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from xembody.collect.recording import RecordingWriter, read_episode
-from xembody.errors import DatasetError, UnknownEmbodimentError
+from xembody.errors import DatasetError, RecordingError, UnknownEmbodimentError
 from xembody.rlds.splits import assign_sessions
 from xembody.rlds.synthetic import synthetic_episode, write_synthetic_recordings
 from xembody.robots.registry import load_registry
@@ -68,7 +68,10 @@ def built(raw_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, 
 
     tfds.disable_progress_bar()
     data = tmp_path_factory.mktemp("tfds")
-    summary = build(raw_dir, data_dir=data, configs=["all", "ur5e"], image_size=IMAGE)
+    summary = build(
+        raw_dir, data_dir=data, configs=["all", "ur5e"], image_size=IMAGE,
+        on_bad_recording="quarantine",
+    )  # fmt: skip
     return {"data": data, "summary": summary}
 
 
@@ -338,7 +341,10 @@ def test_failed_or_interrupted_build_keeps_previous_version(
 
     monkeypatch.setattr(xdemo, "make_example", failing)
     with pytest.raises(type(failure), match="injected"):
-        build(raw_dir, data_dir=built["data"], configs=["ur5e"], image_size=IMAGE)
+        build(
+            raw_dir, data_dir=built["data"], configs=["ur5e"], image_size=IMAGE,
+            on_bad_recording="quarantine",
+        )  # fmt: skip
     assert calls["n"] == 3
     after = {p.name: p.read_bytes() for p in version_dir.iterdir()}
     assert after == before
@@ -356,13 +362,13 @@ def test_rebuild_replaces_version_and_cli(built: dict[str, Any], raw_dir: Path, 
 
     data = tmp_path / "tfds"
     assert main(["build", "--raw", str(raw_dir), "--data-dir", str(data), "--configs", "ur5e",
-                 "--image-size", "6", "--no-progress"]) == 0  # fmt: skip
+                 "--image-size", "6", "--no-progress", "--on-bad-recording", "quarantine"]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "config" in out and "ur5e" in out and "1 episode(s) quarantined" in out
     features = data / "xdemo" / "ur5e" / "1.0.0" / "features.json"
     assert _find_image_shape(json.loads(features.read_text())) == (6, 6)
     assert main(["build", "--raw", str(raw_dir), "--data-dir", str(data), "--configs", "ur5e",
-                 "--image-size", "5", "--no-progress"]) == 0  # fmt: skip
+                 "--image-size", "5", "--no-progress", "--on-bad-recording", "quarantine"]) == 0  # fmt: skip
     assert _find_image_shape(json.loads(features.read_text())) == (5, 5)
     assert [p.name for p in (data / "xdemo" / "ur5e").iterdir()] == ["1.0.0"]
     assert main(["build", "--raw", str(raw_dir), "--configs", "pandaa"]) == 2
@@ -388,9 +394,15 @@ def test_beam_without_apache_beam_is_a_clear_error(raw_dir: Path, tmp_path: Path
         import apache_beam  # noqa: F401
     except ImportError:
         with pytest.raises(DatasetError, match=r"apache-beam==2\.78\.0"):
-            build(raw_dir, data_dir=tmp_path, configs=["ur5e"], beam=True)
+            build(
+                raw_dir, data_dir=tmp_path, configs=["ur5e"], beam=True,
+                on_bad_recording="quarantine",
+            )  # fmt: skip
     else:  # pragma: no cover - only where the beam extra is installed
-        summary = build(raw_dir, data_dir=tmp_path, configs=["ur5e"], beam=True, image_size=4)
+        summary = build(
+            raw_dir, data_dir=tmp_path, configs=["ur5e"], beam=True, image_size=4,
+            on_bad_recording="quarantine",
+        )  # fmt: skip
         assert summary.results[0].num_episodes > 0
 
 
@@ -403,6 +415,16 @@ def test_bad_arguments(raw_dir: Path, tmp_path: Path) -> None:
         build(tmp_path / "none", data_dir=tmp_path)
     with pytest.raises(DatasetError, match="--image-size: expected a positive integer"):
         build(raw_dir, data_dir=tmp_path, image_size=0)
+    with pytest.raises(DatasetError, match="--on-bad-recording: expected one of error, quarantine"):
+        build(raw_dir, data_dir=tmp_path, on_bad_recording="skip")
+    # the default policy: the first bad file named, the count of the others, nothing written
+    with pytest.raises(
+        RecordingError,
+        match=rf"session_{SESSIONS}\.h5: cannot open recording .*; 2 more bad episode\(s\) or "
+        r"file\(s\); nothing was written \(build with --on-bad-recording quarantine",
+    ):
+        build(raw_dir, data_dir=tmp_path / "new", configs=["all"])
+    assert not (tmp_path / "new").exists()
 
 
 def test_swap_repairs_a_crash_between_the_two_renames(tmp_path: Path) -> None:

@@ -40,6 +40,14 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "--on-bad-recording",
+        choices=("error", "quarantine"),
+        default="error",
+        help="a truncated or invalid recording (NaN, wrong shape, missing key, zero steps, joint "
+        "limits): 'error' (default) stops before anything is written; 'quarantine' leaves the "
+        "bad episodes out and lists them in quarantine.json",
+    )
     parser.set_defaults(handler=_build)
 
 
@@ -77,6 +85,7 @@ def _build(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         beam_options=args.beam_options,
         verbose=args.verbose,
+        on_bad_recording=args.on_bad_recording,
     )
     print()
     print(summary.table())

@@ -44,7 +44,7 @@ def _run(args: argparse.Namespace) -> int:
                      "--workers", str(args.workers), "--out", str(raw), "--seed", str(args.seed),
                      "--image-size", "64"]),
         ("build", ["build", "--raw", str(raw), "--data-dir", str(data_dir),
-                   "--configs", "all," + args.robots]),
+                   "--configs", "all," + args.robots, "--on-bad-recording", "quarantine"]),
         ("validate", ["validate", "xdemo/all", "--data-dir", str(data_dir),
                       "--plots", str(work / "plots"), "--json", str(work / "validation.json")]),
         ("diagnose", ["diagnose", "--task", args.task, "--robots", args.robots,

@@ -281,6 +281,10 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     if bool(args.name) == bool(args.all):
         raise UsageError("robots calibrate: give one robot NAME or --all, not both or neither")
+    if not (math.isfinite(args.tolerance) and args.tolerance > 0):
+        raise UsageError(
+            f"robots calibrate: --tolerance must be a positive percentage, found {args.tolerance:g}"
+        )
     from xembody.envs import BUILTIN_SIM_ROBOTS
     from xembody.envs.calibration import calibrate, format_reports
     from xembody.envs.robots import resolve_robot

@@ -88,15 +88,20 @@ def collect(config: CollectConfig, *, progress: bool = True) -> CollectSummary:
         raise UsageError(
             f"--failure-fraction: expected a number in [0, 1], found {config.options.failure_fraction}"
         )
-    out = Path(config.out)
-    out.mkdir(parents=True, exist_ok=True)
     jobs = plan_jobs(
         list(config.tasks),
         list(config.robots),
         episodes=config.episodes,
         sessions=config.sessions,
         seed=config.seed,
-    )
+    )  # checks the counts and the seed before anything is written
+    out = Path(config.out)
+    for parent in (out, *out.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"--out: {parent} exists and is not a directory")
+            break
+    out.mkdir(parents=True, exist_ok=True)
     manifest = Manifest.load(out)
     by_session: dict[str, list[EpisodeJob]] = {}
     for job in jobs:

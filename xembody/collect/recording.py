@@ -418,13 +418,16 @@ def list_recordings(raw_dir: str | os.PathLike[str]) -> list[Path]:
 def _open(path: Path) -> Any:
     import h5py
 
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a directory, expected a recording file (.h5)")
     try:
         return h5py.File(path, "r")
     except FileNotFoundError:
         raise RecordingError(f"{path}: recording not found") from None
     except OSError as exc:
+        detail = " ".join(str(exc).split())  # HDF5 messages may span lines
         raise RecordingError(
-            f"{path}: cannot open recording (truncated or not an HDF5 file: {exc})"
+            f"{path}: cannot open recording (truncated or not an HDF5 file: {detail})"
         ) from None
 
 

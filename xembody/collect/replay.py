@@ -125,18 +125,20 @@ def _action_replay(episode: Episode) -> float:
 
 
 def replay(path: str | Path, episode_id: int | None = None) -> list[ReplayReport]:
-    """Replay one episode (or every episode) of a recording file."""
+    """Replay one episode (or every episode) of a recording file.
+
+    Every requested episode is read (and validated) before any is simulated, so a bad episode is
+    reported at once as a :class:`RecordingError` naming the file, the episode and the field.
+    """
     header = read_header(path)
     ids = header.episode_ids if episode_id is None else (int(episode_id),)
-    reports = []
-    for i in ids:
-        episode = read_episode(path, i, images=False, sim=True)
-        reports.append(
-            ReplayReport(
-                str(path), i, episode.num_steps, _state_replay(episode), _action_replay(episode)
-            )
-        )
-    return reports
+    if not ids:
+        raise RecordingError(f"{path}: no episodes in the file")
+    episodes = [read_episode(path, i, images=False, sim=True) for i in ids]
+    return [
+        ReplayReport(str(path), i, e.num_steps, _state_replay(e), _action_replay(e))
+        for i, e in zip(ids, episodes, strict=True)
+    ]
 
 
 __all__ = ["ReplayReport", "replay"]

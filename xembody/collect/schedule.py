@@ -55,6 +55,12 @@ def plan_jobs(
     tasks: list[str], robots: list[str], *, episodes: int, sessions: int, seed: int
 ) -> list[EpisodeJob]:
     """All jobs, round-robin: task-major, then episode index, then robot."""
+    if not tasks:
+        raise UsageError("--task: expected at least one task name, found none")
+    if not robots:
+        raise UsageError("--robots: expected at least one robot name, found none")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise UsageError(f"--seed: expected an integer >= 0, found {seed!r}")
     counts = episodes_per_session(episodes, sessions)
     slots = [(s, e) for s, n in enumerate(counts) for e in range(n)]
     jobs = []

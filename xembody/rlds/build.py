@@ -5,7 +5,9 @@ file system) and only after TFDS finished and the side files were written is its
 swapped in: the old ``xdemo/<config>/1.0.0`` is renamed aside, the new one renamed into place, the
 old one deleted. A build that fails or is interrupted removes its temporary dir and leaves the old
 version untouched; a crash between the two renames is repaired by the next build (the aside copy
-is put back). The data dir is the standard TFDS one (``$TFDS_DATA_DIR`` or
+is put back). Before anything is written, every recording the configs use is read and checked
+(:func:`check_recordings`): by default a bad one is an error, so nothing is written at all. The
+data dir is the standard TFDS one (``$TFDS_DATA_DIR`` or
 ``~/tensorflow_datasets``), so ``tfds.load('xdemo/<config>', data_dir=...)`` reads the result
 without importing xembody.
 """
@@ -305,11 +307,23 @@ def build(
     progress: bool = False,
     beam_options: str | Sequence[str] | None = None,
     verbose: bool = False,
+    on_bad_recording: str = "error",
 ) -> BuildSummary:
     """Build ``configs`` (default ``["all"]``) from ``raw_dir`` into ``data_dir``.
 
     Arguments as for :func:`build_config`; ``beam_options`` without ``beam`` is an error.
+    Every recording is read and checked before anything is written (:func:`check_recordings`).
+    ``on_bad_recording``: ``"error"`` (default) raises :class:`~xembody.errors.RecordingError`
+    naming the first bad file, episode and field, and writes nothing; ``"quarantine"`` leaves bad
+    episodes out and lists them in each version's ``quarantine.json``.
     """
+    from xembody.rlds.plan import BAD_RECORDING_POLICIES
+
+    if on_bad_recording not in BAD_RECORDING_POLICIES:
+        raise DatasetError(
+            f"--on-bad-recording: expected one of {', '.join(BAD_RECORDING_POLICIES)}, found "
+            f"{on_bad_recording!r}"
+        )
     raw = Path(raw_dir)
     if not raw.is_dir():
         raise DatasetError(f"--raw: recording directory {raw} not found")
@@ -320,6 +334,15 @@ def build(
     if beam_options and not beam:
         raise DatasetError("--beam-options: only used with --beam")
     target = Path(data_dir).expanduser() if data_dir else default_data_dir()
+    for parent in (target, *target.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise DatasetError(f"--data-dir: {parent} exists and is not a directory")
+            break
+    names = resolve_configs(configs)
+    check_recordings(
+        raw, names, on_bad_recording=on_bad_recording, workers=workers, progress=progress
+    )
     results = [
         build_config(
             name,
@@ -332,9 +355,40 @@ def build(
             beam_options=beam_options,
             verbose=verbose,
         )
-        for name in resolve_configs(configs)
+        for name in names
     ]
     return BuildSummary(target, tuple(results))
+
+
+def check_recordings(
+    raw_dir: str | os.PathLike[str],
+    configs: Sequence[str],
+    *,
+    on_bad_recording: str = "error",
+    workers: int = 1,
+    progress: bool = False,
+) -> None:
+    """Read and check every recording the ``configs`` use; write nothing.
+
+    Raises :class:`~xembody.errors.RecordingError` on the first bad episode or file when
+    ``on_bad_recording == "error"``, and :class:`DatasetError` for a config left without any valid
+    episode. The per-file results are cached (:mod:`xembody.rlds.plan`), so the build that follows
+    does not read the recordings' numbers again.
+    """
+    from xembody.rlds.plan import bad_recording_error, make_plan, no_episodes_error
+    from xembody.robots.registry import load_registry
+
+    registry = load_registry()
+    for name in configs:
+        embodiments = list(registry) if name == "all" else [name]
+        plan = make_plan(
+            raw_dir, {n: registry[n] for n in embodiments}, workers=workers, progress=progress
+        )
+        error = bad_recording_error(plan) if on_bad_recording == "error" else None
+        if error is not None:
+            raise error
+        if not plan.splits:
+            raise no_episodes_error(plan, name, raw_dir)
 
 
 __all__ = [
@@ -344,6 +398,7 @@ __all__ = [
     "beam_pipeline_options",
     "build",
     "build_config",
+    "check_recordings",
     "default_data_dir",
     "resolve_configs",
     "swap_in",

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from xembody.collect.recording import list_recordings, read_episode, read_header
-from xembody.errors import RecordingError, XEmbodyError
+from xembody.errors import DatasetError, RecordingError, XEmbodyError
 from xembody.rlds.convert import ConvertedEpisode, check_episode, convert_numeric
 from xembody.rlds.splits import MINI, TEST, TRAIN, VAL, assign_sessions, mini_subset
 from xembody.robots.config import RobotConfig
@@ -277,6 +277,49 @@ def make_plan(
     )
 
 
+#: What a build does with a bad recording: stop with an error (nothing written) or leave the
+#: episode out and list it in ``quarantine.json``.
+BAD_RECORDING_POLICIES: tuple[str, ...] = ("error", "quarantine")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def quarantine_message(entry: QuarantinedEpisode) -> str:
+    """One line naming the file, the episode (if any) and the field of the first reason."""
+    reason = _one_line(entry.reasons[0]) if entry.reasons else "rejected"
+    if reason.startswith(entry.file_path):
+        return reason  # a RecordingError: already "<file>, episode_<id>, field '<f>': ..."
+    if entry.episode_id is None:
+        return f"{entry.file_path}: {reason}"
+    return f"{entry.file_path}, episode_{entry.episode_id}: {reason}"
+
+
+def bad_recording_error(plan: BuildPlan) -> RecordingError | None:
+    """The error a build with ``on_bad_recording="error"`` raises for ``plan`` (None: all good)."""
+    if not plan.quarantine:
+        return None
+    first = quarantine_message(plan.quarantine[0])
+    more = len(plan.quarantine) - 1
+    tail = f"; {more} more bad episode(s) or file(s)" if more else ""
+    return RecordingError(
+        f"{first}{tail}; nothing was written (build with --on-bad-recording quarantine to leave "
+        "bad episodes out and list them in quarantine.json)"
+    )
+
+
+def no_episodes_error(
+    plan: BuildPlan, config: str, raw_dir: str | os.PathLike[str]
+) -> DatasetError:
+    """The error for a config whose plan has no accepted episode."""
+    reasons = "; ".join(quarantine_message(q) for q in plan.quarantine[:3])
+    return DatasetError(
+        f"config {config!r}: no valid episodes for {list(plan.embodiments)} under "
+        f"{raw_dir}" + (f" (quarantined: {reasons})" if reasons else "")
+    )
+
+
 def per_embodiment_test_splits(plan: BuildPlan) -> dict[str, tuple[str, ...]]:
     """``{"test_<robot>": keys}`` for robots with test episodes."""
     out: dict[str, list[str]] = defaultdict(list)
@@ -302,9 +345,13 @@ def _progress(total: int, desc: str, enabled: bool) -> Any:
 
 
 __all__ = [
+    "BAD_RECORDING_POLICIES",
     "BuildPlan",
     "PlannedEpisode",
     "QuarantinedEpisode",
+    "bad_recording_error",
     "make_plan",
+    "no_episodes_error",
     "per_embodiment_test_splits",
+    "quarantine_message",
 ]

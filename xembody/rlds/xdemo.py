@@ -30,7 +30,12 @@ import tensorflow_datasets as tfds
 from xembody.errors import DatasetError
 from xembody.rlds.convert import make_example
 from xembody.rlds.features import feature_spec, tfds_features
-from xembody.rlds.plan import BuildPlan, make_plan, per_embodiment_test_splits
+from xembody.rlds.plan import (
+    BuildPlan,
+    make_plan,
+    no_episodes_error,
+    per_embodiment_test_splits,
+)
 from xembody.robots.registry import load_registry
 
 XDEMO_VERSION = "1.0.0"
@@ -205,7 +210,8 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
             return os.fspath(dl_manager.manual_dir)
         except (AssertionError, ValueError) as exc:
             raise DatasetError(
-                f"no raw recordings: pass raw_dir, set ${RAW_DIR_ENV} or --manual_dir ({exc})"
+                f"no raw recordings: pass raw_dir, set ${RAW_DIR_ENV} or --manual_dir "
+                f"({' '.join(str(exc).split())})"
             ) from None
 
     def _split_generators(self, dl_manager: Any) -> dict[str, Any]:
@@ -228,13 +234,7 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         )
         self._plan = plan
         if not plan.splits:
-            reasons = "; ".join(
-                f"{q.file_path} episode {q.episode_id}: {q.reasons[0]}" for q in plan.quarantine[:3]
-            )
-            raise DatasetError(
-                f"config {config.name!r}: no valid episodes for {list(config.embodiments)} under "
-                f"{raw}" + (f" (quarantined: {reasons})" if reasons else "")
-            )
+            raise no_episodes_error(plan, config.name, raw)
         self.info.metadata.update(dataset_metadata(plan, config.name, self._resolve_image_size()))
         splits = dict(plan.splits)
         if config.pooled:

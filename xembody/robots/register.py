@@ -23,9 +23,10 @@
      ``gripper_qpos`` gives them); without joints it is ``parallel`` with the width range only, or
      ``none`` when the width range is ``(0, 0)`` (then the gripper action dim is masked).
 
-5. under :func:`xembody._atomic.locked` on ``<registry>.lock``, re-reads the registry, re-checks
-   the name, adds the entry, validates the whole new text and replaces the file atomically, so
-   concurrent registrations lose nothing and a failure leaves the file byte-identical.
+5. under :func:`xembody._atomic.locked` on ``<registry>.lock``, removes temporary files left by
+   killed registrations, re-reads the registry, re-checks the name, adds the entry, validates the
+   whole new text and replaces the file atomically, so concurrent registrations lose nothing and a
+   failure (or a kill) leaves the file byte-identical.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from xembody._atomic import atomic_write_text, locked
+from xembody._atomic import atomic_write_text, locked, remove_stale_temp_files
 from xembody.errors import ConfigError, RegistryError, URDFError, UsageError
 from xembody.robots import registry as _registry
 from xembody.robots.config import NAME_PATTERN, GripperConfig, RobotConfig
@@ -337,6 +338,7 @@ def register_robot(
         description=description,
     )
     with locked(path, timeout=lock_timeout):
+        remove_stale_temp_files(path)  # left by a register that was killed mid-write
         text, current = _existing(path)  # re-read inside the lock: others may have written
         check_name(name, builtins=builtins, user=set(current), registry_path=path)
         body: dict[str, Any] = (

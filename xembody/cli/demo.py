@@ -19,10 +19,23 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workdir", default="out/demo", help="where everything is written")
     p.add_argument("--robots", default="panda,ur5e,kinova3")
     p.add_argument("--task", default="Lift")
-    p.add_argument("--episodes", type=int, default=80, help="episodes per robot")
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=150,
+        help="episodes per robot (about 100 reach the train split; the diagnostic's single-robot "
+        "policies need that many to succeed reliably)",
+    )
+    p.add_argument(
+        "--image-size",
+        type=int,
+        default=0,
+        help="record two N x N cameras (0: low-dimensional only, as the lowdim diagnostic needs; "
+        "cameras make collection 3-5x slower on CPU rendering)",
+    )
     p.add_argument("--sessions", type=int, default=10)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--steps", type=int, default=3000, help="BC gradient steps per configuration")
+    p.add_argument("--steps", type=int, default=10000, help="BC gradient steps per configuration")
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(handler=_run)
@@ -34,6 +47,12 @@ def _stage(title: str) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from xembody.cli import main as cli
+    from xembody.errors import UsageError
+
+    if args.image_size < 0:
+        raise UsageError(
+            f"--image-size: expected 0 (no cameras) or N >= 1, found {args.image_size}"
+        )
 
     work = Path(args.workdir)
     raw, data_dir, results = work / "raw", work / "tensorflow_datasets", work / "results"
@@ -42,7 +61,8 @@ def _run(args: argparse.Namespace) -> int:
         ("collect", ["collect", "--task", args.task, "--robots", args.robots,
                      "--episodes", str(args.episodes), "--sessions", str(args.sessions),
                      "--workers", str(args.workers), "--out", str(raw), "--seed", str(args.seed),
-                     "--image-size", "64"]),
+                     *(["--image-size", str(args.image_size)] if args.image_size > 0
+                       else ["--no-images"])]),
         ("build", ["build", "--raw", str(raw), "--data-dir", str(data_dir),
                    "--configs", "all," + args.robots, "--on-bad-recording", "quarantine"]),
         ("validate", ["validate", "xdemo/all", "--data-dir", str(data_dir),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from xembody.errors import UsageError
@@ -22,14 +23,26 @@ def register(subparsers: Any) -> None:
     p.add_argument("--robots", default="panda,ur5e", help="comma-separated registry names")
     p.add_argument("--obs", choices=("lowdim", "image"), default="lowdim")
     p.add_argument("--episodes-per-robot", type=int, default=None)
-    p.add_argument("--steps", type=int, default=3000, help="gradient steps per configuration")
+    p.add_argument("--steps", type=int, default=10000, help="gradient steps per configuration")
     p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument(
+        "--obs-noise",
+        type=float,
+        default=0.02,
+        help="Gaussian noise on the standardized inputs while training (0 = none)",
+    )
     p.add_argument("--chunk", type=int, default=1, help="predict an action chunk of k steps")
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--data-dir", default=None, help="TFDS data dir (default: TFDS's own)")
     p.add_argument("--out", default="results")
     p.add_argument("--no-closed-loop", action="store_true", help="offline evaluation only")
+    p.add_argument(
+        "--include-failures",
+        action="store_true",
+        help="also train on unsuccessful episodes (default: successful ones only; test splits "
+        "always keep every episode)",
+    )
     p.set_defaults(handler=_run)
 
 
@@ -45,6 +58,17 @@ def _run(args: argparse.Namespace) -> int:
     ):
         if value < low:
             raise UsageError(f"{flag}: expected an integer >= {low}, found {value}")
+    if not 0.0 <= args.obs_noise <= 1.0:
+        raise UsageError(f"--obs-noise: expected a number in [0, 1], found {args.obs_noise}")
+    if args.episodes_per_robot is not None and args.episodes_per_robot < 1:
+        raise UsageError(
+            f"--episodes-per-robot: expected an integer >= 1, found {args.episodes_per_robot}"
+        )
+    if args.data_dir is not None and not Path(args.data_dir).is_dir():
+        raise UsageError(
+            f"--data-dir: {args.data_dir} is not a directory (build the datasets first with "
+            "'xembody build --data-dir DIR')"
+        )
     from xembody.robots import load_registry
 
     registry = load_registry()
@@ -65,6 +89,8 @@ def _run(args: argparse.Namespace) -> int:
         data_dir=args.data_dir,
         out=args.out,
         closed_loop=not args.no_closed_loop,
+        successful_only=not args.include_failures,
+        obs_noise=args.obs_noise,
     )
     result = run_diagnostic(config)
     print(result.table())

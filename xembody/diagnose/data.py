@@ -78,8 +78,13 @@ def load_transitions(
     chunk: int = 1,
     image: bool = False,
     max_episodes: int | None = None,
+    successful_only: bool = False,
 ) -> Transitions:
-    """Read ``name`` (e.g. ``xdemo/panda`` or ``xdemo/all``) ``split`` with ``tfds.load``."""
+    """Read ``name`` (e.g. ``xdemo/panda`` or ``xdemo/all``) ``split`` with ``tfds.load``.
+
+    ``successful_only`` keeps only episodes whose ``episode_metadata/success`` is true (the usual
+    behaviour-cloning filter: a failed demonstration teaches the failure).
+    """
     import tensorflow_datasets as tfds
 
     keep = None if embodiments is None else set(embodiments)
@@ -93,15 +98,22 @@ def load_transitions(
             split=split,
             data_dir=None if data_dir is None else str(data_dir),
             decoders=decoders,
+            download=False,  # read what 'xembody build' wrote; never build or create anything here
         )
     except Exception as exc:  # TFDS raises many types; name the dataset and split
-        raise DatasetError(f"cannot load {name!r} split {split!r} from {data_dir}: {exc}") from None
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise DatasetError(
+            f"{data_dir}: cannot load {name!r} split {split!r} ({first}); build it first with "
+            "'xembody build'"
+        ) from None
     obs, acts, embs, eps, imgs = [], [], [], [], []
     masks: list[np.ndarray] = []
     count = 0
     for episode in ds:
         emb = episode["episode_metadata"]["embodiment"].numpy().decode()
         if keep is not None and emb not in keep:
+            continue
+        if successful_only and not bool(episode["episode_metadata"]["success"].numpy()):
             continue
         # Whole batches of steps: arrays instead of a per-step Python loop.
         batches = list(tfds.as_numpy(episode["steps"].batch(_STEP_BATCH)))

@@ -24,7 +24,7 @@ class DiagnoseConfig:
     task: str = "Lift"
     robots: tuple[str, ...] = ("panda", "ur5e")
     obs: str = "lowdim"  # "lowdim" | "image"
-    steps: int = 3000
+    steps: int = 10000
     batch_size: int = 256
     chunk: int = 1
     eval_rollouts: int = 20
@@ -34,6 +34,11 @@ class DiagnoseConfig:
     out: str = "results"
     test_split: str = "test"
     closed_loop: bool = True
+    #: train on successful episodes only (the usual BC filter: a failed demonstration teaches the
+    #: failure); test splits always keep every episode
+    successful_only: bool = True
+    #: Gaussian input noise (standardized units) during training; 0.02 measurably helps closed loop
+    obs_noise: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -111,14 +116,9 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
             name, split, data_dir=config.data_dir, chunk=config.chunk, image=image, **kw
         )
 
-    single_train = {
-        r: load(f"xdemo/{r}", "train", max_episodes=config.episodes_per_robot)
-        for r in config.robots
-    }
-    pooled_all = {
-        r: load("xdemo/all", "train", embodiments=[r], max_episodes=config.episodes_per_robot)
-        for r in config.robots
-    }
+    keep = {"max_episodes": config.episodes_per_robot, "successful_only": config.successful_only}
+    single_train = {r: load(f"xdemo/{r}", "train", **keep) for r in config.robots}
+    pooled_all = {r: load("xdemo/all", "train", embodiments=[r], **keep) for r in config.robots}
     test = {r: load(f"xdemo/{r}", config.test_split) for r in config.robots}
     first = single_train[config.robots[0]]
     spec = PolicySpec(
@@ -129,7 +129,12 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
         if single_train[config.robots[0]].images is None
         else single_train[config.robots[0]].images.shape[1],  # type: ignore[union-attr]
     )
-    train_cfg = TrainConfig(steps=config.steps, batch_size=config.batch_size, seed=config.seed)
+    train_cfg = TrainConfig(
+        steps=config.steps,
+        batch_size=config.batch_size,
+        seed=config.seed,
+        obs_noise=config.obs_noise,
+    )
     plan = training_plan(config.robots)
     runs: list[TrainingRun] = []
     eval_pairs = sum(len(_eval_robots(kind, robots, config.robots)) for _, robots, kind in plan)

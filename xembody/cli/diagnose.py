@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
@@ -40,13 +41,14 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--include-failures",
         action="store_true",
-        help="also train on unsuccessful episodes (default: successful ones only; test splits "
-        "always keep every episode)",
+        help="also train on, and measure offline MSE on, unsuccessful episodes (default: "
+        "successful ones only)",
     )
     p.set_defaults(handler=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")  # TF's C++ INFO lines, not ours
     robots = tuple(r.strip() for r in args.robots.split(",") if r.strip())
     if len(robots) < 2:
         raise UsageError(f"--robots: expected at least two robots, found {args.robots!r}")

@@ -86,8 +86,12 @@ def load_transitions(
     behaviour-cloning filter: a failed demonstration teaches the failure).
     """
     import tensorflow_datasets as tfds
+    from absl import logging as absl_logging
 
     keep = None if embodiments is None else set(embodiments)
+    level = absl_logging.get_verbosity()
+    # TFDS warns once per load that FeatureConnector.dtype is deprecated (its own code): not ours
+    absl_logging.set_verbosity(absl_logging.ERROR)
     try:
         skip = tfds.decode.SkipDecoding()
         decoders = (
@@ -106,6 +110,8 @@ def load_transitions(
             f"{data_dir}: cannot load {name!r} split {split!r} ({first}); build it first with "
             "'xembody build'"
         ) from None
+    finally:
+        absl_logging.set_verbosity(level)
     obs, acts, embs, eps, imgs = [], [], [], [], []
     masks: list[np.ndarray] = []
     count = 0

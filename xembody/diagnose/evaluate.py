@@ -15,14 +15,21 @@ from xembody.diagnose.stats import Proportion, wilson_interval
 EVAL_SEED_OFFSET = 1_000_000
 
 
+def clip_action(a: np.ndarray) -> np.ndarray:
+    """Clip ``(..., 7)`` scaled actions to what the environment accepts: [-1, 1], gripper [0, 1]."""
+    out = np.clip(a, -1.0, 1.0)
+    out[..., 6] = np.clip(out[..., 6], 0.0, 1.0)
+    return out
+
+
 @torch.no_grad()
 def squared_errors(model: torch.nn.Module, data: Transitions, batch: int = 4096) -> np.ndarray:
-    """Squared error ``(N, 7)`` of the first predicted action on every transition."""
+    """Squared error ``(N, 7)`` of the first predicted action, clipped as executed, per transition."""
     errs = []
     for start in range(0, len(data), batch):
         obs = torch.from_numpy(data.obs[start : start + batch])
         imgs = None if data.images is None else torch.from_numpy(data.images[start : start + batch])
-        pred = model(obs, imgs)[:, :ACTION_DIM].numpy()
+        pred = clip_action(model(obs, imgs)[:, :ACTION_DIM].numpy())
         errs.append((pred - data.actions[start : start + batch, :ACTION_DIM]) ** 2)
     return np.concatenate(errs)
 
@@ -74,10 +81,8 @@ def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], n
             cams = [obs["image"]] + ([obs["wrist_image"]] if "wrist_image" in obs else [])
             imgs = torch.from_numpy(np.stack(cams)[None].transpose(0, 1, 4, 2, 3).copy())
         out = model(torch.from_numpy(x), imgs)[0].numpy().astype(np.float64)
-        a = (out[:ACTION_DIM] if ensemble is None else ensemble(out)).astype(np.float32)
-        a[:6] = np.clip(a[:6], -1.0, 1.0)
-        a[6] = np.clip(a[6], 0.0, 1.0)
-        return a
+        a = out[:ACTION_DIM] if ensemble is None else ensemble(out)
+        return clip_action(a).astype(np.float32)
 
     act.reset = ensemble.reset if ensemble is not None else (lambda: None)  # type: ignore[attr-defined]
     return act
@@ -119,6 +124,7 @@ def closed_loop_success(
 
 __all__ = [
     "EVAL_SEED_OFFSET",
+    "clip_action",
     "closed_loop_success",
     "episode_mse",
     "offline_mse",

@@ -34,8 +34,8 @@ class DiagnoseConfig:
     out: str = "results"
     test_split: str = "test"
     closed_loop: bool = True
-    #: train on successful episodes only (the usual BC filter: a failed demonstration teaches the
-    #: failure); test splits always keep every episode
+    #: train (and measure offline MSE) on successful episodes only (the usual BC filter: a failed
+    #: demonstration teaches the failure); closed-loop rollouts are unaffected
     successful_only: bool = True
     #: Gaussian input noise (standardized units) during training; 0.02 measurably helps closed loop
     obs_noise: float = 0.02
@@ -119,7 +119,12 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     keep = {"max_episodes": config.episodes_per_robot, "successful_only": config.successful_only}
     single_train = {r: load(f"xdemo/{r}", "train", **keep) for r in config.robots}
     pooled_all = {r: load("xdemo/all", "train", embodiments=[r], **keep) for r in config.robots}
-    test = {r: load(f"xdemo/{r}", config.test_split) for r in config.robots}
+    # offline MSE measures imitation of what was trained on: with successful_only, the test
+    # split's failed (deliberately perturbed) episodes are left out of it too
+    test = {
+        r: load(f"xdemo/{r}", config.test_split, successful_only=config.successful_only)
+        for r in config.robots
+    }
     first = single_train[config.robots[0]]
     spec = PolicySpec(
         obs_dim=first.obs.shape[1],

@@ -1,0 +1,59 @@
+"""The diagnostic's data path: the successful-only filter and the executed-action clip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from xembody.diagnose.data import load_transitions
+from xembody.diagnose.evaluate import clip_action
+from xembody.robots import load_registry
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from xembody.rlds.build import build
+    from xembody.rlds.synthetic import write_synthetic_recordings
+
+    root = tmp_path_factory.mktemp("diag_data")
+    # 6 sessions of 4 episodes; even episode ids succeed, odd ones fail
+    write_synthetic_recordings(
+        root / "raw", [load_registry()["panda"]], sessions=6, episodes=4, steps=8, image_size=None
+    )
+    build(root / "raw", data_dir=root / "tfds", configs=["panda"], image_size=8, progress=False)
+    return root / "tfds"
+
+
+def _episode_success(data_dir: Path, split: str) -> list[bool]:
+    import tensorflow_datasets as tfds
+
+    ds = tfds.load("xdemo/panda", split=split, data_dir=str(data_dir), download=False)
+    return [bool(e["episode_metadata"]["success"].numpy()) for e in ds]
+
+
+def test_successful_only_keeps_exactly_the_successful_episodes(data_dir: Path) -> None:
+    flags = _episode_success(data_dir, "train")
+    assert any(flags) and not all(flags)
+    every = load_transitions("xdemo/panda", "train", data_dir=data_dir)
+    good = load_transitions("xdemo/panda", "train", data_dir=data_dir, successful_only=True)
+    assert every.num_episodes == len(flags)
+    assert good.num_episodes == sum(flags)
+    assert 0 < len(good) < len(every)
+
+
+def test_missing_dataset_is_named_and_nothing_is_created(tmp_path: Path) -> None:
+    from xembody.errors import DatasetError
+
+    with pytest.raises(DatasetError, match="xdemo/panda"):
+        load_transitions("xdemo/panda", "train", data_dir=tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_clip_action_matches_the_environment_bounds() -> None:
+    a = np.array([[2.0, -3.0, 0.5, 1.5, -1.5, 0.0, 1.7], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.2]])
+    out = clip_action(a)
+    np.testing.assert_array_equal(out[0], [1.0, -1.0, 0.5, 1.0, -1.0, 0.0, 1.0])
+    assert out[1, 6] == 0.0
+    assert a[0, 0] == 2.0  # the input is not modified

@@ -69,6 +69,10 @@ def test_same_seed_same_episode_regardless_of_order(raw: Path, tmp_path: Path) -
 
 
 def test_replay_reproduces_joint_trajectory(raw: Path) -> None:
-    (report,) = replay(raw / "panda/Lift/session_0.h5", 0)
-    assert report.state_max_error <= 1e-9
-    assert report.ok, report.summary()
+    # two robots collected in one process: each file must carry its own scene (robosuite's
+    # get_xml returns the model parsed last) and replay exactly from its seed
+    for name in ("panda/Lift/session_0.h5", "panda/Lift/session_1.h5", "ur5e/Lift/session_0.h5"):
+        for report in replay(raw / name):
+            assert report.ok, report.summary()
+            assert report.state_max_error == 0.0, report.summary()
+            assert report.action_max_error <= 1e-9, report.summary()

@@ -106,6 +106,30 @@ def test_same_seed_same_episode(panda: xe.XEmbodyEnv) -> None:
     assert not np.allclose(a[0][:2], c[0][:2]), "another seed must place the cube elsewhere"
 
 
+def test_every_env_of_a_task_and_robot_is_the_same_scene(panda: xe.XEmbodyEnv) -> None:
+    """A second env (built later, in the same process) replays a seed exactly: robosuite's
+    construction-time randomization (Lift's cube size) is seeded, and each env keeps its own XML
+    (robosuite's ``get_xml`` returns the model parsed last in the process)."""
+    other = xe.make("Lift", "panda", obs_mode="lowdim")
+    ur5e = xe.make("Lift", "ur5e", obs_mode="lowdim")  # parsed last
+    try:
+        assert other.unwrapped.model_xml() == panda.unwrapped.model_xml()
+        assert "robot0_shoulder_pan_joint" in ur5e.unwrapped.model_xml()
+        assert "robot0_shoulder_pan_joint" not in other.unwrapped.model_xml()
+        action = np.array([0.2, 0.1, -0.3, 0, 0, 0, 0.0], np.float32)
+        runs = []
+        for env in (panda, other):
+            obs, _ = env.reset(seed=3)
+            for _ in range(30):  # down onto the cube: contacts amplify any scene difference
+                obs, *_ = env.step(action)
+            runs.append((obs["object_state"].copy(), obs["joint_state"].copy()))
+        for x, y in zip(*runs, strict=True):
+            np.testing.assert_array_equal(x, y)
+    finally:
+        other.close()
+        ur5e.close()
+
+
 def test_state_is_urdf_fk_of_joint_state(panda: xe.XEmbodyEnv, ur5e: xe.XEmbodyEnv) -> None:
     from xembody.robots import get_robot
     from xembody.robots.kinematics import kinematics_for

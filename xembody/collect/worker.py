@@ -70,7 +70,7 @@ def _native_sim(inner: Any) -> tuple[Callable[[], np.ndarray], Any, Callable[[],
         def velocities() -> np.ndarray:
             return np.array(sim.data.qvel[vel_idx], dtype=np.float64)
 
-        return velocities, sim.data, sim.model.get_xml
+        return velocities, sim.data, inner.model_xml
     return inner.joint_velocities, inner.data, inner.model_xml
 
 

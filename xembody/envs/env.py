@@ -74,6 +74,10 @@ def pose_to_vec7(T: np.ndarray) -> np.ndarray:
 GRIPPER_SPEED = 0.2
 
 
+#: Seed of robosuite's model construction (scene randomization drawn once per env).
+MODEL_SEED = 0
+
+
 def _normalize_gripper_speed(gripper: Any) -> None:
     """Raise a robosuite gripper's per-step speed to :data:`GRIPPER_SPEED` (Jaco: 0.01)."""
     cls = type(gripper)
@@ -125,6 +129,10 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.horizon = int(horizon if horizon is not None else self.task.horizon)
         self.language_instruction = self.task.instruction
         self.rs_env = self._build(kp, damping_ratio)
+        # robosuite's ``sim.model.get_xml()`` is MuJoCo's mj_saveLastXML: the model parsed *last in
+        # the process*, which is another env's once a second one is built. Take it now, while it
+        # is still this env's.
+        self._model_xml: str = self.rs_env.sim.model.get_xml()
         rob = self.rs_env.robots[0]
         self._rob = rob
         self.dof = len(rob.joint_indexes)
@@ -208,6 +216,11 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 horizon=10**9,
                 ignore_done=True,
                 hard_reset=False,
+                # what robosuite randomizes while building the model (Lift's cube size, drawn
+                # once per env) must not come from OS entropy: every env of a task and robot is
+                # the same scene, so an episode replays from its seed in any process. Episodes
+                # re-seed robosuite's generators from the episode seed at reset.
+                seed=MODEL_SEED,
                 **kwargs,
             )
         except Exception as exc:  # robosuite raises plain exceptions for bad names
@@ -268,6 +281,10 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         d = self.rs_env.sim.data
         T_ws = _pose(d.site_xpos[self._site_id], d.site_xmat[self._site_id].reshape(3, 3))
         return _inv(self.T_world_canonical) @ T_ws
+
+    def model_xml(self) -> str:
+        """This scene's MJCF as one string (as MuJoCo parsed it at construction), for replay."""
+        return self._model_xml
 
     def joint_state(self) -> np.ndarray:
         """Arm joint positions ``(dof,)`` float64, simulator order."""

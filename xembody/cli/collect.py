@@ -29,6 +29,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--failure-fraction", type=float, default=0.15)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--replay", metavar="FILE", help="replay a recording and check it reproduces")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--episode", type=int, default=None, help="with --replay: one episode id")
     p.set_defaults(handler=_run)
 
@@ -72,7 +73,7 @@ def _run(args: argparse.Namespace) -> int:
             failure_fraction=args.failure_fraction,
         ),
     )
-    summary = collect(config)
+    summary = collect(config, progress=not args.no_progress)
     print(
         f"recorded {summary.recorded} episodes ({summary.steps} steps) in {summary.seconds:.0f} s, "
         f"skipped {summary.skipped} already finished"

@@ -7,7 +7,11 @@ import os
 from pathlib import Path
 from typing import Any
 
+from xembody.diagnose.experiment import DiagnoseConfig
 from xembody.errors import UsageError
+
+#: the experiment's defaults (numpy-only import): one place for steps and noise
+DEFAULTS = DiagnoseConfig()
 
 
 def register(subparsers: Any) -> None:
@@ -24,12 +28,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--robots", default="panda,ur5e", help="comma-separated registry names")
     p.add_argument("--obs", choices=("lowdim", "image"), default="lowdim")
     p.add_argument("--episodes-per-robot", type=int, default=None)
-    p.add_argument("--steps", type=int, default=10000, help="gradient steps per configuration")
+    p.add_argument(
+        "--steps", type=int, default=DEFAULTS.steps, help="gradient steps per configuration"
+    )
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument(
         "--obs-noise",
         type=float,
-        default=0.02,
+        default=DEFAULTS.obs_noise,
         help="Gaussian noise on the standardized inputs while training (0 = none)",
     )
     p.add_argument("--chunk", type=int, default=1, help="predict an action chunk of k steps")
@@ -76,7 +82,7 @@ def _run(args: argparse.Namespace) -> int:
     registry = load_registry()
     for r in robots:
         registry[r]  # raises UnknownEmbodimentError with a suggestion
-    from xembody.diagnose.experiment import DiagnoseConfig, run_diagnostic
+    from xembody.diagnose.experiment import run_diagnostic
 
     config = DiagnoseConfig(
         task=args.task,

@@ -57,11 +57,11 @@ def _env(task: str, robot: str, options: WorkerOptions) -> Any:
     return _ENVS[key]
 
 
-def _native_sim(inner: Any) -> tuple[Callable[[], np.ndarray], Any, Callable[[], str]]:
-    """(arm joint velocities, MuJoCo data with ``qpos``/``qvel``, model XML) of an env.
+def _native_sim(inner: Any) -> tuple[Callable[[], np.ndarray], Any]:
+    """(arm joint velocities, MuJoCo data with ``qpos``/``qvel``) of an env.
 
     robosuite environments (``rs_env``) and gymnasium-robotics' Fetch (``FetchEnv``: its own
-    ``joint_velocities``, ``data`` and ``model_xml``).
+    ``joint_velocities`` and ``data``). Both give their scene's MJCF as ``model_xml()``.
     """
     if hasattr(inner, "rs_env"):
         vel_idx = np.asarray(inner.rs_env.robots[0]._ref_joint_vel_indexes)
@@ -70,8 +70,8 @@ def _native_sim(inner: Any) -> tuple[Callable[[], np.ndarray], Any, Callable[[],
         def velocities() -> np.ndarray:
             return np.array(sim.data.qvel[vel_idx], dtype=np.float64)
 
-        return velocities, sim.data, inner.model_xml
-    return inner.joint_velocities, inner.data, inner.model_xml
+        return velocities, sim.data
+    return inner.joint_velocities, inner.data
 
 
 def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResult:
@@ -81,7 +81,7 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
     start = time.perf_counter()
     env = _env(job.task, job.robot, options)
     inner = env.unwrapped
-    joint_velocities, sim_data, model_xml = _native_sim(inner)
+    joint_velocities, sim_data = _native_sim(inner)
     # cameras the robot has (Fetch's wrist_image is zeros: not recorded)
     cameras = tuple(getattr(inner, "recorded_cameras", options.cameras))
     expert = make_expert(job.task, seed=job.seed, failure_fraction=options.failure_fraction)
@@ -135,7 +135,7 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
         images={c: np.stack(v) for c, v in frames.items()},
         sim_qpos=np.stack(qpos) if options.record_sim_state else None,
         sim_qvel=np.stack(qvel) if options.record_sim_state else None,
-        sim_model_xml=model_xml() if options.record_sim_state else None,
+        sim_model_xml=inner.model_xml() if options.record_sim_state else None,
     )
     path = part_path(Path(out), job)
     writer = RecordingWriter(

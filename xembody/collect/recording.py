@@ -18,7 +18,7 @@ Layout on disk::
             sim/qvel          (T, nv)   float64
             sim/model_xml     ()        string    MuJoCo model (a hard link when repeated in a file)
             attrs: robot, task, seed, session, episode_id, success, terminated, instruction,
-                   expert, xembody_version, control_hz, joint_names
+                   expert, xembody_version, control_hz, joint_names, start
 
 Step convention: step ``t`` holds the observation at time ``t`` (joints, images, object state,
 timestamp) and the action taken at ``t`` after that observation (``raw_action[t]``,
@@ -78,7 +78,11 @@ _META_ATTRS = (
     "xembody_version",
     "control_hz",
     "joint_names",
+    "start",
 )
+#: How an episode's robot was placed at reset (docs/conventions.md, "Task geometry"):
+#: ``canonical`` (IK to the task's start TCP pose) or ``native`` (robosuite's initial joints).
+START_MODES: tuple[str, ...] = ("canonical", "native")
 
 
 @dataclass(frozen=True)
@@ -97,6 +101,7 @@ class EpisodeMeta:
     terminated: bool = False
     expert: str = ""
     xembody_version: str = __version__
+    start: str = "native"
 
     def __post_init__(self) -> None:
         for attr in ("robot", "task"):
@@ -122,6 +127,10 @@ class EpisodeMeta:
                 f"EpisodeMeta.control_hz: expected a positive number, found {self.control_hz!r}"
             )
         object.__setattr__(self, "control_hz", rate)
+        if self.start not in START_MODES:
+            raise RecordingError(
+                f"EpisodeMeta.start: expected one of {list(START_MODES)}, found {self.start!r}"
+            )
         object.__setattr__(self, "success", bool(self.success))
         object.__setattr__(self, "terminated", bool(self.terminated))
 
@@ -549,6 +558,8 @@ def _read_meta(attrs: Any, where: str) -> EpisodeMeta:
             terminated=bool(_attr(attrs, "terminated", where)),
             expert=_text(_attr(attrs, "expert", where)),
             xembody_version=_text(_attr(attrs, "xembody_version", where)),
+            # recordings written before the start mode existed used robosuite's joints
+            start=_text(attrs["start"]) if "start" in attrs else "native",
         )
     except RecordingError as exc:
         if str(exc).startswith(where):
@@ -560,6 +571,7 @@ def _read_meta(attrs: Any, where: str) -> EpisodeMeta:
 
 __all__ = [
     "FORMAT_VERSION",
+    "START_MODES",
     "Episode",
     "EpisodeMeta",
     "RecordingHeader",

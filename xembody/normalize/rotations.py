@@ -20,6 +20,26 @@ import numpy as np
 from xembody.robots.transforms import matrix_to_quat_xyzw, quat_xyzw_to_matrix
 
 
+#: The working orientation of the state's sign rule (docs/conventions.md, "8-D state"): the TCP
+#: pointing straight down with the fingers closing along canonical y, 180 deg about x, xyzw.
+Q_REF_XYZW: np.ndarray = np.array([1.0, 0.0, 0.0, 0.0])
+Q_REF_XYZW.setflags(write=False)
+
+
+def hemisphere_quat_xyzw(q: np.ndarray, q_ref: np.ndarray = Q_REF_XYZW) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` xyzw with the sign chosen so that ``q . q_ref >= 0``.
+
+    The state's sign rule: with ``q_ref`` the working orientation (:data:`Q_REF_XYZW`), the sign
+    boundary lies 180 degrees away from it, so the stored quaternion is continuous wherever the
+    robots work. Exactly on the boundary (``q . q_ref == 0``) the ``w >= 0`` rule decides.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    dot = np.sum(q * np.asarray(q_ref, dtype=np.float64), axis=-1, keepdims=True)
+    flip = (dot < 0) | ((dot == 0) & (q[..., 3:4] < 0))
+    return np.where(flip, -q, q)
+
+
 def canonical_quat_xyzw(q: np.ndarray) -> np.ndarray:
     """Unit quaternions ``(..., 4)`` xyzw with the sign chosen so that ``w >= 0``."""
     q = np.asarray(q, dtype=np.float64)
@@ -155,7 +175,9 @@ def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
+    "Q_REF_XYZW",
     "canonical_quat_xyzw",
+    "hemisphere_quat_xyzw",
     "matrix_to_quat_xyzw",
     "matrix_to_rotvec",
     "matrix_to_rpy",

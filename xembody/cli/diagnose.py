@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from xembody.diagnose.experiment import DiagnoseConfig
+from xembody.diagnose.experiment import BUDGETS, DiagnoseConfig
 from xembody.errors import UsageError
 
 #: the experiment's defaults (numpy-only import): one place for steps and noise
@@ -20,8 +20,15 @@ def register(subparsers: Any) -> None:
         help="train BC on robot A, on B, and pooled; evaluate offline and in closed loop",
         description=(
             "Reads xdemo/<robot> and xdemo/all with tfds.load (build them first with "
-            "'xembody build'), trains one policy per configuration with the same steps and seed, "
-            "and reports success rates with Wilson 95%% intervals and a verdict per robot."
+            "'xembody build'). Before training it writes an alignment report of the training "
+            "data per pair of robots (start pose, TCP-object offsets at the start and the grasp, "
+            "action distributions, gripper gap, tracking gain and lag) naming the largest "
+            "misalignment. Then it trains one policy per configuration (single, embodiment-blind "
+            "pooled, pooled with a one-hot embodiment input, leave-one-out) with the same seed "
+            "and an explicit budget (--budget), and reports success rates with Wilson 95%% "
+            "intervals, each failed rollout's phase (not reached, no close, missed, dropped, "
+            "timed out) and a verdict per robot. --target-episodes K runs the low-data transfer "
+            "experiment instead."
         ),
     )
     p.add_argument("--task", default="Lift")
@@ -40,6 +47,37 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--chunk", type=int, default=1, help="predict an action chunk of k steps")
     p.add_argument("--eval-rollouts", type=int, default=20)
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=DEFAULTS.workers,
+        help="processes for the closed-loop rollouts (each builds its own env, torch on one "
+        "thread); the results are the same for any number",
+    )
+    p.add_argument(
+        "--budget",
+        choices=BUDGETS,
+        default=DEFAULTS.budget,
+        help="steps: every policy trains for --steps gradient steps; epochs: each policy's steps "
+        "scale with its data (steps * N / mean single-robot N), so every policy sees as many "
+        "epochs as a single-robot policy at --steps (recorded per policy in diagnose.json)",
+    )
+    p.add_argument(
+        "--target-episodes",
+        type=int,
+        default=None,
+        metavar="K",
+        help="low-data transfer: for each robot in turn as the target, train single on its first "
+        "K training episodes (episode order) and pooled on those K plus all of the other robots', "
+        "and compare the two on the target (closed-loop success, two-proportion p-value) instead "
+        "of the full-data experiment",
+    )
+    p.add_argument(
+        "--no-onehot",
+        action="store_true",
+        help="skip the extra pooled policy with a one-hot embodiment input (reported beside the "
+        "embodiment-blind pooled verdict)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--data-dir", default=None, help="TFDS data dir (default: TFDS's own)")
     p.add_argument("--out", default="results")
@@ -63,6 +101,7 @@ def _run(args: argparse.Namespace) -> int:
         ("--eval-rollouts", args.eval_rollouts, 1),
         ("--batch-size", args.batch_size, 1),
         ("--chunk", args.chunk, 1),
+        ("--workers", args.workers, 1),
     ):
         if value < low:
             raise UsageError(f"{flag}: expected an integer >= {low}, found {value}")
@@ -71,6 +110,19 @@ def _run(args: argparse.Namespace) -> int:
     if args.episodes_per_robot is not None and args.episodes_per_robot < 1:
         raise UsageError(
             f"--episodes-per-robot: expected an integer >= 1, found {args.episodes_per_robot}"
+        )
+    if args.target_episodes is not None and args.target_episodes < 1:
+        raise UsageError(
+            f"--target-episodes: expected an integer >= 1, found {args.target_episodes}"
+        )
+    if (
+        args.target_episodes is not None
+        and args.episodes_per_robot is not None
+        and args.target_episodes > args.episodes_per_robot
+    ):
+        raise UsageError(
+            f"--target-episodes: expected at most --episodes-per-robot "
+            f"({args.episodes_per_robot}), found {args.target_episodes}"
         )
     if args.data_dir is not None and not Path(args.data_dir).is_dir():
         raise UsageError(
@@ -99,6 +151,10 @@ def _run(args: argparse.Namespace) -> int:
         closed_loop=not args.no_closed_loop,
         successful_only=not args.include_failures,
         obs_noise=args.obs_noise,
+        budget=args.budget,
+        onehot=not args.no_onehot,
+        workers=args.workers,
+        target_episodes=args.target_episodes,
     )
     result = run_diagnostic(config)
     print(result.table())

@@ -7,7 +7,8 @@ policies, ``observation/image`` (+ ``wrist_image``) — and predicts the stored 
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import re
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,18 +70,45 @@ def _chunk(actions: np.ndarray, k: int) -> np.ndarray:
     return actions[idx].reshape(T, -1)
 
 
-def load_transitions(
+@dataclass(frozen=True)
+class EpisodeArrays:
+    """One episode's raw consumer-path fields (what the alignment report and the policies read)."""
+
+    embodiment: str
+    episode_id: str  # episode_metadata/episode_id: <robot>/<task>/session_<k>/episode_<id>
+    success: bool
+    state: np.ndarray  # (T, 8) observation/state
+    object_state: np.ndarray  # (T, 7 K) observation/object_state
+    action: np.ndarray  # (T, 7) float32, scaled common action
+    mask: np.ndarray  # (7,) bool, episode_metadata/action_mask
+    images: np.ndarray | None = None  # (T, C, 3, H, W) uint8
+
+    def __len__(self) -> int:
+        return len(self.action)
+
+
+_ORDER = re.compile(r"session_(\d+)/episode_(\d+)$")
+
+
+def episode_order(episode_id: str) -> tuple[int, int, str]:
+    """Sort key of ``<robot>/<task>/session_<k>/episode_<id>``: session, then episode, numerically
+    (the same order in ``xdemo/<robot>`` and ``xdemo/all``, whatever order TFDS reads them in)."""
+    m = _ORDER.search(episode_id)
+    return (int(m.group(1)), int(m.group(2)), episode_id) if m else (-1, -1, episode_id)
+
+
+def load_episodes(
     name: str,
     split: str,
     *,
     data_dir: str | Path | None = None,
     embodiments: Iterable[str] | None = None,
-    chunk: int = 1,
     image: bool = False,
     max_episodes: int | None = None,
     successful_only: bool = False,
-) -> Transitions:
-    """Read ``name`` (e.g. ``xdemo/panda`` or ``xdemo/all``) ``split`` with ``tfds.load``.
+) -> list[EpisodeArrays]:
+    """Read ``name`` (e.g. ``xdemo/panda`` or ``xdemo/all``) ``split`` with ``tfds.load``, as
+    episodes in episode order (:func:`episode_order`); ``max_episodes`` keeps the first ones.
 
     ``successful_only`` keeps only episodes whose ``episode_metadata/success`` is true (the usual
     behaviour-cloning filter: a failed demonstration teaches the failure).
@@ -112,49 +140,88 @@ def load_transitions(
         ) from None
     finally:
         absl_logging.set_verbosity(level)
-    obs, acts, embs, eps, imgs = [], [], [], [], []
-    masks: list[np.ndarray] = []
-    count = 0
+    out: list[EpisodeArrays] = []
     for episode in ds:
-        emb = episode["episode_metadata"]["embodiment"].numpy().decode()
+        meta = episode["episode_metadata"]
+        emb = meta["embodiment"].numpy().decode()
         if keep is not None and emb not in keep:
             continue
-        if successful_only and not bool(episode["episode_metadata"]["success"].numpy()):
+        success = bool(meta["success"].numpy())
+        if successful_only and not success:
             continue
         # Whole batches of steps: arrays instead of a per-step Python loop.
         batches = list(tfds.as_numpy(episode["steps"].batch(_STEP_BATCH)))
         steps = _concat_batches(batches)
-        o = policy_features(steps["observation"]["state"], steps["observation"]["object_state"])
-        obs.append(o)
-        acts.append(_chunk(steps["action"].astype(np.float32), chunk))
-        embs.append(np.full(len(o), emb))
-        eps.append(np.full(len(o), count))
-        stored = episode["episode_metadata"].get("action_mask")
+        stored = meta.get("action_mask")
         dims = np.ones(7, dtype=bool) if stored is None else stored.numpy().astype(bool)
-        masks.append(np.tile(dims, (len(o), 1)))
+        imgs = None
         if image:
             cams = [steps["observation"]["image"]]
-            meta = episode["episode_metadata"]
             if "has_wrist_image" not in meta or bool(meta["has_wrist_image"].numpy()):
                 cams.append(steps["observation"]["wrist_image"])
-            imgs.append(np.stack(cams, axis=1).transpose(0, 1, 4, 2, 3))
-        count += 1
-        if max_episodes is not None and count >= max_episodes:
-            break
-    if not obs:
+            imgs = np.stack(cams, axis=1).transpose(0, 1, 4, 2, 3)
+        out.append(
+            EpisodeArrays(
+                embodiment=emb,
+                episode_id=meta["episode_id"].numpy().decode(),
+                success=success,
+                state=np.asarray(steps["observation"]["state"]),
+                object_state=np.asarray(steps["observation"]["object_state"]),
+                action=steps["action"].astype(np.float32),
+                mask=dims,
+                images=imgs,
+            )
+        )
+    if not out:
         raise DatasetError(
             f"{name!r} split {split!r} has no episodes"
             + (f" of {sorted(keep)}" if keep else "")
             + f" in {data_dir}"
         )
+    out.sort(key=lambda e: episode_order(e.episode_id))
+    return out if max_episodes is None else out[:max_episodes]
+
+
+def transitions_from_episodes(episodes: Sequence[EpisodeArrays], chunk: int = 1) -> Transitions:
+    """Flatten ``episodes`` into :class:`Transitions` (episode index = position in the list)."""
+    if not episodes:
+        raise DatasetError("expected at least one episode, found none")
+    obs = [policy_features(e.state, e.object_state) for e in episodes]
+    image = episodes[0].images is not None
     return Transitions(
         np.concatenate(obs),
-        np.concatenate(acts),
-        np.concatenate(embs),
-        np.concatenate(eps),
-        np.concatenate(imgs) if image else None,
-        np.concatenate(masks),
+        np.concatenate([_chunk(e.action, chunk) for e in episodes]),
+        np.concatenate([np.full(len(e), e.embodiment) for e in episodes]),
+        np.concatenate([np.full(len(e), i) for i, e in enumerate(episodes)]),
+        np.concatenate([e.images for e in episodes]) if image else None,  # type: ignore[misc]
+        np.concatenate([np.tile(e.mask, (len(e), 1)) for e in episodes]),
     )
 
 
-__all__ = ["Transitions", "load_transitions"]
+def load_transitions(
+    name: str,
+    split: str,
+    *,
+    data_dir: str | Path | None = None,
+    embodiments: Iterable[str] | None = None,
+    chunk: int = 1,
+    image: bool = False,
+    max_episodes: int | None = None,
+    successful_only: bool = False,
+) -> Transitions:
+    """:func:`load_episodes` flattened into :class:`Transitions` (see :func:`load_episodes`)."""
+    episodes = load_episodes(
+        name, split, data_dir=data_dir, embodiments=embodiments, image=image,
+        max_episodes=max_episodes, successful_only=successful_only,
+    )  # fmt: skip
+    return transitions_from_episodes(episodes, chunk)
+
+
+__all__ = [
+    "EpisodeArrays",
+    "Transitions",
+    "episode_order",
+    "load_episodes",
+    "load_transitions",
+    "transitions_from_episodes",
+]

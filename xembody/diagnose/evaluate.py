@@ -1,13 +1,17 @@
-"""Offline (action MSE per dimension) and closed-loop (success rate) evaluation of a policy."""
+"""Offline (action MSE per dimension) and closed-loop (success rate, failure phase) evaluation."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import pickle
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
 
 from xembody.diagnose.data import Transitions
+from xembody.diagnose.failures import RolloutPhases, classify_rollout
 from xembody.diagnose.models import ACTION_DIM, policy_features
 from xembody.diagnose.stats import Proportion, wilson_interval
 
@@ -67,15 +71,21 @@ class ChunkEnsemble:
         return (w[:, None] * preds).sum(0) / w.sum()
 
 
-def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], np.ndarray]:
+def policy_fn(
+    model: torch.nn.Module, image: bool = False, extra: np.ndarray | None = None
+) -> Callable[[dict], np.ndarray]:
     """Wrap a model as ``obs dict -> scaled action (7,)``, clipped; a chunk model's predictions
-    are temporally ensembled (the returned function has ``reset()`` for each new episode)."""
+    are temporally ensembled (the returned function has ``reset()`` for each new episode).
+    ``extra`` ``(E,)`` is appended to the policy features (e.g. a one-hot embodiment input)."""
     chunk = int(getattr(getattr(model, "spec", None), "chunk", 1))
     ensemble = ChunkEnsemble(chunk) if chunk > 1 else None
+    tail = None if extra is None else np.asarray(extra, dtype=np.float32).reshape(1, -1)
 
     @torch.no_grad()
     def act(obs: dict) -> np.ndarray:
         x = policy_features(obs["state"][None], obs["object_state"][None])
+        if tail is not None:
+            x = np.concatenate([x, tail], axis=1)
         imgs = None
         if image:
             cams = [obs["image"]] + ([obs["wrist_image"]] if "wrist_image" in obs else [])
@@ -86,6 +96,152 @@ def policy_fn(model: torch.nn.Module, image: bool = False) -> Callable[[dict], n
 
     act.reset = ensemble.reset if ensemble is not None else (lambda: None)  # type: ignore[attr-defined]
     return act
+
+
+def rollout_seed(seed: int, index: int) -> int:
+    """The environment seed of rollout ``index`` of an evaluation with ``seed``."""
+    return EVAL_SEED_OFFSET + seed * 10_000 + index
+
+
+def make_eval_env(
+    task: str, robot: str, image_size: int | None = None, horizon: int | None = None
+) -> Any:
+    """The users' environment: ``xembody.envs.make`` (lowdim unless ``image_size``)."""
+    from xembody import envs
+
+    kwargs: dict = {"obs_mode": "lowdim"} if image_size is None else {"image_size": image_size}
+    if horizon is not None:
+        kwargs["horizon"] = horizon
+    return envs.make(task, robot, **kwargs)
+
+
+def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> RolloutPhases:
+    """One seeded episode of ``act`` in ``env``, classified from what it observed."""
+    obs, info = env.reset(seed=env_seed)
+    getattr(act, "reset", lambda: None)()
+    tcp, obj, actions = [obs["state"][:3]], [obs["object_state"][:3]], []
+    done = success = False
+    while not done:
+        a = act(obs)
+        obs, _, terminated, truncated, info = env.step(a)
+        actions.append(a)
+        tcp.append(obs["state"][:3])
+        obj.append(obs["object_state"][:3])
+        success = success or bool(info.get("success", False))
+        done = terminated or truncated
+    return classify_rollout(np.stack(tcp), np.stack(obj), np.stack(actions), success)
+
+
+@dataclass(frozen=True)
+class RolloutJob:
+    """``rollouts`` seeded episodes of one policy on one robot."""
+
+    task: str
+    robot: str
+    rollouts: int
+    seed: int = 0
+    extra: tuple[float, ...] | None = None  # appended to the policy features
+    image_size: int | None = None  # None: lowdim
+    horizon: int | None = None  # None: the task's
+
+
+#: per worker process: environments by (task, robot, image_size, horizon), the last model
+_WORKER_ENVS: dict[tuple, Any] = {}
+_WORKER_MODEL: list[tuple[bytes, torch.nn.Module]] = []
+
+
+def _worker_init() -> None:
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    torch.set_num_threads(1)
+
+
+def _worker_rollout(
+    model_bytes: bytes, image: bool, job: RolloutJob, index: int
+) -> tuple[int, RolloutPhases]:
+    if not _WORKER_MODEL or _WORKER_MODEL[0][0] != model_bytes:
+        _WORKER_MODEL[:] = [(model_bytes, pickle.loads(model_bytes))]
+    model = _WORKER_MODEL[0][1]
+    key = (job.task, job.robot, job.image_size, job.horizon)
+    if key not in _WORKER_ENVS:
+        _WORKER_ENVS[key] = make_eval_env(*key)
+    act = policy_fn(model, image=image, extra=None if job.extra is None else np.array(job.extra))
+    return index, run_rollout(_WORKER_ENVS[key], act, rollout_seed(job.seed, index))
+
+
+class RolloutPool:
+    """Closed-loop rollouts over ``workers`` processes (``1``: in this process).
+
+    Each worker builds its own environments and runs torch on one thread; rollout ``i`` of a job
+    always uses the environment seed :func:`rollout_seed` ``(seed, i)``, so the results are the
+    same for any number of workers. Use as a context manager.
+    """
+
+    def __init__(self, workers: int = 1) -> None:
+        if workers < 1:
+            raise ValueError(f"workers: expected an integer >= 1, found {workers}")
+        self.workers = workers
+        self._pool: Any = None
+
+    def __enter__(self) -> RolloutPool:
+        if self.workers > 1:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=mp.get_context("spawn"),  # never fork a process running TF or torch
+                initializer=_worker_init,
+            )
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def run(
+        self,
+        model: torch.nn.Module,
+        jobs: Sequence[RolloutJob],
+        *,
+        image: bool = False,
+        progress: Callable[[], None] | None = None,
+    ) -> list[list[RolloutPhases]]:
+        """Every job's rollouts, in rollout order."""
+        if self._pool is None:
+            torch.set_num_threads(1)  # as in a worker: the same arithmetic, the same results
+            out = []
+            for job in jobs:
+                env = make_eval_env(job.task, job.robot, job.image_size, job.horizon)
+                extra = None if job.extra is None else np.array(job.extra)
+                act = policy_fn(model, image=image, extra=extra)
+                try:
+                    results = []
+                    for i in range(job.rollouts):
+                        results.append(run_rollout(env, act, rollout_seed(job.seed, i)))
+                        if progress is not None:
+                            progress()
+                finally:
+                    env.close()
+                out.append(results)
+            return out
+        from concurrent.futures import as_completed
+
+        blob = pickle.dumps(model)
+        futures = {
+            self._pool.submit(_worker_rollout, blob, image, job, i): k
+            for k, job in enumerate(jobs)
+            for i in range(job.rollouts)
+        }
+        slots: list[list[RolloutPhases | None]] = [[None] * job.rollouts for job in jobs]
+        for fut in as_completed(futures):
+            index, phases = fut.result()
+            slots[futures[fut]][index] = phases
+            if progress is not None:
+                progress()
+        return [[p for p in row if p is not None] for row in slots]
 
 
 def closed_loop_success(
@@ -99,22 +255,11 @@ def closed_loop_success(
     progress: Callable[[], None] | None = None,
 ) -> Proportion:
     """Success over ``rollouts`` seeded episodes in ``xembody.envs`` (Wilson 95% interval)."""
-    from xembody import envs
-
-    kwargs: dict = {"obs_mode": "lowdim"} if image_size is None else {"image_size": image_size}
-    env = envs.make(task, robot, **kwargs)
+    env = make_eval_env(task, robot, image_size)
     successes = 0
     try:
         for i in range(rollouts):
-            obs, info = env.reset(seed=EVAL_SEED_OFFSET + seed * 10_000 + i)
-            getattr(act, "reset", lambda: None)()
-            done = False
-            success = False
-            while not done:
-                obs, _, terminated, truncated, info = env.step(act(obs))
-                success = success or bool(info.get("success", False))
-                done = terminated or truncated
-            successes += int(success)
+            successes += int(run_rollout(env, act, rollout_seed(seed, i)).outcome == "success")
             if progress is not None:
                 progress()
     finally:
@@ -124,10 +269,15 @@ def closed_loop_success(
 
 __all__ = [
     "EVAL_SEED_OFFSET",
+    "RolloutJob",
+    "RolloutPool",
     "clip_action",
     "closed_loop_success",
     "episode_mse",
+    "make_eval_env",
     "offline_mse",
     "policy_fn",
+    "rollout_seed",
+    "run_rollout",
     "squared_errors",
 ]

@@ -1,22 +1,50 @@
 """The pooled-vs-single behaviour-cloning transfer experiment.
 
-Train on robot A only, on robot B only, on the pool A+B (and, with more than two robots,
-leave-one-robot-out); evaluate every policy offline (action MSE per dimension on each robot's
-held-out test split) and in closed loop (success over seeded rollouts in ``xembody.envs``). Every
-configuration gets the same number of gradient steps and the same seed.
+Train on each robot alone, on the pool of all robots (embodiment-blind: the verdict), on the pool
+with a one-hot embodiment input (an extra arm beside it: if it recovers what the blind pool loses,
+the representation conflicts; if not, the policy lacks capacity or data), and with more than two
+robots leave-one-robot-out. Evaluate every policy offline (action MSE per dimension on each
+robot's held-out test split) and in closed loop (success over seeded rollouts in ``xembody.envs``,
+each rollout classified by the phase it failed in, :mod:`xembody.diagnose.failures`).
+
+Before training, the alignment report (:mod:`xembody.diagnose.alignment`) of the pooled training
+data is written to ``diagnose.json`` and ``diagnose.txt``.
+
+Budget: ``"steps"`` gives every policy the same gradient steps; ``"epochs"`` scales each policy's
+steps with its data, ``steps * N / mean(N_single)``, so that every policy sees as many epochs as
+a single-robot policy of the mean size at ``steps``. Same seed for every policy.
+
+Low-data transfer (``target_episodes = K``): for each robot in turn as the target, the target
+keeps only its first ``K`` training episodes (episode order) while the others keep theirs; the
+single policy on the ``K`` episodes is compared with the pooled one (``K`` + the others') on the
+target robot.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from xembody.diagnose.data import Transitions
-from xembody.diagnose.stats import OfflineVerdict, Proportion, Verdict, offline_verdict, verdict
+from xembody.diagnose.alignment import AlignmentReport
+from xembody.diagnose.data import EpisodeArrays, Transitions
+from xembody.diagnose.failures import FAILURES, OUTCOMES, SHORT, RolloutPhases, count_outcomes
+from xembody.diagnose.stats import (
+    OfflineVerdict,
+    Proportion,
+    Verdict,
+    offline_verdict,
+    verdict,
+    wilson_interval,
+)
+from xembody.errors import DatasetError
+
+BUDGETS = ("steps", "epochs")
 
 
 @dataclass(frozen=True)
@@ -39,17 +67,32 @@ class DiagnoseConfig:
     successful_only: bool = True
     #: Gaussian input noise (standardized units) during training; 0.02 measurably helps closed loop
     obs_noise: float = 0.02
+    #: "steps": every policy gets ``steps``; "epochs": steps scaled with the data (module docstring)
+    budget: str = "steps"
+    #: also train the pooled policy with a one-hot embodiment input (reported beside the verdict)
+    onehot: bool = True
+    #: processes for the closed-loop rollouts (1: in this process); results do not depend on it
+    workers: int = 1
+    #: low-data transfer: the target robot keeps only its first K training episodes
+    target_episodes: int | None = None
 
 
 @dataclass(frozen=True)
 class TrainingRun:
-    name: str  # e.g. "panda", "pooled", "all-but-ur5e"
+    name: str  # e.g. "panda", "pooled", "all-but-ur5e", "pooled-K30-panda"
     train_robots: tuple[str, ...]
-    kind: str  # "single" | "pooled" | "leave-one-out"
+    kind: str  # "single" | "pooled" | "pooled-onehot" | "leave-one-out"
     num_transitions: int
     mse: dict[str, list[float]] = field(default_factory=dict)  # eval robot -> per-dim MSE
     episode_mse: dict[str, list[float]] = field(default_factory=dict)  # robot -> per test episode
     success: dict[str, Proportion] = field(default_factory=dict)  # eval robot -> success
+    steps: int = 0  # gradient steps this policy trained for
+    epochs: float = 0.0  # steps * batch_size / num_transitions
+    train_episodes: dict[str, int] = field(default_factory=dict)  # robot -> training episodes
+    onehot: bool = False  # one-hot embodiment input
+    target: str | None = None  # low-data transfer: the robot with few episodes
+    failures: dict[str, dict[str, int]] = field(default_factory=dict)  # robot -> outcome counts
+    rollouts: dict[str, list[RolloutPhases]] = field(default_factory=dict)  # robot -> each one
 
 
 @dataclass(frozen=True)
@@ -58,18 +101,23 @@ class DiagnoseResult:
     runs: tuple[TrainingRun, ...]
     verdicts: tuple[Verdict, ...]
     offline_verdicts: tuple[OfflineVerdict, ...] = ()
+    alignment: AlignmentReport | None = None
+    #: single vs the one-hot pooled arm (beside the verdict, not the verdict)
+    onehot_verdicts: tuple[Verdict, ...] = ()
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self), indent=2, default=float)
+        return json.dumps(_finite(asdict(self)), indent=2, default=float, allow_nan=False)
 
     def table(self) -> str:
         robots = self.config.robots
         head = (
-            ["training"] + [f"{r} success [95% CI]" for r in robots] + [f"{r} MSE" for r in robots]
+            ["training", "steps"]
+            + [f"{r} success [95% CI]" for r in robots]
+            + [f"{r} MSE" for r in robots]
         )
         rows = [head]
         for run in self.runs:
-            row = [f"{run.name} ({run.kind})"]
+            row = [f"{run.name} ({run.kind})", str(run.steps)]
             for r in robots:
                 p = run.success.get(r)
                 row.append(
@@ -81,138 +129,312 @@ class DiagnoseResult:
                 m = run.mse.get(r)
                 row.append("-" if m is None else f"{float(np.mean(m)):.4f}")
             rows.append(row)
-        widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
-        lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-        lines.insert(1, "  ".join("-" * w for w in widths))
+        lines = []
+        if self.alignment is not None:
+            lines += [self.alignment.table(), ""]
+        if self.config.target_episodes is not None:
+            lines.append(
+                f"low-data transfer: each target robot trains on its first "
+                f"{self.config.target_episodes} episodes, the others on all of theirs"
+            )
+        lines += _rows(rows)
+        outcome_rows = [["training", "robot", *(SHORT[o] for o in OUTCOMES)]]
+        for run in self.runs:
+            for r, counts in run.failures.items():
+                outcome_rows.append(
+                    [f"{run.name} ({run.kind})", r, *(str(counts[o]) for o in OUTCOMES)]
+                )
+        if len(outcome_rows) > 1:
+            lines += ["", "closed-loop outcomes (each rollout by the phase it failed in)"]
+            lines += _rows(outcome_rows)
         lines.append("")
-        lines += [v.sentence() for v in self.verdicts]
+        for v in self.verdicts:
+            lines.append(v.sentence())
+            phases = self._phases(v.robot, "pooled")
+            if phases:
+                lines.append(f"  {phases}")
         lines += [v.sentence() for v in self.offline_verdicts]
+        for v in self.onehot_verdicts:
+            lines.append(f"one-hot arm, {v.sentence()}")
         return "\n".join(lines)
 
+    def _phases(self, robot: str, pooled_kind: str) -> str:
+        """``single failed n (...); pooled failed m (...)`` for ``robot`` (empty: no rollouts)."""
+        parts = []
+        for kind in ("single", pooled_kind):
+            run = _find(self.runs, kind, robot)
+            if run is None or robot not in run.failures:
+                return ""
+            counts = run.failures[robot]
+            failed = sum(counts[f] for f in FAILURES)
+            what = ", ".join(f"{SHORT[f]} {counts[f]}" for f in FAILURES if counts[f])
+            parts.append(f"{kind} failed {failed}" + (f" ({what})" if what else ""))
+        return "; ".join(parts)
 
-def training_plan(robots: tuple[str, ...]) -> list[tuple[str, tuple[str, ...], str]]:
-    plan: list[tuple[str, tuple[str, ...], str]] = [(r, (r,), "single") for r in robots]
-    plan.append(("pooled", tuple(robots), "pooled"))
+
+def _rows(rows: list[list[str]]) -> list[str]:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return lines
+
+
+def _finite(x: Any) -> Any:
+    """NaN and infinities as ``null`` (strict JSON), recursively."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
+
+
+@dataclass(frozen=True)
+class PlanItem:
+    """One policy to train: on which robots (and how many episodes each), evaluated where."""
+
+    name: str
+    train_robots: tuple[str, ...]
+    kind: str  # "single" | "pooled" | "pooled-onehot" | "leave-one-out"
+    eval_robots: tuple[str, ...]
+    onehot: bool = False
+    target: str | None = None  # low-data transfer: this robot keeps only its first K episodes
+
+
+def training_plan(
+    robots: tuple[str, ...], *, onehot: bool = False, target_episodes: int | None = None
+) -> list[PlanItem]:
+    """The policies of one experiment (see the module docstring)."""
+    if target_episodes is not None:
+        plan = []
+        for t in robots:
+            k = target_episodes
+            plan.append(PlanItem(f"{t}-K{k}", (t,), "single", (t,), target=t))
+            plan.append(PlanItem(f"pooled-K{k}-{t}", robots, "pooled", (t,), target=t))
+            if onehot:
+                plan.append(
+                    PlanItem(f"pooled+onehot-K{k}-{t}", robots, "pooled-onehot", (t,), True, t)
+                )
+        return plan
+    plan = [PlanItem(r, (r,), "single", (r,)) for r in robots]
+    plan.append(PlanItem("pooled", robots, "pooled", robots))
+    if onehot:
+        plan.append(PlanItem("pooled+onehot", robots, "pooled-onehot", robots, onehot=True))
     if len(robots) > 2:
         plan += [
-            (f"all-but-{r}", tuple(x for x in robots if x != r), "leave-one-out") for r in robots
+            PlanItem(f"all-but-{r}", tuple(x for x in robots if x != r), "leave-one-out", (r,))
+            for r in robots
         ]
     return plan
+
+
+def budget_steps(budget: str, steps: int, transitions: int, reference: float) -> int:
+    """Gradient steps of a policy trained on ``transitions``: ``steps`` (budget ``"steps"``) or
+    ``steps * transitions / reference`` (``"epochs"``; ``reference``: mean single-robot size)."""
+    if budget == "steps":
+        return steps
+    if budget == "epochs":
+        return max(1, round(steps * transitions / reference))
+    raise ValueError(f"budget: expected one of {BUDGETS}, found {budget!r}")
+
+
+def onehot_vector(robot: str, robots: Sequence[str]) -> np.ndarray:
+    """The one-hot embodiment input ``(len(robots),)`` in the run's robot order."""
+    v = np.zeros(len(robots), dtype=np.float32)
+    v[list(robots).index(robot)] = 1.0
+    return v
+
+
+def with_onehot(data: Transitions, robots: Sequence[str]) -> Transitions:
+    """``data`` with the one-hot embodiment of each transition appended to its features."""
+    hot = (data.embodiment[:, None] == np.asarray(robots)[None, :]).astype(np.float32)
+    return replace(data, obs=np.concatenate([data.obs, hot], axis=1))
+
+
+def target_selection(episodes: Sequence[EpisodeArrays], k: int, where: str) -> list[EpisodeArrays]:
+    """The first ``k`` episodes (already in episode order); an error names ``where`` if fewer."""
+    if len(episodes) < k:
+        raise DatasetError(
+            f"{where}: target_episodes: expected at least {k} training episodes, found "
+            f"{len(episodes)}"
+        )
+    return list(episodes[:k])
 
 
 def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     """Run the whole experiment and write JSON, the table and a bar chart into ``config.out``."""
     from tqdm import tqdm
 
-    from xembody.diagnose.data import load_transitions
-    from xembody.diagnose.evaluate import closed_loop_success, episode_mse, policy_fn
+    from xembody.diagnose.alignment import alignment_report
+    from xembody.diagnose.data import load_episodes, transitions_from_episodes
+    from xembody.diagnose.evaluate import RolloutJob, RolloutPool, episode_mse
     from xembody.diagnose.models import PolicySpec
     from xembody.diagnose.train import TrainConfig, train_bc
 
+    if config.budget not in BUDGETS:
+        raise ValueError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
     image = config.obs == "image"
+    robots = config.robots
 
-    def load(name: str, split: str, **kw: Any) -> Transitions:
-        return load_transitions(
-            name, split, data_dir=config.data_dir, chunk=config.chunk, image=image, **kw
-        )
+    def load(name: str, split: str, **kw: Any) -> list[EpisodeArrays]:
+        return load_episodes(name, split, data_dir=config.data_dir, image=image, **kw)
 
     keep = {"max_episodes": config.episodes_per_robot, "successful_only": config.successful_only}
-    single_train = {r: load(f"xdemo/{r}", "train", **keep) for r in config.robots}
-    pooled_all = {r: load("xdemo/all", "train", embodiments=[r], **keep) for r in config.robots}
+    single_train = {r: load(f"xdemo/{r}", "train", **keep) for r in robots}
+    pooled_all = {r: load("xdemo/all", "train", embodiments=[r], **keep) for r in robots}
     # offline MSE measures imitation of what was trained on: with successful_only, the test
     # split's failed (deliberately perturbed) episodes are left out of it too
     test = {
-        r: load(f"xdemo/{r}", config.test_split, successful_only=config.successful_only)
-        for r in config.robots
-    }
-    first = single_train[config.robots[0]]
-    spec = PolicySpec(
-        obs_dim=first.obs.shape[1],
-        chunk=config.chunk,
-        image=image,
-        cameras=1
-        if single_train[config.robots[0]].images is None
-        else single_train[config.robots[0]].images.shape[1],  # type: ignore[union-attr]
-    )
-    train_cfg = TrainConfig(
-        steps=config.steps,
-        batch_size=config.batch_size,
-        seed=config.seed,
-        obs_noise=config.obs_noise,
-    )
-    plan = training_plan(config.robots)
-    runs: list[TrainingRun] = []
-    eval_pairs = sum(len(_eval_robots(kind, robots, config.robots)) for _, robots, kind in plan)
-    bar = tqdm(
-        total=eval_pairs * config.eval_rollouts if config.closed_loop else 0,
-        desc="rollouts",
-        leave=False,
-    )
-    for name, train_robots, kind in plan:
-        data = (
-            single_train[train_robots[0]]
-            if kind == "single"
-            else _concat([pooled_all[r] for r in train_robots])
+        r: transitions_from_episodes(
+            load(f"xdemo/{r}", config.test_split, successful_only=config.successful_only),
+            config.chunk,
         )
-        model = train_bc(data, spec, train_cfg, progress=f"train {name}")
-        per_episode = {r: episode_mse(model, test[r]) for r in config.robots}
-        mse = {r: e.mean(axis=0).tolist() for r, e in per_episode.items()}
-        ep_mse = {r: e.mean(axis=1).tolist() for r, e in per_episode.items()}
-        success: dict[str, Proportion] = {}
-        if config.closed_loop:
-            act = policy_fn(model, image=image)
-            for r in _eval_robots(kind, train_robots, config.robots):
-                success[r] = closed_loop_success(
-                    act, config.task, r, rollouts=config.eval_rollouts, seed=config.seed,
-                    progress=lambda: bar.update(1),
-                )  # fmt: skip
-        runs.append(TrainingRun(name, train_robots, kind, len(data), mse, ep_mse, success))
-    bar.close()
-    verdicts = []
-    pooled = next(r for r in runs if r.kind == "pooled")
-    for run in runs:
-        if run.kind == "single":
-            r = run.train_robots[0]
-            if r in run.success and r in pooled.success:
-                verdicts.append(verdict(r, run.success[r], pooled.success[r]))
-    offline = tuple(
-        offline_verdict(run.train_robots[0], run.episode_mse[run.train_robots[0]],
-                        pooled.episode_mse[run.train_robots[0]])
-        for run in runs
-        if run.kind == "single"
+        for r in robots
+    }
+    K = config.target_episodes
+    if K is not None:
+        for r in robots:
+            target_selection(single_train[r], K, f"xdemo/{r} train")
+    report = alignment_report(
+        {
+            r: ([e.state for e in eps], [e.object_state[:, :3] for e in eps],
+                [e.action for e in eps])
+            for r, eps in pooled_all.items()
+        }
     )  # fmt: skip
-    result = DiagnoseResult(config, tuple(runs), tuple(verdicts), offline)
-    write_outputs(result, Path(config.out))
+    out = Path(config.out)
+    write_outputs(DiagnoseResult(config, (), (), (), report), out, plot=False)
+
+    single_sizes = {r: sum(len(e) for e in eps) for r, eps in single_train.items()}
+    reference = float(np.mean(list(single_sizes.values())))
+    first = single_train[robots[0]][0]
+    image_size = None if first.images is None else int(first.images.shape[-1])
+    cameras = 1 if first.images is None else int(first.images.shape[1])
+    plan = training_plan(robots, onehot=config.onehot, target_episodes=K)
+    runs: list[TrainingRun] = []
+    total = sum(len(item.eval_robots) for item in plan) * config.eval_rollouts
+    bar = tqdm(total=total if config.closed_loop else 0, desc="rollouts", leave=False)
+    with RolloutPool(config.workers if config.closed_loop else 1) as pool:
+        for item in plan:
+            if item.kind == "single":
+                r = item.train_robots[0]
+                eps = single_train[r] if K is None else single_train[r][:K]
+            else:
+                eps = [
+                    e
+                    for r in item.train_robots
+                    for e in (pooled_all[r][:K] if r == item.target else pooled_all[r])
+                ]
+            data = transitions_from_episodes(eps, config.chunk)
+            if item.onehot:
+                data = with_onehot(data, robots)
+            spec = PolicySpec(
+                obs_dim=data.obs.shape[1], chunk=config.chunk, image=image, cameras=cameras,
+                **({} if image_size is None else {"image_size": image_size}),
+            )  # fmt: skip
+            steps = budget_steps(config.budget, config.steps, len(data), reference)
+            train_cfg = TrainConfig(
+                steps=steps,
+                batch_size=config.batch_size,
+                seed=config.seed,
+                obs_noise=config.obs_noise,
+            )
+            model = train_bc(data, spec, train_cfg, progress=f"train {item.name}")
+            per_episode = {
+                r: episode_mse(model, with_onehot(t, robots) if item.onehot else t)
+                for r, t in test.items()
+            }
+            success: dict[str, Proportion] = {}
+            failures: dict[str, dict[str, int]] = {}
+            phases: dict[str, list[RolloutPhases]] = {}
+            if config.closed_loop:
+                jobs = [
+                    RolloutJob(
+                        config.task,
+                        r,
+                        config.eval_rollouts,
+                        config.seed,
+                        tuple(map(float, onehot_vector(r, robots))) if item.onehot else None,
+                        image_size,
+                    )
+                    for r in item.eval_robots
+                ]
+                results = pool.run(model, jobs, image=image, progress=lambda: bar.update(1))
+                for r, rs in zip(item.eval_robots, results, strict=True):
+                    counts = count_outcomes(p.outcome for p in rs)
+                    success[r] = wilson_interval(counts["success"], len(rs))
+                    failures[r], phases[r] = counts, rs
+            runs.append(
+                TrainingRun(
+                    name=item.name,
+                    train_robots=item.train_robots,
+                    kind=item.kind,
+                    num_transitions=len(data),
+                    mse={r: e.mean(axis=0).tolist() for r, e in per_episode.items()},
+                    episode_mse={r: e.mean(axis=1).tolist() for r, e in per_episode.items()},
+                    success=success,
+                    steps=steps,
+                    epochs=steps * config.batch_size / len(data),
+                    train_episodes={
+                        r: sum(1 for e in eps if e.embodiment == r) for r in item.train_robots
+                    },
+                    onehot=item.onehot,
+                    target=item.target,
+                    failures=failures,
+                    rollouts=phases,
+                )
+            )
+    bar.close()
+    verdicts, offline, onehot = _verdicts(runs, robots)
+    result = DiagnoseResult(config, tuple(runs), verdicts, offline, report, onehot)
+    write_outputs(result, out)
     return result
 
 
-def _eval_robots(
-    kind: str, train_robots: tuple[str, ...], robots: tuple[str, ...]
-) -> tuple[str, ...]:
-    if kind == "leave-one-out":
-        return tuple(r for r in robots if r not in train_robots)
-    return train_robots
+def _find(runs: Sequence[TrainingRun], kind: str, robot: str) -> TrainingRun | None:
+    """The run of ``kind`` compared for ``robot``: in a low-data-transfer run, the one whose target
+    it is; otherwise the single-robot run on it, or the (one) pooled run of that kind."""
+    low_data = any(run.target is not None for run in runs)
+    for run in runs:
+        if run.kind != kind:
+            continue
+        if low_data and run.target != robot:
+            continue
+        if not low_data and kind == "single" and run.train_robots != (robot,):
+            continue
+        return run
+    return None
 
 
-def _concat(parts: list[Transitions]) -> Transitions:
-    offsets = np.cumsum([0] + [p.num_episodes for p in parts[:-1]])
-    return Transitions(
-        np.concatenate([p.obs for p in parts]),
-        np.concatenate([p.actions for p in parts]),
-        np.concatenate([p.embodiment for p in parts]),
-        np.concatenate([p.episode + o for p, o in zip(parts, offsets, strict=True)]),
-        None if parts[0].images is None else np.concatenate([p.images for p in parts]),
-    )
+def _verdicts(
+    runs: Sequence[TrainingRun], robots: Sequence[str]
+) -> tuple[tuple[Verdict, ...], tuple[OfflineVerdict, ...], tuple[Verdict, ...]]:
+    """Per robot: single vs embodiment-blind pooled (closed loop and offline), single vs one-hot
+    pooled (see :func:`_find` for which runs)."""
+    verdicts, offline, onehot = [], [], []
+    for r in robots:
+        single, pooled, hot = (_find(runs, k, r) for k in ("single", "pooled", "pooled-onehot"))
+        if single is None or pooled is None:
+            continue
+        if r in single.success and r in pooled.success:
+            verdicts.append(verdict(r, single.success[r], pooled.success[r]))
+        offline.append(offline_verdict(r, single.episode_mse[r], pooled.episode_mse[r]))
+        if hot is not None and r in single.success and r in hot.success:
+            onehot.append(verdict(r, single.success[r], hot.success[r]))
+    return tuple(verdicts), tuple(offline), tuple(onehot)
 
 
-def write_outputs(result: DiagnoseResult, out: Path) -> None:
-    """``diagnose.json``, ``diagnose.txt`` and ``diagnose.png`` (success bars with 95% CIs)."""
+def write_outputs(result: DiagnoseResult, out: Path, *, plot: bool = True) -> None:
+    """``diagnose.json``, ``diagnose.txt`` and (``plot``) ``diagnose.png`` (success bars with 95%
+    CIs)."""
     from xembody._atomic import atomic_write_text
 
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "diagnose.json", result.to_json())
     atomic_write_text(out / "diagnose.txt", result.table() + "\n")
-    plot_success(result, out / "diagnose.png")
+    if plot:
+        plot_success(result, out / "diagnose.png")
 
 
 def plot_success(result: DiagnoseResult, path: Path) -> None:
@@ -251,4 +473,16 @@ def plot_success(result: DiagnoseResult, path: Path) -> None:
     tmp.replace(path)
 
 
-__all__ = ["DiagnoseConfig", "DiagnoseResult", "TrainingRun", "run_diagnostic", "training_plan"]
+__all__ = [
+    "BUDGETS",
+    "DiagnoseConfig",
+    "DiagnoseResult",
+    "PlanItem",
+    "TrainingRun",
+    "budget_steps",
+    "onehot_vector",
+    "run_diagnostic",
+    "target_selection",
+    "training_plan",
+    "with_onehot",
+]

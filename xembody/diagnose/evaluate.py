@@ -173,7 +173,8 @@ def _worker_rollout(
 class RolloutPool:
     """Closed-loop rollouts over ``workers`` processes (``1``: in this process).
 
-    Each worker builds its own environments and runs torch on one thread; rollout ``i`` of a job
+    Each worker builds its own environments (once per task and robot) and runs torch on one
+    thread; rollout ``i`` of a job
     always uses the environment seed :func:`rollout_seed` ``(seed, i)``, so the results are the
     same for any number of workers. Use as a context manager.
     """
@@ -183,6 +184,7 @@ class RolloutPool:
             raise ValueError(f"workers: expected an integer >= 1, found {workers}")
         self.workers = workers
         self._pool: Any = None
+        self._envs: dict[tuple, Any] = {}  # workers == 1: this process's environments
 
     def __enter__(self) -> RolloutPool:
         if self.workers > 1:
@@ -197,6 +199,9 @@ class RolloutPool:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        for env in self._envs.values():
+            env.close()
+        self._envs.clear()
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
@@ -214,17 +219,16 @@ class RolloutPool:
             torch.set_num_threads(1)  # as in a worker: the same arithmetic, the same results
             out = []
             for job in jobs:
-                env = make_eval_env(job.task, job.robot, job.image_size, job.horizon)
+                key = (job.task, job.robot, job.image_size, job.horizon)
+                if key not in self._envs:
+                    self._envs[key] = make_eval_env(*key)
                 extra = None if job.extra is None else np.array(job.extra)
                 act = policy_fn(model, image=image, extra=extra)
-                try:
-                    results = []
-                    for i in range(job.rollouts):
-                        results.append(run_rollout(env, act, rollout_seed(job.seed, i)))
-                        if progress is not None:
-                            progress()
-                finally:
-                    env.close()
+                results = []
+                for i in range(job.rollouts):
+                    results.append(run_rollout(self._envs[key], act, rollout_seed(job.seed, i)))
+                    if progress is not None:
+                        progress()
                 out.append(results)
             return out
         from concurrent.futures import as_completed

@@ -1,0 +1,166 @@
+"""The experiment's plan, budget, one-hot arm, alignment report, outcomes and low-data transfer,
+on a tiny synthetic dataset (panda, ur5e; few steps; one rollout per cell)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from xembody.diagnose.data import load_episodes
+from xembody.diagnose.experiment import (
+    DiagnoseConfig,
+    DiagnoseResult,
+    budget_steps,
+    onehot_vector,
+    run_diagnostic,
+    training_plan,
+    with_onehot,
+)
+from xembody.diagnose.failures import OUTCOMES
+from xembody.errors import DatasetError
+from xembody.robots import load_registry
+
+ROBOTS = ("panda", "ur5e")
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from xembody.rlds.build import build
+    from xembody.rlds.synthetic import write_synthetic_recordings
+
+    root = tmp_path_factory.mktemp("exp_data")
+    reg = load_registry()
+    # 8 sessions of 4 episodes per robot (even episode ids succeed); 20 steps, closing at 10
+    write_synthetic_recordings(
+        root / "raw", [reg[r] for r in ROBOTS], sessions=8, episodes=4, steps=20, image_size=None
+    )
+    build(root / "raw", data_dir=root / "tfds", configs=["all", *ROBOTS], image_size=8,
+          progress=False)  # fmt: skip
+    return root / "tfds"
+
+
+def _config(data_dir: Path, out: Path, **kw: Any) -> DiagnoseConfig:
+    base: dict[str, Any] = {
+        "task": "Lift", "robots": ROBOTS, "steps": 20, "batch_size": 16, "eval_rollouts": 1,
+        "data_dir": str(data_dir), "out": str(out), "obs_noise": 0.0,
+    }  # fmt: skip
+    base.update(kw)
+    return DiagnoseConfig(**base)
+
+
+def test_plan_has_the_onehot_arm_and_the_low_data_pairs() -> None:
+    names = [p.name for p in training_plan(("a", "b", "c"), onehot=True)]
+    assert names == ["a", "b", "c", "pooled", "pooled+onehot", "all-but-a", "all-but-b",
+                     "all-but-c"]  # fmt: skip
+    assert [p.name for p in training_plan(("a", "b"))] == ["a", "b", "pooled"]
+    low = training_plan(("a", "b"), onehot=True, target_episodes=5)
+    assert [(p.name, p.target, p.eval_robots) for p in low] == [
+        ("a-K5", "a", ("a",)), ("pooled-K5-a", "a", ("a",)), ("pooled+onehot-K5-a", "a", ("a",)),
+        ("b-K5", "b", ("b",)), ("pooled-K5-b", "b", ("b",)), ("pooled+onehot-K5-b", "b", ("b",)),
+    ]  # fmt: skip
+
+
+def test_budget_steps() -> None:
+    assert budget_steps("steps", 1000, 5000, 2500.0) == 1000
+    assert budget_steps("epochs", 1000, 5000, 2500.0) == 2000  # twice the data, twice the steps
+    assert budget_steps("epochs", 1000, 1, 2500.0) == 1
+    with pytest.raises(ValueError, match="budget"):
+        budget_steps("bogus", 1000, 1, 1.0)
+
+
+def test_onehot_features_follow_the_robot_order() -> None:
+    from xembody.diagnose.data import Transitions
+
+    data = Transitions(np.zeros((3, 2), np.float32), np.zeros((3, 7), np.float32),
+                       np.array(["b", "a", "b"]), np.arange(3))  # fmt: skip
+    out = with_onehot(data, ("a", "b"))
+    np.testing.assert_array_equal(out.obs[:, 2:], [[0, 1], [1, 0], [0, 1]])
+    np.testing.assert_array_equal(onehot_vector("b", ("a", "b")), [0, 1])
+
+
+@pytest.fixture(scope="module")
+def result(data_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> DiagnoseResult:
+    out = tmp_path_factory.mktemp("exp_out")
+    seen: list[dict] = []
+    from xembody.diagnose import train
+
+    original = train.train_bc
+
+    def spy(*args: Any, **kw: Any) -> Any:
+        if not seen:  # the report is on disk before the first policy trains
+            seen.append(json.loads((out / "diagnose.json").read_text()))
+        return original(*args, **kw)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(train, "train_bc", spy)
+        res = run_diagnostic(_config(data_dir, out, budget="epochs"))
+    assert seen and seen[0]["runs"] == [] and seen[0]["alignment"]["pairs"]
+    return res
+
+
+def test_runs_budget_and_onehot(result: DiagnoseResult) -> None:
+    runs = {r.name: r for r in result.runs}
+    assert list(runs) == ["panda", "ur5e", "pooled", "pooled+onehot"]
+    mean_single = np.mean([runs["panda"].num_transitions, runs["ur5e"].num_transitions])
+    for run in result.runs:  # epochs budget: steps proportional to the data
+        assert run.steps == max(1, round(20 * run.num_transitions / mean_single))
+        assert run.epochs == pytest.approx(run.steps * 16 / run.num_transitions)
+    assert runs["pooled"].steps > max(runs["panda"].steps, runs["ur5e"].steps)
+    assert runs["pooled+onehot"].onehot and not runs["pooled"].onehot
+    assert runs["pooled+onehot"].train_episodes == runs["pooled"].train_episodes
+    assert len(result.onehot_verdicts) == 2 and len(result.verdicts) == 2
+
+
+def test_outcomes_counted_per_run_and_robot(result: DiagnoseResult) -> None:
+    for run in result.runs:
+        assert set(run.failures) == set(run.success)
+        for robot, counts in run.failures.items():
+            assert list(counts) == list(OUTCOMES)
+            assert sum(counts.values()) == 1 == len(run.rollouts[robot])
+            assert counts["success"] == run.success[robot].successes
+    text = result.table()
+    assert "closed-loop outcomes" in text and "not reached" in text
+    assert "one-hot arm, panda:" in text
+
+
+def test_alignment_report_in_json_and_table(result: DiagnoseResult, data_dir: Path) -> None:
+    out = Path(result.config.out)
+    doc = json.loads((out / "diagnose.json").read_text())  # strict JSON: no NaN
+    assert doc["config"]["budget"] == "epochs"
+    assert [r["steps"] for r in doc["runs"]] == [r.steps for r in result.runs]
+    report = doc["alignment"]
+    assert [r["robot"] for r in report["robots"]] == list(ROBOTS)
+    for r in report["robots"]:  # the successful train episodes of xdemo/all, all with a grasp
+        eps = load_episodes("xdemo/all", "train", data_dir=data_dir, embodiments=[r["robot"]],
+                            successful_only=True)  # fmt: skip
+        assert r["episodes"] == r["grasped_episodes"] == len(eps)
+        starts = np.mean([e.state[0, :3] for e in eps], axis=0)
+        np.testing.assert_allclose(r["start_tcp_mm"], 1000 * starts, rtol=1e-6)
+    ((a, b),) = [(p["a"], p["b"]) for p in report["pairs"]]
+    assert (a, b) == ROBOTS
+    assert report["largest"] in (out / "diagnose.txt").read_text()
+    assert "misalignment" in report["largest"]
+
+
+def test_low_data_transfer(data_dir: Path, tmp_path: Path) -> None:
+    res = run_diagnostic(_config(data_dir, tmp_path, target_episodes=2, closed_loop=False))
+    runs = {r.name: r for r in res.runs}
+    full = {r: len(load_episodes(f"xdemo/{r}", "train", data_dir=data_dir, successful_only=True))
+            for r in ROBOTS}  # fmt: skip
+    assert runs["panda-K2"].train_episodes == {"panda": 2}
+    assert runs["pooled-K2-panda"].train_episodes == {"panda": 2, "ur5e": full["ur5e"]}
+    assert runs["pooled+onehot-K2-ur5e"].train_episodes == {"panda": full["panda"], "ur5e": 2}
+    assert all(r.steps == 20 for r in res.runs)  # the default budget: equal steps
+    assert [v.robot for v in res.offline_verdicts] == list(ROBOTS)
+    # the single and the pooled policy see the same K target episodes: the first in episode order
+    single = load_episodes("xdemo/panda", "train", data_dir=data_dir, successful_only=True)
+    pooled = load_episodes("xdemo/all", "train", data_dir=data_dir, embodiments=["panda"],
+                           successful_only=True)  # fmt: skip
+    assert [e.episode_id for e in single[:2]] == [e.episode_id for e in pooled[:2]]
+    assert "low-data transfer" in res.table()
+    with pytest.raises(DatasetError, match=r"xdemo/panda train.*at least 999"):
+        run_diagnostic(_config(data_dir, tmp_path / "x", target_episodes=999, closed_loop=False))

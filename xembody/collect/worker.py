@@ -7,7 +7,6 @@ Runs inside a worker process with its own simulator and GL context; environments
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,8 @@ class WorkerOptions:
     cameras: tuple[str, ...] = ("image", "wrist_image")
     failure_fraction: float = 0.15
     record_sim_state: bool = True
+    #: how each arm is placed at reset (``xembody.envs.env.START_MODES``)
+    start: str = "canonical"
 
 
 @dataclass(frozen=True)
@@ -42,36 +43,25 @@ def part_path(out: Path, job: EpisodeJob) -> Path:
     return Path(out) / PARTS_DIR / job.session_key / f"episode_{job.episode_id}.h5"
 
 
-_ENVS: dict[tuple[str, str, int, tuple[str, ...]], Any] = {}
+_ENVS: dict[tuple[str, str, int, tuple[str, ...], str], Any] = {}
 
 
 def _env(task: str, robot: str, options: WorkerOptions) -> Any:
-    key = (task, robot, options.image_size, options.cameras)
+    key = (task, robot, options.image_size, options.cameras, options.start)
     if key not in _ENVS:
         from xembody.envs import make
 
         if options.cameras:
-            _ENVS[key] = make(task, robot, image_size=options.image_size, cameras=options.cameras)
+            _ENVS[key] = make(
+                task,
+                robot,
+                image_size=options.image_size,
+                cameras=options.cameras,
+                start=options.start,
+            )
         else:
-            _ENVS[key] = make(task, robot, obs_mode="lowdim")
+            _ENVS[key] = make(task, robot, obs_mode="lowdim", start=options.start)
     return _ENVS[key]
-
-
-def _native_sim(inner: Any) -> tuple[Callable[[], np.ndarray], Any]:
-    """(arm joint velocities, MuJoCo data with ``qpos``/``qvel``) of an env.
-
-    robosuite environments (``rs_env``) and gymnasium-robotics' Fetch (``FetchEnv``: its own
-    ``joint_velocities`` and ``data``). Both give their scene's MJCF as ``model_xml()``.
-    """
-    if hasattr(inner, "rs_env"):
-        vel_idx = np.asarray(inner.rs_env.robots[0]._ref_joint_vel_indexes)
-        sim = inner.rs_env.sim
-
-        def velocities() -> np.ndarray:
-            return np.array(sim.data.qvel[vel_idx], dtype=np.float64)
-
-        return velocities, sim.data
-    return inner.joint_velocities, inner.data
 
 
 def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResult:
@@ -81,7 +71,6 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
     start = time.perf_counter()
     env = _env(job.task, job.robot, options)
     inner = env.unwrapped
-    joint_velocities, sim_data = _native_sim(inner)
     # cameras the robot has (Fetch's wrist_image is zeros: not recorded)
     cameras = tuple(getattr(inner, "recorded_cameras", options.cameras))
     expert = make_expert(job.task, seed=job.seed, failure_fraction=options.failure_fraction)
@@ -91,12 +80,13 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
     frames: dict[str, list[np.ndarray]] = {c: [] for c in cameras}
     success = terminated = False
     while True:
-        q.append(inner.joint_state().astype(np.float64))
-        qd.append(joint_velocities())
-        grip.append(np.array(sim_data.qpos[inner._gripper_qpos_idx], dtype=np.float64))
+        q.append(inner.joint_state())
+        qd.append(inner.joint_velocities())
+        grip.append(inner.gripper_qpos())
         objs.append(np.asarray(obs["object_state"], dtype=np.float64))
-        qpos.append(np.array(sim_data.qpos, dtype=np.float64))
-        qvel.append(np.array(sim_data.qvel, dtype=np.float64))
+        sim_qpos, sim_qvel = inner.sim_state()
+        qpos.append(sim_qpos)
+        qvel.append(sim_qvel)
         for c in cameras:
             frames[c].append(obs[c])
         action = np.asarray(expert.act(obs), dtype=np.float64)
@@ -121,6 +111,7 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
         success=success,
         terminated=terminated,
         expert=EXPERT_NAME,
+        start=getattr(inner, "start", "native"),
     )
     episode = Episode(
         meta=meta,

@@ -3,20 +3,28 @@
 Observation (``Dict``):
 
 - ``image``, ``wrist_image``: uint8 ``(H, W, 3)``, upright (row 0 is the top); rgb mode only;
-- ``state``  # (8,) float32: ``[x, y, z, qx, qy, qz, qw, gripper_width]``, the TCP pose in the
-  canonical base frame by URDF forward kinematics of ``joint_state`` (DESIGN.md) and the finger
-  opening in metres;
+- ``state``  # (8,) float32: ``[x, y, z, qx, qy, qz, qw, gripper_width]``, assembled by
+  :mod:`xembody.normalize.state` from the joints (docs/conventions.md, "8-D state"): the TCP pose
+  in the canonical base frame by URDF forward kinematics of ``joint_state`` and the gap between
+  the finger pads in metres (the same function the dataset's state comes from);
 - ``joint_state``  # (dof,) float32: the simulator's arm joint positions (native order);
 - ``object_state``  # (7 * n_objects,) float32: each task object's position and xyzw quaternion in
   the canonical base frame.
 
-Action: ``Box([-1]*6 + [0], [1]*7)``, the scaled common action of DESIGN.md (0.05 m, 0.5 rad per
-unit; gripper 1 = open, 0 = closed). A :class:`~xembody.envs.control.TargetPoseTracker` integrates
+Action: ``Box([-1]*6 + [0], [1]*7)``, the scaled common action of docs/conventions.md (0.05 m,
+0.5 rad per unit; gripper 1 = open, 0 = closed). A :class:`~xembody.envs.control.TargetPoseTracker` integrates
 it into a target TCP pose, sent to robosuite's OSC as an absolute world-frame goal for its grip site
 (``raw_action = [site position (3), site rotation vector (3), gripper command (+1 close)]``).
 
 The canonical base frame in the simulator is the pose of the robot's base body ``robot0_base``
-(the mount: z up, x towards the table, identical placement for every built-in arm).
+(the mount: z up, x towards the table, identical placement for every built-in arm), so the task's
+objects have the same distribution in the canonical frame on every arm.
+
+Start (docs/conventions.md, "Task geometry"): with ``start="canonical"`` (the default) every reset
+places the arm by inverse kinematics on its registry URDF at the task's start TCP pose
+(:attr:`~xembody.envs.tasks.TaskSpec.start_position`, gripper pointing down) moved by a seeded
+perturbation that depends only on the episode seed, so every arm starts from the same TCP pose for
+the same seed. ``start="native"`` keeps robosuite's initial joints and its joint noise.
 """
 
 from __future__ import annotations
@@ -36,6 +44,7 @@ from xembody.envs.rendering import apply_fast_rendering, check_render_quality
 from xembody.envs.robots import SimRobot, resolve_robot
 from xembody.envs.tasks import TaskSpec, get_task
 from xembody.errors import EnvError, UsageError
+from xembody.normalize.state import assemble_state, gripper_widths, state_quat_xyzw
 from xembody.robots.transforms import matrix_to_quat_xyzw
 
 #: Observation key -> robosuite camera name.
@@ -64,8 +73,13 @@ def _inv(T: np.ndarray) -> np.ndarray:
     return out
 
 
+#: How an arm is placed at reset (see the module docstring); also ``EpisodeMeta.start``.
+START_MODES: tuple[str, ...] = ("canonical", "native")
+
+
 def pose_to_vec7(T: np.ndarray) -> np.ndarray:
-    """``[x, y, z, qx, qy, qz, qw]  # (7,)`` of ``T  # (4, 4)`` (qw >= 0)."""
+    """``[x, y, z, qx, qy, qz, qw]  # (7,)`` of an object pose ``T  # (4, 4)`` (qw >= 0: objects
+    rest near the identity orientation, where that rule is continuous)."""
     return np.concatenate([T[:3, 3], np.asarray(matrix_to_quat_xyzw(T[:3, :3]))])
 
 
@@ -109,7 +123,11 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         registry: str | None = None,
         kp: float | Sequence[float] = DEFAULT_KP,
         damping_ratio: float = DEFAULT_DAMPING,
+        start: str = "canonical",
     ) -> None:
+        if start not in START_MODES:
+            raise UsageError(f"start: expected one of {list(START_MODES)}, found {start!r}")
+        self.start = start
         self.task: TaskSpec = get_task(task)
         self.robot: SimRobot = resolve_robot(robot, registry)
         if obs_mode not in OBS_MODES:
@@ -142,7 +160,8 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._gripper_dof = int(gripper.dof)
         self._gripper_qpos_idx = np.array(rob._ref_gripper_joint_pos_indexes["right"])
         self._site_id = int(rob.eef_site_id["right"])
-        self._gripper_map = self._gripper_width_map()
+        self._qvel_idx = np.array(rob._ref_joint_vel_indexes)
+        self._check_gripper_joints()
         self._kin = None
         if self.robot.config is not None:
             from xembody.robots.kinematics import kinematics_for
@@ -159,6 +178,12 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.T_site_tcp = np.eye(4)
         self._step = 0
         self._T_canonical_tcp = np.eye(4)
+        self._q_start_nominal: np.ndarray | None = None
+        if self.start == "canonical" and self._kin is None:
+            raise EnvError(
+                f"robot {self.robot.name!r}: start='canonical' needs a registry entry (URDF) for "
+                "inverse kinematics; use start='native'"
+            )
 
         size = (image_size, image_size, 3)
         spaces: dict[str, gym.Space[Any]] = {
@@ -221,6 +246,8 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 # the same scene, so an episode replays from its seed in any process. Episodes
                 # re-seed robosuite's generators from the episode seed at reset.
                 seed=MODEL_SEED,
+                # canonical start: the seeded TCP perturbation replaces robosuite's joint noise
+                **({"initialization_noise": None} if self.start == "canonical" else {}),
                 **kwargs,
             )
         except Exception as exc:  # robosuite raises plain exceptions for bad names
@@ -246,27 +273,23 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         sim.data.qvel[sim.model.get_joint_qvel_addr(obj.joints[0])[0] :][:6] = 0.0
         sim.forward()
 
-    def _gripper_width_map(self) -> tuple[int, float, float, float, float]:
-        """(sim qpos index, qpos_closed, qpos_open, width_closed, width_open) for the opening."""
-        rob = self._rob
-        joints = list(rob.gripper["right"].joints)
+    def _check_gripper_joints(self) -> None:
+        """The simulated gripper's joints must be the registry's ``gripper.joint_names``, in order.
+
+        The state's gripper width is computed from them (:func:`gripper_widths`), as in the
+        dataset, so a mismatch would silently give another width.
+        """
         cfg = self.robot.config
-        if cfg is not None and cfg.gripper.joint_names and cfg.gripper.type == "parallel":
-            want = cfg.gripper.joint_names[0]
-            match = [
-                j for j in joints if j == want or j == f"{rob.gripper['right'].naming_prefix}{want}"
-            ]
-            match = match or [j for j in joints if j.endswith(f"_{want}")]
-            if not match:
-                raise EnvError(
-                    f"robot {cfg.name!r}: registry field 'gripper.joint_names[0]' = {want!r} is "
-                    f"not a joint of the simulated gripper (joints {joints})"
-                )
-            idx = self.rs_env.sim.model.get_joint_qpos_addr(match[0])
-            g = cfg.gripper
-            return int(idx), g.qpos_closed, g.qpos_open, g.width_range[0], g.width_range[1]
-        idx = self.rs_env.sim.model.get_joint_qpos_addr(joints[0])
-        return int(idx), 0.0, 0.0, 0.0, 0.0
+        if cfg is None or not cfg.gripper.joint_names:
+            return
+        gripper = self._rob.gripper["right"]
+        sim = [j.removeprefix(gripper.naming_prefix) for j in gripper.joints]
+        want = list(cfg.gripper.joint_names)
+        if sim[: len(want)] != want:
+            raise EnvError(
+                f"robot {cfg.name!r}: registry field 'gripper.joint_names' = {want} does not match "
+                f"the simulated gripper's joints {sim}"
+            )
 
     # ---------------------------------------------------------------- frames
     @property
@@ -296,13 +319,24 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             return self.sim_T_canonical_site()
         return np.asarray(self._kin.fk(self.joint_state() if q is None else q))
 
+    def sim_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The whole MuJoCo state ``(qpos (nq,), qvel (nv,))`` float64 copies, for replay."""
+        d = self.rs_env.sim.data
+        return np.array(d.qpos, dtype=np.float64), np.array(d.qvel, dtype=np.float64)
+
+    def joint_velocities(self) -> np.ndarray:
+        """Arm joint velocities ``(dof,)`` float64, simulator order."""
+        return np.array(self.rs_env.sim.data.qvel[self._qvel_idx], dtype=np.float64)
+
+    def gripper_qpos(self) -> np.ndarray:
+        """Native gripper joint positions ``(G,)`` float64 (registry ``gripper.joint_names`` order)."""
+        return np.array(self.rs_env.sim.data.qpos[self._gripper_qpos_idx], dtype=np.float64)
+
     def gripper_width(self) -> float:
-        idx, q0, q1, w0, w1 = self._gripper_map
-        if q0 == q1:
+        """Finger gap in metres, by :func:`xembody.normalize.state.gripper_widths` (0 without config)."""
+        if self.robot.config is None:
             return 0.0
-        q = float(self.rs_env.sim.data.qpos[idx])
-        frac = np.clip((q - q0) / (q1 - q0), 0.0, 1.0)
-        return float(w0 + frac * (w1 - w0))
+        return float(gripper_widths(self.robot.config, self.gripper_qpos()[None], (1,))[0])
 
     # ---------------------------------------------------------------- observations
     def _object_state(self) -> np.ndarray:
@@ -334,8 +368,9 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         for key in self.cameras:
             img = rs_obs[f"{CAMERAS[key]}_image"]
             obs[key] = np.ascontiguousarray(img[::-1])
-        state = np.concatenate([pose_to_vec7(T), [self.gripper_width()]])
-        obs["state"] = state.astype(np.float32)
+        obs["state"] = assemble_state(
+            T[None], state_quat_xyzw(T[None, :3, :3]), np.array([self.gripper_width()])
+        )[0]
         obs["joint_state"] = q.astype(np.float32)
         obs["object_state"] = self._object_state()
         return obs
@@ -360,6 +395,8 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             seed, self._seed = self._seed, None
         super().reset(seed=seed)
         self._seed_robosuite()
+        if self.start == "canonical":
+            self._rob.init_qpos = self.start_joints(self.start_pose_for_episode())
         rs_obs = self.rs_env.reset()
         if self.task.placement is not None:
             self._replace_objects()
@@ -371,6 +408,49 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.tracker.reset(T_tcp)
         obs = self._observe(rs_obs)
         return obs, self._info(np.zeros(6 + self._gripper_dof, np.float32), False)
+
+    # ---------------------------------------------------------------- canonical start
+    def start_pose_for_episode(self) -> np.ndarray:
+        """The seeded start TCP pose ``(4, 4)`` of this episode (canonical frame).
+
+        The task's start pose moved by the task's perturbation, drawn from the episode's generator
+        only (no robot-specific draw), so every arm gets the same pose for the same seed.
+        """
+        from scipy.spatial.transform import Rotation
+
+        pos_std, rot_std = self.task.start_noise
+        dp = np.clip(self.np_random.normal(0.0, pos_std, 3), -2 * pos_std, 2 * pos_std)
+        dr = np.clip(self.np_random.normal(0.0, rot_std, 3), -2 * rot_std, 2 * rot_std)
+        T = self.task.start_pose()
+        T[:3, :3] = Rotation.from_rotvec(dr).as_matrix() @ T[:3, :3]
+        T[:3, 3] += dp
+        return T
+
+    def start_joints(self, T_start: np.ndarray) -> np.ndarray:
+        """Arm joints ``(dof,)`` whose URDF TCP is ``T_start  # (4, 4)`` (IK, checked).
+
+        IK starts from the solution for the task's nominal start pose, itself found once from
+        robosuite's initial joints, so every episode keeps the arm's usual elbow configuration.
+        """
+        assert self._kin is not None  # checked in __init__
+        if self._q_start_nominal is None:
+            home = np.array(self._rob.init_qpos, dtype=np.float64)
+            nominal = self._kin.ik(self.task.start_pose(), home, max_iters=300)
+            if not nominal.converged:
+                raise EnvError(
+                    f"robot {self.robot.name!r}: task {self.task.name!r} start TCP position "
+                    f"{list(self.task.start_position)} (gripper down) is not reachable by IK "
+                    f"(error {nominal.pos_err * 1e3:.1f} mm, {np.degrees(nominal.rot_err):.2f} "
+                    "deg); use start='native'"
+                )
+            self._q_start_nominal = np.asarray(nominal.q)
+        result = self._kin.ik(T_start, self._q_start_nominal, max_iters=100)
+        if not result.converged:
+            raise EnvError(
+                f"robot {self.robot.name!r}: perturbed start TCP {T_start[:3, 3].round(4).tolist()} "
+                f"not reachable by IK (error {result.pos_err * 1e3:.1f} mm)"
+            )
+        return np.asarray(result.q, dtype=np.float64)
 
     def command_for(self, action: np.ndarray) -> np.ndarray:
         """Update the target by ``action  # (7,)`` and return the robosuite command it gives."""
@@ -404,12 +484,12 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return obs, float(success), success, truncated, self._info(raw, success)
 
     def _info(self, raw: np.ndarray, success: bool) -> dict[str, Any]:
-        sim = self.rs_env.sim
         return {
-            "raw_action": np.asarray(raw, dtype=np.float32),
+            # the command exactly as sent to robosuite (float64)
+            "raw_action": np.asarray(raw, dtype=np.float64),
             "success": success,
             "joint_state": self.joint_state().astype(np.float32),
-            "gripper_qpos": np.array(sim.data.qpos[self._gripper_qpos_idx], dtype=np.float32),
+            "gripper_qpos": self.gripper_qpos().astype(np.float32),
             "language_instruction": self.language_instruction,
         }
 

@@ -48,6 +48,7 @@ import numpy as np
 from xembody.envs.control import TRANSLATION_BOUND_M, TargetPoseTracker
 from xembody.envs.tasks import TASKS
 from xembody.errors import EnvError, UnknownEmbodimentError, UsageError
+from xembody.normalize.state import assemble_state, gripper_widths, state_quat_xyzw
 from xembody.robots.transforms import matrix_to_quat_xyzw
 
 #: Block rise (m) above its resting height that counts as lifted.
@@ -302,11 +303,19 @@ class FetchEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """TCP pose ``(4, 4)`` in the canonical frame by URDF forward kinematics."""
         return np.asarray(self._kin.fk(self.joint_state() if q is None else q))
 
+    def gripper_qpos(self) -> np.ndarray:
+        """Native gripper joint positions ``(2,)`` float64 (registry ``gripper.joint_names`` order)."""
+        return np.array(self.data.qpos[self._gripper_qpos_idx], dtype=np.float64)
+
+    def sim_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The whole MuJoCo state ``(qpos (nq,), qvel (nv,))`` float64 copies, for replay."""
+        return np.array(self.data.qpos, dtype=np.float64), np.array(
+            self.data.qvel, dtype=np.float64
+        )
+
     def gripper_width(self) -> float:
-        g = self.robot.config.gripper
-        q = float(self.data.qpos[self._gripper_qpos_idx[0]])
-        frac = np.clip((q - g.qpos_closed) / (g.qpos_open - g.qpos_closed), 0.0, 1.0)
-        return float(g.width_range[0] + frac * (g.width_range[1] - g.width_range[0]))
+        """Finger gap in metres, by :func:`xembody.normalize.state.gripper_widths`."""
+        return float(gripper_widths(self.robot.config, self.gripper_qpos()[None], (1,))[0])
 
     # ---------------------------------------------------------------- observations
     def _object_pose_world(self) -> np.ndarray:
@@ -338,7 +347,9 @@ class FetchEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 obs[key] = np.zeros((self.image_size, self.image_size, 3), np.uint8)
             else:
                 obs[key] = self._render(cam)
-        obs["state"] = np.concatenate([_vec7(T), [self.gripper_width()]]).astype(np.float32)
+        obs["state"] = assemble_state(
+            T[None], state_quat_xyzw(T[None, :3, :3]), np.array([self.gripper_width()])
+        )[0]
         obs["joint_state"] = q.astype(np.float32)
         T_co = np.linalg.inv(self.T_world_canonical) @ self._object_pose_world()
         obs["object_state"] = _vec7(T_co).astype(np.float32)
@@ -399,10 +410,10 @@ class FetchEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def _info(self, raw: np.ndarray, success: bool) -> dict[str, Any]:
         return {
-            "raw_action": np.asarray(raw, dtype=np.float32),
+            "raw_action": np.asarray(raw, dtype=np.float64),  # exactly as sent
             "success": success,
             "joint_state": self.joint_state().astype(np.float32),
-            "gripper_qpos": np.array(self.data.qpos[self._gripper_qpos_idx], dtype=np.float32),
+            "gripper_qpos": self.gripper_qpos().astype(np.float32),
             "language_instruction": self.language_instruction,
         }
 

@@ -3,11 +3,18 @@
 A :class:`TaskSpec` is plain data (no simulator import). Objects are listed in the order their
 poses appear in the observation ``object_state``: ``7 * len(objects)`` numbers, each object's
 position (m) and quaternion (xyzw, qw >= 0) in the robot's canonical base frame.
+
+Each task also fixes its start in the canonical frame (docs/conventions.md, "Task geometry"): the
+TCP at :attr:`TaskSpec.start_position` pointing straight down with the fingers closing along
+canonical y (180 deg about x), perturbed per episode by Gaussian noise of
+:attr:`TaskSpec.start_noise` (metres, radians; clipped at two standard deviations).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from xembody.errors import UsageError, closest
 
@@ -35,10 +42,20 @@ class TaskSpec:
     #: (robosuite object name, x_range, y_range): after robosuite's reset the object is re-placed
     #: uniformly (seeded) in this world-frame region (m), which every built-in arm reaches
     placement: tuple[str, tuple[float, float], tuple[float, float]] | None = None
+    #: start TCP position (m) in the canonical base frame, gripper pointing down
+    start_position: tuple[float, float, float] = (0.45, 0.0, 0.10)
+    #: per-episode start perturbation: (position std in m, rotation std in rad per axis)
+    start_noise: tuple[float, float] = (0.01, 0.03)
 
     @property
     def object_state_dim(self) -> int:
         return 7 * len(self.objects)
+
+    def start_pose(self) -> np.ndarray:
+        """The nominal start TCP pose ``(4, 4)`` in the canonical frame (gripper down)."""
+        T = np.diag([1.0, -1.0, -1.0, 1.0])  # 180 deg about x
+        T[:3, 3] = self.start_position
+        return T
 
 
 TASKS: dict[str, TaskSpec] = {

@@ -1,10 +1,14 @@
 """The 7-D common action ``[dx, dy, dz, droll, dpitch, dyaw, gripper]`` and its exact inverse.
 
-For TCP poses ``T_t = [R_t, p_t]`` in the canonical base frame (``DESIGN.md``):
+For TCP poses ``T_t = [R_t, p_t]`` in the canonical base frame (docs/conventions.md, "7-D common
+action"):
 
 - translation ``p[t+1] - p[t]`` (canonical base frame);
 - rotation ``R_delta = R[t+1] @ R[t].T`` (also in the base frame), encoded as extrinsic x-y-z Euler
-  angles (``rotation="rpy"``, default) or as a rotation vector (``rotation="axis_angle"``);
+  angles (``rotation="rpy"``, default) or as a rotation vector (``rotation="axis_angle"``):
+  :func:`encode_rotation_delta`, inverted by :func:`decode_rotation_delta`. These two are the
+  convention, written once: computing actions here and applying them in the simulated arms'
+  target tracker (:mod:`xembody.envs.control`) both go through them;
 - gripper: the absolute target opening in ``[0, 1]`` (1 = open) *commanded at step t*, i.e. while
   the arm moves from pose ``t`` to pose ``t + 1``.
 
@@ -22,6 +26,7 @@ from xembody.errors import RecordingError
 from xembody.normalize._checks import check_poses, check_rotation, float_array
 from xembody.normalize.gripper import width_to_opening
 from xembody.normalize.rotations import (
+    matrix_to_quat_xyzw,
     quat_conjugate,
     quat_multiply,
     quat_to_rotvec,
@@ -29,9 +34,8 @@ from xembody.normalize.rotations import (
     rotvec_to_matrix,
     rpy_to_matrix,
 )
-from xembody.normalize.state import assemble_state, gripper_widths, tcp_poses
+from xembody.normalize.state import assemble_state, gripper_widths, state_quat_xyzw, tcp_poses
 from xembody.robots.config import RobotConfig
-from xembody.robots.transforms import matrix_to_quat_xyzw
 
 
 def _step_gripper(gripper_open: np.ndarray, n_poses: tuple[int, ...]) -> np.ndarray:
@@ -52,6 +56,30 @@ def _step_gripper(gripper_open: np.ndarray, n_poses: tuple[int, ...]) -> np.ndar
             f"index {tuple(bad.tolist())}"
         )
     return g
+
+
+def _encode_quat(q_delta: np.ndarray, rotation: str) -> np.ndarray:
+    """The action's rotation dims ``(..., 3)`` of delta rotations given as quaternions."""
+    return quat_to_rpy(q_delta) if rotation == "rpy" else quat_to_rotvec(q_delta)
+
+
+def encode_rotation_delta(R_delta: np.ndarray, rotation: str = "rpy") -> np.ndarray:
+    """The action's rotation dims ``(..., 3)`` of ``R_delta = R[t+1] @ R[t].T  # (..., 3, 3)``.
+
+    ``rotation="rpy"``: extrinsic x-y-z Euler angles (droll, dpitch, dyaw); ``"axis_angle"``: the
+    rotation vector. Raw radians (unscaled).
+    """
+    check_rotation(rotation)
+    return _encode_quat(matrix_to_quat_xyzw(R_delta), rotation)
+
+
+def decode_rotation_delta(angles: np.ndarray, rotation: str = "rpy") -> np.ndarray:
+    """``R_delta  # (..., 3, 3)`` of the action's rotation dims ``(..., 3)`` (raw radians).
+
+    Inverse of :func:`encode_rotation_delta`; the next orientation is ``R_delta @ R[t]``.
+    """
+    check_rotation(rotation)
+    return rpy_to_matrix(angles) if rotation == "rpy" else rotvec_to_matrix(angles)
 
 
 def relative_rotations(R: np.ndarray) -> np.ndarray:
@@ -92,7 +120,7 @@ def _assemble_actions(
     q_delta = quat_multiply(quats[..., 1:, :], quat_conjugate(quats[..., :-1, :]))
     out = np.empty((*T.shape[:-3], T.shape[-3] - 1, 7), dtype=np.float64)
     out[..., :3] = T[..., 1:, :3, 3] - T[..., :-1, :3, 3]
-    out[..., 3:6] = quat_to_rpy(q_delta) if rotation == "rpy" else quat_to_rotvec(q_delta)
+    out[..., 3:6] = _encode_quat(q_delta, rotation)
     out[..., 6] = g
     return out
 
@@ -110,7 +138,7 @@ def states_and_actions_from_poses(
     """
     check_rotation(rotation)
     T = _checked_poses(T_base_tcp)
-    quats = matrix_to_quat_xyzw(T[..., :3, :3])
+    quats = state_quat_xyzw(T[..., :3, :3])  # the state's sign rule; deltas do not depend on it
     return assemble_state(T, quats, gripper_width), _assemble_actions(
         T, quats, gripper_open, rotation
     )
@@ -142,7 +170,7 @@ def integrate_actions(T0: np.ndarray, actions: np.ndarray, rotation: str = "rpy"
             f"actions: expected batch shape {T0.shape[:-2]} to match T0, found {a.shape[:-2]}"
         )
     n = a.shape[-2]
-    R_delta = rpy_to_matrix(a[..., 3:6]) if rotation == "rpy" else rotvec_to_matrix(a[..., 3:6])
+    R_delta = decode_rotation_delta(a[..., 3:6], rotation)
     out = np.zeros((*a.shape[:-2], n + 1, 4, 4), dtype=np.float64)
     out[..., 3, 3] = 1.0
     out[..., 0, :, :] = T0
@@ -200,6 +228,8 @@ def states_and_actions_from_joints(
 __all__ = [
     "actions_from_joints",
     "actions_from_poses",
+    "decode_rotation_delta",
+    "encode_rotation_delta",
     "integrate_actions",
     "relative_rotations",
     "states_and_actions_from_joints",

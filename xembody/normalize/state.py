@@ -1,15 +1,18 @@
-"""The 8-D state ``[x, y, z, qx, qy, qz, qw, gripper_width]`` (``DESIGN.md``, "8-D state").
+"""The 8-D state ``[x, y, z, qx, qy, qz, qw, gripper_width]`` (docs/conventions.md, "8-D state").
 
-Position in metres and xyzw orientation (unit norm, ``qw >= 0``) of the TCP in the canonical base
-frame, and the physical finger gap in metres. Always computed from joint positions by URDF forward
+Position in metres and xyzw orientation (unit norm) of the TCP in the canonical base frame, and
+the physical finger gap in metres. Always computed from joint positions by URDF forward
 kinematics (:func:`state_from_joints`); :func:`state_from_poses` is the pose-level half.
 
-Caveat of the ``qw >= 0`` sign rule (kept as ``DESIGN.md`` states it): it is discontinuous at
-180-degree rotations, and the canonical gripper-down TCP orientation *is* one (180 deg about x,
-``q = (1, 0, 0, 0)``). Near it, a tilt of a fraction of a milliradian about x flips the stored
-quaternion between about ``(1, 0, 0, 0)`` and ``(-1, 0, 0, 0)``. The rotation is the same; the
-actions (computed from matrices) are unaffected. Consumers comparing or regressing state
-quaternions should compare rotations (``|q1 . q2|``), not raw components.
+Quaternion sign: the hemisphere of the working orientation, ``q . q_ref >= 0`` with ``q_ref`` =
+gripper pointing down (:data:`~xembody.normalize.rotations.Q_REF_XYZW`, 180 deg about x). The sign
+boundary lies 180 degrees away from every pose the robots work in, so the stored quaternion is
+continuous along an episode. (Version 1.x datasets used ``qw >= 0``, whose boundary is exactly at
+gripper-down.)
+
+Gripper width: the gap between the finger pads, by URDF FK of every gripper joint for grippers
+whose registry entry names its ``pads`` (linkage grippers), else the gripper's linear map of its
+first joint (prismatic fingers); :func:`gripper_widths`.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 from xembody.errors import RecordingError
 from xembody.normalize._checks import check_poses, float_array
 from xembody.normalize.gripper import qpos_to_width
+from xembody.normalize.rotations import hemisphere_quat_xyzw
 from xembody.robots.config import RobotConfig
 from xembody.robots.transforms import matrix_to_quat_xyzw
 
@@ -32,7 +36,12 @@ def state_from_poses(T_base_tcp: np.ndarray, gripper_width: np.ndarray) -> np.nd
     ``gripper_width  # (..., T)`` finger gap in metres (stored as given).
     """
     T = check_poses(float_array(T_base_tcp, "T_base_tcp", (4, 4)), "T_base_tcp")
-    return assemble_state(T, matrix_to_quat_xyzw(T[..., :3, :3]), gripper_width)
+    return assemble_state(T, state_quat_xyzw(T[..., :3, :3]), gripper_width)
+
+
+def state_quat_xyzw(R: np.ndarray) -> np.ndarray:
+    """The state's quaternions ``(..., 4)`` xyzw of rotations ``R  # (..., 3, 3)`` (q . q_ref >= 0)."""
+    return hemisphere_quat_xyzw(matrix_to_quat_xyzw(R))
 
 
 def assemble_state(T: np.ndarray, quats: np.ndarray, gripper_width: np.ndarray) -> np.ndarray:
@@ -61,13 +70,22 @@ def tcp_poses(config: RobotConfig, q: np.ndarray) -> np.ndarray:
 def gripper_widths(
     config: RobotConfig, gripper_qpos: np.ndarray, steps: tuple[int, ...]
 ) -> np.ndarray:
-    """Finger gaps ``steps``-shaped from native gripper positions ``steps`` or ``(*steps, G)``."""
+    """Finger gaps ``steps``-shaped from native gripper positions ``steps`` or ``(*steps, G)``.
+
+    A gripper with ``pads`` needs all ``G`` joints (its gap is their forward kinematics).
+    """
     g = np.asarray(gripper_qpos, dtype=np.float64)
     if g.shape != steps and g.shape[:-1] != steps:
         raise RecordingError(
             f"gripper_qpos: expected shape {steps} or {(*steps, len(config.gripper.joint_names))} "
             f"(one row per joint row), found {g.shape}"
         )
+    if config.gripper.pads:
+        from xembody.robots.pads import pad_gap
+
+        if not np.all(np.isfinite(g)):
+            raise RecordingError("gripper_qpos: expected finite numbers, found NaN or inf")
+        return pad_gap(config, g)
     # (*steps,) holds the first gripper joint only: make that explicit for batched inputs
     return qpos_to_width(config.gripper, g[..., None] if g.shape == steps else g)
 
@@ -76,8 +94,7 @@ def state_from_joints(config: RobotConfig, q: np.ndarray, gripper_qpos: np.ndarr
     """8-D states ``(..., T, 8)`` float32 from native joint positions.
 
     ``q  # (..., T, dof)`` arm joints in ``config.joint_names`` order; ``gripper_qpos  # (..., T)``
-    or ``(..., T, G)`` native gripper joints (first column mapped by ``config.gripper``'s linear
-    qpos -> width map, clipped to ``width_range``).
+    or ``(..., T, G)`` native gripper joints (see :func:`gripper_widths`).
     """
     T = tcp_poses(config, q)
     return state_from_poses(T, gripper_widths(config, gripper_qpos, T.shape[:-2]))
@@ -89,5 +106,6 @@ __all__ = [
     "gripper_widths",
     "state_from_joints",
     "state_from_poses",
+    "state_quat_xyzw",
     "tcp_poses",
 ]

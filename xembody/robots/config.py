@@ -55,13 +55,53 @@ def resolve_urdf(urdf: str, root: Path = Path(".")) -> Path:
     return path if path.is_absolute() else (Path(root) / path).resolve()
 
 
+PAD_SIDES: tuple[str, ...] = ("left", "right")
+
+
+@dataclass(frozen=True)
+class PadLink:
+    """One finger pad: a URDF link at the pad's inner face and the gripper joints that move it.
+
+    ``side`` is ``left`` or ``right`` (the TCP's y axis points from the left pads to the right
+    ones); ``joints`` are the moving joints of the chain ``ee_link -> link``, in chain order.
+    """
+
+    side: str
+    link: str
+    joints: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        if self.side not in PAD_SIDES:
+            raise ConfigError(
+                f"gripper.pads.side: expected one of {list(PAD_SIDES)}, found {self.side!r}"
+            )
+        if not isinstance(self.link, str) or not self.link:
+            raise ConfigError(f"gripper.pads.link: expected a link name, found {self.link!r}")
+        object.__setattr__(self, "joints", tuple(str(j) for j in self.joints))
+
+
+def _pad_link(value: Any) -> PadLink:
+    if isinstance(value, PadLink):
+        return value
+    if not isinstance(value, dict) or set(value) != {"side", "link", "joints"}:
+        raise ConfigError(
+            "gripper.pads: expected entries {'side', 'link', 'joints'}, found "
+            f"{sorted(value) if isinstance(value, dict) else value!r}"
+        )
+    return PadLink(value["side"], value["link"], tuple(value["joints"]))
+
+
 @dataclass(frozen=True)
 class GripperConfig:
-    """The gripper: its type, joints, and the linear map from joint position to opening.
+    """The gripper: its type, joints, and how its joint positions give the finger gap.
 
     ``qpos_closed`` / ``qpos_open`` are the position of ``joint_names[0]`` when fully closed and
     fully open; ``width_range`` is the physical gap between the fingers at those two positions, in
-    metres. Opening in between is interpolated linearly.
+    metres. Without ``pads`` the gap in between is interpolated linearly in that joint (exact for
+    prismatic fingers). With ``pads`` (linkage grippers) the gap is the distance between the left
+    and right pad links along the TCP's y axis by URDF forward kinematics of the gripper joints
+    (:func:`xembody.robots.pads.pad_gap`); the linear map then only converts a commanded opening
+    into a joint target.
     """
 
     type: str = "parallel"
@@ -69,6 +109,7 @@ class GripperConfig:
     qpos_closed: float = 0.0
     qpos_open: float = 0.0
     width_range: tuple[float, float] = (0.0, 0.08)
+    pads: tuple[PadLink, ...] = ()
 
     def __post_init__(self) -> None:
         if self.type not in GRIPPER_TYPES:
@@ -89,6 +130,20 @@ class GripperConfig:
             raise ConfigError(
                 "gripper.qpos_open: must differ from qpos_closed for a parallel gripper"
             )
+        pads = tuple(_pad_link(p) for p in self.pads)
+        if pads and {p.side for p in pads} != set(PAD_SIDES):
+            raise ConfigError(
+                "gripper.pads: expected at least one 'left' and one 'right' pad, found sides "
+                f"{sorted({p.side for p in pads})}"
+            )
+        for pad in pads:
+            unknown = [j for j in pad.joints if j not in self.joint_names]
+            if unknown:
+                raise ConfigError(
+                    f"gripper.pads[{pad.link!r}].joints: {unknown} not in gripper.joint_names "
+                    f"{list(self.joint_names)}"
+                )
+        object.__setattr__(self, "pads", pads)
 
 
 @dataclass(frozen=True)
@@ -223,6 +278,16 @@ class RobotConfig:
                 "qpos_closed": self.gripper.qpos_closed,
                 "qpos_open": self.gripper.qpos_open,
                 "width_range": list(self.gripper.width_range),
+                **(
+                    {
+                        "pads": [
+                            {"side": p.side, "link": p.link, "joints": list(p.joints)}
+                            for p in self.gripper.pads
+                        ]
+                    }
+                    if self.gripper.pads
+                    else {}
+                ),
             },
             "control_hz": self.control_hz,
             "workspace": [list(r) for r in self.workspace],
@@ -241,6 +306,7 @@ __all__ = [
     "ACTION_DIMS",
     "GRIPPER_TYPES",
     "GripperConfig",
+    "PadLink",
     "RobotConfig",
     "SimulatorSpec",
     "resolve_urdf",

@@ -1,0 +1,240 @@
+"""Add the finger-pad chains of each built-in robosuite gripper to its robot's URDF and registry.
+
+The state's ``gripper_width`` is the physical gap between the finger pads (docs/conventions.md,
+"Gripper"). For a linkage gripper (Robotiq 2F-85/140, the xArm gripper, the Jaco hand) the gap is
+not a linear function of one joint: the driver joint reads "closed" while the compliant inner
+fingers still hold a 40 mm cube apart. So each URDF exported from robosuite's MuJoCo model
+(tools/export_builtin_urdfs.py) also carries the serial chains from its ``ee_link`` through the
+gripper joints to one link per finger pad, at the pad box's centre with the box as its collision
+geometry, and the registry entry names them (``gripper.pads``).
+:func:`xembody.robots.pads.pad_gap` then computes the gap by URDF forward kinematics of the
+recorded gripper joints.
+
+Run after tools/export_builtin_urdfs.py (which rewrites the arm URDFs)::
+
+    python tools/export_gripper_pads.py            # all robosuite built-ins except panda
+    python tools/export_gripper_pads.py ur5e --check-only
+
+It prints, per robot, the largest difference between the URDF pad gap and the simulator's own pad
+geometry (:meth:`SimReference.pad_width`) over a slow free closing sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+REGISTRY = ROOT / "xembody" / "embodiment_registry.json"
+URDF_DIR = ROOT / "xembody" / "robots" / "urdf"
+#: registry key -> robosuite robot (panda keeps example-robot-data's URDF: its fingers are
+#: prismatic, so its linear qpos -> width map is exact)
+ROBOTS = {
+    "ur5e": "UR5e",
+    "kinova3": "Kinova3",
+    "iiwa": "IIWA",
+    "jaco": "Jaco",
+    "sawyer": "Sawyer",
+    "xarm7": "XArm7",
+}
+LINK_PREFIX = "gripper_"
+MARK = "finger-pad chains"
+
+
+def _geom_frame(sim, geom: int) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Pose (position, rotation) of box ``geom`` in its body's frame."""
+    m, d = sim.model, sim.data
+    body = int(m.geom_bodyid[geom])
+    R_body = d.xmat[body].reshape(3, 3)
+    return R_body.T @ (d.geom_xpos[geom] - d.xpos[body]), R_body.T @ d.geom_xmat[geom].reshape(3, 3)
+
+
+def graft(name: str, robot: str) -> tuple[str, list[dict]]:
+    import mujoco
+
+    from xembody.robots.mjcf_export import export_serial_urdf, matrix_to_rpy
+    from xembody.robots.registry import load_registry
+    from xembody.robots.sim_reference import GRIPPER_PREFIX, sim_reference
+
+    config = load_registry()[name]
+    sim = sim_reference(robot)
+    sim.gripper_geometry(sim.init_qpos)  # poses the fingers open at the home pose
+    mujoco.mj_kinematics(sim.model, sim.data)
+    m = sim.model
+    tree = ET.parse(config.urdf_path)
+    root = tree.getroot()
+    have_links = {el.get("name") for el in root.findall("link")}
+    have_joints = {el.get("name") for el in root.findall("joint")}
+    pads: list[dict] = []
+    for side, geoms in (("left", sim._left_pads), ("right", sim._right_pads)):
+        for g in geoms:
+            body = str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])))
+            chain = export_serial_urdf(
+                m, sim.ee_body, body, robot_name=name, strip_prefix=GRIPPER_PREFIX
+            )
+            sub = ET.fromstring(chain.urdf)
+
+            def rename(link: str, root_link: str = chain.base_link) -> str:
+                return config.ee_link if link == root_link else LINK_PREFIX + link
+
+            for el in sub.findall("link"):
+                new = rename(str(el.get("name")))
+                if new not in have_links:
+                    root.append(ET.Element("link", name=new))
+                    have_links.add(new)
+            for el in sub.findall("joint"):
+                jname = str(el.get("name"))
+                if el.get("type") == "fixed":
+                    jname = LINK_PREFIX + jname
+                if jname in have_joints:
+                    continue
+                el.set("name", jname)
+                for tag in ("parent", "child"):
+                    sub_el = el.find(tag)
+                    assert sub_el is not None
+                    sub_el.set("link", rename(str(sub_el.get("link"))))
+                root.append(el)
+                have_joints.add(jname)
+            geom_name = str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)).removeprefix(
+                GRIPPER_PREFIX
+            )
+            if int(m.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_BOX):
+                raise SystemExit(f"{name}: pad geom {geom_name!r} is not a box")
+            face = f"{LINK_PREFIX}{geom_name}"
+            p_geom, R_geom = _geom_frame(sim, g)
+            joint = ET.Element("joint", name=f"{face}_fixed", type="fixed")
+            ET.SubElement(joint, "parent", link=rename(chain.ee_link))
+            ET.SubElement(joint, "child", link=face)
+            ET.SubElement(
+                joint,
+                "origin",
+                xyz=" ".join(format(v, ".17g") for v in p_geom),
+                rpy=" ".join(format(v, ".17g") for v in matrix_to_rpy(R_geom)),
+            )
+            link = ET.Element("link", name=face)
+            geometry = ET.SubElement(ET.SubElement(link, "collision"), "geometry")
+            size = " ".join(format(2 * v, ".17g") for v in m.geom_size[g])
+            ET.SubElement(geometry, "box", size=size)
+            root.append(link)
+            root.append(joint)
+            pads.append({"side": side, "link": face, "joints": list(chain.joint_names)})
+    ET.indent(tree, "  ")
+    text = ET.tostring(root, encoding="unicode")
+    header = config.urdf_path.read_text(encoding="utf-8").split("<robot", 1)[0]
+    return header + text + "\n", pads
+
+
+def _oriented(name: str, entry: dict, pads: list[dict]) -> list[dict]:
+    """``pads`` with ``left`` = the pads on the TCP's -y side (open gap positive), as pad_gap needs.
+
+    robosuite's left/right finger names do not follow the TCP's y axis on every robot (Jaco,
+    Sawyer): swap the sides when the open gap comes out non-positive.
+    """
+    from xembody.robots.config import RobotConfig
+    from xembody.robots.pads import pad_gap
+    from xembody.robots.registry import format_registry_json, parse_registry_text
+    from xembody.robots.sim_reference import sim_reference
+
+    sim = sim_reference(ROBOTS[name])
+    open_q = sim.open_gripper_qpos()
+    for candidate in (
+        pads,
+        [{**p, "side": {"left": "right", "right": "left"}[p["side"]]} for p in pads],
+    ):
+        body = {
+            "schema": 1,
+            "embodiments": {name: {**entry, "gripper": {**entry["gripper"], "pads": candidate}}},
+        }
+        text = format_registry_json(body)
+        config: RobotConfig = parse_registry_text(text, REGISTRY)[name]
+        if float(pad_gap(config, open_q[None])[0]) > 0:
+            return candidate
+    raise SystemExit(f"{name}: the pads give no open gap with either side assignment")
+
+
+def check(name: str, robot: str) -> tuple[float, tuple[float, float]]:
+    """(largest |URDF pad gap - simulator pad width| (m) over a slow free closing sweep, the
+    (min, max) gap of the sweep)."""
+    import mujoco
+
+    from xembody.robots.pads import pad_gap
+    from xembody.robots.registry import load_registry
+    from xembody.robots.sim_reference import sim_reference, tcp_axes_from_geometry
+
+    config = load_registry()[name]
+    sim = sim_reference(robot)
+    axes = tcp_axes_from_geometry(sim.gripper_geometry(sim.init_qpos))
+    g = sim.gripper_model
+    cls = type(g)
+    g.__class__ = type(cls.__name__, (cls,), {"speed": property(lambda _: 0.01)})
+    env = sim.env
+    env.reset()
+    start, end = sim._gripper_action
+    action = np.zeros(env.action_dim)
+    q, widths = [], []
+    for cmd in (-1.0, 1.0):
+        action[start:end] = cmd
+        for _ in range(220):
+            env.step(action)
+            sd = env.sim.data._data
+            sim.data.qpos[:] = sd.qpos
+            mujoco.mj_kinematics(sim.model, sim.data)
+            q.append(np.array(sd.qpos[sim._gripper_qadr]))
+            widths.append(sim.pad_width(axes.closing_site))
+    g.__class__ = cls
+    env.reset()
+    gap = pad_gap(config, np.stack(q))
+    err = np.abs(gap - np.array(widths))
+    print(
+        f"{name}: {len(q)} states, sim pad width {min(widths) * 1e3:.1f}..{max(widths) * 1e3:.1f} "
+        f"mm, URDF pad gap {gap.min() * 1e3:.1f}..{gap.max() * 1e3:.1f} mm, max |diff| "
+        f"{err.max() * 1e3:.3f} mm"
+    )
+    return float(err.max()), (float(gap.min()), float(gap.max()))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("robots", nargs="*", default=list(ROBOTS))
+    p.add_argument("--check-only", action="store_true")
+    args = p.parse_args(argv)
+    if not args.check_only:
+        from xembody.robots.registry import format_registry_json
+
+        registry = json.loads(REGISTRY.read_text(encoding="utf-8"))
+        for name in args.robots:
+            path = URDF_DIR / f"{name}.urdf"
+            if MARK in path.read_text(encoding="utf-8"):
+                print(f"{name}: {path.name} already has {MARK}; re-export the arm first")
+                return 1
+            text, pads = graft(name, ROBOTS[name])
+            text = text.replace(
+                "<robot", f"<!-- {MARK}: tools/export_gripper_pads.py -->\n<robot", 1
+            )
+            path.write_text(text, encoding="utf-8")
+            entry = registry["embodiments"][name]
+            entry["gripper"]["pads"] = _oriented(name, entry, pads)
+            # the gap when fully open, by the same FK (the closed end is 0: pads touch)
+            REGISTRY.write_text(format_registry_json(registry), encoding="utf-8")
+            print(f"{name}: {len(pads)} pad links -> {path.name}")
+    from xembody.robots.registry import format_registry_json
+
+    registry = json.loads(REGISTRY.read_text(encoding="utf-8"))
+    worst = 0.0
+    for name in args.robots:
+        err, (lo, hi) = check(name, ROBOTS[name])
+        worst = max(worst, err)
+        if not args.check_only:  # the gap range the pads span, fully closed .. fully open
+            registry["embodiments"][name]["gripper"]["width_range"] = [round(lo, 6), round(hi, 6)]
+    if not args.check_only:
+        REGISTRY.write_text(format_registry_json(registry), encoding="utf-8")
+    return 0 if worst < 1e-3 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -27,6 +27,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--image-size", type=int, default=128)
     p.add_argument("--no-images", action="store_true", help="record no camera images")
     p.add_argument("--failure-fraction", type=float, default=0.15)
+    p.add_argument(
+        "--start",
+        choices=("canonical", "native"),
+        default="canonical",
+        help="arm placement at reset: canonical = IK to the task's start TCP pose (same for every "
+        "robot), native = robosuite's initial joints (default: canonical)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--replay", metavar="FILE", help="replay a recording and check it reproduces")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -71,6 +78,7 @@ def _run(args: argparse.Namespace) -> int:
             image_size=args.image_size,
             cameras=() if args.no_images else ("image", "wrist_image"),
             failure_fraction=args.failure_fraction,
+            start=args.start,
         ),
     )
     summary = collect(config, progress=not args.no_progress)

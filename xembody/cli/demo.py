@@ -38,6 +38,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--steps", type=int, default=10000, help="BC gradient steps per configuration")
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--start",
+        choices=("canonical", "native"),
+        default="canonical",
+        help="arm placement at reset for collection and closed-loop evaluation",
+    )
     p.set_defaults(handler=_run)
 
 
@@ -61,6 +67,7 @@ def _run(args: argparse.Namespace) -> int:
         ("collect", ["collect", "--task", args.task, "--robots", args.robots,
                      "--episodes", str(args.episodes), "--sessions", str(args.sessions),
                      "--workers", str(args.workers), "--out", str(raw), "--seed", str(args.seed),
+                     "--start", args.start,
                      *(["--image-size", str(args.image_size)] if args.image_size > 0
                        else ["--no-images"])]),
         ("build", ["build", "--raw", str(raw), "--data-dir", str(data_dir),

@@ -22,13 +22,11 @@ from typing import Any
 
 import numpy as np
 
+from xembody.collect.checks import JOINT_LIMIT_TOLERANCE, MIN_STEPS, check_episode
 from xembody.collect.recording import Episode, read_episode
 from xembody.errors import XEmbodyError
 from xembody.robots.config import RobotConfig
 
-#: Joint positions may exceed the registry limits by this much (rad) before quarantine.
-JOINT_LIMIT_TOLERANCE = 0.01
-MIN_STEPS = 2
 WRIST_CAMERA_HINTS = ("eye_in_hand", "wrist")
 THIRD_PERSON_PREFERENCE = ("image", "agentview", "frontview", "birdview")
 
@@ -49,47 +47,6 @@ def third_person_camera(images: Mapping[str, Any]) -> str | None:
             return name
     others = sorted(n for n in images if n != wrist)
     return others[0] if others else None
-
-
-def check_episode(config: RobotConfig, episode: Episode) -> list[str]:
-    """Every reason to leave ``episode`` out of the dataset (empty: it is fine).
-
-    Shapes, NaN and zero length are already checked when the episode is read.
-    """
-    meta = episode.meta
-    problems: list[str] = []
-    if meta.robot != config.name:
-        problems.append(f"robot: recorded {meta.robot!r}, expected {config.name!r}")
-    if tuple(meta.joint_names) != config.joint_names:
-        problems.append(
-            f"joint_names: recorded {list(meta.joint_names)}, registry has {list(config.joint_names)}"
-        )
-        return problems
-    if episode.num_steps < MIN_STEPS:
-        problems.append(f"length: {episode.num_steps} step(s), need at least {MIN_STEPS}")
-    if abs(meta.control_hz - config.control_hz) > 1e-6:
-        problems.append(
-            f"control_hz: recorded {meta.control_hz:g} Hz, registry {config.control_hz:g} Hz "
-            "(resample before building)"
-        )
-    limits = np.asarray(config.joint_limits)  # (dof, 2)
-    q = episode.joint_positions
-    low = q < limits[:, 0] - JOINT_LIMIT_TOLERANCE
-    high = q > limits[:, 1] + JOINT_LIMIT_TOLERANCE
-    if low.any() or high.any():
-        step, joint = (int(v) for v in np.argwhere(low | high)[0])
-        lo, hi = limits[joint]
-        problems.append(
-            f"joint limits: {config.joint_names[joint]} = {q[step, joint]:+.4f} rad at step {step} "
-            f"outside [{lo:+.4f}, {hi:+.4f}] (+/- {JOINT_LIMIT_TOLERANCE} rad)"
-        )
-    grip = episode.common_action[:, 6]
-    if np.any((grip < 0) | (grip > 1)):
-        step = int(np.argwhere((grip < 0) | (grip > 1))[0][0])
-        problems.append(
-            f"common_action gripper: {grip[step]:g} at step {step}, expected an opening in [0, 1]"
-        )
-    return problems
 
 
 @dataclass(frozen=True, eq=False)

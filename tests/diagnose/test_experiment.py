@@ -29,15 +29,26 @@ ROBOTS = ("panda", "ur5e")
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """8 sessions of 4 synthetic episodes per robot (even episode ids succeed; 20 steps, closing
+    at 10), with one 7-number object pose per step as Lift's environment observes it."""
+    from dataclasses import replace
+
+    from xembody.collect.recording import RecordingWriter, recording_path
     from xembody.rlds.build import build
-    from xembody.rlds.synthetic import write_synthetic_recordings
+    from xembody.rlds.synthetic import synthetic_episode
 
     root = tmp_path_factory.mktemp("exp_data")
     reg = load_registry()
-    # 8 sessions of 4 episodes per robot (even episode ids succeed); 20 steps, closing at 10
-    write_synthetic_recordings(
-        root / "raw", [reg[r] for r in ROBOTS], sessions=8, episodes=4, steps=20, image_size=None
-    )
+    for robot in ROBOTS:
+        for session in range(8):
+            path = recording_path(root / "raw", robot, "lift", session)
+            with RecordingWriter(path, robot=robot, task="lift", session=session) as writer:
+                for k in range(4):
+                    ep = synthetic_episode(reg[robot], session=session, episode_id=k, steps=20,
+                                           image_size=None, success=k % 2 == 0)  # fmt: skip
+                    pose = np.zeros((20, 7))
+                    pose[:, :3], pose[:, 6] = ep.object_state[:, :3], 1.0
+                    writer.append(replace(ep, object_state=pose))
     build(root / "raw", data_dir=root / "tfds", configs=["all", *ROBOTS], image_size=8,
           progress=False)  # fmt: skip
     return root / "tfds"

@@ -15,6 +15,10 @@ _LAZY = {
     "DiagnoseResult": "xembody.diagnose.experiment",
     "run_diagnostic": "xembody.diagnose.experiment",
     "load_transitions": "xembody.diagnose.data",
+    "load_episodes": "xembody.diagnose.data",
+    "alignment_report": "xembody.diagnose.alignment",
+    "classify_rollout": "xembody.diagnose.failures",
+    "RolloutPool": "xembody.diagnose.evaluate",
     "train_bc": "xembody.diagnose.train",
 }
 
@@ -29,7 +33,11 @@ __all__ = [
     "DiagnoseConfig",
     "DiagnoseResult",
     "Proportion",
+    "RolloutPool",
     "Verdict",
+    "alignment_report",
+    "classify_rollout",
+    "load_episodes",
     "load_transitions",
     "run_diagnostic",
     "train_bc",

@@ -146,7 +146,7 @@ class AlignmentReport:
                     f"{r.episodes} ({r.grasped_episodes} grasp)",
                     v(r.start_tcp_mm),
                     v(r.start_offset_mean_mm),
-                    f"{v(r.grasp_offset_mean_mm)} {v(r.grasp_offset_std_mm)}",
+                    f"{v(r.grasp_offset_mean_mm)} ± {v(r.grasp_offset_std_mm)}",
                     f(r.open_gap_mm),
                     f(r.closed_gap_mm),
                     f(r.gain, ".2f"),

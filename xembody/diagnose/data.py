@@ -121,9 +121,15 @@ def load_episodes(
     # TFDS warns once per load that FeatureConnector.dtype is deprecated (its own code): not ours
     absl_logging.set_verbosity(absl_logging.ERROR)
     try:
+        observation = tfds.builder(
+            name, data_dir=None if data_dir is None else str(data_dir)
+        ).info.features["steps"]["observation"]
+        cameras = [k for k in ("image", "wrist_image") if k in observation]
         skip = tfds.decode.SkipDecoding()
         decoders = (
-            None if image else {"steps": {"observation": {"image": skip, "wrist_image": skip}}}
+            None
+            if image or not cameras
+            else {"steps": {"observation": dict.fromkeys(cameras, skip)}}
         )
         ds = tfds.load(
             name,
@@ -140,6 +146,11 @@ def load_episodes(
         ) from None
     finally:
         absl_logging.set_verbosity(level)
+    if image and "image" not in cameras:
+        raise DatasetError(
+            f"{data_dir}: {name!r} has no observation/image (built without cameras); record "
+            "with cameras or use lowdim observations"
+        )
     out: list[EpisodeArrays] = []
     for episode in ds:
         meta = episode["episode_metadata"]
@@ -154,6 +165,9 @@ def load_episodes(
         steps = _concat_batches(batches)
         stored = meta.get("action_mask")
         dims = np.ones(7, dtype=bool) if stored is None else stored.numpy().astype(bool)
+        objects = np.asarray(steps["observation"]["object_state"])
+        if "object_state_dim" in meta:  # zero-padded to a fixed width: keep the real columns
+            objects = objects[:, : int(meta["object_state_dim"].numpy())]
         imgs = None
         if image:
             cams = [steps["observation"]["image"]]
@@ -166,7 +180,7 @@ def load_episodes(
                 episode_id=meta["episode_id"].numpy().decode(),
                 success=success,
                 state=np.asarray(steps["observation"]["state"]),
-                object_state=np.asarray(steps["observation"]["object_state"]),
+                object_state=objects,
                 action=steps["action"].astype(np.float32),
                 mask=dims,
                 images=imgs,

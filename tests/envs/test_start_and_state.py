@@ -1,0 +1,114 @@
+"""Canonical start (task geometry), native start, and the env state = the dataset's state."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import xembody.envs as xe
+from xembody.envs.env import XEmbodyEnv
+from xembody.errors import UsageError
+from xembody.normalize.rotations import Q_REF_XYZW
+from xembody.normalize.state import state_from_joints
+from xembody.robots.registry import load_registry
+
+ARMS = ("panda", "ur5e", "kinova3", "iiwa", "jaco", "sawyer", "xarm7")
+
+
+def _angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    c = (np.trace(R_a @ R_b.T) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+@pytest.fixture(scope="module")
+def arms() -> dict[str, XEmbodyEnv]:
+    envs = {name: xe.make("Lift", name, obs_mode="lowdim") for name in ARMS}
+    yield envs
+    for env in envs.values():
+        env.close()
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_every_arm_starts_at_the_same_tcp_pose(arms: dict[str, XEmbodyEnv], seed: int) -> None:
+    poses = {}
+    for name, env in arms.items():
+        env.reset(seed=seed)
+        poses[name] = env.unwrapped.fk_T_canonical_tcp()
+        # the simulator's own grip site agrees with the URDF pose (the arm really is there)
+        site = env.unwrapped.sim_T_canonical_site() @ env.unwrapped.T_site_tcp
+        assert np.linalg.norm(site[:3, 3] - poses[name][:3, 3]) < 1e-6
+    ref = poses["panda"]
+    for name, T in poses.items():
+        assert np.linalg.norm(T[:3, 3] - ref[:3, 3]) < 0.002, name
+        assert _angle_deg(T[:3, :3], ref[:3, :3]) < 1.0, name
+    # the pose is the task's start moved by the seeded perturbation (<= 2 std = 2 cm, 0.06 rad)
+    nominal = arms["panda"].unwrapped.task.start_pose()
+    assert 0 < np.linalg.norm(ref[:3, 3] - nominal[:3, 3]) < 0.02 * np.sqrt(3) + 1e-9
+    assert _angle_deg(ref[:3, :3], nominal[:3, :3]) < np.degrees(0.06 * np.sqrt(3))
+
+
+def test_perturbation_differs_between_seeds(arms: dict[str, XEmbodyEnv]) -> None:
+    env = arms["ur5e"]
+    env.reset(seed=0)
+    a = env.unwrapped.fk_T_canonical_tcp()
+    env.reset(seed=1)
+    b = env.unwrapped.fk_T_canonical_tcp()
+    assert np.linalg.norm(a[:3, 3] - b[:3, 3]) > 1e-4
+
+
+def test_native_start_keeps_robosuites_joints() -> None:
+    starts = {}
+    for name in ("panda", "ur5e"):
+        env = xe.make("Lift", name, obs_mode="lowdim", start="native")
+        obs, _ = env.reset(seed=0)
+        starts[name] = obs["state"][:3]
+        assert env.unwrapped.start == "native"
+        env.close()
+    # robosuite's own home poses: panda's TCP ~12 cm ahead of ur5e's
+    assert np.linalg.norm(starts["panda"] - starts["ur5e"]) > 0.05
+    with pytest.raises(UsageError, match=r"start: expected one of \['canonical', 'native'\]"):
+        xe.make("Lift", "panda", obs_mode="lowdim", start="home")
+
+
+def test_obs_state_equals_the_dataset_state_for_the_same_joints(
+    arms: dict[str, XEmbodyEnv],
+) -> None:
+    registry = load_registry()
+    for name, env in arms.items():
+        obs, _ = env.reset(seed=3)
+        expert = xe.make_expert("Lift", seed=3)
+        expert.reset()
+        for _ in range(40):  # through the approach and the closing of the fingers
+            obs, *_ = env.step(expert.act(obs))
+        inner = env.unwrapped
+        state = state_from_joints(
+            registry[name], inner.joint_state()[None], inner.gripper_qpos()[None]
+        )[0]
+        np.testing.assert_allclose(obs["state"], state, atol=1e-6, err_msg=name)
+        # the state's hemisphere rule: continuous around gripper-down
+        assert float(obs["state"][3:7] @ Q_REF_XYZW) >= 0.0
+
+
+def test_physical_width_at_grasp_agrees_across_grippers() -> None:
+    """On the same cube, a prismatic (panda) and a linkage gripper (ur5e) read the same gap.
+
+    The former linear map of ur5e's Robotiq driver joint read 16.5 mm on the ~40 mm cube.
+    """
+    widths = {}
+    for name in ("panda", "ur5e"):
+        env = xe.make("Lift", name, obs_mode="lowdim")
+        expert = xe.make_expert("Lift", seed=0)
+        expert.reset()
+        obs, _ = env.reset(seed=0)
+        closed_at = None
+        for t in range(200):
+            action = expert.act(obs)
+            obs, *_ = env.step(action)
+            if action[6] < 0.5 and closed_at is None:
+                closed_at = t
+            if closed_at is not None and t == closed_at + 12:
+                widths[name] = float(obs["state"][7])
+                break
+        env.close()
+    assert 0.035 < widths["panda"] < 0.043
+    assert abs(widths["panda"] - widths["ur5e"]) < 0.003, widths

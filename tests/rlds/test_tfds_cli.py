@@ -51,8 +51,9 @@ def test_tfds_build_subprocess_matches_xembody_build(
         capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
-    version_dir = data / "xdemo" / CONFIG / "1.0.0"
+    version_dir = data / "xdemo" / CONFIG / "2.0.0"
     assert (version_dir / "dataset_statistics.json").exists()
+    assert (version_dir / "xembody_statistics.json").exists()
     assert (version_dir / "DATASET_CARD.md").exists()
     assert_same_examples(read_all(data), read_all(plain))
 

@@ -296,7 +296,10 @@ def test_joint_beyond_limit_is_named(raw: Path, tmp_path: Path) -> None:
     original = plan.check_episode
 
     def lenient(cfg: Any, episode: Any) -> list[str]:
-        return [r for r in original(cfg, episode) if not r.startswith("joint limits")]
+        # the injected step past the limit is also a jump: bypass both quarantine reasons
+        return [
+            r for r in original(cfg, episode) if not r.startswith(("joint limits", "joint jump"))
+        ]
 
     with _patched("xembody.rlds.plan.check_episode", lenient):
         report = validate_dataset(NAME, _build(raw2, tmp_path / "data"))
@@ -356,6 +359,7 @@ def _context(
     actions: dict[str, np.ndarray],
     states: dict[str, np.ndarray] | None = None,
     configs: dict[str, Any] | None = None,
+    metadata: dict[str, Any] | None = None,
 ) -> Any:
     from xembody.rlds.validate.context import Context
     from xembody.rlds.validate.load import EpisodeData, LoadedDataset
@@ -378,7 +382,7 @@ def _context(
                         action=action.astype(np.float32), **none),
         )  # fmt: skip
     data = LoadedDataset(NAME, "all", Path("."), "all", tuple(e for v in episodes.values() for e in v),
-                         {}, {}, {}, None)  # fmt: skip
+                         {}, {}, metadata or {}, None)  # fmt: skip
     return Context(data=data, configs=configs or {}, episodes=episodes)
 
 
@@ -398,25 +402,45 @@ def test_sign_check_ignores_dimensions_without_a_clear_sign() -> None:
     assert flagged == ["r1", "r2"]
 
 
-def test_quaternion_sign_flips_between_steps_warn() -> None:
+def test_quaternion_sign_change_between_steps_is_an_error() -> None:
     from xembody.rlds.validate.numeric import check_quaternion
 
+    # a 1.0.0 dataset (no q_ref in its metadata): the qw >= 0 rule
     state = np.tile([0.5, 0, 0, 1.0, 0, 0, 0, 0.04], (6, 1))
     state[3:, 3] = -1.0  # the same rotation (qw = 0), the other sign
     (finding,) = check_quaternion(_context({"r1": np.zeros((6, 7))}, {"r1": state}))
-    assert finding.severity == "warning" and finding.value == 1
+    assert finding.severity == "error"
+    assert finding.value == {"sign_rule_broken": 0, "sign_changes": 1}
     assert "changes sign between 1 pair(s) of consecutive steps" in finding.message
-    state[3:, 6] = -0.2  # qw < 0: an error
+    assert "first at r1/pick/session_0/episode_0 step 2" in finding.message
+    # 2.0.0 declares the hemisphere rule around q_ref = gripper down
+    hemisphere = {"q_ref_xyzw": [1.0, 0.0, 0.0, 0.0]}
+    ctx = _context({"r1": np.zeros((6, 7))}, {"r1": state}, metadata=hemisphere)
+    (finding,) = check_quaternion(ctx)
+    assert finding.severity == "error"
+    assert finding.value == {"sign_rule_broken": 3, "sign_changes": 1}
+    assert "sign rule q . q_ref >= 0, q_ref = [1.0, 0.0, 0.0, 0.0] broken on 3/6" in finding.message
+    # a tilt across qw = 0 near gripper down: continuous under the hemisphere rule
+    angle = np.linspace(-0.01, 0.01, 6)  # rad about x, around 180 deg
+    tilted = np.tile([0.5, 0, 0, 0, 0, 0, 0, 0.04], (6, 1))
+    tilted[:, 3], tilted[:, 6] = np.cos(angle / 2), np.sin(angle / 2)  # qw changes sign
+    (finding,) = check_quaternion(
+        _context({"r1": np.zeros((6, 7))}, {"r1": tilted}, metadata=hemisphere)
+    )
+    assert finding.severity == "info" and "no sign change" in finding.message
+    state[3:, 6] = -0.2  # qw < 0 under the 1.0.0 rule: an error
     state[3:, 3] = np.sqrt(1 - 0.04)
     (finding,) = check_quaternion(_context({"r1": np.zeros((6, 7))}, {"r1": state}))
-    assert finding.severity == "error" and "qw < 0 on 3/6 step(s)" in finding.message
+    assert (
+        finding.severity == "error" and "sign rule qw >= 0 broken on 3/6 step(s)" in finding.message
+    )
 
 
 def test_stale_statistics_are_named(clean: tuple[Path, ValidationReport], tmp_path: Path) -> None:
     data_dir, _ = clean
     copy = tmp_path / "data"
     shutil.copytree(data_dir, copy)
-    (path,) = copy.glob("xdemo/all/*/dataset_statistics.json")
+    (path,) = copy.glob("xdemo/all/*/xembody_statistics.json")
     stats = json.loads(path.read_text())
     stats["embodiments"]["ur5e"]["num_trajectories"] += 1
     stats["embodiments"]["ur5e"]["action"]["mean"][1] += 0.01
@@ -424,8 +448,27 @@ def test_stale_statistics_are_named(clean: tuple[Path, ValidationReport], tmp_pa
     errors = _errors(validate_dataset(NAME, copy))
     assert set(errors) == {("structure.statistics", "ur5e")}
     assert errors[("structure.statistics", "ur5e")] == (
-        "dataset_statistics.json is stale: num_trajectories 3, train has 2; action mean differs "
+        "xembody_statistics.json is stale: num_trajectories 3, train has 2; action mean differs "
         "from the train split"
+    )
+    # the consumers' file: a stale number, then xembody's old meaning of mask
+    (consumer,) = copy.glob("xdemo/all/*/dataset_statistics.json")
+    original = consumer.read_text()
+    stats = json.loads(original)
+    stats["proprio"]["std"][2] += 0.01
+    consumer.write_text(json.dumps(stats))
+    errors = _errors(validate_dataset(NAME, copy))
+    assert errors[("structure.oxe_stats", "all")] == (
+        "dataset_statistics.json: proprio std differs from the train split"
+    )
+    stats = json.loads(original)
+    stats["action"]["mask"] = [True] * 7  # "commanded", not "normalize"
+    stats["embodiments"] = {}
+    consumer.write_text(json.dumps(stats))
+    message = _errors(validate_dataset(NAME, copy))[("structure.oxe_stats", "all")]
+    assert (
+        "top-level keys" in message
+        and "action.mask: expected [True, True, True, True, True, True, False]" in message
     )
 
 

@@ -18,6 +18,7 @@ import pytest
 
 from xembody.collect.recording import RecordingWriter, read_episode
 from xembody.errors import DatasetError, RecordingError, UnknownEmbodimentError
+from xembody.rlds.features import RAW_ACTION_DIM
 from xembody.rlds.splits import assign_sessions
 from xembody.rlds.synthetic import synthetic_episode, write_synthetic_recordings
 from xembody.robots.registry import load_registry
@@ -98,19 +99,28 @@ LOADER = textwrap.dedent(
                 md["action"] = np.stack([s["action"].numpy() for s in steps]).tolist()
                 md["state"] = np.stack([s["observation"]["state"].numpy() for s in steps]).tolist()
                 md["joint_state"] = np.stack([s["observation"]["joint_state"].numpy() for s in steps]).tolist()
-                md["raw_action_len"] = int(steps[0]["raw_action"].shape[0])
-                md["wrist_max"] = int(max(int(tf.reduce_max(s["observation"]["wrist_image"])) for s in steps))
+                md["raw_action"] = np.stack([s["raw_action"].numpy() for s in steps]).tolist()
+                md["wrist_max"] = (
+                    int(max(int(tf.reduce_max(s["observation"]["wrist_image"])) for s in steps))
+                    if "wrist_image" in steps[0]["observation"] else None
+                )
                 md["image_max"] = int(max(int(tf.reduce_max(s["observation"]["image"])) for s in steps))
                 md["instruction"] = steps[0]["language_instruction"].numpy().decode()
                 if "joint_state_mask" in steps[0]["observation"]:
                     md["mask"] = steps[0]["observation"]["joint_state_mask"].numpy().tolist()
                 episodes.append(md)
             info["splits"][split] = episodes
+        info["views"] = {}
+        for view, spec in builder.info.metadata["split_views"].items():
+            ds = tfds.load(f"xdemo/{config}", data_dir=data_dir, split=spec)
+            info["views"][view] = [ep["episode_metadata"]["episode_id"].numpy().decode() for ep in ds]
+        ds = tfds.load(f"xdemo/{config}", data_dir=data_dir, split="all")
+        info["all_ids"] = [ep["episode_metadata"]["episode_id"].numpy().decode() for ep in ds]
         spec = tfds.load(f"xdemo/{config}", data_dir=data_dir, split="train").element_spec
         steps = spec["steps"].element_spec
         info["spec"] = {
             "image": [steps["observation"]["image"].dtype.name, steps["observation"]["image"].shape.as_list()],
-            "wrist_image": [steps["observation"]["wrist_image"].dtype.name, steps["observation"]["wrist_image"].shape.as_list()],
+            "wrist_image": [steps["observation"]["wrist_image"].dtype.name, steps["observation"]["wrist_image"].shape.as_list()] if "wrist_image" in steps["observation"] else None,
             "state": [steps["observation"]["state"].dtype.name, steps["observation"]["state"].shape.as_list()],
             "joint_state": [steps["observation"]["joint_state"].dtype.name, steps["observation"]["joint_state"].shape.as_list()],
             "action": [steps["action"].dtype.name, steps["action"].shape.as_list()],
@@ -186,11 +196,13 @@ def test_fresh_process_loads_without_xembody(loaded: dict[str, Any]) -> None:
     assert spec["wrist_image"] == ["uint8", [IMAGE, IMAGE, 3]]
     assert spec["state"] == ["float32", [8]]
     assert spec["action"] == ["float32", [7]]
-    assert spec["joint_state"] == ["float64", [7]]  # padded to the registry's max DoF
-    assert spec["raw_action"] == ["float64", [None]]
+    assert spec["joint_state"] == ["float32", [7]]  # padded to the registry's max DoF
+    assert spec["raw_action"] == ["float32", [RAW_ACTION_DIM]]
     assert spec["language_instruction"][0] == "string"
     assert spec["reward"][0] == "float32" and spec["is_first"][0] == "bool"
-    assert loaded["configs"]["ur5e"]["spec"]["joint_state"] == ["float64", [6]]
+    assert loaded["configs"]["ur5e"]["spec"]["joint_state"] == ["float32", [6]]
+    # ur5e records no eye-in-hand camera: its own config has no wrist_image feature at all
+    assert loaded["configs"]["ur5e"]["spec"]["wrist_image"] is None
 
 
 def test_octo_and_rlds_compatibility(loaded: dict[str, Any]) -> None:
@@ -214,19 +226,30 @@ def test_splits_by_session(loaded: dict[str, Any]) -> None:
     expected = assign_sessions(every)
     for split, ids in sessions.items():
         assert all(expected[s] == split for s in ids)
+    # only train/val/test are TFDS splits: split="all" holds every episode once
+    assert sorted(splits) == ["test", "train", "val"]
+    views = loaded["configs"]["all"]["views"]
+    assert sorted(views) == ["mini", "test_panda", "test_ur5e"]
     for robot in ROBOTS:  # 5 good sessions per robot: every split holds one of each robot
         assert {e["embodiment"] for e in splits["train"]} >= {robot}
-        per_robot_test = {e["episode_id"] for e in splits[f"test_{robot}"]}
-        assert per_robot_test == {
+        per_robot_test = views[f"test_{robot}"]
+        assert set(per_robot_test) == {
             e["episode_id"] for e in splits["test"] if e["embodiment"] == robot
         }
         assert per_robot_test
     train_ids = {e["episode_id"] for e in splits["train"]}
-    mini = [e["episode_id"] for e in splits["mini"]]
+    mini = views["mini"]
     assert set(mini) <= train_ids and len(mini) == 2 * len(ROBOTS)
+    assert {m.split("/")[0] for m in mini} == set(ROBOTS)
+    every_id = [e["episode_id"] for s in ("train", "val", "test") for e in splits[s]]
+    assert sorted(loaded["configs"]["all"]["all_ids"]) == sorted(every_id)
+    assert len(set(every_id)) == len(every_id)
     # the per-embodiment config uses the same rule, so the same sessions
     ur5e = loaded["configs"]["ur5e"]["splits"]
-    assert {e["session_id"] for e in ur5e["test"]} == {e["session_id"] for e in splits["test_ur5e"]}
+    assert {e["session_id"] for e in ur5e["test"]} == {
+        m.rsplit("/", 1)[0] for m in views["test_ur5e"]
+    }
+    assert sorted(loaded["configs"]["ur5e"]["views"]) == ["mini"]
 
 
 def test_step_flags_state_action_and_images(loaded: dict[str, Any], raw_dir: Path) -> None:
@@ -250,11 +273,22 @@ def test_step_flags_state_action_and_images(loaded: dict[str, Any], raw_dir: Pat
     episode_id = int(e["episode_id"].rsplit("_", 1)[1])
     native = read_episode(e["file_path"], episode_id)
     assert Path(e["file_path"]).is_relative_to(raw_dir)
+    joint_state = np.asarray(e["joint_state"], dtype=np.float32)
     np.testing.assert_array_equal(
-        np.asarray(e["joint_state"])[:, : config.dof], native.joint_positions
-    )
+        joint_state[:, : config.dof], native.joint_positions.astype(np.float32)
+    )  # float32: the recorded joints rounded once
     state = state_from_joints(config, native.joint_positions, native.gripper_qpos)
-    np.testing.assert_allclose(e["state"], state, atol=1e-6)
+    stored = np.asarray(e["state"])
+    np.testing.assert_allclose(stored[:, :3], state[:, :3], atol=1e-6)
+    # same rotation; the sign follows q . q_ref >= 0 (q_ref = [1, 0, 0, 0])
+    assert np.all(stored[:, 3] >= -1e-6)
+    np.testing.assert_allclose(np.abs(np.sum(stored[:, 3:7] * state[:, 3:7], axis=1)), 1, atol=1e-6)
+    # state = FK(stored float32 joint_state) to 1e-5 m and 1e-5 rad
+    refk = state_from_joints(
+        config, joint_state[:, : config.dof].astype(np.float64), native.gripper_qpos
+    )
+    np.testing.assert_allclose(stored[:, :3], refk[:, :3], atol=1e-5)
+    np.testing.assert_allclose(np.abs(np.sum(stored[:, 3:7] * refk[:, 3:7], axis=1)), 1, atol=1e-5)
     raw = actions_from_joints(
         config,
         native.joint_positions,
@@ -266,14 +300,39 @@ def test_step_flags_state_action_and_images(loaded: dict[str, Any], raw_dir: Pat
     np.testing.assert_allclose(action[:-1], expected, atol=1e-6)
     np.testing.assert_array_equal(action[-1, :6], 0.0)  # last step: zero motion
     assert action[-1, 6] == pytest.approx(native.common_action[-1, 6])
-    assert e["raw_action_len"] == native.raw_action.shape[1]
+    raw = np.asarray(e["raw_action"])
+    width = native.raw_action.shape[1]
+    assert raw.shape == (e["num_steps"], RAW_ACTION_DIM) and e["raw_action_dim"] == width
+    np.testing.assert_array_equal(raw[:, :width], native.raw_action.astype(np.float32))
+    np.testing.assert_array_equal(raw[:, width:], 0.0)
+    assert e["start"] == native.meta.start
     assert not np.allclose(action[:-1, :6], native.common_action[:-1, :6])  # recomputed
 
 
-def test_statistics_file(built: dict[str, Any], loaded: dict[str, Any]) -> None:
-    version_dir = built["data"] / "xdemo" / "all" / "1.0.0"
-    stats = json.loads((version_dir / "dataset_statistics.json").read_text())
+def test_statistics_files(built: dict[str, Any], loaded: dict[str, Any]) -> None:
+    from xembody.rlds.statistics import read_xembody_statistics
+
+    version_dir = built["data"] / "xdemo" / "all" / "2.0.0"
+    # the consumers' file: exactly Octo/OpenVLA's layout, over train
+    consumer = json.loads((version_dir / "dataset_statistics.json").read_text())
+    assert sorted(consumer) == ["action", "num_trajectories", "num_transitions", "proprio"]
+    train = _episodes(loaded, "all", "train")
+    actions = np.concatenate([e["action"] for e in train])
+    states = np.concatenate([e["state"] for e in train])
+    assert consumer["num_trajectories"] == len(train)
+    assert consumer["num_transitions"] == len(actions)
+    assert consumer["action"]["mask"] == [True] * 6 + [False]
+    assert consumer["proprio"]["mask"] == [True] * 8
+    for key, data in (("action", actions), ("proprio", states)):
+        np.testing.assert_allclose(consumer[key]["mean"], data.mean(0), atol=1e-6)
+        np.testing.assert_allclose(consumer[key]["std"], data.std(0), atol=1e-6)
+        np.testing.assert_allclose(consumer[key]["q01"], np.quantile(data, 0.01, 0), atol=1e-6)
+        assert consumer[key]["p99"] == consumer[key]["q99"]
+    stats = json.loads((version_dir / "xembody_statistics.json").read_text())
     assert sorted(stats["embodiments"]) == list(ROBOTS)
+    assert "mask" not in stats["all"]["action"]
+    assert stats["all"]["action"]["commanded_mask"] == [True] * 7
+    assert read_xembody_statistics(version_dir / "xembody_statistics.json")["panda"].action.mask
     train = _episodes(loaded, "all", "train")
     for robot in ROBOTS:
         mine = [e for e in train if e["embodiment"] == robot]
@@ -292,13 +351,18 @@ def test_statistics_file(built: dict[str, Any], loaded: dict[str, Any]) -> None:
         assert section in card
     assert "| panda | lift |" in card and "0.05, 0.05, 0.05, 0.5, 0.5, 0.5" in card
     assert '- `lift`: "lift"\n' in card
+    assert "Version 2.0.0" in card and "q . q_ref >= 0" in card and "`test[" in card
     metadata = json.loads((version_dir / "metadata.json").read_text())
     assert metadata["instructions"] == {"lift": ["lift"]}
+    assert metadata["q_ref_xyzw"] == [1.0, 0.0, 0.0, 0.0]
+    assert metadata["start_modes"] == ["native"]  # the synthetic recordings' default
+    assert "pytorch-kinematics" not in json.dumps(metadata)
+    assert "xembody.robots.kinematics" in metadata["conventions"]["state"]["source"]
     assert metadata["wrist_camera"]["panda"] is True and metadata["wrist_camera"]["ur5e"] is False
 
 
 def test_quarantine_report(built: dict[str, Any]) -> None:
-    version_dir = built["data"] / "xdemo" / "all" / "1.0.0"
+    version_dir = built["data"] / "xdemo" / "all" / "2.0.0"
     report = json.loads((version_dir / "quarantine.json").read_text())
     assert report["num_quarantined"] == 3
     reasons = {
@@ -328,7 +392,7 @@ def test_failed_or_interrupted_build_keeps_previous_version(
     from xembody.rlds import xdemo
     from xembody.rlds.build import build
 
-    version_dir = built["data"] / "xdemo" / "ur5e" / "1.0.0"
+    version_dir = built["data"] / "xdemo" / "ur5e" / "2.0.0"
     before = {p.name: p.read_bytes() for p in version_dir.iterdir()}
     real = xdemo.make_example
     calls = {"n": 0}
@@ -365,12 +429,12 @@ def test_rebuild_replaces_version_and_cli(built: dict[str, Any], raw_dir: Path, 
                  "--image-size", "6", "--no-progress", "--on-bad-recording", "quarantine"]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "config" in out and "ur5e" in out and "1 episode(s) quarantined" in out
-    features = data / "xdemo" / "ur5e" / "1.0.0" / "features.json"
+    features = data / "xdemo" / "ur5e" / "2.0.0" / "features.json"
     assert _find_image_shape(json.loads(features.read_text())) == (6, 6)
     assert main(["build", "--raw", str(raw_dir), "--data-dir", str(data), "--configs", "ur5e",
                  "--image-size", "5", "--no-progress", "--on-bad-recording", "quarantine"]) == 0  # fmt: skip
     assert _find_image_shape(json.loads(features.read_text())) == (5, 5)
-    assert [p.name for p in (data / "xdemo" / "ur5e").iterdir()] == ["1.0.0"]
+    assert [p.name for p in (data / "xdemo" / "ur5e").iterdir()] == ["2.0.0"]
     assert main(["build", "--raw", str(raw_dir), "--configs", "pandaa"]) == 2
     assert "unknown config 'pandaa' (did you mean 'panda'?)" in capsys.readouterr().err
 

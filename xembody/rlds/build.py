@@ -2,7 +2,7 @@
 
 Each config is prepared into a private temporary data dir (``<data_dir>/.xdemo-build-*``, same
 file system) and only after TFDS finished and the side files were written is its version directory
-swapped in: the old ``xdemo/<config>/1.0.0`` is renamed aside, the new one renamed into place, the
+swapped in: the old ``xdemo/<config>/<version>`` is renamed aside, the new one renamed into place, the
 old one deleted. A build that fails or is interrupted removes its temporary dir and leaves the old
 version untouched; a crash between the two renames is repaired by the next build (the aside copy
 is put back). Before anything is written, every recording the configs use is read and checked
@@ -182,6 +182,8 @@ def build_config(
         built = Path(str(builder.data_path))
         splits = {name: int(s.num_examples) for name, s in builder.info.splits.items()}
         plan = builder._plan
+        if plan is not None and plan.mini:
+            splits["mini"] = len(plan.mini)  # a view (train[:n]), not a TFDS split
         num_steps = sum(e.num_steps for e in plan.episodes.values()) if plan else 0
         num_quarantined = len(plan.quarantine) if plan else 0
         num_episodes = len(plan.episodes) if plan else 0

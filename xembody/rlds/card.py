@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from xembody._version import __version__
 from xembody.rlds.plan import BuildPlan
 from xembody.rlds.splits import MINI_EPISODES
@@ -10,7 +12,30 @@ DESCRIPTION = """\
 xembody demonstrations from several robot arms in one representation: an 8-D TCP state
 [x, y, z, qx, qy, qz, qw, gripper_width] from URDF forward kinematics and a scaled 7-D SE(3)
 delta action [dx, dy, dz, droll, dpitch, dyaw, gripper] in each robot's canonical base frame,
-beside the lossless native joint state and command. One config per embodiment and `all` (pooled).
+beside the native joint state and command (float32). One config per embodiment and `all` (pooled).
+"""
+
+MIGRATION_2_0_0 = """\
+Version 2.0.0 (from 1.0.0), breaking:
+
+- **State quaternion sign.** The sign is now chosen so that `q . q_ref >= 0` with
+  `q_ref = [1, 0, 0, 0]` (xyzw; gripper pointing down, 180 deg about canonical x), instead of
+  `qw >= 0`. `qw >= 0` put the sign boundary exactly at the gripper-down working pose, so the
+  stored quaternion jumped between about (+1, 0, 0, 0) and (-1, 0, 0, 0) for nearly the same
+  rotation and every consumer normalizing the state saw a bimodal `qx`. The boundary now lies
+  180 deg away from every working pose. Same rotations, possibly opposite signs: recompute
+  anything derived from 1.0.0 state quaternions.
+- **Start pose.** `episode_metadata/start` records how the robot was placed at reset:
+  `canonical` (IK to the task's start TCP pose, the same for every arm) or `native`
+  (robosuite's initial joints).
+- **Consumers (Octo, OpenVLA, LeRobot).** `split="all"` holds each episode once: `mini` and
+  `test_<robot>` are no longer copied splits but slices of train/test (see "Splits").
+  `dataset_statistics.json` is in the Octo/OpenVLA layout (top-level `action` / `proprio`,
+  `mask` = dimensions to normalize); xembody's per-embodiment statistics moved to
+  `xembody_statistics.json` (the commanded dimensions are `commanded_mask`). Every step feature
+  is float32 or an image (`joint_state`, `raw_action`, `object_state`, `timestamp` were float64
+  bytes that dlimp cannot decode); `raw_action` / `object_state` are zero-padded to 16 / 28
+  columns. A dataset recorded without cameras has no image features.
 """
 
 _DIMS = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
@@ -24,9 +49,17 @@ def _table(rows: list[list[str]]) -> str:
 
 
 def dataset_card(
-    plan: BuildPlan, config_name: str, image_size: tuple[int, int], split_sizes: dict[str, int]
+    plan: BuildPlan,
+    config_name: str,
+    image_size: tuple[int, int],
+    split_sizes: dict[str, int],
+    *,
+    cameras: tuple[str, ...] = ("image", "wrist_image"),
+    views: Mapping[str, str] | None = None,
 ) -> str:
     """Markdown text of the card for one built config."""
+    from xembody.rlds.xdemo import XDEMO_VERSION
+
     counts = plan.counts()
     rows = [["embodiment", "task", "episodes", "successes", "success rate", "steps"]]
     for (robot, task), c in counts.items():
@@ -35,6 +68,16 @@ def dataset_card(
             [robot, task, str(c["episodes"]), str(c["successes"]), f"{rate:.1%}", str(c["steps"])]
         )
     split_rows = [["split", "episodes"]] + [[k, str(v)] for k, v in sorted(split_sizes.items())]
+    view_rows = [["view", "TFDS split string"]] + [
+        [k, f"`{v}`"] for k, v in sorted((views or {}).items())
+    ]
+    views_text = _table(view_rows) if views else "None (no train episodes, or no test episodes)."
+    starts = sorted({ep.start for ep in plan.episodes.values()})
+    camera_text = (
+        f"`{'`, `'.join(cameras)}`, {image_size[0]}x{image_size[1]} uint8, upright"
+        if cameras
+        else "none: this build was recorded without cameras and has no image features"
+    )
     stats_text = "No train episodes: no statistics."
     if plan.statistics is not None:
         s = plan.statistics.to_dict()
@@ -49,7 +92,8 @@ def dataset_card(
                     + [f"{a[k][d]:+.4f}" for k in ("mean", "std", "min", "max", "q01", "q99")]
                 )
         stats_text = (
-            "Stored (scaled) action over the train split, all steps "
+            "From `xembody_statistics.json`: stored (scaled) action over the train split, all "
+            "steps "
             f"({s['all']['num_transitions']} transitions, {s['all']['num_trajectories']} "
             "trajectories):\n\n" + _table(stat_rows)
         )
@@ -68,8 +112,10 @@ def dataset_card(
     )
     return f"""# xdemo/{config_name} — dataset card
 
-Version 1.0.0, built by xembody {__version__}. Embodiments: {", ".join(plan.embodiments)}.
+Version {XDEMO_VERSION}, built by xembody {__version__}. Embodiments: {", ".join(plan.embodiments)}.
+Start modes: {", ".join(starts)} (`episode_metadata/start`).
 
+{MIGRATION_2_0_0}
 ## Motivation
 
 Demonstrations recorded on different robot arms are not comparable as recorded: joint spaces,
@@ -82,14 +128,19 @@ diagnostic can measure whether pooling robots helps or hurts a policy.
 Each example is one episode (RLDS): `steps` with `observation/{{image, wrist_image, state,
 joint_state, object_state, timestamp}}` (`joint_state_mask` in `all`), `action`, `raw_action`,
 `reward`, `discount`, `is_first`, `is_last`, `is_terminal`, `language_instruction`, and
-`episode_metadata/{{embodiment, task, success, terminated, episode_id, session_id, file_path, dof,
-has_image, has_wrist_image}}`. Images are {image_size[0]}x{image_size[1]} uint8, upright.
+`episode_metadata/{{embodiment, task, success, terminated, episode_id, session_id, file_path,
+start, dof, raw_action_dim, object_state_dim, action_mask, has_image, has_wrist_image}}`.
+Cameras: {camera_text}. Every float step feature is float32.
 
 {_table(rows)}
 
-Splits (by collection session, never by episode):
+Splits (by collection session, never by episode; `split="all"` holds each episode once):
 
 {_table(split_rows)}
+
+Views (slices of the splits above, not copies; TFDS shuffling is off, so they are stable):
+
+{views_text}
 
 Language instructions (one canonical instruction per task, identical on every robot):
 
@@ -104,15 +155,20 @@ experts. Step t holds the observation at t and the action taken at t.
 
 ## Preprocessing
 
-- `state[t] = [p_t, quat_xyzw(R_t) (qw >= 0), width_t]` with `T_t = [R_t, p_t] =
-  T_canonical_urdfbase · FK(q_t) · T_ee_tcp` and `width_t` the finger gap from the gripper joint.
+- `state[t] = [p_t, quat_xyzw(R_t), width_t]` with `T_t = [R_t, p_t] =
+  T_canonical_urdfbase · FK(q_t) · T_ee_tcp` (`xembody.robots.kinematics`, float64 numpy) and
+  `width_t` the finger gap from the gripper joint; quaternion sign `q . q_ref >= 0`,
+  `q_ref = [1, 0, 0, 0]` xyzw (gripper down).
 - For t < T-1: `raw[t] = [p_(t+1) - p_t, rpy(R_(t+1) · R_t^T), g_t]` (rpy: extrinsic x-y-z), with
   `g_t` the commanded gripper opening (1 = open, 0 = closed) of the recording. Motion is recomputed
   from the joints; the recorded common action is not copied.
 - Last step: `raw[T-1] = [0, 0, 0, 0, 0, 0, g_(T-1)]` (zero motion, last gripper target).
 - `action = clip(raw / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`, gripper in [0, 1]. Entries
   clipped per dimension: {clipped}.
-- `joint_state` and `raw_action` are copied exactly (float64). Images are resized bilinearly.
+- `joint_state`, `raw_action`, `object_state` and `timestamp` are the recorded values rounded
+  to float32 (relative error <= 6e-8; the float64 originals stay in the recordings).
+  `raw_action` / `object_state` are zero-padded to 16 / 28 columns. Images are resized
+  bilinearly.
 - Episodes failing a check (unreadable, NaN, length mismatch, joint limits exceeded by more than
   0.01 rad, wrong joint names, control rate differing from the registry, gripper command outside
   [0, 1], fewer than 2 steps) are left out and listed in `quarantine.json`
@@ -120,8 +176,9 @@ experts. Step t holds the observation at t and the action taken at t.
 - Splits: each session `s = <robot>/<task>/session_<k>` gets `u = sha256(s)[:64 bits] / 2^64`;
   u < 0.85 train, < 0.95 val, else test. If a robot has no train session its smallest-u session
   moves to train; with 3+ sessions an empty test, then val, split takes the largest-u session
-  of the bigger of train and val. `test_<robot>` (in `all`) are a robot's test sessions; `mini` holds the
-  {MINI_EPISODES} train episodes per (embodiment, task) with the smallest sha256 of the episode id.
+  of the bigger of train and val. `test_<robot>` (a view in `all`) are a robot's test sessions;
+  `mini` (a view) holds the {MINI_EPISODES} train episodes per (embodiment, task) with the
+  smallest sha256 of the episode id.
 
 ## Action statistics
 
@@ -130,8 +187,11 @@ experts. Step t holds the observation at t and the action taken at t.
 ## Uses
 
 Training and evaluating policies on one embodiment or pooled across embodiments in the common
-action space; comparing demonstrations across robots; normalizing with `dataset_statistics.json`
-(per embodiment and pooled, also under Octo's `p01`/`p99` names).
+action space; comparing demonstrations across robots. `dataset_statistics.json` (train split)
+can be passed as it is to Octo's and OpenVLA's `make_dataset_from_rlds(dataset_statistics=...)`
+(`mask`: normalize the six motion dimensions, not the gripper); `xembody_statistics.json` has
+per-embodiment and pooled statistics. Recipes: `docs/consumers.md`; `xembody.rlds.oxe` has the
+dataset config, `standardize_fn` and `unscale_action`.
 
 ## Limitations
 
@@ -139,6 +199,9 @@ action space; comparing demonstrations across robots; normalizing with `dataset_
 - The common action describes TCP motion; robots with fewer than 6 controllable DoF cannot follow
   every action. Fixed bounds clip motions above 5 cm or 0.5 rad per step.
 - Statistics cover the train split only.
+- In a build with cameras, a robot without an eye-in-hand camera has a zero `wrist_image`
+  (`has_wrist_image` false), which Octo's pad mask cannot tell from a real frame.
+- The last step's action is zero motion (there is no next pose; `is_last`).
 
 ## Quarantined episodes
 

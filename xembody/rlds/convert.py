@@ -3,8 +3,10 @@
 Formulas (also in the dataset card), for an episode of ``T`` steps:
 
 - ``state[t] = [p_t, quat_xyzw(R_t), width_t]`` with ``T_t = [R_t, p_t]`` the TCP pose from URDF
-  forward kinematics of ``joint_positions[t]`` (``xembody.normalize.state_from_joints``) and
-  ``width_t`` the finger gap from ``gripper_qpos[t]``.
+  forward kinematics of ``joint_positions[t]`` (``xembody.normalize.state.tcp_poses``: the float64
+  numpy FK of ``xembody.robots.kinematics``) and ``width_t`` the finger gap from
+  ``gripper_qpos[t]``; the quaternion's sign is chosen so that ``q . q_ref >= 0`` with ``q_ref =
+  xembody.normalize.rotations.Q_REF_XYZW`` (gripper down).
 - for ``t < T - 1``: ``raw[t] = [p_{t+1} - p_t, rpy(R_{t+1} R_t^T), g_t]`` where ``g_t`` is the
   *commanded* gripper opening ``common_action[t, 6]`` (1 = open) of the recording (the reached
   opening under-states a close command on a grasped object); motion is recomputed from the
@@ -12,6 +14,9 @@ Formulas (also in the dataset card), for an episode of ``T`` steps:
 - the last step (``t = T - 1``) has no next pose: ``raw[T-1] = [0, 0, 0, 0, 0, 0, g_{T-1}]``
   (zero motion, the last gripper target).
 - ``action[t] = clip(raw[t] / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`` (gripper in [0, 1]).
+
+Stored precision: every float step feature is float32 (:mod:`xembody.rlds.features`);
+``raw_action`` and ``object_state`` are zero-padded to fixed widths.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import numpy as np
 from xembody.collect.checks import JOINT_LIMIT_TOLERANCE, MIN_STEPS, check_episode
 from xembody.collect.recording import Episode, read_episode
 from xembody.errors import XEmbodyError
+from xembody.rlds.features import CAMERAS, OBJECT_STATE_DIM, RAW_ACTION_DIM
 from xembody.robots.config import RobotConfig
 
 WRIST_CAMERA_HINTS = ("eye_in_hand", "wrist")
@@ -47,6 +53,19 @@ def third_person_camera(images: Mapping[str, Any]) -> str | None:
             return name
     others = sorted(n for n in images if n != wrist)
     return others[0] if others else None
+
+
+def check_widths(episode: Episode) -> list[str]:
+    """Reasons the episode's ``raw_action`` / ``object_state`` do not fit the stored widths."""
+    problems = []
+    for name, value, limit in (
+        ("raw_action", episode.raw_action, RAW_ACTION_DIM),
+        ("object_state", episode.object_state, OBJECT_STATE_DIM),
+    ):
+        width = int(value.shape[1]) if value.ndim == 2 else 0
+        if width > limit:
+            problems.append(f"{name}: {width} columns, xdemo stores at most {limit}")
+    return problems
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,6 +95,7 @@ def convert_numeric(
         gq = np.zeros((episode.num_steps,))
     # == state_from_joints / actions_from_joints, sharing one forward-kinematics pass
     T_base_tcp = tcp_poses(config, q)  # (T, 4, 4)
+    # quaternion sign q . q_ref >= 0: state_from_poses applies the hemisphere rule
     state = state_from_poses(T_base_tcp, gripper_widths(config, gq, (episode.num_steps,)))
     g_cmd = episode.common_action[:, 6]  # (T,) commanded opening
     raw = np.zeros((episode.num_steps, 7), dtype=np.float64)
@@ -160,6 +180,13 @@ def check_flags(is_first: np.ndarray, is_last: np.ndarray, is_terminal: np.ndarr
     return problems
 
 
+def _padded(values: np.ndarray, steps: int, width: int) -> np.ndarray:
+    out = np.zeros((steps, width), dtype=np.float32)
+    if values.ndim == 2 and values.shape[1]:
+        out[:, : values.shape[1]] = values
+    return out
+
+
 def episode_example(
     config: RobotConfig,
     episode: Episode,
@@ -169,29 +196,39 @@ def episode_example(
     joint_dim: int,
     pooled: bool,
     png: bool = False,
+    cameras: tuple[str, ...] = CAMERAS,
 ) -> dict[str, Any]:
     """The TFDS example dict of one episode (images resized to ``image_size``).
 
+    ``cameras``: the camera features of the build (none: no image feature is written).
     ``png=True`` encodes the images here (:func:`encode_png`, zlib level
     :data:`PNG_COMPRESSION`), also in worker processes, instead of leaving arrays for TFDS to
     encode (TensorFlow's ``encode_png``, level 6, about 3x slower); the decoded pixels are the same.
-    A missing camera's zero frames are encoded once.
+    A camera the episode lacks inside a build with cameras is zeros (``has_image`` /
+    ``has_wrist_image`` false), its frame encoded once.
     """
     T = episode.num_steps
     meta = episode.meta
-    blank = np.zeros((T, *image_size, 3), dtype=np.uint8)
     main_cam, wrist_cam = third_person_camera(episode.images), wrist_camera(episode.images)
-    image = resize_frames(episode.images[main_cam], image_size) if main_cam else blank
-    wrist = resize_frames(episode.images[wrist_cam], image_size) if wrist_cam else blank
-    frames: tuple[Any, Any] = (image, wrist)
-    if png:
-        blank_png = encode_png(blank[:1])[0]
-        frames = (
-            encode_png(image) if main_cam else [blank_png] * T,
-            encode_png(wrist) if wrist_cam else [blank_png] * T,
-        )
-    joint_state = np.zeros((T, joint_dim), dtype=np.float64)
+    sources = {"image": main_cam, "wrist_image": wrist_cam}
+    frames: dict[str, Any] = {}
+    blank_png: bytes | None = None
+    for camera in cameras:
+        source = sources[camera]
+        if source is not None:
+            pixels = resize_frames(episode.images[source], image_size)
+            frames[camera] = encode_png(pixels) if png else pixels
+        elif png:
+            if blank_png is None:
+                blank_png = encode_png(np.zeros((1, *image_size, 3), dtype=np.uint8))[0]
+            frames[camera] = [blank_png] * T
+        else:
+            frames[camera] = np.zeros((T, *image_size, 3), dtype=np.uint8)
+    joint_state = np.zeros((T, joint_dim), dtype=np.float32)
     joint_state[:, : config.dof] = episode.joint_positions
+    raw_action = _padded(episode.raw_action, T, RAW_ACTION_DIM)
+    object_state = _padded(episode.object_state, T, OBJECT_STATE_DIM)
+    timestamps = np.asarray(episode.timestamps, dtype=np.float32)
     is_first = np.arange(T) == 0
     is_last = np.arange(T) == T - 1
     is_terminal = is_last & bool(meta.terminated)
@@ -201,21 +238,22 @@ def episode_example(
     mask = np.arange(joint_dim) < config.dof
     steps = []
     for t in range(T):
-        observation: dict[str, Any] = {
-            "image": frames[0][t],
-            "wrist_image": frames[1][t],
-            "state": numeric.state[t],
-            "joint_state": joint_state[t],
-            "object_state": episode.object_state[t],
-            "timestamp": episode.timestamps[t],
-        }
+        observation: dict[str, Any] = {camera: frames[camera][t] for camera in cameras}
+        observation.update(
+            {
+                "state": numeric.state[t],
+                "joint_state": joint_state[t],
+                "object_state": object_state[t],
+                "timestamp": timestamps[t],
+            }
+        )
         if pooled:
             observation["joint_state_mask"] = mask
         steps.append(
             {
                 "observation": observation,
                 "action": numeric.action[t],
-                "raw_action": episode.raw_action[t],
+                "raw_action": raw_action[t],
                 "reward": np.float32(episode.reward[t]),
                 "discount": np.float32(1.0),
                 "is_first": bool(is_first[t]),
@@ -234,7 +272,12 @@ def episode_example(
             "episode_id": meta.key,
             "session_id": meta.session_id,
             "file_path": episode.source,
+            "start": meta.start,
             "dof": np.int32(config.dof),
+            "raw_action_dim": np.int32(episode.raw_action.shape[1]),
+            "object_state_dim": np.int32(
+                episode.object_state.shape[1] if episode.object_state.ndim == 2 else 0
+            ),
             "action_mask": np.asarray(config.action_mask, dtype=np.bool_),
             "has_image": main_cam is not None,
             "has_wrist_image": wrist_cam is not None,
@@ -246,13 +289,21 @@ def make_example(job: tuple[Any, ...], options: tuple[Any, ...]) -> tuple[str, d
     """Second pass for one episode: read pixels, assemble ``(key, example)``.
 
     ``job = (key, file, episode_id, config, numeric)``, ``options = (image_size, joint_dim,
-    pooled, png)``. Runs in worker processes and Beam workers too (no TensorFlow import here).
+    pooled, png, cameras)``. Runs in worker processes and Beam workers too (no TensorFlow import
+    here). ``key`` is what TFDS gets: the example's position in its split (shuffling is off).
     """
     key, path, episode_id, config, numeric = job
-    image_size, joint_dim, pooled, png = options
-    episode = read_episode(path, episode_id, images=True, sim=False)
+    image_size, joint_dim, pooled, png, cameras = options
+    episode = read_episode(path, episode_id, images=bool(cameras), sim=False)
     example = episode_example(
-        config, episode, numeric, image_size=image_size, joint_dim=joint_dim, pooled=pooled, png=png
+        config,
+        episode,
+        numeric,
+        image_size=image_size,
+        joint_dim=joint_dim,
+        pooled=pooled,
+        png=png,
+        cameras=cameras,
     )
     return key, example
 
@@ -264,6 +315,7 @@ __all__ = [
     "ConvertedEpisode",
     "check_episode",
     "check_flags",
+    "check_widths",
     "convert_numeric",
     "encode_png",
     "episode_example",

@@ -4,12 +4,21 @@
 :func:`tfds_features` turns it into ``tfds.features``. Per embodiment (``xdemo/<robot>``)
 ``observation/joint_state`` has exactly the robot's DoF; in the pooled ``xdemo/all`` it is
 zero-padded to the largest DoF in the registry, with ``observation/joint_state_mask`` (true for a
-real joint) and ``episode_metadata/dof``. ``raw_action`` and ``observation/object_state`` are
-variable-length float64 vectors (``Tensor(shape=(None,), encoding='bytes')``): lossless whatever
-the native command or task object layout; within one episode their length is constant. Every
-float64 feature uses ``encoding='bytes'``: TFDS's default ``float_list`` would round it to float32.
-``episode_metadata/action_mask`` (7 bools, every config) is the embodiment's registry
-``action_mask``: which action dimensions it commands.
+real joint) and ``episode_metadata/dof``.
+
+Every step feature is a fixed-shape number tensor (or a PNG image, or text), so that a reader that
+skips TFDS decoding (dlimp / Octo / OpenVLA: ``builder.as_dataset(decoders={"steps":
+SkipDecoding()})``) gets numbers: float features are float32 (``float_list``; a float64 ``Tensor``
+would need ``encoding='bytes'`` and reach such readers as raw bytes). ``raw_action`` and
+``observation/object_state`` are zero-padded to :data:`RAW_ACTION_DIM` and
+:data:`OBJECT_STATE_DIM` columns; ``episode_metadata/raw_action_dim`` and
+``episode_metadata/object_state_dim`` give each episode's real width. The native float64 values
+stay in the recordings (``episode_metadata/file_path``); precision kept: docs/consumers.md.
+
+Cameras: ``observation/image`` and ``observation/wrist_image`` exist only when the build has
+camera frames (:attr:`FeatureLayout.cameras`); a dataset recorded without cameras has no image
+feature at all (docs/consumers.md, "Missing cameras"). ``episode_metadata/action_mask`` (7 bools,
+every config) is the embodiment's registry ``action_mask``: which action dimensions it commands.
 """
 
 from __future__ import annotations
@@ -17,21 +26,33 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-#: Step features in order: name -> (kind, shape, dtype, doc). kind: tensor, image, text, scalar.
+#: Columns of the stored ``raw_action`` (native commands are zero-padded to this width).
+RAW_ACTION_DIM = 16
+#: Columns of the stored ``observation/object_state``: 7 per tracked object, 4 objects at most.
+OBJECT_STATE_DIM = 28
+#: The camera features, in order, when a build has cameras.
+CAMERAS: tuple[str, ...] = ("image", "wrist_image")
+
+#: Step features in order: name -> doc.
 STEP_DOCS: dict[str, str] = {
-    "observation/image": "third-person camera, uint8 HxWx3, upright (row 0 = top)",
-    "observation/wrist_image": "eye-in-hand camera, uint8 HxWx3 (zeros if the robot has none)",
-    "observation/state": "[x, y, z, qx, qy, qz, qw, gripper_width] TCP in canonical base frame",
-    "observation/joint_state": "native arm joint positions (rad), registry joint order",
+    "observation/image": "third-person camera, uint8 HxWx3, upright (row 0 = top); only in "
+    "builds with cameras",
+    "observation/wrist_image": "eye-in-hand camera, uint8 HxWx3 (zeros if the robot has none, "
+    "see episode_metadata/has_wrist_image); only in builds with cameras",
+    "observation/state": "[x, y, z, qx, qy, qz, qw, gripper_width] TCP in canonical base frame; "
+    "quaternion sign: q . q_ref >= 0, q_ref = [1, 0, 0, 0] (gripper down)",
+    "observation/joint_state": "native arm joint positions (rad, float32), registry joint order",
     "observation/joint_state_mask": "xdemo/all only: true for a real joint, false for padding",
-    "observation/object_state": "task object state as recorded (variable length)",
-    "observation/timestamp": "seconds since episode start",
+    "observation/object_state": "task objects, 7 per object [x, y, z, qx, qy, qz, qw] in the "
+    "canonical base frame, zero-padded to OBJECT_STATE_DIM (episode_metadata/object_state_dim)",
+    "observation/timestamp": "seconds since episode start (float32)",
     "action": "scaled 7-D common action [dx, dy, dz, droll, dpitch, dyaw, gripper]",
-    "raw_action": "robot-native command exactly as sent (variable length)",
+    "raw_action": "robot-native command as sent (float32), zero-padded to RAW_ACTION_DIM "
+    "(episode_metadata/raw_action_dim)",
     "reward": "reward for the action taken at this step",
     "discount": "1.0 everywhere",
     "is_first": "true on the first step only",
-    "is_last": "true on the last step only",
+    "is_last": "true on the last step only; its action is zero motion (no next pose)",
     "is_terminal": "true on the last step when the episode ended by success or failure",
     "language_instruction": "one canonical instruction per task",
 }
@@ -41,6 +62,8 @@ METADATA_DOCS: dict[str, str] = {
     "episode_metadata/action_mask": "registry action_mask: true for an action dimension the "
     "embodiment commands; false dims (e.g. fetch's rotation) carry no command and are left out "
     "of losses, pooled statistics and cross-embodiment checks",
+    "episode_metadata/start": "how the robot was placed at reset: 'canonical' (IK to the task's "
+    "start TCP pose) or 'native' (robosuite's initial joints)",
 }
 
 
@@ -49,12 +72,14 @@ class FeatureLayout:
     """Shapes of one builder config's features.
 
     ``joint_dim``: length of ``observation/joint_state`` (DoF, or max DoF when ``pooled``);
-    ``image_shape``: ``(H, W, 3)`` of both cameras.
+    ``image_shape``: ``(H, W, 3)`` of the cameras; ``cameras``: the camera features present
+    (empty: a build without cameras has no image feature).
     """
 
     joint_dim: int
     image_shape: tuple[int, int, int]
     pooled: bool
+    cameras: tuple[str, ...] = CAMERAS
 
     @property
     def image_size(self) -> tuple[int, int]:
@@ -62,15 +87,28 @@ class FeatureLayout:
 
 
 def feature_spec(
-    joint_dim: int, image_size: tuple[int, int], *, pooled: bool = False
+    joint_dim: int,
+    image_size: tuple[int, int] | None,
+    *,
+    pooled: bool = False,
+    cameras: tuple[str, ...] = CAMERAS,
 ) -> FeatureLayout:
-    """The layout for a config with ``joint_dim`` joint columns and ``(H, W)`` images."""
+    """The layout for a config with ``joint_dim`` joint columns and ``(H, W)`` images.
+
+    ``image_size=None`` (or ``cameras=()``): no camera features.
+    """
+    from xembody.errors import UsageError
+
+    unknown = [c for c in cameras if c not in CAMERAS]
+    if unknown:
+        raise UsageError(f"cameras: expected names from {list(CAMERAS)}, found {unknown}")
+    if image_size is None or not cameras:
+        return FeatureLayout(int(joint_dim), (0, 0, 3), pooled, ())
     height, width = (int(v) for v in image_size)
     if height < 1 or width < 1:
-        from xembody.errors import UsageError
-
         raise UsageError(f"image_size: expected positive (H, W), found {image_size!r}")
-    return FeatureLayout(int(joint_dim), (height, width, 3), pooled)
+    ordered = tuple(c for c in CAMERAS if c in cameras)
+    return FeatureLayout(int(joint_dim), (height, width, 3), pooled, ordered)
 
 
 def tfds_features(layout: FeatureLayout) -> Any:
@@ -80,35 +118,30 @@ def tfds_features(layout: FeatureLayout) -> Any:
 
     f = tfds.features
     observation: dict[str, Any] = {
-        "image": f.Image(
+        camera: f.Image(
             shape=layout.image_shape,
             dtype=np.uint8,
             encoding_format="png",  # lossless; the builder writes the PNG bytes itself
-            doc=STEP_DOCS["observation/image"],
-        ),
-        "wrist_image": f.Image(
-            shape=layout.image_shape,
-            dtype=np.uint8,
-            encoding_format="png",  # lossless; the builder writes the PNG bytes itself
-            doc=STEP_DOCS["observation/wrist_image"],
-        ),
-        "state": f.Tensor(shape=(8,), dtype=np.float32, doc=STEP_DOCS["observation/state"]),
-        "joint_state": f.Tensor(
-            shape=(layout.joint_dim,),
-            dtype=np.float64,
-            encoding="bytes",  # lossless: the default float_list would round to float32
-            doc=STEP_DOCS["observation/joint_state"],
-        ),
-        "object_state": f.Tensor(
-            shape=(None,),
-            dtype=np.float64,
-            encoding="bytes",
-            doc=STEP_DOCS["observation/object_state"],
-        ),
-        "timestamp": f.Tensor(
-            shape=(), dtype=np.float64, encoding="bytes", doc=STEP_DOCS["observation/timestamp"]
-        ),
+            doc=STEP_DOCS[f"observation/{camera}"],
+        )
+        for camera in layout.cameras
     }
+    observation.update(
+        {
+            "state": f.Tensor(shape=(8,), dtype=np.float32, doc=STEP_DOCS["observation/state"]),
+            "joint_state": f.Tensor(
+                shape=(layout.joint_dim,),
+                dtype=np.float32,
+                doc=STEP_DOCS["observation/joint_state"],
+            ),
+            "object_state": f.Tensor(
+                shape=(OBJECT_STATE_DIM,),
+                dtype=np.float32,
+                doc=STEP_DOCS["observation/object_state"],
+            ),
+            "timestamp": f.Scalar(dtype=np.float32, doc=STEP_DOCS["observation/timestamp"]),
+        }
+    )
     if layout.pooled:
         observation["joint_state_mask"] = f.Tensor(
             shape=(layout.joint_dim,), dtype=np.bool_, doc=STEP_DOCS["observation/joint_state_mask"]
@@ -117,7 +150,7 @@ def tfds_features(layout: FeatureLayout) -> Any:
         "observation": f.FeaturesDict(observation),
         "action": f.Tensor(shape=(7,), dtype=np.float32, doc=STEP_DOCS["action"]),
         "raw_action": f.Tensor(
-            shape=(None,), dtype=np.float64, encoding="bytes", doc=STEP_DOCS["raw_action"]
+            shape=(RAW_ACTION_DIM,), dtype=np.float32, doc=STEP_DOCS["raw_action"]
         ),
         "reward": f.Scalar(dtype=np.float32, doc=STEP_DOCS["reward"]),
         "discount": f.Scalar(dtype=np.float32, doc=STEP_DOCS["discount"]),
@@ -134,7 +167,10 @@ def tfds_features(layout: FeatureLayout) -> Any:
         "episode_id": f.Text(doc="<robot>/<task>/session_<k>/episode_<id>, unique"),
         "session_id": f.Text(doc="<robot>/<task>/session_<k>: the unit of splitting"),
         "file_path": f.Text(doc="native recording the episode was built from"),
+        "start": f.Text(doc=METADATA_DOCS["episode_metadata/start"]),
         "dof": f.Scalar(dtype=np.int32, doc="number of arm joints of the embodiment"),
+        "raw_action_dim": f.Scalar(dtype=np.int32, doc="real columns of raw_action"),
+        "object_state_dim": f.Scalar(dtype=np.int32, doc="real columns of object_state"),
         "action_mask": f.Tensor(
             shape=(7,), dtype=np.bool_, doc=METADATA_DOCS["episode_metadata/action_mask"]
         ),
@@ -146,4 +182,13 @@ def tfds_features(layout: FeatureLayout) -> Any:
     return f.FeaturesDict({"steps": f.Dataset(steps), "episode_metadata": f.FeaturesDict(metadata)})
 
 
-__all__ = ["METADATA_DOCS", "STEP_DOCS", "FeatureLayout", "feature_spec", "tfds_features"]
+__all__ = [
+    "CAMERAS",
+    "METADATA_DOCS",
+    "OBJECT_STATE_DIM",
+    "RAW_ACTION_DIM",
+    "STEP_DOCS",
+    "FeatureLayout",
+    "feature_spec",
+    "tfds_features",
+]

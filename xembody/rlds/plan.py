@@ -22,8 +22,16 @@ import numpy as np
 
 from xembody.collect.recording import list_recordings, read_episode, read_header
 from xembody.errors import DatasetError, RecordingError, XEmbodyError
-from xembody.rlds.convert import ConvertedEpisode, check_episode, convert_numeric
-from xembody.rlds.splits import MINI, TEST, TRAIN, VAL, assign_sessions, mini_subset
+from xembody.rlds.convert import ConvertedEpisode, check_episode, check_widths, convert_numeric
+from xembody.rlds.splits import (
+    TEST,
+    TRAIN,
+    VAL,
+    assign_sessions,
+    mini_subset,
+    ordered_split,
+    split_views,
+)
 from xembody.robots.config import RobotConfig
 
 
@@ -60,6 +68,8 @@ class PlannedEpisode:
     has_wrist_image: bool
     numeric: ConvertedEpisode
     instruction: str = ""
+    start: str = "native"
+    has_image: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,12 +79,18 @@ class BuildPlan:
     embodiments: tuple[str, ...]
     episodes: Mapping[str, PlannedEpisode]
     session_split: Mapping[str, str]
-    splits: Mapping[str, tuple[str, ...]]  # split name -> episode keys, in order
+    splits: Mapping[str, tuple[str, ...]]  # train/val/test -> episode keys, in stored order
     quarantine: tuple[QuarantinedEpisode, ...]
     statistics: Any  # xembody.normalize.DatasetStatistics, or None without train episodes
     clipped_count: np.ndarray  # (7,)
     outlier_count: np.ndarray  # (7,)
     skipped_files: tuple[str, ...] = field(default=())  # recordings of other embodiments
+    mini: tuple[str, ...] = field(default=())  # the mini episodes (a prefix of train)
+
+    def views(self, pooled: bool) -> dict[str, str]:
+        """``{view: TFDS split string}`` (``mini``, and ``test_<robot>`` when ``pooled``)."""
+        embodiment_of = {k: ep.embodiment for k, ep in self.episodes.items()}
+        return split_views(self.splits, embodiment_of, self.mini, pooled)
 
     def counts(self) -> dict[tuple[str, str], dict[str, int]]:
         """``{(embodiment, task): {episodes, successes, steps}}`` over all accepted episodes."""
@@ -110,6 +126,7 @@ def _process_file(
         reasons = check_episode(config, episode)
         cameras = _camera_shapes(path, episode_id)
         reasons += [r for r in cameras[1]]
+        reasons += check_widths(episode)
         if reasons:
             out.append((episode_id, episode.meta, None, tuple(reasons)))
             continue
@@ -151,7 +168,7 @@ def make_plan(
 ) -> BuildPlan:
     """Plan a build of the embodiments in ``configs`` from ``raw_dir`` (see the module docstring)."""
     from xembody.normalize.statistics import StatisticsAccumulator
-    from xembody.rlds.convert import wrist_camera
+    from xembody.rlds.convert import third_person_camera, wrist_camera
 
     paths = list_recordings(raw_dir)
     quarantine: list[QuarantinedEpisode] = []
@@ -231,8 +248,10 @@ def make_plan(
                 success=meta.success,
                 num_steps=int(numeric.state.shape[0]),
                 has_wrist_image=wrist_camera(dict.fromkeys(cameras)) is not None,
+                has_image=third_person_camera(dict.fromkeys(cameras)) is not None,
                 numeric=numeric,
                 instruction=meta.instruction,
+                start=meta.start,
             )
             # masked dims (not commanded, e.g. fetch's rotation) are not counted
             mask = np.asarray(configs[robot].action_mask, dtype=np.int64)
@@ -240,16 +259,16 @@ def make_plan(
             outliers += numeric.outlier_count * mask
 
     session_split = assign_sessions({(e.embodiment, e.session_id) for e in episodes.values()})
-    ordered = sorted(episodes)
-    by_split: dict[str, list[str]] = defaultdict(list)
-    for key in ordered:
-        by_split[session_split[episodes[key].session_id]].append(key)
+    by_split: dict[str, list[tuple[str, str]]] = defaultdict(list)
+    for key in sorted(episodes):
+        by_split[session_split[episodes[key].session_id]].append((episodes[key].embodiment, key))
+    mini = mini_subset((episodes[k].embodiment, episodes[k].task, k) for _, k in by_split[TRAIN])
     out_splits: dict[str, tuple[str, ...]] = {
-        name: tuple(by_split[name]) for name in (TRAIN, VAL, TEST) if by_split.get(name)
+        name: tuple(ordered_split(name, by_split[name], mini))
+        for name in (TRAIN, VAL, TEST)
+        if by_split.get(name)
     }
-    mini = mini_subset((episodes[k].embodiment, episodes[k].task, k) for k in by_split[TRAIN])
-    if mini:
-        out_splits[MINI] = tuple(k for k in ordered if k in mini)
+    mini_keys = tuple(k for k in out_splits.get(TRAIN, ()) if k in mini)
 
     statistics = None
     train = out_splits.get(TRAIN, ())
@@ -274,6 +293,7 @@ def make_plan(
         clipped_count=clipped,
         outlier_count=outliers,
         skipped_files=tuple(skipped),
+        mini=mini_keys,
     )
 
 
@@ -320,14 +340,6 @@ def no_episodes_error(
     )
 
 
-def per_embodiment_test_splits(plan: BuildPlan) -> dict[str, tuple[str, ...]]:
-    """``{"test_<robot>": keys}`` for robots with test episodes."""
-    out: dict[str, list[str]] = defaultdict(list)
-    for key in plan.splits.get(TEST, ()):
-        out[f"test_{plan.episodes[key].embodiment}"].append(key)
-    return {k: tuple(v) for k, v in sorted(out.items())}
-
-
 class _NoBar:
     def update(self, n: int) -> None:
         pass
@@ -352,6 +364,5 @@ __all__ = [
     "bad_recording_error",
     "make_plan",
     "no_episodes_error",
-    "per_embodiment_test_splits",
     "quarantine_message",
 ]

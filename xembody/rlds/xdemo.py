@@ -6,12 +6,21 @@ The raw recordings are read from, in order: the ``raw_dir`` argument, ``$XEMBODY
 TFDS manual dir (``tfds build xembody/rlds/datasets/xdemo --config panda --manual_dir
 data/raw``, see :mod:`xembody.rlds.datasets.xdemo.xdemo_dataset_builder`). Image size: the
 ``image_size`` argument, ``$XEMBODY_IMAGE_SIZE``, the size of an already prepared version, the
-third-person camera size of the first recording under ``raw_dir`` / ``$XEMBODY_RAW_DIR``, else
-128 (the manual dir is not known yet when TFDS asks for the features).
+third-person camera size of the first recording of each embodiment under ``raw_dir`` /
+``$XEMBODY_RAW_DIR``, else 128 (the manual dir is not known yet when TFDS asks for the features).
+Cameras: a build whose recordings have no camera frames has no image feature (found the same way;
+``image_size=0`` / ``$XEMBODY_IMAGE_SIZE=0`` says so explicitly); ``wrist_image`` only where a
+recording has an eye-in-hand camera. A build whose features disagree with its recordings fails.
 
-Beside the TFDS files each version directory gets ``dataset_statistics.json`` (train split),
-``quarantine.json`` (episodes left out, with reasons) and ``DATASET_CARD.md``; the statistics,
-action bounds, conventions and quarantine summary are also in ``DatasetInfo.metadata``.
+Splits: train / val / test only, so ``split="all"`` holds each episode once; ``mini`` and
+``test_<robot>`` are slices (``DatasetInfo.metadata["split_views"]``, :mod:`xembody.rlds.splits`).
+TFDS shuffling is off so that the slices are stable.
+
+Beside the TFDS files each version directory gets ``dataset_statistics.json`` (the Octo/OpenVLA
+layout) and ``xembody_statistics.json`` (per embodiment and pooled), both over the train split
+(:mod:`xembody.rlds.statistics`), ``quarantine.json`` (episodes left out, with reasons) and
+``DATASET_CARD.md``; the statistics, action bounds, conventions and quarantine summary are also
+in ``DatasetInfo.metadata``.
 
 This module imports TensorFlow Datasets at import time; ``xembody.rlds`` does not import it eagerly.
 """
@@ -29,21 +38,18 @@ import tensorflow_datasets as tfds
 
 from xembody.errors import DatasetError
 from xembody.rlds.convert import make_example
-from xembody.rlds.features import feature_spec, tfds_features
-from xembody.rlds.plan import (
-    BuildPlan,
-    make_plan,
-    no_episodes_error,
-    per_embodiment_test_splits,
-)
+from xembody.rlds.features import CAMERAS, FeatureLayout, feature_spec, tfds_features
+from xembody.rlds.plan import BuildPlan, make_plan, no_episodes_error
+from xembody.rlds.statistics import CONSUMER_FILE, XEMBODY_FILE
 from xembody.robots.registry import load_registry
 
-XDEMO_VERSION = "1.0.0"
+XDEMO_VERSION = "2.0.0"
 POOLED_CONFIG = "all"
 RAW_DIR_ENV = "XEMBODY_RAW_DIR"
 IMAGE_SIZE_ENV = "XEMBODY_IMAGE_SIZE"
 DEFAULT_IMAGE_SIZE = 128
-STATISTICS_FILE = "dataset_statistics.json"
+STATISTICS_FILE = CONSUMER_FILE
+XEMBODY_STATISTICS_FILE = XEMBODY_FILE
 QUARANTINE_FILE = "quarantine.json"
 CARD_FILE = "DATASET_CARD.md"
 
@@ -52,6 +58,21 @@ Put native xembody recordings in the manual dir, one HDF5 file per session:
 <manual_dir>/<robot>/<task>/session_<k>.h5 (as written by `xembody collect`), or set
 $XEMBODY_RAW_DIR to that directory.
 """
+
+
+RELEASE_NOTE_2 = (
+    "Breaking. (a) State quaternion sign: q . q_ref >= 0 with q_ref = [1, 0, 0, 0] xyzw (gripper "
+    "down, 180 deg about canonical x) instead of qw >= 0, so the stored quaternion no longer "
+    "flips sign at the working pose. (b) Start pose: episode_metadata/start records how the "
+    "robot was placed at reset ('canonical' = IK to the task's start TCP pose, 'native' = "
+    "robosuite's joints). (c) Consumers: split 'all' holds each episode once (mini and "
+    "test_<robot> are slices of train/test, see metadata split_views); dataset_statistics.json "
+    "is in the Octo/OpenVLA layout (action/proprio, mask = dims to normalize), xembody's "
+    "per-embodiment statistics moved to xembody_statistics.json (commanded_mask); every step "
+    "feature is float32 or an image (joint_state, raw_action, object_state, timestamp were "
+    "float64 bytes; raw_action and object_state are zero-padded to 16 and 28 columns); a build "
+    "without cameras has no image features."
+)
 
 
 class XdemoConfig(tfds.core.BuilderConfig):
@@ -96,26 +117,47 @@ def make_configs() -> list[XdemoConfig]:
     return configs
 
 
-def _first_image_size(raw_dir: str | None) -> tuple[int, int] | None:
+def _probe_cameras(raw_dir: str | None, embodiments: tuple[str, ...]) -> CameraProbe | None:
+    """Cameras of the first recording of each embodiment under ``raw_dir`` (None: none found)."""
     if not raw_dir or not Path(raw_dir).is_dir():
         return None
     import h5py
 
     from xembody.collect.recording import list_recordings
-    from xembody.rlds.convert import third_person_camera
+    from xembody.rlds.convert import third_person_camera, wrist_camera
 
-    for path in list_recordings(raw_dir)[:5]:
-        try:
-            with h5py.File(path, "r") as f:
-                for name in f:
-                    images = f[name].get("images", {})
+    size: tuple[int, int] | None = None
+    seen = False
+    wrist = False
+    recordings = list_recordings(raw_dir)
+    for robot in embodiments:
+        for path in (p for p in recordings if p.parent.parent.name == robot):
+            try:
+                with h5py.File(path, "r") as f:
+                    names = [n for n in f if n.startswith("episode_")]
+                    if not names:
+                        continue
+                    images = f[names[0]].get("images", {})
+                    seen = True
                     camera = third_person_camera(images)
-                    if camera is not None:
+                    if camera is not None and size is None:
                         shape = images[camera].shape
-                        return int(shape[1]), int(shape[2])
-        except (OSError, KeyError):
-            continue
-    return None
+                        size = (int(shape[1]), int(shape[2]))
+                    wrist = wrist or wrist_camera(images) is not None
+                    break
+            except (OSError, KeyError):
+                continue
+    if not seen:
+        return None
+    return CameraProbe(size, wrist)
+
+
+class CameraProbe:
+    """What the recordings say about cameras: third-person (H, W) or None, and a wrist camera."""
+
+    def __init__(self, size: tuple[int, int] | None, wrist: bool) -> None:
+        self.size = size
+        self.wrist = wrist
 
 
 class Xdemo(tfds.core.GeneratorBasedBuilder):
@@ -123,7 +165,8 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
 
     VERSION = tfds.core.Version(XDEMO_VERSION)
     RELEASE_NOTES: ClassVar[dict[str, str]] = {
-        XDEMO_VERSION: "First release: 8-D TCP state, scaled 7-D SE(3) delta action."
+        "1.0.0": "First release: 8-D TCP state, scaled 7-D SE(3) delta action.",
+        XDEMO_VERSION: RELEASE_NOTE_2,
     }
     BUILDER_CONFIGS = make_configs()
     DEFAULT_CONFIG_NAME = POOLED_CONFIG
@@ -160,6 +203,7 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
                     f"${IMAGE_SIZE_ENV}: expected an integer, found {env_size!r}"
                 ) from None
         self._image_size = image_size
+        self._layout: FeatureLayout | None = None
         self._beam = bool(beam)
         self._workers = int(workers)
         self._progress = bool(progress)
@@ -176,31 +220,49 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         return config
 
     def _resolve_image_size(self) -> tuple[int, int]:
-        """(H, W) of both cameras, fixed at the first call (``_info``) for this builder."""
-        if self._image_size is None:
-            self._image_size = self._find_image_size()
-        return (int(self._image_size[0]), int(self._image_size[1]))
+        """(H, W) of the cameras ((0, 0) without cameras), fixed at the first call (``_info``)."""
+        layout = self._resolve_layout()
+        return layout.image_size
 
-    def _find_image_size(self) -> tuple[int, int]:
+    def _resolve_layout(self) -> FeatureLayout:
+        """The feature layout, fixed at the first call (``_info``) for this builder."""
+        if self._layout is None:
+            config = self.xdemo_config
+            size, cameras = self._find_cameras()
+            self._layout = feature_spec(
+                config.joint_dim, size, pooled=config.pooled, cameras=cameras
+            )
+        return self._layout
+
+    def _find_cameras(self) -> tuple[tuple[int, int] | None, tuple[str, ...]]:
+        if self._image_size is not None and min(self._image_size) == 0:
+            return None, ()
         prepared = Path(str(self.data_path)) / "features.json"
         if prepared.exists():
-            text = prepared.read_text(encoding="utf-8")
-            shape = _find_image_shape(json.loads(text))
-            if shape is not None:
-                return shape
-        return _first_image_size(self._raw_dir) or (DEFAULT_IMAGE_SIZE, DEFAULT_IMAGE_SIZE)
+            features = json.loads(prepared.read_text(encoding="utf-8"))
+            cameras = _find_cameras_in_features(features)
+            shape = _find_image_shape(features)
+            if self._image_size is None:
+                return (shape if cameras else None), cameras
+            return self._image_size, cameras or CAMERAS
+        probe = _probe_cameras(self._raw_dir, self.xdemo_config.embodiments)
+        if probe is not None:
+            if probe.size is None:
+                return None, ()
+            cameras = CAMERAS if probe.wrist else ("image",)
+            return self._image_size or probe.size, cameras
+        return self._image_size or (DEFAULT_IMAGE_SIZE, DEFAULT_IMAGE_SIZE), CAMERAS
 
     def _info(self) -> tfds.core.DatasetInfo:
         from xembody.rlds.card import DESCRIPTION
 
-        config = self.xdemo_config
-        layout = feature_spec(config.joint_dim, self._resolve_image_size(), pooled=config.pooled)
         return tfds.core.DatasetInfo(
             builder=self,
             description=DESCRIPTION,
-            features=tfds_features(layout),
+            features=tfds_features(self._resolve_layout()),
             homepage="https://github.com/xembody/xembody",
             metadata=tfds.core.MetadataDict(),
+            disable_shuffling=True,  # stable order: mini and test_<robot> are slices
         )
 
     def _raw_root(self, dl_manager: Any) -> str:
@@ -235,10 +297,12 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         self._plan = plan
         if not plan.splits:
             raise no_episodes_error(plan, config.name, raw)
-        self.info.metadata.update(dataset_metadata(plan, config.name, self._resolve_image_size()))
+        _check_cameras(plan, self._resolve_layout(), config.name)
+        layout = self._resolve_layout()
+        self.info.metadata.update(
+            dataset_metadata(plan, config.name, layout.image_size, layout.cameras, config.pooled)
+        )
         splits = dict(plan.splits)
-        if config.pooled:
-            splits.update(per_embodiment_test_splits(plan))
         if self._progress:
             from xembody.rlds.progress import episode_bar
 
@@ -253,16 +317,17 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         registry = load_registry()
         jobs = [
             (
-                key,
+                position,  # TFDS key: with shuffling off, the stored order
                 plan.episodes[key].file_path,
                 plan.episodes[key].episode_id,
                 registry[plan.episodes[key].embodiment],
                 plan.episodes[key].numeric,
             )
-            for key in keys
+            for position, key in enumerate(keys)
         ]
         # PNG made here (or in the workers) at a fast zlib level; TFDS stores the bytes as they are
-        options = (self._resolve_image_size(), config.joint_dim, config.pooled, True)
+        layout = self._resolve_layout()
+        options = (layout.image_size, config.joint_dim, config.pooled, True, layout.cameras)
         if self._beam:
             beam = import_beam()
             return (
@@ -312,8 +377,11 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         target = Path(str(self.data_path))
         target.mkdir(parents=True, exist_ok=True)
         if plan.statistics is not None:
-            plan.statistics.save(target / STATISTICS_FILE)
-            (target / STATISTICS_FILE).chmod(0o644)
+            from xembody.rlds.statistics import consumer_statistics, write_statistics
+
+            train = [plan.episodes[k].numeric for k in plan.splits.get("train", ())]
+            consumer = consumer_statistics((n.action, n.state) for n in train)
+            write_statistics(target, consumer, plan.statistics)
         quarantine = {
             "config": self.xdemo_config.name,
             "num_quarantined": len(plan.quarantine),
@@ -321,8 +389,16 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         }
         (target / QUARANTINE_FILE).write_text(json.dumps(quarantine, indent=2) + "\n")
         split_sizes = {name: int(split.num_examples) for name, split in self.info.splits.items()}
+        layout = self._resolve_layout()
         (target / CARD_FILE).write_text(
-            dataset_card(plan, self.xdemo_config.name, self._resolve_image_size(), split_sizes)
+            dataset_card(
+                plan,
+                self.xdemo_config.name,
+                layout.image_size,
+                split_sizes,
+                cameras=layout.cameras,
+                views=plan.views(self.xdemo_config.pooled),
+            )
         )
 
 
@@ -392,6 +468,34 @@ def import_beam(quiet: bool = True) -> Any:
     return beam
 
 
+def _check_cameras(plan: BuildPlan, layout: FeatureLayout, config: str) -> None:
+    """A :class:`DatasetError` when the features' cameras disagree with the recordings."""
+    has_image = [ep for ep in plan.episodes.values() if ep.has_image]
+    has_wrist = [ep for ep in plan.episodes.values() if ep.has_wrist_image]
+    fix = "pass image_size (0: no cameras) or set $XEMBODY_IMAGE_SIZE, or point raw_dir at the recordings"
+    if not layout.cameras and has_image:
+        raise DatasetError(
+            f"config {config!r}: features have no cameras, but {has_image[0].file_path} has camera "
+            f"frames ({fix})"
+        )
+    if "image" in layout.cameras and not has_image:
+        raise DatasetError(
+            f"config {config!r}: features declare cameras, but no recording has camera frames: "
+            f"the dataset would hold blank images ({fix})"
+        )
+    if "wrist_image" not in layout.cameras and has_wrist:
+        raise DatasetError(
+            f"config {config!r}: features have no wrist_image, but {has_wrist[0].file_path} has "
+            f"an eye-in-hand camera ({fix})"
+        )
+
+
+def _find_cameras_in_features(features_json: Any) -> tuple[str, ...]:
+    """The camera features recorded in a prepared ``features.json``."""
+    text = json.dumps(features_json)
+    return tuple(c for c in CAMERAS if f'"{c}"' in text)
+
+
 def _find_image_shape(features_json: Any) -> tuple[int, int] | None:
     """The ``observation/image`` (H, W) recorded in a prepared ``features.json``, if any."""
     stack = [features_json]
@@ -415,6 +519,7 @@ __all__ = [
     "QUARANTINE_FILE",
     "STATISTICS_FILE",
     "XDEMO_VERSION",
+    "XEMBODY_STATISTICS_FILE",
     "Xdemo",
     "XdemoConfig",
     "import_beam",

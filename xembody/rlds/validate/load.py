@@ -21,7 +21,9 @@ import numpy as np
 from xembody.errors import DatasetError, UsageError
 
 DATASET = "xdemo"
-#: Splits that are subsets of others (read for the split checks, never validated twice).
+#: Splits that are subsets of others (read for the split checks, never validated twice). Since
+#: xdemo 2.0.0 they are views (``metadata.json`` ``split_views``: TFDS slices); 1.0.0 declared
+#: them as copied splits.
 SUBSET_SPLITS = ("mini",)
 SUBSET_PREFIX = "test_"
 PRIMARY_SPLITS = ("train", "val", "test")
@@ -85,8 +87,12 @@ class LoadedDataset:
     """A validated config's episodes and side information.
 
     ``features``: flat ``{"steps/observation/state": (shape, dtype-name)}`` of the dataset;
-    ``split_ids``: episode ids per split (all declared splits, subsets included);
-    ``metadata``: ``metadata.json``; ``statistics``: ``dataset_statistics.json`` (or None).
+    ``split_ids``: episode ids per split (all declared splits and the views of
+    ``metadata.json`` ``split_views``); ``declared_splits``: the TFDS splits;
+    ``metadata``: ``metadata.json``; ``statistics``: ``xembody_statistics.json`` with
+    ``commanded_mask`` named ``mask`` (a 1.0.0 build: its ``dataset_statistics.json``), or None;
+    ``consumer_statistics``: ``dataset_statistics.json`` when it is in the Octo/OpenVLA layout
+    (2.0.0), else None.
     """
 
     name: str
@@ -98,6 +104,8 @@ class LoadedDataset:
     split_ids: Mapping[str, tuple[str, ...]]
     metadata: Mapping[str, Any]
     statistics: Mapping[str, Any] | None
+    consumer_statistics: Mapping[str, Any] | None = None
+    declared_splits: tuple[str, ...] = ()
 
     def by_embodiment(self) -> dict[str, list[EpisodeData]]:
         out: dict[str, list[EpisodeData]] = {}
@@ -246,8 +254,8 @@ def load_dataset(
 ) -> LoadedDataset:
     """Read ``name`` (``xdemo/<config>``) from ``data_dir``; ``split``: ``all`` or a split name.
 
-    ``all`` is the union of train, val and test (``mini`` and ``test_<robot>`` are subsets and
-    are only read for their episode ids).
+    ``all`` is the union of train, val and test (``mini`` and ``test_<robot>`` are views or, in
+    1.0.0 builds, copied subsets, and are only read for their episode ids).
     """
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
     import tensorflow as tf
@@ -311,7 +319,26 @@ def load_dataset(
             meta = ds.map(lambda ep: ep["episode_metadata"]["episode_id"])
             split_ids[split_name] = tuple(_text(v) for v in tfds.as_numpy(meta))
     metadata = _read_json(version_dir / "metadata.json") or {}
-    statistics = _read_json(version_dir / "dataset_statistics.json")
+    views = metadata.get("split_views") if isinstance(metadata, Mapping) else None
+    for view, spec in dict(views or {}).items():
+        if view in split_ids:
+            continue
+        try:
+            ds = builder.as_dataset(split=str(spec), decoders=decoders or None, shuffle_files=False)
+        except Exception as exc:  # TFDS raises ValueError/AssertionError for a bad slice
+            raise DatasetError(
+                f"{name}: metadata.json split_views.{view} = {spec!r} is not a readable split "
+                f"({' '.join(str(exc).split())})"
+            ) from None
+        meta = ds.map(lambda ep: ep["episode_metadata"]["episode_id"])
+        split_ids[view] = tuple(_text(v) for v in tfds.as_numpy(meta))
+    from xembody.rlds.statistics import CONSUMER_FILE, XEMBODY_FILE, to_normalize_layout
+
+    consumer = _read_json(version_dir / CONSUMER_FILE)
+    statistics = _read_json(version_dir / XEMBODY_FILE)
+    if statistics is None and isinstance(consumer, Mapping) and "embodiments" in consumer:
+        statistics, consumer = consumer, None  # a 1.0.0 build: one file, xembody's layout
+    statistics = to_normalize_layout(statistics)
     return LoadedDataset(
         name=name,
         config=config,
@@ -322,6 +349,8 @@ def load_dataset(
         split_ids=split_ids,
         metadata=metadata,
         statistics=statistics,
+        consumer_statistics=consumer,
+        declared_splits=tuple(declared),
     )
 
 

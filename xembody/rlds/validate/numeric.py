@@ -4,7 +4,9 @@ Check ids: ``numbers.finite`` (no NaN/Inf in any numeric feature), ``numbers.act
 (stored motion in [-1, 1]; saturated counts), ``numbers.clipping`` (the unclipped action,
 recomputed from ``joint_state`` through FK and the fixed bounds: entries beyond +-1 were clipped,
 beyond +-2 are outliers), ``numbers.gripper`` (commanded opening in [0, 1], finger width inside the
-config's ``width_range``) and ``numbers.quaternion`` (unit norm, ``qw >= 0``).
+config's ``width_range``) and ``numbers.quaternion`` (unit norm; the sign rule the dataset
+declares: ``q . q_ref >= 0`` since xdemo 2.0.0, ``qw >= 0`` before; a sign change between
+consecutive steps, ``q_t . q_(t+1) < 0``, is an error).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from xembody.rlds.validate.report import ALL, Finding
 
 #: |norm - 1| above this is not a unit quaternion (state is float32).
 QUAT_NORM_TOL = 1e-4
-#: qw below this is a sign-convention violation (float32 rounding around 0 allowed).
+#: q . q_ref (or qw) below this is a sign-convention violation (float32 rounding around 0 allowed).
 QW_TOL = -1e-6
 #: Scaled magnitude before clipping that counts as an outlier (``DESIGN.md``: beyond +-2).
 OUTLIER = 2.0
@@ -226,46 +228,62 @@ def check_gripper(ctx: Context) -> list[Finding]:
     return findings
 
 
+def sign_reference(metadata: object) -> np.ndarray | None:
+    """``q_ref`` (xyzw) of the hemisphere rule a dataset declares; None: the 1.0.0 ``qw >= 0``."""
+    if not isinstance(metadata, dict):
+        return None
+    q_ref = metadata.get("q_ref_xyzw")
+    if not isinstance(q_ref, list) or len(q_ref) != 4:
+        return None
+    return np.asarray(q_ref, dtype=np.float64)
+
+
 def check_quaternion(ctx: Context) -> list[Finding]:
-    """``numbers.quaternion``: unit norm and ``qw >= 0``; sign flips between steps (warning)."""
+    """``numbers.quaternion``: unit norm, the declared sign rule, no sign change between steps."""
     findings = []
+    q_ref = sign_reference(ctx.data.metadata)
+    rule = "qw >= 0" if q_ref is None else f"q . q_ref >= 0, q_ref = {q_ref.tolist()}"
     for name, episodes in ctx.episodes.items():
-        states = [ep.state for ep in episodes if ep.state is not None]
+        states = [ep for ep in episodes if ep.state is not None]
         if not states:
             continue
-        q = np.concatenate(states)[:, 3:7].astype(np.float64)
+        q = np.concatenate([ep.state for ep in states])[:, 3:7].astype(np.float64)
         ok = np.all(np.isfinite(q), axis=1)
         norm_err = np.abs(np.linalg.norm(q[ok], axis=1) - 1.0)
-        neg = q[ok, 3] < QW_TOL
+        side = q[ok, 3] if q_ref is None else q[ok] @ q_ref
+        wrong = side < QW_TOL
         problems = []
         if norm_err.size and norm_err.max() > QUAT_NORM_TOL:
             problems.append(
                 f"|q| != 1 on {int((norm_err > QUAT_NORM_TOL).sum())} step(s) (max error "
                 f"{norm_err.max():.2g})"
             )
-        if neg.any():
+        if wrong.any():
             problems.append(
-                f"qw < 0 on {int(neg.sum())}/{int(ok.sum())} step(s) (xyzw with qw >= 0 expected; "
-                "stored wxyz?)"
+                f"sign rule {rule} broken on {int(wrong.sum())}/{int(ok.sum())} step(s) (xyzw "
+                "expected; stored wxyz, or an older sign rule?)"
             )
         flips = 0
-        for s in states:
-            qs = s[:, 3:7].astype(np.float64)
-            flips += int(np.sum(np.sum(qs[1:] * qs[:-1], axis=1) < -0.5))
-        if problems:
-            findings.append(
-                Finding("numbers.quaternion", name, "error", "; ".join(problems), int(neg.sum()))
+        first = ""
+        for ep in states:
+            qs = np.asarray(ep.state)[:, 3:7].astype(np.float64)
+            bad = np.flatnonzero(np.sum(qs[1:] * qs[:-1], axis=1) < 0)
+            if bad.size and not first:
+                first = ep.where(int(bad[0]))
+            flips += int(bad.size)
+        if flips:
+            problems.append(
+                f"the quaternion changes sign between {flips} pair(s) of consecutive steps "
+                f"(q_t . q_t+1 < 0; first at {first}): the same rotation, a jump for a learner"
             )
-        elif flips:
+        if problems:
             findings.append(
                 Finding(
                     "numbers.quaternion",
                     name,
-                    "warning",
-                    f"unit, qw >= 0, but the quaternion changes sign between {flips} pair(s) of "
-                    "consecutive steps (qw ~ 0, e.g. gripper pointing down): the same rotation, "
-                    "a jump for a learner",
-                    flips,
+                    "error",
+                    "; ".join(problems),
+                    {"sign_rule_broken": int(wrong.sum()), "sign_changes": flips},
                 )
             )
         else:
@@ -274,7 +292,8 @@ def check_quaternion(ctx: Context) -> list[Finding]:
                     "numbers.quaternion",
                     name,
                     "info",
-                    f"unit (max |norm-1| {norm_err.max() if norm_err.size else 0:.1g}), qw >= 0",
+                    f"unit (max |norm-1| {norm_err.max() if norm_err.size else 0:.1g}), {rule}, "
+                    "no sign change between steps",
                     float(norm_err.max()) if norm_err.size else 0.0,
                 )
             )
@@ -290,4 +309,5 @@ __all__ = [
     "check_finite",
     "check_gripper",
     "check_quaternion",
+    "sign_reference",
 ]

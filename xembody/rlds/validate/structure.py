@@ -1,14 +1,17 @@
 """Structure checks: features, splits, step flags, terminal flags, language, episode metadata.
 
 Check ids: ``structure.features`` (keys, shapes, dtypes against :mod:`xembody.rlds.features`),
-``structure.splits`` (an episode / session in one split only; ``mini`` inside train;
+``structure.splits`` (an episode / session in one split only; only train / val / test are TFDS
+splits, so ``split="all"`` holds each episode once; the views ``mini`` inside train and
 ``test_<robot>`` = that robot's test episodes), ``structure.flags`` (one ``is_first`` on step 0,
 one ``is_last`` on the last step), ``structure.terminal`` (``is_terminal`` only on the last step,
 equal to ``episode_metadata/terminated``), ``structure.language`` (an instruction on every step,
 constant per episode, identical per task across robots), ``structure.metadata`` (registered
 embodiment, DoF and joint mask, zero padding, discount, constant raw_action/object_state lengths)
 and ``structure.images`` (shapes, blank cameras), ``structure.statistics``
-(``dataset_statistics.json`` counts, mean, min and max against the train episodes).
+(``xembody_statistics.json`` counts, mean, min and max against the train episodes) and
+``structure.oxe_stats`` (``dataset_statistics.json`` exactly in the Octo/OpenVLA
+layout, its numbers equal to a recomputation on the train episodes).
 """
 
 from __future__ import annotations
@@ -30,16 +33,17 @@ def _examples(items: list[str], limit: int = 2) -> str:
 
 def expected_features(ctx: Context) -> dict[str, tuple[tuple[int | None, ...], str]]:
     """The flat feature spec the dataset should have (joint width and image size as found)."""
-    from xembody.rlds.features import feature_spec, tfds_features
+    from xembody.rlds.features import CAMERAS, feature_spec, tfds_features
     from xembody.rlds.validate.load import flatten_tensor_info
 
     found = ctx.data.features
     joint = found.get("steps/observation/joint_state", ((1,), ""))[0]
-    image = found.get("steps/observation/image", ((1, 1, 3), ""))[0]
+    cameras = tuple(c for c in CAMERAS if f"steps/observation/{c}" in found)
+    image = found.get(f"steps/observation/{cameras[0]}" if cameras else "", ((1, 1, 3), ""))[0]
     joint_dim = int(joint[0]) if joint and joint[0] else 1
     size = (int(image[0] or 1), int(image[1] or 1)) if len(image) == 3 else (1, 1)
     pooled = "steps/observation/joint_state_mask" in found or ctx.data.config == "all"
-    layout = feature_spec(joint_dim, size, pooled=pooled)
+    layout = feature_spec(joint_dim, size, pooled=pooled, cameras=cameras)
     return flatten_tensor_info(tfds_features(layout).get_tensor_info())
 
 
@@ -125,6 +129,12 @@ def check_splits(ctx: Context) -> list[Finding]:
         dup = len(ids.get(split, ())) - len(set(ids.get(split, ())))
         if dup:
             problems.append(f"{split}: {dup} duplicated episode id(s)")
+    copies = [s for s in ctx.data.declared_splits if s not in PRIMARY_SPLITS]
+    if copies:
+        problems.append(
+            f"TFDS splits {', '.join(copies)} besides train/val/test: split='all' (what Octo and "
+            "OpenVLA read for statistics) counts their episodes twice; make them views"
+        )
     for session, splits in sorted(session_owner.items()):
         if len(splits) > 1:
             problems.append(f"session {session} split across {', '.join(sorted(splits))}")
@@ -433,7 +443,7 @@ def check_images(ctx: Context) -> list[Finding]:
     return findings
 
 
-#: Tolerances for dataset_statistics.json against the train episodes (float32 data).
+#: Tolerances for the statistics files against the train episodes (float32 data).
 STAT_ATOL = 1e-4
 
 
@@ -475,14 +485,14 @@ def _stat_problems(
 
 
 def check_statistics(ctx: Context) -> list[Finding]:
-    """``structure.statistics``: dataset_statistics.json matches the train episodes."""
+    """``structure.statistics``: xembody_statistics.json matches the train episodes."""
     train = [ep for eps in ctx.episodes.values() for ep in eps if ep.split == "train"]
     if not train or ctx.data.split not in ("all", "train"):
         return []
     stats = ctx.data.statistics
     if not isinstance(stats, dict):
         return [
-            Finding("structure.statistics", ALL, "warning", "dataset_statistics.json is missing")
+            Finding("structure.statistics", ALL, "warning", "xembody_statistics.json is missing")
         ]
     findings = []
     groups: dict[str, list[EpisodeData]] = defaultdict(list)
@@ -508,7 +518,7 @@ def check_statistics(ctx: Context) -> list[Finding]:
                     "structure.statistics",
                     name,
                     "error",
-                    "dataset_statistics.json is stale: " + "; ".join(problems[:3]),
+                    "xembody_statistics.json is stale: " + "; ".join(problems[:3]),
                     problems,
                 )
             )
@@ -525,9 +535,69 @@ def check_statistics(ctx: Context) -> list[Finding]:
     return findings
 
 
+def check_oxe_stats(ctx: Context) -> list[Finding]:
+    """``structure.oxe_stats``: dataset_statistics.json in the Octo/OpenVLA layout and
+    equal to a recomputation (numpy, as those consumers compute it) on the train episodes."""
+    from xembody.rlds.statistics import consumer_layout_problems, consumer_statistics
+
+    train = [ep for eps in ctx.episodes.values() for ep in eps if ep.split == "train"]
+    if not train or ctx.data.split not in ("all", "train"):
+        return []
+    if any(ep.action is None or ep.state is None for ep in train):
+        return []
+    arrays = [np.asarray(a) for ep in train for a in (ep.action, ep.state)]
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        return []  # numbers.finite names the bad values; no statistics to recompute
+    stats = ctx.data.consumer_statistics
+    if stats is None:
+        return [
+            Finding(
+                "structure.oxe_stats",
+                ALL,
+                "warning",
+                "dataset_statistics.json is missing or not in the Octo/OpenVLA layout (a 1.0.0 "
+                "build)",
+            )
+        ]
+    problems = consumer_layout_problems(stats)
+    if not problems:
+        expected = consumer_statistics(
+            (np.asarray(ep.action), np.asarray(ep.state)) for ep in train
+        )
+        for key in ("num_transitions", "num_trajectories"):
+            if stats[key] != expected[key]:
+                problems.append(f"{key} {stats[key]}, train has {expected[key]}")
+        for key in ("action", "proprio"):
+            for field, want in expected[key].items():
+                if field == "mask":
+                    continue
+                if not np.allclose(stats[key][field], want, rtol=0, atol=STAT_ATOL):
+                    problems.append(f"{key} {field} differs from the train split")
+    if problems:
+        return [
+            Finding(
+                "structure.oxe_stats",
+                ALL,
+                "error",
+                "dataset_statistics.json: " + "; ".join(problems[:3]),
+                problems,
+            )
+        ]
+    return [
+        Finding(
+            "structure.oxe_stats",
+            ALL,
+            "info",
+            f"Octo/OpenVLA layout; matches the {len(train)} train episodes",
+            len(train),
+        )
+    ]
+
+
 CHECKS = (
     check_features,
     check_statistics,
+    check_oxe_stats,
     check_splits,
     check_flags,
     check_terminal,
@@ -543,6 +613,7 @@ __all__ = [
     "check_images",
     "check_language",
     "check_metadata",
+    "check_oxe_stats",
     "check_splits",
     "check_statistics",
     "check_terminal",

@@ -107,3 +107,25 @@ def test_outputs_written(results: tuple[DiagnoseResult, DiagnoseResult], tmp_pat
         assert (out / name).stat().st_size > 0
     assert "pooled (pooled)" in (out / "diagnose.txt").read_text()
     assert np.isfinite([v.ratio for v in good.offline_verdicts]).all()
+
+
+def test_alignment_report_on_real_demonstrations(
+    results: tuple[DiagnoseResult, DiagnoseResult],
+) -> None:
+    """On real Lift demonstrations (scripted expert, both robots): the environment tracks the
+    commanded motion (gain ~1, high correlation, at most one step late), every successful
+    demonstration closes the gripper, and the gripper reads wider open than closed on the cube."""
+    good, bad = results
+    report = good.alignment
+    assert report is not None
+    assert [r.robot for r in report.robots] == list(ROBOTS)
+    for r in report.robots:
+        assert 0.8 <= r.gain <= 1.2 and r.correlation > 0.9 and r.lag <= 1, r
+        assert r.grasped_episodes == r.episodes > 0, r
+        assert r.open_gap_mm > r.closed_gap_mm > 0, r
+        assert np.all(np.isfinite(r.grasp_offset_mean_mm)), r
+    (pair,) = report.pairs
+    # panda's mirrored dy in the broken build is a dy action-distribution misalignment
+    assert bad.alignment is not None
+    assert bad.alignment.pairs[0].action_w1[DY] > pair.action_w1[DY]
+    assert report.largest and report.largest in (Path(good.config.out) / "diagnose.txt").read_text()

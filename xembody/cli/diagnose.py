@@ -25,7 +25,7 @@ def register(subparsers: Any) -> None:
             "action distributions, gripper gap, tracking gain and lag) naming the largest "
             "misalignment. Then it trains one policy per configuration (single, embodiment-blind "
             "pooled, pooled with a one-hot embodiment input, leave-one-out) with the same seed "
-            "and an explicit budget (--budget), and reports success rates with Wilson 95%% "
+            "and an explicit budget (--budget), and reports success rates with Wilson 95% "
             "intervals, each failed rollout's phase (not reached, no close, missed, dropped, "
             "timed out) and a verdict per robot. --target-episodes K runs the low-data transfer "
             "experiment instead."

@@ -20,7 +20,8 @@ def register(subparsers: Any) -> None:
         description="Convert recordings of a registered robot (robomimic HDF5, plain HDF5/NPZ, "
         "LeRobot v3) into native xembody recordings <out>/<robot>/<task>/session_<k>.h5, which "
         "`xembody build` turns into xdemo/<robot> and includes in xdemo/all. Joints are matched "
-        "by name, other rates are resampled to the robot's control rate.",
+        "by name, other rates are resampled to the robot's control rate. Every episode is "
+        "checked as `xembody build` checks it before anything is written.",
     )
     parser.add_argument("--robot", required=True, help="registered robot name")
     parser.add_argument("--format", required=True, choices=FORMATS, help=FORMAT_HELP)
@@ -41,6 +42,15 @@ def register(subparsers: Any) -> None:
         "stored bottom-up; no otherwise)",
     )
     parser.add_argument("--overwrite", action="store_true", help="replace existing session files")
+    parser.add_argument(
+        "--on-bad-recording",
+        choices=("error", "quarantine"),
+        default="error",
+        help="what to do with an episode that fails the recording checks of `xembody build` "
+        "(NaN/Inf, shapes, timestamps, joint limits, jumps, TCP reach, gripper range): 'error' "
+        "(default) stops before anything is written; 'quarantine' writes the good episodes and "
+        "lists the bad ones in <out>/quarantine.json",
+    )
     parser.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
     parser.set_defaults(handler=_ingest)
 
@@ -61,6 +71,7 @@ def _ingest(args: argparse.Namespace) -> int:
         registry=args.registry,
         flip_images=args.flip_images,
         overwrite=args.overwrite,
+        on_bad_recording=args.on_bad_recording,
     )
     for line in summary.lines():
         print(line)

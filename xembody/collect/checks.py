@@ -13,18 +13,19 @@ Checks, in this order (``docs/conventions.md`` for the units):
 - **robot**, **joint_names** (the registry's, in order), **length** (>= :data:`MIN_STEPS`),
   **control_hz** (the registry's).
 - **joint limits**: every joint position inside the registry limits +/- :data:`JOINT_LIMIT_TOLERANCE`.
-  A column that fits once divided by 57.3 "looks like degrees"; once divided by 1000 "looks like
-  millimetres".
+  Joints (of the offending joint's kind, revolute or prismatic) that all fit once divided by 57.3
+  "look like degrees"; once divided by 1000 "look like millimetres" (:func:`unit_hint`).
 - **joint jump**: between two steps no joint moves more than :data:`JUMP_FACTOR` x its velocity
   limit x dt + :data:`JUMP_SLACK`. Velocity limits come from the URDF's ``<limit velocity>``; a
   joint without one (``velocity="0"``, as in the URDFs exported from robosuite's MJCF) is held to
-  :data:`DEFAULT_REVOLUTE_SPEED` / :data:`DEFAULT_PRISMATIC_SPEED`, above every registered arm's
-  datasheet speed.
+  :data:`DEFAULT_REVOLUTE_SPEED` (one turn per second, faster than the published joint speeds of
+  the registered arms) / :data:`DEFAULT_PRISMATIC_SPEED`.
 - **workspace**: the TCP (URDF forward kinematics) within the robot's reach: the sphere about the
   canonical base origin whose radius is the summed link lengths of the chain (every fixed offset
   from the canonical base to the TCP, plus each prismatic joint's largest travel), times
-  ``1 +`` :data:`REACH_MARGIN`. The bound is exact for joints inside their limits, so for an arm
-  of revolute joints only it cannot fail; it catches prismatic joints far outside their travel.
+  ``1 +`` :data:`REACH_MARGIN`. The TCP of any configuration with the prismatic joints inside
+  their travel lies in that sphere, so for an arm of revolute joints only (every built-in robot)
+  this check cannot fail; it catches prismatic joints far outside their travel (millimetres).
 - **gripper**: the commanded opening ``common_action[:, 6]`` in [0, 1]; the first gripper joint's
   position within the registry's closed..open range widened by :data:`GRIPPER_RANGE_TOLERANCE`
   of that range on both sides (simulated fingers overshoot the registry's range by up to 83 %).
@@ -173,25 +174,31 @@ def structure_problems(episode: Episode) -> list[str]:
     return []
 
 
-def unit_hint(values: np.ndarray, lo: float, hi: float, kind: str | None, tol: float) -> str:
+def unit_hint(
+    values: np.ndarray, lo: np.ndarray, hi: np.ndarray, kind: str | None, tol: float
+) -> str:
     """``"; looks like degrees: ..."`` / ``"; looks like millimetres: ..."`` or ``""``.
 
-    ``values  # (T,)`` of one joint that do not fit ``[lo - tol, hi + tol]``; ``kind`` the joint
-    type (``None``: unknown, both hints are tried). No hint unless the worst value lies more than
-    :data:`HINT_MIN_EXCESS` of the range outside ``[lo, hi]``.
+    ``values  # (T, n)``: every column of one kind of joint (``(T,)`` for one joint), at least one
+    of them outside ``[lo - tol, hi + tol]`` (``lo``, ``hi  # (n,)``); ``kind`` the joints' type
+    (``None``: unknown, both hints are tried). A hint needs every column to fit once divided by
+    57.3 (degrees; not for prismatic joints) or by 1000 (millimetres), and the worst value to lie
+    more than :data:`HINT_MIN_EXCESS` of its range outside the limits (a simulator's overshoot
+    of a few hundredths of a radian is no unit mistake).
     """
+    v = np.asarray(values, dtype=np.float64)
+    v = v[:, None] if v.ndim == 1 else v
+    low, high = np.atleast_1d(lo).astype(np.float64), np.atleast_1d(hi).astype(np.float64)
 
-    def fits(v: np.ndarray) -> bool:
-        return bool(np.all((v >= lo - tol) & (v <= hi + tol)))
+    def fits(x: np.ndarray) -> bool:
+        return bool(np.all((x >= low - tol) & (x <= high + tol)))
 
-    excess = float(np.max(np.maximum(lo - values, values - hi)))
-    if excess <= HINT_MIN_EXCESS * (hi - lo):
+    excess = np.max(np.maximum(low - v, v - high), axis=0)  # (n,)
+    if not np.any(excess > HINT_MIN_EXCESS * np.maximum(high - low, 1e-12)):
         return ""
-    if kind != "prismatic" and fits(values / DEGREES_PER_RADIAN):
+    if kind != "prismatic" and fits(v / DEGREES_PER_RADIAN):
         return "; looks like degrees: convert to radians"
-    if fits(values / MILLI):
-        if kind == "prismatic":
-            return "; looks like millimetres: convert to metres"
+    if fits(v / MILLI):
         if kind == "revolute":
             return "; looks like millimetres (values x1000): convert to radians"
         return "; looks like millimetres: convert to metres"
@@ -243,7 +250,8 @@ def _joint_limits(config: RobotConfig, facts: ChainFacts, q: np.ndarray) -> list
     step, joint = (int(v) for v in np.argwhere(bad)[0])
     lo, hi = limits[joint]
     kind = facts.kinds[joint]
-    hint = unit_hint(q[:, joint], lo, hi, kind, tol)
+    same = [j for j, k in enumerate(facts.kinds) if k == kind]  # the columns of this unit
+    hint = unit_hint(q[:, same], limits[same, 0], limits[same, 1], kind, tol)
     return [
         f"joint limits: {config.joint_names[joint]} = {q[step, joint]:+.4f} {_unit(kind)} at step "
         f"{step} outside [{lo:+.4f}, {hi:+.4f}] (+/- {tol} {_unit(kind)}){hint}"
@@ -314,7 +322,7 @@ def _gripper(config: RobotConfig, facts: ChainFacts, episode: Episode) -> list[s
     bad = (first < lo - tol) | (first > hi + tol)
     if bad.any():
         step = int(np.argmax(bad))
-        hint = unit_hint(first, lo, hi, facts.gripper_kind, tol)
+        hint = unit_hint(first, np.array([lo]), np.array([hi]), facts.gripper_kind, tol)
         problems.append(
             f"gripper_qpos: {g.joint_names[0]} = {first[step]:+.4f} at step {step} outside "
             f"[{lo - tol:+.4f}, {hi + tol:+.4f}] (closed {g.qpos_closed:+.4f}, open "

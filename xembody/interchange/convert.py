@@ -15,9 +15,11 @@ Rules (also in ``docs/interchange.md``), for a registered robot ``config``:
   timestamps start at 0 and are exactly ``k / control_hz``.
 - **Gripper.** ``gripper_qpos`` (a different column count: the first column is the first
   gripper joint, repeated for the others), else ``gripper_width`` mapped by the registry's linear
-  width -> qpos map, else zero columns for a robot without gripper joints; a robot with gripper
-  joints but a source without gripper state is an error.
-- **Commanded opening** ``g[t]`` in [0, 1]: ``gripper_command`` if the source has it, else the
+  width -> qpos map (not clipped: a width outside the registry range stays outside, for the
+  recording checks to refuse), else zero columns for a robot without gripper joints; a robot with
+  gripper joints but a source without gripper state is an error.
+- **Commanded opening** ``g[t]`` in [0, 1]: ``gripper_command`` if the source has it (kept as
+  given: values outside [0, 1] are refused by the recording checks, never clipped), else the
   opening reached at ``t + 1`` (the last step keeps its own).
 - **Filled fields.** ``joint_velocities``: the source's, else ``np.gradient`` of the joints over
   time. ``common_action``: recomputed from the joints exactly as the builder does
@@ -91,8 +93,6 @@ def source_times(source: SourceEpisode, fps: float | None) -> np.ndarray:
 
 def _gripper_state(config: RobotConfig, source: SourceEpisode, q_cols: np.ndarray) -> np.ndarray:
     """Native gripper positions ``(T, G)`` (see the module docstring)."""
-    from xembody.normalize.gripper import width_to_qpos
-
     grip = config.gripper
     n = len(grip.joint_names)
     steps = source.num_samples
@@ -108,7 +108,15 @@ def _gripper_state(config: RobotConfig, source: SourceEpisode, q_cols: np.ndarra
             return g
         return np.repeat(g[:, :1], n, axis=1)
     if source.gripper_width is not None:
-        first = width_to_qpos(grip, source.gripper_width)
+        lo, hi = grip.width_range
+        if hi == lo:
+            raise RecordingError(
+                f"{source.where}, field 'gripper_width': robot {config.name!r} has a zero "
+                f"gripper.width_range [{lo}, {hi}]; give gripper_qpos instead"
+            )
+        # width_to_qpos's linear map without its clip: a width in millimetres must stay visible
+        frac = (source.gripper_width - lo) / (hi - lo)
+        first = grip.qpos_closed + frac * (grip.qpos_open - grip.qpos_closed)
         return np.repeat(first[:, None], n, axis=1)
     raise RecordingError(
         f"{source.where}, field 'gripper': robot {config.name!r} has gripper joints "
@@ -180,7 +188,7 @@ def to_native(
     if qd is None:
         qd = np.gradient(q, t_new, axis=0) if steps > 1 else np.zeros_like(q)
     if source.gripper_command is not None:
-        g_cmd = np.clip(source.gripper_command[sample], 0.0, 1.0)
+        g_cmd = np.asarray(source.gripper_command[sample], dtype=np.float64)
     else:
         reached = qpos_to_opening(config.gripper, gq) if gq.shape[1] else np.zeros(steps)
         g_cmd = np.concatenate([reached[1:], reached[-1:]])
@@ -190,6 +198,7 @@ def to_native(
         raw[:-1] = actions_from_joints(config, q, grip_for_fk, gripper_open=g_cmd)
     raw[-1, 6] = g_cmd[-1]
     common = ActionScaler().scale(raw).scaled
+    common[:, 6] = g_cmd  # unclipped: the recording checks refuse an opening outside [0, 1]
     if source.actions is not None:
         raw_action = source.actions[sample]
     else:

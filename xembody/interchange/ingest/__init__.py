@@ -3,40 +3,75 @@
 :func:`ingest` reads a source (:data:`FORMATS`: ``robomimic``, ``hdf5``, ``npz``, ``lerobot``),
 turns every episode into a native :class:`~xembody.collect.recording.Episode` of the robot
 (:func:`xembody.interchange.convert.to_native`: joints matched by name, resampled to the robot's
-control rate, missing fields filled) and writes ``<out>/<robot>/<task>/session_<k>.h5`` with
-:class:`~xembody.collect.recording.RecordingWriter`, the layout ``xembody build`` reads. All files
-of one call are written atomically together: any error leaves no new file behind.
+control rate, missing fields filled), runs the recording checks that ``xembody build`` runs
+(:func:`xembody.collect.checks.check_episode`: joint limits, jumps, TCP reach, gripper range) and
+only then writes ``<out>/<robot>/<task>/session_<k>.h5`` with
+:class:`~xembody.collect.recording.RecordingWriter`, the layout ``xembody build`` reads.
+
+It works in two passes over the input: the first reads, converts and checks every episode and
+plans the files, writing nothing; the second reads the input again and writes the accepted
+episodes (one episode in memory at a time). All files of one call are moved into place together
+at the end.
+
+Bad recordings (``on_bad_recording``, ``--on-bad-recording``):
+
+- ``"error"`` (default): one bad episode or unreadable file stops ingest before anything is
+  written, with a :class:`~xembody.errors.RecordingError` naming the input file, the episode
+  (group or file), the field and the step, and how many more bad ones there are.
+- ``"quarantine"``: the good episodes are written; the bad ones are listed with their reasons in
+  ``<out>/quarantine.json`` (:data:`QUARANTINE_FILE`, written atomically; each quarantine run
+  replaces it), in the entry format of ``xembody build``'s ``quarantine.json``.
+
+Steps in the messages of the recording checks count the robot's native steps (after resampling,
+when the source had another rate); errors raised while reading count the source's samples.
 
 Sessions (the unit of the train/val/test split): ``session`` if given (with
 ``episodes_per_session``, consecutive sessions ``session, session + 1, ...``), else the session a
 LeRobot export of xdemo recorded, else the next free session number of ``<robot>/<task>``.
+Bad episodes take no episode or session number.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from xembody.collect.recording import RecordingWriter, recording_path
-from xembody.errors import RecordingError, UsageError, closest
+from xembody.errors import RecordingError, UsageError, XEmbodyError, closest
+from xembody.interchange.ingest.rejected import REJECTING_ERRORS, Rejected
 from xembody.interchange.source import SourceEpisode
 from xembody.robots.config import RobotConfig
 
+if TYPE_CHECKING:
+    from xembody.rlds.plan import QuarantinedEpisode
+
 FORMATS: tuple[str, ...] = ("robomimic", "hdf5", "npz", "lerobot")
+#: What ingest does with a bad recording (the same choices as ``xembody build``).
+BAD_RECORDING_POLICIES: tuple[str, ...] = ("error", "quarantine")
+#: The list of quarantined episodes, in ``<out>``.
+QUARANTINE_FILE = "quarantine.json"
 _SUFFIXES = {"robomimic": (".hdf5", ".h5"), "hdf5": (".hdf5", ".h5"), "npz": (".npz",)}
 _TASK_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 @dataclass(frozen=True)
 class IngestSummary:
-    """What :func:`ingest` wrote: the files and, per file, the number of episodes and steps."""
+    """What :func:`ingest` wrote: the files and, per file, the number of episodes and steps.
+
+    ``quarantined``: the episodes left out (``on_bad_recording="quarantine"``), listed in
+    ``quarantine_file``.
+    """
 
     robot: str
     files: tuple[tuple[Path, int, int], ...]
     resampled: int
+    quarantined: tuple[QuarantinedEpisode, ...] = ()
+    quarantine_file: Path | None = None
 
     @property
     def num_episodes(self) -> int:
@@ -52,6 +87,11 @@ class IngestSummary:
             + (f", {self.resampled} resampled to the control rate" if self.resampled else "")
         ]
         out += [f"  {path}  {n} episodes, {s} steps" for path, n, s in self.files]
+        if self.quarantine_file is not None:
+            out.append(
+                f"quarantined {len(self.quarantined)} bad episode(s) or file(s): see "
+                f"{self.quarantine_file}"
+            )
         return out
 
 
@@ -68,38 +108,64 @@ def _inputs(fmt: str, path: Path) -> list[Path]:
     return found
 
 
-def read_source(
+def _read_file(
+    fmt: str, item: Path, config: RobotConfig, flip_images: bool | None
+) -> Iterator[SourceEpisode | Rejected]:
+    if fmt == "robomimic":
+        from xembody.interchange.ingest.robomimic import read_robomimic
+
+        yield from read_robomimic(item, flip_images=True if flip_images is None else flip_images)
+        return
+    episodes: Iterator[SourceEpisode | Rejected]
+    if fmt == "lerobot":
+        from xembody.interchange.ingest.lerobot import read_lerobot
+
+        episodes = read_lerobot(item, config)
+    elif fmt == "hdf5":
+        from xembody.interchange.ingest.plain import read_plain_hdf5
+
+        episodes = read_plain_hdf5(item)
+    else:
+        from xembody.interchange.ingest.plain import read_npz
+
+        episodes = read_npz(item)
+    for episode in episodes:
+        if flip_images and isinstance(episode, SourceEpisode):
+            episode = _flipped(episode)
+        yield episode
+
+
+def read_items(
     fmt: str, path: str | os.PathLike[str], config: RobotConfig, *, flip_images: bool | None = None
-) -> Iterator[SourceEpisode]:
-    """Episodes of one input (file or directory) in format ``fmt``, in source order."""
+) -> Iterator[tuple[Path, SourceEpisode | Rejected]]:
+    """``(input file, episode)`` of one input (file or directory) in format ``fmt``, in order.
+
+    An episode or file that cannot be read comes as a :class:`Rejected` (a file's: ``episode``
+    None); reading goes on with the next one.
+    """
     if fmt not in FORMATS:
         raise UsageError(
             f"--format: expected one of {', '.join(FORMATS)}, found {fmt!r}{closest(fmt, FORMATS)}"
         )
     for item in _inputs(fmt, Path(path)):
-        if fmt == "robomimic":
-            from xembody.interchange.ingest.robomimic import read_robomimic
+        try:
+            for episode in _read_file(fmt, item, config, flip_images):
+                yield item, episode
+        except REJECTING_ERRORS as exc:
+            yield item, Rejected(item, None, exc)
 
-            yield from read_robomimic(
-                item, flip_images=True if flip_images is None else flip_images
-            )
-            continue
-        if fmt == "lerobot":
-            from xembody.interchange.ingest.lerobot import read_lerobot
 
-            episodes: Iterator[SourceEpisode] = read_lerobot(item, config)
-        elif fmt == "hdf5":
-            from xembody.interchange.ingest.plain import read_plain_hdf5
+def read_source(
+    fmt: str, path: str | os.PathLike[str], config: RobotConfig, *, flip_images: bool | None = None
+) -> Iterator[SourceEpisode]:
+    """Episodes of one input (file or directory) in format ``fmt``, in source order.
 
-            episodes = read_plain_hdf5(item)
-        else:
-            from xembody.interchange.ingest.plain import read_npz
-
-            episodes = read_npz(item)
-        for episode in episodes:
-            if flip_images:
-                episode = _flipped(episode)
-            yield episode
+    Raises the error of the first episode or file that cannot be read.
+    """
+    for _, episode in read_items(fmt, path, config, flip_images=flip_images):
+        if isinstance(episode, Rejected):
+            raise episode.error
+        yield episode
 
 
 def _flipped(episode: SourceEpisode) -> SourceEpisode:
@@ -125,6 +191,178 @@ def default_instruction(task: str) -> str:
     return task.replace("_", " ")
 
 
+def _episode_name(file: Path, where: str) -> str | None:
+    """The episode's name in its file (``data/demo_3``), from a reader's ``where``."""
+    prefix = f"{file}, "
+    return where[len(prefix) :] if where.startswith(prefix) else None
+
+
+@dataclass(frozen=True)
+class _Accepted:
+    """A good episode: its place in the input stream and where it goes."""
+
+    index: int
+    task: str
+    session: int
+    episode_id: int
+    instruction: str
+    steps: int
+
+
+@dataclass(frozen=True)
+class _Bad:
+    """A bad episode or file: the quarantine entry, its name in the file, the one-line message."""
+
+    entry: QuarantinedEpisode
+    episode: str | None
+    message: str
+    kind: type[XEmbodyError]
+
+
+@dataclass
+class _Plan:
+    accepted: list[_Accepted]
+    bad: list[_Bad]
+    resampled: int
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def _plan(
+    config: RobotConfig,
+    fmt: str,
+    input_path: str | os.PathLike[str],
+    out_dir: Path,
+    *,
+    task: str | None,
+    instruction: str | None,
+    fps: float | None,
+    session: int | None,
+    episodes_per_session: int | None,
+    flip_images: bool | None,
+) -> _Plan:
+    """The first pass: read, convert and check every episode; assign sessions to the good ones."""
+    from xembody.collect.checks import check_episode
+    from xembody.interchange.convert import on_grid, source_times, to_native
+    from xembody.rlds.plan import QuarantinedEpisode
+
+    plan = _Plan([], [], 0)
+    position: dict[Path, int] = {}
+    next_free: dict[str, int] = {}
+    seen_per_task: dict[str, int] = {}
+    per_session: dict[tuple[str, int], int] = {}  # episodes so far per (task, session)
+
+    def reject(
+        file: Path, k: int | None, name: str | None, reasons: list[str], message: str,
+        kind: type[XEmbodyError] = RecordingError,
+    ) -> None:  # fmt: skip
+        entry = QuarantinedEpisode(str(file), k, config.name, tuple(_one_line(r) for r in reasons))
+        plan.bad.append(_Bad(entry, name, _one_line(message), kind))
+
+    for index, (file, item) in enumerate(
+        read_items(fmt, input_path, config, flip_images=flip_images)
+    ):
+        k = position.get(file, 0)
+        position[file] = k + 1
+        if isinstance(item, Rejected):
+            at = None if item.episode is None else k
+            reject(file, at, item.episode, [str(item.error)], str(item.error), type(item.error))
+            continue
+        source = item
+        episode_name = _episode_name(file, source.where)
+        name = task or source.task
+        if not name:
+            raise UsageError(
+                f"{source.where}: the recording does not name its task; pass --task NAME"
+            )
+        if not _TASK_PATTERN.match(name):
+            message = f"{source.where}, field 'task': not a usable name {name!r}"
+            reject(file, k, episode_name, [message], message)
+            continue
+        try:
+            native = to_native(
+                config, source, task=name, session=0, episode_id=k, fps=fps,
+                expert=f"ingest:{fmt}",
+            )  # fmt: skip
+        except REJECTING_ERRORS as exc:
+            reject(file, k, episode_name, [str(exc)], str(exc), type(exc))
+            continue
+        resampled = not on_grid(source_times(source, fps), config.control_hz)
+        reasons = check_episode(config, native)
+        if reasons:
+            note = (
+                f" (steps at the robot's {config.control_hz:g} Hz, after resampling the source)"
+                if resampled
+                else ""
+            )
+            reject(file, k, episode_name, reasons, f"{source.where}: {'; '.join(reasons)}{note}")
+            continue
+        plan.resampled += resampled
+        j = seen_per_task.get(name, 0)
+        seen_per_task[name] = j + 1
+        block = j // int(episodes_per_session) if episodes_per_session else 0
+        episode_id: int | None = None
+        if session is not None:
+            number = int(session) + block
+        elif source.session is not None:
+            number, episode_id = source.session, source.episode_id
+        else:
+            if name not in next_free:
+                next_free[name] = _next_session(out_dir, config.name, name)
+            number = next_free[name] + block
+        if episode_id is None:
+            episode_id = per_session.get((name, number), 0)
+        per_session[(name, number)] = per_session.get((name, number), 0) + 1
+        plan.accepted.append(
+            _Accepted(
+                index=index,
+                task=name,
+                session=number,
+                episode_id=int(episode_id),
+                instruction=instruction or source.instruction or default_instruction(name),
+                steps=native.num_steps,
+            )
+        )
+    return plan
+
+
+#: Appended to every bad-recording error: what was (not) done and how to go on.
+NOTHING_WRITTEN = (
+    "nothing was written (ingest with --on-bad-recording quarantine to write the good episodes "
+    "and list the bad ones in quarantine.json)"
+)
+
+
+def _refuse_bad(plan: _Plan) -> None:
+    if not plan.bad:
+        return
+    first = plan.bad[0]
+    more = len(plan.bad) - 1
+    tail = f"; {more} more bad episode(s) or file(s)" if more else ""
+    raise first.kind(f"{first.message}{tail}; {NOTHING_WRITTEN}")
+
+
+def _check_targets(plan: _Plan, config: RobotConfig, out_dir: Path, overwrite: bool) -> None:
+    """Refuse existing files (without ``overwrite``) and duplicate episode ids before writing."""
+    seen: set[tuple[str, int, int]] = set()
+    for a in plan.accepted:
+        key = (a.task, a.session, a.episode_id)
+        path = recording_path(out_dir, config.name, a.task, a.session)
+        if key in seen:
+            raise RecordingError(
+                f"{path}, field 'episode_id': the input holds episode {a.episode_id} of this "
+                "session twice; nothing was written"
+            )
+        seen.add(key)
+        if path.exists() and not overwrite:
+            raise RecordingError(
+                f"{path}: recording already exists (pass --overwrite to replace it); nothing "
+                "was written"
+            )
+
+
 def ingest(
     robot: str,
     fmt: str,
@@ -139,17 +377,24 @@ def ingest(
     registry: str | os.PathLike[str] | None = None,
     flip_images: bool | None = None,
     overwrite: bool = False,
+    on_bad_recording: str = "error",
 ) -> IngestSummary:
     """Convert the recordings at ``input_path`` into native recordings under ``out``.
 
-    See the module docstring for sessions and :mod:`xembody.interchange.convert` for the field
-    rules. Raises :class:`~xembody.errors.RecordingError` / ``UsageError`` / ``DatasetError``
-    naming the file, the episode and the field; nothing is written then.
+    See the module docstring for the checks, ``on_bad_recording`` and sessions, and
+    :mod:`xembody.interchange.convert` for the field rules. Raises
+    :class:`~xembody.errors.RecordingError` / ``UsageError`` / ``DatasetError`` naming the file,
+    the episode and the field; nothing is written then.
     """
-    from xembody.interchange.convert import on_grid, source_times, to_native
+    from xembody.interchange.convert import to_native
     from xembody.robots.registry import load_registry
 
     config = load_registry(registry)[robot]
+    if on_bad_recording not in BAD_RECORDING_POLICIES:
+        raise UsageError(
+            f"--on-bad-recording: expected one of {', '.join(BAD_RECORDING_POLICIES)}, found "
+            f"{on_bad_recording!r}"
+        )
     if task is not None and not _TASK_PATTERN.match(task):
         raise UsageError(
             f"--task: expected a name of letters, digits, '_', '-' or '.', found {task!r}"
@@ -161,63 +406,65 @@ def ingest(
             f"--episodes-per-session: expected an integer >= 1, found {episodes_per_session!r}"
         )
     out_dir = Path(out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out: {out_dir} is not a directory")
+    plan = _plan(
+        config, fmt, input_path, out_dir, task=task, instruction=instruction, fps=fps,
+        session=session, episodes_per_session=episodes_per_session, flip_images=flip_images,
+    )  # fmt: skip
+    if on_bad_recording == "error":
+        _refuse_bad(plan)
+    if not plan.accepted:
+        if plan.bad:
+            first = plan.bad[0]
+            raise first.kind(
+                f"{input_path}: no good episodes, all {len(plan.bad)} bad episode(s) or file(s) "
+                f"quarantined (first: {first.message}); nothing was written"
+            )
+        raise RecordingError(f"{input_path}: no episodes of robot {config.name!r} found")
+    _check_targets(plan, config, out_dir, overwrite)
+
+    # second pass: read again, write the accepted episodes
+    todo = {a.index: a for a in plan.accepted}
     writers: dict[tuple[str, int], RecordingWriter] = {}
     counts: dict[tuple[str, int], list[int]] = {}
-    next_free: dict[str, int] = {}
-    seen_per_task: dict[str, int] = {}
-    resampled = 0
     try:
-        for source in read_source(fmt, input_path, config, flip_images=flip_images):
-            name = task or source.task
-            if not name:
-                raise UsageError(
-                    f"{source.where}: the recording does not name its task; pass --task NAME"
-                )
-            if not _TASK_PATTERN.match(name):
-                raise RecordingError(f"{source.where}, field 'task': not a usable name {name!r}")
-            k = seen_per_task.get(name, 0)
-            seen_per_task[name] = k + 1
-            if session is not None:
-                number = int(session) + (
-                    k // int(episodes_per_session) if episodes_per_session else 0
-                )
-                episode_id = None
-            elif source.session is not None:
-                number, episode_id = source.session, source.episode_id
-            else:
-                if name not in next_free:
-                    next_free[name] = _next_session(out_dir, config.name, name)
-                number = next_free[name] + (
-                    k // int(episodes_per_session) if episodes_per_session else 0
-                )
-                episode_id = None
-            key = (name, number)
+        for index, (_, item) in enumerate(
+            read_items(fmt, input_path, config, flip_images=flip_images)
+        ):
+            accepted = todo.get(index)
+            if accepted is None:
+                continue
+            if isinstance(item, Rejected):  # pragma: no cover - the input changed under us
+                raise RecordingError(f"{item.error} (the input changed while it was ingested)")
+            key = (accepted.task, accepted.session)
             if key not in writers:
-                path = recording_path(out_dir, config.name, name, number)
+                path = recording_path(out_dir, config.name, accepted.task, accepted.session)
                 writer = RecordingWriter(
-                    path, robot=config.name, task=name, session=number, overwrite=overwrite
+                    path,
+                    robot=config.name,
+                    task=accepted.task,
+                    session=accepted.session,
+                    overwrite=overwrite,
                 )
                 writer.open()
                 writers[key] = writer
                 counts[key] = [0, 0]
-            if episode_id is None:
-                episode_id = counts[key][0]
             native = to_native(
                 config,
-                source,
-                task=name,
-                session=number,
-                episode_id=int(episode_id),
-                instruction=instruction or source.instruction or default_instruction(name),
+                item,
+                task=accepted.task,
+                session=accepted.session,
+                episode_id=accepted.episode_id,
+                instruction=accepted.instruction,
                 fps=fps,
                 expert=f"ingest:{fmt}",
             )
-            resampled += not on_grid(source_times(source, fps), config.control_hz)
             writers[key].append(native)
             counts[key][0] += 1
             counts[key][1] += native.num_steps
-        if not writers:
-            raise RecordingError(f"{input_path}: no episodes of robot {config.name!r} found")
+        if sum(c[0] for c in counts.values()) != len(todo):  # pragma: no cover - input changed
+            raise RecordingError(f"{input_path}: the input changed while it was ingested")
     except BaseException:
         for writer in writers.values():
             writer.abort()
@@ -225,7 +472,44 @@ def ingest(
     for writer in writers.values():
         writer.close()
     files = tuple((writers[key].path, counts[key][0], counts[key][1]) for key in sorted(writers))
-    return IngestSummary(robot=config.name, files=files, resampled=resampled)
+    quarantine_file = None
+    if on_bad_recording == "quarantine":
+        quarantine_file = _write_quarantine(out_dir, config, fmt, input_path, plan)
+    return IngestSummary(
+        robot=config.name,
+        files=files,
+        resampled=plan.resampled,
+        quarantined=tuple(b.entry for b in plan.bad),
+        quarantine_file=quarantine_file,
+    )
 
 
-__all__ = ["FORMATS", "IngestSummary", "default_instruction", "ingest", "read_source"]
+def _write_quarantine(
+    out_dir: Path, config: RobotConfig, fmt: str, input_path: str | os.PathLike[str], plan: _Plan
+) -> Path:
+    """``<out>/quarantine.json``: build's entry format plus the episode's name in its file."""
+    from xembody._atomic import atomic_write_text
+
+    document = {
+        "robot": config.name,
+        "format": fmt,
+        "input": str(input_path),
+        "num_ingested": len(plan.accepted),
+        "num_quarantined": len(plan.bad),
+        "episodes": [{**b.entry.to_dict(), "episode": b.episode} for b in plan.bad],
+    }
+    path = out_dir / QUARANTINE_FILE
+    atomic_write_text(path, json.dumps(document, indent=2) + "\n")
+    return path
+
+
+__all__ = [
+    "BAD_RECORDING_POLICIES",
+    "FORMATS",
+    "QUARANTINE_FILE",
+    "IngestSummary",
+    "default_instruction",
+    "ingest",
+    "read_items",
+    "read_source",
+]

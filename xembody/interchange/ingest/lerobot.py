@@ -31,6 +31,7 @@ import numpy as np
 
 from xembody.errors import DatasetError, RecordingError
 from xembody.interchange import lerobot_format as lr
+from xembody.interchange.ingest.rejected import REJECTING_ERRORS, Rejected
 from xembody.interchange.source import SourceEpisode
 from xembody.robots.config import RobotConfig
 
@@ -79,8 +80,11 @@ class _VideoFrames:
         return self._cache[path]
 
 
-def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode]:
-    """Every episode of a LeRobot v3 dataset (those of ``config`` for a pooled xembody export)."""
+def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Rejected]:
+    """Every episode of a LeRobot v3 dataset (those of ``config`` for a pooled xembody export).
+
+    An episode that cannot be read is yielded as a :class:`Rejected`.
+    """
     info = lr.read_info(root)
     features: dict[str, Any] = info["features"]
     fps = float(info["fps"])
@@ -121,82 +125,91 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode]:
         where = f"{root}, episode {index}"
         if pooled and row.get("xembody/embodiment") != config.name:
             continue
-        lo, hi = np.searchsorted(sorted_ids, [index, index + 1])
-        rows = order[lo:hi]
-        if rows.size == 0:
-            raise DatasetError(f"{where}: no frames in {root}/data")
-        frame_index = lr.column_array(data, "frame_index", rows).astype(np.int64)
-        rows = rows[np.argsort(frame_index, kind="stable")]
-        length = row.get("length")
-        if length is not None and int(length) != rows.size:
-            raise DatasetError(
-                f"{where}: meta/episodes says length {length}, data has {rows.size} frames"
+        try:
+            lo, hi = np.searchsorted(sorted_ids, [index, index + 1])
+            rows = order[lo:hi]
+            if rows.size == 0:
+                raise DatasetError(f"{where}: no frames in {root}/data")
+            frame_index = lr.column_array(data, "frame_index", rows).astype(np.int64)
+            rows = rows[np.argsort(frame_index, kind="stable")]
+            length = row.get("length")
+            if length is not None and int(length) != rows.size:
+                raise DatasetError(
+                    f"{where}: meta/episodes says length {length}, data has {rows.size} frames"
+                )
+            q = lr.column_array(data, joint_key, rows)
+            if q.ndim == 1:
+                q = q[:, None]
+            names = joint_names
+            if pooled:
+                q = q[:, : config.dof]
+                names = list(config.joint_names)
+            gripper_width = None
+            if "gripper_width" in state_names and joint_key != "observation.state":
+                state = lr.column_array(data, "observation.state", rows)
+                gripper_width = state[:, state_names.index("gripper_width")]
+            command = None
+            if ours and "action" in features:
+                action_names = _names(features["action"]) or []
+                if "gripper" in action_names:
+                    action = lr.column_array(data, "action", rows)
+                    command = action[:, action_names.index("gripper")]
+            actions = None
+            if raw_key is not None:
+                actions = lr.column_array(data, raw_key, rows)
+                if actions.ndim == 1:
+                    actions = actions[:, None]
+                if ours and "xembody/raw_action_dim" in row:
+                    actions = actions[:, : int(row["xembody/raw_action_dim"])]
+            objects = None
+            if "observation.object_state" in features:
+                objects = lr.column_array(data, "observation.object_state", rows)
+                if ours and "xembody/object_state_dim" in row:
+                    objects = objects[:, : int(row["xembody/object_state_dim"])]
+            reward = (
+                lr.column_array(data, "next.reward", rows) if "next.reward" in features else None
             )
-        q = lr.column_array(data, joint_key, rows)
-        if q.ndim == 1:
-            q = q[:, None]
-        names = joint_names
-        if pooled:
-            q = q[:, : config.dof]
-            names = list(config.joint_names)
-        gripper_width = None
-        if "gripper_width" in state_names and joint_key != "observation.state":
-            state = lr.column_array(data, "observation.state", rows)
-            gripper_width = state[:, state_names.index("gripper_width")]
-        command = None
-        if ours and "action" in features:
-            action_names = _names(features["action"]) or []
-            if "gripper" in action_names:
-                action = lr.column_array(data, "action", rows)
-                command = action[:, action_names.index("gripper")]
-        actions = None
-        if raw_key is not None:
-            actions = lr.column_array(data, raw_key, rows)
-            if actions.ndim == 1:
-                actions = actions[:, None]
-            if ours and "xembody/raw_action_dim" in row:
-                actions = actions[:, : int(row["xembody/raw_action_dim"])]
-        objects = None
-        if "observation.object_state" in features:
-            objects = lr.column_array(data, "observation.object_state", rows)
-            if ours and "xembody/object_state_dim" in row:
-                objects = objects[:, : int(row["xembody/object_state_dim"])]
-        reward = lr.column_array(data, "next.reward", rows) if "next.reward" in features else None
-        images: dict[str, np.ndarray] = {}
-        for key in image_keys:
-            camera = key.rsplit(".", 1)[-1]
-            if ours and row.get(f"xembody/has_{camera}") is False:
-                continue
-            cells = data.column(key).take(rows).to_pylist()
-            images[camera] = np.stack(
-                [lr.decode_image(c["bytes"], f"{where}, {key}") for c in cells]
+            images: dict[str, np.ndarray] = {}
+            for key in image_keys:
+                camera = key.rsplit(".", 1)[-1]
+                if ours and row.get(f"xembody/has_{camera}") is False:
+                    continue
+                cells = data.column(key).take(rows).to_pylist()
+                images[camera] = np.stack(
+                    [lr.decode_image(c["bytes"], f"{where}, {key}") for c in cells]
+                )
+            for key in video_keys:
+                images[key.rsplit(".", 1)[-1]] = _video(
+                    root, info, row, key, rows.size, fps, videos
+                )
+            task_list = row.get("tasks") or []
+            if not task_list and "task_index" in data.column_names:
+                first = int(lr.column_array(data, "task_index", rows[:1])[0])
+                task_list = [tasks.get(first, "")]
+            session_id = str(row.get("xembody/session_id", ""))
+            episode = SourceEpisode(
+                where=where,
+                joint_positions=q,
+                joint_names=None if names is None else tuple(names),
+                timestamps=_times(data, rows, fps),
+                fps=fps,
+                gripper_width=gripper_width,
+                gripper_command=command,
+                actions=actions,
+                reward=reward,
+                object_state=objects,
+                images=images,
+                success=row.get("xembody/success"),
+                terminated=row.get("xembody/terminated"),
+                task=row.get("xembody/task"),
+                instruction=str(task_list[0]) if task_list else None,
+                session=_session_number(session_id),
+                episode_id=_episode_number(str(row.get("xembody/episode_id", ""))),
             )
-        for key in video_keys:
-            images[key.rsplit(".", 1)[-1]] = _video(root, info, row, key, rows.size, fps, videos)
-        task_list = row.get("tasks") or []
-        if not task_list and "task_index" in data.column_names:
-            first = int(lr.column_array(data, "task_index", rows[:1])[0])
-            task_list = [tasks.get(first, "")]
-        session_id = str(row.get("xembody/session_id", ""))
-        yield SourceEpisode(
-            where=where,
-            joint_positions=q,
-            joint_names=None if names is None else tuple(names),
-            timestamps=_times(data, rows, fps),
-            fps=fps,
-            gripper_width=gripper_width,
-            gripper_command=command,
-            actions=actions,
-            reward=reward,
-            object_state=objects,
-            images=images,
-            success=row.get("xembody/success"),
-            terminated=row.get("xembody/terminated"),
-            task=row.get("xembody/task"),
-            instruction=str(task_list[0]) if task_list else None,
-            session=_session_number(session_id),
-            episode_id=_episode_number(str(row.get("xembody/episode_id", ""))),
-        )
+        except REJECTING_ERRORS as exc:
+            yield Rejected(root, f"episode {index}", exc)
+            continue
+        yield episode
 
 
 def _times(data: Any, rows: np.ndarray, fps: float) -> np.ndarray | None:

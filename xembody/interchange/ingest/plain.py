@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from xembody.errors import RecordingError
+from xembody.interchange.ingest.rejected import REJECTING_ERRORS, Rejected
 from xembody.interchange.source import SourceEpisode
 
 ARRAY_FIELDS: tuple[str, ...] = (
@@ -101,8 +102,8 @@ def _episode(where: str, arrays: Mapping[str, Any], scalars: Mapping[str, Any],
     )
 
 
-def read_plain_hdf5(path: Path) -> Iterator[SourceEpisode]:
-    """Every episode group of one plain-layout HDF5 file."""
+def read_plain_hdf5(path: Path) -> Iterator[SourceEpisode | Rejected]:
+    """Every episode group of one plain-layout HDF5 file (a :class:`Rejected` for a bad one)."""
     import h5py
 
     try:
@@ -114,24 +115,33 @@ def read_plain_hdf5(path: Path) -> Iterator[SourceEpisode]:
         if not groups:
             raise RecordingError(f"{path}: no episode groups (expected one group per episode)")
         for name in groups:
-            group = f[name]
-            where = f"{path}, {name}"
-            unknown = sorted(set(group) - KNOWN_FIELDS)
-            if unknown:
-                raise RecordingError(
-                    f"{where}: unknown fields {unknown}; expected any of {sorted(KNOWN_FIELDS)}"
-                )
-            arrays = {k: group[k][()] for k in ARRAY_FIELDS if k in group}
-            scalars: dict[str, Any] = {**dict(f.attrs), **dict(group.attrs)}
-            scalars.update({k: group[k][()] for k in SCALAR_FIELDS if k in group})
-            if "joint_names" in group:
-                names = group["joint_names"][()]
-            else:
-                names = group.attrs.get("joint_names", f.attrs.get("joint_names"))
-            images = {}
-            if "images" in group:
-                images = {cam: np.asarray(ds[()]) for cam, ds in group["images"].items()}
-            yield _episode(where, arrays, scalars, names, images)
+            try:
+                episode = _hdf5_episode(f, path, name)
+            except REJECTING_ERRORS as exc:
+                yield Rejected(path, name, exc)
+                continue
+            yield episode
+
+
+def _hdf5_episode(f: Any, path: Path, name: str) -> SourceEpisode:
+    group = f[name]
+    where = f"{path}, {name}"
+    unknown = sorted(set(group) - KNOWN_FIELDS)
+    if unknown:
+        raise RecordingError(
+            f"{where}: unknown fields {unknown}; expected any of {sorted(KNOWN_FIELDS)}"
+        )
+    arrays = {k: group[k][()] for k in ARRAY_FIELDS if k in group}
+    scalars: dict[str, Any] = {**dict(f.attrs), **dict(group.attrs)}
+    scalars.update({k: group[k][()] for k in SCALAR_FIELDS if k in group})
+    if "joint_names" in group:
+        names = group["joint_names"][()]
+    else:
+        names = group.attrs.get("joint_names", f.attrs.get("joint_names"))
+    images = {}
+    if "images" in group:
+        images = {cam: np.asarray(ds[()]) for cam, ds in group["images"].items()}
+    return _episode(where, arrays, scalars, names, images)
 
 
 def read_npz(path: Path) -> Iterator[SourceEpisode]:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from xembody.errors import RecordingError
+from xembody.interchange.ingest.rejected import REJECTING_ERRORS, Rejected
 from xembody.interchange.source import SourceEpisode
 
 DEMO_PATTERN = re.compile(r"^demo_(\d+)$")
@@ -53,11 +54,9 @@ def _control_freq(data: Any) -> float | None:
         return None
 
 
-def read_robomimic(path: Path, *, flip_images: bool = True) -> Iterator[SourceEpisode]:
-    """Every demo of one robomimic HDF5 file as a :class:`SourceEpisode`."""
+def read_robomimic(path: Path, *, flip_images: bool = True) -> Iterator[SourceEpisode | Rejected]:
+    """Every demo of one robomimic HDF5 file as a :class:`SourceEpisode` (or :class:`Rejected`)."""
     import h5py
-
-    from xembody.normalize.gripper import robosuite_command_to_opening
 
     try:
         f = h5py.File(path, "r")
@@ -74,40 +73,52 @@ def read_robomimic(path: Path, *, flip_images: bool = True) -> Iterator[SourceEp
             raise RecordingError(f"{path}, group 'data': no demo_<N> groups (found {sorted(data)})")
         fps = _control_freq(data)
         for number, name in demos:
-            group = data[name]
-            where = f"{path}, data/{name}"
-            if "obs" not in group or "robot0_joint_pos" not in group["obs"]:
-                raise RecordingError(
-                    f"{where}, field 'obs/robot0_joint_pos': missing (robomimic joint positions "
-                    "are required)"
-                )
-            obs = group["obs"]
-            joints = obs["robot0_joint_pos"]
-            images = {}
-            for key in sorted(obs):
-                if key.endswith("_image"):
-                    frames = np.asarray(obs[key][()])
-                    images[key[: -len("_image")]] = frames[:, ::-1] if flip_images else frames
-            actions = group["actions"][()] if "actions" in group else None
-            command = None
-            if actions is not None and actions.ndim == 2 and actions.shape[1] >= 1:
-                command = robosuite_command_to_opening(actions[:, -1])
-            yield SourceEpisode(
-                where=where,
-                joint_positions=joints[()],
-                joint_names=_names(joints, data, f),
-                fps=fps,
-                joint_velocities=obs["robot0_joint_vel"][()] if "robot0_joint_vel" in obs else None,
-                gripper_qpos=obs["robot0_gripper_qpos"][()]
-                if "robot0_gripper_qpos" in obs
-                else None,
-                gripper_command=command,
-                actions=actions,
-                reward=group["rewards"][()] if "rewards" in group else None,
-                object_state=obs["object"][()] if "object" in obs else None,
-                images=images,
-                episode_id=number,
-            )
+            try:
+                episode = _demo(f, path, name, number, fps, flip_images)
+            except REJECTING_ERRORS as exc:
+                yield Rejected(path, f"data/{name}", exc)
+                continue
+            yield episode
+
+
+def _demo(
+    f: Any, path: Path, name: str, number: int, fps: float | None, flip_images: bool
+) -> SourceEpisode:
+    from xembody.normalize.gripper import robosuite_command_to_opening
+
+    data = f["data"]
+    group = data[name]
+    where = f"{path}, data/{name}"
+    if "obs" not in group or "robot0_joint_pos" not in group["obs"]:
+        raise RecordingError(
+            f"{where}, field 'obs/robot0_joint_pos': missing (robomimic joint positions "
+            "are required)"
+        )
+    obs = group["obs"]
+    joints = obs["robot0_joint_pos"]
+    images = {}
+    for key in sorted(obs):
+        if key.endswith("_image"):
+            frames = np.asarray(obs[key][()])
+            images[key[: -len("_image")]] = frames[:, ::-1] if flip_images else frames
+    actions = group["actions"][()] if "actions" in group else None
+    command = None
+    if actions is not None and actions.ndim == 2 and actions.shape[1] >= 1:
+        command = robosuite_command_to_opening(actions[:, -1])
+    return SourceEpisode(
+        where=where,
+        joint_positions=joints[()],
+        joint_names=_names(joints, data, f),
+        fps=fps,
+        joint_velocities=obs["robot0_joint_vel"][()] if "robot0_joint_vel" in obs else None,
+        gripper_qpos=obs["robot0_gripper_qpos"][()] if "robot0_gripper_qpos" in obs else None,
+        gripper_command=command,
+        actions=actions,
+        reward=group["rewards"][()] if "rewards" in group else None,
+        object_state=obs["object"][()] if "object" in obs else None,
+        images=images,
+        episode_id=number,
+    )
 
 
 __all__ = ["read_robomimic"]

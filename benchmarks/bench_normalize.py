@@ -105,7 +105,7 @@ def run() -> list[BenchRow]:
         tcp_poses,
     )
     from xembody.normalize.gripper import qpos_to_opening, qpos_to_width
-    from xembody.normalize.rotations import matrix_to_quat_xyzw, matrix_to_rpy
+    from xembody.normalize.rotations import hemisphere_quat_xyzw, matrix_to_quat_xyzw, matrix_to_rpy
     from xembody.robots.kinematics import kinematics_for
 
     torch.set_num_threads(1)
@@ -130,7 +130,8 @@ def run() -> list[BenchRow]:
         """One step of state and action math, plain numpy, no input checks (the naive way)."""
         frac = (gq - grip.qpos_closed) / (grip.qpos_open - grip.qpos_closed)
         w = min(max(w_lo + frac * (w_hi - w_lo), w_lo), w_hi)
-        state = np.concatenate([T[:3, 3], matrix_to_quat_xyzw(T[:3, :3]), [w]]).astype(np.float32)
+        quat = hemisphere_quat_xyzw(matrix_to_quat_xyzw(T[:3, :3]))
+        state = np.concatenate([T[:3, 3], quat, [w]]).astype(np.float32)
         if prev is None:
             return state, None
         rpy = matrix_to_rpy(T[:3, :3] @ prev[:3, :3].T)

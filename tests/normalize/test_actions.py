@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from normalize.normalize_helpers import pose_trajectories
+from normalize.normalize_helpers import pose_trajectories, rotations
 from xembody.errors import RecordingError, UsageError
 from xembody.normalize import (
     actions_from_poses,
@@ -17,6 +17,8 @@ from xembody.normalize import (
     rpy_to_matrix,
     state_from_poses,
 )
+from xembody.normalize.actions import decode_rotation_delta, encode_rotation_delta
+from xembody.normalize.rotations import Q_REF_XYZW
 
 DOWN = np.diag([1.0, -1.0, -1.0])  # gripper pointing down: 180 deg about canonical x
 
@@ -150,14 +152,14 @@ def test_errors_are_pinned() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(pose_trajectories())
-def test_state_quaternions_are_unit_with_nonnegative_w(T: np.ndarray) -> None:
+def test_state_quaternions_are_unit_in_the_working_hemisphere(T: np.ndarray) -> None:
     w = np.linspace(0.0, 0.08, T.shape[0])
     s = state_from_poses(T, w)
     assert s.shape == (T.shape[0], 8) and s.dtype == np.float32
     np.testing.assert_allclose(
         np.linalg.norm(s[:, 3:7].astype(np.float64), axis=-1), 1.0, atol=1e-6
     )
-    assert np.all(s[:, 6] >= 0)
+    assert np.all(s[:, 3:7].astype(np.float64) @ Q_REF_XYZW >= 0)  # q . q_ref >= 0
     np.testing.assert_allclose(s[:, :3], T[:, :3, 3], atol=1e-6)
     np.testing.assert_allclose(s[:, 7], w, atol=1e-7)
 
@@ -171,17 +173,20 @@ def test_state_of_a_downward_gripper() -> None:
         state_from_poses(pose(DOWN, np.zeros(3))[None], np.zeros(2))
 
 
-def test_qw_sign_rule_flips_near_gripper_down_but_actions_do_not() -> None:
-    """Documents the DESIGN sign rule's discontinuity at the gripper-down pose (state.py)."""
+def test_state_is_continuous_at_gripper_down_and_actions_ignore_the_sign() -> None:
+    """The hemisphere rule (docs/conventions.md, "8-D state"): +-0.1 mrad about x around the
+    gripper-down pose keeps the stored quaternion's sign (the old ``qw >= 0`` rule flipped it)."""
     tilt = np.array([1e-4, -1e-4])  # +-0.1 mrad about x
     R = np.stack([rotvec_to_matrix(np.array([t, 0.0, 0.0])) @ DOWN for t in tilt])
     T = np.stack([pose(Ri, np.zeros(3)) for Ri in R])
     s = state_from_poses(T, np.zeros(2))
-    assert np.all(s[:, 6] >= 0)
-    assert np.linalg.norm(s[1, 3:7] - s[0, 3:7]) > 1.9  # components jump ...
-    assert abs(float(np.dot(s[0, 3:7], s[1, 3:7]))) > 0.999  # ... the rotation does not
+    assert np.all(s[:, 3] > 0.999)  # both near q_ref = (1, 0, 0, 0)
+    assert np.linalg.norm(s[1, 3:7] - s[0, 3:7]) < 2e-4  # no jump
     a = actions_from_poses(T, np.ones(2), "axis_angle")
     np.testing.assert_allclose(a[0, 3:6], [-2e-4, 0.0, 0.0], atol=1e-12)
+    # the matrix-level encoding (no quaternion, no sign) gives the same numbers
+    delta = encode_rotation_delta(R[1] @ R[0].T, "axis_angle")
+    np.testing.assert_allclose(delta, a[0, 3:6], atol=1e-15)
 
 
 @settings(max_examples=30, deadline=None)
@@ -197,3 +202,46 @@ def test_combined_path_equals_separate_functions(T: np.ndarray, rotation: str) -
     # the quaternion product is the matrix delta R[t+1] R[t]^T
     decode = rpy_to_matrix if rotation == "rpy" else rotvec_to_matrix
     np.testing.assert_allclose(decode(a[:, 3:6]), relative_rotations(T[:, :3, :3]), atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(rotations(16), st.sampled_from(["rpy", "axis_angle"]))
+def test_rotation_delta_encoding_is_inverted_by_decoding(R: np.ndarray, rotation: str) -> None:
+    angles = encode_rotation_delta(R, rotation)
+    assert angles.shape == (16, 3)
+    np.testing.assert_allclose(decode_rotation_delta(angles, rotation), R, atol=1e-12)
+    with pytest.raises(UsageError, match=r"rotation"):
+        encode_rotation_delta(R, "quaternion")
+
+
+def test_tracker_applies_actions_with_the_convention_that_computes_them() -> None:
+    """Actions computed from a pose trajectory, fed to the envs' target tracker, re-trace it."""
+    from xembody.envs.control import (
+        ROTATION_BOUND_RAD,
+        TRANSLATION_BOUND_M,
+        TargetPoseTracker,
+        euler_xyz_to_matrix,
+        matrix_to_euler_xyz,
+    )
+
+    rng = np.random.default_rng(11)
+    n = 60
+    steps = rotvec_to_matrix(rng.normal(size=(n - 1, 3)) * 0.15)  # up to ~0.4 rad per step
+    R = [Rotation.random(random_state=4).as_matrix()]
+    for D in steps:
+        R.append(D @ R[-1])
+    p = np.cumsum(rng.uniform(-0.02, 0.02, size=(n, 3)), axis=0)
+    T = np.stack([pose(Ri, pi) for Ri, pi in zip(R, p, strict=True)])
+    raw = actions_from_poses(T, np.ones(n))
+    bounds = np.array([TRANSLATION_BOUND_M] * 3 + [ROTATION_BOUND_RAD] * 3 + [1.0])
+    tracker = TargetPoseTracker()
+    tracker.reset(T[0])
+    targets = [T[0]]
+    for a in raw / bounds:
+        targets.append(tracker.update(a, targets[-1]))
+    np.testing.assert_allclose(np.stack(targets), T, atol=1e-9)
+    # the tracker's helpers are the action convention's encoder and decoder
+    np.testing.assert_array_equal(
+        euler_xyz_to_matrix(raw[5, 3:6]), decode_rotation_delta(raw[5, 3:6])
+    )
+    np.testing.assert_array_equal(matrix_to_euler_xyz(steps[5]), encode_rotation_delta(steps[5]))

@@ -69,10 +69,16 @@ def test_rpy_and_rotvec_round_trip(R: np.ndarray) -> None:
     st.sampled_from([np.pi / 2, -np.pi / 2]),
     st.floats(-1e-6, 1e-6),
 )
-def test_gimbal_lock_is_reconstructed_exactly(angles: np.ndarray, lock: float, off: float) -> None:
+def test_gimbal_lock_reconstruction(angles: np.ndarray, lock: float, off: float) -> None:
+    """scipy treats pitch within 1e-7 rad of +-pi/2 as gimbal lock (yaw := 0): the rotation is then
+    reproduced to 2 |pitch - lock| (<= 2e-7 rad), exactly outside that band and at the lock."""
     rpy = np.stack([angles, np.full(8, lock + off), angles[::-1]], axis=-1)
     R = rpy_to_matrix(rpy)
-    np.testing.assert_allclose(rpy_to_matrix(matrix_to_rpy(R)), R, atol=1e-12)
+    back = rpy_to_matrix(matrix_to_rpy(R))
+    err = Rotation.from_matrix(np.swapaxes(back, -1, -2) @ R).magnitude()
+    bound = 1e-12 if abs(off) > 1.01e-7 else 2.0 * abs(off) * (1 + 1e-6) + 1e-12
+    assert np.all(err <= bound), (off, err.max())
+    assert np.all(np.abs(matrix_to_rpy(R)[:, 1]) <= np.pi / 2 + 1e-12)
 
 
 def test_rpy_and_axis_angle_agree_to_first_order() -> None:

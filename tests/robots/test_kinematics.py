@@ -24,8 +24,8 @@ from xembody.errors import KinematicsError, URDFError
 from xembody.robots import get_robot, load_registry
 from xembody.robots.config import RobotConfig
 from xembody.robots.kinematics import Kinematics, kinematics_for, rotation_error
-from xembody.robots.mjcf_export import export_serial_urdf, matrix_to_rpy, rpy_to_matrix
-from xembody.robots.transforms import Transform
+from xembody.robots.mjcf_export import export_serial_urdf
+from xembody.robots.transforms import Transform, matrix_to_rpy, rpy_to_matrix
 
 ROBOTS = ("panda", "ur5e", "jaco")  # public URDF, 6-DoF exported, 7-DoF exported
 
@@ -94,20 +94,6 @@ def test_fk_composes_the_config_transforms(kin: Kinematics) -> None:
     np.testing.assert_allclose(based.fk(q), base.matrix @ kin.fk(q), atol=1e-12)
 
 
-def test_fk_torch_matches_and_is_differentiable(kin: Kinematics) -> None:
-    q = _random_q(kin, 4, seed=2)
-    qt = torch.tensor(q, requires_grad=True)
-    T = kin.fk_torch(qt)
-    assert T.shape == (4, 4, 4) and T.dtype == torch.float64
-    np.testing.assert_allclose(T.detach().numpy(), kin.fk(q), atol=1e-12)
-    T[:, 0, 3].sum().backward()  # d x_tcp / d q = first Jacobian row
-    assert qt.grad is not None
-    np.testing.assert_allclose(qt.grad.numpy(), kin.jacobian(q)[:, 0, :], atol=1e-12)
-    T32 = kin.fk_torch(torch.tensor(q, dtype=torch.float32))
-    assert T32.dtype == torch.float64  # computed in the Kinematics dtype, not the input's
-    assert kin.fk_torch(qt[0].detach()).shape == (4, 4)
-
-
 def test_jacobian_matches_finite_differences(kin: Kinematics) -> None:
     q = _random_q(kin, 10, seed=3)
     J = kin.jacobian(q)
@@ -173,8 +159,6 @@ def test_bad_inputs_raise_kinematics_error() -> None:
         match=r"q0: expected shape \(7,\) or \(2, 7\) to match T_target, found shape \(3, 7\)",
     ):
         kin.ik(np.stack([np.eye(4)] * 2), np.zeros((3, 7)))
-    with pytest.raises(KinematicsError, match=r"q: expected shape .* found shape \(5,\)"):
-        kin.fk_torch(torch.zeros(5))
 
 
 def test_config_problems_name_the_field(tmp_path: Path) -> None:
@@ -403,22 +387,28 @@ def test_prismatic_and_oblique_axes(tmp_path: Path) -> None:
 
 
 def test_urdf_chain_problems_name_the_joint(tmp_path: Path) -> None:
-    with pytest.raises(URDFError, match=r"joint 'j1' of the chain 'base' -> 'tip': type 'planar'"):
+    with pytest.raises(
+        URDFError, match=r"robot 'toy': .*toy.urdf:3: joint 'j1' \(planar, in the arm chain\)"
+    ):
         Kinematics(_toy(tmp_path, type="planar"))
-    with pytest.raises(URDFError, match=r"joint 'j1', <origin xyz>: expected 3 finite .*'0 0'"):
+    with pytest.raises(
+        URDFError, match=r"toy.urdf:5: joint 'j1' <origin>: xyz='0 0' has 2 numbers"
+    ):
         Kinematics(_toy(tmp_path, xyz="0 0"))
-    with pytest.raises(URDFError, match=r"joint 'j1', <axis xyz>: expected a non-zero axis"):
+    with pytest.raises(URDFError, match=r"toy.urdf:5: joint 'j1' <axis>: xyz has zero length"):
         Kinematics(_toy(tmp_path, axis="0 0 0"))
-    with pytest.raises(URDFError, match=r"joint 'j1' .* is a <mimic> joint"):
+    with pytest.raises(URDFError, match=r"joint 'j1' .*mimics joint 'j2'; mimic joints in the arm"):
         Kinematics(_toy(tmp_path, extra='<mimic joint="j2"/>'))
     cfg = dataclasses.replace(_toy(tmp_path), base_link="other")
     with pytest.raises(
         URDFError,
-        match=r"no serial chain from base_link 'other' to ee_link 'tip' .*root link 'base'",
+        match=r"no serial chain from base_link 'other' to ee_link 'tip': .*root link 'base'",
     ):
         Kinematics(cfg)
     (tmp_path / "bad.urdf").write_text("<robot><link name='base'>")
-    with pytest.raises(URDFError, match=r"bad.urdf: cannot parse URDF \(XML"):
+    with pytest.raises(
+        URDFError, match=r"field 'urdf': cannot read URDF: .*bad.urdf:1: malformed XML"
+    ):
         Kinematics(dataclasses.replace(cfg, urdf=str(tmp_path / "bad.urdf")))
 
 

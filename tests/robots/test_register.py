@@ -3,6 +3,8 @@ one ``error:`` line and the registry left byte-identical, concurrent registratio
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import multiprocessing
@@ -74,8 +76,10 @@ def builtin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 def test_register_example_robots_then_fk(
     builtin: Path, tmp_path: Path, name: str, rel: str, ee: str, extra: dict, dof: int
 ) -> None:
+    import pytorch_kinematics as pk
+    import torch
+
     from xembody.robots.kinematics import kinematics_for
-    from xembody.robots.urdf_validation import _load_with_yourdfpy, _parse_structure, _parse_xml
 
     reg = tmp_path / "user.json"
     base = Transform((0.1, 0.0, 0.05), (0.0, 0.0, math.sin(0.3), math.cos(0.3)))
@@ -88,21 +92,20 @@ def test_register_example_robots_then_fk(
     assert config == result.config and config.dof == dof
     assert config.urdf == f"package:example-robot-data/{rel}"
     assert config.workspace == estimate_workspace(result.report.reach)
-    # FK through pytorch-kinematics agrees with the validator's own numpy FK
+    # FK agrees with pytorch-kinematics' (an independent URDF parser; float32 floor)
     kin = kinematics_for(config)
     rng = np.random.default_rng(1)
     lo, hi = np.array(config.joint_limits).T
     q = rng.uniform(lo, hi, size=(16, dof))
     T = kin.fk(q)
     assert T.shape == (16, 4, 4)
-    path = ERD / rel
-    data, root = _parse_xml(path)
-    links, joints, parent, _ = _parse_structure(path, root)
-    from xembody.robots.urdf_validation import _chain
-
-    _, _, chain_joints = _chain(path, links, joints, parent, config.base_link, ee)
-    T_numpy, _ = _load_with_yourdfpy(path, data, chain_joints).fk(q, base.matrix, tcp.matrix)
-    np.testing.assert_allclose(T, T_numpy, rtol=0, atol=1e-6)
+    with contextlib.redirect_stderr(io.StringIO()):
+        chain = pk.build_serial_chain_from_urdf((ERD / rel).read_bytes(), ee, config.base_link)
+    chain = chain.to(dtype=torch.float64)
+    perm = [config.joint_names.index(n) for n in chain.get_joint_parameter_names()]
+    with torch.no_grad():
+        T_ee = chain.forward_kinematics(torch.tensor(q[:, perm])).get_matrix().numpy()
+    np.testing.assert_allclose(T, base.matrix @ T_ee @ tcp.matrix, rtol=0, atol=1e-6)
     np.testing.assert_allclose(config.T_canonical_urdfbase.matrix, base.matrix, atol=1e-12)
     np.testing.assert_allclose(config.T_ee_tcp.matrix, tcp.matrix, atol=1e-12)
     assert np.linalg.norm(T[:, :3, 3], axis=1).max() <= result.report.reach + 1e-9

@@ -23,39 +23,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xembody.normalize.actions import decode_rotation_delta, encode_rotation_delta
+from xembody.robots.transforms import matrix_to_rotvec as _matrix_to_rotvec
+from xembody.robots.transforms import rotation_angle as _rotation_angle
+
 #: Declared action bounds (DESIGN.md): one unit of scaled action is this much motion per step.
 TRANSLATION_BOUND_M = 0.05
 ROTATION_BOUND_RAD = 0.5
 
 
 def euler_xyz_to_matrix(euler: np.ndarray) -> np.ndarray:
-    """``R  # (3, 3)`` of extrinsic x-y-z Euler angles ``(roll, pitch, yaw)``: Rz @ Ry @ Rx."""
-    r, p, y = (float(v) for v in euler)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return Rz @ Ry @ Rx
+    """``R_delta  # (3, 3)`` of the action's rotation dims ``(droll, dpitch, dyaw)`` (radians).
+
+    The common action's decoding, :func:`xembody.normalize.actions.decode_rotation_delta`: the
+    tracker applies actions with the very function that inverts how they are computed.
+    """
+    return decode_rotation_delta(np.asarray(euler, dtype=np.float64), "rpy")
 
 
 def matrix_to_euler_xyz(R: np.ndarray) -> np.ndarray:
-    """Extrinsic x-y-z Euler angles ``(roll, pitch, yaw)  # (3,)`` of ``R  # (3, 3)``."""
-    pitch = np.arcsin(np.clip(-R[2, 0], -1.0, 1.0))
-    roll = np.arctan2(R[2, 1], R[2, 2])
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])
+    """The action's rotation dims ``(droll, dpitch, dyaw)  # (3,)`` of ``R_delta  # (3, 3)``.
+
+    :func:`xembody.normalize.actions.encode_rotation_delta` (how actions are computed).
+    """
+    return encode_rotation_delta(R, "rpy")
 
 
 def rotation_angle(R: np.ndarray) -> float:
     """Angle (rad) of the rotation ``R  # (3, 3)``."""
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+    return float(_rotation_angle(R))
 
 
 def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
     """Axis-angle vector ``(3,)`` of ``R  # (3, 3)`` (robust near 0 and pi)."""
-    from scipy.spatial.transform import Rotation
-
-    return np.asarray(Rotation.from_matrix(R).as_rotvec(), dtype=np.float64)
+    return _matrix_to_rotvec(R)
 
 
 def gripper_to_robosuite(g: float) -> float:

@@ -98,7 +98,7 @@ def actions_from_poses(
     """
     check_rotation(rotation)
     T = _checked_poses(T_base_tcp)
-    return _assemble_actions(T, matrix_to_quat_xyzw(T[..., :3, :3]), gripper_open, rotation)
+    return _assemble_actions(T, state_quat_xyzw(T[..., :3, :3]), gripper_open, rotation)
 
 
 def _checked_poses(T_base_tcp: np.ndarray) -> np.ndarray:

@@ -8,40 +8,36 @@ Joint vectors ``q`` are ordered as ``config.joint_names`` (mapped by name onto t
 Everything is vectorized over a leading batch axis ``T``; an unbatched input ``q  # (dof,)`` gives
 an unbatched output (``(4, 4)``, ``(6, dof)``), a batched one ``q  # (T, dof)`` a batched output.
 
-How it is computed: the chain is read from the URDF (joint ``<origin>`` xyz/rpy, ``<axis>``, type)
-in float64. All fixed transforms between two moving joints (fixed joints, joint origins, the
-canonical base transform, the TCP offset) are folded into one constant per joint, and each joint
-frame is turned by a constant rotation so that its axis is its z axis; a revolute joint then only
-mixes two columns of the running pose with ``cos q, sin q`` and a prismatic one adds ``q`` times
-one column. Poses are kept column-major over the batch (``(4 columns, 3 rows, T)``), so each
-constant is one matrix product over all ``T`` states and there is no per-state Python loop.
-Rotations are orthonormal to float64 round-off (~1e-15). pytorch-kinematics (float32 URDF
-parsing, ~1e-7) is the reference the tests compare against; :meth:`Kinematics.fk_torch` runs the
-same folded math in torch (differentiable).
+How it is computed: the chain is the one URDF model's (:func:`~xembody.robots.urdf_model.
+load_urdf`, float64). All fixed transforms between two moving joints (fixed joints, joint
+origins, the canonical base transform, the TCP offset) are folded into one constant per joint
+(:class:`FoldedChain`), and each joint frame is turned by a constant rotation so that its axis is
+its z axis; a revolute joint then only mixes two columns of the running pose with ``cos q,
+sin q`` and a prismatic one adds ``q`` times one column. Poses are kept column-major over the
+batch (``(4 columns, 3 rows, T)``), so each constant is one matrix product over all ``T`` states
+and there is no per-state Python loop. Rotations are orthonormal to float64 round-off (~1e-15);
+the tests compare against MuJoCo's own URDF import to 1e-12 and against pytorch-kinematics (a
+test reference only: float32 URDF parsing, ~1e-7; docs/kinematics.md has the numbers).
 
-This module imports neither torch nor pytorch-kinematics; :meth:`Kinematics.fk_torch` imports
-torch when called. ``xembody.robots`` does not import this module eagerly (import it as
-``xembody.robots.kinematics``).
+:class:`FoldedChain` is also what URDF validation runs for reach and the action mask. This module
+imports neither torch nor pytorch-kinematics; ``xembody.robots`` does not import it eagerly
+(import it as ``xembody.robots.kinematics``).
 """
 
 from __future__ import annotations
 
 import threading
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from xembody.errors import KinematicsError, URDFError, closest
 from xembody.robots.config import RobotConfig
-from xembody.robots.transforms import matrix_to_quat_xyzw
+from xembody.robots.transforms import matrix_to_rotvec, rotation_angle
+from xembody.robots.urdf_model import UrdfChain, load_urdf
 
-if TYPE_CHECKING:
-    import torch
-
-__all__ = ["IKResult", "Kinematics", "kinematics_for", "rotation_error"]
+__all__ = ["FoldedChain", "IKResult", "Kinematics", "kinematics_for", "rotation_error"]
 
 
 @dataclass(frozen=True)
@@ -59,151 +55,7 @@ class IKResult:
     rot_err: np.ndarray
 
 
-# ---------------------------------------------------------------------------------- URDF chain
-_JOINT_TYPES = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
-
-
-@dataclass(frozen=True)
-class _UrdfJoint:
-    """One URDF joint of the chain: ``origin  # (4, 4)`` T_parent_joint, unit ``axis  # (3,)``."""
-
-    name: str
-    kind: str  # 'revolute' | 'prismatic' | 'fixed'
-    origin: np.ndarray
-    axis: np.ndarray
-
-
-def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw -> rotation ``(3, 3)``: ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``."""
-    r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def _floats(
-    path: Path, joint: str, tag: str, attr: str, text: str | None, default: str
-) -> np.ndarray:
-    raw = default if text is None else text
-    try:
-        vals = np.array([float(v) for v in raw.split()], dtype=np.float64)
-    except ValueError:
-        vals = np.zeros(0)
-    if vals.shape != (3,) or not np.all(np.isfinite(vals)):
-        raise URDFError(
-            f"{path}: joint {joint!r}, <{tag} {attr}>: expected 3 finite numbers, found {raw!r}"
-        )
-    return vals
-
-
-def _read_urdf(config: RobotConfig) -> tuple[ET.Element, Path]:
-    path = config.urdf_path
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise URDFError(
-            f"robot {config.name!r}, field 'urdf': cannot read URDF {str(path)!r} ({exc})"
-        ) from None
-    try:
-        root = ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise URDFError(f"{path}: cannot parse URDF (XML: {exc})") from None
-    if root.tag != "robot":
-        raise URDFError(f"{path}: expected a <robot> root element, found <{root.tag}>")
-    return root, path
-
-
-def _urdf_chain(config: RobotConfig) -> list[_UrdfJoint]:
-    """The URDF joints from ``base_link`` to ``ee_link`` (base first), fixed ones included."""
-    root, path = _read_urdf(config)
-    links = [el.get("name", "") for el in root.findall("link")]
-    for field_name in ("base_link", "ee_link"):
-        link = getattr(config, field_name)
-        if link not in links:
-            raise URDFError(
-                f"robot {config.name!r}, field {field_name!r}: link {link!r} not found in "
-                f"{path}{closest(link, links)}; links: {', '.join(links)}"
-            )
-    parent_joint: dict[str, ET.Element] = {}
-    for el in root.findall("joint"):
-        child = el.find("child")
-        if child is not None and child.get("link") is not None:
-            parent_joint[str(child.get("link"))] = el
-    up: list[ET.Element] = []
-    current, seen = config.ee_link, {config.ee_link}
-    while current != config.base_link and current in parent_joint:
-        el = parent_joint[current]
-        parent = el.find("parent")
-        current = "" if parent is None else str(parent.get("link", ""))
-        if current in seen:
-            raise URDFError(f"{path}: joint {el.get('name')!r} closes a cycle of links")
-        seen.add(current)
-        up.append(el)
-    if current != config.base_link:
-        raise URDFError(
-            f"robot {config.name!r}: no serial chain from base_link {config.base_link!r} to "
-            f"ee_link {config.ee_link!r} in {path} (walking up from the ee_link ends at root "
-            f"link {current!r})"
-        )
-    chain = []
-    for el in reversed(up):
-        name = str(el.get("name", ""))
-        raw_kind = str(el.get("type", ""))
-        if raw_kind == "fixed":
-            kind = "fixed"
-        elif raw_kind in _JOINT_TYPES:
-            kind = _JOINT_TYPES[raw_kind]
-        else:
-            raise URDFError(
-                f"{path}: joint {name!r} of the chain {config.base_link!r} -> {config.ee_link!r}: "
-                f"type {raw_kind!r} is not supported (expected revolute, continuous, prismatic "
-                "or fixed)"
-            )
-        if kind != "fixed" and el.find("mimic") is not None:
-            raise URDFError(
-                f"{path}: joint {name!r} of the chain {config.base_link!r} -> {config.ee_link!r} "
-                "is a <mimic> joint; mimic joints inside the arm chain are not supported"
-            )
-        origin_el = el.find("origin")
-        xyz = _floats(
-            path,
-            name,
-            "origin",
-            "xyz",
-            None if origin_el is None else origin_el.get("xyz"),
-            "0 0 0",
-        )
-        rpy = _floats(
-            path,
-            name,
-            "origin",
-            "rpy",
-            None if origin_el is None else origin_el.get("rpy"),
-            "0 0 0",
-        )
-        origin = np.eye(4)
-        origin[:3, :3] = _rpy_matrix(rpy)
-        origin[:3, 3] = xyz
-        axis_el = el.find("axis")
-        axis = _floats(
-            path, name, "axis", "xyz", None if axis_el is None else axis_el.get("xyz"), "1 0 0"
-        )
-        if kind != "fixed":
-            norm = float(np.linalg.norm(axis))
-            if norm < 1e-12:
-                raise URDFError(
-                    f"{path}: joint {name!r}, <axis xyz>: expected a non-zero axis, found {axis.tolist()}"
-                )
-            axis = axis / norm
-        chain.append(_UrdfJoint(name, kind, origin, axis))
-    return chain
-
-
+# ---------------------------------------------------------------------------- folded chain
 def _z_to_axis(axis: np.ndarray) -> np.ndarray:
     """A rotation ``B  # (3, 3)`` with ``B @ e_z == axis`` (exact signed permutation if possible)."""
     for i in range(3):
@@ -221,14 +73,15 @@ def _z_to_axis(axis: np.ndarray) -> np.ndarray:
     return np.stack([x, np.cross(axis, x), axis], axis=1)
 
 
-@dataclass(frozen=True)
-class _FoldedChain:
-    """The chain as constants between moving joints (see the module docstring).
+@dataclass(frozen=True, eq=False)
+class FoldedChain:
+    """A :class:`~xembody.robots.urdf_model.UrdfChain` as constants between its moving joints.
 
-    The running pose ``G  # (4, 3, T)`` holds the columns of ``T_canonical_frame[:3, :]``.
+    The running pose ``G  # (4, 3, T)`` holds the columns of ``T_prefix_frame[:3, :]``.
     ``first  # (4, 3)`` is the pose before the first joint's motion (columns of the 3x4 top),
     ``steps[j]  # (4, 4)`` is ``C_jᵀ`` for joint ``j >= 1`` (``G <- steps[j] @ G``), ``tail``
-    likewise after the last joint. In every joint's (rotated) frame the axis is z.
+    likewise after the last joint. In every joint's (rotated) frame the axis is z. Joint vectors
+    are in chain order, ``q  # (n, T)``.
     """
 
     names: tuple[str, ...]  # moving joints, chain order
@@ -237,62 +90,86 @@ class _FoldedChain:
     steps: tuple[np.ndarray, ...]  # len(names) - 1
     tail: np.ndarray
 
+    @classmethod
+    def of(
+        cls,
+        chain: UrdfChain,
+        T_prefix: np.ndarray | None = None,
+        T_suffix: np.ndarray | None = None,
+    ) -> FoldedChain:
+        """Fold ``T_prefix @ chain(q) @ T_suffix`` (both ``(4, 4)``, default identity)."""
+        names: list[str] = []
+        prismatic: list[bool] = []
+        consts: list[np.ndarray] = []  # 4x4 between moving joints: consts[0] before joint 0
+        acc = np.eye(4) if T_prefix is None else np.array(T_prefix, dtype=np.float64)
+        for joint in chain.joints:
+            acc = acc @ joint.origin
+            if not joint.moving:
+                continue
+            B = np.eye(4)
+            B[:3, :3] = _z_to_axis(joint.axis)
+            consts.append(acc @ B)
+            acc = B.T.copy()  # undo the axis rotation after the joint's motion
+            names.append(joint.name)
+            prismatic.append(joint.type == "prismatic")
+        tail = acc if T_suffix is None else acc @ np.asarray(T_suffix, dtype=np.float64)
+        if not consts:  # no moving joint: the whole chain is one constant
+            return cls((), (), tail[:3, :].T.copy(), (), np.eye(4))
+        return cls(
+            names=tuple(names),
+            prismatic=tuple(prismatic),
+            first=consts[0][:3, :].T.copy(),
+            steps=tuple(C.T.copy() for C in consts[1:]),
+            tail=tail.T.copy(),
+        )
 
-def _fold(chain: list[_UrdfJoint], T_prefix: np.ndarray, T_suffix: np.ndarray) -> _FoldedChain:
-    names: list[str] = []
-    prismatic: list[bool] = []
-    consts: list[np.ndarray] = []  # 4x4 between moving joints: consts[0] before joint 0
-    acc = T_prefix.copy()
-    for joint in chain:
-        acc = acc @ joint.origin
-        if joint.kind == "fixed":
-            continue
-        B = np.eye(4)
-        B[:3, :3] = _z_to_axis(joint.axis)
-        consts.append(acc @ B)
-        acc = B.T.copy()  # undo the axis rotation after the joint's motion
-        names.append(joint.name)
-        prismatic.append(joint.kind == "prismatic")
-    tail = acc @ T_suffix
-    if not consts:  # no moving joint: the whole chain is one constant
-        return _FoldedChain((), (), tail[:3, :].T.copy(), (), np.eye(4))
-    return _FoldedChain(
-        names=tuple(names),
-        prismatic=tuple(prismatic),
-        first=consts[0][:3, :].T.copy(),
-        steps=tuple(C.T.copy() for C in consts[1:]),
-        tail=tail.T.copy(),
-    )
+    def _columns(
+        self, q: np.ndarray, frames: list[tuple[np.ndarray, np.ndarray]] | None = None
+    ) -> np.ndarray:
+        """``G  # (4, 3, T)`` (columns of the end pose's 3x4 top) from ``q  # (n, T)``.
 
+        When ``frames`` is a list, each moving joint's ``(axis, origin)``, both ``(3, T)`` in the
+        prefix frame, is appended to it.
+        """
+        n = q.shape[1]
+        cos, sin = np.cos(q), np.sin(q)
+        G = np.empty((4, 3, n))
+        G[...] = self.first[:, :, None]
+        for j, prismatic in enumerate(self.prismatic):
+            if j > 0:
+                G = (self.steps[j - 1] @ G.reshape(4, 3 * n)).reshape(4, 3, n)
+            if frames is not None:
+                frames.append((G[2].copy(), G[3].copy()))
+            if prismatic:
+                G[3] += q[j] * G[2]
+            else:
+                c, s = cos[j], sin[j]
+                g0, g1 = G[0], G[1]
+                new0 = c * g0
+                new0 += s * g1
+                g1 *= c
+                g1 -= s * g0
+                G[0] = new0
+        return (self.tail @ G.reshape(4, 3 * n)).reshape(4, 3, n)
 
-def _fk_columns(
-    chain: _FoldedChain, q: np.ndarray, frames: list[tuple[np.ndarray, np.ndarray]] | None = None
-) -> np.ndarray:
-    """``G  # (4, 3, T)`` (columns of T_canonical_tcp[:3, :]) from ``q  # (n, T)`` chain order.
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """End poses ``(T, 4, 4)`` from chain-order joint positions ``q  # (n, T)``."""
+        return _columns_to_matrix(self._columns(q))
 
-    When ``frames`` is a list, each moving joint's ``(axis, origin)``, both ``(3, T)`` in the
-    canonical frame, is appended to it.
-    """
-    n = q.shape[1]
-    cos, sin = np.cos(q), np.sin(q)
-    G = np.empty((4, 3, n))
-    G[...] = chain.first[:, :, None]
-    for j, prismatic in enumerate(chain.prismatic):
-        if j > 0:
-            G = (chain.steps[j - 1] @ G.reshape(4, 3 * n)).reshape(4, 3, n)
-        if frames is not None:
-            frames.append((G[2].copy(), G[3].copy()))
-        if prismatic:
-            G[3] += q[j] * G[2]
-        else:
-            c, s = cos[j], sin[j]
-            g0, g1 = G[0], G[1]
-            new0 = c * g0
-            new0 += s * g1
-            g1 *= c
-            g1 -= s * g0
-            G[0] = new0
-    return (chain.tail @ G.reshape(4, 3 * n)).reshape(4, 3, n)
+    def fk_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Geometric Jacobians ``(T, 6, n)`` (rows ``[v; w]``, columns in chain order) of the end
+        frame's origin, in the prefix frame, and the end poses ``(T, 4, 4)``; ``q  # (n, T)``."""
+        frames: list[tuple[np.ndarray, np.ndarray]] = []
+        G = self._columns(q, frames)
+        p_end = G[3]  # (3, T)
+        J = np.zeros((q.shape[1], 6, len(self.names)))
+        for i, ((z, p), prismatic) in enumerate(zip(frames, self.prismatic, strict=True)):
+            if prismatic:
+                J[:, :3, i] = z.T
+            else:
+                J[:, :3, i] = np.cross(z, p_end - p, axis=0).T
+                J[:, 3:, i] = z.T
+        return J, _columns_to_matrix(G)
 
 
 def _columns_to_matrix(G: np.ndarray) -> np.ndarray:
@@ -306,37 +183,42 @@ def _columns_to_matrix(G: np.ndarray) -> np.ndarray:
 
 def rotation_error(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
     """Geodesic angle in radians between rotations ``R_a, R_b  # (..., 3, 3)`` -> ``(...)``."""
-    R = np.einsum("...ji,...jk->...ik", R_a, R_b)  # R_a^T R_b
-    q = matrix_to_quat_xyzw(R)
-    return 2.0 * np.arctan2(np.linalg.norm(q[..., :3], axis=-1), np.abs(q[..., 3]))
-
-
-def _rotvec(R: np.ndarray) -> np.ndarray:
-    """Axis-angle vectors ``(..., 3)`` of rotations ``R  # (..., 3, 3)`` (angle in [0, pi])."""
-    q = matrix_to_quat_xyzw(R)  # qw >= 0
-    v, w = q[..., :3], q[..., 3]
-    s = np.linalg.norm(v, axis=-1)
-    angle = 2.0 * np.arctan2(s, w)
-    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-300), 2.0 / np.maximum(w, 1e-300))
-    return v * scale[..., None]
+    return rotation_angle(np.einsum("...ji,...jk->...ik", R_a, R_b))  # R_a^T R_b
 
 
 class Kinematics:
     """Forward kinematics, TCP Jacobian and IK of one robot config (see the module docstring).
 
-    :meth:`fk`, :meth:`jacobian` and :meth:`ik` are float64 numpy. ``dtype`` is the torch dtype
-    :meth:`fk_torch` computes in (``None``: ``torch.float64``).
+    :meth:`fk`, :meth:`jacobian` and :meth:`ik` are float64 numpy. ``chain`` is the URDF chain
+    ``base_link -> ee_link`` it computes.
     """
 
     config: RobotConfig
+    chain: UrdfChain
 
-    def __init__(self, config: RobotConfig, *, dtype: torch.dtype | None = None) -> None:
+    def __init__(self, config: RobotConfig) -> None:
         self.config = config
-        self._dtype = dtype
         self.T_canonical_urdfbase = np.array(config.T_canonical_urdfbase.matrix)  # (4, 4)
         self.T_ee_tcp = np.array(config.T_ee_tcp.matrix)  # (4, 4)
-        chain = _fold(_urdf_chain(config), self.T_canonical_urdfbase, self.T_ee_tcp)
-        chain_names = list(chain.names)
+        try:
+            model = load_urdf(config.urdf_path)
+        except URDFError as exc:
+            raise URDFError(
+                f"robot {config.name!r}, field 'urdf': cannot read URDF: {exc}"
+            ) from None
+        for field_name in ("base_link", "ee_link"):
+            link = getattr(config, field_name)
+            if link not in model.links:
+                raise URDFError(
+                    f"robot {config.name!r}, field {field_name!r}: link {link!r} not found in "
+                    f"{model.path}{closest(link, model.links)}; links: {', '.join(model.links)}"
+                )
+        try:
+            self.chain = model.chain(config.base_link, config.ee_link)
+        except URDFError as exc:
+            raise URDFError(f"robot {config.name!r}: {exc}") from None
+        folded = FoldedChain.of(self.chain, self.T_canonical_urdfbase, self.T_ee_tcp)
+        chain_names = list(folded.names)
         missing = [n for n in config.joint_names if n not in chain_names]
         extra = [n for n in chain_names if n not in config.joint_names]
         if missing or extra:
@@ -350,11 +232,10 @@ class Kinematics:
                 f"(chain {config.base_link!r} -> {config.ee_link!r} in {config.urdf_path} has "
                 f"joints {chain_names})"
             )
-        self._chain = chain
+        self._folded = folded
         #: chain joint i takes config joint _perm[i]
         self._perm = np.array([config.joint_names.index(n) for n in chain_names], dtype=np.intp)
         self._identity_perm = bool(np.array_equal(self._perm, np.arange(len(chain_names))))
-        self._torch_consts: dict[Any, tuple[Any, ...]] = {}
         lim = np.array(config.joint_limits, dtype=np.float64)  # (dof, 2)
         self.lower = lim[:, 0]  # (dof,)
         self.upper = lim[:, 1]  # (dof,)
@@ -362,13 +243,6 @@ class Kinematics:
     @property
     def dof(self) -> int:
         return self.config.dof
-
-    @property
-    def dtype(self) -> torch.dtype:
-        """The torch dtype of :meth:`fk_torch` (imports torch)."""
-        import torch
-
-        return torch.float64 if self._dtype is None else self._dtype
 
     # ------------------------------------------------------------------ input checks
     def _check_q(self, q: Any, what: str = "q") -> tuple[np.ndarray, bool]:
@@ -393,96 +267,26 @@ class Kinematics:
         batched = arr.ndim == 2
         return (arr if batched else arr[None]), batched
 
-    def _check_torch_q(self, q: Any) -> Any:
-        import torch
-
-        if not isinstance(q, torch.Tensor):
-            raise KinematicsError(f"q: expected a torch.Tensor, found {type(q).__name__}")
-        if q.ndim not in (1, 2) or q.shape[-1] != self.dof:
-            raise KinematicsError(
-                f"q: expected shape ({self.dof},) or (T, {self.dof}) for robot "
-                f"{self.config.name!r}, found shape {tuple(q.shape)}"
-            )
-        if not bool(torch.isfinite(q).all()):
-            raise KinematicsError(
-                f"q: expected finite joint positions, found NaN/inf (shape {tuple(q.shape)})"
-            )
-        return q
-
     def _chain_q(self, qb: np.ndarray) -> np.ndarray:
         """``(n, T)`` chain-order joint positions from ``qb  # (T, dof)`` config order."""
         return np.ascontiguousarray((qb if self._identity_perm else qb[:, self._perm]).T)
 
     # ------------------------------------------------------------------ forward kinematics
-    def fk_torch(self, q: torch.Tensor) -> torch.Tensor:
-        """Differentiable ``T_canonical_tcp  # (T, 4, 4)`` from ``q  # (T, dof)`` (or unbatched).
-
-        The same folded chain as :meth:`fk`, evaluated in torch (:attr:`dtype`, the device of
-        ``q``); gradients flow to ``q``.
-        """
-        import torch
-
-        q = self._check_torch_q(q)
-        batched = q.ndim == 2
-        dtype = self.dtype
-        qb = (q if batched else q[None]).to(dtype)
-        n = qb.shape[0]
-        key = (dtype, qb.device)
-        consts = self._torch_consts.get(key)
-        if consts is None:
-            ch = self._chain
-
-            def tensor(a: np.ndarray) -> Any:
-                return torch.as_tensor(a, dtype=dtype, device=qb.device)
-
-            consts = (
-                tensor(ch.first),
-                tuple(tensor(s) for s in ch.steps),
-                tensor(ch.tail),
-                torch.as_tensor(self._perm, device=qb.device),
-            )
-            self._torch_consts[key] = consts
-        first, steps, tail, perm = consts
-        th = qb.index_select(1, perm).T  # (n_joints, T)
-        G = first[:, :, None].expand(4, 3, n)
-        for j, prismatic in enumerate(self._chain.prismatic):
-            if j > 0:
-                G = (steps[j - 1] @ G.reshape(4, 3 * n)).reshape(4, 3, n)
-            if prismatic:
-                G = torch.stack([G[0], G[1], G[2], G[3] + th[j] * G[2]])
-            else:
-                c, s = torch.cos(th[j]), torch.sin(th[j])
-                G = torch.stack([c * G[0] + s * G[1], c * G[1] - s * G[0], G[2], G[3]])
-        G = (tail @ G.reshape(4, 3 * n)).reshape(4, 3, n)
-        top = G.permute(2, 1, 0)  # (T, 3, 4)
-        bottom = torch.zeros((n, 1, 4), dtype=dtype, device=qb.device)
-        bottom[:, 0, 3] = 1.0
-        T = torch.cat([top, bottom], dim=1)
-        return T if batched else T[0]
-
     def fk(self, q: np.ndarray) -> np.ndarray:
         """``T_canonical_tcp  # (T, 4, 4)`` float64 from ``q  # (T, dof)``; ``(dof,)`` -> ``(4, 4)``."""
         qb, batched = self._check_q(q)
         if qb.shape[0] == 0:
             return np.zeros((0, 4, 4))
-        out = _columns_to_matrix(_fk_columns(self._chain, self._chain_q(qb)))
+        out = self._folded.fk(self._chain_q(qb))
         return out if batched else out[0]
 
     # ------------------------------------------------------------------ Jacobian
     def _jacobian_and_fk(self, qb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """TCP Jacobian ``(T, 6, dof)`` and pose ``(T, 4, 4)`` in the canonical frame."""
-        frames: list[tuple[np.ndarray, np.ndarray]] = []
-        G = _fk_columns(self._chain, self._chain_q(qb), frames)
-        p_tcp = G[3]  # (3, T)
-        J = np.zeros((qb.shape[0], 6, self.dof))
-        for i, ((z, p), prismatic) in enumerate(zip(frames, self._chain.prismatic, strict=True)):
-            col = int(self._perm[i])  # config order
-            if prismatic:
-                J[:, :3, col] = z.T
-            else:
-                J[:, :3, col] = np.cross(z, p_tcp - p, axis=0).T
-                J[:, 3:, col] = z.T
-        return J, _columns_to_matrix(G)
+        """TCP Jacobian ``(T, 6, dof)`` (config order) and pose ``(T, 4, 4)``, canonical frame."""
+        J_chain, T = self._folded.fk_and_jacobian(self._chain_q(qb))
+        J = np.empty_like(J_chain)
+        J[:, :, self._perm] = J_chain
+        return J, T
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric TCP Jacobian ``(T, 6, dof)``: rows ``[v; w]`` in the canonical frame.
@@ -547,7 +351,9 @@ class Kinematics:
 
         def errors(rows: np.ndarray, T_cur: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             e_p = p_t[rows] - T_cur[:, :3, 3]
-            e_r = _rotvec(np.einsum("tij,tkj->tik", R_t[rows], T_cur[:, :3, :3]))  # R_t R_cur^T
+            e_r = matrix_to_rotvec(
+                np.einsum("tij,tkj->tik", R_t[rows], T_cur[:, :3, :3])
+            )  # R_t R_cur^T
             return e_p, e_r
 
         active = np.arange(n)

@@ -16,12 +16,13 @@ exported link frame *is* its MuJoCo body frame:
 - ``slide`` joints become ``prismatic``; ball and free joints are refused.
 
 Only kinematics are written (no meshes, no inertias). Numbers come from the compiled model in
-float64 and are written with 17 significant digits.
+float64 and are written with 17 significant digits; rotations go through
+:mod:`xembody.robots.transforms` (scipy's ``Rotation``; MuJoCo's wxyz quaternions are rolled to
+xyzw).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -29,8 +30,9 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from xembody.errors import URDFError, closest
+from xembody.robots.transforms import matrix_to_rpy, quat_xyzw_to_matrix, rotvec_to_matrix
 
-__all__ = ["ExportedChain", "export_serial_urdf", "matrix_to_rpy", "rpy_to_matrix"]
+__all__ = ["ExportedChain", "export_serial_urdf"]
 
 _EPS = 1e-15
 
@@ -40,58 +42,6 @@ def _fmt(v: float) -> str:
     if abs(v) < _EPS:
         v = 0.0
     return format(v, ".17g")
-
-
-def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw ``(3,)`` -> rotation ``Rz(yaw) Ry(pitch) Rx(roll)``."""
-    r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
-    """Rotation ``(3, 3)`` -> URDF roll-pitch-yaw ``(3,)`` (inverse of :func:`rpy_to_matrix`)."""
-    R = np.asarray(R, dtype=np.float64)
-    sp = -R[2, 0]
-    if abs(sp) >= 1.0 - 1e-12:  # gimbal lock: pitch = +-90 deg, put everything in yaw
-        pitch = math.copysign(math.pi / 2, sp)
-        roll = 0.0
-        yaw = math.atan2(-R[0, 1], R[1, 1])
-    else:
-        pitch = math.asin(sp)
-        roll = math.atan2(R[2, 1], R[2, 2])
-        yaw = math.atan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])
-
-
-def _quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = (float(v) for v in q / np.linalg.norm(q))
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def _axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
-    a = axis / np.linalg.norm(axis)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * (K @ K)
 
 
 @dataclass(frozen=True)
@@ -168,7 +118,7 @@ def export_serial_urdf(
     for b in path:
         name = strip(body_name(b))
         p_body = np.array(model.body_pos[b], dtype=np.float64)
-        R_body = _quat_wxyz_to_matrix(np.array(model.body_quat[b], dtype=np.float64))
+        R_body = quat_xyzw_to_matrix(np.roll(np.array(model.body_quat[b], dtype=np.float64), -1))
         njnt = int(model.body_jntnum[b])
         if njnt == 0:
             joints_xml.append(
@@ -201,7 +151,7 @@ def export_serial_urdf(
         R_origin = R_body
         if ref != 0.0:
             if hinge:
-                R_origin = R_body @ _axis_angle_matrix(axis, -ref)
+                R_origin = R_body @ rotvec_to_matrix(-ref * axis)
             else:
                 p_origin = p_origin - R_body @ (axis * ref)
         offset = np.linalg.norm(p_jnt) > _EPS

@@ -1,4 +1,14 @@
-"""Rigid transforms stored in configs: a translation and an xyzw quaternion, as 4x4 on demand."""
+"""Rigid transforms stored in configs, and the matrix-level rotation conversions.
+
+The conversions are thin wrappers over :class:`scipy.spatial.transform.Rotation` (the one rotation
+implementation), fixing xembody's conventions: quaternions are xyzw (scalar last), roll-pitch-yaw
+is extrinsic x-y-z (:data:`EULER_SEQ`), rotation vectors are ``angle * unit_axis``. They live here,
+in the first stage, because robots/ needs them (URDF origins, IK errors, the MJCF exporter) and
+may not import later stages; :mod:`xembody.normalize.rotations` re-exports them next to the
+quaternion-level conversions and the sign rules.
+
+A :class:`Transform` is a translation and an xyzw quaternion, as a 4x4 matrix on demand.
+"""
 
 from __future__ import annotations
 
@@ -7,81 +17,77 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from xembody.errors import ConfigError
 
+#: Euler sequence of every roll-pitch-yaw triple in xembody: scipy's lowercase ``"xyz"`` is
+#: *extrinsic* x-y-z (roll about the fixed x axis, then pitch about fixed y, then yaw about fixed
+#: z), i.e. ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``: URDF ``<origin rpy>`` and the action's
+#: ``droll, dpitch, dyaw`` (docs/conventions.md, "7-D common action").
+EULER_SEQ = "xyz"
+
 
 def quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` from unit quaternions ``(..., 4)`` in xyzw order."""
+    """Rotation matrices ``(..., 3, 3)`` from quaternions ``(..., 4)`` in xyzw order.
+
+    Quaternions are normalized first; a zero or non-finite one gives a NaN matrix.
+    """
     q = np.asarray(q, dtype=np.float64)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty((*q.shape[:-1], 3, 3), dtype=np.float64)
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - z * w)
-    out[..., 0, 2] = 2 * (x * z + y * w)
-    out[..., 1, 0] = 2 * (x * y + z * w)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - x * w)
-    out[..., 2, 0] = 2 * (x * z - y * w)
-    out[..., 2, 1] = 2 * (y * z + x * w)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    norm = np.linalg.norm(q, axis=-1)
+    ok = np.isfinite(norm) & (norm > 0)
+    if ok.all():
+        return np.asarray(Rotation.from_quat(q).as_matrix())
+    out = np.asarray(Rotation.from_quat(np.where(ok[..., None], q, _Q_IDENTITY)).as_matrix())
+    out[~ok] = np.nan
     return out
 
 
 def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     """Unit xyzw quaternions ``(..., 4)`` with ``qw >= 0`` from rotation matrices ``(..., 3, 3)``.
 
-    Vectorized Shepperd's method: numerically stable for every rotation, no per-element loop.
+    ``R`` is taken as a rotation (scipy's ``assume_valid``: no re-orthonormalization, which every
+    caller's matrices need not: FK and checked poses are orthonormal to float64 rounding). The sign
+    is scipy's canonical one: ``qw >= 0``, and where ``qw == 0`` the first non-zero component > 0.
     """
     R = np.asarray(R, dtype=np.float64)
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    trace = m00 + m11 + m22
-    cand = np.stack(
-        [
-            np.stack(
-                [
-                    R[..., 2, 1] - R[..., 1, 2],
-                    R[..., 0, 2] - R[..., 2, 0],
-                    R[..., 1, 0] - R[..., 0, 1],
-                    1 + trace,
-                ],
-                axis=-1,
-            ),
-            np.stack(
-                [
-                    1 + m00 - m11 - m22,
-                    R[..., 0, 1] + R[..., 1, 0],
-                    R[..., 0, 2] + R[..., 2, 0],
-                    R[..., 2, 1] - R[..., 1, 2],
-                ],
-                axis=-1,
-            ),
-            np.stack(
-                [
-                    R[..., 0, 1] + R[..., 1, 0],
-                    1 - m00 + m11 - m22,
-                    R[..., 1, 2] + R[..., 2, 1],
-                    R[..., 0, 2] - R[..., 2, 0],
-                ],
-                axis=-1,
-            ),
-            np.stack(
-                [
-                    R[..., 0, 2] + R[..., 2, 0],
-                    R[..., 1, 2] + R[..., 2, 1],
-                    1 - m00 - m11 + m22,
-                    R[..., 1, 0] - R[..., 0, 1],
-                ],
-                axis=-1,
-            ),
-        ],
-        axis=-2,
-    )  # (..., 4 candidates, 4)
-    pivots = np.stack([trace, m00, m11, m22], axis=-1)
-    best = np.argmax(pivots, axis=-1)
-    q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., 3:4] < 0, -q, q)
+    return np.asarray(Rotation.from_matrix(R, assume_valid=True).as_quat(canonical=True))
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` from roll-pitch-yaw ``(..., 3)`` (:data:`EULER_SEQ`)."""
+    return np.asarray(Rotation.from_euler(EULER_SEQ, np.asarray(rpy, np.float64)).as_matrix())
+
+
+def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
+    """Roll-pitch-yaw ``(..., 3)`` (:data:`EULER_SEQ`) of rotation matrices ``(..., 3, 3)``.
+
+    Angles lie in ``[-pi, pi]`` with pitch in ``[-pi/2, pi/2]``. In gimbal lock (pitch = +-pi/2)
+    only roll -+ yaw is defined: yaw is set to 0 and the rotation is still reproduced exactly.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    r = Rotation.from_matrix(R, assume_valid=True)
+    return np.asarray(r.as_euler(EULER_SEQ, suppress_warnings=True))
+
+
+def rotvec_to_matrix(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` from rotation vectors ``angle * unit_axis  # (..., 3)``."""
+    return np.asarray(Rotation.from_rotvec(np.asarray(rotvec, np.float64)).as_matrix())
+
+
+def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``(..., 3)`` (angle in ``[0, pi]``) of rotation matrices ``(..., 3, 3)``."""
+    R = np.asarray(R, dtype=np.float64)
+    return np.asarray(Rotation.from_matrix(R, assume_valid=True).as_rotvec())
+
+
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """Angles in radians ``(...)``, in ``[0, pi]``, of rotation matrices ``(..., 3, 3)``."""
+    R = np.asarray(R, dtype=np.float64)
+    return np.asarray(Rotation.from_matrix(R, assume_valid=True).magnitude())
+
+
+_Q_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -157,4 +163,15 @@ class Transform:
 
 IDENTITY = Transform()
 
-__all__ = ["IDENTITY", "Transform", "matrix_to_quat_xyzw", "quat_xyzw_to_matrix"]
+__all__ = [
+    "EULER_SEQ",
+    "IDENTITY",
+    "Transform",
+    "matrix_to_quat_xyzw",
+    "matrix_to_rotvec",
+    "matrix_to_rpy",
+    "quat_xyzw_to_matrix",
+    "rotation_angle",
+    "rotvec_to_matrix",
+    "rpy_to_matrix",
+]

@@ -1,15 +1,18 @@
 """Check that a URDF describes a usable arm, before it goes into the registry.
 
-:func:`validate_urdf` parses the file with lxml (to know line numbers), checks its structure, loads
-it with yourdfpy and runs forward kinematics (numpy, vectorized) over random joint samples. It
-returns a frozen :class:`UrdfReport` or raises :class:`~xembody.errors.URDFError` as
-``path:line: message`` (``path: message`` where no line applies).
+:func:`validate_urdf` loads the one URDF model (:func:`~xembody.robots.urdf_model.load_urdf`:
+lxml for line numbers, yourdfpy for the float64 numbers), takes its serial chain, checks the
+chain's joint limits, and runs the chain's forward kinematics and Jacobian
+(:class:`~xembody.robots.kinematics.FoldedChain`, the same code as
+:class:`~xembody.robots.kinematics.Kinematics`) over random joint samples for the reach and the
+action mask. It returns a frozen :class:`UrdfReport` or raises :class:`~xembody.errors.URDFError`
+as ``path:line: message`` (``path: message`` where no line applies).
 
-Failures: unreadable or empty file; malformed XML; a root that is not ``<robot>``; links or joints
-without a name, duplicate link or joint names; joints with an unknown type, a missing or unknown
-parent/child link, a link with two parents, cycles; malformed ``origin``/``axis`` numbers; unknown
-base/end-effector links (with the closest names suggested); no serial chain from the base link down
-to the end-effector link; floating, planar or mimic joints in that chain; zero DoF; revolute or
+Failures: everything :mod:`xembody.robots.urdf_model` rejects (unreadable, empty or malformed
+file, a root that is not ``<robot>``, nameless or duplicate links and joints, unknown joint types
+or links, a link with two parents, cycles, malformed ``origin``/``axis``/``limit`` numbers, unknown
+base/end-effector links with the closest names suggested, no serial chain from the base link down
+to the end-effector link, floating, planar or mimic joints in that chain); zero DoF; revolute or
 prismatic joints of the chain with a missing, non-finite, inverted or empty ``<limit>``.
 
 Warnings (the report carries them; nothing fails): continuous joints, which get the limits
@@ -37,49 +40,31 @@ samples within the limits, so it slightly underestimates the true maximum.
 
 from __future__ import annotations
 
-import io
 import math
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from xembody.errors import URDFError, closest
 from xembody.robots.config import ACTION_DIMS
+from xembody.robots.kinematics import FoldedChain
 from xembody.robots.transforms import IDENTITY, Transform
+from xembody.robots.urdf_model import (
+    JOINT_TYPES,
+    MOVABLE_TYPES,
+    JointInfo,
+    UrdfModel,
+    load_urdf,
+    source_line,
+)
 
 #: Limits given to continuous joints (radians).
 CONTINUOUS_LIMITS: tuple[float, float] = (-2.0 * math.pi, 2.0 * math.pi)
-JOINT_TYPES: tuple[str, ...] = (
-    "revolute",
-    "continuous",
-    "prismatic",
-    "fixed",
-    "floating",
-    "planar",
-)
-MOVABLE_TYPES: tuple[str, ...] = ("revolute", "continuous", "prismatic")
 REACH_SAMPLES = 4096
 JACOBIAN_SAMPLES = 48
 _RANK_TOL = 1e-9
-
-
-@dataclass(frozen=True)
-class JointInfo:
-    """One ``<joint>`` of the file. ``lower``/``upper`` are NaN when the file gives none."""
-
-    name: str
-    type: str
-    parent: str
-    child: str
-    line: int | None
-    lower: float = math.nan
-    upper: float = math.nan
-    has_limit: bool = False
-    mimic: str | None = None
 
 
 @dataclass(frozen=True)
@@ -141,311 +126,7 @@ class UrdfReport:
         return lines
 
 
-# ---------------------------------------------------------------------------------- parsing
-def _fail(path: Path, line: int | None, message: str) -> URDFError:
-    return URDFError(f"{path}:{line}: {message}" if line else f"{path}: {message}")
-
-
-def _line(element: Any) -> int | None:
-    line = getattr(element, "sourceline", None)
-    return int(line) if isinstance(line, int) and line > 0 else None
-
-
-def _numbers(path: Path, element: Any, attr: str, default: str, n: int, what: str) -> np.ndarray:
-    text = element.get(attr, default)
-    try:
-        values = [float(v) for v in str(text).split()]
-    except ValueError:
-        raise _fail(path, _line(element), f"{what}: {attr}={text!r} is not {n} numbers") from None
-    if len(values) != n:
-        raise _fail(
-            path, _line(element), f"{what}: {attr}={text!r} has {len(values)} numbers, expected {n}"
-        )
-    if not all(math.isfinite(v) for v in values):
-        raise _fail(path, _line(element), f"{what}: {attr}={text!r} must be finite numbers")
-    return np.array(values, dtype=np.float64)
-
-
-def _limit_value(path: Path, element: Any, attr: str, what: str) -> float:
-    text = element.get(attr)
-    if text is None:
-        return math.nan
-    try:
-        return float(text)
-    except ValueError:
-        raise _fail(path, _line(element), f"{what}: {attr}={text!r} is not a number") from None
-
-
-def _children(root: Any, tag: str) -> list[Any]:
-    return [el for el in root if isinstance(el.tag, str) and el.tag == tag]
-
-
-def _parse_xml(path: Path) -> tuple[bytes, Any]:
-    from lxml import etree
-
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise URDFError(f"{path}: URDF file not found") from None
-    except IsADirectoryError:
-        raise URDFError(f"{path}: is a directory, expected a URDF file") from None
-    except OSError as exc:
-        raise URDFError(f"{path}: cannot read the URDF ({exc.strerror})") from None
-    if not data.strip():
-        raise URDFError(f"{path}: file is empty (expected a URDF <robot> document)")
-    parser = etree.XMLParser(
-        resolve_entities=False, no_network=True, remove_comments=True, huge_tree=False
-    )
-    try:
-        root = etree.fromstring(data, parser)
-    except etree.XMLSyntaxError as exc:
-        line = exc.lineno if isinstance(exc.lineno, int) and exc.lineno > 0 else None
-        msg = getattr(exc, "msg", None) or str(exc)
-        raise _fail(path, line, f"malformed XML: {msg}") from None
-    except (etree.LxmlError, ValueError) as exc:
-        raise URDFError(f"{path}: malformed XML: {exc}") from None
-    if root is None:
-        raise URDFError(f"{path}: malformed XML: no root element")
-    if root.tag != "robot":
-        raise _fail(path, _line(root), f"root element is <{root.tag}>, expected <robot>")
-    return data, root
-
-
-def _parse_structure(
-    path: Path, root: Any
-) -> tuple[list[str], dict[str, JointInfo], dict[str, str], dict[str, Any]]:
-    """Links, joints by name, the parent joint of each child link, and the joint elements."""
-    links: list[str] = []
-    link_lines: dict[str, int | None] = {}
-    for el in _children(root, "link"):
-        name = el.get("name")
-        if not name:
-            raise _fail(path, _line(el), "<link> without a 'name' attribute")
-        if name in link_lines:
-            first = link_lines[name]
-            raise _fail(
-                path,
-                _line(el),
-                f"duplicate link name {name!r}"
-                + (f" (first defined on line {first})" if first else ""),
-            )
-        link_lines[name] = _line(el)
-        links.append(name)
-    if not links:
-        raise _fail(path, _line(root), "the <robot> has no <link> elements")
-    joints: dict[str, JointInfo] = {}
-    elements: dict[str, Any] = {}
-    parent_joint: dict[str, str] = {}
-    for el in _children(root, "joint"):
-        name = el.get("name")
-        line = _line(el)
-        if not name:
-            raise _fail(path, line, "<joint> without a 'name' attribute")
-        if name in joints:
-            first = joints[name].line
-            raise _fail(
-                path,
-                line,
-                f"duplicate joint name {name!r}"
-                + (f" (first defined on line {first})" if first else ""),
-            )
-        what = f"joint {name!r}"
-        kind = el.get("type")
-        if kind not in JOINT_TYPES:
-            hint = closest(kind, JOINT_TYPES) if kind else ""
-            raise _fail(
-                path,
-                line,
-                f"{what}: type {kind!r} is not one of {', '.join(JOINT_TYPES)}{hint}",
-            )
-        ends: dict[str, str] = {}
-        for tag in ("parent", "child"):
-            found = _children(el, tag)
-            if len(found) != 1 or not found[0].get("link"):
-                raise _fail(
-                    path, line, f"{what}: expected exactly one <{tag} link=...>, found {len(found)}"
-                )
-            link = found[0].get("link")
-            if link not in link_lines:
-                raise _fail(
-                    path,
-                    _line(found[0]),
-                    f"{what}: {tag} link {link!r} is not defined{closest(link, links)}",
-                )
-            ends[tag] = link
-        if ends["child"] in parent_joint:
-            other = joints[parent_joint[ends["child"]]]
-            raise _fail(
-                path,
-                line,
-                f"{what}: link {ends['child']!r} already has parent joint {other.name!r}"
-                + (f" (line {other.line})" if other.line else "")
-                + "; a URDF must be a tree",
-            )
-        for origin in _children(el, "origin"):
-            _numbers(path, origin, "xyz", "0 0 0", 3, f"{what} <origin>")
-            _numbers(path, origin, "rpy", "0 0 0", 3, f"{what} <origin>")
-        if kind in MOVABLE_TYPES:
-            for axis in _children(el, "axis"):
-                xyz = _numbers(path, axis, "xyz", "1 0 0", 3, f"{what} <axis>")
-                if float(np.linalg.norm(xyz)) < 1e-9:
-                    raise _fail(path, _line(axis), f"{what} <axis>: xyz has zero length")
-        lower = upper = math.nan
-        limit_els = _children(el, "limit")
-        if limit_els:
-            lower = _limit_value(path, limit_els[0], "lower", f"{what} <limit>")
-            upper = _limit_value(path, limit_els[0], "upper", f"{what} <limit>")
-        mimic_els = _children(el, "mimic")
-        joints[name] = JointInfo(
-            name=name,
-            type=str(kind),
-            parent=ends["parent"],
-            child=ends["child"],
-            line=line,
-            lower=lower,
-            upper=upper,
-            has_limit=bool(limit_els),
-            mimic=(mimic_els[0].get("joint") or "?") if mimic_els else None,
-        )
-        elements[name] = el
-        parent_joint[ends["child"]] = name
-    return links, joints, parent_joint, elements
-
-
-def _chain(
-    path: Path,
-    links: Sequence[str],
-    joints: dict[str, JointInfo],
-    parent_joint: dict[str, str],
-    base_link: str | None,
-    ee_link: str,
-) -> tuple[str, list[str], list[str]]:
-    """The base link, the links from base to ee, and the joints between them (base first)."""
-    for label, link in (("ee_link", ee_link), ("base_link", base_link)):
-        if link is not None and link not in links:
-            shown = ", ".join(links[:40]) + (" ..." if len(links) > 40 else "")
-            raise URDFError(
-                f"{path}: {label} {link!r} is not a link of this URDF{closest(link, links)}; "
-                f"links: {shown}"
-            )
-    up_links = [ee_link]
-    up_joints: list[str] = []
-    current = ee_link
-    seen = {ee_link}
-    while current != base_link and current in parent_joint:
-        joint = joints[parent_joint[current]]
-        current = joint.parent
-        if current in seen:
-            raise _fail(path, joint.line, f"joint {joint.name!r} closes a cycle of links")
-        seen.add(current)
-        up_joints.append(joint.name)
-        up_links.append(current)
-    if base_link is None:
-        base_link = current
-    elif current != base_link:
-        # Is the base below the end-effector?
-        probe = base_link
-        while probe in parent_joint and probe != ee_link:
-            probe = joints[parent_joint[probe]].parent
-        hint = (
-            f"; ee_link {ee_link!r} is above base_link {base_link!r} in the tree (swapped?)"
-            if probe == ee_link
-            else f"; ee_link {ee_link!r} hangs below root link {current!r}, not below {base_link!r}"
-        )
-        raise URDFError(
-            f"{path}: no serial chain from base_link {base_link!r} to ee_link {ee_link!r}: "
-            f"the links are not connected{hint}"
-        )
-    return base_link, up_links[::-1], up_joints[::-1]
-
-
 # ------------------------------------------------------------------------------ kinematics
-def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rodrigues: rotations ``(N, 3, 3)`` by ``angle  # (N,)`` about unit ``axis  # (3,)``."""
-    x, y, z = axis
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s = np.sin(angle)[:, None, None]
-    c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
-
-
-@dataclass(frozen=True)
-class _ChainModel:
-    origins: tuple[np.ndarray, ...]  # (4, 4) T_parent_joint per chain joint (fixed ones too)
-    types: tuple[str, ...]
-    axes: tuple[np.ndarray, ...]  # (3,) unit axis in the joint frame
-
-    def fk(
-        self, q: np.ndarray, T_canonical_urdfbase: np.ndarray, T_ee_tcp: np.ndarray
-    ) -> tuple[np.ndarray, list[np.ndarray]]:
-        """``T_canonical_tcp  # (N, 4, 4)`` and each actuated joint's frame ``(N, 4, 4)``."""
-        n = q.shape[0]
-        T = np.broadcast_to(T_canonical_urdfbase, (n, 4, 4)).copy()
-        frames: list[np.ndarray] = []
-        k = 0
-        for origin, kind, axis in zip(self.origins, self.types, self.axes, strict=True):
-            T = T @ origin
-            if kind == "fixed":
-                continue
-            frames.append(T.copy())
-            motion = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-            if kind == "prismatic":
-                motion[:, :3, 3] = q[:, k, None] * axis
-            else:
-                motion[:, :3, :3] = _axis_rotation(axis, q[:, k])
-            T = T @ motion
-            k += 1
-        return T @ T_ee_tcp, frames
-
-    def jacobian(
-        self, q: np.ndarray, T_canonical_urdfbase: np.ndarray, T_ee_tcp: np.ndarray
-    ) -> np.ndarray:
-        """Geometric TCP Jacobians ``(N, 6, dof)``: rows vx vy vz wx wy wz, canonical frame."""
-        T_tcp, frames = self.fk(q, T_canonical_urdfbase, T_ee_tcp)
-        p_tcp = T_tcp[:, :3, 3]
-        moving = [(k, a) for k, a in zip(self.types, self.axes, strict=True) if k != "fixed"]
-        J = np.zeros((q.shape[0], 6, len(moving)))
-        for i, ((kind, axis), frame) in enumerate(zip(moving, frames, strict=True)):
-            z = frame[:, :3, :3] @ axis
-            if kind == "prismatic":
-                J[:, :3, i] = z
-            else:
-                J[:, :3, i] = np.cross(z, p_tcp - frame[:, :3, 3])
-                J[:, 3:, i] = z
-        return J
-
-
-def _load_with_yourdfpy(path: Path, data: bytes, chain_joints: Sequence[str]) -> _ChainModel:
-    import yourdfpy
-
-    try:
-        model = yourdfpy.URDF.load(
-            io.BytesIO(data),
-            build_scene_graph=False,
-            build_collision_scene_graph=False,
-            load_meshes=False,
-            load_collision_meshes=False,
-        )
-        joint_map = model.joint_map
-        origins, types, axes = [], [], []
-        for name in chain_joints:
-            joint = joint_map[name]
-            origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, float)
-            axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), float)
-            if joint.type != "fixed":
-                axis = axis / np.linalg.norm(axis)
-            origins.append(origin)
-            types.append(str(joint.type))
-            axes.append(axis)
-    except Exception as exc:  # yourdfpy raises whatever its parser hits
-        raise URDFError(
-            f"{path}: yourdfpy could not load the URDF ({type(exc).__name__}: {exc})"
-        ) from None
-    if not all(o.shape == (4, 4) and np.isfinite(o).all() for o in origins):
-        raise URDFError(f"{path}: a joint <origin> of the chain is not a finite rigid transform")
-    return _ChainModel(tuple(origins), tuple(types), tuple(axes))
-
-
 def _action_mask(J: np.ndarray) -> tuple[int, tuple[bool, ...]]:
     """Generic rank of ``J  # (N, 6, dof)`` and the 7-D action mask (see module docstring)."""
     U, S, _ = np.linalg.svd(J, full_matrices=True)  # U (N, 6, 6), S (N, min(6, dof))
@@ -467,6 +148,28 @@ def _action_mask(J: np.ndarray) -> tuple[int, tuple[bool, ...]]:
     for i in masked:
         mask[i] = False
     return rank, tuple(mask)
+
+
+def _checked_limits(path: Path, j: JointInfo) -> tuple[float, float]:
+    """``(lower, upper)`` of a revolute or prismatic chain joint, or :class:`URDFError`."""
+    what = f"joint {j.name!r} ({j.type}, in the arm chain)"
+
+    def fail(message: str) -> URDFError:
+        return URDFError(f"{path}:{j.line}: {message}" if j.line else f"{path}: {message}")
+
+    lo, hi = j.lower, j.upper
+    if not j.has_limit:
+        raise fail(f"{what}: missing <limit lower=... upper=...>")
+    for label, v in (("lower", lo), ("upper", hi)):
+        if math.isnan(v):
+            raise fail(f"{what}: <limit> {label} is missing or NaN (expected a finite number)")
+        if not math.isfinite(v):
+            raise fail(f"{what}: <limit> {label}={v} is not finite")
+    if lo > hi:
+        raise fail(f"{what}: inverted limits, lower {lo:g} > upper {hi:g}")
+    if lo == hi:
+        raise fail(f"{what}: lower == upper == {lo:g}, the joint cannot move")
+    return lo, hi
 
 
 # ----------------------------------------------------------------------------------- meshes
@@ -496,9 +199,10 @@ def resolve_mesh_uri(uri: str, urdf_dir: Path) -> Path | None:
     return full if full.is_file() else None
 
 
-def _mesh_warnings(path: Path, root: Any) -> list[str]:
+def _mesh_warnings(model: UrdfModel) -> list[str]:
+    path = model.path
     missing: list[str] = []
-    for el in root.iter("mesh"):
+    for el in model.root.iter("mesh"):
         uri = el.get("filename")
         if not uri:
             continue
@@ -507,7 +211,7 @@ def _mesh_warnings(path: Path, root: Any) -> list[str]:
         except (OSError, ValueError):
             found = None
         if found is None:
-            line = _line(el)
+            line = source_line(el)
             missing.append(f"{uri} (line {line})" if line else uri)
     if not missing:
         return []
@@ -530,60 +234,27 @@ def validate_urdf(
     path = Path(path)
     if not isinstance(ee_link, str) or not ee_link:
         raise URDFError(f"{path}: ee_link: expected a link name, found {ee_link!r}")
-    data, root = _parse_xml(path)
-    links, joints, parent_joint, _ = _parse_structure(path, root)
-    base, chain_links, chain_joints = _chain(path, links, joints, parent_joint, base_link, ee_link)
+    model = load_urdf(path)
+    chain = model.chain(base_link, ee_link)
     warnings: list[str] = []
-    names: list[str] = []
-    kinds: list[str] = []
     limits: list[tuple[float, float]] = []
-    for jname in chain_joints:
-        j = joints[jname]
-        what = f"joint {j.name!r} ({j.type}, in the arm chain)"
-        if j.type in ("floating", "planar"):
-            raise _fail(path, j.line, f"{what}: {j.type} joints cannot be part of an arm chain")
-        if j.type == "fixed":
-            continue
-        if j.mimic is not None:
-            raise _fail(
-                path,
-                j.line,
-                f"{what}: mimics joint {j.mimic!r}; mimic joints in the arm chain "
-                "are not supported",
-            )
+    moving = chain.moving_joints
+    for joint in moving:
+        j = joint.info
         if j.type == "continuous":
             lo, hi = CONTINUOUS_LIMITS
             warnings.append(
                 f"joint {j.name!r} is continuous: given limits [-2pi, 2pi] = [{lo:.4f}, {hi:.4f}] rad"
             )
         else:
-            lo, hi = j.lower, j.upper
-            if not j.has_limit:
-                raise _fail(path, j.line, f"{what}: missing <limit lower=... upper=...>")
-            for label, v in (("lower", lo), ("upper", hi)):
-                if math.isnan(v):
-                    raise _fail(
-                        path,
-                        j.line,
-                        f"{what}: <limit> {label} is missing or NaN (expected a finite number)",
-                    )
-                if not math.isfinite(v):
-                    raise _fail(path, j.line, f"{what}: <limit> {label}={v} is not finite")
-            if lo > hi:
-                raise _fail(path, j.line, f"{what}: inverted limits, lower {lo:g} > upper {hi:g}")
-            if lo == hi:
-                raise _fail(
-                    path, j.line, f"{what}: lower == upper == {lo:g}, the joint cannot move"
-                )
-        names.append(j.name)
-        kinds.append(j.type)
+            lo, hi = _checked_limits(path, j)
         limits.append((float(lo), float(hi)))
-    if not names:
+    if not moving:
         raise URDFError(
             f"{path}: zero DoF: no revolute, continuous or prismatic joint between base_link "
-            f"{base!r} and ee_link {ee_link!r} (chain: {' -> '.join(chain_links)})"
+            f"{chain.base_link!r} and ee_link {ee_link!r} (chain: {' -> '.join(chain.links)})"
         )
-    model = _load_with_yourdfpy(path, data, chain_joints)
+    kinds = [j.type for j in moving]
     rng = np.random.default_rng(seed)
     lo_arr = np.array(
         [
@@ -597,45 +268,48 @@ def validate_urdf(
             for (_, hi), k in zip(limits, kinds, strict=True)
         ]
     )
-    q = rng.uniform(lo_arr, hi_arr, size=(REACH_SAMPLES, len(names)))
-    Tb, Te = T_canonical_urdfbase.matrix, T_ee_tcp.matrix
-    T_tcp, _ = model.fk(q, Tb, Te)
+    q = rng.uniform(lo_arr, hi_arr, size=(REACH_SAMPLES, len(moving)))
+    folded = FoldedChain.of(chain, T_canonical_urdfbase.matrix, T_ee_tcp.matrix)
+    T_tcp = folded.fk(np.ascontiguousarray(q.T))
     reach = float(np.linalg.norm(T_tcp[:, :3, 3], axis=1).max())
     approach = T_tcp[:, :3, 2]  # TCP z axis in the canonical frame, (N, 3)
     top_down = (approach[:, 2] < -math.cos(math.radians(45.0))) & (T_tcp[:, 0, 3] > 0.0)
     q_ref = q[top_down][:JACOBIAN_SAMPLES]
     if len(q_ref) < 8:
         q_ref = q[:JACOBIAN_SAMPLES]
-    rank, mask = _action_mask(model.jacobian(q_ref, Tb, Te))
+    J, _ = folded.fk_and_jacobian(np.ascontiguousarray(q_ref.T))
+    rank, mask = _action_mask(J)
     if rank < 6:
         lost = [d for d, m in zip(ACTION_DIMS, mask, strict=True) if not m]
         warnings.append(
-            f"{len(names)}-DoF arm (Jacobian rank {rank} < 6): {6 - rank} Cartesian delta(s) "
+            f"{len(moving)}-DoF arm (Jacobian rank {rank} < 6): {6 - rank} Cartesian delta(s) "
             f"cannot be realised independently; masked out: {', '.join(lost)}"
         )
     if reach < 1e-3:
         warnings.append(f"reach is {reach:.4f} m: the TCP barely moves")
-    warnings.extend(_mesh_warnings(path, root))
+    warnings.extend(_mesh_warnings(model))
     return UrdfReport(
         path=path,
-        robot_name=str(root.get("name") or ""),
-        base_link=base,
+        robot_name=model.robot_name,
+        base_link=chain.base_link,
         ee_link=ee_link,
-        chain_links=tuple(chain_links),
-        joint_names=tuple(names),
+        chain_links=chain.links,
+        joint_names=tuple(j.name for j in moving),
         joint_types=tuple(kinds),
         joint_limits=tuple(limits),
         jacobian_rank=rank,
         action_mask=mask,
         reach=reach,
-        links=tuple(links),
-        joints=tuple(joints.values()),
+        links=model.links,
+        joints=tuple(model.joints.values()),
         warnings=tuple(warnings),
     )
 
 
 __all__ = [
     "CONTINUOUS_LIMITS",
+    "JOINT_TYPES",
+    "MOVABLE_TYPES",
     "JointInfo",
     "UrdfReport",
     "resolve_mesh_uri",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -59,9 +60,9 @@ def _episode(
     return state, objects, action
 
 
-def _robot(seed: int, n: int = 6, **kw: object) -> tuple[list, list, list]:
+def _robot(seed: int, **kw: Any) -> tuple[list, list, list]:
     rng = np.random.default_rng(seed)
-    eps = [_episode(rng, **kw) for _ in range(n)]  # type: ignore[arg-type]
+    eps = [_episode(rng, **kw) for _ in range(6)]
     return [e[0] for e in eps], [e[1] for e in eps], [e[2] for e in eps]
 
 
@@ -124,7 +125,7 @@ def test_robot_quantities_match_the_construction() -> None:
 
 
 def test_report_names_the_largest_misalignment() -> None:
-    common = {"obj": np.array([0.56, 0.0, -0.08]), "open_w": 0.080}
+    common: dict[str, Any] = {"obj": np.array([0.56, 0.0, -0.08]), "open_w": 0.080}
     panda = _robot(3, start=np.array([0.45, 0.0, 0.10]), grasp_offset=np.zeros(3),
                    closed_w=0.039, **common)  # fmt: skip
     ur5e = _robot(4, start=np.array([0.452, 0.0, 0.10]),  # 2 mm apart: within 5 mm
@@ -146,7 +147,7 @@ def test_report_names_the_largest_misalignment() -> None:
 
 
 def test_everything_aligned_says_so() -> None:
-    kw = {"start": np.array([0.45, 0.0, 0.1]), "obj": np.array([0.56, 0.0, -0.08]),
+    kw: dict[str, Any] = {"start": np.array([0.45, 0.0, 0.1]), "obj": np.array([0.56, 0.0, -0.08]),
           "grasp_offset": np.zeros(3), "open_w": 0.08, "closed_w": 0.04}  # fmt: skip
     report = alignment_report({"a": _robot(5, **kw), "b": _robot(5, **kw)})
     assert report.largest.startswith("no misalignment beyond tolerance")

@@ -57,3 +57,11 @@ def test_clip_action_matches_the_environment_bounds() -> None:
     np.testing.assert_array_equal(out[0], [1.0, -1.0, 0.5, 1.0, -1.0, 0.0, 1.0])
     assert out[1, 6] == 0.0
     assert a[0, 0] == 2.0  # the input is not modified
+
+
+def test_episode_order_is_numeric_by_session_then_episode() -> None:
+    from xembody.diagnose.data import episode_order
+
+    ids = ["panda/lift/session_10/episode_0", "panda/lift/session_2/episode_11",
+           "panda/lift/session_2/episode_3", "panda/lift/session_0/episode_7"]  # fmt: skip
+    assert sorted(ids, key=episode_order) == [ids[3], ids[2], ids[1], ids[0]]

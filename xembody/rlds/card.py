@@ -58,7 +58,7 @@ def dataset_card(
     views: Mapping[str, str] | None = None,
 ) -> str:
     """Markdown text of the card for one built config."""
-    from xembody.rlds.xdemo import XDEMO_VERSION
+    from xembody.rlds.version import XDEMO_VERSION
 
     counts = plan.counts()
     rows = [["embodiment", "task", "episodes", "successes", "success rate", "steps"]]

@@ -73,7 +73,7 @@ def dataset_metadata(
     """The metadata dict of one config's build."""
     from xembody.normalize.scaling import ActionScaler
     from xembody.rlds.statistics import xembody_statistics_dict
-    from xembody.rlds.xdemo import XDEMO_VERSION
+    from xembody.rlds.version import XDEMO_VERSION
 
     statistics = xembody_statistics_dict(plan.statistics) if plan.statistics is not None else None
     wrist: dict[str, bool] = {}

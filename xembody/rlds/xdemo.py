@@ -41,9 +41,9 @@ from xembody.rlds.convert import make_example
 from xembody.rlds.features import CAMERAS, FeatureLayout, feature_spec, tfds_features
 from xembody.rlds.plan import BuildPlan, make_plan, no_episodes_error
 from xembody.rlds.statistics import CONSUMER_FILE, XEMBODY_FILE
+from xembody.rlds.version import XDEMO_VERSION
 from xembody.robots.registry import load_registry
 
-XDEMO_VERSION = "2.0.0"
 POOLED_CONFIG = "all"
 RAW_DIR_ENV = "XEMBODY_RAW_DIR"
 IMAGE_SIZE_ENV = "XEMBODY_IMAGE_SIZE"

@@ -1,0 +1,227 @@
+"""``xdemo`` for Octo and OpenVLA: the dataset config, the ``standardize_fn``, ``unscale_action``.
+
+Written against Octo's ``octo/data/dataset.py`` (``make_dataset_from_rlds``), ``octo/data/oxe``
+(``OXE_DATASET_CONFIGS``, ``make_oxe_dataset_kwargs``) and OpenVLA's fork
+``prismatic/vla/datasets/rlds`` (``dataset.py``, ``oxe/configs.py``, ``oxe/materialize.py``); the
+recipe is in docs/consumers.md. Nothing here imports Octo, OpenVLA or dlimp; the standardize
+functions import TensorFlow only when called.
+
+- :data:`OXE_DATASET_CONFIG`: an ``OXE_DATASET_CONFIGS`` entry. ``proprio_encoding`` /
+  ``state_encoding`` = 2 (``POS_QUAT``: xyz + quaternion + gripper) and ``action_encoding`` = 1
+  (``EEF_POS``: delta xyz + delta roll/pitch/yaw + gripper opening, 1 = open), as plain ints: Octo
+  and OpenVLA compare with ``is`` against their own ``IntEnum`` members, so wrap them
+  (``ActionEncoding(cfg["action_encoding"])``) before adding the entry to their registry.
+  :func:`oxe_dataset_config` gives the entry for a build (camera keys ``None`` where the build has
+  no such camera: Octo's padding). ``action_scale`` are the fixed bounds of the stored action.
+- :func:`octo_dataset_kwargs` / :func:`openvla_dataset_kwargs`: the keyword arguments of their
+  ``make_dataset_from_rlds`` (statistics from the build's ``dataset_statistics.json``, train split).
+- :func:`standardize` (Octo: ``standardize_fn`` as the ModuleSpec :data:`OCTO_STANDARDIZE_SPEC`;
+  OpenVLA: the function itself) casts the action and state to float32 and adds
+  ``observation/proprio`` (= ``observation/state``).
+- :func:`unscale_action`: a policy's action in xdemo units (after the consumer's own
+  un-normalization) -> metres / radians per control step and the gripper opening.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.errors import UsageError
+
+#: The stored action's divisor per dimension: 0.05 m, 0.5 rad, gripper 1 (``ActionScaler``).
+ACTION_SCALE: tuple[float, ...] = (0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0)
+#: Octo/OpenVLA ``ProprioEncoding.POS_QUAT`` / ``StateEncoding.POS_QUAT``.
+POS_QUAT = 2
+#: Octo/OpenVLA ``ActionEncoding.EEF_POS``.
+EEF_POS = 1
+#: Normalize dx..dyaw, not the absolute gripper opening (both consumers' EEF_POS convention).
+ACTION_NORMALIZATION_MASK: list[bool] = [True] * 6 + [False]
+ABSOLUTE_ACTION_MASK: list[bool] = [False] * 6 + [True]
+LANGUAGE_KEY = "language_instruction"
+
+OXE_DATASET_CONFIG: dict[str, Any] = {
+    "image_obs_keys": {"primary": "image", "secondary": None, "wrist": "wrist_image"},
+    "depth_obs_keys": {"primary": None, "secondary": None, "wrist": None},
+    "proprio_encoding": POS_QUAT,  # Octo's name
+    "state_obs_keys": ["state"],  # OpenVLA: concatenated into observation/proprio (8-D)
+    "state_encoding": POS_QUAT,  # OpenVLA's name
+    "action_encoding": EEF_POS,
+    "action_scale": list(ACTION_SCALE),
+    "action_rotation": "extrinsic xyz euler of R[t+1] R[t]^T, canonical base frame",
+}
+
+#: Octo's ``standardize_fn`` (a ``ModuleSpec``: Octo instantiates it by import path).
+OCTO_STANDARDIZE_SPEC: dict[str, Any] = {
+    "module": "xembody.rlds.oxe",
+    "name": "standardize",
+    "args": (),
+    "kwargs": {},
+}
+
+
+def oxe_dataset_config(cameras: Sequence[str] = ("image", "wrist_image")) -> dict[str, Any]:
+    """:data:`OXE_DATASET_CONFIG` for a build with ``cameras`` (its features' camera keys).
+
+    A camera the build lacks is ``None``: Octo and OpenVLA then insert an empty-string padding
+    image that their pad mask marks as padding (never a black frame).
+    """
+    unknown = [c for c in cameras if c not in ("image", "wrist_image")]
+    if unknown:
+        raise UsageError(f"cameras: expected image and/or wrist_image, found {unknown}")
+    config = {k: (dict(v) if isinstance(v, dict) else v) for k, v in OXE_DATASET_CONFIG.items()}
+    config["image_obs_keys"] = {
+        "primary": "image" if "image" in cameras else None,
+        "secondary": None,
+        "wrist": "wrist_image" if "wrist_image" in cameras else None,
+    }
+    config["state_obs_keys"] = ["state"]
+    config["action_scale"] = list(ACTION_SCALE)
+    return config
+
+
+def build_cameras(version_dir: str | os.PathLike[str]) -> tuple[str, ...]:
+    """The camera features of a built version directory (from its ``metadata.json``)."""
+    import json
+
+    path = Path(version_dir) / "metadata.json"
+    try:
+        metadata = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read the build's metadata ({exc.strerror})") from None
+    cameras = metadata.get("cameras")
+    if not isinstance(cameras, list):
+        raise UsageError(f"{path}: field 'cameras' missing (a build older than xdemo 2.0.0?)")
+    return tuple(str(c) for c in cameras)
+
+
+def _common_kwargs(
+    config: str, data_dir: str | os.PathLike[str], version_dir: Path
+) -> dict[str, Any]:
+    statistics = version_dir / "dataset_statistics.json"
+    if not statistics.exists():
+        raise UsageError(f"{statistics}: missing; build xdemo/{config} first (xembody build)")
+    entry = oxe_dataset_config(build_cameras(version_dir))
+    return {
+        "name": f"xdemo/{config}",
+        "data_dir": str(data_dir),
+        "image_obs_keys": entry["image_obs_keys"],
+        "language_key": LANGUAGE_KEY,
+        "dataset_statistics": str(statistics),
+    }
+
+
+def _version_dir(config: str, data_dir: str | os.PathLike[str]) -> Path:
+    from xembody.rlds.version import XDEMO_VERSION
+
+    return Path(data_dir) / "xdemo" / config / XDEMO_VERSION
+
+
+def octo_dataset_kwargs(config: str, data_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """Keyword arguments of Octo's ``make_dataset_from_rlds`` for ``xdemo/<config>``.
+
+    Add ``train=...`` (and any of Octo's own options) when calling it.
+    """
+    kwargs = _common_kwargs(config, data_dir, _version_dir(config, data_dir))
+    kwargs.update(
+        {
+            "standardize_fn": dict(OCTO_STANDARDIZE_SPEC),
+            "proprio_obs_key": "proprio",
+            "action_normalization_mask": list(ACTION_NORMALIZATION_MASK),
+        }
+    )
+    return kwargs
+
+
+def openvla_dataset_kwargs(config: str, data_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """Keyword arguments of OpenVLA's ``make_dataset_from_rlds`` for ``xdemo/<config>``."""
+    kwargs = _common_kwargs(config, data_dir, _version_dir(config, data_dir))
+    kwargs.update(
+        {
+            "standardize_fn": standardize,
+            "state_obs_keys": ["state"],
+            "absolute_action_mask": list(ABSOLUTE_ACTION_MASK),
+            "action_normalization_mask": list(ACTION_NORMALIZATION_MASK),
+        }
+    )
+    return kwargs
+
+
+def standardize(trajectory: dict[str, Any]) -> dict[str, Any]:
+    """Octo's / OpenVLA's ``standardize_fn`` for xdemo (a trajectory as dlimp yields it).
+
+    ``action`` and ``observation/state`` as float32 and ``observation/proprio = state``
+    (8-D ``POS_QUAT``). Everything else is left as it is: the gripper is already an opening in
+    [0, 1] with 1 = open (OXE's convention), images are PNG bytes for the consumer to decode.
+    The last step's action is zero motion (there is no next pose; ``is_last``), as stored.
+    """
+    import tensorflow as tf
+
+    out = dict(trajectory)
+    observation = dict(out["observation"])
+    observation["state"] = tf.cast(observation["state"], tf.float32)
+    observation["proprio"] = observation["state"]
+    out["observation"] = observation
+    out["action"] = tf.cast(out["action"], tf.float32)
+    return out
+
+
+def unscale_action(
+    action: Any, scale: Sequence[float] | None = None, *, clip: bool = True
+) -> np.ndarray:
+    """A stored-units action ``(..., 7)`` -> ``[dx, dy, dz]`` m, ``[droll, dpitch, dyaw]`` rad
+    per control step and the gripper opening (1 = open), float64.
+
+    ``action``: what the policy predicts after the consumer's un-normalization (Octo's
+    ``unnormalization_statistics``, OpenVLA's ``unnorm_key``), i.e. in the dataset's units.
+    ``scale``: the divisors (default :data:`ACTION_SCALE`; a build's own are in its metadata,
+    ``action_bounds.scale``, see :func:`scale_from_metadata`). ``clip``: first clip motion to
+    [-1, 1] and the gripper to [0, 1], the stored range. The xembody environments take the
+    stored-units action directly; this is for a robot driven in metres and radians.
+    """
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape[-1:] != (7,):
+        raise UsageError(f"action: expected shape (..., 7), found {a.shape}")
+    s = np.asarray(ACTION_SCALE if scale is None else scale, dtype=np.float64)
+    if s.shape != (7,) or not np.all(np.isfinite(s)) or np.any(s <= 0):
+        raise UsageError(f"scale: expected 7 positive numbers, found {s.tolist()}")
+    if not np.all(np.isfinite(a)):
+        raise UsageError("action: NaN or inf in the policy's output")
+    if clip:
+        a = a.copy()
+        a[..., :6] = np.clip(a[..., :6], -1.0, 1.0)
+        a[..., 6] = np.clip(a[..., 6], 0.0, 1.0)
+    return a * s
+
+
+def scale_from_metadata(metadata: Mapping[str, Any]) -> tuple[float, ...]:
+    """``action_bounds.scale`` of a build's metadata (``tfds.builder(...).info.metadata``)."""
+    try:
+        scale = tuple(float(v) for v in metadata["action_bounds"]["scale"])
+    except (KeyError, TypeError, ValueError):
+        raise UsageError("metadata: field 'action_bounds.scale' missing or not numbers") from None
+    if len(scale) != 7:
+        raise UsageError(f"metadata: action_bounds.scale has {len(scale)} numbers, expected 7")
+    return scale
+
+
+__all__ = [
+    "ABSOLUTE_ACTION_MASK",
+    "ACTION_NORMALIZATION_MASK",
+    "ACTION_SCALE",
+    "EEF_POS",
+    "OCTO_STANDARDIZE_SPEC",
+    "OXE_DATASET_CONFIG",
+    "POS_QUAT",
+    "build_cameras",
+    "octo_dataset_kwargs",
+    "openvla_dataset_kwargs",
+    "oxe_dataset_config",
+    "scale_from_metadata",
+    "standardize",
+    "unscale_action",
+]

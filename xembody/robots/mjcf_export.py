@@ -32,7 +32,8 @@ import numpy as np
 from xembody.errors import URDFError, closest
 from xembody.robots.transforms import matrix_to_rpy, quat_xyzw_to_matrix, rotvec_to_matrix
 
-__all__ = ["ExportedChain", "export_serial_urdf"]
+#: ``matrix_to_rpy`` is re-exported for the export tools (defined in :mod:`xembody.robots.transforms`).
+__all__ = ["ExportedChain", "export_serial_urdf", "matrix_to_rpy"]
 
 _EPS = 1e-15
 

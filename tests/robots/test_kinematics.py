@@ -350,6 +350,10 @@ def test_fk_and_jacobian_match_pytorch_kinematics_and_mujoco(name: str) -> None:
     T_mj = kin.T_canonical_urdfbase @ _mujoco_base_ee(cfg, q[:50]) @ kin.T_ee_tcp
     assert np.abs(T[:50, :3, 3] - T_mj[:, :3, 3]).max() < 1e-12
     assert rotation_error(T[:50, :3, :3], T_mj[:, :3, :3]).max() < 1e-12
+    # the decision of docs/kinematics.md: pk's float32 URDF constants put even its float64 FK
+    # 1e-8..4e-7 off MuJoCo on every built-in robot (a test reference, never the implementation);
+    # should pk ever parse in float64, this fails and the decision is worth revisiting
+    assert np.abs(T_pk[:50] - T_mj).max() > 1e-9
 
 
 URDF_TEMPLATE = """<robot name="toy">

@@ -277,6 +277,40 @@ def test_numpy_fk_is_deterministic_and_bounded() -> None:
     assert np.isfinite(a.reach)
 
 
+def test_one_model_serves_validation_and_kinematics(tmp_path: Path) -> None:
+    """validate_urdf and Kinematics read the same chain: reach = max |FK| over the same samples."""
+    from xembody.robots.config import RobotConfig
+    from xembody.robots.kinematics import Kinematics
+    from xembody.robots.urdf_validation import REACH_SAMPLES
+
+    tcp = Transform((0.0, 0.0, 0.1))
+    report = validate_urdf(GOOD, ee_link="tool", T_ee_tcp=tcp, seed=3)
+    cfg = RobotConfig(
+        name="toy6", urdf=str(GOOD), base_link=report.base_link, ee_link="tool",
+        joint_names=report.joint_names, joint_limits=report.joint_limits, T_ee_tcp=tcp,
+    )  # fmt: skip
+    kin = Kinematics(cfg)
+    q = np.random.default_rng(3).uniform(kin.lower, kin.upper, size=(REACH_SAMPLES, kin.dof))
+    assert np.linalg.norm(kin.fk(q)[:, :3, 3], axis=1).max() == report.reach
+    assert kin.chain.links == report.chain_links
+
+
+def test_model_is_reparsed_when_the_file_changes(tmp_path: Path) -> None:
+    from xembody.robots.urdf_model import load_urdf
+
+    path = _variant(
+        tmp_path, '<origin xyz="0 0 0.3" rpy="0 0 0"/>', '<origin xyz="0 0 0.3" rpy="0 0 0"/>'
+    )
+    first = load_urdf(path)
+    assert load_urdf(path) is first  # cached by path and content
+    path.write_text(GOOD.read_text().replace('<origin xyz="0 0 0.3"', '<origin xyz="0 0 0.4"', 1))
+    second = load_urdf(path)
+    assert second is not first
+    j3 = next(j for j in second.chain(None, "tool").joints if j.name == "j3")
+    np.testing.assert_array_equal(j3.origin[:3, 3], [0.0, 0.0, 0.4])
+    assert j3.origin.dtype == np.float64 and j3.info.line == 26
+
+
 # --------------------------------------------------------------------------------- fuzzing
 _GOOD_BYTES = GOOD.read_bytes()
 

@@ -112,3 +112,20 @@ def test_physical_width_at_grasp_agrees_across_grippers() -> None:
         env.close()
     assert 0.035 < widths["panda"] < 0.043
     assert abs(widths["panda"] - widths["ur5e"]) < 0.003, widths
+
+
+def test_canonical_start_has_the_fingers_open_and_held_open(arms: dict[str, XEmbodyEnv]) -> None:
+    """robosuite resets panda's fingers half open (41 mm) and every gripper's command integrator
+    to half closed; the canonical start is fully open and stays so under an open command."""
+    registry = load_registry()
+    hold_open = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
+    for name in ("panda", "ur5e", "jaco"):
+        env = arms[name]
+        obs, _ = env.reset(seed=0)
+        widths = [float(obs["state"][7])]
+        for _ in range(5):
+            obs, *_ = env.step(hold_open)
+            widths.append(float(obs["state"][7]))
+        lo, hi = registry[name].gripper.width_range
+        assert widths[0] > lo + 0.9 * (hi - lo), (name, widths[0])
+        assert max(widths) - min(widths) < 1e-3, (name, widths)

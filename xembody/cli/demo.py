@@ -76,7 +76,8 @@ def _run(args: argparse.Namespace) -> int:
                       "--plots", str(work / "plots"), "--json", str(work / "validation.json")]),
         ("diagnose", ["diagnose", "--task", args.task, "--robots", args.robots,
                       "--steps", str(args.steps), "--eval-rollouts", str(args.eval_rollouts),
-                      "--seed", str(args.seed), "--data-dir", str(data_dir), "--out", str(results)]),
+                      "--seed", str(args.seed), "--data-dir", str(data_dir), "--out", str(results),
+                      "--start", args.start, "--workers", str(args.workers)]),
     ]  # fmt: skip
     from xembody.cli import COMMAND_MODULES
 

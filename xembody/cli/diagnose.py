@@ -79,6 +79,13 @@ def register(subparsers: Any) -> None:
         "embodiment-blind pooled verdict)",
     )
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--start",
+        choices=("canonical", "native"),
+        default=DEFAULTS.start,
+        help="how the rollout envs place the arm at reset; must match the data's "
+        "episode_metadata/start (default: canonical)",
+    )
     p.add_argument("--data-dir", default=None, help="TFDS data dir (default: TFDS's own)")
     p.add_argument("--out", default="results")
     p.add_argument("--no-closed-loop", action="store_true", help="offline evaluation only")
@@ -155,6 +162,7 @@ def _run(args: argparse.Namespace) -> int:
         onehot=not args.no_onehot,
         workers=args.workers,
         target_episodes=args.target_episodes,
+        start=args.start,
     )
     result = run_diagnostic(config)
     print(result.table())

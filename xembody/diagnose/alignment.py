@@ -199,12 +199,14 @@ def grasp_step(action: np.ndarray, close_below: float = CLOSE_BELOW) -> int | No
 
 def mean_quaternion(quats_xyzw: np.ndarray) -> np.ndarray:
     """Sign-free mean ``(4,)`` of unit quaternions ``(N, 4)``: the principal eigenvector of
-    ``sum q q^T`` (q and -q count the same), returned with ``w >= 0``."""
+    ``sum q q^T`` (q and -q count the same), returned with the state's sign rule
+    (``q . q_ref >= 0``, docs/conventions.md)."""
+    from xembody.normalize.rotations import hemisphere_quat_xyzw
+
     q = np.asarray(quats_xyzw, dtype=np.float64)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     _, vecs = np.linalg.eigh(q.T @ q)
-    m = vecs[:, -1]
-    return m if m[3] >= 0 else -m
+    return np.asarray(hemisphere_quat_xyzw(vecs[:, -1]))
 
 
 def rotation_angle_deg(qa: np.ndarray, qb: np.ndarray) -> float:

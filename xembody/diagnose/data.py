@@ -82,6 +82,8 @@ class EpisodeArrays:
     action: np.ndarray  # (T, 7) float32, scaled common action
     mask: np.ndarray  # (7,) bool, episode_metadata/action_mask
     images: np.ndarray | None = None  # (T, C, 3, H, W) uint8
+    #: episode_metadata/start (canonical | native); None in datasets older than 2.0.0
+    start: str | None = None
 
     def __len__(self) -> int:
         return len(self.action)
@@ -184,6 +186,7 @@ def load_episodes(
                 action=steps["action"].astype(np.float32),
                 mask=dims,
                 images=imgs,
+                start=meta["start"].numpy().decode() if "start" in meta else None,
             )
         )
     if not out:

@@ -104,15 +104,20 @@ def rollout_seed(seed: int, index: int) -> int:
 
 
 def make_eval_env(
-    task: str, robot: str, image_size: int | None = None, horizon: int | None = None
+    task: str,
+    robot: str,
+    image_size: int | None = None,
+    horizon: int | None = None,
+    start: str = "canonical",
 ) -> Any:
-    """The users' environment: ``xembody.envs.make`` (lowdim unless ``image_size``)."""
+    """The users' environment: ``xembody.envs.make`` (lowdim unless ``image_size``), placed at
+    reset as the training data was (``start``, docs/conventions.md "Task geometry")."""
     from xembody import envs
 
     kwargs: dict = {"obs_mode": "lowdim"} if image_size is None else {"image_size": image_size}
     if horizon is not None:
         kwargs["horizon"] = horizon
-    return envs.make(task, robot, **kwargs)
+    return envs.make(task, robot, start=start, **kwargs)
 
 
 def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> RolloutPhases:
@@ -143,9 +148,15 @@ class RolloutJob:
     extra: tuple[float, ...] | None = None  # appended to the policy features
     image_size: int | None = None  # None: lowdim
     horizon: int | None = None  # None: the task's
+    start: str = "canonical"  # how the env places the arm at reset
+
+    @property
+    def env_key(self) -> tuple[str, str, int | None, int | None, str]:
+        """The arguments of :func:`make_eval_env` (one env per key is reused)."""
+        return (self.task, self.robot, self.image_size, self.horizon, self.start)
 
 
-#: per worker process: environments by (task, robot, image_size, horizon), the last model
+#: per worker process: environments by RolloutJob.env_key, the last model
 _WORKER_ENVS: dict[tuple, Any] = {}
 _WORKER_MODEL: list[tuple[bytes, torch.nn.Module]] = []
 
@@ -163,7 +174,7 @@ def _worker_rollout(
     if not _WORKER_MODEL or _WORKER_MODEL[0][0] != model_bytes:
         _WORKER_MODEL[:] = [(model_bytes, pickle.loads(model_bytes))]
     model = _WORKER_MODEL[0][1]
-    key = (job.task, job.robot, job.image_size, job.horizon)
+    key = job.env_key
     if key not in _WORKER_ENVS:
         _WORKER_ENVS[key] = make_eval_env(*key)
     act = policy_fn(model, image=image, extra=None if job.extra is None else np.array(job.extra))
@@ -219,7 +230,7 @@ class RolloutPool:
             torch.set_num_threads(1)  # as in a worker: the same arithmetic, the same results
             out = []
             for job in jobs:
-                key = (job.task, job.robot, job.image_size, job.horizon)
+                key = job.env_key
                 if key not in self._envs:
                     self._envs[key] = make_eval_env(*key)
                 extra = None if job.extra is None else np.array(job.extra)
@@ -257,9 +268,10 @@ def closed_loop_success(
     seed: int = 0,
     image_size: int | None = None,
     progress: Callable[[], None] | None = None,
+    start: str = "canonical",
 ) -> Proportion:
     """Success over ``rollouts`` seeded episodes in ``xembody.envs`` (Wilson 95% interval)."""
-    env = make_eval_env(task, robot, image_size)
+    env = make_eval_env(task, robot, image_size, start=start)
     successes = 0
     try:
         for i in range(rollouts):

@@ -75,6 +75,19 @@ class DiagnoseConfig:
     workers: int = 1
     #: low-data transfer: the target robot keeps only its first K training episodes
     target_episodes: int | None = None
+    #: how the rollout envs place the arm at reset; must match the data's episode_metadata/start
+    start: str = "canonical"
+
+
+def check_start_mode(start: str, episodes: dict[str, list[EpisodeArrays]]) -> None:
+    """Refuse to roll out with another start mode than the training data was recorded with."""
+    for robot, eps in episodes.items():
+        found = sorted({e.start for e in eps if e.start is not None})
+        if found and found != [start]:
+            raise DatasetError(
+                f"xdemo/{robot}: episode_metadata/start is {found}, the rollouts would use "
+                f"start={start!r}; pass --start {found[0]} (docs/conventions.md, 'Task geometry')"
+            )
 
 
 @dataclass(frozen=True)
@@ -292,6 +305,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
         )
         for r in robots
     }
+    check_start_mode(config.start, single_train)
     K = config.target_episodes
     if K is not None:
         for r in robots:
@@ -357,6 +371,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
                         config.seed,
                         tuple(map(float, onehot_vector(r, robots))) if item.onehot else None,
                         image_size,
+                        start=config.start,
                     )
                     for r in item.eval_robots
                 ]

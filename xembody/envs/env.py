@@ -179,11 +179,14 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._step = 0
         self._T_canonical_tcp = np.eye(4)
         self._q_start_nominal: np.ndarray | None = None
+        self._gripper_open_command = np.zeros(self._gripper_dof)
         if self.start == "canonical" and self._kin is None:
             raise EnvError(
                 f"robot {self.robot.name!r}: start='canonical' needs a registry entry (URDF) for "
                 "inverse kinematics; use start='native'"
             )
+        if self.start == "canonical":
+            self._start_gripper_open()
 
         size = (image_size, image_size, 3)
         spaces: dict[str, gym.Space[Any]] = {
@@ -398,6 +401,8 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.start == "canonical":
             self._rob.init_qpos = self.start_joints(self.start_pose_for_episode())
         rs_obs = self.rs_env.reset()
+        if self.start == "canonical":
+            self._rob.gripper["right"].current_action = self._gripper_open_command.copy()
         if self.task.placement is not None:
             self._replace_objects()
             rs_obs = self.rs_env._get_observations(force_update=True)
@@ -408,6 +413,33 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.tracker.reset(T_tcp)
         obs = self._observe(rs_obs)
         return obs, self._info(np.zeros(6 + self._gripper_dof, np.float32), False)
+
+    def _start_gripper_open(self) -> None:
+        """Make every reset start with the fingers fully open (the canonical start).
+
+        robosuite resets some grippers half open (panda: 41 mm, about the width of a grasped
+        cube) and others fully open (Robotiq: 99 mm), and every gripper's command integrator to
+        "half closed". The open joint positions and the open command state are measured once here,
+        by holding the arm and commanding open until the fingers settle, and every reset starts
+        from them.
+        """
+        env = self.rs_env
+        env.reset()
+        d = env.sim.data
+        site_pos = np.array(d.site_xpos[self._site_id])
+        site_rot = matrix_to_rotvec(np.array(d.site_xmat[self._site_id]).reshape(3, 3))
+        hold = np.concatenate([site_pos, site_rot, [-1.0] * self._gripper_dof])
+        for _ in range(40):
+            env.step(hold)
+        q_open = np.array(d.qpos[self._gripper_qpos_idx], dtype=np.float64)
+        gripper = self._rob.gripper["right"]
+        # robosuite integrates the +-1 command into gripper.current_action, which its reset sets
+        # to zeros (half closed): the fingers then close for a few steps at every episode start
+        self._gripper_open_command = np.array(gripper.current_action, dtype=np.float64)
+        cls = type(gripper)
+        gripper.__class__ = type(
+            cls.__name__, (cls,), {"init_qpos": property(lambda _: q_open.copy())}
+        )
 
     # ---------------------------------------------------------------- canonical start
     def start_pose_for_episode(self) -> np.ndarray:

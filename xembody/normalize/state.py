@@ -72,7 +72,10 @@ def gripper_widths(
 ) -> np.ndarray:
     """Finger gaps ``steps``-shaped from native gripper positions ``steps`` or ``(*steps, G)``.
 
-    A gripper with ``pads`` needs all ``G`` joints (its gap is their forward kinematics).
+    A gripper with ``pads`` takes its gap from the forward kinematics of all ``G`` joints when
+    they are given; a recording that holds only the first gripper joint (ingested from a source
+    that gave a width, converted by the same linear map) gets the linear map back, which returns
+    the source's width exactly.
     """
     g = np.asarray(gripper_qpos, dtype=np.float64)
     if g.shape != steps and g.shape[:-1] != steps:
@@ -80,7 +83,7 @@ def gripper_widths(
             f"gripper_qpos: expected shape {steps} or {(*steps, len(config.gripper.joint_names))} "
             f"(one row per joint row), found {g.shape}"
         )
-    if config.gripper.pads:
+    if config.gripper.pads and g.shape[:-1] == steps and g.shape[-1] > 1:
         from xembody.robots.pads import pad_gap
 
         if not np.all(np.isfinite(g)):

@@ -6,6 +6,10 @@ directory: a reader sees either the old file or the new one, never a partial wri
 writer is killed. A new file gets the mode ``0o666 & ~umask`` (like ``open(path, "w")``); an
 existing file keeps its permission bits.
 
+``replace_directory(new, target)`` puts a finished directory in place of ``target``: where the
+kernel has ``renameat2(RENAME_EXCHANGE)`` (Linux) the two are swapped in one step, so a reader
+always finds a complete ``target`` (old or new), then the old tree is deleted.
+
 ``locked(path)`` holds an exclusive lock on ``<path>.lock`` (via ``filelock``) so that
 read-modify-write cycles of several processes on the same file are serialized. Re-read the file
 *inside* the lock, then write it atomically, and no concurrent update is lost.
@@ -100,6 +104,60 @@ def remove_stale_temp_files(path: str | os.PathLike[str]) -> list[Path]:
     return removed
 
 
+_AT_FDCWD = -100
+_RENAME_EXCHANGE = 2
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically with ``renameat2(RENAME_EXCHANGE)``; False where unsupported."""
+    import ctypes
+    import errno
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_uint,
+    ]
+    result = renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
+    if result == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False  # no RENAME_EXCHANGE on this kernel or file system
+    raise XEmbodyError(f"{b}: cannot swap in {a} ({os.strerror(code)})")
+
+
+def replace_directory(new: str | os.PathLike[str], target: str | os.PathLike[str]) -> None:
+    """Put the directory ``new`` at ``target`` (same file system), replacing what is there.
+
+    With ``renameat2(RENAME_EXCHANGE)`` the swap is one atomic step and the old tree is removed
+    afterwards; elsewhere the old tree is renamed aside first (a reader may then miss ``target``
+    between the two renames, but never sees a partial tree). ``new`` no longer exists afterwards.
+    """
+    import shutil
+
+    src, dst = Path(new), Path(target)
+    if not src.is_dir():
+        raise XEmbodyError(f"{src}: expected a directory to put in place of {dst}")
+    if not dst.exists():
+        os.replace(src, dst)
+    elif _exchange(src, dst):
+        shutil.rmtree(src)  # ``src`` now holds the old tree
+    else:
+        aside = dst.with_name(f".{dst.name}.old-{os.getpid()}.{secrets.token_hex(4)}")
+        os.replace(dst, aside)
+        os.replace(src, dst)
+        shutil.rmtree(aside, ignore_errors=True)
+    _fsync_directory(dst.parent if str(dst.parent) else Path("."))
+
+
 def _fsync_directory(directory: Path) -> None:
     """Make the rename durable (best effort: some filesystems cannot open a directory)."""
     try:
@@ -149,4 +207,5 @@ __all__ = [
     "lock_path",
     "locked",
     "remove_stale_temp_files",
+    "replace_directory",
 ]

@@ -43,7 +43,9 @@ def test_export_then_ingest_reproduces_the_dataset(job: tuple[Path, dict[str, An
         r = result[name]
         assert r["episodes"] == [6, 6] and r["lengths_equal"], name
         assert r["lengths"] == [17, 17, 17, 19, 19, 19]  # 41 and 46 samples at 50 Hz, name
-        assert r["max_abs"]["state"] <= 1e-6 and r["max_abs"]["action"] <= 1e-6, name
+        # the re-ingested joints are the float32 ones of xdemo 2.0.0: FK moves ~5e-8 m, which the
+        # 0.05 m scale makes ~1e-6 in the stored action
+        assert r["max_abs"]["state"] <= 1e-6 and r["max_abs"]["action"] <= 5e-6, name
         assert r["max_abs"]["joint_state"] == 0.0 and r["max_abs"]["raw_action"] == 0.0, name
         assert r["images_equal"] and r["splits_equal"], name
         assert r["splits"] == ["test", "train", "val"], name  # sessions kept: splits kept
@@ -53,8 +55,9 @@ def test_native_recordings_survive_the_round_trip(job: tuple[Path, dict[str, Any
     for native in (job[1]["native"], job[1]["native"]["pooled"]):
         assert [a for a, _ in native["files"]] == [b for _, b in native["files"]]
         assert len(native["files"]) == 3
-        assert native["joint_positions"] == 0.0
-        assert native["raw_action"] == 0.0 and native["object_state"] == 0.0
+        # xdemo 2.0.0 stores float32: the native float64 values come back rounded once
+        assert 0.0 < native["joint_positions"] <= 1e-6
+        assert native["raw_action"] <= 1e-6 and native["object_state"] <= 1e-6
         assert native["gripper_qpos"] <= 1e-6  # via the float32 gripper_width of the state
         assert native["flags_equal"]
         wrist = [["agentview", "robot0_eye_in_hand"], ["image", "wrist_image"]]
@@ -74,6 +77,10 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     assert set(info["splits"]) == {"train", "val", "test"}
     features = info["features"]
     assert features["observation.state"]["names"][-1] == "gripper_width"
+    # object poses where LeRobot's policies read environment state; no object_state
+    assert features["observation.environment_state"]["dtype"] == "float32"
+    assert "observation.object_state" not in features
+    assert features["is_action_pad"] == {"dtype": "bool", "shape": [1], "names": None}
     assert features["observation.joint_state"]["names"] == [f"joint{i}" for i in range(1, 7)]
     assert features["raw_action"]["shape"] == [5]  # longest native command (3 + session 2)
     assert features["observation.images.image"] == {
@@ -102,6 +109,14 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     assert all(e["tasks"] == ["pour"] for e in episodes)
     assert {e["xembody/raw_action_dim"] for e in episodes} == {3, 4, 5}
     assert "stats/action/mean" in episodes[0]
+    # per-episode image statistics (LeRobot's normalizer needs them after a dataset edit)
+    assert np.asarray(episodes[0]["stats/observation.images.image/mean"]).shape == (3, 1, 1)
+    assert episodes[0]["stats/observation.images.image/count"] == [episodes[0]["length"]]
+    assert not [k for k in episodes[0] if k.startswith(("stats/is_action_pad", "stats/next.done"))]
+    pad = data.column("is_action_pad").to_numpy()
+    assert pad.sum() == 6 and np.all(pad == data.column("next.done").to_numpy())
+    action = lr.column_array(data, "action")
+    np.testing.assert_array_equal(action[pad, :6], 0.0)  # the flagged frames: zero motion
 
     tasks = pq.read_table(root / lr.TASKS_PATH)
     pandas_meta = json.loads(tasks.schema.metadata[b"pandas"])
@@ -117,6 +132,17 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     assert np.asarray(stats["observation.images.image"]["mean"]).shape == (3, 1, 1)
     for key in ("min", "max", "mean", "std", "q01", "q99"):
         assert key in stats["observation.state"]
+    assert not [k for k, f in features.items() if f["dtype"] == "bool" and k in stats]
+    # raw_action is zero-padded to the longest command; its stats leave the padding out
+    raw = lr.column_array(data, "raw_action")
+    dims = np.repeat(
+        [e["xembody/raw_action_dim"] for e in episodes], [e["length"] for e in episodes]
+    )
+    np.testing.assert_allclose(stats["raw_action"]["mean"][4], raw[dims > 4, 4].mean(), atol=1e-6)
+    assert stats["raw_action"]["mean"][4] != pytest.approx(raw[:, 4].mean())
+    xembody = json.loads((root / lr.XEMBODY_META_PATH).read_text())
+    assert sorted(i for ids in xembody["splits"].values() for i in ids) == list(range(6))
+    assert set(xembody["split_views"]["mini"]) <= set(xembody["splits"]["train"])
 
 
 def test_pooled_export_pads_joints(job: tuple[Path, dict[str, Any]]) -> None:
@@ -126,12 +152,44 @@ def test_pooled_export_pads_joints(job: tuple[Path, dict[str, Any]]) -> None:
     assert info["robot_type"] == f"mixed:{ROBOT}"
     assert features["observation.joint_state"]["shape"] == [7]  # panda7 is registered
     assert features["observation.joint_state"]["names"] == [f"joint_{i}" for i in range(7)]
-    assert features["observation.joint_state_mask"]["dtype"] == "bool"
+    # the mask is not an observation.* key: LeRobot would normalize it as a state input
+    assert "observation.joint_state_mask" not in features
+    assert features["joint_state_mask"]["dtype"] == "bool"
     data = lr.read_parquet_dir(root, "data")
-    mask = lr.column_array(data, "observation.joint_state_mask")
+    mask = lr.column_array(data, "joint_state_mask")
     joints = lr.column_array(data, "observation.joint_state")
     assert mask[:, :6].all() and not mask[:, 6].any()
     assert np.all(joints[:, 6] == 0.0)
+    stats = json.loads((root / lr.STATS_PATH).read_text())
+    assert "joint_state_mask" not in stats  # no statistics of a bool feature
+    # the padded 7th joint: no exported robot has one, so no data (zeros), never a fake spread
+    assert stats["observation.joint_state"]["std"][6] == 0.0
+    np.testing.assert_allclose(
+        stats["observation.joint_state"]["mean"][:6], joints[:, :6].mean(0), atol=1e-6
+    )
+
+
+def test_overwrite_swaps_the_export_in_whole(
+    job: tuple[Path, dict[str, Any]], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from xembody.interchange import lerobot_export
+
+    out = tmp_path / "export"
+    export_lerobot(f"xdemo/{ROBOT}", out, data_dir=job[0] / "tfds1")
+    (out / "marker").write_text("old")
+    seen: dict[str, bool] = {}
+    real = lerobot_export.replace_directory
+
+    def checked(new: Path, target: Path) -> None:
+        seen["old_whole"] = (target / "marker").exists() and (target / lr.INFO_PATH).exists()
+        seen["new_whole"] = (new / lr.INFO_PATH).exists() and (new / lr.STATS_PATH).exists()
+        real(new, target)
+
+    monkeypatch.setattr(lerobot_export, "replace_directory", checked)
+    export_lerobot(f"xdemo/{ROBOT}", out, data_dir=job[0] / "tfds1", overwrite=True)
+    assert seen == {"old_whole": True, "new_whole": True}  # no rmtree-then-move window
+    assert not (out / "marker").exists() and (out / lr.INFO_PATH).exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["export"]  # no temp or aside copy left
 
 
 def test_export_errors(tmp_path: Path) -> None:

@@ -10,28 +10,45 @@ memory does not grow with the pixels.
 
 Frame features (``meta/info.json``):
 
-===============================  =========  ===========================================
-``observation.state``            float32    (8,) ``[x, y, z, qx, qy, qz, qw, gripper_width]``
-``observation.joint_state``      float64    (J,) native joints (registry names; ``all``:
-                                            padded to the largest DoF, ``joint_<i>``)
-``observation.joint_state_mask`` bool       (J,) ``all`` only: true for a real joint
-``observation.object_state``     float64    (K,) only if any episode has objects; zero-padded
-``action``                       float32    (7,) scaled common action (``DESIGN.md``)
-``raw_action``                   float64    (A,) robot-native command, zero-padded to the
-                                            longest; per-episode length in the episodes table
-``next.reward``                  float32    reward for the action taken at this frame
-``next.done``                    bool       true on the last frame of an episode
-``is_terminal``                  bool       episode ended by success/failure on this frame
-``observation.images.image``     image      third-person camera (PNG in the parquet)
-``observation.images.wrist_image`` image    eye-in-hand camera (only if any episode has one)
-===============================  =========  ===========================================
+=================================  =========  =========================================
+``observation.state``              float32    (8,) ``[x, y, z, qx, qy, qz, qw, gripper_width]``
+``observation.joint_state``        float32    (J,) native joints (registry names; ``all``:
+                                              padded to the largest DoF, ``joint_<i>``)
+``joint_state_mask``               bool       (J,) ``all`` only: true for a real joint (no
+                                              ``observation.`` prefix: not a policy input)
+``observation.environment_state``  float32    (K,) task object poses, 7 per object (only if
+                                              any episode has objects); zero-padded.
+                                              LeRobot's name for environment state (ACT /
+                                              Diffusion read it as the ENV feature)
+``action``                         float32    (7,) scaled common action (docs/conventions.md)
+``raw_action``                     float32    (A,) robot-native command, zero-padded to the
+                                              longest; per-episode length in the episodes table
+``next.reward``                    float32    reward for the action taken at this frame
+``next.done``                      bool       true on the last frame of an episode
+``is_terminal``                    bool       episode ended by success/failure on this frame
+``is_action_pad``                  bool       true on the last frame: its action is the
+                                              zero-motion placeholder (no next pose), not a
+                                              demonstrated action
+``observation.images.image``       image      third-person camera (PNG in the parquet)
+``observation.images.wrist_image`` image      eye-in-hand camera (only if any episode has one)
+=================================  =========  =========================================
 
 plus LeRobot's ``timestamp`` (``frame_index / fps``), ``frame_index``, ``episode_index``,
 ``index`` and ``task_index``. The LeRobot *task* is the language instruction. The episodes table
-carries LeRobot's columns and ``xembody/...`` columns (embodiment, task, episode and session ids,
-success, terminated, split, dof, raw_action_dim, object_state_dim, has_image, has_wrist_image,
-file_path) so :mod:`xembody.interchange.ingest` can restore native episodes exactly;
-``meta/xembody.json`` keeps the xdemo metadata (conventions, action bounds, source version).
+carries LeRobot's columns, per-episode ``stats/<feature>/<stat>`` (images included: per-channel
+statistics of up to :data:`IMAGE_STAT_FRAMES` frames of that episode) and ``xembody/...`` columns
+(embodiment, task, episode and session ids, success, terminated, split, dof, raw_action_dim,
+object_state_dim, has_image, has_wrist_image, file_path) so :mod:`xembody.interchange.ingest` can
+restore native episodes; ``meta/xembody.json`` keeps the xdemo metadata (conventions, action
+bounds, source version) and the split episode lists.
+
+Statistics (``meta/stats.json``): every non-bool feature (LeRobot normalizes by feature; a bool
+one cannot be normalized). Zero padding is left out: in ``all`` a ``observation.joint_state``
+column counts only the frames of robots that have that joint, ``raw_action`` and
+``observation.environment_state`` columns only the episodes that fill them. Splits: LeRobot
+ignores ``info.json`` ``splits`` (kept as episode ranges); select them with
+``LeRobotDataset(..., episodes=...)`` from ``meta/xembody.json`` ``splits`` (docs/consumers.md).
+Values are the float32 ones of ``xdemo`` 2.0.0.
 """
 
 from __future__ import annotations
@@ -46,10 +63,17 @@ from typing import Any
 
 import numpy as np
 
+from xembody._atomic import replace_directory
 from xembody.errors import DatasetError
 from xembody.interchange import lerobot_format as lr
 
 SPLIT_ORDER: tuple[str, ...] = ("train", "val", "test")
+#: LeRobot's environment-state feature (``OBS_ENV_STATE``): where ACT / Diffusion read it.
+ENV_STATE = "observation.environment_state"
+#: Not under ``observation.``: LeRobot makes every ``observation.*`` key a normalized policy input.
+JOINT_MASK = "joint_state_mask"
+#: True on each episode's last frame, whose action is the zero-motion placeholder.
+ACTION_PAD = "is_action_pad"
 CAMERAS: tuple[str, ...] = ("image", "wrist_image")
 #: At most this many frames per episode are decoded for the image statistics.
 IMAGE_STAT_FRAMES = 16
@@ -136,9 +160,15 @@ def _text(value: Any) -> str:
 
 
 def _pad(rows: np.ndarray, width: int) -> np.ndarray:
-    out = np.zeros((rows.shape[0], width), dtype=np.float64)
-    out[:, : rows.shape[1]] = rows
+    out = np.zeros((rows.shape[0], width), dtype=np.float32)
+    out[:, : rows.shape[1]] = rows[:, :width]
     return out
+
+
+def _width(ep: dict[str, Any], key: str, stored: np.ndarray) -> int:
+    """The real columns of a zero-padded feature (``episode_metadata/<key>``, xdemo >= 2.0.0)."""
+    value = ep["episode_metadata"].get(key)
+    return int(value) if value is not None else int(stored.shape[1])
 
 
 def export_lerobot(
@@ -181,38 +211,41 @@ def export_lerobot(
     pooled = "joint_state_mask" in episodes[0]["steps"]["observation"]
     fps = _rate(episodes)
     joint_dim = int(episodes[0]["steps"]["observation"]["joint_state"].shape[1])
-    raw_dim = max(int(e["steps"]["raw_action"].shape[1]) for e in episodes)
-    obj_dim = max(int(e["steps"]["observation"]["object_state"].shape[1]) for e in episodes)
+    for e in episodes:
+        e["raw_dim"] = _width(e, "raw_action_dim", e["steps"]["raw_action"])
+        e["obj_dim"] = _width(e, "object_state_dim", e["steps"]["observation"]["object_state"])
+    raw_dim = max(e["raw_dim"] for e in episodes)
+    obj_dim = max(e["obj_dim"] for e in episodes)
     has_image = any(bool(e["episode_metadata"]["has_image"]) for e in episodes)
     has_wrist = any(bool(e["episode_metadata"]["has_wrist_image"]) for e in episodes)
-    image_shape = [int(v) for v in meta.get("image_size", (0, 0))] + [3]
-    if image_shape[0] == 0:
-        image_shape = list(builder.info.features["steps"]["observation"]["image"].shape)
+    observation_features = builder.info.features["steps"]["observation"]
+    image_shape = [int(v) for v in meta.get("image_size") or (0, 0)] + [3]
+    if image_shape[0] == 0 and "image" in observation_features:
+        image_shape = list(observation_features["image"].shape)
     joint_names = _joint_names(config, joint_dim, pooled)
 
     features: dict[str, dict[str, Any]] = {
         "observation.state": {"dtype": "float32", "shape": [8],
                               "names": ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_width"]},
-        "observation.joint_state": {"dtype": "float64", "shape": [joint_dim], "names": joint_names},
+        "observation.joint_state": {"dtype": "float32", "shape": [joint_dim], "names": joint_names},
     }  # fmt: skip
     if pooled:
-        features["observation.joint_state_mask"] = {
-            "dtype": "bool", "shape": [joint_dim], "names": joint_names,
-        }  # fmt: skip
+        features[JOINT_MASK] = {"dtype": "bool", "shape": [joint_dim], "names": joint_names}
     if obj_dim:
-        features["observation.object_state"] = {
-            "dtype": "float64", "shape": [obj_dim], "names": [f"object_{i}" for i in range(obj_dim)]
+        features[ENV_STATE] = {
+            "dtype": "float32", "shape": [obj_dim], "names": [f"object_{i}" for i in range(obj_dim)]
         }  # fmt: skip
     features["action"] = {
         "dtype": "float32", "shape": [7],
         "names": ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"],
     }  # fmt: skip
     features["raw_action"] = {
-        "dtype": "float64", "shape": [raw_dim], "names": [f"raw_{i}" for i in range(raw_dim)]
+        "dtype": "float32", "shape": [raw_dim], "names": [f"raw_{i}" for i in range(raw_dim)]
     }  # fmt: skip
     features["next.reward"] = {"dtype": "float32", "shape": [1], "names": None}
     features["next.done"] = {"dtype": "bool", "shape": [1], "names": None}
     features["is_terminal"] = {"dtype": "bool", "shape": [1], "names": None}
+    features[ACTION_PAD] = {"dtype": "bool", "shape": [1], "names": None}
     cameras: list[str] = []
     for camera, present in (("image", has_image), ("wrist_image", has_wrist)):
         if present:
@@ -230,9 +263,10 @@ def export_lerobot(
         if text not in tasks:
             tasks.append(text)
 
-    tmp = target.with_name(f"{target.name}.tmp-{os.getpid()}")
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     numeric: dict[str, list[np.ndarray]] = {}
+    valid: dict[str, list[np.ndarray]] = {}  # per column: which rows are real (not padding)
     rows: list[dict[str, Any]] = []
     image_samples: dict[str, list[np.ndarray]] = {c: [] for c in cameras}
     writer = lr.FrameFileWriter(tmp, features, lr.DATA_FILES_SIZE_IN_MB)
@@ -247,9 +281,15 @@ def export_lerobot(
                     f"{info['episode_id']!r}"
                 )
             columns = _frame_columns(ep, episode_index, index, tasks, fps, raw_dim, obj_dim, pooled)
-            for name, values in columns.items():
-                numeric.setdefault(name, []).append(values)
             T = len(columns["frame_index"])
+            real = _real_columns(ep, T, raw_dim, obj_dim)
+            for name, values in columns.items():
+                if features[name]["dtype"] == "bool":
+                    continue  # no statistics of a bool feature
+                numeric.setdefault(name, []).append(values)
+                if name in real:
+                    valid.setdefault(name, []).append(real[name])
+            episode_images: dict[str, np.ndarray] = {}
             for camera in cameras:
                 key = f"observation.images.{camera}"
                 encoded = [bytes(b) for b in frames[camera]]
@@ -259,18 +299,28 @@ def export_lerobot(
                     for i, b in enumerate(encoded)
                 ]  # fmt: skip
                 pick = np.unique(np.linspace(0, T - 1, min(T, IMAGE_STAT_FRAMES)).astype(int))
-                image_samples[camera].extend(
-                    lr.decode_image(encoded[i], f"{source}, episode {episode_index}") for i in pick
+                sampled = np.stack(
+                    [
+                        lr.decode_image(encoded[i], f"{source}, episode {episode_index}")
+                        for i in pick
+                    ]
                 )
+                image_samples[camera].extend(sampled)
+                episode_images[key] = sampled
             chunk, file = writer.write(columns)
-            rows.append(_episode_row(ep, episode_index, index, T, chunk, file, columns, features))
+            row = _episode_row(ep, episode_index, index, T, chunk, file, columns, features)
+            for key, sampled in episode_images.items():
+                for stat, value in lr.image_stats(sampled, T).items():
+                    row[f"stats/{key}/{stat}"] = value
+            rows.append(row)
             index += T
         writer.close()
 
         stats_all: dict[str, Any] = {}
         for name, parts in numeric.items():
             values = np.concatenate([np.asarray(p).reshape(len(p), -1) for p in parts])
-            stats_all[name] = lr.feature_stats(values)
+            rows_real = np.concatenate(valid[name]) if name in valid else None
+            stats_all[name] = lr.feature_stats(values, rows_real)
         for camera in cameras:
             stats_all[f"observation.images.{camera}"] = lr.image_stats(
                 np.stack(image_samples[camera]), index
@@ -301,6 +351,11 @@ def export_lerobot(
             "source_version": source.name,
             "source_dir": str(source),
             "pooled": pooled,
+            "splits": {
+                split: [i for i, e in enumerate(episodes) if e["split"] == split]
+                for split in splits
+            },
+            "split_views": _view_episodes(meta, episodes),
             "xdemo_metadata": _jsonable(meta),
         }
         _write_episodes(tmp / lr.EPISODES_PATH.format(chunk_index=0, file_index=0), rows)
@@ -308,10 +363,8 @@ def export_lerobot(
         lr.write_json(tmp / lr.STATS_PATH, stats_all)
         lr.write_json(tmp / lr.XEMBODY_META_PATH, xembody_meta)
         lr.write_json(tmp / lr.INFO_PATH, info_json)
-        if target.exists():
-            shutil.rmtree(target)
         target.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(tmp, target)
+        replace_directory(tmp, target)  # the old export stays whole until the swap
     finally:
         writer.close()
         shutil.rmtree(tmp, ignore_errors=True)
@@ -340,18 +393,19 @@ def _frame_columns(
     frame_index = np.arange(T, dtype=np.int64)
     columns: dict[str, Any] = {
         "observation.state": obs["state"].astype(np.float32),
-        "observation.joint_state": obs["joint_state"].astype(np.float64),
+        "observation.joint_state": obs["joint_state"].astype(np.float32),
     }
     if pooled:
-        columns["observation.joint_state_mask"] = obs["joint_state_mask"].astype(bool)
+        columns[JOINT_MASK] = obs["joint_state_mask"].astype(bool)
     if obj_dim:
-        columns["observation.object_state"] = _pad(obs["object_state"], obj_dim)
+        columns[ENV_STATE] = _pad(obs["object_state"][:, : ep["obj_dim"]], obj_dim)
     columns.update({
         "action": steps["action"].astype(np.float32),
-        "raw_action": _pad(steps["raw_action"], raw_dim),
+        "raw_action": _pad(steps["raw_action"][:, : ep["raw_dim"]], raw_dim),
         "next.reward": steps["reward"].astype(np.float32),
         "next.done": frame_index == T - 1,
         "is_terminal": steps["is_terminal"].astype(bool),
+        ACTION_PAD: frame_index == T - 1,
         "timestamp": (frame_index / fps).astype(np.float32),
         "frame_index": frame_index,
         "episode_index": np.full(T, episode_index, dtype=np.int64),
@@ -361,12 +415,44 @@ def _frame_columns(
     return columns
 
 
+def _real_columns(ep: dict[str, Any], T: int, raw_dim: int, obj_dim: int) -> dict[str, np.ndarray]:
+    """``{feature: (T, D) bool}``: the entries that are data, not zero padding."""
+    dof = int(ep["episode_metadata"]["dof"])
+    joint_dim = int(ep["steps"]["observation"]["joint_state"].shape[1])
+    out = {
+        "observation.joint_state": np.tile(np.arange(joint_dim) < dof, (T, 1)),
+        "raw_action": np.tile(np.arange(raw_dim) < ep["raw_dim"], (T, 1)),
+    }
+    if obj_dim:
+        out[ENV_STATE] = np.tile(np.arange(obj_dim) < ep["obj_dim"], (T, 1))
+    return out
+
+
+def _view_episodes(meta: dict[str, Any], episodes: list[dict[str, Any]]) -> dict[str, list[int]]:
+    """Episode indices of the xdemo split views (``mini``, ``test_<robot>``)."""
+    out: dict[str, list[int]] = {}
+    views = meta.get("split_views") or {}
+    for view in views:
+        if view == "mini":
+            out[view] = [i for i, e in enumerate(episodes) if e["split"] == "train"][
+                : int(str(views[view]).split(":")[1].rstrip("]"))
+            ]
+        elif view.startswith("test_"):
+            robot = view[len("test_") :]
+            out[view] = [
+                i
+                for i, e in enumerate(episodes)
+                if e["split"] == "test" and _text(e["episode_metadata"]["embodiment"]) == robot
+            ]
+    return out
+
+
 def _episode_row(
     ep: dict[str, Any], episode_index: int, first: int, T: int, chunk: int, file: int,
     columns: dict[str, Any], features: dict[str, dict[str, Any]],
 ) -> dict[str, Any]:  # fmt: skip
     """One row of ``meta/episodes``: LeRobot's columns, per-episode stats, ``xembody/...``."""
-    info, steps = ep["episode_metadata"], ep["steps"]
+    info = ep["episode_metadata"]
     row: dict[str, Any] = {
         "episode_index": episode_index,
         "tasks": [ep["instruction"]],
@@ -385,14 +471,15 @@ def _episode_row(
         "xembody/terminated": bool(info["terminated"]),
         "xembody/split": ep["split"],
         "xembody/dof": int(info["dof"]),
-        "xembody/raw_action_dim": int(steps["raw_action"].shape[1]),
-        "xembody/object_state_dim": int(steps["observation"]["object_state"].shape[1]),
+        "xembody/raw_action_dim": int(ep["raw_dim"]),
+        "xembody/object_state_dim": int(ep["obj_dim"]),
+        "xembody/start": _text(info.get("start", b"native")),
         "xembody/has_image": bool(info["has_image"]),
         "xembody/has_wrist_image": bool(info["has_wrist_image"]),
         "xembody/file_path": _text(info["file_path"]),
     }
     for name, values in columns.items():
-        if features[name]["dtype"] in ("float32", "float64", "int64", "bool"):
+        if features[name]["dtype"] in ("float32", "float64", "int64"):
             for stat, value in lr.feature_stats(np.asarray(values).reshape(T, -1)).items():
                 row[f"stats/{name}/{stat}"] = value
     return row
@@ -407,12 +494,13 @@ def _rate(episodes: list[dict[str, Any]]) -> int:
             rates.add(round(1.0 / float(np.median(np.diff(t))), 6))
     if not rates:
         return 20
-    if len(rates) > 1:
+    # float32 timestamps: 20 Hz reads as 19.999997; one part in 1e4 is a float32 reading error
+    if max(rates) - min(rates) > 1e-4 * max(rates):
         raise DatasetError(
             f"xdemo: episodes at different rates {sorted(rates)} Hz; LeRobot needs one fps"
         )
-    rate = rates.pop()
-    if abs(rate - round(rate)) > 1e-6:
+    rate = float(np.median(sorted(rates)))
+    if abs(rate - round(rate)) > 1e-4 * rate:
         raise DatasetError(f"xdemo: rate {rate} Hz is not an integer; LeRobot needs an integer fps")
     return round(rate)
 

@@ -216,19 +216,38 @@ def write_json(path: Path, body: Any) -> None:
     path.write_text(json.dumps(body, indent=4, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
-def feature_stats(values: np.ndarray) -> dict[str, Any]:
-    """LeRobot statistics of ``values  # (N, ...)`` over axis 0 (JSON-ready lists)."""
+def feature_stats(values: np.ndarray, valid: np.ndarray | None = None) -> dict[str, Any]:
+    """LeRobot statistics of ``values  # (N, ...)`` over axis 0 (JSON-ready lists).
+
+    ``valid  # (N, D)`` bool (``values`` as ``(N, D)``): only those entries count, per column
+    (zero padding left out); a column without any valid entry gets zeros. ``count`` is ``N``.
+    """
     x = np.asarray(values, dtype=np.float64)
-    stats: dict[str, Any] = {
-        "min": x.min(axis=0).tolist(),
-        "max": x.max(axis=0).tolist(),
-        "mean": x.mean(axis=0).tolist(),
-        "std": x.std(axis=0).tolist(),
-        "count": [int(x.shape[0])],
-    }
-    for q in QUANTILES:
-        stats[f"q{round(q * 100):02d}"] = np.quantile(x, q, axis=0).tolist()
-    return stats
+    if valid is None:
+        stats: dict[str, Any] = {
+            "min": x.min(axis=0).tolist(),
+            "max": x.max(axis=0).tolist(),
+            "mean": x.mean(axis=0).tolist(),
+            "std": x.std(axis=0).tolist(),
+            "count": [int(x.shape[0])],
+        }
+        for q in QUANTILES:
+            stats[f"q{round(q * 100):02d}"] = np.quantile(x, q, axis=0).tolist()
+        return stats
+    x = x.reshape(x.shape[0], -1)
+    ok = np.asarray(valid, dtype=bool).reshape(x.shape)
+    names = ["min", "max", "mean", "std", *(f"q{round(q * 100):02d}" for q in QUANTILES)]
+    table = {name: np.zeros(x.shape[1]) for name in names}
+    for d in range(x.shape[1]):
+        column = x[ok[:, d], d]
+        if column.size:
+            table["min"][d], table["max"][d] = column.min(), column.max()
+            table["mean"][d], table["std"][d] = column.mean(), column.std()
+            for q in QUANTILES:
+                table[f"q{round(q * 100):02d}"][d] = np.quantile(column, q)
+    out: dict[str, Any] = {name: table[name].tolist() for name in names}
+    out["count"] = [int(x.shape[0])]
+    return {k: out[k] for k in ["min", "max", "mean", "std", "count", *names[4:]]}
 
 
 def image_stats(frames: np.ndarray, count: int) -> dict[str, Any]:

@@ -11,7 +11,8 @@ Features used, by name (``info.json`` ``features``):
   ``action`` when the dataset is an xembody export (its action is the common action).
 - ``raw_action`` (xembody exports; cut to each episode's ``xembody/raw_action_dim``), else
   ``action``: kept as ``raw_action``.
-- ``next.reward`` -> reward; ``observation.object_state`` (cut to ``xembody/object_state_dim``).
+- ``next.reward`` -> reward; ``observation.environment_state`` (``observation.object_state`` in
+  exports before xdemo 2.0.0) -> object state (cut to ``xembody/object_state_dim``).
 - ``image`` features (PNG/JPEG bytes in the parquet) -> cameras named after the key's last part
   (``observation.images.wrist_image`` -> ``wrist_image``); an xembody export's all-zero stand-ins
   (``xembody/has_image`` false) are dropped. ``video`` features are decoded with OpenCV when it is
@@ -34,6 +35,9 @@ from xembody.interchange import lerobot_format as lr
 from xembody.interchange.ingest.rejected import REJECTING_ERRORS, Rejected
 from xembody.interchange.source import SourceEpisode
 from xembody.robots.config import RobotConfig
+
+#: Object poses: LeRobot's environment state (xembody exports >= 2.0.0), the older name.
+OBJECT_KEYS: tuple[str, ...] = ("observation.environment_state", "observation.object_state")
 
 
 def _names(spec: dict[str, Any]) -> list[str] | None:
@@ -162,8 +166,9 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
                 if ours and "xembody/raw_action_dim" in row:
                     actions = actions[:, : int(row["xembody/raw_action_dim"])]
             objects = None
-            if "observation.object_state" in features:
-                objects = lr.column_array(data, "observation.object_state", rows)
+            object_key = next((k for k in OBJECT_KEYS if k in features), None)
+            if object_key is not None:
+                objects = lr.column_array(data, object_key, rows)
                 if ours and "xembody/object_state_dim" in row:
                     objects = objects[:, : int(row["xembody/object_state_dim"])]
             reward = (

@@ -65,3 +65,14 @@ def test_tasks_and_stats(tmp_path: Path) -> None:
     frames[..., 0] = 255
     image = lr.image_stats(frames, count=40)
     assert image["mean"] == [[[1.0]], [[0.0]], [[0.0]]] and image["count"] == [40]
+
+
+def test_stats_leave_padding_out() -> None:
+    x = np.array([[1.0, 5.0], [3.0, 0.0], [5.0, 0.0]])  # column 1: one real value, then padding
+    valid = np.array([[True, True], [True, False], [True, False]])
+    stats = lr.feature_stats(x, valid)
+    assert stats["mean"] == [3.0, 5.0] and stats["std"][1] == 0.0
+    assert stats["min"] == [1.0, 5.0] and stats["q50"] == [3.0, 5.0]
+    assert stats["count"] == [3]
+    assert list(stats) == list(lr.feature_stats(x))  # same fields, same order
+    assert lr.feature_stats(x, np.zeros((3, 2), bool))["mean"] == [0.0, 0.0]  # no data: zeros

@@ -170,11 +170,13 @@ def test_split_all_holds_every_episode_once(built: dict[str, Path], config: str)
     parts = {s: ids(s) for s in ("train", "val", "test")}
     assert sorted(every) == sorted(parts["train"] + parts["val"] + parts["test"])
     views = json.loads((version_dir / "metadata.json").read_text())["split_views"]
-    assert set(ids(views["mini"])) <= set(parts["train"])
+    assert set(views) == ({"mini"} if config == "panda" else {"mini", "test_panda", "test_ur5e"})
+    mini = ids(views["mini"]["split"])  # a TFDS slice of train
+    assert set(mini) <= set(parts["train"]) and len(mini) < len(parts["train"]) + 1
     if config != "panda":
         for robot in ROBOTS:
-            mine = [e for e in parts["test"] if e.startswith(f"{robot}/")]
-            assert sorted(ids(views[f"test_{robot}"])) == sorted(mine) and mine
+            assert views[f"test_{robot}"] == {"split": "test", "embodiment": robot}
+            assert [e for e in parts["test"] if e.startswith(f"{robot}/")]
 
 
 @pytest.mark.parametrize("config", CONFIGS)

@@ -112,8 +112,11 @@ LOADER = textwrap.dedent(
             info["splits"][split] = episodes
         info["views"] = {}
         for view, spec in builder.info.metadata["split_views"].items():
-            ds = tfds.load(f"xdemo/{config}", data_dir=data_dir, split=spec)
+            ds = tfds.load(f"xdemo/{config}", data_dir=data_dir, split=spec["split"])
+            if "embodiment" in spec:  # the documented filter
+                ds = ds.filter(lambda e: e["episode_metadata"]["embodiment"] == spec["embodiment"])
             info["views"][view] = [ep["episode_metadata"]["episode_id"].numpy().decode() for ep in ds]
+        info["view_specs"] = builder.info.metadata["split_views"]
         ds = tfds.load(f"xdemo/{config}", data_dir=data_dir, split="all")
         info["all_ids"] = [ep["episode_metadata"]["episode_id"].numpy().decode() for ep in ds]
         spec = tfds.load(f"xdemo/{config}", data_dir=data_dir, split="train").element_spec
@@ -238,9 +241,16 @@ def test_splits_by_session(loaded: dict[str, Any]) -> None:
         }
         assert per_robot_test
     train_ids = {e["episode_id"] for e in splits["train"]}
+    specs = loaded["configs"]["all"]["view_specs"]
+    assert specs["test_panda"] == {"split": "test", "embodiment": "panda"}
+    assert specs["mini"]["split"] == f"train[:{len(views['mini'])}]"
     mini = views["mini"]
-    assert set(mini) <= train_ids and len(mini) == 2 * len(ROBOTS)
-    assert {m.split("/")[0] for m in mini} == set(ROBOTS)
+    assert set(mini) <= train_ids and len(mini) >= 2 * len(ROBOTS)
+    # the shortest stored-order prefix with 2 episodes of each robot: one fewer lacks one
+    counts = [sum(m.startswith(f"{r}/") for m in mini) for r in ROBOTS]
+    assert min(counts) == 2 and sum(m.startswith(mini[-1].split("/")[0] + "/") for m in mini) == 2
+    order = [e["episode_id"] for e in splits["train"]]  # read with shuffle_files=False
+    assert set(order[: len(mini)]) == set(mini)
     every_id = [e["episode_id"] for s in ("train", "val", "test") for e in splits[s]]
     assert sorted(loaded["configs"]["all"]["all_ids"]) == sorted(every_id)
     assert len(set(every_id)) == len(every_id)
@@ -351,7 +361,8 @@ def test_statistics_files(built: dict[str, Any], loaded: dict[str, Any]) -> None
         assert section in card
     assert "| panda | lift |" in card and "0.05, 0.05, 0.05, 0.5, 0.5, 0.5" in card
     assert '- `lift`: "lift"\n' in card
-    assert "Version 2.0.0" in card and "q . q_ref >= 0" in card and "`test[" in card
+    assert "Version 2.0.0" in card and "q . q_ref >= 0" in card and "| `train[:" in card
+    assert "| test_ur5e | `test` | `episode_metadata/embodiment == 'ur5e'` |" in card
     metadata = json.loads((version_dir / "metadata.json").read_text())
     assert metadata["instructions"] == {"lift": ["lift"]}
     assert metadata["q_ref_xyzw"] == [1.0, 0.0, 0.0, 0.0]

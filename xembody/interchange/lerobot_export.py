@@ -355,7 +355,7 @@ def export_lerobot(
                 split: [i for i, e in enumerate(episodes) if e["split"] == split]
                 for split in splits
             },
-            "split_views": _view_episodes(meta, episodes),
+            "split_views": _view_episodes(builder, meta, episodes),
             "xdemo_metadata": _jsonable(meta),
         }
         _write_episodes(tmp / lr.EPISODES_PATH.format(chunk_index=0, file_index=0), rows)
@@ -428,22 +428,26 @@ def _real_columns(ep: dict[str, Any], T: int, raw_dim: int, obj_dim: int) -> dic
     return out
 
 
-def _view_episodes(meta: dict[str, Any], episodes: list[dict[str, Any]]) -> dict[str, list[int]]:
-    """Episode indices of the xdemo split views (``mini``, ``test_<robot>``)."""
+def _view_episodes(
+    builder: Any, meta: dict[str, Any], episodes: list[dict[str, Any]]
+) -> dict[str, list[int]]:
+    """Episode indices of the xdemo split views (``mini``, ``test_<robot>``; metadata
+    ``split_views``: ``{"split": <TFDS split string>[, "embodiment": <filter>]}``)."""
+    import tensorflow_datasets as tfds
+
+    index = {_text(e["episode_metadata"]["episode_id"]): i for i, e in enumerate(episodes)}
+    skip = {"steps": tfds.decode.SkipDecoding()}
     out: dict[str, list[int]] = {}
-    views = meta.get("split_views") or {}
-    for view in views:
-        if view == "mini":
-            out[view] = [i for i, e in enumerate(episodes) if e["split"] == "train"][
-                : int(str(views[view]).split(":")[1].rstrip("]"))
-            ]
-        elif view.startswith("test_"):
-            robot = view[len("test_") :]
-            out[view] = [
-                i
-                for i, e in enumerate(episodes)
-                if e["split"] == "test" and _text(e["episode_metadata"]["embodiment"]) == robot
-            ]
+    for view, spec in dict(meta.get("split_views") or {}).items():
+        if not isinstance(spec, dict) or not isinstance(spec.get("split"), str):
+            continue
+        ds = builder.as_dataset(split=spec["split"], decoders=skip, shuffle_files=False)
+        robot = spec.get("embodiment")
+        out[view] = sorted(
+            index[_text(m["episode_id"])]
+            for m in tfds.as_numpy(ds.map(lambda e: e["episode_metadata"]))
+            if robot is None or _text(m["embodiment"]) == robot
+        )
     return out
 
 

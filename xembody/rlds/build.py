@@ -182,8 +182,9 @@ def build_config(
         built = Path(str(builder.data_path))
         splits = {name: int(s.num_examples) for name, s in builder.info.splits.items()}
         plan = builder._plan
-        if plan is not None and plan.mini:
-            splits["mini"] = len(plan.mini)  # a view (train[:n]), not a TFDS split
+        mini = builder.views.get("mini", {}).get("split", "")
+        if mini.startswith("train[:"):
+            splits["mini"] = int(mini[len("train[:") : -1])  # a view (train[:k]), not a split
         num_steps = sum(e.num_steps for e in plan.episodes.values()) if plan else 0
         num_quarantined = len(plan.quarantine) if plan else 0
         num_episodes = len(plan.episodes) if plan else 0

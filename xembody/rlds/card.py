@@ -29,7 +29,8 @@ Version 2.0.0 (from 1.0.0), breaking:
   `canonical` (IK to the task's start TCP pose, the same for every arm) or `native`
   (robosuite's initial joints).
 - **Consumers (Octo, OpenVLA, LeRobot).** `split="all"` holds each episode once: `mini` and
-  `test_<robot>` are no longer copied splits but slices of train/test (see "Splits").
+  `test_<robot>` are no longer copied splits but views: a slice of train and a filter of test
+  by `episode_metadata/embodiment` (see "Splits").
   `dataset_statistics.json` is in the Octo/OpenVLA layout (top-level `action` / `proprio`,
   `mask` = dimensions to normalize); xembody's per-embodiment statistics moved to
   `xembody_statistics.json` (the commanded dimensions are `commanded_mask`). Every step feature
@@ -55,7 +56,7 @@ def dataset_card(
     split_sizes: dict[str, int],
     *,
     cameras: tuple[str, ...] = ("image", "wrist_image"),
-    views: Mapping[str, str] | None = None,
+    views: Mapping[str, Mapping[str, str]] | None = None,
 ) -> str:
     """Markdown text of the card for one built config."""
     from xembody.rlds.version import XDEMO_VERSION
@@ -68,8 +69,11 @@ def dataset_card(
             [robot, task, str(c["episodes"]), str(c["successes"]), f"{rate:.1%}", str(c["steps"])]
         )
     split_rows = [["split", "episodes"]] + [[k, str(v)] for k, v in sorted(split_sizes.items())]
-    view_rows = [["view", "TFDS split string"]] + [
-        [k, f"`{v}`"] for k, v in sorted((views or {}).items())
+    view_rows = [["view", "TFDS split", "filter"]] + [
+        [k, f"`{v['split']}`", f"`episode_metadata/embodiment == {v['embodiment']!r}`"]
+        if "embodiment" in v
+        else [k, f"`{v['split']}`", "none"]
+        for k, v in sorted((views or {}).items())
     ]
     views_text = _table(view_rows) if views else "None (no train episodes, or no test episodes)."
     starts = sorted({ep.start for ep in plan.episodes.values()})
@@ -138,7 +142,7 @@ Splits (by collection session, never by episode; `split="all"` holds each episod
 
 {_table(split_rows)}
 
-Views (slices of the splits above, not copies; TFDS shuffling is off, so they are stable):
+Views (subsets of the splits above, never copies; `split="all"` does not count them twice):
 
 {views_text}
 
@@ -177,8 +181,8 @@ experts. Step t holds the observation at t and the action taken at t.
   u < 0.85 train, < 0.95 val, else test. If a robot has no train session its smallest-u session
   moves to train; with 3+ sessions an empty test, then val, split takes the largest-u session
   of the bigger of train and val. `test_<robot>` (a view in `all`) are a robot's test sessions;
-  `mini` (a view) holds the {MINI_EPISODES} train episodes per (embodiment, task) with the
-  smallest sha256 of the episode id.
+  `mini` (a view) is the shortest prefix of train, in the order TFDS stored it, that holds
+  {MINI_EPISODES} episodes of every (embodiment, task).
 
 ## Action statistics
 

@@ -99,7 +99,7 @@ def dataset_metadata(
         # DESIGN: one canonical instruction per task on every robot; more than one is a defect
         "instructions": {task: sorted(v) for task, v in sorted(instructions.items())},
         "splits": {name: len(keys) for name, keys in plan.splits.items()},
-        "split_views": plan.views(pooled),
+        "split_views": {},  # set by the builder once the examples are written
         "num_quarantined": len(plan.quarantine),
         "action_clipped_count": plan.clipped_count.tolist(),
         "action_outlier_count": plan.outlier_count.tolist(),

@@ -23,15 +23,7 @@ import numpy as np
 from xembody.collect.recording import list_recordings, read_episode, read_header
 from xembody.errors import DatasetError, RecordingError, XEmbodyError
 from xembody.rlds.convert import ConvertedEpisode, check_episode, check_widths, convert_numeric
-from xembody.rlds.splits import (
-    TEST,
-    TRAIN,
-    VAL,
-    assign_sessions,
-    mini_subset,
-    ordered_split,
-    split_views,
-)
+from xembody.rlds.splits import TEST, TRAIN, VAL, assign_sessions
 from xembody.robots.config import RobotConfig
 
 
@@ -79,18 +71,12 @@ class BuildPlan:
     embodiments: tuple[str, ...]
     episodes: Mapping[str, PlannedEpisode]
     session_split: Mapping[str, str]
-    splits: Mapping[str, tuple[str, ...]]  # train/val/test -> episode keys, in stored order
+    splits: Mapping[str, tuple[str, ...]]  # train/val/test -> episode keys, sorted
     quarantine: tuple[QuarantinedEpisode, ...]
     statistics: Any  # xembody.normalize.DatasetStatistics, or None without train episodes
     clipped_count: np.ndarray  # (7,)
     outlier_count: np.ndarray  # (7,)
     skipped_files: tuple[str, ...] = field(default=())  # recordings of other embodiments
-    mini: tuple[str, ...] = field(default=())  # the mini episodes (a prefix of train)
-
-    def views(self, pooled: bool) -> dict[str, str]:
-        """``{view: TFDS split string}`` (``mini``, and ``test_<robot>`` when ``pooled``)."""
-        embodiment_of = {k: ep.embodiment for k, ep in self.episodes.items()}
-        return split_views(self.splits, embodiment_of, self.mini, pooled)
 
     def counts(self) -> dict[tuple[str, str], dict[str, int]]:
         """``{(embodiment, task): {episodes, successes, steps}}`` over all accepted episodes."""
@@ -259,16 +245,12 @@ def make_plan(
             outliers += numeric.outlier_count * mask
 
     session_split = assign_sessions({(e.embodiment, e.session_id) for e in episodes.values()})
-    by_split: dict[str, list[tuple[str, str]]] = defaultdict(list)
+    by_split: dict[str, list[str]] = defaultdict(list)
     for key in sorted(episodes):
-        by_split[session_split[episodes[key].session_id]].append((episodes[key].embodiment, key))
-    mini = mini_subset((episodes[k].embodiment, episodes[k].task, k) for _, k in by_split[TRAIN])
+        by_split[session_split[episodes[key].session_id]].append(key)
     out_splits: dict[str, tuple[str, ...]] = {
-        name: tuple(ordered_split(name, by_split[name], mini))
-        for name in (TRAIN, VAL, TEST)
-        if by_split.get(name)
+        name: tuple(by_split[name]) for name in (TRAIN, VAL, TEST) if by_split.get(name)
     }
-    mini_keys = tuple(k for k in out_splits.get(TRAIN, ()) if k in mini)
 
     statistics = None
     train = out_splits.get(TRAIN, ())
@@ -293,7 +275,6 @@ def make_plan(
         clipped_count=clipped,
         outlier_count=outliers,
         skipped_files=tuple(skipped),
-        mini=mini_keys,
     )
 
 

@@ -10,16 +10,18 @@ Rule (per embodiment; sessions are ``<robot>/<task>/session_<k>`` ids):
    largest-``u`` session of the bigger of train and val (ties: train). So 1 session -> train;
    2 sessions -> train (+ val or test only if the hash puts one there); 3+ sessions -> at least
    one session in each of train, val and test.
-3. ``mini``: per (embodiment, task), the :data:`MINI_EPISODES` train episodes with the smallest
-   ``sha256(episode_id)`` (a deterministic subset of train, for smoke tests).
+3. ``mini``: the shortest prefix of train, in the order TFDS stored it (TFDS shuffles by a hash of
+   the example key; deterministic), that holds :data:`MINI_EPISODES` episodes of every
+   (embodiment, task) in train (all of a pair's episodes where it has fewer). A smoke-test subset.
 
 Only train, val and test are TFDS splits, so ``split="all"`` (what Octo and OpenVLA read for
-statistics) holds every episode exactly once. ``mini`` and ``test_<robot>`` are *views*: TFDS
-sub-split slices of those splits. The builder stores examples in a fixed order
-(:func:`ordered_split`; TFDS shuffling is off): train starts with the ``mini`` episodes, so
-``mini = train[:n]``; test is grouped by embodiment, so ``test_<robot> = test[a:b]``. The slices
-are in the dataset metadata (``split_views``) and the card. Splits without episodes are not
-declared (TFDS cannot write an empty split).
+statistics) holds every episode exactly once. ``mini`` and ``test_<robot>`` are *views*, never
+copies: ``mini = train[:k]`` (a TFDS slice) and ``test_<robot>`` = test filtered by
+``episode_metadata/embodiment``. TFDS shuffling stays on (an ordered TFDS dataset refuses the
+interleaved, file-shuffled reads of dlimp and ``shuffle_files=True``), so the builder reads the
+stored train order back after writing. The views are in the dataset metadata (``split_views``:
+``{view: {"split": <TFDS split string>, "embodiment": <filter or absent>}}``) and the card.
+Splits without episodes are not declared (TFDS cannot write an empty split).
 """
 
 from __future__ import annotations
@@ -69,71 +71,44 @@ def assign_sessions(sessions: Iterable[tuple[str, str]]) -> dict[str, str]:
     return out
 
 
-def mini_subset(train_episodes: Iterable[tuple[str, str, str]]) -> set[str]:
-    """Episode ids of ``mini`` from ``(embodiment, task, episode_id)`` train episodes."""
-    groups: dict[tuple[str, str], list[str]] = defaultdict(list)
-    for robot, task, episode_id in train_episodes:
-        groups[(robot, task)].append(episode_id)
-    chosen: set[str] = set()
-    for ids in groups.values():
-        chosen.update(sorted(ids, key=lambda e: (unit_hash(e), e))[:MINI_EPISODES])
-    return chosen
-
-
 def split_names(assignment: Mapping[str, str]) -> list[str]:
     """The declared TFDS split names, in order (only non-empty ones; never a view)."""
     present = set(assignment.values())
     return [s for s in (TRAIN, VAL, TEST) if s in present]
 
 
-def ordered_split(
-    split: str, episodes: Iterable[tuple[str, str]], mini: Iterable[str] = ()
-) -> list[str]:
-    """The stored order of ``(embodiment, episode_id)`` pairs of one split (episode ids).
-
-    train: the ``mini`` episodes first (by embodiment, then hash), then the rest by
-    ``sha256(episode_id)`` (embodiments interleaved); test: grouped by embodiment (sorted), by hash
-    inside; any other split: by hash.
-    """
-    chosen = set(mini)
-    pairs = list(episodes)
-
-    def by_hash(pair: tuple[str, str]) -> tuple[float, str]:
-        return (unit_hash(pair[1]), pair[1])
-
-    if split == TRAIN:
-        head = sorted((p for p in pairs if p[1] in chosen), key=lambda p: (p[0], *by_hash(p)))
-        tail = sorted((p for p in pairs if p[1] not in chosen), key=by_hash)
-        return [p[1] for p in head + tail]
-    if split == TEST:
-        return [p[1] for p in sorted(pairs, key=lambda p: (p[0], *by_hash(p)))]
-    return [p[1] for p in sorted(pairs, key=by_hash)]
+def mini_prefix(train_order: Sequence[tuple[str, str]]) -> int:
+    """``k`` of ``mini = train[:k]``: the shortest prefix of the stored train order
+    ``[(group, episode_id)]`` (group = (embodiment, task)) that holds :data:`MINI_EPISODES`
+    episodes of every group (all of a group's episodes where it has fewer)."""
+    totals: dict[str, int] = defaultdict(int)
+    for group, _ in train_order:
+        totals[group] += 1
+    need = {g: min(MINI_EPISODES, n) for g, n in totals.items()}
+    seen: dict[str, int] = defaultdict(int)
+    for k, (group, _) in enumerate(train_order, start=1):
+        seen[group] += 1
+        if all(seen[g] >= n for g, n in need.items()):
+            return k
+    return len(train_order)
 
 
 def split_views(
-    ordered: Mapping[str, Sequence[str]],
-    embodiment_of: Mapping[str, str],
-    mini: Iterable[str],
-    pooled: bool,
-) -> dict[str, str]:
-    """``{view: TFDS split string}``: ``mini`` and (``pooled``) ``test_<robot>``.
+    stored: Mapping[str, Sequence[tuple[str, str, str]]], pooled: bool
+) -> dict[str, dict[str, str]]:
+    """``{view: {"split": TFDS split string[, "embodiment": filter]}}``: ``mini`` and (``pooled``)
+    ``test_<robot>``.
 
-    ``ordered``: the stored order of each split (:func:`ordered_split`).
+    ``stored``: per split, ``(embodiment, task, episode_id)`` in the order TFDS stored them.
     """
-    views: dict[str, str] = {}
-    n_mini = len(set(mini))
-    train = list(ordered.get(TRAIN, ()))
-    if n_mini:
-        if set(train[:n_mini]) != set(mini):
-            raise ValueError("split_views: train does not start with the mini episodes")
-        views[MINI] = f"{TRAIN}[:{n_mini}]"
+    views: dict[str, dict[str, str]] = {}
+    train = stored.get(TRAIN, ())
+    if train:
+        k = mini_prefix([(f"{r}/{t}", e) for r, t, e in train])
+        views[MINI] = {"split": f"{TRAIN}[:{k}]"}
     if pooled:
-        test = list(ordered.get(TEST, ()))
-        for robot in sorted({embodiment_of[e] for e in test}):
-            rows = [i for i, e in enumerate(test) if embodiment_of[e] == robot]
-            if rows != list(range(rows[0], rows[-1] + 1)):
-                raise ValueError(f"split_views: test episodes of {robot!r} are not contiguous")
-            views[f"{TEST}_{robot}"] = f"{TEST}[{rows[0]}:{rows[-1] + 1}]"
+        for robot in sorted({r for r, _, _ in stored.get(TEST, ())}):
+            views[f"{TEST}_{robot}"] = {"split": TEST, "embodiment": robot}
     return views
 
 
@@ -145,8 +120,7 @@ __all__ = [
     "TRAIN",
     "VAL",
     "assign_sessions",
-    "mini_subset",
-    "ordered_split",
+    "mini_prefix",
     "split_names",
     "split_views",
     "unit_hash",

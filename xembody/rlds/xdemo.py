@@ -12,9 +12,10 @@ Cameras: a build whose recordings have no camera frames has no image feature (fo
 ``image_size=0`` / ``$XEMBODY_IMAGE_SIZE=0`` says so explicitly); ``wrist_image`` only where a
 recording has an eye-in-hand camera. A build whose features disagree with its recordings fails.
 
-Splits: train / val / test only, so ``split="all"`` holds each episode once; ``mini`` and
-``test_<robot>`` are slices (``DatasetInfo.metadata["split_views"]``, :mod:`xembody.rlds.splits`).
-TFDS shuffling is off so that the slices are stable.
+Splits: train / val / test only, so ``split="all"`` holds each episode once; ``mini`` (a slice of
+train) and ``test_<robot>`` (test filtered by embodiment) are views
+(``DatasetInfo.metadata["split_views"]``, :mod:`xembody.rlds.splits`), computed from the stored
+train order, which is read back from the written files.
 
 Beside the TFDS files each version directory gets ``dataset_statistics.json`` (the Octo/OpenVLA
 layout) and ``xembody_statistics.json`` (per embodiment and pooled), both over the train split
@@ -40,6 +41,7 @@ from xembody.errors import DatasetError
 from xembody.rlds.convert import make_example
 from xembody.rlds.features import CAMERAS, FeatureLayout, feature_spec, tfds_features
 from xembody.rlds.plan import BuildPlan, make_plan, no_episodes_error
+from xembody.rlds.splits import split_views
 from xembody.rlds.statistics import CONSUMER_FILE, XEMBODY_FILE
 from xembody.rlds.version import XDEMO_VERSION
 from xembody.robots.registry import load_registry
@@ -66,7 +68,8 @@ RELEASE_NOTE_2 = (
     "flips sign at the working pose. (b) Start pose: episode_metadata/start records how the "
     "robot was placed at reset ('canonical' = IK to the task's start TCP pose, 'native' = "
     "robosuite's joints). (c) Consumers: split 'all' holds each episode once (mini and "
-    "test_<robot> are slices of train/test, see metadata split_views); dataset_statistics.json "
+    "test_<robot> are views: a train slice and a filter of test, see metadata split_views); "
+    "dataset_statistics.json "
     "is in the Octo/OpenVLA layout (action/proprio, mask = dims to normalize), xembody's "
     "per-embodiment statistics moved to xembody_statistics.json (commanded_mask); every step "
     "feature is float32 or an image (joint_state, raw_action, object_state, timestamp were "
@@ -209,6 +212,7 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         self._progress = bool(progress)
         self._quiet = bool(quiet)
         self._plan: BuildPlan | None = None
+        self.views: dict[str, dict[str, str]] = {}  # split_views, set after writing
         self._bar: Any = None
         self._marker_dir: str | None = None
         super().__init__(**kwargs)
@@ -262,7 +266,6 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
             features=tfds_features(self._resolve_layout()),
             homepage="https://github.com/xembody/xembody",
             metadata=tfds.core.MetadataDict(),
-            disable_shuffling=True,  # stable order: mini and test_<robot> are slices
         )
 
     def _raw_root(self, dl_manager: Any) -> str:
@@ -317,13 +320,13 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         registry = load_registry()
         jobs = [
             (
-                position,  # TFDS key: with shuffling off, the stored order
+                key,
                 plan.episodes[key].file_path,
                 plan.episodes[key].episode_id,
                 registry[plan.episodes[key].embodiment],
                 plan.episodes[key].numeric,
             )
-            for position, key in enumerate(keys)
+            for key in keys
         ]
         # PNG made here (or in the workers) at a fast zlib level; TFDS stores the bytes as they are
         layout = self._resolve_layout()
@@ -340,6 +343,21 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         else:
             examples = (make_example(job, options) for job in jobs)
         return _counted(examples, self._bar)
+
+    def _stored_order(self, plan: BuildPlan) -> dict[str, list[tuple[str, str, str]]]:
+        """Per split, ``(embodiment, task, episode key)`` in the order TFDS wrote the examples."""
+        import tensorflow as tf
+
+        spec = {"episode_metadata/episode_id": tf.io.FixedLenFeature([], tf.string)}
+        out: dict[str, list[tuple[str, str, str]]] = {}
+        for name, split in self.info.splits.items():
+            files = [os.fspath(p) for p in split.filepaths]
+            keys = []
+            for record in tf.data.TFRecordDataset(files):
+                parsed = tf.io.parse_single_example(record, spec)
+                keys.append(parsed["episode_metadata/episode_id"].numpy().decode("utf-8"))
+            out[name] = [(plan.episodes[k].embodiment, plan.episodes[k].task, k) for k in keys]
+        return out
 
     def _log_download_bytes(self) -> None:
         if not self._quiet:
@@ -389,6 +407,9 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         }
         (target / QUARANTINE_FILE).write_text(json.dumps(quarantine, indent=2) + "\n")
         split_sizes = {name: int(split.num_examples) for name, split in self.info.splits.items()}
+        views = split_views(self._stored_order(plan), self.xdemo_config.pooled)
+        self.info.metadata["split_views"] = views  # TFDS writes metadata.json after this method
+        self.views = views
         layout = self._resolve_layout()
         (target / CARD_FILE).write_text(
             dataset_card(
@@ -397,7 +418,7 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
                 layout.image_size,
                 split_sizes,
                 cameras=layout.cameras,
-                views=plan.views(self.xdemo_config.pooled),
+                views=views,
             )
         )
 

@@ -323,15 +323,7 @@ def load_dataset(
     for view, spec in dict(views or {}).items():
         if view in split_ids:
             continue
-        try:
-            ds = builder.as_dataset(split=str(spec), decoders=decoders or None, shuffle_files=False)
-        except Exception as exc:  # TFDS raises ValueError/AssertionError for a bad slice
-            raise DatasetError(
-                f"{name}: metadata.json split_views.{view} = {spec!r} is not a readable split "
-                f"({' '.join(str(exc).split())})"
-            ) from None
-        meta = ds.map(lambda ep: ep["episode_metadata"]["episode_id"])
-        split_ids[view] = tuple(_text(v) for v in tfds.as_numpy(meta))
+        split_ids[view] = _view_ids(name, builder, spec, decoders)
     from xembody.rlds.statistics import CONSUMER_FILE, XEMBODY_FILE, to_normalize_layout
 
     consumer = _read_json(version_dir / CONSUMER_FILE)
@@ -351,6 +343,28 @@ def load_dataset(
         statistics=statistics,
         consumer_statistics=consumer,
         declared_splits=tuple(declared),
+    )
+
+
+def _view_ids(name: str, builder: Any, spec: Any, decoders: Any) -> tuple[str, ...]:
+    """Episode ids of one ``split_views`` entry: ``{"split": ..., "embodiment": ...}``."""
+    import tensorflow_datasets as tfds
+
+    where = f"{name}: metadata.json split_views entry {spec!r}"
+    if not isinstance(spec, Mapping) or not isinstance(spec.get("split"), str):
+        raise DatasetError(f"{where}: expected {{'split': <TFDS split>[, 'embodiment': <name>]}}")
+    try:
+        ds = builder.as_dataset(split=spec["split"], decoders=decoders or None, shuffle_files=False)
+    except Exception as exc:  # TFDS raises ValueError/AssertionError for a bad slice
+        raise DatasetError(
+            f"{where}: not a readable split ({' '.join(str(exc).split())})"
+        ) from None
+    meta = ds.map(lambda ep: ep["episode_metadata"])
+    robot = spec.get("embodiment")
+    return tuple(
+        _text(m["episode_id"])
+        for m in tfds.as_numpy(meta)
+        if robot is None or _text(m["embodiment"]) == robot
     )
 
 

@@ -20,7 +20,12 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--configs", default="all", help="comma-separated configs: all and/or embodiment names"
     )
-    parser.add_argument("--image-size", type=int, help="resize images to N x N pixels")
+    parser.add_argument(
+        "--image-size",
+        type=int,
+        help="resize images to N x N pixels (recordings without cameras give a dataset without "
+        "image features)",
+    )
     parser.add_argument("--beam", action="store_true", help="run through Apache Beam")
     parser.add_argument(
         "--workers",

@@ -14,7 +14,9 @@ def register(subparsers: Any) -> None:
         help="write xdemo/<config> as a LeRobotDataset v3.0 directory",
         description="Write a built xdemo/<config> as a LeRobotDataset v3.0 directory "
         "(meta/info.json, meta/stats.json, meta/tasks.parquet, meta/episodes/, data/; camera "
-        "frames as PNG inside the data parquet).",
+        "frames as PNG inside the data parquet; object poses as observation.environment_state; "
+        "split episode lists in meta/xembody.json). The export is written beside --out and "
+        "swapped in whole.",
     )
     p.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
     p.add_argument("--out", required=True, help="output directory")
@@ -22,7 +24,11 @@ def register(subparsers: Any) -> None:
         "--data-dir",
         help="TFDS data dir holding xdemo (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)",
     )
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing --out (atomically: readers see the old or the new export)",
+    )
     p.set_defaults(handler=_lerobot)
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 

@@ -20,7 +20,10 @@ def register(subparsers: Any) -> None:
         "--data-dir", help="TFDS data dir (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)"
     )
     parser.add_argument(
-        "--split", default="all", help="all (train + val + test, default) or one split name"
+        "--split",
+        default="all",
+        help="all (train + val + test, default) or one of train, val, test (the views mini and "
+        "test_<robot> are checked with all)",
     )
     parser.add_argument("--plots", metavar="DIR", help="write PNG histograms and TCP paths here")
     parser.add_argument("--json", metavar="FILE", help="write the JSON report here")

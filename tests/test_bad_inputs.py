@@ -332,7 +332,7 @@ def test_quarantine_policy_still_builds_past_bad_recordings(
     code, stdout, err = run_in_process([*argv, "--on-bad-recording", "quarantine", "--no-progress"], capsys)  # fmt: skip
     assert code == 0, err
     assert "1 episode(s) quarantined" in stdout
-    report = json.loads((out / "xdemo" / "panda" / "1.0.0" / "quarantine.json").read_text())
+    report = json.loads((out / "xdemo" / "panda" / "2.0.0" / "quarantine.json").read_text())
     (entry,) = report["episodes"]
     assert entry["episode_id"] == 1 and "field 'joint_positions'" in entry["reasons"][0]
     assert not [p for p in out.iterdir() if p.name.startswith(".xdemo-build-")]

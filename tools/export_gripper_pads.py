@@ -68,6 +68,7 @@ def graft(name: str, robot: str) -> tuple[str, list[dict]]:
     m = sim.model
     tree = ET.parse(config.urdf_path)
     root = tree.getroot()
+    n_arm = len(root)
     have_links = {el.get("name") for el in root.findall("link")}
     have_joints = {el.get("name") for el in root.findall("joint")}
     pads: list[dict] = []
@@ -123,10 +124,17 @@ def graft(name: str, robot: str) -> tuple[str, list[dict]]:
             root.append(link)
             root.append(joint)
             pads.append({"side": side, "link": face, "joints": list(chain.joint_names)})
-    ET.indent(tree, "  ")
-    text = ET.tostring(root, encoding="unicode")
-    header = config.urdf_path.read_text(encoding="utf-8").split("<robot", 1)[0]
-    return header + text + "\n", pads
+    # the arm part stays byte for byte as tools/export_builtin_urdfs.py wrote it (its staleness
+    # test compares it); the pad chains follow MARK, just before </robot>
+    added = root[n_arm:]
+    for el in added:
+        ET.indent(el, "  ", level=1)
+    block = "".join("  " + ET.tostring(el, encoding="unicode").strip() + "\n" for el in added)
+    text = config.urdf_path.read_text(encoding="utf-8")
+    end = text.rindex("</robot>")
+    return text[:end] + f"  <!-- {MARK}: tools/export_gripper_pads.py -->\n" + block + text[
+        end:
+    ], pads
 
 
 def _oriented(name: str, entry: dict, pads: list[dict]) -> list[dict]:
@@ -213,13 +221,9 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name}: {path.name} already has {MARK}; re-export the arm first")
                 return 1
             text, pads = graft(name, ROBOTS[name])
-            text = text.replace(
-                "<robot", f"<!-- {MARK}: tools/export_gripper_pads.py -->\n<robot", 1
-            )
             path.write_text(text, encoding="utf-8")
             entry = registry["embodiments"][name]
             entry["gripper"]["pads"] = _oriented(name, entry, pads)
-            # the gap when fully open, by the same FK (the closed end is 0: pads touch)
             REGISTRY.write_text(format_registry_json(registry), encoding="utf-8")
             print(f"{name}: {len(pads)} pad links -> {path.name}")
     from xembody.robots.registry import format_registry_json

@@ -70,8 +70,13 @@ def test_entry_matches_the_simulator(name: str) -> None:
         )
         shipped = c.urdf_path.read_text()
         body = lambda t: t[t.index("<robot") :]  # noqa: E731  (the header comment names versions)
-        assert body(shipped) == body(ex.urdf), (
-            f"{c.urdf_path} is stale: run tools/export_builtin_urdfs.py"
+        # the finger-pad chains (tools/export_gripper_pads.py) sit after their marker
+        mark = shipped.find("  <!-- finger-pad chains")
+        assert (mark >= 0) == bool(c.gripper.pads)
+        arm = shipped[:mark] + "</robot>\n" if mark >= 0 else shipped
+        assert body(arm) == body(ex.urdf), (
+            f"{c.urdf_path} is stale: run tools/export_builtin_urdfs.py, then "
+            "tools/export_gripper_pads.py"
         )
 
 

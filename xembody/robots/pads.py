@@ -32,15 +32,10 @@ _LOCK = threading.Lock()
 
 def _box_half_size(config: RobotConfig, link: str) -> np.ndarray:
     """Half extents ``(3,)`` of the box collision geometry of URDF ``link``."""
-    import yourdfpy
+    from xembody.robots.urdf_model import load_urdf
 
-    urdf = yourdfpy.URDF.load(
-        str(config.urdf_path),
-        build_scene_graph=False,
-        load_meshes=False,
-        load_collision_meshes=False,
-    )
-    found = urdf.link_map.get(link)
+    robot = load_urdf(config.urdf_path).robot  # the one URDF model (yourdfpy's Robot)
+    found = next((lk for lk in robot.links if lk.name == link), None)
     boxes = [] if found is None else [c.geometry.box for c in found.collisions if c.geometry.box]
     if len(boxes) != 1:
         raise ConfigError(

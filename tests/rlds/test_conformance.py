@@ -79,12 +79,21 @@ def built(raw: Path, raw_lowdim: Path, tmp_path_factory: pytest.TempPathFactory)
 
 
 def _dlimp_read(version_dir: Path, split: str) -> list[dict[str, Any]]:
-    """Episodes as dlimp's ``from_rlds`` reads them: steps undecoded, as numpy."""
+    """Episodes as dlimp's ``from_rlds`` reads them (its call, its read config: shuffled files,
+    autotuned interleave): steps undecoded, as numpy."""
+    import tensorflow as tf
     import tensorflow_datasets as tfds
 
     builder = tfds.builder_from_directory(str(version_dir))
     ds = builder.as_dataset(
-        split=split, decoders={"steps": tfds.decode.SkipDecoding()}, shuffle_files=False
+        split=split,
+        shuffle_files=True,
+        decoders={"steps": tfds.decode.SkipDecoding()},
+        read_config=tfds.ReadConfig(
+            skip_prefetch=True,
+            num_parallel_calls_for_interleave_files=tf.data.AUTOTUNE,
+            interleave_cycle_length=tf.data.AUTOTUNE,
+        ),
     )
     return list(tfds.as_numpy(ds))
 

@@ -278,3 +278,26 @@ def test_dataset_kwargs_point_at_the_build(built: dict[str, Path]) -> None:
     openvla = openvla_dataset_kwargs("all", data_dir)
     assert openvla["standardize_fn"] is standardize and openvla["state_obs_keys"] == ["state"]
     assert openvla["absolute_action_mask"] == [False] * 6 + [True]
+
+
+def test_lerobot_export_without_cameras(built: dict[str, Path], tmp_path: Path) -> None:
+    """A camera-less pooled export has what LeRobot's ACT/Diffusion need besides the robot state."""
+    from xembody.interchange import lerobot_format as lr
+    from xembody.interchange.lerobot_export import export_lerobot
+
+    data_dir = built["lowdim/all"].parents[2]
+    summary = export_lerobot("xdemo/all", tmp_path / "lr", data_dir=data_dir)
+    assert summary.cameras == () and summary.num_episodes == SESSIONS * len(ROBOTS)
+    info = json.loads((tmp_path / "lr" / lr.INFO_PATH).read_text())
+    features = info["features"]
+    assert not [k for k, f in features.items() if f["dtype"] in ("image", "video")]
+    assert features["observation.environment_state"]["shape"] == [7]  # the Lift cube's pose
+    # every observation.* key is a float feature LeRobot can normalize
+    assert {f["dtype"] for k, f in features.items() if k.startswith("observation.")} == {"float32"}
+    stats = json.loads((tmp_path / "lr" / lr.STATS_PATH).read_text())
+    assert not [k for k, f in features.items() if f["dtype"] == "bool" and k in stats]
+    data = lr.read_parquet_dir(tmp_path / "lr", "data")
+    env = lr.column_array(data, "observation.environment_state")
+    np.testing.assert_allclose(
+        stats["observation.environment_state"]["mean"], env.mean(0), atol=1e-6
+    )

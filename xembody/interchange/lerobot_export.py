@@ -141,14 +141,15 @@ def _episodes(builder: Any, split: str, *, images: bool) -> Iterator[dict[str, A
     import tensorflow_datasets as tfds
 
     skip = tfds.decode.SkipDecoding()
-    decoders = {"steps": {"observation": {"image": skip, "wrist_image": skip}}}
+    present = [c for c in CAMERAS if c in builder.info.features["steps"]["observation"]]
+    decoders = {"steps": {"observation": dict.fromkeys(present, skip)}} if present else None
     ds = builder.as_dataset(split=split, shuffle_files=False, decoders=decoders)
     # one batch holding every step (batch sizes beyond the episode length cost nothing here;
     # a map over the steps before batching would make TF preallocate the full batch size)
     ds = ds.map(lambda e: {**e, "steps": e["steps"].batch(1 << 30).get_single_element()})
     for episode in tfds.as_numpy(ds):
         observation = episode["steps"]["observation"]
-        frames = {camera: observation.pop(camera) for camera in CAMERAS}
+        frames = {camera: observation.pop(camera) for camera in present}
         if images:
             yield {"episode_id": episode["episode_metadata"]["episode_id"], **frames}
         else:

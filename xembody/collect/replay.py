@@ -111,7 +111,7 @@ def _state_replay(episode: Episode) -> float:
 def _action_replay(episode: Episode) -> float:
     from xembody.envs import make
 
-    env = make(episode.meta.task, episode.meta.robot, obs_mode="lowdim")
+    env = make(episode.meta.task, episode.meta.robot, obs_mode="lowdim", start=episode.meta.start)
     try:
         env.reset(seed=episode.meta.seed)
         inner = env.unwrapped

@@ -14,7 +14,10 @@ Observation (``Dict``):
 Action: ``Box([-1]*6 + [0], [1]*7)``, the scaled common action of docs/conventions.md (0.05 m,
 0.5 rad per unit; gripper 1 = open, 0 = closed). A :class:`~xembody.envs.control.TargetPoseTracker` integrates
 it into a target TCP pose, sent to robosuite's OSC as an absolute world-frame goal for its grip site
-(``raw_action = [site position (3), site rotation vector (3), gripper command (+1 close)]``).
+(``raw_action = [site position (3), site rotation vector (3), gripper command]``, float64). The
+gripper is position-controlled on one physical scale (:mod:`xembody.envs.gripper_control`): the
+action's opening ``o`` asks for a gap of ``o * 0.08 m`` on every gripper; the raw gripper entry
+is the command sent to robosuite's actuators, -1 = fully open, +1 = fully closed.
 
 The canonical base frame in the simulator is the pose of the robot's base body ``robot0_base``
 (the mount: z up, x towards the table, identical placement for every built-in arm), so the task's
@@ -35,11 +38,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from xembody.envs.control import (
-    TargetPoseTracker,
-    gripper_to_robosuite,
-    matrix_to_rotvec,
-)
+from xembody.envs.control import TargetPoseTracker, matrix_to_rotvec
+from xembody.envs.gripper_control import GripperCalibration, GripperServo, calibrate_gripper
 from xembody.envs.rendering import apply_fast_rendering, check_render_quality
 from xembody.envs.robots import SimRobot, resolve_robot
 from xembody.envs.tasks import TaskSpec, get_task
@@ -90,6 +90,9 @@ GRIPPER_SPEED = 0.2
 
 #: Seed of robosuite's model construction (scene randomization drawn once per env).
 MODEL_SEED = 0
+
+#: per process: (robosuite robot, gripper) -> (gripper calibration, open gripper joints)
+_GRIPPER_CALIBRATIONS: dict[tuple[str, str], tuple[GripperCalibration, np.ndarray]] = {}
 
 
 def _normalize_gripper_speed(gripper: Any) -> None:
@@ -179,14 +182,17 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._step = 0
         self._T_canonical_tcp = np.eye(4)
         self._q_start_nominal: np.ndarray | None = None
-        self._gripper_open_command = np.zeros(self._gripper_dof)
         if self.start == "canonical" and self._kin is None:
             raise EnvError(
                 f"robot {self.robot.name!r}: start='canonical' needs a registry entry (URDF) for "
                 "inverse kinematics; use start='native'"
             )
+        self._gripper = gripper
+        calibration, q_open = self._calibrate_gripper()
+        self.servo = GripperServo(calibration)
+        self._gripper_command = calibration.c_open.copy()
         if self.start == "canonical":
-            self._start_gripper_open()
+            self._start_gripper_open(q_open)
 
         size = (image_size, image_size, 3)
         spaces: dict[str, gym.Space[Any]] = {
@@ -401,8 +407,12 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.start == "canonical":
             self._rob.init_qpos = self.start_joints(self.start_pose_for_episode())
         rs_obs = self.rs_env.reset()
-        if self.start == "canonical":
-            self._rob.gripper["right"].current_action = self._gripper_open_command.copy()
+        calibration = self.servo.calibration
+        if self.start == "canonical":  # held at opening 1.0 (see _start_gripper_open)
+            self.servo.t = self.servo.target(1.0)
+            self._gripper.current_action = calibration.command(self.servo.t)
+        else:  # robosuite's own reset command (zeros: half closed)
+            self.servo.t = calibration.t_of_command(np.asarray(self._gripper.current_action))
         if self.task.placement is not None:
             self._replace_objects()
             rs_obs = self.rs_env._get_observations(force_update=True)
@@ -414,28 +424,53 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         obs = self._observe(rs_obs)
         return obs, self._info(np.zeros(6 + self._gripper_dof, np.float32), False)
 
-    def _start_gripper_open(self) -> None:
-        """Make every reset start with the fingers fully open (the canonical start).
+    def _calibrate_gripper(self) -> tuple[GripperCalibration, np.ndarray]:
+        """(free-space command -> gap table, gripper joints at opening 1.0), once per process.
 
-        robosuite resets some grippers half open (panda: 41 mm, about the width of a grasped
-        cube) and others fully open (Robotiq: 99 mm), and every gripper's command integrator to
-        "half closed". The open joint positions and the open command state are measured once here,
-        by holding the arm and commanding open until the fingers settle, and every reset starts
-        from them.
+        Measured with the arm held at its reset pose (see :mod:`xembody.envs.gripper_control`).
         """
+        key = (self.robot.robosuite_robot, self.robot.robosuite_gripper)
+        if key in _GRIPPER_CALIBRATIONS:
+            return _GRIPPER_CALIBRATIONS[key]
         env = self.rs_env
         env.reset()
         d = env.sim.data
         site_pos = np.array(d.site_xpos[self._site_id])
         site_rot = matrix_to_rotvec(np.array(d.site_xmat[self._site_id]).reshape(3, 3))
-        hold = np.concatenate([site_pos, site_rot, [-1.0] * self._gripper_dof])
-        for _ in range(40):
-            env.step(hold)
+
+        def step(grip: float, n: int) -> None:
+            hold = np.concatenate([site_pos, site_rot, [grip] * self._gripper_dof])
+            for _ in range(n):
+                env.step(hold)
+
+        def drive(sign: float) -> np.ndarray:
+            step(sign, 40)
+            return np.array(self._gripper.current_action, dtype=np.float64)
+
+        def set_command(c: np.ndarray) -> None:
+            self._gripper.current_action = np.array(c, dtype=np.float64)
+
+        def gap_after_step() -> float:
+            step(0.0, 1)
+            return self.gripper_width()
+
+        calibration = calibrate_gripper(set_command, drive, gap_after_step)
+        # the start: the fingers settled where opening 1.0 (the experts' "open") holds them
+        set_command(calibration.command(GripperServo(calibration).target(1.0)))
+        step(0.0, 30)
         q_open = np.array(d.qpos[self._gripper_qpos_idx], dtype=np.float64)
-        gripper = self._rob.gripper["right"]
-        # robosuite integrates the +-1 command into gripper.current_action, which its reset sets
-        # to zeros (half closed): the fingers then close for a few steps at every episode start
-        self._gripper_open_command = np.array(gripper.current_action, dtype=np.float64)
+        _GRIPPER_CALIBRATIONS[key] = (calibration, q_open)
+        return calibration, q_open
+
+    def _start_gripper_open(self, q_open: np.ndarray) -> None:
+        """Make every reset start with the fingers fully open (the canonical start).
+
+        robosuite resets some grippers half open (panda: 41 mm, about the width of a grasped
+        cube) and others fully open (Robotiq: 99 mm), and every gripper's command integrator to
+        "half closed". The joint positions at opening 1.0 (80 mm, or the gripper's widest) from the
+        calibration become the gripper's reset positions; :meth:`reset` starts the servo there.
+        """
+        gripper = self._gripper
         cls = type(gripper)
         gripper.__class__ = type(
             cls.__name__, (cls,), {"init_qpos": property(lambda _: q_open.copy())}
@@ -489,7 +524,8 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.tracker.update(action, self._T_canonical_tcp)
         T_command = self.tracker.command_pose()
         T_world_site = self.T_world_canonical @ T_command @ _inv(self.T_site_tcp)
-        grip = gripper_to_robosuite(float(action[6]))
+        self._gripper_command = self.servo.step(float(action[6]))
+        grip = self.servo.native
         return np.concatenate(
             [
                 T_world_site[:3, 3],
@@ -508,7 +544,12 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise UsageError(f"action: expected finite numbers, found {a.tolist()}")
         a = np.clip(a, _ACTION_LOW, _ACTION_HIGH)
         raw = self.command_for(a)
-        rs_obs, _, _, _ = self.rs_env.step(raw)
+        # the servo's command goes straight into robosuite's gripper integrator; robosuite's own
+        # gripper action 0 leaves it as set (current_action += speed * sign(0))
+        self._gripper.current_action = self._gripper_command.copy()
+        rs_action = raw.copy()
+        rs_action[6:] = 0.0
+        rs_obs, _, _, _ = self.rs_env.step(rs_action)
         self._step += 1
         success = bool(self.rs_env._check_success())
         obs = self._observe(rs_obs)

@@ -3,7 +3,11 @@
 Conventions (``DESIGN.md``):
 
 - *width*: the physical gap between the fingers in metres, ``0`` = touching.
-- *opening*: normalized target opening, **1 = fully open, 0 = fully closed**.
+- *opening*: normalized target opening on one physical scale for every gripper: opening ``o``
+  asks for a gap of ``o * OPENING_SCALE_M`` (0.08 m), clipped to the gripper's ``width_range``.
+  **1 = open (80 mm, or the gripper's widest if narrower), 0 = fully closed.** One opening is then
+  one gap on every robot: a per-gripper fraction would open a Robotiq 2F-85 to 99 mm and panda
+  to 79 mm for the same command, and the open width would carry gripper identity.
 - robosuite's gripper command is ``-1`` = open, ``+1`` = close, so
   ``opening = (1 - cmd) / 2`` and ``cmd = 1 - 2 * opening``.
 
@@ -24,6 +28,9 @@ import numpy as np
 
 from xembody.errors import ConfigError, RecordingError
 from xembody.robots.config import GripperConfig
+
+#: The gap (m) that opening 1.0 asks for on every gripper (docs/conventions.md, "Gripper").
+OPENING_SCALE_M = 0.08
 
 
 def _has_gripper(gripper: GripperConfig) -> bool:
@@ -68,23 +75,20 @@ def width_to_qpos(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
 
 
 def width_to_opening(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
-    """Opening in ``[0, 1]`` (1 = open) ``(...)`` from finger gaps in metres."""
+    """Opening in ``[0, 1]`` (1 = open) ``(...)`` from finger gaps in metres (``/ OPENING_SCALE_M``)."""
     w = np.asarray(width, dtype=np.float64)
     if not _has_gripper(gripper):
         return np.zeros(w.shape, dtype=np.float64)
-    lo, hi = gripper.width_range
-    if hi == lo:
-        raise ConfigError(f"gripper.width_range: expected min < max, found [{lo}, {hi}]")
-    return np.clip((w - lo) / (hi - lo), 0.0, 1.0)
+    return np.clip(w / OPENING_SCALE_M, 0.0, 1.0)
 
 
 def opening_to_width(gripper: GripperConfig, opening: np.ndarray) -> np.ndarray:
-    """Finger gap in metres ``(...)`` for openings in ``[0, 1]`` (clipped)."""
+    """Target gap in metres ``(...)`` for openings in ``[0, 1]`` (clipped to ``width_range``)."""
     o = np.clip(np.asarray(opening, dtype=np.float64), 0.0, 1.0)
     if not _has_gripper(gripper):
         return np.zeros(o.shape, dtype=np.float64)
     lo, hi = gripper.width_range
-    return lo + o * (hi - lo)
+    return np.clip(o * OPENING_SCALE_M, lo, hi)
 
 
 def qpos_to_opening(gripper: GripperConfig, gripper_qpos: np.ndarray) -> np.ndarray:
@@ -110,6 +114,7 @@ def opening_to_robosuite_command(opening: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
+    "OPENING_SCALE_M",
     "opening_to_qpos",
     "opening_to_robosuite_command",
     "opening_to_width",

@@ -89,6 +89,66 @@ def octo_joint_proprio(data_dir: str) -> None:
     )
 
 
+def octo_registry(data_dir: str) -> None:
+    """The entry added to Octo's OXE registry, through its own make_oxe_dataset_kwargs."""
+    from octo.data.dataset import make_dataset_from_rlds
+    from octo.data.oxe import make_oxe_dataset_kwargs
+    from octo.data.oxe.oxe_dataset_configs import (
+        OXE_DATASET_CONFIGS,
+        ActionEncoding,
+        ProprioEncoding,
+    )
+    from octo.data.oxe.oxe_standardization_transforms import OXE_STANDARDIZATION_TRANSFORMS
+
+    from xembody.rlds.oxe import OXE_DATASET_CONFIG, standardize
+
+    entry = dict(OXE_DATASET_CONFIG)
+    entry["proprio_encoding"] = ProprioEncoding(entry["proprio_encoding"])
+    entry["action_encoding"] = ActionEncoding(entry["action_encoding"])
+    OXE_DATASET_CONFIGS["xdemo/all"] = entry
+    OXE_STANDARDIZATION_TRANSFORMS["xdemo/all"] = standardize
+    kwargs = make_oxe_dataset_kwargs(
+        "xdemo/all", data_dir, load_camera_views=("primary", "wrist"), load_proprio=True
+    )
+    kwargs["dataset_statistics"] = f"{data_dir}/xdemo/all/2.0.0/dataset_statistics.json"
+    ds, stats = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
+    traj = next(ds.iterator())
+    print(
+        f"== Octo OXE registry route: {int(stats['num_trajectories'])} train trajectories in "
+        f"the statistics; mask {stats['action']['mask'].tolist()}; proprio "
+        f"{traj['observation']['proprio'].shape[1:]}"
+    )
+
+
+def openvla_registry(data_dir: str) -> None:
+    """The entry added to OpenVLA's OXE registry, through its own make_oxe_dataset_kwargs."""
+    from prismatic.vla.datasets.rlds.dataset import make_dataset_from_rlds
+    from prismatic.vla.datasets.rlds.oxe.configs import (
+        OXE_DATASET_CONFIGS,
+        ActionEncoding,
+        StateEncoding,
+    )
+    from prismatic.vla.datasets.rlds.oxe.materialize import make_oxe_dataset_kwargs
+    from prismatic.vla.datasets.rlds.oxe.transforms import OXE_STANDARDIZATION_TRANSFORMS
+
+    from xembody.rlds.oxe import OPENVLA_OXE_DATASET_CONFIG, standardize
+
+    entry = dict(OPENVLA_OXE_DATASET_CONFIG)
+    entry["state_encoding"] = StateEncoding(entry["state_encoding"])
+    entry["action_encoding"] = ActionEncoding(entry["action_encoding"])
+    OXE_DATASET_CONFIGS["xdemo/all"] = entry
+    OXE_STANDARDIZATION_TRANSFORMS["xdemo/all"] = standardize
+    kwargs = make_oxe_dataset_kwargs("xdemo/all", Path(data_dir))
+    kwargs["dataset_statistics"] = f"{data_dir}/xdemo/all/2.0.0/dataset_statistics.json"
+    ds, stats = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
+    traj = next(ds.iterator())
+    print(
+        f"== OpenVLA OXE registry route: {int(stats['num_trajectories'])} train trajectories; "
+        f"proprio {traj['observation']['proprio'].shape[1:]}; image keys "
+        f"{sorted(k for k in traj['observation'] if k.startswith('image_'))}"
+    )
+
+
 def openvla(data_dir: str) -> None:
     from prismatic.vla.datasets.rlds.dataset import make_single_dataset
     from prismatic.vla.datasets.rlds.utils.data_utils import NormalizationType
@@ -138,7 +198,9 @@ def main() -> None:
         octo(args.data_dir, config)
     octo(args.lowdim_data_dir, "all")
     octo_joint_proprio(args.data_dir)
+    octo_registry(args.data_dir)
     openvla(args.data_dir)
+    openvla_registry(args.data_dir)
 
 
 if __name__ == "__main__":

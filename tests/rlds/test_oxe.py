@@ -11,6 +11,7 @@ import pytest
 from xembody.errors import UsageError
 from xembody.rlds.oxe import (
     ACTION_SCALE,
+    OPENVLA_OXE_DATASET_CONFIG,
     OXE_DATASET_CONFIG,
     build_cameras,
     oxe_dataset_config,
@@ -75,12 +76,23 @@ def test_config_entry_follows_the_build_cameras(tmp_path: Path) -> None:
     assert OXE_DATASET_CONFIG["image_obs_keys"] == {
         "primary": "image", "secondary": None, "wrist": "wrist_image",
     }  # fmt: skip
-    assert OXE_DATASET_CONFIG["action_encoding"] == 1 and OXE_DATASET_CONFIG["state_encoding"] == 2
+    # exactly the keys each consumer's make_oxe_dataset_kwargs takes (it forwards any other one)
+    assert sorted(OXE_DATASET_CONFIG) == [
+        "action_encoding", "depth_obs_keys", "image_obs_keys", "proprio_encoding",
+    ]  # fmt: skip
+    assert sorted(OPENVLA_OXE_DATASET_CONFIG) == [
+        "action_encoding", "depth_obs_keys", "image_obs_keys", "state_encoding", "state_obs_keys",
+    ]  # fmt: skip
+    assert (
+        OXE_DATASET_CONFIG["action_encoding"] == 1 and OXE_DATASET_CONFIG["proprio_encoding"] == 2
+    )
     assert oxe_dataset_config(("image",))["image_obs_keys"]["wrist"] is None
-    none = oxe_dataset_config(())
+    none = oxe_dataset_config((), consumer="openvla")
     assert none["image_obs_keys"] == {"primary": None, "secondary": None, "wrist": None}
     none["state_obs_keys"].append("x")  # a copy: the module's entry is untouched
-    assert OXE_DATASET_CONFIG["state_obs_keys"] == ["state"]
+    assert OPENVLA_OXE_DATASET_CONFIG["state_obs_keys"] == ["state"]
+    with pytest.raises(UsageError, match="consumer: expected octo or openvla"):
+        oxe_dataset_config((), consumer="lerobot")
     with pytest.raises(UsageError, match="cameras: expected image and/or wrist_image"):
         oxe_dataset_config(("depth",))
     (tmp_path / "metadata.json").write_text(json.dumps({"cameras": ["image"]}))

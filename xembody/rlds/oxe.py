@@ -6,13 +6,17 @@ Written against Octo's ``octo/data/dataset.py`` (``make_dataset_from_rlds``), ``
 recipe is in docs/consumers.md. Nothing here imports Octo, OpenVLA or dlimp; the standardize
 functions import TensorFlow only when called.
 
-- :data:`OXE_DATASET_CONFIG`: an ``OXE_DATASET_CONFIGS`` entry. ``proprio_encoding`` /
-  ``state_encoding`` = 2 (``POS_QUAT``: xyz + quaternion + gripper) and ``action_encoding`` = 1
-  (``EEF_POS``: delta xyz + delta roll/pitch/yaw + gripper opening, 1 = open), as plain ints: Octo
-  and OpenVLA compare with ``is`` against their own ``IntEnum`` members, so wrap them
-  (``ActionEncoding(cfg["action_encoding"])``) before adding the entry to their registry.
-  :func:`oxe_dataset_config` gives the entry for a build (camera keys ``None`` where the build has
-  no such camera: Octo's padding). ``action_scale`` are the fixed bounds of the stored action.
+- :data:`OXE_DATASET_CONFIG` (Octo) and :data:`OPENVLA_OXE_DATASET_CONFIG`: ``OXE_DATASET_CONFIGS``
+  entries with exactly the keys each one's ``make_oxe_dataset_kwargs`` expects (it passes any
+  other key on to ``make_dataset_from_rlds``, which rejects it). Octo: ``image_obs_keys``,
+  ``depth_obs_keys``, ``proprio_encoding`` = 2 (``POS_QUAT``: xyz + quaternion + gripper) and
+  ``action_encoding`` = 1 (``EEF_POS``: delta xyz + delta roll/pitch/yaw + gripper opening, 1 =
+  open); OpenVLA: ``state_obs_keys`` and ``state_encoding`` instead of ``proprio_encoding``. The
+  encodings are plain ints: Octo and OpenVLA compare with ``is`` against their own ``IntEnum``
+  members, so wrap them (``ActionEncoding(cfg["action_encoding"])``) when adding the entry to
+  their registry. :func:`oxe_dataset_config` gives the entry for a build (camera keys ``None``
+  where the build has no such camera: Octo's padding). :data:`ACTION_SCALE` are the fixed bounds
+  of the stored action (also the build's metadata ``action_bounds.scale``).
 - :func:`octo_dataset_kwargs` / :func:`openvla_dataset_kwargs`: the keyword arguments of their
   ``make_dataset_from_rlds`` (statistics from the build's ``dataset_statistics.json``, train split).
 - :func:`standardize` (Octo: ``standardize_fn`` as the ModuleSpec :data:`OCTO_STANDARDIZE_SPEC`;
@@ -24,6 +28,7 @@ functions import TensorFlow only when called.
 
 from __future__ import annotations
 
+import copy
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -44,16 +49,23 @@ ACTION_NORMALIZATION_MASK: list[bool] = [True] * 6 + [False]
 ABSOLUTE_ACTION_MASK: list[bool] = [False] * 6 + [True]
 LANGUAGE_KEY = "language_instruction"
 
+#: Octo's ``OXE_DATASET_CONFIGS`` entry (its keys only; the encodings as ints, see above).
 OXE_DATASET_CONFIG: dict[str, Any] = {
     "image_obs_keys": {"primary": "image", "secondary": None, "wrist": "wrist_image"},
     "depth_obs_keys": {"primary": None, "secondary": None, "wrist": None},
-    "proprio_encoding": POS_QUAT,  # Octo's name
-    "state_obs_keys": ["state"],  # OpenVLA: concatenated into observation/proprio (8-D)
-    "state_encoding": POS_QUAT,  # OpenVLA's name
+    "proprio_encoding": POS_QUAT,
     "action_encoding": EEF_POS,
-    "action_scale": list(ACTION_SCALE),
-    "action_rotation": "extrinsic xyz euler of R[t+1] R[t]^T, canonical base frame",
 }
+#: OpenVLA's entry: ``state_obs_keys`` are concatenated into ``observation/proprio`` (8-D).
+OPENVLA_OXE_DATASET_CONFIG: dict[str, Any] = {
+    "image_obs_keys": {"primary": "image", "secondary": None, "wrist": "wrist_image"},
+    "depth_obs_keys": {"primary": None, "secondary": None, "wrist": None},
+    "state_obs_keys": ["state"],
+    "state_encoding": POS_QUAT,
+    "action_encoding": EEF_POS,
+}
+#: What the stored action is, beside the entry: the rotation encoding and its frame.
+ACTION_ROTATION = "extrinsic xyz euler of R[t+1] R[t]^T, canonical base frame"
 
 #: Octo's ``standardize_fn`` (a ``ModuleSpec``: Octo instantiates it by import path).
 OCTO_STANDARDIZE_SPEC: dict[str, Any] = {
@@ -64,23 +76,27 @@ OCTO_STANDARDIZE_SPEC: dict[str, Any] = {
 }
 
 
-def oxe_dataset_config(cameras: Sequence[str] = ("image", "wrist_image")) -> dict[str, Any]:
-    """:data:`OXE_DATASET_CONFIG` for a build with ``cameras`` (its features' camera keys).
+def oxe_dataset_config(
+    cameras: Sequence[str] = ("image", "wrist_image"), consumer: str = "octo"
+) -> dict[str, Any]:
+    """The ``OXE_DATASET_CONFIGS`` entry of ``consumer`` (``octo`` or ``openvla``) for a build with
+    ``cameras`` (its features' camera keys).
 
     A camera the build lacks is ``None``: Octo and OpenVLA then insert an empty-string padding
     image that their pad mask marks as padding (never a black frame).
     """
+    entries = {"octo": OXE_DATASET_CONFIG, "openvla": OPENVLA_OXE_DATASET_CONFIG}
+    if consumer not in entries:
+        raise UsageError(f"consumer: expected octo or openvla, found {consumer!r}")
     unknown = [c for c in cameras if c not in ("image", "wrist_image")]
     if unknown:
         raise UsageError(f"cameras: expected image and/or wrist_image, found {unknown}")
-    config = {k: (dict(v) if isinstance(v, dict) else v) for k, v in OXE_DATASET_CONFIG.items()}
+    config = copy.deepcopy(entries[consumer])
     config["image_obs_keys"] = {
         "primary": "image" if "image" in cameras else None,
         "secondary": None,
         "wrist": "wrist_image" if "wrist_image" in cameras else None,
     }
-    config["state_obs_keys"] = ["state"]
-    config["action_scale"] = list(ACTION_SCALE)
     return config
 
 
@@ -212,9 +228,11 @@ def scale_from_metadata(metadata: Mapping[str, Any]) -> tuple[float, ...]:
 __all__ = [
     "ABSOLUTE_ACTION_MASK",
     "ACTION_NORMALIZATION_MASK",
+    "ACTION_ROTATION",
     "ACTION_SCALE",
     "EEF_POS",
     "OCTO_STANDARDIZE_SPEC",
+    "OPENVLA_OXE_DATASET_CONFIG",
     "OXE_DATASET_CONFIG",
     "POS_QUAT",
     "build_cameras",

@@ -74,7 +74,8 @@ def test_unmodified_dataset_passes_every_check(clean: tuple[Path, ValidationRepo
     fk = report.select("physics.fk", "panda")[0]
     assert fk.value["max_pos_err_m"] < 1e-6
     gap = report.select("cross.gripper_gap", "all")[0]
-    assert gap.value["gaps_m"]["panda"] == pytest.approx(0.078733 / 2)
+    # opening o means a gap of o x 0.08 m on every gripper (normalize.gripper, one physical scale)
+    assert gap.value["gaps_m"]["panda"] == pytest.approx(0.5 * 0.08)
     table = report.table()
     assert table.splitlines()[0].split(" | ") == [
         "check".ljust(20),

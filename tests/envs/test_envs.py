@@ -131,9 +131,9 @@ def test_every_env_of_a_task_and_robot_is_the_same_scene(panda: xe.XEmbodyEnv) -
 
 
 def test_state_is_urdf_fk_of_joint_state(panda: xe.XEmbodyEnv, ur5e: xe.XEmbodyEnv) -> None:
+    from xembody.normalize.state import state_quat_xyzw
     from xembody.robots import get_robot
     from xembody.robots.kinematics import kinematics_for
-    from xembody.robots.transforms import matrix_to_quat_xyzw
 
     rng = np.random.default_rng(0)
     for env in (panda, ur5e):
@@ -145,7 +145,7 @@ def test_state_is_urdf_fk_of_joint_state(panda: xe.XEmbodyEnv, ur5e: xe.XEmbodyE
             obs, *_ = env.step(a)
             T = kin.fk(obs["joint_state"].astype(np.float64))
             np.testing.assert_allclose(obs["state"][:3], T[:3, 3], atol=1e-5)
-            np.testing.assert_allclose(obs["state"][3:7], matrix_to_quat_xyzw(T[:3, :3]), atol=1e-4)
+            np.testing.assert_allclose(obs["state"][3:7], state_quat_xyzw(T[:3, :3]), atol=1e-4)
             # consistency with the simulator's own grip site: a fixed offset, within 1 mm
             T_sim = env.sim_T_canonical_site() @ env.T_site_tcp
             assert np.linalg.norm(T_sim[:3, 3] - T[:3, 3]) < 1e-3

@@ -102,7 +102,13 @@ def test_width_and_opening_maps(panda: RobotConfig, ur5: RobotConfig) -> None:
     )
     # clipped to the range
     np.testing.assert_allclose(qpos_to_width(panda.gripper, np.array([-0.01, 0.05])), [0.0, 0.08])
-    np.testing.assert_allclose(qpos_to_opening(ur5.gripper, np.array([[0.2], [0.6]])), [0.75, 0.25])
+    # opening = gap / 0.08 m on every gripper (docs/conventions.md, "Gripper")
+    np.testing.assert_allclose(
+        qpos_to_opening(ur5.gripper, np.array([[0.2], [0.6]])), [0.06375 / 0.08, 0.02125 / 0.08]
+    )
+    # opening 1 asks for 80 mm, clipped to a narrower gripper's range
+    narrow = GripperConfig(joint_names=("j",), qpos_open=1.0, width_range=(0.01, 0.06))
+    np.testing.assert_allclose(opening_to_width(narrow, np.array([1.0, 0.5, 0.0])), [0.06, 0.04, 0.01])
     for g in (panda.gripper, ur5.gripper):
         o = np.linspace(0, 1, 9)
         np.testing.assert_allclose(qpos_to_opening(g, opening_to_qpos(g, o)), o, atol=1e-15)

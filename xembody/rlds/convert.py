@@ -168,7 +168,7 @@ def _encode_png_pil(frames: Any, compression: int) -> list[bytes]:
 
 
 def check_flags(is_first: np.ndarray, is_last: np.ndarray, is_terminal: np.ndarray) -> list[str]:
-    """Problems with the step flags of one episode (``DESIGN.md``: first/last/terminal rules)."""
+    """Problems with the step flags of one episode (docs/conventions.md: first/last/terminal rules)."""
     problems = []
     steps = len(is_first)
     if steps == 0 or not is_first[0] or is_first[1:].any():

@@ -96,7 +96,7 @@ def dataset_metadata(
         "conventions": CONVENTIONS,
         "statistics": statistics,
         "wrist_camera": {name: wrist.get(name, False) for name in plan.embodiments},
-        # DESIGN: one canonical instruction per task on every robot; more than one is a defect
+        # docs/conventions.md: one canonical instruction per task on every robot; more is a defect
         "instructions": {task: sorted(v) for task, v in sorted(instructions.items())},
         "splits": {name: len(keys) for name, keys in plan.splits.items()},
         "split_views": {},  # set by the builder once the examples are written

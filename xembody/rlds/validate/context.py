@@ -3,7 +3,7 @@
 Derived once per embodiment (one batched FK call): ``fk[episode_id]  # (T, 4, 4)``, the canonical
 TCP poses by URDF forward kinematics of the stored ``observation/joint_state`` (first ``dof``
 columns), and ``recomputed[episode_id]  # (T, 7)``, the raw (unscaled, unclipped) action implied by
-those poses (``DESIGN.md`` formulas; the gripper dimension is the stored commanded opening, which
+those poses (docs/conventions.md formulas; the gripper dimension is the stored commanded opening, which
 joint positions cannot reproduce; the last step is zero motion). Episodes of robots missing from
 the registry, or with non-finite joints, have neither.
 """
@@ -18,7 +18,7 @@ import numpy as np
 from xembody.rlds.validate.load import EpisodeData, LoadedDataset
 from xembody.robots.config import RobotConfig
 
-#: Per-dimension bounds of the stored action (``DESIGN.md``): scaled = raw / bound.
+#: Per-dimension bounds of the stored action (docs/conventions.md, "7-D action"): scaled = raw / bound.
 ACTION_BOUNDS = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0])
 ACTION_DIMS = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
 STATE_DIMS = ("x", "y", "z", "qx", "qy", "qz", "qw", "gripper_width")

@@ -34,10 +34,10 @@ _STEP_BATCH = 1024
 class EpisodeData:
     """One episode as read from TFDS.
 
-    Arrays are per step (``T`` steps): ``state  # (T, 8) f32``, ``joint_state  # (T, J) f64``,
+    Arrays are per step (``T`` steps): ``state  # (T, 8) f32``, ``joint_state  # (T, J) f32`` (f64 in 1.0.0),
     ``joint_state_mask  # (T, J) bool`` (pooled configs; else None), ``action  # (T, 7) f32``,
     ``reward``/``discount  # (T,) f32``, ``is_first``/``is_last``/``is_terminal  # (T,) bool``,
-    ``timestamp  # (T,) f64``, ``language  # (T,) str``. ``steps`` holds the remaining per-step
+    ``timestamp  # (T,) f32``, ``language  # (T,) str``. ``steps`` holds the remaining per-step
     summaries (``raw_action_len``, ``raw_action_finite``, ``object_state_len``,
     ``object_state_finite``, ``image_shape  # (T, 3)``, ``image_max``, ``image_mean``, same for
     ``wrist_image``). A missing feature is ``None`` (reported by ``structure.features``).

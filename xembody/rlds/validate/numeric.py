@@ -20,7 +20,7 @@ from xembody.rlds.validate.report import ALL, Finding
 QUAT_NORM_TOL = 1e-4
 #: q . q_ref (or qw) below this is a sign-convention violation (float32 rounding around 0 allowed).
 QW_TOL = -1e-6
-#: Scaled magnitude before clipping that counts as an outlier (``DESIGN.md``: beyond +-2).
+#: Scaled magnitude before clipping that counts as an outlier (docs/conventions.md, "7-D action": beyond +-2).
 OUTLIER = 2.0
 #: A dimension clipped on more than this fraction of steps gets a warning.
 CLIPPED_WARN_FRACTION = 0.05

@@ -157,6 +157,11 @@ def _nan_action(steps: list[dict[str, Any]]) -> None:
     steps[7]["action"][2] = np.nan
 
 
+def _raw_action_padding(steps: list[dict[str, Any]]) -> None:
+    steps[4]["raw_action"] = steps[4]["raw_action"].copy()
+    steps[4]["raw_action"][-1] = 0.5  # the last of RAW_ACTION_DIM columns: padding
+
+
 VICTIM_EPISODE = f"panda/{TASK}/session_0/episode_0"
 
 FAULTS: dict[str, tuple[str, Any]] = {
@@ -177,6 +182,10 @@ FAULTS: dict[str, tuple[str, Any]] = {
     "nan_action": (
         "xembody.rlds.convert.episode_example",
         _corrupt_example(f"ur5e/{TASK}/session_1/episode_0", _nan_action),
+    ),
+    "raw_action_padding": (
+        "xembody.rlds.convert.episode_example",
+        _corrupt_example(VICTIM_EPISODE, _raw_action_padding),
     ),
 }
 
@@ -247,6 +256,17 @@ def test_nan_action_is_named(faulty: dict[str, ValidationReport]) -> None:
         f"action: NaN/Inf on 1 step(s), first at ur5e/{TASK}/session_1/episode_0 step 7"
     )
     assert {e for _, e in errors} == {"ur5e"}
+
+
+def test_non_zero_padding_is_named(faulty: dict[str, ValidationReport]) -> None:
+    from xembody.rlds.features import RAW_ACTION_DIM
+
+    errors = _errors(faulty["raw_action_padding"])
+    assert set(errors) == {("structure.metadata", "panda")}
+    assert errors[("structure.metadata", "panda")].startswith(
+        f"{VICTIM_EPISODE} step 4: raw_action column {RAW_ACTION_DIM - 1} is not zero, beyond the "
+        "episode's raw_action_dim = 8 (padding must be zero)"
+    )
 
 
 def test_offset_base_frame_is_named(raw: Path, tmp_path: Path) -> None:

@@ -38,8 +38,8 @@ class EpisodeData:
     ``joint_state_mask  # (T, J) bool`` (pooled configs; else None), ``action  # (T, 7) f32``,
     ``reward``/``discount  # (T,) f32``, ``is_first``/``is_last``/``is_terminal  # (T,) bool``,
     ``timestamp  # (T,) f32``, ``language  # (T,) str``. ``steps`` holds the remaining per-step
-    summaries (``raw_action_len``, ``raw_action_finite``, ``object_state_len``,
-    ``object_state_finite``, ``image_shape  # (T, 3)``, ``image_max``, ``image_mean``, same for
+    summaries (``raw_action_len``, ``raw_action_finite``, ``raw_action_used`` (1 + the last
+    non-zero column), the same for ``object_state``, ``image_shape  # (T, 3)``, ``image_max``, ``image_mean``, same for
     ``wrist_image``). A missing feature is ``None`` (reported by ``structure.features``).
     """
 
@@ -221,6 +221,10 @@ def _step_summary(tf: Any, obs_keys: set[str], step_keys: set[str]) -> Any:
                 value = source[key]
                 out[f"{key}_len"] = tf.shape(value)[0]
                 out[f"{key}_finite"] = tf.reduce_all(tf.math.is_finite(value))
+                # columns in use: 1 + the last non-zero column (zero padding beyond it)
+                columns = tf.range(1, tf.shape(value)[0] + 1)
+                used = columns * tf.cast(tf.not_equal(value, 0), tf.int32)
+                out[f"{key}_used"] = tf.reduce_max(tf.concat([used, [0]], 0))
         for camera in ("image", "wrist_image"):
             if camera in obs_keys:
                 pixels = tf.io.decode_image(obs[camera], expand_animations=False)

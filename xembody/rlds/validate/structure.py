@@ -7,7 +7,8 @@ splits, so ``split="all"`` holds each episode once; the views ``mini`` inside tr
 one ``is_last`` on the last step), ``structure.terminal`` (``is_terminal`` only on the last step,
 equal to ``episode_metadata/terminated``), ``structure.language`` (an instruction on every step,
 constant per episode, identical per task across robots), ``structure.metadata`` (registered
-embodiment, DoF and joint mask, zero padding, discount, constant raw_action/object_state lengths)
+embodiment, DoF and joint mask, zero padding of joint_state / raw_action / object_state beyond
+their real widths, discount, constant raw_action/object_state lengths)
 and ``structure.images`` (shapes, blank cameras), ``structure.statistics``
 (``xembody_statistics.json`` counts, mean, min and max against the train episodes) and
 ``structure.oxe_stats`` (``dataset_statistics.json`` exactly in the Octo/OpenVLA
@@ -370,6 +371,14 @@ def check_metadata(ctx: Context) -> list[Finding]:
                     problems.append(
                         f"{ep.episode_id}: {key[:-4]} length varies within the episode "
                         f"{sorted(set(lengths.tolist()))[:4]}"
+                    )
+            for key in ("raw_action", "object_state"):
+                used, width = ep.steps.get(f"{key}_used"), ep.metadata.get(f"{key}_dim")
+                if used is not None and width is not None and int(np.max(used)) > int(width):
+                    step = int(np.argmax(np.asarray(used) > int(width)))
+                    problems.append(
+                        f"{ep.where(step)}: {key} column {int(np.max(used)) - 1} is not zero, "
+                        f"beyond the episode's {key}_dim = {int(width)} (padding must be zero)"
                     )
         if problems:
             findings.append(

@@ -124,7 +124,7 @@ def _common_kwargs(
     entry = oxe_dataset_config(build_cameras(version_dir))
     return {
         "name": f"xdemo/{config}",
-        "data_dir": str(data_dir),
+        "data_dir": str(Path(data_dir).expanduser()),
         "image_obs_keys": entry["image_obs_keys"],
         "language_key": LANGUAGE_KEY,
         "dataset_statistics": str(statistics),
@@ -134,7 +134,7 @@ def _common_kwargs(
 def _version_dir(config: str, data_dir: str | os.PathLike[str]) -> Path:
     from xembody.rlds.version import XDEMO_VERSION
 
-    return Path(data_dir) / "xdemo" / config / XDEMO_VERSION
+    return Path(data_dir).expanduser() / "xdemo" / config / XDEMO_VERSION
 
 
 def octo_dataset_kwargs(config: str, data_dir: str | os.PathLike[str]) -> dict[str, Any]:

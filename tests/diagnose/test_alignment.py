@@ -120,7 +120,9 @@ def test_robot_quantities_match_the_construction() -> None:
     np.testing.assert_allclose(r.start_offset_std_mm, 0.0, atol=1e-9)
     np.testing.assert_allclose(r.grasp_offset_mean_mm, 1000 * off, atol=1e-9)
     assert r.open_gap_mm == pytest.approx(80.0) and r.closed_gap_mm == pytest.approx(39.0)
-    assert r.gain == pytest.approx(1.0) and r.lag == 0
+    # xdemo's action is the achieved motion: tracking needs the recordings' commanded motion
+    assert math.isnan(r.gain) and math.isnan(r.correlation)
+    assert robot_alignment("panda", s, o, a, tracked=(0.9, 0.95, 1)).gain == 0.9
     assert r.action_mean[6] == pytest.approx(GRASP / T)
 
 

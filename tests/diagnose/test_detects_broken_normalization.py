@@ -61,10 +61,10 @@ def _flip_panda_dy() -> Any:
     return patched
 
 
-def _diagnose(data_dir: Path, out: Path) -> DiagnoseResult:
+def _diagnose(data_dir: Path, out: Path, raw: Path) -> DiagnoseResult:
     config = DiagnoseConfig(
         task="Lift", robots=ROBOTS, steps=800, batch_size=128, seed=0, data_dir=str(data_dir),
-        out=str(out), closed_loop=False,
+        out=str(out), closed_loop=False, raw=str(raw),
     )  # fmt: skip
     return run_diagnostic(config)
 
@@ -82,7 +82,10 @@ def results(
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr("xembody.rlds.plan.convert_numeric", _flip_panda_dy())
         _build(raw, bad_dir)
-    return _diagnose(good_dir, good_dir / "results"), _diagnose(bad_dir, bad_dir / "results")
+    return (
+        _diagnose(good_dir, good_dir / "results", raw),
+        _diagnose(bad_dir, bad_dir / "results", raw),
+    )
 
 
 def test_flipped_dy_makes_pooling_hurt_the_partner(

@@ -48,7 +48,9 @@ def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
                                            image_size=None, success=k % 2 == 0)  # fmt: skip
                     pose = np.zeros((20, 7))
                     pose[:, :3], pose[:, 6] = ep.object_state[:, :3], 1.0
-                    writer.append(replace(ep, object_state=pose))
+                    # rolled out in the default (canonical-start) envs: recorded as such
+                    meta = replace(ep.meta, start="canonical")
+                    writer.append(replace(ep, object_state=pose, meta=meta))
     build(root / "raw", data_dir=root / "tfds", configs=["all", *ROBOTS], image_size=8,
           progress=False)  # fmt: skip
     return root / "tfds"

@@ -77,7 +77,7 @@ def _run(args: argparse.Namespace) -> int:
         ("diagnose", ["diagnose", "--task", args.task, "--robots", args.robots,
                       "--steps", str(args.steps), "--eval-rollouts", str(args.eval_rollouts),
                       "--seed", str(args.seed), "--data-dir", str(data_dir), "--out", str(results),
-                      "--start", args.start, "--workers", str(args.workers)]),
+                      "--start", args.start, "--workers", str(args.workers), "--raw", str(raw)]),
     ]  # fmt: skip
     from xembody.cli import COMMAND_MODULES
 

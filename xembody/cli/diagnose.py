@@ -80,6 +80,13 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
+        "--raw",
+        metavar="DIR",
+        default=None,
+        help="the native recordings the dataset was built from: the alignment report's tracking "
+        "gain and lag (commanded vs achieved TCP motion) come from them",
+    )
+    p.add_argument(
         "--start",
         choices=("canonical", "native"),
         default=DEFAULTS.start,
@@ -163,6 +170,7 @@ def _run(args: argparse.Namespace) -> int:
         workers=args.workers,
         target_episodes=args.target_episodes,
         start=args.start,
+        raw=args.raw,
     )
     result = run_diagnostic(config)
     print(result.table())

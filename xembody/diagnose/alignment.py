@@ -11,9 +11,12 @@ first object's position in ``observation/object_state`` and the scaled ``action`
 - **action distribution**: mean and std per action dimension;
 - **physical gripper gap** ``state[7]``: at the steps commanded fully open (``action[6] == 1``)
   before the grasp, and :data:`CLOSED_AFTER` steps after the grasp step (closed on the object);
-- **tracking**: achieved TCP motion ``state[t + 1, :3] - state[t, :3]`` against the commanded
-  ``action[t, :3] * translation_bound``: the lag (0..:data:`MAX_LAG` steps) that maximizes the
-  correlation, and the least-squares gain and the correlation at that lag.
+- **tracking**: achieved TCP motion against the *commanded* motion: the lag (0..:data:`MAX_LAG`
+  steps) that maximizes the correlation, and the least-squares gain and the correlation at that
+  lag. xdemo's ``action`` is the achieved delta itself (docs/conventions.md), so the commanded
+  motion comes from the native recordings (their ``common_action``, with the achieved TCP by
+  URDF FK of ``joint_positions``): :func:`tracking_from_recordings`, ``xembody diagnose --raw``.
+  Without recordings the tracking entries are NaN ("-").
 
 Per pair of robots: start distance (mm, degrees), the distance between the mean offsets (mm), the
 gap differences (mm), the relative gain difference, the lag difference, and the 1-D Wasserstein
@@ -247,6 +250,31 @@ def tracking(
     return best if math.isfinite(best[1]) else (math.nan, math.nan, 0)
 
 
+def tracking_from_recordings(
+    raw_dir: str, robot: str, *, max_episodes: int | None = None
+) -> tuple[float, float, int]:
+    """``(gain, correlation, lag)`` of ``robot``'s native recordings under ``raw_dir``: the TCP
+    by URDF FK of ``joint_positions`` against the commanded ``common_action`` translation."""
+    from xembody.collect.recording import list_recordings, read_header, read_recording
+    from xembody.errors import DatasetError
+    from xembody.normalize.state import tcp_poses
+    from xembody.robots.registry import load_registry
+
+    config = load_registry()[robot]
+    positions, commanded = [], []
+    for path in list_recordings(raw_dir):
+        if read_header(path).robot != robot:
+            continue
+        for episode in read_recording(path, images=False, sim=False):
+            positions.append(tcp_poses(config, episode.joint_positions)[:, :3, 3])
+            commanded.append(episode.common_action)
+            if max_episodes is not None and len(positions) >= max_episodes:
+                break
+    if not positions:
+        raise DatasetError(f"{raw_dir}: no recordings of robot {robot!r} (--raw)")
+    return tracking(positions, commanded)
+
+
 def _mean_std_mm(rows: list[np.ndarray]) -> tuple[tuple[float, ...], tuple[float, ...]]:
     if not rows:
         return _NAN3, _NAN3
@@ -261,9 +289,11 @@ def robot_alignment(
     actions: Sequence[np.ndarray],
     *,
     translation_bound: float = TRANSLATION_BOUND_M,
+    tracked: tuple[float, float, int] | None = None,
 ) -> RobotAlignment:
     """One robot's quantities from per-episode ``state (T, 8)``, the object's position ``(T, 3)``
-    and ``action (T, 7)`` (see the module docstring)."""
+    and ``action (T, 7)`` (see the module docstring); ``tracked`` = ``(gain, correlation, lag)``
+    from the recordings (:func:`tracking_from_recordings`), NaN when None."""
     if not states or not len(states) == len(object_positions) == len(actions):
         raise ValueError(
             f"{robot}: expected equally many (>0) states, object positions and actions, found "
@@ -291,7 +321,7 @@ def robot_alignment(
     all_actions = np.concatenate([np.asarray(a, dtype=np.float64) for a in actions])
     so_mean, so_std = _mean_std_mm(start_off)
     go_mean, go_std = _mean_std_mm(grasp_off)
-    gain, corr, lag = tracking(states, actions, translation_bound=translation_bound)
+    gain, corr, lag = tracked if tracked is not None else (math.nan, math.nan, 0)
     return RobotAlignment(
         robot=robot,
         episodes=len(states),
@@ -390,12 +420,21 @@ def alignment_report(
     *,
     tolerances: Tolerances | None = None,
     translation_bound: float = TRANSLATION_BOUND_M,
+    tracked: Mapping[str, tuple[float, float, int]] | None = None,
 ) -> AlignmentReport:
     """The report for ``{robot: (states, object_positions, actions)}`` (per-episode arrays), every
-    pair in the mapping's order."""
+    pair in the mapping's order; ``tracked``: per robot ``(gain, correlation, lag)`` from the
+    recordings (:func:`tracking_from_recordings`)."""
     tol = tolerances or Tolerances()
     robots = [
-        robot_alignment(r, s, o, a, translation_bound=translation_bound)
+        robot_alignment(
+            r,
+            s,
+            o,
+            a,
+            translation_bound=translation_bound,
+            tracked=None if tracked is None else tracked.get(r),
+        )
         for r, (s, o, a) in episodes.items()
     ]
     flat = {r: np.concatenate([np.asarray(x) for x in v[2]]) for r, v in episodes.items()}
@@ -429,4 +468,5 @@ __all__ = [
     "robot_alignment",
     "rotation_angle_deg",
     "tracking",
+    "tracking_from_recordings",
 ]

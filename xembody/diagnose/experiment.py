@@ -77,6 +77,9 @@ class DiagnoseConfig:
     target_episodes: int | None = None
     #: how the rollout envs place the arm at reset; must match the data's episode_metadata/start
     start: str = "canonical"
+    #: native recordings the dataset was built from: the alignment report's tracking (commanded
+    #: vs achieved motion) needs them, as xdemo stores only the achieved motion
+    raw: str | None = None
 
 
 def check_start_mode(start: str, episodes: dict[str, list[EpisodeArrays]]) -> None:
@@ -305,17 +308,24 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
         )
         for r in robots
     }
-    check_start_mode(config.start, single_train)
+    if config.closed_loop:
+        check_start_mode(config.start, single_train)
     K = config.target_episodes
     if K is not None:
         for r in robots:
             target_selection(single_train[r], K, f"xdemo/{r} train")
+    from xembody.diagnose.alignment import tracking_from_recordings
+
+    tracked = None
+    if config.raw is not None:
+        tracked = {r: tracking_from_recordings(config.raw, r, max_episodes=100) for r in robots}
     report = alignment_report(
         {
             r: ([e.state for e in eps], [e.object_state[:, :3] for e in eps],
                 [e.action for e in eps])
             for r, eps in pooled_all.items()
-        }
+        },
+        tracked=tracked,
     )  # fmt: skip
     out = Path(config.out)
     write_outputs(DiagnoseResult(config, (), (), (), report), out, plot=False)

@@ -165,6 +165,17 @@ def _oriented(name: str, entry: dict, pads: list[dict]) -> list[dict]:
     raise SystemExit(f"{name}: the pads give no open gap with either side assignment")
 
 
+def _reset_gap(name: str) -> float:
+    """The pad gap (m) at robosuite's reset positions of the gripper joints."""
+    from xembody.robots.pads import pad_gap
+    from xembody.robots.registry import load_registry
+    from xembody.robots.sim_reference import sim_reference
+
+    sim = sim_reference(ROBOTS[name])
+    q0 = np.asarray(sim.gripper_model.init_qpos, dtype=np.float64)
+    return float(pad_gap(load_registry()[name], q0[None])[0])
+
+
 def check(name: str, robot: str) -> tuple[float, tuple[float, float]]:
     """(largest |URDF pad gap - simulator pad width| (m) over a slow free closing sweep, the
     (min, max) gap of the sweep)."""
@@ -233,7 +244,10 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.robots:
         err, (lo, hi) = check(name, ROBOTS[name])
         worst = max(worst, err)
-        if not args.check_only:  # the gap range the pads span, fully closed .. fully open
+        if not args.check_only:
+            # the gap range: fully closed .. the wider of fully open by the actuator and
+            # robosuite's reset pose of the fingers (sawyer's reset is 15 mm wider than its open)
+            hi = max(hi, _reset_gap(name))
             registry["embodiments"][name]["gripper"]["width_range"] = [round(lo, 6), round(hi, 6)]
     if not args.check_only:
         REGISTRY.write_text(format_registry_json(registry), encoding="utf-8")

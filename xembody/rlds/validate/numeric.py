@@ -24,7 +24,8 @@ QW_TOL = -1e-6
 OUTLIER = 2.0
 #: A dimension clipped on more than this fraction of steps gets a warning.
 CLIPPED_WARN_FRACTION = 0.05
-WIDTH_TOL = 1e-6
+#: the pad gap under contact and finger dynamics runs past the free-space range by up to ~0.3 mm
+WIDTH_TOL = 1e-3
 
 
 def _first(mask: np.ndarray) -> int:

@@ -29,19 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
+from xembody.robots.sim_reference import ROBOSUITE_ROBOTS
+
 ROOT = Path(__file__).resolve().parents[1]
 REGISTRY = ROOT / "xembody" / "embodiment_registry.json"
 URDF_DIR = ROOT / "xembody" / "robots" / "urdf"
-#: registry key -> robosuite robot (panda keeps example-robot-data's URDF: its fingers are
-#: prismatic, so its linear qpos -> width map is exact)
-ROBOTS = {
-    "ur5e": "UR5e",
-    "kinova3": "Kinova3",
-    "iiwa": "IIWA",
-    "jaco": "Jaco",
-    "sawyer": "Sawyer",
-    "xarm7": "XArm7",
-}
+#: the robosuite built-ins whose URDF xembody exports (panda keeps example-robot-data's URDF: its
+#: fingers are prismatic, so its linear qpos -> width map is exact)
+ROBOTS = {k: v for k, v in ROBOSUITE_ROBOTS.items() if k != "panda"}
 LINK_PREFIX = "gripper_"
 MARK = "finger-pad chains"
 

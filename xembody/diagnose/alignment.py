@@ -181,12 +181,13 @@ class AlignmentReport:
                 ]
             )
         lines = ["alignment of the training data (common frame; tolerance in brackets)"]
-        lines += [*_format_rows(robot_rows), "", *_format_rows(pair_rows)]
+        lines += [*format_rows(robot_rows), "", *format_rows(pair_rows)]
         lines += ["", self.largest]
         return "\n".join(lines)
 
 
-def _format_rows(rows: list[list[str]]) -> list[str]:
+def format_rows(rows: list[list[str]]) -> list[str]:
+    """A text table: columns padded to their widest cell, a dashed rule under the header row."""
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
@@ -461,6 +462,7 @@ __all__ = [
     "RobotAlignment",
     "Tolerances",
     "alignment_report",
+    "format_rows",
     "grasp_step",
     "mean_quaternion",
     "pair_alignment",

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody.diagnose.alignment import AlignmentReport
+from xembody.diagnose.alignment import AlignmentReport, format_rows
 from xembody.diagnose.data import EpisodeArrays, Transitions
 from xembody.diagnose.failures import FAILURES, OUTCOMES, SHORT, RolloutPhases, count_outcomes
 from xembody.diagnose.stats import (
@@ -153,7 +153,7 @@ class DiagnoseResult:
                 f"low-data transfer: each target robot trains on its first "
                 f"{self.config.target_episodes} episodes, the others on all of theirs"
             )
-        lines += _rows(rows)
+        lines += format_rows(rows)
         outcome_rows = [["training", "robot", *(SHORT[o] for o in OUTCOMES)]]
         for run in self.runs:
             for r, counts in run.failures.items():
@@ -162,7 +162,7 @@ class DiagnoseResult:
                 )
         if len(outcome_rows) > 1:
             lines += ["", "closed-loop outcomes (each rollout by the phase it failed in)"]
-            lines += _rows(outcome_rows)
+            lines += format_rows(outcome_rows)
         lines.append("")
         for v in self.verdicts:
             lines.append(v.sentence())
@@ -186,13 +186,6 @@ class DiagnoseResult:
             what = ", ".join(f"{SHORT[f]} {counts[f]}" for f in FAILURES if counts[f])
             parts.append(f"{kind} failed {failed}" + (f" ({what})" if what else ""))
         return "; ".join(parts)
-
-
-def _rows(rows: list[list[str]]) -> list[str]:
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return lines
 
 
 def _finite(x: Any) -> Any:

@@ -15,9 +15,10 @@ Action: ``Box([-1]*6 + [0], [1]*7)``, the scaled common action of docs/conventio
 0.5 rad per unit; gripper 1 = open, 0 = closed). A :class:`~xembody.envs.control.TargetPoseTracker` integrates
 it into a target TCP pose, sent to robosuite's OSC as an absolute world-frame goal for its grip site
 (``raw_action = [site position (3), site rotation vector (3), gripper command]``, float64). The
-gripper is position-controlled on one physical scale (:mod:`xembody.envs.gripper_control`): the
-action's opening ``o`` asks for a gap of ``o * 0.08 m`` on every gripper; the raw gripper entry
-is the command sent to robosuite's actuators, -1 = fully open, +1 = fully closed.
+gripper is position-controlled on one physical scale (:mod:`xembody.envs.gripper_control`): an
+opening ``o >= 0.5`` opens every gripper to 80 mm (or its widest), ``o < 0.5`` closes it fully;
+the raw gripper entry is the command sent to robosuite's actuators, -1 = fully open, +1 = fully
+closed.
 
 The canonical base frame in the simulator is the pose of the robot's base body ``robot0_base``
 (the mount: z up, x towards the table, identical placement for every built-in arm), so the task's

@@ -3,15 +3,15 @@
 robosuite's grippers integrate the *sign* of their command (``current_action += speed *
 sign(a)``), so a robosuite gripper only knows "open fully" and "close fully", and "fully open" is
 99 mm on a Robotiq 2F-85 but 79 mm on panda's hand. The common action's gripper value is instead
-an absolute target opening on one scale (docs/conventions.md, "Gripper"): opening ``o`` asks for a
-gap of ``o * OPENING_SCALE_M``. :class:`GripperServo` turns it into robosuite's normalized
-actuator command:
+an opening on one physical scale (docs/conventions.md, "Gripper"): "open" (``o >= 0.5``) is a gap
+of ``OPENING_SCALE_M`` (80 mm, or the gripper's widest) on every gripper, "closed" (``o < 0.5``)
+presses fully. :class:`GripperServo` turns it into robosuite's normalized actuator command:
 
 - each gripper is calibrated once (per process) in free space: its command vectors fully open
   (``c_open``) and fully closed (``c_closed``), and the gap at commands ``c_open + t (c_closed -
   c_open)`` for ``t`` in ``[0, 1]``, swept slowly both ways (:func:`calibrate_gripper`);
-- a target gap is looked up in that table (``o = 0`` is ``t = 1``: closing presses with the full
-  command, as robosuite's own close does);
+- the open gap is looked up in that table; closed is ``t = 1``, the full command, as robosuite's
+  own close;
 - ``t`` moves towards its target by at most :data:`SERVO_SPEED` per control step, robosuite's own
   rate (0.2 per step over its [-1, 1] range).
 
@@ -30,6 +30,13 @@ from xembody.normalize.gripper import OPENING_SCALE_M
 
 #: change of the command fraction ``t`` per control step (full travel in 10 steps)
 SERVO_SPEED = 0.1
+#: commanded openings below this close the fingers fully (pressing on what they hold), at or above
+#: it they open to the common open gap: the execution is binary, as robosuite's own gripper
+#: command (its sign) and the consumers' binarized gripper actions (OpenVLA, Octo) are. A
+#: continuous target gap was tried: a BC policy's 0.1-0.3 at the grasp then asked for a 8-24 mm
+#: gap on a 40 mm cube, pressed with a fraction of the force, and the cube slipped (single-robot
+#: Lift success on ur5e fell from 100% to 44%).
+CLOSE_BELOW = 0.5
 
 
 @dataclass(frozen=True)
@@ -98,11 +105,11 @@ class GripperServo:
     t: float = 0.0
 
     def target(self, opening: float) -> float:
-        """Command fraction for a target opening in [0, 1] (0: closed, pressing)."""
-        o = float(np.clip(opening, 0.0, 1.0))
-        if o <= 0.0:
+        """Command fraction for a commanded opening in [0, 1]: below :data:`CLOSE_BELOW` fully
+        closed (pressing), else open to ``OPENING_SCALE_M`` (or the gripper's widest)."""
+        if float(opening) < CLOSE_BELOW:
             return 1.0
-        return self.calibration.t_for_gap(o * OPENING_SCALE_M)
+        return self.calibration.t_for_gap(OPENING_SCALE_M)
 
     def step(self, opening: float) -> np.ndarray:
         """Move towards ``opening`` by at most :data:`SERVO_SPEED`; the robosuite command."""
@@ -116,6 +123,7 @@ class GripperServo:
 
 
 __all__ = [
+    "CLOSE_BELOW",
     "SERVO_SPEED",
     "GripperCalibration",
     "GripperServo",

@@ -174,7 +174,7 @@ def test_worker_records_and_replays_a_fetch_episode(tmp_path: Path) -> None:
     from xembody.collect.worker import WorkerOptions, record_episode
 
     job = EpisodeJob(task="Lift", robot="fetch", session=0, episode_id=0, seed=11)
-    options = WorkerOptions(image_size=32, failure_fraction=0.0)
+    options = WorkerOptions(image_size=32, failure_fraction=0.0, start="native")
     result = record_episode(job, str(tmp_path), options)
     assert result.success
     episode = read_episode(result.part, 0)

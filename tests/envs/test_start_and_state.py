@@ -115,8 +115,9 @@ def test_physical_width_at_grasp_agrees_across_grippers() -> None:
 
 
 def test_canonical_start_has_the_fingers_open_and_held_open(arms: dict[str, XEmbodyEnv]) -> None:
-    """robosuite resets panda's fingers half open (41 mm) and every gripper's command integrator
-    to half closed; the canonical start is fully open and stays so under an open command."""
+    """robosuite resets panda's fingers half open (41 mm), the Robotiq's fully open (99 mm), and
+    every gripper's command integrator to half closed; the canonical start is open to the common
+    80 mm and stays so under an open command."""
     registry = load_registry()
     hold_open = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
     for name in ("panda", "ur5e", "jaco"):
@@ -126,6 +127,7 @@ def test_canonical_start_has_the_fingers_open_and_held_open(arms: dict[str, XEmb
         for _ in range(5):
             obs, *_ = env.step(hold_open)
             widths.append(float(obs["state"][7]))
-        lo, hi = registry[name].gripper.width_range
-        assert widths[0] > lo + 0.9 * (hi - lo), (name, widths[0])
+        # opening 1.0 = 80 mm on every gripper (or its widest): within 4 mm of it
+        hi = registry[name].gripper.width_range[1]
+        assert abs(widths[0] - min(0.08, hi)) < 0.004, (name, widths[0])
         assert max(widths) - min(widths) < 1e-3, (name, widths)

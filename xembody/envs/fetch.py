@@ -157,8 +157,18 @@ class FetchEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         registry: str | None = None,
         render_quality: str = "fast",
         wrist_camera: bool = False,
+        start: str = "native",
     ) -> None:
         from xembody.envs.rendering import check_render_quality
+
+        if start != "native":
+            raise UsageError(
+                f"start: {start!r} is not available on Fetch (gymnasium-robotics resets its own "
+                "arm; the canonical start is implemented for the robosuite arms); use "
+                "start='native'"
+            )
+        #: how the arm is placed at reset (docs/conventions.md, "Task geometry")
+        self.start = start
 
         if task not in FETCH_TASKS:
             from xembody.errors import closest

@@ -108,7 +108,9 @@ def test_width_and_opening_maps(panda: RobotConfig, ur5: RobotConfig) -> None:
     )
     # opening 1 asks for 80 mm, clipped to a narrower gripper's range
     narrow = GripperConfig(joint_names=("j",), qpos_open=1.0, width_range=(0.01, 0.06))
-    np.testing.assert_allclose(opening_to_width(narrow, np.array([1.0, 0.5, 0.0])), [0.06, 0.04, 0.01])
+    np.testing.assert_allclose(
+        opening_to_width(narrow, np.array([1.0, 0.5, 0.0])), [0.06, 0.04, 0.01]
+    )
     for g in (panda.gripper, ur5.gripper):
         o = np.linspace(0, 1, 9)
         np.testing.assert_allclose(qpos_to_opening(g, opening_to_qpos(g, o)), o, atol=1e-15)

@@ -116,7 +116,7 @@ def test_same_tcp_trajectory_gives_same_states_and_actions(solved: dict) -> None
         np.testing.assert_allclose(actions[name], actions["panda_erd"], atol=1e-6, err_msg=name)
     ref = actions_from_poses(target, opening)
     np.testing.assert_allclose(actions["panda_erd"], ref, atol=1e-6)
-    # the path starts exactly gripper-down, where qw = 0 and the DESIGN sign rule is ambiguous
+    # the path starts exactly gripper-down, where qw = 0 and the 1.x qw >= 0 rule was ambiguous
     assert abs(float(ref_state[0, 6])) < 1e-6
     # the motion is real: about 1 cm and a few hundredths of a radian per step
     assert 0.002 < np.abs(ref[:, :3]).max() < 0.02 and np.abs(ref[:, 3:6]).max() > 0.01

@@ -1,3 +1,3 @@
-"""xembody.collect (see DESIGN.md)."""
+"""xembody.collect (see docs/conventions.md)."""
 
 __all__: list[str] = []

@@ -27,7 +27,7 @@ def _rot6(quat_xyzw: np.ndarray) -> np.ndarray:
 def policy_features(state: np.ndarray, object_state: np.ndarray) -> np.ndarray:
     """Policy input ``(T, 10 + 12 K)`` from ``state (T, 8)`` and ``object_state (T, 7 K)``.
 
-    Quaternions become 6-D rotation features: DESIGN's ``qw >= 0`` state quaternion flips sign
+    Quaternions become 6-D rotation features: the 1.x ``qw >= 0`` state quaternion flipped sign
     (``qx`` jumps between +1 and -1) right at the gripper-down pose every robot works in, which a
     network cannot learn across; the rotation matrix has no such jump. Each object contributes its
     position relative to the TCP, its position, and its rotation features.

@@ -3,7 +3,7 @@
 robosuite's delta OSC adds each command to the *achieved* pose, so the achieved displacement of
 one command differs between robots. :class:`TargetPoseTracker` instead keeps a target TCP pose in
 the canonical base frame and moves it by each commanded delta; the simulator's controller is then
-driven towards that target (absolute pose goals). Integration follows DESIGN.md:
+driven towards that target (absolute pose goals). Integration follows docs/conventions.md:
 
 - translation: ``p_target += a[0:3] * translation_bound`` (canonical base frame, metres);
 - rotation: ``R_target = R_delta @ R_target`` with ``R_delta`` the extrinsic x-y-z Euler angles
@@ -27,7 +27,7 @@ from xembody.normalize.actions import decode_rotation_delta, encode_rotation_del
 from xembody.robots.transforms import matrix_to_rotvec as _matrix_to_rotvec
 from xembody.robots.transforms import rotation_angle as _rotation_angle
 
-#: Declared action bounds (DESIGN.md): one unit of scaled action is this much motion per step.
+#: Declared action bounds (docs/conventions.md): one unit of scaled action is this much motion per step.
 TRANSLATION_BOUND_M = 0.05
 ROTATION_BOUND_RAD = 0.5
 

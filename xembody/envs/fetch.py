@@ -23,7 +23,7 @@ Observation (``Dict``), as the robosuite environments:
 - ``joint_state``  # (7,) float32: the seven arm joints (registry order);
 - ``object_state``  # (7,) float32: block (Lift) or goal (Reach) pose in the canonical frame.
 
-Action: ``Box([-1]*6 + [0], [1]*7)`` (DESIGN.md, 0.05 m per unit). Fetch's native action is 4-D
+Action: ``Box([-1]*6 + [0], [1]*7)`` (docs/conventions.md, 0.05 m per unit). Fetch's native action is 4-D
 ``[dx, dy, dz, gripper]``: a mocap target ``0.05 m * d`` away from the gripper body, orientation
 pulled toward "pointing down" by Fetch itself. The rotation dims of the common action are ignored
 (the registry's ``action_mask`` masks them). The translation is integrated into a target TCP

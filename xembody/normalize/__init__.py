@@ -1,6 +1,6 @@
 """xembody.normalize: joint recordings -> the common 8-D state and 7-D SE(3) delta action.
 
-Conventions are those of ``DESIGN.md`` ("8-D state", "7-D common action"): TCP poses in the
+Conventions are those of docs/conventions.md ("8-D state", "7-D common action"): TCP poses in the
 canonical base frame, ``state = [x, y, z, qx, qy, qz, qw, gripper_width]`` (qw >= 0, metres),
 ``action = [dx, dy, dz, droll, dpitch, dyaw, gripper]`` with ``p[t+1] - p[t]``,
 ``R[t+1] R[t]^T`` as extrinsic xyz Euler angles (or a rotation vector) and the gripper as the target

@@ -1,6 +1,6 @@
 """Gripper mappings: native joint position <-> width (metres) <-> opening in [0, 1].
 
-Conventions (``DESIGN.md``):
+Conventions (docs/conventions.md):
 
 - *width*: the physical gap between the fingers in metres, ``0`` = touching.
 - *opening*: normalized target opening on one physical scale for every gripper: opening ``o``

@@ -1,4 +1,4 @@
-"""Resampling a TCP trajectory to a fixed control rate (``DESIGN.md``: 20 Hz unless stated).
+"""Resampling a TCP trajectory to a fixed control rate (docs/conventions.md: 20 Hz unless stated).
 
 Positions (and joint positions) are interpolated linearly, orientations by slerp along the shorter
 arc, and the gripper by zero-order hold (the latest sample at or before each new time; default) or

@@ -1,4 +1,4 @@
-"""Fixed-bound scaling of the 7-D common action (``DESIGN.md``, "7-D common action").
+"""Fixed-bound scaling of the 7-D common action (docs/conventions.md, "7-D common action").
 
 ``scaled = raw / bound`` per dimension with ``bound = 0.05 m`` for ``dx, dy, dz`` and ``0.5 rad``
 for ``droll, dpitch, dyaw``; motion dimensions are clipped to ``[-1, 1]`` and the gripper opening

@@ -20,7 +20,7 @@ and the estimate interpolates the two estimates with the same weights.
 
 :class:`StatisticsAccumulator` keeps one action and one state summary per embodiment; pooled
 statistics are the exact merge of all of them. :class:`DatasetStatistics` is the finished,
-JSON-serializable result (``dataset_statistics.json``, ``DESIGN.md``).
+JSON-serializable result (``xembody_statistics.json``, docs/conventions.md).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Per-robot configuration: one frozen, validated :class:`RobotConfig` per embodiment.
 
 A config says everything needed to turn a robot's joint-level recording into the common
-representation of ``DESIGN.md``: which URDF and links to run forward kinematics through, the fixed
+representation of docs/conventions.md: which URDF and links to run forward kinematics through, the fixed
 transforms from the URDF base link to the canonical base frame (``T_canonical_urdfbase``) and from
 the end-effector link to the tool centre point (``T_ee_tcp``), joint names and limits, the gripper's
 width range in metres, the control rate, the workspace in the canonical frame, and for simulated

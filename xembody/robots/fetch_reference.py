@@ -18,7 +18,7 @@ Frames:
 - world: MuJoCo's world frame (Fetch's base sits on three damped slide joints; it does not move).
 - URDF base: the body ``robot0:torso_lift_link`` (the arm's parent); the exported chain runs from
   it to ``robot0:gripper_link`` through the seven arm joints.
-- canonical (``DESIGN.md``): origin at the arm's base mount, the ``robot0:shoulder_pan_link``
+- canonical (docs/conventions.md): origin at the arm's base mount, the ``robot0:shoulder_pan_link``
   origin (where the shoulder pan axis meets the torso top), axes those of the robot base
   (``robot0:base_link``: x forward toward the table, z up; they are the world axes).
 - grip site: gymnasium-robotics' ``robot0:grip`` (2 cm in front of the finger-pad centre along the

@@ -1,6 +1,6 @@
 """The simulator's own reading of a robosuite robot: its MuJoCo model, grip site and finger pads.
 
-This is what the URDF kinematics are checked against (``DESIGN.md``: the simulator's reading is the
+This is what the URDF kinematics are checked against (docs/conventions.md: the simulator's reading is the
 reference, never the source of the 8-D state). :class:`SimReference` builds the robot the way
 robosuite builds it for a task (a ``Lift`` environment: the robot on its default mount in front of
 the table, default gripper unless told otherwise; no renderer, no cameras, no initialization
@@ -9,7 +9,7 @@ noise, soft resets) and keeps the raw ``mujoco.MjModel`` plus its own ``mujoco.M
 Frames:
 
 - world: MuJoCo's world frame.
-- canonical (``DESIGN.md``): origin at the robot's base mount (the ``robot0_base`` body origin),
+- canonical (docs/conventions.md): origin at the robot's base mount (the ``robot0_base`` body origin),
   z up (world z), x the horizontal direction from the base toward the table centre, y = z × x.
   ``T_world_canonical`` is measured from the sim, and :attr:`SimReference.base_frame_check`
   reports how the base body's own axes compare with it.
@@ -139,7 +139,7 @@ def tcp_axes_from_geometry(geometry: GripperGeometry, forward: np.ndarray | None
     right pads). Its sign is the one convention that makes the TCP orientation comparable across
     robots: at the reference pose (the robot's robosuite default pose) the TCP x axis = y × z
     points along ``forward`` (canonical +x), so that a gripper pointing down with fingers closing
-    along canonical y reads as 180 deg about canonical x (``DESIGN.md``).
+    along canonical y reads as 180 deg about canonical x (docs/conventions.md).
     """
     forward = np.array([1.0, 0.0, 0.0]) if forward is None else np.asarray(forward, float)
     R_cs = geometry.site[0, :3, :3]

@@ -161,10 +161,12 @@ experts. Step t holds the observation at t and the action taken at t.
 
 - `state[t] = [p_t, quat_xyzw(R_t), width_t]` with `T_t = [R_t, p_t] =
   T_canonical_urdfbase · FK(q_t) · T_ee_tcp` (`xembody.robots.kinematics`, float64 numpy) and
-  `width_t` the finger gap from the gripper joint; quaternion sign `q . q_ref >= 0`,
+  `width_t` the finger-pad gap (URDF FK of every gripper joint for grippers with registry
+  `gripper.pads`, else the linear map of the first joint); quaternion sign `q . q_ref >= 0`,
   `q_ref = [1, 0, 0, 0]` xyzw (gripper down).
 - For t < T-1: `raw[t] = [p_(t+1) - p_t, rpy(R_(t+1) · R_t^T), g_t]` (rpy: extrinsic x-y-z), with
-  `g_t` the commanded gripper opening (1 = open, 0 = closed) of the recording. Motion is recomputed
+  `g_t` the commanded gripper opening (1 = open, 0 = closed; opening = gap / 0.08 m on every
+  gripper) of the recording. Motion is recomputed
   from the joints; the recorded common action is not copied.
 - Last step: `raw[T-1] = [0, 0, 0, 0, 0, 0, g_(T-1)]` (zero motion, last gripper target).
 - `action = clip(raw / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`, gripper in [0, 1]. Entries

@@ -23,6 +23,9 @@ CONVENTIONS: dict[str, Any] = {
         "dims": ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_width"],
         "units": "metres; unit quaternion xyzw, sign chosen so that q . q_ref >= 0; finger gap "
         "in metres (0 = closed)",
+        "gripper_width": "gap between the finger pads along the TCP's y axis: URDF FK of every "
+        "gripper joint for grippers whose registry entry names gripper.pads, else the linear "
+        "map of the first gripper joint (prismatic fingers)",
         "quaternion_sign": {
             "rule": "q . q_ref >= 0 (hemisphere around the working orientation; exactly on the "
             "boundary qw >= 0 decides)",
@@ -40,7 +43,9 @@ CONVENTIONS: dict[str, Any] = {
         "dims": ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"],
         "step": "action[t] = motion from step t to t+1; the last step is zero motion with the "
         "last gripper target",
-        "gripper": "absolute target opening in [0, 1], 1 = open, 0 = closed (commanded)",
+        "gripper": "commanded opening in [0, 1], 1 = open, 0 = closed, on one physical scale "
+        "(opening = gap / 0.08 m); the xembody envs execute >= 0.5 as open to 80 mm (or the "
+        "gripper's widest) and < 0.5 as fully closed",
     },
     "images": "uint8 HxWx3, upright (row 0 = top); image = third-person, wrist_image = "
     "eye-in-hand (zeros when episode_metadata/has_wrist_image is false)",

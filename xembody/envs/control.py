@@ -59,11 +59,6 @@ def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
     return _matrix_to_rotvec(R)
 
 
-def gripper_to_robosuite(g: float) -> float:
-    """Common gripper target (1 = open, 0 = closed) -> robosuite command (-1 open, +1 close)."""
-    return float(np.clip(1.0 - 2.0 * float(g), -1.0, 1.0))
-
-
 @dataclass
 class TargetPoseTracker:
     """Keeps ``T_canonical_target  # (4, 4)``, the TCP pose the controller is driven towards."""

@@ -85,7 +85,8 @@ def pose_to_vec7(T: np.ndarray) -> np.ndarray:
 
 
 #: robosuite grippers integrate the +-1 command at ``speed`` per step; all but the Jaco hand use
-#: 0.2 (closed in ~10 steps). Slower ones are raised to this so one gripper command acts alike.
+#: 0.2 (closed in ~10 steps). Slower ones are raised to this for the calibration's drives with
+#: robosuite's own command (the servo of gripper_control moves at its own speed).
 GRIPPER_SPEED = 0.2
 
 

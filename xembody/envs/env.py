@@ -45,7 +45,7 @@ from xembody.envs.rendering import apply_fast_rendering, check_render_quality
 from xembody.envs.robots import SimRobot, resolve_robot
 from xembody.envs.tasks import TaskSpec, get_task
 from xembody.errors import EnvError, UsageError
-from xembody.normalize.state import assemble_state, gripper_widths, state_quat_xyzw
+from xembody.normalize.state import gripper_widths, state_from_poses
 from xembody.robots.transforms import matrix_to_quat_xyzw
 
 #: Observation key -> robosuite camera name.
@@ -379,9 +379,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         for key in self.cameras:
             img = rs_obs[f"{CAMERAS[key]}_image"]
             obs[key] = np.ascontiguousarray(img[::-1])
-        obs["state"] = assemble_state(
-            T[None], state_quat_xyzw(T[None, :3, :3]), np.array([self.gripper_width()])
-        )[0]
+        obs["state"] = state_from_poses(T[None], np.array([self.gripper_width()]))[0]
         obs["joint_state"] = q.astype(np.float32)
         obs["object_state"] = self._object_state()
         return obs

@@ -48,7 +48,7 @@ import numpy as np
 from xembody.envs.control import TRANSLATION_BOUND_M, TargetPoseTracker
 from xembody.envs.tasks import TASKS
 from xembody.errors import EnvError, UnknownEmbodimentError, UsageError
-from xembody.normalize.state import assemble_state, gripper_widths, state_quat_xyzw
+from xembody.normalize.state import gripper_widths, state_from_poses
 from xembody.robots.transforms import matrix_to_quat_xyzw
 
 #: Block rise (m) above its resting height that counts as lifted.
@@ -357,9 +357,7 @@ class FetchEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 obs[key] = np.zeros((self.image_size, self.image_size, 3), np.uint8)
             else:
                 obs[key] = self._render(cam)
-        obs["state"] = assemble_state(
-            T[None], state_quat_xyzw(T[None, :3, :3]), np.array([self.gripper_width()])
-        )[0]
+        obs["state"] = state_from_poses(T[None], np.array([self.gripper_width()]))[0]
         obs["joint_state"] = q.astype(np.float32)
         T_co = np.linalg.inv(self.T_world_canonical) @ self._object_pose_world()
         obs["object_state"] = _vec7(T_co).astype(np.float32)

@@ -446,14 +446,18 @@ class DatasetStatistics:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> DatasetStatistics:
-        p = Path(path)
-        try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise DatasetError(f"{p}: cannot read statistics ({exc})") from None
-        except json.JSONDecodeError as exc:
-            raise DatasetError(f"{p}: not valid JSON ({exc})") from None
-        return cls.from_dict(data, where=str(p))
+        return cls.from_dict(read_statistics_json(path), where=str(path))
+
+
+def read_statistics_json(path: str | os.PathLike[str]) -> Any:
+    """The parsed JSON of a statistics file, or :class:`DatasetError` naming the file."""
+    p = Path(path)
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise DatasetError(f"{p}: cannot read statistics ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{p}: not valid JSON ({exc})") from None
 
 
 class StatisticsAccumulator:

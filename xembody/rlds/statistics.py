@@ -98,16 +98,10 @@ def xembody_statistics_dict(statistics: Any) -> dict[str, Any]:
 
 def read_xembody_statistics(path: str | os.PathLike[str]) -> Any:
     """``xembody_statistics.json`` as :class:`xembody.normalize.statistics.DatasetStatistics`."""
-    from xembody.normalize.statistics import DatasetStatistics
+    from xembody.normalize.statistics import DatasetStatistics, read_statistics_json
 
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise DatasetError(f"{p}: cannot read statistics ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise DatasetError(f"{p}: not valid JSON ({exc})") from None
-    return DatasetStatistics.from_dict(to_normalize_layout(data), where=str(p))
+    data = read_statistics_json(path)
+    return DatasetStatistics.from_dict(to_normalize_layout(data), where=str(path))
 
 
 def to_normalize_layout(data: Any) -> Any:

@@ -71,8 +71,8 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
     start = time.perf_counter()
     env = _env(job.task, job.robot, options)
     inner = env.unwrapped
-    # cameras the robot has (Fetch's wrist_image is zeros: not recorded)
-    cameras = tuple(getattr(inner, "recorded_cameras", options.cameras))
+    # the cameras the robot has (Fetch's wrist_image is zeros: not recorded)
+    cameras = inner.recorded_cameras
     expert = make_expert(job.task, seed=job.seed, failure_fraction=options.failure_fraction)
     expert.reset()
     obs, info = env.reset(seed=job.seed)
@@ -111,7 +111,7 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
         success=success,
         terminated=terminated,
         expert=EXPERT_NAME,
-        start=getattr(inner, "start", "native"),
+        start=inner.start,
     )
     episode = Episode(
         meta=meta,

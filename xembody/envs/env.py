@@ -1,5 +1,10 @@
 """``XEmbodyEnv``: one robosuite arm and task as a Gymnasium environment in the common spaces.
 
+The robosuite backend of :class:`~xembody.envs.base.SimArmEnv` (spaces, state assembly, step and
+reset bookkeeping and the recorded accessors are the base's); this module holds what is
+robosuite's: building the scene and its OSC controller, the gripper servo and its calibration, and
+the canonical start by inverse kinematics.
+
 Observation (``Dict``):
 
 - ``image``, ``wrist_image``: uint8 ``(H, W, 3)``, upright (row 0 is the top); rgb mode only;
@@ -34,25 +39,20 @@ the same seed. ``start="native"`` keeps robosuite's initial joints and its joint
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Unpack
 
-import gymnasium as gym
 import numpy as np
 
-from xembody.envs.control import TargetPoseTracker, matrix_to_rotvec
+from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix, rigid_inverse
+from xembody.envs.control import matrix_to_rotvec
 from xembody.envs.gripper_control import GripperCalibration, GripperServo, calibrate_gripper
-from xembody.envs.rendering import apply_fast_rendering, check_render_quality
+from xembody.envs.rendering import apply_fast_rendering
 from xembody.envs.robots import SimRobot, resolve_robot
 from xembody.envs.tasks import TaskSpec, get_task
 from xembody.errors import EnvError, UsageError
-from xembody.normalize.state import gripper_widths, state_from_poses
-from xembody.robots.transforms import matrix_to_quat_xyzw
 
 #: Observation key -> robosuite camera name.
 CAMERAS: dict[str, str] = {"image": "agentview", "wrist_image": "robot0_eye_in_hand"}
-OBS_MODES: tuple[str, ...] = ("rgb", "lowdim")
-_ACTION_LOW = np.array([-1.0] * 6 + [0.0], dtype=np.float32)
-_ACTION_HIGH = np.ones(7, dtype=np.float32)
 #: OSC stiffness for target tracking (see ``xembody robots calibrate``): stiff in position (small
 #: tracking lag), softer in orientation (stiff orientation gains saturate the 9 N m wrists of
 #: Sawyer and push the TCP centimetres off its path).
@@ -60,28 +60,8 @@ DEFAULT_KP: tuple[float, ...] = (1000.0, 1000.0, 1000.0, 200.0, 200.0, 200.0)
 DEFAULT_DAMPING = 1.0
 
 
-def _pose(pos: np.ndarray, R: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = pos
-    return T
-
-
-def _inv(T: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
-
-
 #: How an arm is placed at reset (see the module docstring); also ``EpisodeMeta.start``.
 START_MODES: tuple[str, ...] = ("canonical", "native")
-
-
-def pose_to_vec7(T: np.ndarray) -> np.ndarray:
-    """``[x, y, z, qx, qy, qz, qw]  # (7,)`` of an object pose ``T  # (4, 4)`` (qw >= 0: objects
-    rest near the identity orientation, where that rule is continuous)."""
-    return np.concatenate([T[:3, 3], np.asarray(matrix_to_quat_xyzw(T[:3, :3]))])
 
 
 #: robosuite grippers integrate the +-1 command at ``speed`` per step; all but the Jaco hand use
@@ -105,52 +85,32 @@ def _normalize_gripper_speed(gripper: Any) -> None:
         gripper.__class__ = type(cls.__name__, (cls,), {"speed": property(lambda _: GRIPPER_SPEED)})
 
 
-class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+class XEmbodyEnv(SimArmEnv):
     """A robosuite task on one robot, observed and commanded in the common spaces.
 
-    The robosuite environment is ``self.rs_env`` (composition). See the module docstring.
+    The robosuite environment is ``self.rs_env`` (composition); the common plumbing is
+    :class:`~xembody.envs.base.SimArmEnv`'s. See the module docstring.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}  # noqa: RUF012 (gymnasium API)
+    CAMERAS = CAMERAS
 
     def __init__(
         self,
         task: str = "Lift",
         robot: str = "panda",
         *,
-        image_size: int = 128,
-        cameras: tuple[str, ...] | list[str] = ("image", "wrist_image"),
-        obs_mode: str = "rgb",
-        seed: int | None = None,
-        render_quality: str = "fast",
-        render_mode: str | None = None,
-        horizon: int | None = None,
         registry: str | None = None,
         kp: float | Sequence[float] = DEFAULT_KP,
         damping_ratio: float = DEFAULT_DAMPING,
         start: str = "canonical",
+        **options: Unpack[EnvOptions],
     ) -> None:
         if start not in START_MODES:
             raise UsageError(f"start: expected one of {list(START_MODES)}, found {start!r}")
         self.start = start
         self.task: TaskSpec = get_task(task)
         self.robot: SimRobot = resolve_robot(robot, registry)
-        if obs_mode not in OBS_MODES:
-            raise UsageError(f"obs_mode: expected one of {list(OBS_MODES)}, found {obs_mode!r}")
-        unknown = [c for c in cameras if c not in CAMERAS]
-        if unknown:
-            raise UsageError(f"cameras: expected names from {list(CAMERAS)}, found {unknown}")
-        if not (isinstance(image_size, int) and 8 <= image_size <= 1024):
-            raise UsageError(f"image_size: expected an int in [8, 1024], found {image_size!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise UsageError(f"render_mode: expected None or 'rgb_array', found {render_mode!r}")
-        self.render_quality = check_render_quality(render_quality)
-        self.obs_mode = obs_mode
-        self.cameras = tuple(cameras) if obs_mode == "rgb" else ()
-        self.image_size = image_size
-        self.render_mode = render_mode
-        self.horizon = int(horizon if horizon is not None else self.task.horizon)
-        self.language_instruction = self.task.instruction
+        self._configure(**options)
         self.rs_env = self._build(kp, damping_ratio)
         # robosuite's ``sim.model.get_xml()`` is MuJoCo's mj_saveLastXML: the model parsed *last in
         # the process*, which is another env's once a second one is built. Take it now, while it
@@ -158,56 +118,34 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._model_xml: str = self.rs_env.sim.model.get_xml()
         rob = self.rs_env.robots[0]
         self._rob = rob
-        self.dof = len(rob.joint_indexes)
-        self._qpos_idx = np.array(rob._ref_joint_pos_indexes)
         gripper = rob.gripper["right"]
         _normalize_gripper_speed(gripper)
+        self._gripper = gripper
         self._gripper_dof = int(gripper.dof)
-        self._gripper_qpos_idx = np.array(rob._ref_gripper_joint_pos_indexes["right"])
-        self._site_id = int(rob.eef_site_id["right"])
-        self._qvel_idx = np.array(rob._ref_joint_vel_indexes)
+        self.raw_action_dim = 6 + self._gripper_dof
+        root = self.rs_env.sim.model.body_name2id(rob.robot_model.root_body)
+        self._bind(
+            qpos_index=np.array(rob._ref_joint_pos_indexes),
+            qvel_index=np.array(rob._ref_joint_vel_indexes),
+            gripper_qpos_index=np.array(rob._ref_gripper_joint_pos_indexes["right"]),
+            frame_bodies=(root, root),
+            grip_site=int(rob.eef_site_id["right"]),
+            simulator=f"robosuite {self.robot.robosuite_robot}",
+        )
         self._check_gripper_joints()
-        self._kin = None
-        if self.robot.config is not None:
-            from xembody.robots.kinematics import kinematics_for
-
-            self._kin = kinematics_for(self.robot.config)
-            if self._kin.dof != self.dof:
-                raise EnvError(
-                    f"robot {self.robot.name!r}: registry joint_names has {self._kin.dof} joints, "
-                    f"robosuite {self.robot.robosuite_robot} has {self.dof}"
-                )
-        # no workspace clamp: the registry's workspace boxes are conservative summaries and
-        # exclude task regions the arms do reach (e.g. xarm7 x <= 0.46 m, the cube sits at 0.56 m)
-        self.tracker = TargetPoseTracker()
         self.T_site_tcp = np.eye(4)
-        self._step = 0
-        self._T_canonical_tcp = np.eye(4)
         self._q_start_nominal: np.ndarray | None = None
         if self.start == "canonical" and self._kin is None:
             raise EnvError(
                 f"robot {self.robot.name!r}: start='canonical' needs a registry entry (URDF) for "
                 "inverse kinematics; use start='native'"
             )
-        self._gripper = gripper
         calibration, q_open = self._calibrate_gripper()
         self.servo = GripperServo(calibration)
         self._gripper_command = calibration.c_open.copy()
         if self.start == "canonical":
             self._start_gripper_open(q_open)
-
-        size = (image_size, image_size, 3)
-        spaces: dict[str, gym.Space[Any]] = {
-            key: gym.spaces.Box(0, 255, size, np.uint8) for key in self.cameras
-        }
-        spaces["state"] = gym.spaces.Box(-np.inf, np.inf, (8,), np.float32)
-        spaces["joint_state"] = gym.spaces.Box(-np.inf, np.inf, (self.dof,), np.float32)
-        spaces["object_state"] = gym.spaces.Box(
-            -np.inf, np.inf, (self.task.object_state_dim,), np.float32
-        )
-        self.observation_space = gym.spaces.Dict(spaces)  # type: ignore[assignment]
-        self.action_space = gym.spaces.Box(_ACTION_LOW, _ACTION_HIGH, dtype=np.float32)
-        self._seed = seed
+        self._define_spaces(self.task.object_state_dim)
 
     # ---------------------------------------------------------------- construction
     def _build(self, kp: float | Sequence[float], damping_ratio: float) -> Any:
@@ -302,87 +240,47 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 f"the simulated gripper's joints {sim}"
             )
 
-    # ---------------------------------------------------------------- frames
+    # ---------------------------------------------------------------- the simulator
     @property
-    def T_world_canonical(self) -> np.ndarray:
-        """Pose of the canonical base frame (robot base body) in the simulator world, (4, 4)."""
-        sim = self.rs_env.sim
-        bid = sim.model.body_name2id(self._rob.robot_model.root_body)
-        return _pose(sim.data.body_xpos[bid], sim.data.body_xmat[bid].reshape(3, 3))
+    def model(self) -> Any:
+        """The MuJoCo ``MjModel`` of the scene (robosuite's ``sim.model._model``)."""
+        return self.rs_env.sim.model._model
 
-    def sim_T_canonical_site(self) -> np.ndarray:
-        """The simulator's own grip-site pose in the canonical frame, (4, 4)."""
-        d = self.rs_env.sim.data
-        T_ws = _pose(d.site_xpos[self._site_id], d.site_xmat[self._site_id].reshape(3, 3))
-        return _inv(self.T_world_canonical) @ T_ws
+    @property
+    def data(self) -> Any:
+        """The MuJoCo ``MjData`` of the scene (robosuite's ``sim.data._data``)."""
+        return self.rs_env.sim.data._data
 
     def model_xml(self) -> str:
         """This scene's MJCF as one string (as MuJoCo parsed it at construction), for replay."""
         return self._model_xml
 
-    def joint_state(self) -> np.ndarray:
-        """Arm joint positions ``(dof,)`` float64, simulator order."""
-        return np.array(self.rs_env.sim.data.qpos[self._qpos_idx], dtype=np.float64)
-
-    def fk_T_canonical_tcp(self, q: np.ndarray | None = None) -> np.ndarray:
-        """TCP pose ``(4, 4)`` in the canonical frame by URDF FK (simulator site if no config)."""
-        if self._kin is None:
-            return self.sim_T_canonical_site()
-        return np.asarray(self._kin.fk(self.joint_state() if q is None else q))
-
-    def sim_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """The whole MuJoCo state ``(qpos (nq,), qvel (nv,))`` float64 copies, for replay."""
-        d = self.rs_env.sim.data
-        return np.array(d.qpos, dtype=np.float64), np.array(d.qvel, dtype=np.float64)
-
-    def joint_velocities(self) -> np.ndarray:
-        """Arm joint velocities ``(dof,)`` float64, simulator order."""
-        return np.array(self.rs_env.sim.data.qvel[self._qvel_idx], dtype=np.float64)
-
-    def gripper_qpos(self) -> np.ndarray:
-        """Native gripper joint positions ``(G,)`` float64 (registry ``gripper.joint_names`` order)."""
-        return np.array(self.rs_env.sim.data.qpos[self._gripper_qpos_idx], dtype=np.float64)
-
-    def gripper_width(self) -> float:
-        """Finger gap in metres, by :func:`xembody.normalize.state.gripper_widths` (0 without config)."""
-        if self.robot.config is None:
-            return 0.0
-        return float(gripper_widths(self.robot.config, self.gripper_qpos()[None], (1,))[0])
-
-    # ---------------------------------------------------------------- observations
-    def _object_state(self) -> np.ndarray:
+    def _object_poses_world(self) -> list[np.ndarray]:
         sim = self.rs_env.sim
-        T_cw = _inv(self.T_world_canonical)
         out = []
         for obj in self.task.objects:
             if obj.kind == "bin_target":
                 env = self.rs_env
                 pos = np.array(env.target_bin_placements[env.object_to_id[obj.sim_name]])
-                T_wo = _pose(pos, np.eye(3))
+                out.append(pose_matrix(pos, np.eye(3)))
             else:
                 bid = sim.model.body_name2id(obj.sim_name)
-                T_wo = _pose(sim.data.body_xpos[bid], sim.data.body_xmat[bid].reshape(3, 3))
-            out.append(pose_to_vec7(T_cw @ T_wo))
-        return np.concatenate(out).astype(np.float32)
+                out.append(
+                    pose_matrix(sim.data.body_xpos[bid], sim.data.body_xmat[bid].reshape(3, 3))
+                )
+        return out
 
-    def _observe(self, rs_obs: dict[str, Any]) -> dict[str, np.ndarray]:
-        # body / site poses after mj_step lag qpos by one substep; recompute them from qpos so that
-        # object_state and the simulator's grip site match joint_state exactly
-        import mujoco
+    def _images(self, backend_obs: Any) -> dict[str, np.ndarray]:
+        # robosuite renders the cameras in its own step (bottom row first)
+        return {
+            k: np.ascontiguousarray(backend_obs[f"{CAMERAS[k]}_image"][::-1]) for k in self.cameras
+        }
 
-        sim = self.rs_env.sim
-        mujoco.mj_kinematics(sim.model._model, sim.data._data)
-        q = self.joint_state()
-        T = self.fk_T_canonical_tcp(q)
-        self._T_canonical_tcp = T
-        obs: dict[str, np.ndarray] = {}
-        for key in self.cameras:
-            img = rs_obs[f"{CAMERAS[key]}_image"]
-            obs[key] = np.ascontiguousarray(img[::-1])
-        obs["state"] = state_from_poses(T[None], np.array([self.gripper_width()]))[0]
-        obs["joint_state"] = q.astype(np.float32)
-        obs["object_state"] = self._object_state()
-        return obs
+    def _render_camera(self, camera: str) -> np.ndarray:
+        img = self.rs_env.sim.render(
+            width=self.image_size, height=self.image_size, camera_name=camera
+        )
+        return np.ascontiguousarray(img[::-1])
 
     # ---------------------------------------------------------------- gymnasium API
     def _seed_robosuite(self) -> None:
@@ -397,12 +295,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             sampler.rng = rng
             stack.extend(getattr(sampler, "samplers", {}).values())
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        if seed is None and self._seed is not None:
-            seed, self._seed = self._seed, None
-        super().reset(seed=seed)
+    def _reset_backend(self) -> Any:
         self._seed_robosuite()
         if self.start == "canonical":
             self._rob.init_qpos = self.start_joints(self.start_pose_for_episode())
@@ -416,13 +309,8 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.task.placement is not None:
             self._replace_objects()
             rs_obs = self.rs_env._get_observations(force_update=True)
-        self._step = 0
-        T_site = self.sim_T_canonical_site()
-        T_tcp = self.fk_T_canonical_tcp()
-        self.T_site_tcp = _inv(T_site) @ T_tcp
-        self.tracker.reset(T_tcp)
-        obs = self._observe(rs_obs)
-        return obs, self._info(np.zeros(6 + self._gripper_dof, np.float32), False)
+        self.T_site_tcp = rigid_inverse(self.sim_T_canonical_site()) @ self.fk_T_canonical_tcp()
+        return rs_obs
 
     def _calibrate_gripper(self) -> tuple[GripperCalibration, np.ndarray]:
         """(free-space command -> gap table, gripper joints at opening 1.0), once per process.
@@ -523,7 +411,7 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """Update the target by ``action  # (7,)`` and return the robosuite command it gives."""
         self.tracker.update(action, self._T_canonical_tcp)
         T_command = self.tracker.command_pose()
-        T_world_site = self.T_world_canonical @ T_command @ _inv(self.T_site_tcp)
+        T_world_site = self.T_world_canonical @ T_command @ rigid_inverse(self.T_site_tcp)
         self._gripper_command = self.servo.step(float(action[6]))
         grip = self.servo.native
         return np.concatenate(
@@ -534,45 +422,17 @@ class XEmbodyEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             ]
         ).astype(np.float64)
 
-    def step(
-        self, action: np.ndarray
-    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float32)
-        if a.shape != (7,):
-            raise UsageError(f"action: expected shape (7,), found {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise UsageError(f"action: expected finite numbers, found {a.tolist()}")
-        a = np.clip(a, _ACTION_LOW, _ACTION_HIGH)
-        raw = self.command_for(a)
+    def _step_backend(self, raw: np.ndarray) -> Any:
         # the servo's command goes straight into robosuite's gripper integrator; robosuite's own
         # gripper action 0 leaves it as set (current_action += speed * sign(0))
         self._gripper.current_action = self._gripper_command.copy()
         rs_action = raw.copy()
         rs_action[6:] = 0.0
         rs_obs, _, _, _ = self.rs_env.step(rs_action)
-        self._step += 1
-        success = bool(self.rs_env._check_success())
-        obs = self._observe(rs_obs)
-        truncated = self._step >= self.horizon and not success
-        return obs, float(success), success, truncated, self._info(raw, success)
+        return rs_obs
 
-    def _info(self, raw: np.ndarray, success: bool) -> dict[str, Any]:
-        return {
-            # the command exactly as sent to robosuite (float64)
-            "raw_action": np.asarray(raw, dtype=np.float64),
-            "success": success,
-            "joint_state": self.joint_state().astype(np.float32),
-            "gripper_qpos": self.gripper_qpos().astype(np.float32),
-            "language_instruction": self.language_instruction,
-        }
-
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
-        if self.render_mode != "rgb_array":
-            return None
-        img = self.rs_env.sim.render(
-            width=self.image_size, height=self.image_size, camera_name="agentview"
-        )
-        return np.ascontiguousarray(img[::-1])
+    def _success(self) -> bool:
+        return bool(self.rs_env._check_success())
 
     def close(self) -> None:
         env = getattr(self, "rs_env", None)

@@ -1,6 +1,7 @@
 """Which registered robots the environments can build, and how (no simulator import).
 
-A robot is simulated when its registry entry has ``simulator.backend == "robosuite"``. The seven
+A robot is simulated when its registry entry has ``simulator.backend == "robosuite"``, or
+``"mujoco_urdf"`` (a registered URDF, made a robosuite robot by :mod:`xembody.envs.urdf_robot`). The seven
 built-in arms are always available under the robosuite names below (used for the Gymnasium ids,
 ``xembody/<Task>-<Robot>-v0``), also before their registry entries exist.
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from xembody.errors import UnknownEmbodimentError, closest
-from xembody.robots.config import RobotConfig
+from xembody.robots.config import RobotConfig, SimulatorSpec
 
 #: Built-in registry key -> robosuite robot name (also the ``<Robot>`` part of the env ids).
 BUILTIN_SIM_ROBOTS: dict[str, str] = {
@@ -34,6 +35,18 @@ class SimRobot:
     config: RobotConfig | None
 
 
+def require_backend(config: RobotConfig, backend: str) -> SimulatorSpec:
+    """``config.simulator``, which must name ``backend``; else an error naming the field."""
+    sim = config.simulator
+    if sim is None or sim.backend != backend:
+        found = "no simulator" if sim is None else f"backend {sim.backend!r}"
+        raise UnknownEmbodimentError(
+            f"robot {config.name!r}: registry field 'simulator.backend' must be {backend!r} to "
+            f"build this environment, found {found}"
+        )
+    return sim
+
+
 def resolve_robot(robot: str, registry: str | None = None) -> SimRobot:
     """Resolve a registry key (``"panda"``) or robosuite name (``"Panda"``) to a :class:`SimRobot`."""
     from xembody.robots.registry import load_registry
@@ -46,13 +59,13 @@ def resolve_robot(robot: str, registry: str | None = None) -> SimRobot:
         key = robot.lower() if robot.lower() in names else ""
     if key in names:
         config = reg[key]
-        sim = config.simulator
-        if sim is None or sim.backend != "robosuite":
-            found = "no simulator" if sim is None else f"backend {sim.backend!r}"
-            raise UnknownEmbodimentError(
-                f"robot {key!r}: registry field 'simulator.backend' must be 'robosuite' to build "
-                f"an environment, found {found}"
+        if config.simulator is not None and config.simulator.backend == "mujoco_urdf":
+            from xembody.envs.urdf_robot import (
+                register_urdf_robot,  # a robosuite robot from then on
             )
+
+            return SimRobot(key, *register_urdf_robot(config), config)
+        sim = require_backend(config, "robosuite")
         return SimRobot(key, sim.robot, sim.gripper or "default", config)
     if key in BUILTIN_SIM_ROBOTS:
         return SimRobot(key, BUILTIN_SIM_ROBOTS[key], "default", None)

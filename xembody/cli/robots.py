@@ -103,8 +103,21 @@ def _add_register_parser(sub: Any) -> None:
         "--gripper-width",
         nargs=2,
         metavar=("MIN", "MAX"),
-        required=True,
-        help="finger opening range in metres (0 0: no gripper)",
+        help="finger opening range in metres (0 0: no gripper); required unless --simulate "
+        "attaches a parallel gripper",
+    )
+    p.add_argument(
+        "--simulate",
+        action="store_true",
+        help="also make it a simulated robot (backend mujoco_urdf: the URDF compiled by MuJoCo "
+        "into a robosuite arm); written only if 'xembody robots check' passes",
+    )
+    p.add_argument(
+        "--gripper",
+        choices=("auto", "parallel", "urdf"),
+        default="auto",
+        help="with --simulate: 'parallel' attaches robosuite's PandaGripper at --ee-link, 'urdf' "
+        "drives the URDF's own --gripper-joints; auto: urdf if --gripper-joints are given",
     )
     p.add_argument("--gripper-joints", nargs="+", default=[], metavar="J", help="gripper joints")
     p.add_argument(
@@ -175,6 +188,16 @@ def _register(args: argparse.Namespace) -> int:
     from xembody.robots.register import register_robot
     from xembody.robots.transforms import IDENTITY
 
+    if args.gripper_width is None:
+        attached = args.simulate and (
+            args.gripper == "parallel" or (args.gripper == "auto" and not args.gripper_joints)
+        )
+        if not attached:
+            raise UsageError(
+                "--gripper-width: required (MIN MAX in metres) unless --simulate attaches a "
+                "parallel gripper"
+            )
+        args.gripper_width = ["0", "0.08"]  # replaced by the attached gripper's
     lo, hi = _numbers("--gripper-width", args.gripper_width)
     if lo < 0 or hi < 0:
         raise UsageError(f"--gripper-width: widths must be >= 0 m, found {lo:g} {hi:g}")
@@ -216,6 +239,8 @@ def _register(args: argparse.Namespace) -> int:
         tcp_offset=tcp,
         registry=args.registry,
         description=args.description,
+        simulate=args.simulate,
+        gripper=args.gripper,
     )
     print("\n".join(result.summary_lines()))
     return 0
@@ -249,7 +274,11 @@ def _check(args: argparse.Namespace) -> int:
         raise UsageError(f"robots check: --samples must be >= 1, found {args.samples}")
     reg = load_registry(args.registry)
     if args.all:
-        configs = [reg[n] for n in reg.simulated("robosuite") + reg.simulated("gymnasium_robotics")]
+        configs = [
+            reg[n]
+            for b in ("robosuite", "gymnasium_robotics", "mujoco_urdf")
+            for n in reg.simulated(b)
+        ]
         if not configs:
             raise UsageError("robots check --all: no embodiment with a robosuite simulator")
     else:
@@ -292,7 +321,11 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     if args.all:
         reg = load_registry(args.registry)
-        names = [n for n in reg if getattr(reg[n].simulator, "backend", None) == "robosuite"]
+        names = [
+            n
+            for n in reg
+            if getattr(reg[n].simulator, "backend", None) in ("robosuite", "mujoco_urdf")
+        ]
         names += [n for n in BUILTIN_SIM_ROBOTS if n not in names]
     else:
         names = [resolve_robot(args.name, args.registry).name]

@@ -51,8 +51,9 @@ AXIS_TOL_DEG = 10.0
 #: Table centre vs canonical x, deg: robosuite's canonical x points at it by construction; Fetch's
 #: (the robot base's forward axis) misses gymnasium-robotics' table centre by 0.59 deg.
 TABLE_TOL_DEG = 1.0
-#: Simulator backends the check can build (robosuite; gymnasium-robotics' Fetch).
-CHECKED_BACKENDS = ("robosuite", "gymnasium_robotics")
+#: Simulator backends the check can build (robosuite; gymnasium-robotics' Fetch; a registered URDF
+#: made a robosuite robot, :mod:`xembody.envs.urdf_robot`).
+CHECKED_BACKENDS = ("robosuite", "gymnasium_robotics", "mujoco_urdf")
 #: The canonical TCP orientation: pointing down, fingers closing along canonical y.
 R_TCP_DOWN = np.diag([1.0, -1.0, -1.0])
 
@@ -172,7 +173,12 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
 
         sim = fetch_sim_reference(config.simulator.robot)
     else:
-        sim = sim_reference(config.simulator.robot, config.simulator.gripper or "default")
+        robot, gripper = config.simulator.robot, config.simulator.gripper or "default"
+        if config.simulator.backend == "mujoco_urdf":
+            from xembody.envs.urdf_robot import register_urdf_robot
+
+            robot, gripper = register_urdf_robot(config)
+        sim = sim_reference(robot, gripper)
     kin = kinematics_for(config)
     failures: list[str] = []
     if len(sim.arm_joints) != config.dof:

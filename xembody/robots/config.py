@@ -146,21 +146,52 @@ class GripperConfig:
         object.__setattr__(self, "pads", pads)
 
 
+#: Simulator backends: robosuite's built-in arms, gymnasium-robotics' Fetch, and a registered URDF
+#: compiled by MuJoCo into a robosuite robot (:mod:`xembody.envs.urdf_robot`).
+SIMULATOR_BACKENDS: tuple[str, ...] = ("robosuite", "gymnasium_robotics", "mujoco_urdf")
+
+
 @dataclass(frozen=True)
 class SimulatorSpec:
-    """How to build the robot in a simulator (robosuite robot and gripper names)."""
+    """How to build the robot in a simulator (robosuite robot and gripper names).
+
+    For ``mujoco_urdf``, ``robot`` is the name the generated robosuite model is registered under,
+    ``gripper`` the robosuite gripper attached at ``ee_link``, and ``init_qpos`` robosuite's initial
+    arm joints (one per ``joint_names``).
+    """
 
     backend: str = "robosuite"
     robot: str = ""
     gripper: str = ""
+    init_qpos: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.backend not in ("robosuite", "gymnasium_robotics"):
+        if self.backend not in SIMULATOR_BACKENDS:
             raise ConfigError(
-                f"simulator.backend: expected 'robosuite' or 'gymnasium_robotics', found {self.backend!r}"
+                f"simulator.backend: expected one of {list(SIMULATOR_BACKENDS)}, found {self.backend!r}"
             )
         if not self.robot:
             raise ConfigError("simulator.robot: expected the simulator's robot name, found ''")
+        try:
+            q = tuple(float(v) for v in self.init_qpos)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"simulator.init_qpos: expected a list of joint positions, found {self.init_qpos!r}"
+            ) from None
+        if not all(math.isfinite(v) for v in q):
+            raise ConfigError(f"simulator.init_qpos: expected finite numbers, found {list(q)}")
+        object.__setattr__(self, "init_qpos", q)
+        if self.backend == "mujoco_urdf":
+            if not self.gripper:
+                raise ConfigError(
+                    "simulator.gripper: expected the robosuite gripper attached at ee_link "
+                    "(e.g. 'PandaGripper'), found ''"
+                )
+            if not q:
+                raise ConfigError(
+                    "simulator.init_qpos: expected the initial arm joints of a mujoco_urdf robot, "
+                    "found none"
+                )
 
 
 @dataclass(frozen=True)
@@ -258,7 +289,7 @@ class RobotConfig:
 
     @property
     def has_wrist_camera(self) -> bool:
-        return self.simulator is not None and self.simulator.backend == "robosuite"
+        return self.simulator is not None and self.simulator.backend in ("robosuite", "mujoco_urdf")
 
     # ----------------------------------------------------------------- (de)serialization
     def to_dict(self) -> dict[str, Any]:
@@ -298,6 +329,11 @@ class RobotConfig:
                 "backend": self.simulator.backend,
                 "robot": self.simulator.robot,
                 "gripper": self.simulator.gripper,
+                **(
+                    {"init_qpos": list(self.simulator.init_qpos)}
+                    if self.simulator.init_qpos
+                    else {}
+                ),
             }
         return out
 

@@ -55,6 +55,11 @@ from xembody.robots.registry import (
 from xembody.robots.transforms import IDENTITY, Transform
 from xembody.robots.urdf_validation import MOVABLE_TYPES, UrdfReport, validate_urdf
 
+#: ``--gripper`` of a simulated registration.
+SIM_GRIPPERS: tuple[str, ...] = ("auto", "parallel", "urdf")
+#: Joint samples of the check a simulated registration must pass before it is written.
+SIM_CHECK_SAMPLES = 50
+
 #: Workspace box as fractions of the reach: (x, y, z) ranges.
 WORKSPACE_FRACTIONS: tuple[tuple[float, float], ...] = ((0.2, 0.7), (-0.4, 0.4), (0.0, 0.58))
 
@@ -90,6 +95,12 @@ class Registration:
         )
         how = " (estimated from the reach)" if self.workspace_estimated else ""
         lines.append(f"workspace   {ws} m{how}")
+        if c.simulator is not None:
+            q = ", ".join(f"{v:+.3f}" for v in c.simulator.init_qpos)
+            lines.append(
+                f"simulator   {c.simulator.backend}: robosuite {c.simulator.robot} + "
+                f"{c.simulator.gripper}, init_qpos ({q}); checked against the URDF"
+            )
         lines.append(f"urdf entry  {c.urdf}")
         return lines
 
@@ -311,12 +322,33 @@ def register_robot(
     tcp_offset: Transform = IDENTITY,
     description: str = "",
     lock_timeout: float = 60.0,
+    simulate: bool = False,
+    gripper: str = "auto",
 ) -> Registration:
     """Validate and add robot ``name`` to the user registry; see the module docstring.
+
+    With ``simulate`` the entry gets the ``mujoco_urdf`` simulator
+    (:func:`xembody.envs.urdf_robot.simulated_config`: the URDF compiled by MuJoCo, a robosuite
+    parallel gripper attached at ``ee_link`` with its grip site as ``T_ee_tcp``, initial joints
+    by IK), and is written only if ``xembody robots check`` passes on it (URDF FK against the
+    simulator's TCP site). ``gripper``: ``auto`` (``urdf`` when ``gripper_joints`` are given,
+    else ``parallel``), ``parallel`` or ``urdf``.
 
     Raises :class:`~xembody.errors.XEmbodyError` subclasses (``ConfigError``, ``RegistryError``,
     ``URDFError``, ``UsageError``); on any error the registry file is left untouched.
     """
+    if gripper not in SIM_GRIPPERS:
+        raise UsageError(f"--gripper: expected one of {list(SIM_GRIPPERS)}, found {gripper!r}")
+    if simulate:
+        if base_transform != IDENTITY:
+            raise UsageError(
+                "--base-transform: a simulated URDF arm's base is its base link (identity)"
+            )
+        mode = gripper if gripper != "auto" else ("urdf" if gripper_joints else "parallel")
+        if mode == "parallel" and tcp_offset != IDENTITY:
+            raise UsageError(
+                "--tcp-offset: with an attached parallel gripper its grip site is the TCP"
+            )
     path = resolve_registry_path(registry)
     if not path.parent.is_dir():
         raise UsageError(f"--registry: directory {path.parent} does not exist")
@@ -337,6 +369,17 @@ def register_robot(
         tcp_offset=tcp_offset,
         description=description,
     )
+    if simulate:
+        from xembody.envs.urdf_robot import simulated_config
+        from xembody.robots.check import check_robot
+
+        config = simulated_config(config, gripper=mode)
+        check = check_robot(config, samples=SIM_CHECK_SAMPLES)
+        if not check.passed:
+            raise ConfigError(
+                f"robot {name!r}: the simulated arm disagrees with its URDF ({'; '.join(check.failures)}); "
+                "nothing written"
+            )
     with locked(path, timeout=lock_timeout):
         remove_stale_temp_files(path)  # left by a register that was killed mid-write
         text, current = _existing(path)  # re-read inside the lock: others may have written

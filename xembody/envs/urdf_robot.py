@@ -1,0 +1,281 @@
+"""A ``mujoco_urdf`` registry entry as a robosuite robot, registered at run time.
+
+:func:`register_urdf_robot` compiles the entry's URDF (:func:`xembody.robots.sim_urdf.compile_arm`),
+writes the MJCF to a per-process temporary directory and registers a
+:class:`robosuite.models.robots.ManipulatorModel` subclass named ``simulator.robot`` (robosuite's
+``REGISTERED_ROBOTS`` metaclass), mapped to robosuite's ``FixedBaseRobot``. From then on the robot
+is a robosuite robot like the built-ins: the same task scenes (mounted on the ``RethinkMount``, at
+UR5e's place in front of the table), the same OSC controller, the gripper ``simulator.gripper``
+attached at ``right_hand`` (a robosuite gripper class, e.g. ``PandaGripper``). So
+:class:`~xembody.envs.env.XEmbodyEnv`, the experts, the calibration, the check, collection and
+the diagnostic serve it through their one code path.
+
+``simulator.init_qpos`` (written at registration, :mod:`xembody.robots.register`) is robosuite's
+initial joint configuration: the IK solution of the canonical start pose, or the nearest reachable
+pose in front of the base.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.errors import ConfigError
+from xembody.robots.config import RobotConfig
+
+__all__ = ["register_urdf_robot"]
+
+_LOCK = threading.Lock()
+#: robosuite robot name -> the config it was registered from (re-registered when it changes)
+_REGISTERED: dict[str, RobotConfig] = {}
+_TMP: list[Path] = []
+
+
+def _tmp_dir() -> Path:
+    if not _TMP:
+        _TMP.append(Path(tempfile.mkdtemp(prefix="xembody-mujoco-urdf-")))
+    return _TMP[0]
+
+
+def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
+    """Register ``config`` (backend ``mujoco_urdf``) with robosuite; ``(robot, gripper)`` names."""
+    sim = config.simulator
+    if sim is None or sim.backend != "mujoco_urdf":
+        raise ConfigError(
+            f"entry {config.name!r}, field 'simulator.backend': expected 'mujoco_urdf', found "
+            f"{None if sim is None else sim.backend!r}"
+        )
+    with _LOCK:
+        if _REGISTERED.get(sim.robot) == config:
+            return sim.robot, sim.gripper
+        from xembody._runtime import import_robosuite
+
+        import_robosuite()
+        from robosuite.models.robots.manipulators.manipulator_model import ManipulatorModel
+        from robosuite.robots import ROBOT_CLASS_MAPPING, FixedBaseRobot
+
+        from xembody.robots.sim_urdf import compile_arm
+
+        arm = compile_arm(
+            config.urdf_path,
+            base_link=config.base_link,
+            ee_link=config.ee_link,
+            joint_names=config.joint_names,
+        )
+        path = _tmp_dir() / f"{config.name}.xml"
+        path.write_text(arm.robot_xml, encoding="utf-8")
+        init_qpos = np.array(sim.init_qpos, dtype=np.float64)
+        if init_qpos.shape != (config.dof,):
+            raise ConfigError(
+                f"entry {config.name!r}, field 'simulator.init_qpos': expected {config.dof} joint "
+                f"positions, found {init_qpos.shape[0]}"
+            )
+        gripper = sim.gripper
+        fname = str(path)
+
+        def __init__(self: Any, idn: int | str = 0) -> None:
+            ManipulatorModel.__init__(self, fname, idn=idn)
+
+        def prop(value: Any) -> property:
+            return property(lambda _self: value() if callable(value) else value)
+
+        namespace: dict[str, Any] = {
+            "__init__": __init__,
+            "__doc__": f"{config.name}: robosuite model generated from {config.urdf}",
+            "__module__": __name__,
+            "arms": ["right"],
+            "default_base": prop("RethinkMount"),
+            "default_gripper": prop(lambda: {"right": gripper}),
+            "default_controller_config": prop(lambda: {"right": "default_ur5e"}),
+            "init_qpos": prop(lambda: init_qpos.copy()),
+            "base_xpos_offset": prop(
+                lambda: {
+                    "bins": (-0.5, -0.1, 0),
+                    "empty": (-0.6, 0, 0),
+                    "table": lambda table_length: (-0.16 - table_length / 2, 0, 0),
+                }
+            ),
+            "top_offset": prop(lambda: np.array((0, 0, 1.0))),
+            "_horizontal_radius": prop(0.5),
+            "arm_type": prop("single"),
+        }
+        type(sim.robot, (ManipulatorModel,), namespace)  # the metaclass registers it
+        ROBOT_CLASS_MAPPING[sim.robot] = FixedBaseRobot
+        _REGISTERED[sim.robot] = config
+        return sim.robot, gripper
+
+
+# ---------------------------------------------------------------------------- registration
+#: The robosuite gripper attached at ``ee_link`` of an arm registered with ``--gripper parallel``.
+PARALLEL_GRIPPER = "PandaGripper"
+#: Random IK seeds tried for the initial joints (the highest arm, away from the table, wins).
+IK_SEEDS = 64
+#: Start positions tried, in order, for the initial joints (canonical frame, gripper down): the
+#: tasks' start pose, then nearer ones for short arms.
+HOME_POSITIONS: tuple[tuple[float, float, float], ...] = (
+    (0.45, 0.0, 0.10),
+    (0.40, 0.0, 0.15),
+    (0.35, 0.0, 0.15),
+    (0.30, 0.0, 0.15),
+    (0.25, 0.0, 0.15),
+)
+
+
+def robosuite_name(name: str) -> str:
+    """The robosuite robot (and Gymnasium id) name of registry key ``name``: ``so_101`` -> ``So101``."""
+    return "".join(part[:1].upper() + part[1:] for part in name.split("_"))
+
+
+def _snap(v: np.ndarray, exclude: int = -1) -> np.ndarray:
+    """The signed basis axis nearest the unit vector ``v`` (skipping axis ``exclude``)."""
+    scores = np.abs(v)
+    if exclude >= 0:
+        scores[exclude] = -1.0
+    i = int(np.argmax(scores))
+    out = np.zeros(3)
+    out[i] = np.sign(v[i]) or 1.0
+    return out
+
+
+def gripper_tcp(gripper: str) -> np.ndarray:
+    """``T_hand_tcp  # (4, 4)``: the TCP of robosuite ``gripper`` in its mounting frame.
+
+    The origin is the gripper's grip site; the axes are the site axes nearest the approach
+    direction (mount -> finger-pad midpoint: z) and the closing direction (left -> right pads:
+    y), as :func:`xembody.robots.sim_reference.tcp_axes_from_geometry` derives them in the full
+    scene, with the sign that keeps TCP x nearest the mount's x.
+    """
+    import mujoco
+    from robosuite.models.grippers import GRIPPER_MAPPING
+
+    if gripper not in GRIPPER_MAPPING:
+        from xembody.errors import closest
+
+        raise ConfigError(
+            f"--gripper: robosuite has no gripper {gripper!r}{closest(gripper, GRIPPER_MAPPING)}"
+        )
+    gm = GRIPPER_MAPPING[gripper](idn=0)
+    model = gm.get_model(mode="mujoco")
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    sid = next(i for i in range(model.nsite) if model.site(i).name.endswith("grip_site"))
+    R_site = data.site_xmat[sid].reshape(3, 3)
+
+    def pads(side: str) -> np.ndarray:
+        names = gm.important_geoms[f"{side}_fingerpad"]
+        return np.mean([data.geom_xpos[model.geom(n).id] for n in names], axis=0)
+
+    left, right = pads("left"), pads("right")
+    a = 0.5 * (left + right)
+    a = a / np.linalg.norm(a)
+    c = right - left
+    c = c - (c @ a) * a
+    z = _snap(R_site.T @ a)
+    y = _snap(R_site.T @ (c / np.linalg.norm(c)), exclude=int(np.argmax(np.abs(z))))
+    x = np.cross(y, z)
+    R_site_tcp = np.stack([x, y, z], axis=1)
+    if (R_site @ R_site_tcp)[0, 0] < 0:  # keep TCP x nearest the mount's x
+        R_site_tcp = R_site_tcp @ np.diag([-1.0, -1.0, 1.0])
+    T = np.eye(4)
+    T[:3, :3] = R_site @ R_site_tcp
+    T[:3, 3] = data.site_xpos[sid]
+    return T
+
+
+def _builtin_gripper(gripper: str) -> Any:
+    """The built-in registry's gripper block of the arm that carries robosuite ``gripper``."""
+    from xembody.robots.registry import BUILTIN_REGISTRY, read_registry_file
+
+    for cfg in read_registry_file(BUILTIN_REGISTRY).values():
+        if cfg.simulator is not None and cfg.simulator.gripper == gripper:
+            return cfg.gripper
+    raise ConfigError(f"--gripper: no built-in arm carries {gripper!r}, its width map is unknown")
+
+
+def _arm_height(xml: str, config: RobotConfig, q: np.ndarray) -> np.ndarray:
+    """Lowest body height (m, base frame) of the arm ``xml`` at each row of ``q  # (N, dof)``."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    adr = [model.jnt_qposadr[model.joint(n).id] for n in config.joint_names]
+    out = np.empty(len(q))
+    for i, row in enumerate(q):
+        data.qpos[adr] = row
+        mujoco.mj_kinematics(model, data)
+        out[i] = data.xpos[2:, 2].min()  # skip the world and the base
+    return out
+
+
+def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> RobotConfig:
+    """``config`` made a ``mujoco_urdf`` robot: compiled, gripper attached, initial joints chosen.
+
+    ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along its z
+    axis): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
+    its grip site. ``simulator.init_qpos`` is the IK solution, over :data:`IK_SEEDS` seeds, of the
+    first of :data:`HOME_POSITIONS` the arm reaches with the gripper down, keeping the arm
+    highest above the table. Raises :class:`ConfigError` / :class:`~xembody.errors.URDFError`.
+    """
+    import dataclasses
+
+    from xembody._runtime import import_robosuite
+    from xembody.robots.config import SimulatorSpec
+    from xembody.robots.kinematics import Kinematics
+    from xembody.robots.sim_urdf import compile_arm
+    from xembody.robots.transforms import Transform
+
+    if gripper != "parallel":
+        raise ConfigError(
+            f"--gripper: {gripper!r} is not supported by the mujoco_urdf backend yet; use "
+            "--gripper parallel (a robosuite parallel gripper attached at ee_link)"
+        )
+    arm = compile_arm(
+        config.urdf_path,
+        base_link=config.base_link,
+        ee_link=config.ee_link,
+        joint_names=config.joint_names,
+    )
+    import_robosuite()
+    from robosuite.models.robots.robot_model import REGISTERED_ROBOTS
+
+    robot = robosuite_name(config.name)
+    if robot in REGISTERED_ROBOTS and robot not in _REGISTERED:
+        raise ConfigError(
+            f"name: {config.name!r} would be robosuite robot {robot!r}, which robosuite already "
+            "has; choose another name"
+        )
+    T_ee_tcp = Transform.from_matrix(gripper_tcp(PARALLEL_GRIPPER))
+    provisional = dataclasses.replace(
+        config, gripper=_builtin_gripper(PARALLEL_GRIPPER), T_ee_tcp=T_ee_tcp
+    )
+    kin = Kinematics(provisional)
+    rng = np.random.default_rng(0)
+    lo = np.maximum(kin.lower, -np.pi)
+    hi = np.minimum(kin.upper, np.pi)
+    seeds = rng.uniform(lo, hi, size=(IK_SEEDS, config.dof))
+    init_qpos = None
+    for position in HOME_POSITIONS:
+        T = np.diag([1.0, -1.0, -1.0, 1.0])
+        T[:3, 3] = position
+        result = kin.ik(np.repeat(T[None], IK_SEEDS, axis=0), seeds, max_iters=300)
+        ok = np.asarray(result.converged)
+        if ok.any():
+            q = np.asarray(result.q)[ok]
+            init_qpos = q[int(np.argmax(_arm_height(arm.robot_xml, config, q)))]
+            break
+    if init_qpos is None:
+        raise ConfigError(
+            f"robot {config.name!r}: no initial pose: the arm reaches none of "
+            f"{[list(p) for p in HOME_POSITIONS]} (canonical frame, m) with the gripper pointing down"
+        )
+    sim = SimulatorSpec(
+        backend="mujoco_urdf",
+        robot=robot,
+        gripper=PARALLEL_GRIPPER,
+        init_qpos=tuple(float(v) for v in np.round(init_qpos, 6)),
+    )
+    return dataclasses.replace(provisional, simulator=sim)

@@ -1,0 +1,357 @@
+"""A registered URDF arm as a MuJoCo model for robosuite (the ``mujoco_urdf`` simulator backend).
+
+:func:`compile_arm` turns the registry entry's URDF into the MJCF of a robosuite robot model
+(:mod:`xembody.envs.urdf_robot` registers it with robosuite), so that the robosuite task scenes,
+controllers and grippers, and every xembody environment, expert and check, serve it unchanged:
+
+1. **Checks** (each a one-line :class:`~xembody.errors.URDFError` naming the file, line and link):
+   every ``<mesh>`` of the arm's links must exist (``package://`` and relative paths are resolved
+   as :func:`~xembody.robots.urdf_validation.resolve_mesh_uri` does); every link moved by a joint
+   must have an ``<inertial>`` with a positive mass and inertia, and collision geometry if it has
+   visual geometry (an arm without either cannot be simulated; kinematics alone needed neither);
+   with an attached gripper, no movable joint may hang below ``ee_link`` (use ``gripper="urdf"``).
+2. **Compilation** by MuJoCo's own URDF importer (``<compiler strippath="false"
+   discardvisual="true" fusestatic="false"/>``: absolute mesh paths, collision geometry only, one
+   body per link), written back as MJCF by ``mj_saveLastXML``. Links outside the subtree of
+   ``base_link`` are dropped, so the base link's frame is the robot's base (canonical frame, with
+   ``T_canonical_urdfbase`` the identity).
+3. **What robosuite expects** (the names of its ``assets/robots/*/robot.xml``): a root body
+   ``base`` (the mount is attached to it; ``robot0_base`` is the canonical frame), an end-effector
+   body ``right_hand`` at ``ee_link`` (the gripper is attached to it, and the ``eye_in_hand``
+   wrist camera looks along its z axis), a ``robotview`` camera, and one torque ``motor`` per arm
+   joint with ``ctrlrange`` = the URDF ``<limit effort>`` (:data:`DEFAULT_EFFORT` when the file
+   gives none). Joint damping, friction loss and armature are robosuite's defaults for every arm
+   (robot_model.py: 0.1, 0.1, 5/(i+1)), which its OSC controller is tuned for.
+
+A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / ``urdf_right_hand``
+in the MJCF (robosuite's names take precedence); joint names are kept, so the simulator's joints
+are the registry's ``joint_names``.
+
+With ``gripper="urdf"`` the subtree below ``ee_link`` is cut off into its own MJCF, a robosuite
+gripper model (one position actuator per gripper joint, ``grip_site`` at the TCP offset); see
+:func:`compile_arm`.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from xembody.errors import URDFError
+
+__all__ = [
+    "DEFAULT_EFFORT",
+    "RESERVED_BODIES",
+    "ArmMJCF",
+    "compile_arm",
+]
+
+#: Torque limit (N m or N) of an arm joint whose URDF ``<limit>`` gives no positive effort.
+DEFAULT_EFFORT = 50.0
+#: robosuite's body names, renamed in the URDF when a link uses them.
+RESERVED_BODIES = ("base", "right_hand")
+#: robosuite UR5e's wrist camera (pos, quat in the end-effector body): looks along +z.
+EYE_IN_HAND = ("0.05 0 0", "0 0.707108 0.707108 0")
+ROBOT_VIEW = ("1.0 0 0.4", "0.653 0.271 0.271 0.653")
+
+
+@dataclass(frozen=True)
+class ArmMJCF:
+    """The MJCF of one registered URDF arm (see the module docstring).
+
+    ``robot_xml``: the robosuite robot model; ``gripper_xml``: the URDF's own gripper as a
+    robosuite gripper model (``None`` when a robosuite gripper is attached); ``efforts``: the
+    motor limit of each arm joint (registry order); ``gripper_joints``: the gripper model's joints.
+    """
+
+    robot_xml: str
+    gripper_xml: str | None
+    joint_names: tuple[str, ...]
+    efforts: tuple[float, ...]
+    gripper_joints: tuple[str, ...] = ()
+
+
+def _fail(path: Path, element: Any, message: str) -> URDFError:
+    from xembody.robots.urdf_model import source_line
+
+    line = source_line(element)
+    return URDFError(f"{path}:{line}: {message}" if line else f"{path}: {message}")
+
+
+def _positive(text: str | None) -> bool:
+    try:
+        return text is not None and math.isfinite(float(text)) and float(text) > 0
+    except ValueError:
+        return False
+
+
+def _check_link(path: Path, link: Any, moving: bool) -> None:
+    """Meshes exist (resolved in place to absolute paths); a moving link has mass and collision."""
+    from xembody.robots.urdf_validation import resolve_mesh_uri
+
+    name = link.get("name")
+    for mesh in link.iter("mesh"):
+        uri = mesh.get("filename") or ""
+        found = resolve_mesh_uri(uri, path.resolve().parent) if uri else None
+        if found is None:
+            raise _fail(path, mesh, f"link {name!r}: mesh file {uri!r} not found")
+        mesh.set("filename", str(found.resolve()))
+    if not moving:
+        return
+    inertial = link.find("inertial")
+    mass = inertial.find("mass") if inertial is not None else None
+    inertia = inertial.find("inertia") if inertial is not None else None
+    if mass is None or not _positive(mass.get("value")):
+        raise _fail(
+            path,
+            link,
+            f"link {name!r} moves but has no <inertial> with a positive <mass>: the simulator "
+            "needs the mass and inertia of every moving link",
+        )
+    if inertia is None or not any(_positive(inertia.get(k)) for k in ("ixx", "iyy", "izz")):
+        raise _fail(path, link, f"link {name!r} moves but its <inertial> has no positive <inertia>")
+    if link.find("visual") is not None and link.find("collision") is None:
+        raise _fail(
+            path,
+            link,
+            f"link {name!r} has visual but no <collision> geometry: the simulated arm would pass "
+            "through objects",
+        )
+
+
+def _subtree(children: dict[str, list[Any]], root: str) -> list[str]:
+    """Link names of the subtree under ``root`` (``root`` first), depth first."""
+    out, stack = [], [root]
+    while stack:
+        link = stack.pop()
+        out.append(link)
+        stack.extend(j.find("child").get("link") for j in children.get(link, []))
+    return out
+
+
+def _compile(root: Any, path: Path) -> Any:
+    """``mujoco.MjModel`` of the (edited) URDF element tree, errors as :class:`URDFError`."""
+    import mujoco
+    from lxml import etree
+
+    text = etree.tostring(root, encoding="unicode")
+    try:
+        return mujoco.MjModel.from_xml_string(text)
+    except ValueError as exc:
+        msg = " ".join(str(exc).split())
+        raise URDFError(f"{path}: MuJoCo cannot compile the URDF: {msg}") from None
+
+
+def _saved_mjcf(model: Any) -> Any:
+    """The MJCF element tree of ``model`` (MuJoCo's ``mj_saveLastXML``)."""
+    import xml.etree.ElementTree as ET
+
+    import mujoco
+
+    fd, name = tempfile.mkstemp(suffix=".xml", prefix="xembody-urdf-")
+    os.close(fd)
+    try:
+        mujoco.mj_saveLastXML(name, model)
+        return ET.parse(name).getroot()
+    finally:
+        os.unlink(name)
+
+
+def _name_geoms(body: Any) -> None:
+    """Name the unnamed geoms ``<body>_col<k>`` (robosuite prefixes and finds geoms by name)."""
+    for b in body.iter("body"):
+        k = 0
+        for g in b.findall("geom"):
+            if not g.get("name"):
+                g.set("name", f"{b.get('name')}_col{k}")
+                k += 1
+
+
+def compile_arm(
+    urdf: str | os.PathLike[str],
+    *,
+    base_link: str,
+    ee_link: str,
+    joint_names: Sequence[str],
+    gripper: str = "attached",
+    gripper_joints: Sequence[str] = (),
+) -> ArmMJCF:
+    """The robosuite MJCF of the arm ``base_link -> ee_link`` of ``urdf`` (module docstring).
+
+    ``gripper="attached"``: everything below ``ee_link`` is dropped (a robosuite gripper is
+    attached there); a movable joint below it is refused. ``gripper="urdf"``: the subtree below
+    ``ee_link`` becomes the gripper model, its movable joints must be ``gripper_joints``.
+    """
+    import xml.etree.ElementTree as ET
+
+    from xembody.robots.urdf_model import MOVABLE_TYPES, load_urdf
+
+    if gripper not in ("attached", "urdf"):
+        raise URDFError(f"gripper: expected 'attached' or 'urdf', found {gripper!r}")
+    path = Path(urdf)
+    model = load_urdf(path)
+    root = copy.deepcopy(model.root)
+    links = {link.get("name"): link for link in root.findall("link")}
+    joints = root.findall("joint")
+    children: dict[str, list[Any]] = {}
+    for j in joints:
+        children.setdefault(j.find("parent").get("link"), []).append(j)
+    if base_link not in links or ee_link not in links:
+        raise URDFError(f"{path}: base_link {base_link!r} or ee_link {ee_link!r} not in the URDF")
+    keep = set(_subtree(children, base_link))
+    below_ee = set(_subtree(children, ee_link)) - {ee_link}
+    movable = {j.get("name"): j for j in joints if j.get("type") in MOVABLE_TYPES}
+    arm = list(joint_names)
+    for name in arm:
+        if name not in movable:
+            raise URDFError(f"{path}: arm joint {name!r} is not a movable joint of the URDF")
+    if gripper == "attached":
+        for name, j in movable.items():
+            child = j.find("child").get("link")
+            if child in below_ee:
+                raise _fail(
+                    path,
+                    j,
+                    f"joint {name!r} moves below ee_link {ee_link!r}: the URDF has its own "
+                    "gripper; register with --gripper urdf (or cut the URDF at ee_link)",
+                )
+        keep -= below_ee
+    else:
+        found = [n for n, j in movable.items() if j.find("child").get("link") in below_ee]
+        if not gripper_joints:
+            raise URDFError(
+                f"{path}: --gripper urdf: no gripper joints given (movable joints below ee_link "
+                f"{ee_link!r}: {found or 'none'})"
+            )
+        missing = [g for g in gripper_joints if g not in found]
+        if missing:
+            raise URDFError(
+                f"{path}: gripper joint(s) {missing} not found below ee_link {ee_link!r} "
+                f"(movable joints there: {found or 'none'})"
+            )
+    for name, j in movable.items():
+        child = j.find("child").get("link")
+        if child in keep and name not in arm and child not in below_ee:
+            raise _fail(
+                path,
+                j,
+                f"joint {name!r} is movable but not an arm joint of the chain "
+                f"{base_link!r} -> {ee_link!r}; the simulator would leave it unactuated",
+            )
+    # drop what is not simulated; check (and resolve the meshes of) what is
+    # a link moved by its own joint needs mass, inertia and collision geometry
+    moving = {j.find("child").get("link") for j in joints if j.get("type") in MOVABLE_TYPES} & keep
+    for name, link in links.items():
+        if name not in keep:
+            root.remove(link)
+        else:
+            _check_link(path, link, name in moving)
+    for j in joints:
+        if j.find("child").get("link") not in keep or j.find("parent").get("link") not in keep:
+            root.remove(j)
+    rename = {n: f"urdf_{n}" for n in RESERVED_BODIES if n in keep}
+    for link in root.findall("link"):
+        link.set("name", rename.get(link.get("name"), link.get("name")))
+    for j in root.findall("joint"):
+        for tag in ("parent", "child"):
+            el = j.find(tag)
+            el.set("link", rename.get(el.get("link"), el.get("link")))
+    for el in root.findall("mujoco"):
+        root.remove(el)
+    mj = root.makeelement("mujoco", {})
+    mj.append(
+        mj.makeelement(
+            "compiler", {"strippath": "false", "discardvisual": "true", "fusestatic": "false"}
+        )
+    )
+    root.insert(0, mj)
+    compiled = _compile(root, path)
+    mjcf = _saved_mjcf(compiled)
+
+    worldbody = mjcf.find("worldbody")
+    assert worldbody is not None
+    base = ET.Element("base_placeholder")
+    base.tag = "body"
+    base.attrib = {"name": "base", "pos": "0 0 0"}
+    ET.SubElement(base, "inertial", {"pos": "0 0 0", "mass": "0", "diaginertia": "0 0 0"})
+    ET.SubElement(
+        base,
+        "camera",
+        {"mode": "fixed", "name": "robotview", "pos": ROBOT_VIEW[0], "quat": ROBOT_VIEW[1]},
+    )
+    # robosuite's arm reference site (its controllers read ``right_center``)
+    ET.SubElement(
+        base,
+        "site",
+        {
+            "name": "right_center",
+            "pos": "0 0 0",
+            "size": "0.01",
+            "rgba": "1 0.3 0.3 1",
+            "group": "2",
+        },
+    )
+    for el in list(worldbody):
+        worldbody.remove(el)
+        base.append(el)
+    worldbody.append(base)
+    ee_name = rename.get(ee_link, ee_link)
+    ee_body = next((b for b in base.iter("body") if b.get("name") == ee_name), None)
+    if ee_body is None:
+        raise URDFError(f"{path}: ee_link {ee_link!r} has no body in the compiled model")
+    gripper_xml: str | None = None
+    if gripper == "urdf":
+        gripper_xml = _split_gripper(ee_body, mjcf, tuple(gripper_joints))
+    hand = ET.SubElement(ee_body, "body", {"name": "right_hand", "pos": "0 0 0"})
+    ET.SubElement(
+        hand,
+        "camera",
+        {
+            "mode": "fixed",
+            "name": "eye_in_hand",
+            "pos": EYE_IN_HAND[0],
+            "quat": EYE_IN_HAND[1],
+            "fovy": "75",
+        },
+    )
+    _name_geoms(base)
+    efforts: list[float] = []
+    actuator = mjcf.find("actuator")
+    if actuator is None:
+        actuator = ET.SubElement(mjcf, "actuator")
+    for i, name in enumerate(arm):
+        limit = movable[name].find("limit")
+        effort = limit.get("effort") if limit is not None else None
+        e = float(effort) if _positive(effort) else DEFAULT_EFFORT
+        efforts.append(e)
+        ET.SubElement(
+            actuator,
+            "motor",
+            {
+                "name": f"torq_j{i + 1}",
+                "joint": name,
+                "ctrllimited": "true",
+                "ctrlrange": f"{-e:g} {e:g}",
+            },
+        )
+    for j in base.iter("joint"):
+        j.attrib.pop("actuatorfrcrange", None)
+    ET.indent(mjcf)
+    return ArmMJCF(
+        robot_xml=ET.tostring(mjcf, encoding="unicode"),
+        gripper_xml=gripper_xml,
+        joint_names=tuple(arm),
+        efforts=tuple(efforts),
+        gripper_joints=tuple(gripper_joints),
+    )
+
+
+def _split_gripper(ee_body: Any, mjcf: Any, joints: tuple[str, ...]) -> str:
+    """Cut the bodies below ``ee_body`` into a robosuite gripper MJCF; returns its text."""
+    raise URDFError("gripper 'urdf': not implemented yet")

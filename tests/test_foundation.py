@@ -67,12 +67,21 @@ def test_xembody_error_becomes_one_line_and_exit_2() -> None:
         (errors.RegistryError, ValueError),
         (errors.URDFError, ValueError),
         (errors.RecordingError, ValueError),
-        (errors.DatasetError, RuntimeError),
+        (errors.DatasetError, ValueError),
+        (errors.DatasetNotFoundError, LookupError),
+        (errors.DatasetNotFoundError, errors.DatasetError),
     ],
 )
 def test_errors_inherit_base_and_builtin(cls: type, builtin: type) -> None:
     assert issubclass(cls, errors.XEmbodyError)
     assert issubclass(cls, builtin)
+
+
+@pytest.mark.parametrize(
+    "cls", [errors.ConfigError, errors.URDFError, errors.RecordingError, errors.DatasetError]
+)
+def test_data_errors_are_not_runtime_errors(cls: type) -> None:
+    assert not issubclass(cls, RuntimeError)
 
 
 def test_closest_suggests() -> None:

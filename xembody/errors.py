@@ -39,8 +39,19 @@ class RecordingError(XEmbodyError, ValueError):
     """A native recording is truncated, malformed, or contains invalid numbers."""
 
 
-class DatasetError(XEmbodyError, RuntimeError):
-    """Building, loading or validating a dataset failed."""
+class DatasetError(XEmbodyError, ValueError):
+    """A dataset (built, exported or being built) is missing, malformed or fails its checks.
+
+    A data error, not a runtime failure: it subclasses ``ValueError``, never ``RuntimeError``.
+    """
+
+
+class DatasetNotFoundError(DatasetError, LookupError):
+    """A dataset name, version or data dir does not resolve to a prepared build.
+
+    The one error of :func:`xembody.rlds.locate.locate`, so validate, export and diagnose fail
+    alike for the same bad name.
+    """
 
 
 class EnvError(XEmbodyError, RuntimeError):
@@ -48,7 +59,8 @@ class EnvError(XEmbodyError, RuntimeError):
 
 
 class UsageError(XEmbodyError, ValueError):
-    """A command-line argument is out of range or inconsistent."""
+    """A command-line argument is out of range or inconsistent (raised by ``xembody.cli`` only;
+    library functions raise :class:`ConfigError` for a bad argument value)."""
 
 
 def closest(name: str, valid: Iterable[str]) -> str:
@@ -60,6 +72,7 @@ def closest(name: str, valid: Iterable[str]) -> str:
 __all__ = [
     "ConfigError",
     "DatasetError",
+    "DatasetNotFoundError",
     "EnvError",
     "KinematicsError",
     "RecordingError",

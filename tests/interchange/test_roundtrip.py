@@ -18,7 +18,7 @@ import pytest
 
 from xembody.errors import DatasetError
 from xembody.interchange import lerobot_format as lr
-from xembody.interchange.lerobot_export import export_lerobot, parse_dataset_name, version_dir
+from xembody.interchange.lerobot_export import export_lerobot
 
 JOB = Path(__file__).with_name("roundtrip_job.py")
 ROBOT = "z1arm"
@@ -193,14 +193,11 @@ def test_overwrite_swaps_the_export_in_whole(
 
 
 def test_export_errors(tmp_path: Path) -> None:
-    with pytest.raises(DatasetError, match=r"expected 'xdemo/<config>'.*found 'tfds/xdemo/x'"):
-        parse_dataset_name("tfds/xdemo/x")
-    assert parse_dataset_name("xdemo/panda") == parse_dataset_name("panda") == "panda"
     (tmp_path / "xdemo" / "z1arm" / "1.0.0").mkdir(parents=True)
-    (tmp_path / "xdemo" / "z1arm" / "1.0.0" / "features.json").write_text("{}")
-    assert version_dir(tmp_path, "z1arm").name == "1.0.0"
-    with pytest.raises(DatasetError, match=r"xdemo/z1: no prepared version.*did you mean 'z1arm'"):
-        version_dir(tmp_path, "z1")
+    for name in ("features.json", "dataset_info.json"):
+        (tmp_path / "xdemo" / "z1arm" / "1.0.0" / name).write_text("{}")
+    with pytest.raises(DatasetError, match=r"xdemo/z1: no prepared config.*did you mean 'z1arm'"):
+        export_lerobot("xdemo/z1", tmp_path / "x", data_dir=tmp_path)
     (tmp_path / "out").mkdir()
     with pytest.raises(DatasetError, match=r"--out: .*out already exists \(pass --overwrite"):
         export_lerobot("xdemo/z1arm", tmp_path / "out", data_dir=tmp_path)

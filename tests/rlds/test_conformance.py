@@ -254,7 +254,7 @@ CONSUMER_CHECKS = (
 
 
 def test_validator_passes_the_real_build(built: dict[str, Path]) -> None:
-    from xembody.rlds.validate import validate_dataset
+    from xembody.validate import validate_dataset
 
     for key in ("all", "lowdim/all"):
         data_dir = built[key].parents[2]

@@ -5,28 +5,33 @@ Heavy modules (torch, TensorFlow) load on first use of the names below.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from typing import TYPE_CHECKING
 
+from xembody._lazy import lazy_exports
 from xembody.diagnose.stats import Proportion, Verdict, verdict, wilson_interval
 
-_LAZY = {
-    "DiagnoseConfig": "xembody.diagnose.experiment",
-    "DiagnoseResult": "xembody.diagnose.experiment",
-    "run_diagnostic": "xembody.diagnose.experiment",
-    "load_transitions": "xembody.diagnose.data",
-    "load_episodes": "xembody.diagnose.data",
-    "alignment_report": "xembody.diagnose.alignment",
-    "classify_rollout": "xembody.diagnose.failures",
-    "RolloutPool": "xembody.diagnose.evaluate",
-    "train_bc": "xembody.diagnose.train",
-}
+if TYPE_CHECKING:
+    from xembody.diagnose.alignment import alignment_report
+    from xembody.diagnose.data import load_episodes, load_transitions
+    from xembody.diagnose.evaluate import RolloutPool
+    from xembody.diagnose.experiment import DiagnoseConfig, DiagnoseResult, run_diagnostic
+    from xembody.diagnose.failures import classify_rollout
+    from xembody.diagnose.train import train_bc
 
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'xembody.diagnose' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "DiagnoseConfig": "xembody.diagnose.experiment",
+        "DiagnoseResult": "xembody.diagnose.experiment",
+        "run_diagnostic": "xembody.diagnose.experiment",
+        "load_transitions": "xembody.diagnose.data",
+        "load_episodes": "xembody.diagnose.data",
+        "alignment_report": "xembody.diagnose.alignment",
+        "classify_rollout": "xembody.diagnose.failures",
+        "RolloutPool": "xembody.diagnose.evaluate",
+        "train_bc": "xembody.diagnose.train",
+    },
+)
 
 
 __all__ = [

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from xembody.diagnose.models import policy_features
 from xembody.errors import DatasetError
 
 
@@ -115,6 +114,9 @@ def load_episodes(
     ``successful_only`` keeps only episodes whose ``episode_metadata/success`` is true (the usual
     behaviour-cloning filter: a failed demonstration teaches the failure).
     """
+    from xembody.rlds.locate import locate
+
+    location = locate(name, data_dir)  # DatasetNotFoundError before TensorFlow loads
     import tensorflow_datasets as tfds
     from absl import logging as absl_logging
 
@@ -124,7 +126,7 @@ def load_episodes(
     absl_logging.set_verbosity(absl_logging.ERROR)
     try:
         observation = tfds.builder(
-            name, data_dir=None if data_dir is None else str(data_dir)
+            location.tfds_name, data_dir=str(location.data_dir)
         ).info.features["steps"]["observation"]
         cameras = [k for k in ("image", "wrist_image") if k in observation]
         skip = tfds.decode.SkipDecoding()
@@ -134,9 +136,9 @@ def load_episodes(
             else {"steps": {"observation": dict.fromkeys(cameras, skip)}}
         )
         ds = tfds.load(
-            name,
+            location.tfds_name,
             split=split,
-            data_dir=None if data_dir is None else str(data_dir),
+            data_dir=str(location.data_dir),
             decoders=decoders,
             download=False,  # read what 'xembody build' wrote; never build or create anything here
         )
@@ -201,6 +203,8 @@ def load_episodes(
 
 def transitions_from_episodes(episodes: Sequence[EpisodeArrays], chunk: int = 1) -> Transitions:
     """Flatten ``episodes`` into :class:`Transitions` (episode index = position in the list)."""
+    from xembody.diagnose.models import policy_features  # torch: only when training data is made
+
     if not episodes:
         raise DatasetError("expected at least one episode, found none")
     obs = [policy_features(e.state, e.object_state) for e in episodes]

@@ -12,26 +12,27 @@ imports TensorFlow Datasets when called.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
+from xembody._lazy import lazy_exports
 from xembody.interchange.source import SourceEpisode
 
-_LAZY = {
-    "FORMATS": "xembody.interchange.ingest",
-    "IngestSummary": "xembody.interchange.ingest",
-    "read_source": "xembody.interchange.ingest",
-    "to_native": "xembody.interchange.convert",
-    "ExportSummary": "xembody.interchange.lerobot_export",
-    "export_lerobot": "xembody.interchange.lerobot_export",
-}
+if TYPE_CHECKING:
+    from xembody.interchange.convert import to_native
+    from xembody.interchange.ingest import FORMATS, IngestSummary, read_source
+    from xembody.interchange.lerobot_export import ExportSummary, export_lerobot
 
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'xembody.interchange' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "FORMATS": "xembody.interchange.ingest",
+        "IngestSummary": "xembody.interchange.ingest",
+        "read_source": "xembody.interchange.ingest",
+        "to_native": "xembody.interchange.convert",
+        "ExportSummary": "xembody.interchange.lerobot_export",
+        "export_lerobot": "xembody.interchange.lerobot_export",
+    },
+)
 
 
 __all__ = [

@@ -102,35 +102,6 @@ class ExportSummary:
         ]
 
 
-def parse_dataset_name(name: str) -> str:
-    """``"xdemo/<config>"`` (or a bare ``<config>``) -> ``<config>``."""
-    parts = name.strip("/").split("/")
-    if len(parts) == 2 and parts[0] == "xdemo" and parts[1]:
-        return parts[1]
-    if len(parts) == 1 and parts[0] and parts[0] != "xdemo":
-        return parts[0]
-    raise DatasetError(f"dataset: expected 'xdemo/<config>' (e.g. xdemo/panda), found {name!r}")
-
-
-def version_dir(data_dir: Path, config: str) -> Path:
-    """The newest prepared version directory of ``xdemo/<config>`` under ``data_dir``."""
-    from xembody.errors import closest
-
-    config_dir = data_dir / "xdemo" / config
-    versions = sorted(
-        (p for p in config_dir.glob("*.*.*") if (p / "features.json").is_file()),
-        key=lambda p: tuple(int(v) if v.isdigit() else 0 for v in p.name.split(".")),
-    )
-    if not versions:
-        built = sorted(p.name for p in (data_dir / "xdemo").glob("*") if not p.name.startswith("."))
-        raise DatasetError(
-            f"xdemo/{config}: no prepared version under {config_dir}"
-            f"{closest(config, built)}; built configs in {data_dir / 'xdemo'}: "
-            f"{', '.join(built) or 'none'} (run `xembody build` first)"
-        )
-    return versions[-1]
-
-
 def _episodes(builder: Any, split: str, *, images: bool) -> Iterator[dict[str, Any]]:
     """Episodes of one split in file order, steps batched into arrays.
 
@@ -185,12 +156,11 @@ def export_lerobot(
     written to ``<out>.tmp-<pid>`` and renamed onto ``out``; an existing ``out`` is replaced only
     with ``overwrite``.
     """
-    from xembody.rlds.build import default_data_dir
+    from xembody.rlds.locate import locate
 
     start = time.perf_counter()
-    config = parse_dataset_name(dataset)
-    root_in = Path(data_dir).expanduser() if data_dir else default_data_dir()
-    source = version_dir(root_in, config)
+    location = locate(dataset, data_dir)
+    config, source = location.config, location.path
     target = Path(out)
     if target.exists() and not overwrite:
         raise DatasetError(f"--out: {target} already exists (pass --overwrite to replace it)")
@@ -553,4 +523,4 @@ def _write_episodes(path: Path, rows: list[dict[str, Any]]) -> None:
     pq.write_table(table, path, compression="snappy")
 
 
-__all__ = ["ExportSummary", "export_lerobot", "parse_dataset_name", "version_dir"]
+__all__ = ["ExportSummary", "export_lerobot"]

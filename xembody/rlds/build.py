@@ -25,16 +25,11 @@ from pathlib import Path
 from typing import Any
 
 from xembody.errors import DatasetError, UnknownEmbodimentError, closest
+from xembody.rlds.locate import default_data_dir
 
 DATASET_NAME = "xdemo"
 TMP_PREFIX = ".xdemo-build-"
 ASIDE_PREFIX = ".aside-"
-
-
-def default_data_dir() -> Path:
-    """``$TFDS_DATA_DIR`` or ``~/tensorflow_datasets`` (TFDS's own default)."""
-    env = os.environ.get("TFDS_DATA_DIR")
-    return Path(env).expanduser() if env else Path("~/tensorflow_datasets").expanduser()
 
 
 @dataclass(frozen=True)

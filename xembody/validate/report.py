@@ -2,24 +2,52 @@
 
 Every check emits at least one :class:`Finding` per embodiment it looked at: ``info`` when the
 check passed (the message says what was measured), ``warning`` for something a person should look
-at, ``error`` for a violated convention. :attr:`ValidationReport.ok` is false when any finding is
-an error (``xembody validate`` then exits with status 1); warnings never fail a dataset.
+at, ``error`` for a violated convention, ``n/a`` when the source lacks the data the check needs
+(a LeRobot export has no TFDS feature spec, raw recordings no stored state: the finding names what
+is missing; such a check neither passes nor fails). :attr:`ValidationReport.ok` is false when any
+finding is an error (``xembody validate`` then exits with status 1); warnings never fail a dataset.
+
+Checks are plain functions ``check_x(ctx) -> list[Finding]`` marked with :func:`check`, which
+gives them their id and the kinds of data they need (:data:`xembody.validate.episodes.PROVIDES`).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
-Severity = Literal["error", "warning", "info"]
-SEVERITIES: tuple[Severity, ...] = ("error", "warning", "info")
+Severity = Literal["error", "warning", "info", "n/a"]
+SEVERITIES: tuple[Severity, ...] = ("error", "warning", "info", "n/a")
 #: Status column of :meth:`ValidationReport.table` per severity.
-STATUS: dict[str, str] = {"error": "ERROR", "warning": "warn", "info": "ok"}
+STATUS: dict[str, str] = {"error": "ERROR", "warning": "warn", "info": "ok", "n/a": "n/a"}
 #: ``embodiment`` of a finding about the whole dataset.
 ALL = "all"
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def check(check_id: str, *needs: str) -> Callable[[F], F]:
+    """Mark a check function with its id (``physics.fk``) and the data kinds it needs."""
+
+    def mark(fn: F) -> F:
+        setattr(fn, "check_id", check_id)  # noqa: B010 - a function attribute, typed by check_id_of
+        setattr(fn, "needs", frozenset(needs))  # noqa: B010
+        return fn
+
+    return mark
+
+
+def check_id_of(fn: Callable[..., Any]) -> str:
+    """The id :func:`check` gave ``fn``."""
+    return str(getattr(fn, "check_id"))  # noqa: B009
+
+
+def needs_of(fn: Callable[..., Any]) -> frozenset[str]:
+    """The data kinds ``fn`` needs (:func:`check`)."""
+    return frozenset(getattr(fn, "needs", ()))
 
 
 def _json_ready(value: Any) -> Any:
@@ -54,9 +82,9 @@ class Finding:
 
     def __post_init__(self) -> None:
         if self.severity not in SEVERITIES:
-            from xembody.errors import UsageError
+            from xembody.errors import ConfigError
 
-            raise UsageError(
+            raise ConfigError(
                 f"Finding.severity: expected one of {', '.join(SEVERITIES)}, found "
                 f"{self.severity!r}"
             )
@@ -86,6 +114,8 @@ class ValidationReport:
     episodes: Mapping[str, int] = field(default_factory=dict)
     steps: Mapping[str, int] = field(default_factory=dict)
     plots: tuple[str, ...] = ()
+    #: the reader that delivered the episodes: ``tfds``, ``lerobot`` or ``raw``
+    source: str = "tfds"
 
     @property
     def ok(self) -> bool:
@@ -115,12 +145,17 @@ class ValidationReport:
             and (severity is None or f.severity == severity)
         )
 
+    @property
+    def not_applicable(self) -> tuple[Finding, ...]:
+        return tuple(f for f in self.findings if f.severity == "n/a")
+
     def counts(self) -> dict[str, int]:
         return {s: sum(f.severity == s for f in self.findings) for s in SEVERITIES}
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "dataset": self.dataset,
+            "source": self.source,
             "version_dir": self.version_dir,
             "split": self.split,
             "ok": self.ok,
@@ -137,7 +172,7 @@ class ValidationReport:
     def table(self, *, width: int = 100, verbose: bool = True) -> str:
         """``check | embodiment | status | detail`` rows (``verbose=False``: problems only)."""
         rows = [("check", "embodiment", "status", "detail")]
-        shown = [f for f in self.findings if verbose or f.severity != "info"]
+        shown = [f for f in self.findings if verbose or f.severity in ("error", "warning")]
         rows += [(f.check, f.embodiment, STATUS[f.severity], f.message) for f in shown]
         w0 = max(len(r[0]) for r in rows)
         w1 = max(len(r[1]) for r in rows)
@@ -158,7 +193,9 @@ class ValidationReport:
         lines.append("")
         lines.append(
             f"{self.dataset} ({self.split}): {sum(self.episodes.values())} episodes ({eps}); "
-            f"{c['error']} error(s), {c['warning']} warning(s), {c['info']} passed -> "
+            f"{c['error']} error(s), {c['warning']} warning(s), {c['info']} passed"
+            + (f", {c['n/a']} not applicable" if c["n/a"] else "")
+            + " -> "
             + ("OK" if self.ok else "FAILED")
         )
         return "\n".join(lines)
@@ -177,6 +214,12 @@ def _wrap(text: str, width: int) -> list[str]:
             current = f"{current} {word}" if current else word
     lines.append(current)
     return lines
+
+
+def examples(items: list[str], limit: int = 2) -> str:
+    """The first ``limit`` of ``items`` joined for a message, with the count of the rest."""
+    shown = "; ".join(items[:limit])
+    return shown + (f"; ... ({len(items) - limit} more)" if len(items) > limit else "")
 
 
 def sort_findings(findings: Iterable[Finding], order: Iterable[str]) -> tuple[Finding, ...]:
@@ -203,5 +246,9 @@ __all__ = [
     "Finding",
     "Severity",
     "ValidationReport",
+    "check",
+    "check_id_of",
+    "examples",
+    "needs_of",
     "sort_findings",
 ]

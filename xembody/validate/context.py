@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from xembody.rlds.validate.load import EpisodeData, LoadedDataset
 from xembody.robots.config import RobotConfig
+from xembody.validate.episodes import EpisodeData, LoadedDataset
 
 #: Per-dimension bounds of the stored action (docs/conventions.md, "7-D action"): scaled = raw / bound.
 ACTION_BOUNDS = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0])

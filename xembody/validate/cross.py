@@ -22,9 +22,9 @@ from collections import defaultdict
 
 import numpy as np
 
-from xembody.rlds.validate.context import ACTION_DIMS, Context
-from xembody.rlds.validate.load import EpisodeData
-from xembody.rlds.validate.report import ALL, Finding, Severity
+from xembody.validate.context import ACTION_DIMS, Context
+from xembody.validate.episodes import EpisodeData
+from xembody.validate.report import ALL, Finding, Severity, check
 
 RANGE_FACTOR = 1.5
 #: Spans (scaled units) below this are noise, not motion: not compared.
@@ -70,6 +70,7 @@ def _motions(ctx: Context, robots: dict[str, list[EpisodeData]]) -> dict[str, np
     return {r: _motion(eps, ctx.action_mask(r)) for r, eps in robots.items()}
 
 
+@check("cross.action_range", "action")
 def check_action_range(ctx: Context) -> list[Finding]:
     """``cross.action_range``: translation spans within a factor 1.5 of the other robots'."""
     findings = []
@@ -131,6 +132,7 @@ def _off_centre(x: np.ndarray) -> bool:
     return abs(mean) >= MIN_MEAN and abs(mean) >= OFF_CENTRE * std
 
 
+@check("cross.action_sign", "action", "state")
 def check_action_sign(ctx: Context) -> list[Finding]:
     """``cross.action_sign``: a dimension that is the mirror image of the other robots'."""
     findings = []
@@ -205,6 +207,7 @@ def _scene(ctx: Context, robot: str) -> str:
     return config.simulator.backend if config is not None and config.simulator else "?"
 
 
+@check("cross.workspace", "state")
 def check_workspace(ctx: Context) -> list[Finding]:
     """``cross.workspace``: grasp positions of one task cluster across robots (< 0.1 m).
 
@@ -262,6 +265,7 @@ def check_workspace(ctx: Context) -> list[Finding]:
     return findings
 
 
+@check("cross.gripper_gap", "action", "state")
 def check_gripper_gap(ctx: Context) -> list[Finding]:
     """``cross.gripper_gap``: finger gap at opening 0.5 per robot, and the spread."""
     from xembody.normalize.gripper import opening_to_width

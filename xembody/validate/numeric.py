@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from xembody.rlds.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context
-from xembody.rlds.validate.report import ALL, Finding
+from xembody.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context
+from xembody.validate.report import ALL, Finding, check
 
 #: |norm - 1| above this is not a unit quaternion (state is float32).
 QUAT_NORM_TOL = 1e-4
@@ -32,6 +32,7 @@ def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask.reshape(mask.shape[0], -1).any(axis=1))[0])
 
 
+@check("numbers.finite", "state")
 def check_finite(ctx: Context) -> list[Finding]:
     """``numbers.finite``: NaN / Inf in any numeric step feature."""
     findings = []
@@ -71,6 +72,7 @@ def check_finite(ctx: Context) -> list[Finding]:
     return findings
 
 
+@check("numbers.action_range", "action")
 def check_action_range(ctx: Context) -> list[Finding]:
     """``numbers.action_range``: stored motion in [-1, 1] (saturated counts reported)."""
     findings = []
@@ -110,6 +112,7 @@ def check_action_range(ctx: Context) -> list[Finding]:
     return findings
 
 
+@check("numbers.clipping", "action", "joint_state")
 def check_clipping(ctx: Context) -> list[Finding]:
     """``numbers.clipping``: clipped (> 1) and outlier (> 2) counts of the recomputed action."""
     findings = []
@@ -191,6 +194,7 @@ def check_clipping(ctx: Context) -> list[Finding]:
     return findings
 
 
+@check("numbers.gripper", "action", "state")
 def check_gripper(ctx: Context) -> list[Finding]:
     """``numbers.gripper``: commanded opening in [0, 1]; width within the config's range."""
     findings = []
@@ -239,6 +243,7 @@ def sign_reference(metadata: object) -> np.ndarray | None:
     return np.asarray(q_ref, dtype=np.float64)
 
 
+@check("numbers.quaternion", "stored_state")
 def check_quaternion(ctx: Context) -> list[Finding]:
     """``numbers.quaternion``: unit norm, the declared sign rule, no sign change between steps."""
     findings = []

@@ -1,22 +1,21 @@
-"""Physics checks: joint limits, workspace, FK consistency, actions vs states, gripper, timing.
+"""Physics checks: joint limits, workspace, FK consistency, actions vs states.
 
 Check ids: ``physics.joint_limits`` (``joint_state`` inside the registry's URDF limits),
 ``physics.workspace`` (TCP inside ``config.workspace``), ``physics.fk`` (stored ``state`` equals
 the URDF FK of stored ``joint_state``: 1e-5 m, 1e-4 rad), ``physics.actions`` (the stored action
 equals the one recomputed from the joints wherever that is not clipped; last step zero motion),
-``physics.integration`` (integrating the unscaled stored actions from each stored state reproduces
-the next stored state, where not clipped), ``physics.gripper`` (the commanded opening moves with the
-measured finger width, i.e. 1 = open) and ``physics.timestamps`` (increasing, period within 20 % of
-the control rate).
+and ``physics.integration`` (integrating the unscaled stored actions from each stored state
+reproduces the next stored state, where not clipped). ``physics.gripper`` and
+``physics.timestamps`` (signals over time) are in :mod:`xembody.validate.gripper_timing`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from xembody.rlds.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context, arm_joints
-from xembody.rlds.validate.load import EpisodeData
-from xembody.rlds.validate.report import Finding, Severity
+from xembody.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context, arm_joints
+from xembody.validate.episodes import EpisodeData
+from xembody.validate.report import Finding, Severity, check
 
 #: Beyond a limit by more than this (rad or m) is an error (the builder's quarantine tolerance).
 JOINT_LIMIT_TOL = 0.01
@@ -26,9 +25,6 @@ ROT_TOL = 1e-4  # rad
 ACTION_TOL = np.array([POS_TOL / 0.05] * 3 + [ROT_TOL / 0.5] * 3)
 #: More than this fraction of steps outside the workspace is an error (a frame problem).
 WORKSPACE_ERROR_FRACTION = 0.5
-PERIOD_TOL = 0.2
-GRIPPER_LAGS = (0, 1, 2, 3, 5)
-GRIPPER_INVERTED_CORR = -0.3
 
 
 def _angle(q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
@@ -71,6 +67,7 @@ def _diagnose_dims(stored: np.ndarray, reference: np.ndarray, bad: np.ndarray) -
     return "; ".join(parts)
 
 
+@check("physics.joint_limits", "joint_state")
 def check_joint_limits(ctx: Context) -> list[Finding]:
     """``physics.joint_limits``: each joint inside [lower, upper] (+-0.01 tolerated, warned)."""
     findings = []
@@ -133,6 +130,7 @@ def check_joint_limits(ctx: Context) -> list[Finding]:
     return findings
 
 
+@check("physics.workspace", "state")
 def check_workspace(ctx: Context) -> list[Finding]:
     """``physics.workspace``: TCP positions inside ``config.workspace`` (canonical frame)."""
     findings = []
@@ -197,6 +195,7 @@ def _fk_diagnosis(stored: np.ndarray, T_fk: np.ndarray) -> str:
     return ("; " + "; ".join(hints)) if hints else ""
 
 
+@check("physics.fk", "stored_state", "joint_state")
 def check_fk(ctx: Context) -> list[Finding]:
     """``physics.fk``: stored ``state`` = URDF FK of stored ``joint_state``."""
     from xembody.robots.transforms import matrix_to_quat_xyzw
@@ -252,6 +251,7 @@ def check_fk(ctx: Context) -> list[Finding]:
     return findings
 
 
+@check("physics.actions", "stored_action", "joint_state")
 def check_actions(ctx: Context) -> list[Finding]:
     """``physics.actions``: stored action = recomputed from joints (unclipped steps); last = 0."""
     findings = []
@@ -315,6 +315,7 @@ def check_actions(ctx: Context) -> list[Finding]:
     return findings
 
 
+@check("physics.integration", "stored_state", "stored_action")
 def check_integration(ctx: Context) -> list[Finding]:
     """``physics.integration``: ``integrate(state[t], unscale(action[t])) = state[t+1]``."""
     from xembody.normalize.actions import integrate_actions
@@ -380,165 +381,19 @@ def check_integration(ctx: Context) -> list[Finding]:
     return findings
 
 
-def _lagged_corr(g: np.ndarray, o: np.ndarray, lag: int) -> float:
-    a, b = (g[:-lag], o[lag:]) if lag else (g, o)
-    if a.size < 3 or np.std(a) < 1e-9 or np.std(b) < 1e-9:
-        return float("nan")
-    return float(np.corrcoef(a, b)[0, 1])
-
-
-def check_gripper(ctx: Context) -> list[Finding]:
-    """``physics.gripper``: commanded opening correlates positively with the finger width."""
-    from xembody.normalize.gripper import width_to_opening
-
-    findings = []
-    for name, episodes in ctx.episodes.items():
-        config = ctx.configs.get(name)
-        if config is None or config.gripper.type == "none":
-            continue
-        corrs = {lag: [] for lag in GRIPPER_LAGS}  # type: dict[int, list[float]]
-        for ep in episodes:
-            if ep.action is None or ep.state is None:
-                continue
-            g = ep.action[:, 6].astype(np.float64)
-            o = width_to_opening(config.gripper, ep.state[:, 7].astype(np.float64))
-            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(o))):
-                continue
-            for lag in GRIPPER_LAGS:
-                c = _lagged_corr(g, o, lag)
-                if np.isfinite(c):
-                    corrs[lag].append(c)
-        medians = {lag: float(np.median(v)) for lag, v in corrs.items() if v}
-        if not medians:
-            findings.append(
-                Finding(
-                    "physics.gripper",
-                    name,
-                    "info",
-                    "gripper command or width never changes within an episode: not checked",
-                )
-            )
-            continue
-        best_lag = max(medians, key=lambda k: medians[k])
-        best = medians[best_lag]
-        if best < GRIPPER_INVERTED_CORR:
-            findings.append(
-                Finding(
-                    "physics.gripper",
-                    name,
-                    "error",
-                    f"commanded opening anti-correlates with the finger width (corr "
-                    f"{best:+.2f}): gripper inverted? (1 must be open)",
-                    medians,
-                )
-            )
-        elif best < -GRIPPER_INVERTED_CORR:
-            findings.append(
-                Finding(
-                    "physics.gripper",
-                    name,
-                    "warning",
-                    f"commanded opening barely follows the finger width (best corr {best:+.2f} "
-                    f"at lag {best_lag})",
-                    medians,
-                )
-            )
-        else:
-            findings.append(
-                Finding(
-                    "physics.gripper",
-                    name,
-                    "info",
-                    f"commanded opening follows the finger width (corr {best:+.2f} at lag "
-                    f"{best_lag} steps): 1 = open",
-                    medians,
-                )
-            )
-    return findings
-
-
-def check_timestamps(ctx: Context) -> list[Finding]:
-    """``physics.timestamps``: strictly increasing; period within 20 % of ``1 / control_hz``."""
-    findings = []
-    for name, episodes in ctx.episodes.items():
-        config = ctx.configs.get(name)
-        if config is None:
-            continue
-        period = 1.0 / config.control_hz
-        errors, warnings = [], []
-        medians = []
-        for ep in episodes:
-            ts = ep.timestamp
-            if ts is None or ts.size < 2 or not np.all(np.isfinite(ts)):
-                continue
-            dt = np.diff(ts)
-            if np.any(dt <= 0):
-                t = int(np.flatnonzero(dt <= 0)[0]) + 1
-                errors.append(f"not increasing at {ep.where(t)} ({ts[t - 1]:.4f} -> {ts[t]:.4f})")
-                continue
-            med = float(np.median(dt))
-            medians.append(med)
-            if abs(med - period) > PERIOD_TOL * period:
-                errors.append(
-                    f"{ep.episode_id}: period {med * 1000:.1f} ms, expected "
-                    f"{period * 1000:.1f} ms ({config.control_hz:g} Hz)"
-                )
-            off = np.abs(dt - period) > PERIOD_TOL * period
-            if off.any() and abs(med - period) <= PERIOD_TOL * period:
-                warnings.append(f"{ep.episode_id}: {int(off.sum())} step(s) off the period")
-            if abs(ts[0]) > 0.5 * period:
-                warnings.append(f"{ep.episode_id}: starts at {ts[0]:.3f} s, expected 0")
-        if errors:
-            findings.append(
-                Finding(
-                    "physics.timestamps",
-                    name,
-                    "error",
-                    f"{len(errors)} episode(s): " + "; ".join(errors[:2]),
-                    len(errors),
-                )
-            )
-        if warnings:
-            findings.append(
-                Finding(
-                    "physics.timestamps",
-                    name,
-                    "warning",
-                    f"{len(warnings)} episode(s): " + "; ".join(warnings[:2]),
-                    len(warnings),
-                )
-            )
-        if not errors and not warnings and medians:
-            findings.append(
-                Finding(
-                    "physics.timestamps",
-                    name,
-                    "info",
-                    f"increasing, period {np.median(medians) * 1000:.1f} ms "
-                    f"({config.control_hz:g} Hz)",
-                    float(np.median(medians)),
-                )
-            )
-    return findings
-
-
 CHECKS = (
     check_joint_limits,
     check_workspace,
     check_fk,
     check_actions,
     check_integration,
-    check_gripper,
-    check_timestamps,
 )
 
 __all__ = [
     "CHECKS",
     "check_actions",
     "check_fk",
-    "check_gripper",
     "check_integration",
     "check_joint_limits",
-    "check_timestamps",
     "check_workspace",
 ]

@@ -1,6 +1,7 @@
-"""Read an ``xdemo`` config the way a consumer does, into per-episode numpy arrays.
+"""The TFDS reader: an ``xdemo`` config read the way a consumer does, into per-episode arrays.
 
-The version directory (``<data_dir>/xdemo/<config>/<version>``) is opened with
+The version directory (``<data_dir>/xdemo/<config>/<version>``, found by
+:func:`xembody.rlds.locate.locate`) is opened with
 ``tfds.builder_from_directory`` (what ``tfds.load`` does for a dataset whose code is not
 imported), so what is validated is exactly what a consumer reads. Images are decoded step by step
 inside the TF pipeline and reduced to their shape and pixel statistics; everything else is kept.
@@ -12,169 +13,35 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from xembody.errors import DatasetError, UsageError
+from xembody.errors import ConfigError, DatasetError
+from xembody.rlds.locate import locate
+from xembody.validate.episodes import PRIMARY_SPLITS, PROVIDES, EpisodeData, LoadedDataset
 
-DATASET = "xdemo"
 #: Splits that are subsets of others (read for the split checks, never validated twice). Since
 #: xdemo 2.0.0 they are views (``metadata.json`` ``split_views``: TFDS slices); 1.0.0 declared
 #: them as copied splits.
 SUBSET_SPLITS = ("mini",)
 SUBSET_PREFIX = "test_"
-PRIMARY_SPLITS = ("train", "val", "test")
 _STEP_BATCH = 1024
 
 
-@dataclass(frozen=True, eq=False)
-class EpisodeData:
-    """One episode as read from TFDS.
-
-    Arrays are per step (``T`` steps): ``state  # (T, 8) f32``, ``joint_state  # (T, J) f32`` (f64 in 1.0.0),
-    ``joint_state_mask  # (T, J) bool`` (pooled configs; else None), ``action  # (T, 7) f32``,
-    ``reward``/``discount  # (T,) f32``, ``is_first``/``is_last``/``is_terminal  # (T,) bool``,
-    ``timestamp  # (T,) f32``, ``language  # (T,) str``. ``steps`` holds the remaining per-step
-    summaries (``raw_action_len``, ``raw_action_finite``, ``raw_action_used`` (1 + the last
-    non-zero column), the same for ``object_state``, ``image_shape  # (T, 3)``, ``image_max``, ``image_mean``, same for
-    ``wrist_image``). A missing feature is ``None`` (reported by ``structure.features``).
-    """
-
-    split: str
-    metadata: Mapping[str, Any]
-    state: np.ndarray | None
-    joint_state: np.ndarray | None
-    joint_state_mask: np.ndarray | None
-    action: np.ndarray | None
-    reward: np.ndarray | None
-    discount: np.ndarray | None
-    is_first: np.ndarray | None
-    is_last: np.ndarray | None
-    is_terminal: np.ndarray | None
-    timestamp: np.ndarray | None
-    language: np.ndarray | None
-    steps: Mapping[str, np.ndarray] = field(default_factory=dict)
-
-    @property
-    def num_steps(self) -> int:
-        for arr in (self.action, self.state, self.is_first, self.timestamp):
-            if arr is not None:
-                return int(arr.shape[0])
-        return 0
-
-    @property
-    def embodiment(self) -> str:
-        return str(self.metadata.get("embodiment", "?"))
-
-    @property
-    def task(self) -> str:
-        return str(self.metadata.get("task", "?"))
-
-    @property
-    def episode_id(self) -> str:
-        return str(self.metadata.get("episode_id", "?"))
-
-    def where(self, step: int | None = None) -> str:
-        """``<episode_id>`` or ``<episode_id> step <t>`` for messages."""
-        return self.episode_id if step is None else f"{self.episode_id} step {int(step)}"
-
-
-@dataclass(frozen=True, eq=False)
-class LoadedDataset:
-    """A validated config's episodes and side information.
-
-    ``features``: flat ``{"steps/observation/state": (shape, dtype-name)}`` of the dataset;
-    ``split_ids``: episode ids per split (all declared splits and the views of
-    ``metadata.json`` ``split_views``); ``declared_splits``: the TFDS splits;
-    ``metadata``: ``metadata.json``; ``statistics``: ``xembody_statistics.json`` with
-    ``commanded_mask`` named ``mask`` (a 1.0.0 build: its ``dataset_statistics.json``), or None;
-    ``consumer_statistics``: ``dataset_statistics.json`` when it is in the Octo/OpenVLA layout
-    (2.0.0), else None.
-    """
+@dataclass(frozen=True)
+class TfdsReader:
+    """An :class:`~xembody.validate.episodes.EpisodeReader` of a built ``xdemo`` config."""
 
     name: str
-    config: str
-    version_dir: Path
-    split: str
-    episodes: tuple[EpisodeData, ...]
-    features: Mapping[str, tuple[tuple[int | None, ...], str]]
-    split_ids: Mapping[str, tuple[str, ...]]
-    metadata: Mapping[str, Any]
-    statistics: Mapping[str, Any] | None
-    consumer_statistics: Mapping[str, Any] | None = None
-    declared_splits: tuple[str, ...] = ()
+    data_dir: str | os.PathLike[str] | None = None
+    split: str = "all"
+    source: str = "tfds"
 
-    def by_embodiment(self) -> dict[str, list[EpisodeData]]:
-        out: dict[str, list[EpisodeData]] = {}
-        for ep in self.episodes:
-            out.setdefault(ep.embodiment, []).append(ep)
-        return dict(sorted(out.items()))
-
-
-def parse_name(name: str) -> tuple[str, str, str | None]:
-    """``xdemo/<config>[:<version>]`` -> (dataset, config, version or None)."""
-    text = name.strip()
-    version = None
-    if ":" in text:
-        text, version = text.split(":", 1)
-    parts = text.split("/")
-    if len(parts) != 2 or not all(parts):
-        raise UsageError(
-            f"dataset name: expected 'xdemo/<config>' (e.g. xdemo/all), found {name!r}"
-        )
-    if parts[0] != DATASET:
-        raise UsageError(f"dataset name: expected the dataset {DATASET!r}, found {parts[0]!r}")
-    return parts[0], parts[1], version
-
-
-def _version_key(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(v) for v in text.split("."))
-    except ValueError:
-        return (-1,)
-
-
-def resolve_version_dir(name: str, data_dir: str | os.PathLike[str] | None = None) -> Path:
-    """The directory of ``name`` (newest version when none is given) under ``data_dir``."""
-    dataset, config, version = parse_name(name)
-    if data_dir is None:
-        env = os.environ.get("TFDS_DATA_DIR")
-        root = Path(env).expanduser() if env else Path("~/tensorflow_datasets").expanduser()
-    else:
-        root = Path(data_dir).expanduser()
-    config_dir = root / dataset / config
-    if not config_dir.is_dir():
-        found = (
-            sorted(p.name for p in (root / dataset).iterdir()) if (root / dataset).is_dir() else []
-        )
-        from xembody.errors import closest
-
-        hint = closest(config, found) if found else ""
-        raise DatasetError(
-            f"{name}: no prepared config at {config_dir}{hint}"
-            + (f" (found configs: {', '.join(found)})" if found else "; build it first")
-        )
-    versions = sorted(
-        (p.name for p in config_dir.iterdir() if p.is_dir() and not p.name.startswith(".")),
-        key=_version_key,
-    )
-    if version is not None:
-        if version not in versions:
-            raise DatasetError(
-                f"{name}: version {version} not found in {config_dir} (found: {versions})"
-            )
-        chosen = version
-    elif versions:
-        chosen = versions[-1]
-    else:
-        raise DatasetError(f"{name}: {config_dir} holds no version directory")
-    path = config_dir / chosen
-    if not (path / "dataset_info.json").exists():
-        raise DatasetError(f"{name}: {path} has no dataset_info.json (incomplete build?)")
-    return path
+    def read(self) -> LoadedDataset:
+        return load_dataset(self.name, self.data_dir, self.split)
 
 
 def flatten_tensor_info(
@@ -265,8 +132,8 @@ def load_dataset(
     import tensorflow as tf
     import tensorflow_datasets as tfds
 
-    version_dir = resolve_version_dir(name, data_dir)
-    _, config, _ = parse_name(name)
+    location = locate(name, data_dir)
+    version_dir, config = location.path, location.config
     try:
         builder = tfds.builder_from_directory(str(version_dir))
     except Exception as exc:  # TFDS raises many types for a broken directory
@@ -281,8 +148,8 @@ def load_dataset(
     else:
         from xembody.errors import closest
 
-        raise UsageError(
-            f"--split: {name} has no split {split!r}{closest(split, declared)}; expected all or "
+        raise ConfigError(
+            f"split: {name} has no split {split!r}{closest(split, declared)}; expected all or "
             f"one of {', '.join(declared)}"
         )
     features = flatten_tensor_info(builder.info.features.get_tensor_info())
@@ -336,7 +203,7 @@ def load_dataset(
         statistics, consumer = consumer, None  # a 1.0.0 build: one file, xembody's layout
     statistics = to_normalize_layout(statistics)
     return LoadedDataset(
-        name=name,
+        name=location.name,
         config=config,
         version_dir=version_dir,
         split=split,
@@ -347,6 +214,8 @@ def load_dataset(
         statistics=statistics,
         consumer_statistics=consumer,
         declared_splits=tuple(declared),
+        source="tfds",
+        provides=frozenset(PROVIDES) - (frozenset() if cams else {"images"}),
     )
 
 
@@ -406,10 +275,7 @@ def _episode(split: str, ep: Mapping[str, Any]) -> EpisodeData:
 
 
 __all__ = [
-    "EpisodeData",
-    "LoadedDataset",
+    "TfdsReader",
     "flatten_tensor_info",
     "load_dataset",
-    "parse_name",
-    "resolve_version_dir",
 ]

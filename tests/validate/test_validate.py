@@ -20,43 +20,16 @@ from typing import Any
 
 import numpy as np
 import pytest
-from validate_recordings import TASK, task_episodes, write_task_recordings
+from validate_recordings import NAME, TASK, build_all, task_episodes
 
 from xembody.collect.recording import RecordingWriter, recording_path
-from xembody.errors import DatasetError, UsageError
-from xembody.rlds.validate import Finding, ValidationReport, validate_dataset
+from xembody.errors import ConfigError, DatasetNotFoundError
 from xembody.robots.registry import load_registry
-
-ROBOTS = ("panda", "ur5e")
-NAME = "xdemo/all"
-
-
-@pytest.fixture(scope="module")
-def raw(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("validate_raw")
-    registry = load_registry()
-    write_task_recordings(root, [registry[r] for r in ROBOTS], sessions=2, episodes=2, steps=30)
-    return root
-
-
-def _build(raw: Path, data_dir: Path) -> Path:
-    from xembody.rlds import plan
-    from xembody.rlds.build import build
-
-    plan._CACHE.clear()  # patched conversions must not be served from the per-process cache
-    build(raw, data_dir=data_dir, configs=["all"], image_size=16)
-    plan._CACHE.clear()
-    return data_dir
-
-
-@pytest.fixture(scope="module")
-def clean(raw: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ValidationReport]:
-    data_dir = _build(raw, tmp_path_factory.mktemp("validate_clean"))
-    return data_dir, validate_dataset(NAME, data_dir)
+from xembody.validate import Finding, ValidationReport, validate_dataset
 
 
 def _problems(report: ValidationReport) -> list[Finding]:
-    return [f for f in report.findings if f.severity != "info"]
+    return [f for f in report.findings if f.severity in ("error", "warning")]
 
 
 def test_unmodified_dataset_passes_every_check(clean: tuple[Path, ValidationReport]) -> None:
@@ -67,7 +40,7 @@ def test_unmodified_dataset_passes_every_check(clean: tuple[Path, ValidationRepo
         "panda": 120,
         "ur5e": 120,
     }
-    from xembody.rlds.validate.run import check_ids
+    from xembody.validate.run import check_ids
 
     ran = {f.check for f in report.findings}
     assert ran == set(check_ids())  # every check reported (an "ok" line when it passed)
@@ -201,7 +174,7 @@ def faulty(raw: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Val
     for name, (target, patch) in FAULTS.items():
         data_dir = tmp_path_factory.mktemp(f"validate_{name}")
         with _patched(target, patch):
-            _build(raw, data_dir)
+            build_all(raw, data_dir)
         reports[name] = validate_dataset(NAME, data_dir)
     return reports
 
@@ -280,7 +253,7 @@ def test_offset_base_frame_is_named(raw: Path, tmp_path: Path) -> None:
     shifted = tmp_path / "registry.json"
     shifted.write_text(json.dumps(body))
     with _patched("xembody.robots.registry.BUILTIN_REGISTRY", shifted):
-        report = validate_dataset(NAME, _build(raw, tmp_path / "data"))
+        report = validate_dataset(NAME, build_all(raw, tmp_path / "data"))
     errors = _errors(report)
     assert set(errors) == {
         ("physics.workspace", "ur5e"),
@@ -323,7 +296,7 @@ def test_joint_beyond_limit_is_named(raw: Path, tmp_path: Path) -> None:
         ]
 
     with _patched("xembody.rlds.plan.check_episode", lenient):
-        report = validate_dataset(NAME, _build(raw2, tmp_path / "data"))
+        report = validate_dataset(NAME, build_all(raw2, tmp_path / "data"))
     errors = _errors(report)
     assert set(errors) == {("physics.joint_limits", "panda")}
     assert errors[("physics.joint_limits", "panda")].startswith(
@@ -365,13 +338,14 @@ def test_split_and_name_errors(clean: tuple[Path, ValidationReport]) -> None:
     data_dir, _ = clean
     train = validate_dataset(NAME, data_dir, split="train")
     assert train.ok and sum(train.episodes.values()) == 6  # 2 sessions of 8 hashed into val
-    with pytest.raises(UsageError, match=r"--split: xdemo/all has no split 'trian' \(did you mean"):
+    with pytest.raises(ConfigError, match=r"split: xdemo/all has no split 'trian' \(did you mean"):
         validate_dataset(NAME, data_dir, split="trian")
-    with pytest.raises(UsageError, match=r"dataset name: expected 'xdemo/<config>'"):
-        validate_dataset("all", data_dir)
-    with pytest.raises(DatasetError, match=r"xdemo/all: no prepared config at .*build it first"):
+    with pytest.raises(DatasetNotFoundError, match=r"dataset name: expected 'xdemo/<config>"):
+        validate_dataset("tfds/xdemo/all", data_dir)
+    with pytest.raises(DatasetNotFoundError, match=r"data dir .*elsewhere does not exist"):
         validate_dataset(NAME, data_dir / "elsewhere")
-    with pytest.raises(UsageError, match=r"Finding.severity: expected one of error, warning"):
+    assert validate_dataset("all", data_dir, split="val").dataset == NAME  # bare config name
+    with pytest.raises(ConfigError, match=r"Finding.severity: expected one of error, warning"):
         Finding("x", "all", "fatal", "m")  # type: ignore[arg-type]
 
 
@@ -382,8 +356,8 @@ def _context(
     configs: dict[str, Any] | None = None,
     metadata: dict[str, Any] | None = None,
 ) -> Any:
-    from xembody.rlds.validate.context import Context
-    from xembody.rlds.validate.load import EpisodeData, LoadedDataset
+    from xembody.validate.context import Context
+    from xembody.validate.readers.tfds import EpisodeData, LoadedDataset
 
     episodes = {}
     for robot, action in actions.items():
@@ -409,7 +383,7 @@ def _context(
 
 def test_sign_check_ignores_dimensions_without_a_clear_sign() -> None:
     """Real Lift data: dy is +-3 mm noise around 0 on both robots; mirrored or not, no sign."""
-    from xembody.rlds.validate.cross import check_action_sign
+    from xembody.validate.cross import check_action_sign
 
     rng = np.random.default_rng(0)
     a, b = np.zeros((60, 7)), np.zeros((60, 7))
@@ -424,7 +398,7 @@ def test_sign_check_ignores_dimensions_without_a_clear_sign() -> None:
 
 
 def test_quaternion_sign_change_between_steps_is_an_error() -> None:
-    from xembody.rlds.validate.numeric import check_quaternion
+    from xembody.validate.numeric import check_quaternion
 
     # a 1.0.0 dataset (no q_ref in its metadata): the qw >= 0 rule
     state = np.tile([0.5, 0, 0, 1.0, 0, 0, 0, 0.04], (6, 1))
@@ -495,7 +469,7 @@ def test_stale_statistics_are_named(clean: tuple[Path, ValidationReport], tmp_pa
 
 def test_cross_checks_leave_out_dimensions_a_robot_does_not_command() -> None:
     """fetch commands no rotation (registry action_mask): its droll is not compared."""
-    from xembody.rlds.validate.cross import check_action_sign
+    from xembody.validate.cross import check_action_sign
 
     registry = load_registry()
     rng = np.random.default_rng(1)
@@ -517,7 +491,7 @@ def test_import_is_light() -> None:
     import sys
 
     code = (
-        "import sys, xembody.rlds.validate, xembody.rlds.validate.report, xembody.cli.validate; "
+        "import sys, xembody.validate, xembody.validate.report, xembody.cli.validate; "
         "print([m for m in ('tensorflow', 'torch', 'mujoco', 'robosuite', 'matplotlib') "
         "if m in sys.modules])"
     )

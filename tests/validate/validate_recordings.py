@@ -21,6 +21,8 @@ from xembody.robots.config import RobotConfig
 from xembody.robots.kinematics import kinematics_for
 
 TASK = "pick"
+ROBOTS = ("panda", "ur5e")
+NAME = "xdemo/all"
 INSTRUCTION = "pick up the red cube"
 #: robosuite's home joint positions (a top-down grasp posture), used as IK seeds.
 HOME = {
@@ -171,3 +173,14 @@ def write_task_recordings(
                     writer.append(episode)
             paths.append(path)
     return paths
+
+
+def build_all(raw: Path, data_dir: Path) -> Path:
+    """``xdemo/all`` of ``raw`` built into ``data_dir`` by the real builder (16 px images)."""
+    from xembody.rlds import plan
+    from xembody.rlds.build import build
+
+    plan._CACHE.clear()  # patched conversions must not be served from the per-process cache
+    build(raw, data_dir=data_dir, configs=["all"], image_size=16)
+    plan._CACHE.clear()
+    return data_dir

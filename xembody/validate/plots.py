@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody.rlds.validate.context import ACTION_DIMS, STATE_DIMS, Context
+from xembody.validate.context import ACTION_DIMS, STATE_DIMS, Context
 
 TRAJECTORIES_PER_ROBOT = 4
 _UNITS_ACTION = ("scaled", "scaled", "scaled", "scaled", "scaled", "scaled", "opening (1 = open)")
@@ -88,7 +88,7 @@ def _histograms(
 
 
 def _trajectories(ctx: Context, path: Path) -> Path:
-    from xembody.rlds.validate.cross import grasp_points
+    from xembody.validate.cross import grasp_points
 
     plt = _pyplot()
     fig, (ax_xy, ax_xz) = plt.subplots(1, 2, figsize=(12, 5.2))

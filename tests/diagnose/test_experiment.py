@@ -21,7 +21,7 @@ from xembody.diagnose.experiment import (
     with_onehot,
 )
 from xembody.diagnose.failures import OUTCOMES
-from xembody.errors import DatasetError
+from xembody.errors import ConfigError, DatasetError
 from xembody.robots import load_registry
 
 ROBOTS = ("panda", "ur5e")
@@ -81,7 +81,7 @@ def test_budget_steps() -> None:
     assert budget_steps("steps", 1000, 5000, 2500.0) == 1000
     assert budget_steps("epochs", 1000, 5000, 2500.0) == 2000  # twice the data, twice the steps
     assert budget_steps("epochs", 1000, 1, 2500.0) == 1
-    with pytest.raises(ValueError, match="budget"):
+    with pytest.raises(ConfigError, match="budget"):
         budget_steps("bogus", 1000, 1, 1.0)
 
 

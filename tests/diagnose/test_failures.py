@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from xembody.diagnose.failures import OUTCOMES, classify_rollout, count_outcomes
+from xembody.errors import ConfigError, DatasetError
 
 T = 30
 OBJ = np.array([0.56, 0.0, -0.08])
@@ -68,10 +69,10 @@ def test_counts_have_every_outcome_and_reject_unknown_ones() -> None:
     counts = count_outcomes(["success", "timed_out", "success"])
     assert list(counts) == list(OUTCOMES)
     assert counts["success"] == 2 and counts["timed_out"] == 1 and sum(counts.values()) == 3
-    with pytest.raises(ValueError, match="bogus"):
+    with pytest.raises(ConfigError, match="bogus"):
         count_outcomes(["bogus"])
 
 
 def test_mismatched_lengths_are_rejected() -> None:
-    with pytest.raises(ValueError, match="equal length"):
+    with pytest.raises(DatasetError, match="equal length"):
         classify_rollout(np.zeros((5, 3)), np.zeros((4, 3)), np.zeros((4, 7)), False)

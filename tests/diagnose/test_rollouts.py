@@ -7,6 +7,7 @@ import torch
 
 from xembody.diagnose.evaluate import RolloutJob, RolloutPool
 from xembody.diagnose.models import PolicySpec, make_policy
+from xembody.errors import ConfigError
 
 OBS_DIM = 22 + 2  # Lift's policy features + a one-hot of two robots
 
@@ -53,5 +54,5 @@ def test_the_seed_changes_the_rollouts(model: torch.nn.Module) -> None:
 
 
 def test_workers_must_be_positive() -> None:
-    with pytest.raises(ValueError, match="workers"):
+    with pytest.raises(ConfigError, match="workers"):
         RolloutPool(0)

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from xembody.diagnose.stats import two_proportion_p_value, verdict, wilson_interval
+from xembody.errors import ConfigError
 
 
 def test_wilson_known_value() -> None:
@@ -24,7 +25,7 @@ def test_wilson_edges_stay_in_unit_interval() -> None:
 
 
 def test_wilson_rejects_impossible_counts() -> None:
-    with pytest.raises(ValueError, match="0 <= successes <= trials"):
+    with pytest.raises(ConfigError, match="0 <= successes <= trials"):
         wilson_interval(5, 3)
 
 

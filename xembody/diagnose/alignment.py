@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xembody.errors import DatasetError
+
 #: the scaled common action: 1.0 = 0.05 m per step (docs/conventions.md)
 TRANSLATION_BOUND_M = 0.05
 #: a commanded opening below this is a close command (the grasp step)
@@ -296,7 +298,7 @@ def robot_alignment(
     and ``action (T, 7)`` (see the module docstring); ``tracked`` = ``(gain, correlation, lag)``
     from the recordings (:func:`tracking_from_recordings`), NaN when None."""
     if not states or not len(states) == len(object_positions) == len(actions):
-        raise ValueError(
+        raise DatasetError(
             f"{robot}: expected equally many (>0) states, object positions and actions, found "
             f"{len(states)}, {len(object_positions)}, {len(actions)}"
         )

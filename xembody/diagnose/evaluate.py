@@ -14,6 +14,7 @@ from xembody.diagnose.data import Transitions
 from xembody.diagnose.failures import RolloutPhases, classify_rollout
 from xembody.diagnose.models import ACTION_DIM, policy_features
 from xembody.diagnose.stats import Proportion, wilson_interval
+from xembody.errors import ConfigError
 
 #: Rollout seeds start here, far from the seeds demonstrations are collected with.
 EVAL_SEED_OFFSET = 1_000_000
@@ -192,7 +193,7 @@ class RolloutPool:
 
     def __init__(self, workers: int = 1) -> None:
         if workers < 1:
-            raise ValueError(f"workers: expected an integer >= 1, found {workers}")
+            raise ConfigError(f"workers: expected an integer >= 1, found {workers}")
         self.workers = workers
         self._pool: Any = None
         self._envs: dict[tuple, Any] = {}  # workers == 1: this process's environments

@@ -42,7 +42,7 @@ from xembody.diagnose.stats import (
     verdict,
     wilson_interval,
 )
-from xembody.errors import DatasetError
+from xembody.errors import ConfigError, DatasetError
 
 BUDGETS = ("steps", "epochs")
 
@@ -245,7 +245,7 @@ def budget_steps(budget: str, steps: int, transitions: int, reference: float) ->
         return steps
     if budget == "epochs":
         return max(1, round(steps * transitions / reference))
-    raise ValueError(f"budget: expected one of {BUDGETS}, found {budget!r}")
+    raise ConfigError(f"budget: expected one of {BUDGETS}, found {budget!r}")
 
 
 def onehot_vector(robot: str, robots: Sequence[str]) -> np.ndarray:
@@ -282,7 +282,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     from xembody.diagnose.train import TrainConfig, train_bc
 
     if config.budget not in BUDGETS:
-        raise ValueError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
+        raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
     image = config.obs == "image"
     robots = config.robots
 

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xembody.errors import ConfigError, DatasetError
+
 FAILURES = ("never_reached", "reached_no_close", "closed_missed", "grasped_dropped", "timed_out")
 OUTCOMES = ("success", *FAILURES)
 #: short column names for tables
@@ -69,7 +71,7 @@ def classify_rollout(
     obj = np.asarray(object_pos, dtype=np.float64).reshape(-1, 3)
     act = np.asarray(actions, dtype=np.float64).reshape(-1, 7)
     if len(tcp) != len(obj) or len(act) > len(tcp) or len(tcp) == 0:
-        raise ValueError(
+        raise DatasetError(
             f"expected tcp and object positions of equal length >= the actions' and > 0, found "
             f"{len(tcp)}, {len(obj)}, {len(act)}"
         )
@@ -105,7 +107,7 @@ def count_outcomes(outcomes: Iterable[str]) -> dict[str, int]:
     counts = dict.fromkeys(OUTCOMES, 0)
     for o in outcomes:
         if o not in counts:
-            raise ValueError(f"outcome: expected one of {OUTCOMES}, found {o!r}")
+            raise ConfigError(f"outcome: expected one of {OUTCOMES}, found {o!r}")
         counts[o] += 1
     return counts
 

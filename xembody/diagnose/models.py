@@ -13,6 +13,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from xembody.errors import ConfigError
+
 ACTION_DIM = 7
 
 
@@ -148,7 +150,7 @@ class ImagePolicy(nn.Module):
 
     def forward(self, obs: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
         if images is None:
-            raise ValueError("ImagePolicy needs images of shape (B, cameras, 3, H, W)")
+            raise ConfigError("ImagePolicy needs images of shape (B, cameras, 3, H, W)")
         b, c = images.shape[:2]
         feats = self.encoder(images.flatten(0, 1)).view(b, c * self.encoder.out_dim)
         return self.head(torch.cat([feats, self.norm(obs)], dim=-1))

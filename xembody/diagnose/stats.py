@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xembody.errors import ConfigError, DatasetError
+
 
 @dataclass(frozen=True)
 class Proportion:
@@ -25,7 +27,7 @@ class Proportion:
 def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> Proportion:
     """Wilson score interval for a binomial proportion (well behaved at 0 and 1)."""
     if trials < 0 or not 0 <= successes <= max(trials, 0):
-        raise ValueError(f"expected 0 <= successes <= trials, found {successes}/{trials}")
+        raise ConfigError(f"expected 0 <= successes <= trials, found {successes}/{trials}")
     if trials == 0:
         return Proportion(0, 0, 0.0, 1.0)
     p = successes / trials
@@ -105,7 +107,7 @@ def offline_verdict(
 
     a, b = np.asarray(single, dtype=np.float64), np.asarray(pooled, dtype=np.float64)
     if a.shape != b.shape or a.size == 0:
-        raise ValueError(
+        raise DatasetError(
             f"expected two equal, non-empty per-episode lists, found {a.size}, {b.size}"
         )
     p = float(stats.ttest_rel(b, a).pvalue) if a.size > 1 and np.any(a != b) else 1.0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from xembody.collect.schedule import episodes_per_session, job_seed, plan_jobs
-from xembody.errors import UsageError
+from xembody.errors import ConfigError
 
 
 def test_round_robin_task_major_then_robot_alternating() -> None:
@@ -27,7 +27,7 @@ def test_seeds_depend_only_on_identity() -> None:
 
 def test_episode_split_over_sessions() -> None:
     assert episodes_per_session(10, 3) == [4, 3, 3]
-    with pytest.raises(UsageError, match="at least one episode per session"):
+    with pytest.raises(ConfigError, match="at least one episode per session"):
         episodes_per_session(2, 3)
-    with pytest.raises(UsageError, match="--sessions: expected an integer >= 1"):
+    with pytest.raises(ConfigError, match="--sessions: expected an integer >= 1"):
         episodes_per_session(2, 0)

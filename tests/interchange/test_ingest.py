@@ -14,7 +14,7 @@ import pytest
 
 from xembody.cli import main
 from xembody.collect.recording import read_recording
-from xembody.errors import RecordingError, UsageError
+from xembody.errors import ConfigError, RecordingError, UsageError
 from xembody.interchange.ingest import ingest, read_source
 from xembody.normalize.gripper import qpos_to_width
 from xembody.robots.config import RobotConfig
@@ -211,9 +211,9 @@ def test_errors_leave_nothing_behind(tmp_path: Path, z1_registry: Path, z1) -> N
     np.savez(src / "c.npz", joint_positions=joint_wave(z1, t, 2), fps=20.0)  # no gripper
     with pytest.raises(RecordingError, match=r"c\.npz, field 'gripper': robot 'z1arm' has gripper"):
         ingest(ROBOT, "npz", src / "c.npz", out, task="push", registry=z1_registry)
-    with pytest.raises(UsageError, match=r"--format: expected one of .*found 'npy'.*did you mean"):
+    with pytest.raises(ConfigError, match=r"--format: expected one of .*found 'npy'.*did you mean"):
         list(read_source("npy", src, z1))
-    with pytest.raises(UsageError, match=r"--task: expected a name"):
+    with pytest.raises(ConfigError, match=r"--task: expected a name"):
         ingest(ROBOT, "npz", src, out, task="a/b", registry=z1_registry)
     with pytest.raises(RecordingError, match=r"a\.npz, field 'joint_positions': 3 unnamed columns"):
         np.savez(src / "a.npz", joint_positions=np.zeros((6, 3)), fps=20.0, **grip)

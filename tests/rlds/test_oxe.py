@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xembody.errors import UsageError
+from xembody.errors import ConfigError, DatasetError
 from xembody.rlds.oxe import (
     ACTION_SCALE,
     OPENVLA_OXE_DATASET_CONFIG,
@@ -58,7 +58,7 @@ def test_unscale_inverts_the_stored_scaling() -> None:
 def test_unscale_rejects_bad_input(
     action: np.ndarray, scale: list[float] | None, message: str
 ) -> None:
-    with pytest.raises(UsageError, match=message):
+    with pytest.raises(DatasetError if "NaN" in message else ConfigError, match=message):
         unscale_action(action, scale)
 
 
@@ -66,9 +66,9 @@ def test_scale_from_a_build_metadata() -> None:
     from xembody.normalize.scaling import ActionScaler
 
     assert scale_from_metadata({"action_bounds": ActionScaler().metadata()}) == ACTION_SCALE
-    with pytest.raises(UsageError, match=r"action_bounds\.scale"):
+    with pytest.raises(DatasetError, match=r"action_bounds\.scale"):
         scale_from_metadata({})
-    with pytest.raises(UsageError, match="has 2 numbers, expected 7"):
+    with pytest.raises(DatasetError, match="has 2 numbers, expected 7"):
         scale_from_metadata({"action_bounds": {"scale": [1, 2]}})
 
 
@@ -91,16 +91,16 @@ def test_config_entry_follows_the_build_cameras(tmp_path: Path) -> None:
     assert none["image_obs_keys"] == {"primary": None, "secondary": None, "wrist": None}
     none["state_obs_keys"].append("x")  # a copy: the module's entry is untouched
     assert OPENVLA_OXE_DATASET_CONFIG["state_obs_keys"] == ["state"]
-    with pytest.raises(UsageError, match="consumer: expected octo or openvla"):
+    with pytest.raises(ConfigError, match="consumer: expected octo or openvla"):
         oxe_dataset_config((), consumer="lerobot")
-    with pytest.raises(UsageError, match="cameras: expected image and/or wrist_image"):
+    with pytest.raises(ConfigError, match="cameras: expected image and/or wrist_image"):
         oxe_dataset_config(("depth",))
     (tmp_path / "metadata.json").write_text(json.dumps({"cameras": ["image"]}))
     assert build_cameras(tmp_path) == ("image",)
     (tmp_path / "metadata.json").write_text(json.dumps({}))
-    with pytest.raises(UsageError, match="field 'cameras' missing"):
+    with pytest.raises(DatasetError, match="field 'cameras' missing"):
         build_cameras(tmp_path)
-    with pytest.raises(UsageError, match="cannot read the build's metadata"):
+    with pytest.raises(DatasetError, match="cannot read the build's metadata"):
         build_cameras(tmp_path / "none")
 
 
@@ -108,7 +108,7 @@ def test_dataset_kwargs_need_a_build(tmp_path: Path) -> None:
     from xembody.rlds.oxe import octo_dataset_kwargs
 
     with pytest.raises(
-        UsageError, match=r"dataset_statistics.json: missing; build xdemo/all first"
+        DatasetError, match=r"dataset_statistics.json: missing; build xdemo/all first"
     ):
         octo_dataset_kwargs("all", tmp_path)
 

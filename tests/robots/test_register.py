@@ -23,7 +23,7 @@ import pytest
 
 from xembody._atomic import atomic_write_bytes, atomic_write_text, lock_path, locked
 from xembody.cli import main
-from xembody.errors import ConfigError, UsageError, XEmbodyError
+from xembody.errors import ConfigError, XEmbodyError
 from xembody.robots import registry
 from xembody.robots.register import (
     WORKSPACE_FRACTIONS,
@@ -190,13 +190,13 @@ def test_urdf_stored_absolute_outside_packages(
 def test_registry_path_rules(
     builtin: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    with pytest.raises(UsageError, match=r"--registry: no user registry given; pass --registry"):
+    with pytest.raises(ConfigError, match=r"--registry: no user registry given; pass --registry"):
         resolve_registry_path(None)
     monkeypatch.setenv(registry.REGISTRY_ENV, str(tmp_path / "env.json"))
     assert resolve_registry_path(None) == tmp_path / "env.json"
     assert resolve_registry_path(tmp_path / "x.json") == tmp_path / "x.json"
     monkeypatch.setenv(registry.REGISTRY_ENV, str(builtin))
-    with pytest.raises(UsageError, match=r"XEMBODY_REGISTRY: points at the built-in registry"):
+    with pytest.raises(ConfigError, match=r"XEMBODY_REGISTRY: points at the built-in registry"):
         resolve_registry_path(None)
     # named explicitly, the built-in file may be written (and its own names still collide)
     before = builtin.read_bytes()

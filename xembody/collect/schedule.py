@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xembody.errors import UsageError
+from xembody.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -42,9 +42,9 @@ def job_seed(base_seed: int, robot: str, task: str, session: int, episode_id: in
 def episodes_per_session(episodes: int, sessions: int) -> list[int]:
     """Split ``episodes`` over ``sessions`` as evenly as possible (earlier sessions get extras)."""
     if sessions < 1:
-        raise UsageError(f"--sessions: expected an integer >= 1, found {sessions}")
+        raise ConfigError(f"--sessions: expected an integer >= 1, found {sessions}")
     if episodes < sessions:
-        raise UsageError(
+        raise ConfigError(
             f"--episodes: expected at least one episode per session ({sessions}), found {episodes}"
         )
     base, extra = divmod(episodes, sessions)
@@ -56,11 +56,11 @@ def plan_jobs(
 ) -> list[EpisodeJob]:
     """All jobs, round-robin: task-major, then episode index, then robot."""
     if not tasks:
-        raise UsageError("--task: expected at least one task name, found none")
+        raise ConfigError("--task: expected at least one task name, found none")
     if not robots:
-        raise UsageError("--robots: expected at least one robot name, found none")
+        raise ConfigError("--robots: expected at least one robot name, found none")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise UsageError(f"--seed: expected an integer >= 0, found {seed!r}")
+        raise ConfigError(f"--seed: expected an integer >= 0, found {seed!r}")
     counts = episodes_per_session(episodes, sessions)
     slots = [(s, e) for s, n in enumerate(counts) for e in range(n)]
     jobs = []

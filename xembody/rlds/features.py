@@ -97,16 +97,16 @@ def feature_spec(
 
     ``image_size=None`` (or ``cameras=()``): no camera features.
     """
-    from xembody.errors import UsageError
+    from xembody.errors import ConfigError
 
     unknown = [c for c in cameras if c not in CAMERAS]
     if unknown:
-        raise UsageError(f"cameras: expected names from {list(CAMERAS)}, found {unknown}")
+        raise ConfigError(f"cameras: expected names from {list(CAMERAS)}, found {unknown}")
     if image_size is None or not cameras:
         return FeatureLayout(int(joint_dim), (0, 0, 3), pooled, ())
     height, width = (int(v) for v in image_size)
     if height < 1 or width < 1:
-        raise UsageError(f"image_size: expected positive (H, W), found {image_size!r}")
+        raise ConfigError(f"image_size: expected positive (H, W), found {image_size!r}")
     ordered = tuple(c for c in CAMERAS if c in cameras)
     return FeatureLayout(int(joint_dim), (height, width, 3), pooled, ordered)
 

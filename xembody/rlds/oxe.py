@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody.errors import UsageError
+from xembody.errors import ConfigError, DatasetError
 
 #: The stored action's divisor per dimension: 0.05 m, 0.5 rad, gripper 1 (``ActionScaler``).
 ACTION_SCALE: tuple[float, ...] = (0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0)
@@ -87,10 +87,10 @@ def oxe_dataset_config(
     """
     entries = {"octo": OXE_DATASET_CONFIG, "openvla": OPENVLA_OXE_DATASET_CONFIG}
     if consumer not in entries:
-        raise UsageError(f"consumer: expected octo or openvla, found {consumer!r}")
+        raise ConfigError(f"consumer: expected octo or openvla, found {consumer!r}")
     unknown = [c for c in cameras if c not in ("image", "wrist_image")]
     if unknown:
-        raise UsageError(f"cameras: expected image and/or wrist_image, found {unknown}")
+        raise ConfigError(f"cameras: expected image and/or wrist_image, found {unknown}")
     config = copy.deepcopy(entries[consumer])
     config["image_obs_keys"] = {
         "primary": "image" if "image" in cameras else None,
@@ -108,10 +108,10 @@ def build_cameras(version_dir: str | os.PathLike[str]) -> tuple[str, ...]:
     try:
         metadata = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
-        raise UsageError(f"{path}: cannot read the build's metadata ({exc.strerror})") from None
+        raise DatasetError(f"{path}: cannot read the build's metadata ({exc.strerror})") from None
     cameras = metadata.get("cameras")
     if not isinstance(cameras, list):
-        raise UsageError(f"{path}: field 'cameras' missing (a build older than xdemo 2.0.0?)")
+        raise DatasetError(f"{path}: field 'cameras' missing (a build older than xdemo 2.0.0?)")
     return tuple(str(c) for c in cameras)
 
 
@@ -120,7 +120,7 @@ def _common_kwargs(
 ) -> dict[str, Any]:
     statistics = version_dir / "dataset_statistics.json"
     if not statistics.exists():
-        raise UsageError(f"{statistics}: missing; build xdemo/{config} first (xembody build)")
+        raise DatasetError(f"{statistics}: missing; build xdemo/{config} first (xembody build)")
     entry = oxe_dataset_config(build_cameras(version_dir))
     return {
         "name": f"xdemo/{config}",
@@ -201,12 +201,12 @@ def unscale_action(
     """
     a = np.asarray(action, dtype=np.float64)
     if a.shape[-1:] != (7,):
-        raise UsageError(f"action: expected shape (..., 7), found {a.shape}")
+        raise ConfigError(f"action: expected shape (..., 7), found {a.shape}")
     s = np.asarray(ACTION_SCALE if scale is None else scale, dtype=np.float64)
     if s.shape != (7,) or not np.all(np.isfinite(s)) or np.any(s <= 0):
-        raise UsageError(f"scale: expected 7 positive numbers, found {s.tolist()}")
+        raise ConfigError(f"scale: expected 7 positive numbers, found {s.tolist()}")
     if not np.all(np.isfinite(a)):
-        raise UsageError("action: NaN or inf in the policy's output")
+        raise DatasetError("action: NaN or inf in the policy's output")
     if clip:
         a = a.copy()
         a[..., :6] = np.clip(a[..., :6], -1.0, 1.0)
@@ -219,9 +219,9 @@ def scale_from_metadata(metadata: Mapping[str, Any]) -> tuple[float, ...]:
     try:
         scale = tuple(float(v) for v in metadata["action_bounds"]["scale"])
     except (KeyError, TypeError, ValueError):
-        raise UsageError("metadata: field 'action_bounds.scale' missing or not numbers") from None
+        raise DatasetError("metadata: field 'action_bounds.scale' missing or not numbers") from None
     if len(scale) != 7:
-        raise UsageError(f"metadata: action_bounds.scale has {len(scale)} numbers, expected 7")
+        raise DatasetError(f"metadata: action_bounds.scale has {len(scale)} numbers, expected 7")
     return scale
 
 

@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from xembody._atomic import atomic_write_text, locked, remove_stale_temp_files
-from xembody.errors import ConfigError, RegistryError, URDFError, UsageError
+from xembody.errors import ConfigError, RegistryError, URDFError
 from xembody.robots import registry as _registry
 from xembody.robots.config import NAME_PATTERN, GripperConfig, RobotConfig
 from xembody.robots.registry import (
@@ -111,13 +111,13 @@ def resolve_registry_path(registry: str | os.PathLike[str] | None) -> Path:
         return Path(registry)
     env = os.environ.get(REGISTRY_ENV)
     if not env:
-        raise UsageError(
+        raise ConfigError(
             f"--registry: no user registry given; pass --registry PATH or set ${REGISTRY_ENV}=PATH "
             "(the package's built-in registry is never written implicitly)"
         )
     path = Path(env)
     if path.resolve() == _registry.BUILTIN_REGISTRY.resolve():
-        raise UsageError(
+        raise ConfigError(
             f"${REGISTRY_ENV}: points at the built-in registry {path}; name it with "
             "--registry to write it on purpose"
         )
@@ -335,23 +335,23 @@ def register_robot(
     else ``parallel``), ``parallel`` or ``urdf``.
 
     Raises :class:`~xembody.errors.XEmbodyError` subclasses (``ConfigError``, ``RegistryError``,
-    ``URDFError``, ``UsageError``); on any error the registry file is left untouched.
+    ``URDFError``, ``ConfigError``); on any error the registry file is left untouched.
     """
     if gripper not in SIM_GRIPPERS:
-        raise UsageError(f"--gripper: expected one of {list(SIM_GRIPPERS)}, found {gripper!r}")
+        raise ConfigError(f"--gripper: expected one of {list(SIM_GRIPPERS)}, found {gripper!r}")
     if simulate:
         if base_transform != IDENTITY:
-            raise UsageError(
+            raise ConfigError(
                 "--base-transform: a simulated URDF arm's base is its base link (identity)"
             )
         mode = gripper if gripper != "auto" else ("urdf" if gripper_joints else "parallel")
         if mode == "parallel" and tcp_offset != IDENTITY:
-            raise UsageError(
+            raise ConfigError(
                 "--tcp-offset: with an attached parallel gripper its grip site is the TCP"
             )
     path = resolve_registry_path(registry)
     if not path.parent.is_dir():
-        raise UsageError(f"--registry: directory {path.parent} does not exist")
+        raise ConfigError(f"--registry: directory {path.parent} does not exist")
     builtins = _builtin_names(path)
     _, current = _existing(path)
     check_name(name, builtins=builtins, user=set(current), registry_path=path)

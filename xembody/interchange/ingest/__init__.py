@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from xembody.collect.recording import RecordingWriter, recording_path
-from xembody.errors import RecordingError, UsageError, XEmbodyError, closest
+from xembody.errors import ConfigError, RecordingError, XEmbodyError, closest
 from xembody.interchange.ingest.rejected import REJECTING_ERRORS, Rejected
 from xembody.interchange.source import SourceEpisode
 from xembody.robots.config import RobotConfig
@@ -97,12 +97,12 @@ class IngestSummary:
 
 def _inputs(fmt: str, path: Path) -> list[Path]:
     if not path.exists():
-        raise UsageError(f"--input: {path} not found")
+        raise ConfigError(f"--input: {path} not found")
     if fmt == "lerobot" or path.is_file():
         return [path]
     found = sorted(p for p in path.iterdir() if p.suffix.lower() in _SUFFIXES[fmt])
     if not found:
-        raise UsageError(
+        raise ConfigError(
             f"--input: no {'/'.join(_SUFFIXES[fmt])} files in directory {path} for format {fmt!r}"
         )
     return found
@@ -144,7 +144,7 @@ def read_items(
     None); reading goes on with the next one.
     """
     if fmt not in FORMATS:
-        raise UsageError(
+        raise ConfigError(
             f"--format: expected one of {', '.join(FORMATS)}, found {fmt!r}{closest(fmt, FORMATS)}"
         )
     for item in _inputs(fmt, Path(path)):
@@ -274,7 +274,7 @@ def _plan(
         episode_name = _episode_name(file, source.where)
         name = task or source.task
         if not name:
-            raise UsageError(
+            raise ConfigError(
                 f"{source.where}: the recording does not name its task; pass --task NAME"
             )
         if not _TASK_PATTERN.match(name):
@@ -383,7 +383,7 @@ def ingest(
 
     See the module docstring for the checks, ``on_bad_recording`` and sessions, and
     :mod:`xembody.interchange.convert` for the field rules. Raises
-    :class:`~xembody.errors.RecordingError` / ``UsageError`` / ``DatasetError`` naming the file,
+    :class:`~xembody.errors.RecordingError` / ``ConfigError`` / ``DatasetError`` naming the file,
     the episode and the field; nothing is written then.
     """
     from xembody.interchange.convert import to_native
@@ -391,23 +391,23 @@ def ingest(
 
     config = load_registry(registry)[robot]
     if on_bad_recording not in BAD_RECORDING_POLICIES:
-        raise UsageError(
+        raise ConfigError(
             f"--on-bad-recording: expected one of {', '.join(BAD_RECORDING_POLICIES)}, found "
             f"{on_bad_recording!r}"
         )
     if task is not None and not _TASK_PATTERN.match(task):
-        raise UsageError(
+        raise ConfigError(
             f"--task: expected a name of letters, digits, '_', '-' or '.', found {task!r}"
         )
     if session is not None and (isinstance(session, bool) or int(session) < 0):
-        raise UsageError(f"--session: expected an integer >= 0, found {session!r}")
+        raise ConfigError(f"--session: expected an integer >= 0, found {session!r}")
     if episodes_per_session is not None and int(episodes_per_session) < 1:
-        raise UsageError(
+        raise ConfigError(
             f"--episodes-per-session: expected an integer >= 1, found {episodes_per_session!r}"
         )
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"--out: {out_dir} is not a directory")
+        raise ConfigError(f"--out: {out_dir} is not a directory")
     plan = _plan(
         config, fmt, input_path, out_dir, task=task, instruction=instruction, fps=fps,
         session=session, episodes_per_session=episodes_per_session, flip_images=flip_images,

@@ -95,6 +95,9 @@ def collect(config: CollectConfig, *, progress: bool = True) -> CollectSummary:
         sessions=config.sessions,
         seed=config.seed,
     )  # checks the counts and the seed before anything is written
+    from xembody.envs.reach import refuse_unreachable
+
+    refuse_unreachable(config.robots, config.tasks)  # a task the arm cannot reach: refused here
     out = Path(config.out)
     for parent in (out, *out.parents):
         if parent.exists():

@@ -65,6 +65,7 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
             base_link=config.base_link,
             ee_link=config.ee_link,
             joint_names=config.joint_names,
+            gripper_roll_deg=sim.gripper_roll_deg,
         )
         path = _tmp_dir() / f"{config.name}.xml"
         path.write_text(arm.robot_xml, encoding="utf-8")
@@ -112,6 +113,8 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
 # ---------------------------------------------------------------------------- registration
 #: The robosuite gripper attached at ``ee_link`` of an arm registered with ``--gripper parallel``.
 PARALLEL_GRIPPER = "PandaGripper"
+#: Turns of the attached gripper about its approach axis tried, in order (deg).
+GRIPPER_ROLLS_DEG: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)
 #: Random IK seeds tried for the initial joints (the highest arm, away from the table, wins).
 IK_SEEDS = 64
 #: Start positions tried, in order, for the initial joints (canonical frame, gripper down): the
@@ -214,8 +217,8 @@ def _arm_height(xml: str, config: RobotConfig, q: np.ndarray) -> np.ndarray:
 def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> RobotConfig:
     """``config`` made a ``mujoco_urdf`` robot: compiled, gripper attached, initial joints chosen.
 
-    ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along its z
-    axis): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
+    ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along
+    :func:`xembody.robots.sim_urdf.approach_axis`; the URDF's own gripper links are dropped): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
     its grip site. ``simulator.init_qpos`` is the IK solution, over :data:`IK_SEEDS` seeds, of the
     first of :data:`HOME_POSITIONS` the arm reaches with the gripper down, keeping the arm
     highest above the table. Raises :class:`ConfigError` / :class:`~xembody.errors.URDFError`.
@@ -233,14 +236,10 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
             f"--gripper: {gripper!r} is not supported by the mujoco_urdf backend yet; use "
             "--gripper parallel (a robosuite parallel gripper attached at ee_link)"
         )
-    arm = compile_arm(
-        config.urdf_path,
-        base_link=config.base_link,
-        ee_link=config.ee_link,
-        joint_names=config.joint_names,
-    )
     import_robosuite()
     from robosuite.models.robots.robot_model import REGISTERED_ROBOTS
+
+    from xembody.robots.transforms import quat_xyzw_to_matrix
 
     robot = robosuite_name(config.name)
     if robot in REGISTERED_ROBOTS and robot not in _REGISTERED:
@@ -248,34 +247,50 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
             f"name: {config.name!r} would be robosuite robot {robot!r}, which robosuite already "
             "has; choose another name"
         )
-    T_ee_tcp = Transform.from_matrix(gripper_tcp(PARALLEL_GRIPPER))
-    provisional = dataclasses.replace(
-        config, gripper=_builtin_gripper(PARALLEL_GRIPPER), T_ee_tcp=T_ee_tcp
-    )
-    kin = Kinematics(provisional)
+    T_hand_tcp = gripper_tcp(PARALLEL_GRIPPER)
     rng = np.random.default_rng(0)
-    lo = np.maximum(kin.lower, -np.pi)
-    hi = np.minimum(kin.upper, np.pi)
-    seeds = rng.uniform(lo, hi, size=(IK_SEEDS, config.dof))
     init_qpos = None
-    for position in HOME_POSITIONS:
-        T = np.diag([1.0, -1.0, -1.0, 1.0])
-        T[:3, 3] = position
-        result = kin.ik(np.repeat(T[None], IK_SEEDS, axis=0), seeds, max_iters=300)
-        ok = np.asarray(result.converged)
-        if ok.any():
-            q = np.asarray(result.q)[ok]
-            init_qpos = q[int(np.argmax(_arm_height(arm.robot_xml, config, q)))]
+    for roll in GRIPPER_ROLLS_DEG:  # the wrist's range may allow only some turns of the gripper
+        arm = compile_arm(
+            config.urdf_path,
+            base_link=config.base_link,
+            ee_link=config.ee_link,
+            joint_names=config.joint_names,
+            gripper_roll_deg=roll,
+        )
+        w, x, y, z = arm.mount_quat_wxyz
+        T_ee_hand = np.eye(4)
+        T_ee_hand[:3, :3] = quat_xyzw_to_matrix(np.array([x, y, z, w]))
+        T_ee_tcp = Transform.from_matrix(T_ee_hand @ T_hand_tcp)
+        provisional = dataclasses.replace(
+            config, gripper=_builtin_gripper(PARALLEL_GRIPPER), T_ee_tcp=T_ee_tcp
+        )
+        kin = Kinematics(provisional)
+        lo = np.maximum(kin.lower, -np.pi)
+        hi = np.minimum(kin.upper, np.pi)
+        seeds = rng.uniform(lo, hi, size=(IK_SEEDS, config.dof))
+        for position in HOME_POSITIONS:
+            T = np.diag([1.0, -1.0, -1.0, 1.0])
+            T[:3, 3] = position
+            result = kin.ik(np.repeat(T[None], IK_SEEDS, axis=0), seeds, max_iters=300)
+            ok = np.asarray(result.converged)
+            if ok.any():
+                q = np.asarray(result.q)[ok]
+                init_qpos = q[int(np.argmax(_arm_height(arm.robot_xml, config, q)))]
+                break
+        if init_qpos is not None:
             break
     if init_qpos is None:
         raise ConfigError(
             f"robot {config.name!r}: no initial pose: the arm reaches none of "
-            f"{[list(p) for p in HOME_POSITIONS]} (canonical frame, m) with the gripper pointing down"
+            f"{[list(p) for p in HOME_POSITIONS]} (canonical frame, m) with the gripper pointing "
+            f"down, the gripper turned by any of {list(GRIPPER_ROLLS_DEG)} deg"
         )
     sim = SimulatorSpec(
         backend="mujoco_urdf",
         robot=robot,
         gripper=PARALLEL_GRIPPER,
         init_qpos=tuple(float(v) for v in np.round(init_qpos, 6)),
+        gripper_roll_deg=roll,
     )
     return dataclasses.replace(provisional, simulator=sim)

@@ -164,6 +164,8 @@ class SimulatorSpec:
     robot: str = ""
     gripper: str = ""
     init_qpos: tuple[float, ...] = ()
+    #: mujoco_urdf: the attached gripper's turn about its approach axis (deg; 0, 90, 180, 270)
+    gripper_roll_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.backend not in SIMULATOR_BACKENDS:
@@ -181,6 +183,12 @@ class SimulatorSpec:
         if not all(math.isfinite(v) for v in q):
             raise ConfigError(f"simulator.init_qpos: expected finite numbers, found {list(q)}")
         object.__setattr__(self, "init_qpos", q)
+        roll = self.gripper_roll_deg
+        if isinstance(roll, bool) or not isinstance(roll, int | float) or not math.isfinite(roll):
+            raise ConfigError(
+                f"simulator.gripper_roll_deg: expected a number of degrees, found {roll!r}"
+            )
+        object.__setattr__(self, "gripper_roll_deg", float(roll))
         if self.backend == "mujoco_urdf":
             if not self.gripper:
                 raise ConfigError(
@@ -332,6 +340,11 @@ class RobotConfig:
                 **(
                     {"init_qpos": list(self.simulator.init_qpos)}
                     if self.simulator.init_qpos
+                    else {}
+                ),
+                **(
+                    {"gripper_roll_deg": self.simulator.gripper_roll_deg}
+                    if self.simulator.backend == "mujoco_urdf"
                     else {}
                 ),
             }

@@ -7,9 +7,9 @@ controllers and grippers, and every xembody environment, expert and check, serve
 1. **Checks** (each a one-line :class:`~xembody.errors.URDFError` naming the file, line and link):
    every ``<mesh>`` of the arm's links must exist (``package://`` and relative paths are resolved
    as :func:`~xembody.robots.urdf_validation.resolve_mesh_uri` does); every link moved by a joint
-   must have an ``<inertial>`` with a positive mass and inertia, and collision geometry if it has
-   visual geometry (an arm without either cannot be simulated; kinematics alone needed neither);
-   with an attached gripper, no movable joint may hang below ``ee_link`` (use ``gripper="urdf"``).
+   must have an ``<inertial>`` with a positive mass and inertia, and at least one moving link
+   must have collision geometry (an arm without either cannot be simulated; kinematics alone
+   needed neither); every movable joint of the kept links is an arm joint.
 2. **Compilation** by MuJoCo's own URDF importer (``<compiler strippath="false"
    discardvisual="true" fusestatic="false"/>``: absolute mesh paths, collision geometry only, one
    body per link), written back as MJCF by ``mj_saveLastXML``. Links outside the subtree of
@@ -20,7 +20,7 @@ controllers and grippers, and every xembody environment, expert and check, serve
    body ``right_hand`` at ``ee_link`` (the gripper is attached to it, and the ``eye_in_hand``
    wrist camera looks along its z axis), a ``robotview`` camera, and one torque ``motor`` per arm
    joint with ``ctrlrange`` = the URDF ``<limit effort>`` (:data:`DEFAULT_EFFORT` when the file
-   gives none). Joint damping, friction loss and armature are robosuite's defaults for every arm
+   gives none); contacts between a link and its parent link are excluded. Joint damping, friction loss and armature are robosuite's defaults for every arm
    (robot_model.py: 0.1, 0.1, 5/(i+1)), which its OSC controller is tuned for.
 
 A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / ``urdf_right_hand``
@@ -75,6 +75,50 @@ class ArmMJCF:
     joint_names: tuple[str, ...]
     efforts: tuple[float, ...]
     gripper_joints: tuple[str, ...] = ()
+    #: rotation of the attached gripper's mount (``right_hand``) in the ``ee_link`` frame, wxyz
+    mount_quat_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+
+
+#: ``right_hand`` rotation (wxyz) that points the attached gripper's z along an ee_link axis.
+MOUNT_QUATS: dict[str, tuple[float, float, float, float]] = {
+    "+z": (1.0, 0.0, 0.0, 0.0),
+    "-z": (0.0, 1.0, 0.0, 0.0),
+    "+x": (0.7071067811865476, 0.0, 0.7071067811865476, 0.0),
+    "-x": (0.7071067811865476, 0.0, -0.7071067811865476, 0.0),
+    "+y": (0.7071067811865476, -0.7071067811865476, 0.0, 0.0),
+    "-y": (0.7071067811865476, 0.7071067811865476, 0.0, 0.0),
+}
+
+
+def approach_axis(model: Any, base_link: str, ee_link: str) -> str:
+    """The ``ee_link`` axis an attached gripper points along (``"+z"``, ``"-x"``, ...).
+
+    The axis of the last arm joint (the tool roll of a wrist), expressed in the ``ee_link`` frame
+    and snapped to the nearest frame axis, signed away from the arm: along the offset from that
+    joint to ``ee_link`` (UR ``tool0``: +z; Unitree z1 ``link06``: +x), or along the joint's own
+    offset from its parent when ``ee_link`` is the joint's link.
+    """
+    import numpy as np
+
+    chain = model.chain(base_link, ee_link)
+    joints = list(chain.joints)
+    moving = [
+        i for i, j in enumerate(joints) if j.info.type in ("revolute", "continuous", "prismatic")
+    ]
+    last = moving[-1]
+    T = np.eye(4)
+    for j in joints[last + 1 :]:
+        T = T @ np.asarray(j.origin)
+    R_je = T[:3, :3]
+    axis = R_je.T @ np.asarray(joints[last].axis, dtype=np.float64)
+    d = T[:3, 3]
+    if np.linalg.norm(d) < 1e-6:
+        origin = np.asarray(joints[last].origin)
+        d = origin[:3, :3].T @ origin[:3, 3]
+    d = R_je.T @ d
+    i = int(np.argmax(np.abs(axis)))
+    sign = np.sign(axis[i]) * (np.sign(axis @ d) or 1.0)
+    return f"{'+' if sign >= 0 else '-'}{'xyz'[i]}"
 
 
 def _fail(path: Path, element: Any, message: str) -> URDFError:
@@ -116,13 +160,6 @@ def _check_link(path: Path, link: Any, moving: bool) -> None:
         )
     if inertia is None or not any(_positive(inertia.get(k)) for k in ("ixx", "iyy", "izz")):
         raise _fail(path, link, f"link {name!r} moves but its <inertial> has no positive <inertia>")
-    if link.find("visual") is not None and link.find("collision") is None:
-        raise _fail(
-            path,
-            link,
-            f"link {name!r} has visual but no <collision> geometry: the simulated arm would pass "
-            "through objects",
-        )
 
 
 def _subtree(children: dict[str, list[Any]], root: str) -> list[str]:
@@ -181,11 +218,13 @@ def compile_arm(
     joint_names: Sequence[str],
     gripper: str = "attached",
     gripper_joints: Sequence[str] = (),
+    gripper_roll_deg: float = 0.0,
 ) -> ArmMJCF:
     """The robosuite MJCF of the arm ``base_link -> ee_link`` of ``urdf`` (module docstring).
 
-    ``gripper="attached"``: everything below ``ee_link`` is dropped (a robosuite gripper is
-    attached there); a movable joint below it is refused. ``gripper="urdf"``: the subtree below
+    ``gripper="attached"``: everything below ``ee_link`` is dropped, the URDF's own gripper
+    included (a robosuite gripper is attached there, pointing along :func:`approach_axis` and
+    turned by ``gripper_roll_deg`` about it). ``gripper="urdf"``: the subtree below
     ``ee_link`` becomes the gripper model, its movable joints must be ``gripper_joints``.
     """
     import xml.etree.ElementTree as ET
@@ -212,15 +251,6 @@ def compile_arm(
         if name not in movable:
             raise URDFError(f"{path}: arm joint {name!r} is not a movable joint of the URDF")
     if gripper == "attached":
-        for name, j in movable.items():
-            child = j.find("child").get("link")
-            if child in below_ee:
-                raise _fail(
-                    path,
-                    j,
-                    f"joint {name!r} moves below ee_link {ee_link!r}: the URDF has its own "
-                    "gripper; register with --gripper urdf (or cut the URDF at ee_link)",
-                )
         keep -= below_ee
     else:
         found = [n for n, j in movable.items() if j.find("child").get("link") in below_ee]
@@ -252,6 +282,11 @@ def compile_arm(
             root.remove(link)
         else:
             _check_link(path, link, name in moving)
+    if moving and not any(links[n].find("collision") is not None for n in moving):
+        raise URDFError(
+            f"{path}: no moving link has <collision> geometry ({', '.join(sorted(moving))}): the "
+            "simulated arm would pass through the table and the objects"
+        )
     for j in joints:
         if j.find("child").get("link") not in keep or j.find("parent").get("link") not in keep:
             root.remove(j)
@@ -308,7 +343,17 @@ def compile_arm(
     gripper_xml: str | None = None
     if gripper == "urdf":
         gripper_xml = _split_gripper(ee_body, mjcf, tuple(gripper_joints))
-    hand = ET.SubElement(ee_body, "body", {"name": "right_hand", "pos": "0 0 0"})
+    mount = (1.0, 0.0, 0.0, 0.0)
+    if gripper == "attached":
+        w, x, y, z = MOUNT_QUATS[approach_axis(model, base_link, ee_link)]
+        half = math.radians(gripper_roll_deg) / 2  # then about the approach axis (mount z)
+        c, s_ = math.cos(half), math.sin(half)
+        mount = (w * c - z * s_, x * c + y * s_, y * c - x * s_, z * c + w * s_)
+    hand = ET.SubElement(
+        ee_body,
+        "body",
+        {"name": "right_hand", "pos": "0 0 0", "quat": " ".join(f"{v:g}" for v in mount)},
+    )
     ET.SubElement(
         hand,
         "camera",
@@ -321,6 +366,19 @@ def compile_arm(
         },
     )
     _name_geoms(base)
+    # adjacent links never collide (as in the URDF world: ROS, MoveIt). MuJoCo filters parent and
+    # child only below a moving parent; a link jointed to a static one (the base) would rub on it.
+    contact = mjcf.find("contact")
+    if contact is None:
+        contact = ET.SubElement(mjcf, "contact")
+    for parent in base.iter("body"):
+        for child in parent.findall("body"):
+            if child.find("joint") is not None:
+                ET.SubElement(
+                    contact,
+                    "exclude",
+                    {"body1": str(parent.get("name")), "body2": str(child.get("name"))},
+                )
     efforts: list[float] = []
     actuator = mjcf.find("actuator")
     if actuator is None:
@@ -328,7 +386,7 @@ def compile_arm(
     for i, name in enumerate(arm):
         limit = movable[name].find("limit")
         effort = limit.get("effort") if limit is not None else None
-        e = float(effort) if _positive(effort) else DEFAULT_EFFORT
+        e = float(str(effort)) if _positive(effort) else DEFAULT_EFFORT
         efforts.append(e)
         ET.SubElement(
             actuator,
@@ -349,6 +407,7 @@ def compile_arm(
         joint_names=tuple(arm),
         efforts=tuple(efforts),
         gripper_joints=tuple(gripper_joints),
+        mount_quat_wxyz=mount,
     )
 
 

@@ -59,7 +59,7 @@ class EnvError(XEmbodyError, RuntimeError):
 
 
 class UsageError(XEmbodyError, ValueError):
-    """A command-line argument is out of range or inconsistent (raised by ``xembody.cli`` only;
+    """A command-line argument is out of range or inconsistent (meant for ``xembody.cli``;
     library functions raise :class:`ConfigError` for a bad argument value)."""
 
 

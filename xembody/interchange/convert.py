@@ -137,9 +137,8 @@ def to_native(
     expert: str = "ingest",
 ) -> Episode:
     """The native episode of ``source`` for robot ``config`` (see the module docstring)."""
-    from xembody.normalize.actions import actions_from_joints
     from xembody.normalize.gripper import qpos_to_opening
-    from xembody.normalize.scaling import ActionScaler
+    from xembody.normalize.steps import steps_from_joints
 
     where = source.where
     cols = source.joint_positions
@@ -192,12 +191,8 @@ def to_native(
     else:
         reached = qpos_to_opening(config.gripper, gq) if gq.shape[1] else np.zeros(steps)
         g_cmd = np.concatenate([reached[1:], reached[-1:]])
-    raw = np.zeros((steps, 7))
-    if steps > 1:
-        grip_for_fk = gq if gq.shape[1] else np.zeros((steps,))
-        raw[:-1] = actions_from_joints(config, q, grip_for_fk, gripper_open=g_cmd)
-    raw[-1, 6] = g_cmd[-1]
-    common = ActionScaler().scale(raw).scaled
+    # the builder's own function: the common action is what xdemo will store
+    common = steps_from_joints(config, q, gq, g_cmd).scaled.scaled
     common[:, 6] = g_cmd  # unclipped: the recording checks refuse an opening outside [0, 1]
     if source.actions is not None:
         raw_action = source.actions[sample]

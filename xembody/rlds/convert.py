@@ -85,28 +85,25 @@ class ConvertedEpisode:
 def convert_numeric(
     config: RobotConfig, episode: Episode, rotation: str = "rpy"
 ) -> ConvertedEpisode:
-    """State and scaled action of ``episode`` by the module's formulas."""
-    from xembody.normalize.actions import actions_from_poses
-    from xembody.normalize.scaling import ActionScaler
-    from xembody.normalize.state import gripper_widths, state_from_poses, tcp_poses
+    """State and scaled action of ``episode`` by the module's formulas.
 
-    q, gq = episode.joint_positions, episode.gripper_qpos
-    if gq.shape[1] == 0:
-        gq = np.zeros((episode.num_steps,))
-    # == state_from_joints / actions_from_joints, sharing one forward-kinematics pass
-    T_base_tcp = tcp_poses(config, q)  # (T, 4, 4)
-    # quaternion sign q . q_ref >= 0: state_from_poses applies the hemisphere rule
-    state = state_from_poses(T_base_tcp, gripper_widths(config, gq, (episode.num_steps,)))
-    g_cmd = episode.common_action[:, 6]  # (T,) commanded opening
-    raw = np.zeros((episode.num_steps, 7), dtype=np.float64)
-    raw[:-1] = actions_from_poses(T_base_tcp, g_cmd, rotation)
-    raw[-1, 6] = g_cmd[-1]
-    scaled = ActionScaler(rotation=rotation).scale(raw)
+    :func:`xembody.normalize.steps.steps_from_joints` (the one joints -> stored steps function).
+    """
+    from xembody.normalize.steps import steps_from_joints
+
+    # the commanded opening (common_action[:, 6]), not the reached one
+    steps = steps_from_joints(
+        config,
+        episode.joint_positions,
+        episode.gripper_qpos,
+        episode.common_action[:, 6],
+        rotation,
+    )
     return ConvertedEpisode(
-        state=np.asarray(state, dtype=np.float32),
-        action=np.asarray(scaled.scaled, dtype=np.float32),
-        clipped_count=scaled.clipped_count,
-        outlier_count=scaled.outlier_count,
+        state=np.asarray(steps.state, dtype=np.float32),
+        action=np.asarray(steps.scaled.scaled, dtype=np.float32),
+        clipped_count=steps.scaled.clipped_count,
+        outlier_count=steps.scaled.outlier_count,
     )
 
 

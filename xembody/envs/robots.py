@@ -12,17 +12,11 @@ from dataclasses import dataclass
 
 from xembody.errors import UnknownEmbodimentError, closest
 from xembody.robots.config import RobotConfig, SimulatorSpec
+from xembody.robots.sim_reference import ROBOSUITE_ROBOTS
 
-#: Built-in registry key -> robosuite robot name (also the ``<Robot>`` part of the env ids).
-BUILTIN_SIM_ROBOTS: dict[str, str] = {
-    "panda": "Panda",
-    "ur5e": "UR5e",
-    "kinova3": "Kinova3",
-    "iiwa": "IIWA",
-    "jaco": "Jaco",
-    "sawyer": "Sawyer",
-    "xarm7": "XArm7",
-}
+#: Built-in registry key -> robosuite robot name (also the ``<Robot>`` part of the env ids): the
+#: robots package's table (:data:`xembody.robots.sim_reference.ROBOSUITE_ROBOTS`).
+BUILTIN_SIM_ROBOTS: dict[str, str] = ROBOSUITE_ROBOTS
 
 
 @dataclass(frozen=True)

@@ -37,11 +37,12 @@ from typing import Any
 import numpy as np
 
 from xembody.errors import EnvError, closest
-from xembody.robots.sim_reference import (
+from xembody.robots.sim_readings import (
     BaseFrameCheck,
     GripperGeometry,
     GripperRange,
     MujocoArmReadings,
+    _unit,
 )
 
 __all__ = [
@@ -171,10 +172,6 @@ def build_fetch_env(
     )
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
 class FetchSimReference(MujocoArmReadings):
     """The Fetch arm in its gymnasium-robotics scene, posed joint by joint (see module doc).
 
@@ -238,13 +235,13 @@ class FetchSimReference(MujocoArmReadings):
         )
         return T, check
 
-    def _to_canonical(self, p: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
-        Tc = self.T_world_canonical
-        out = np.eye(4)
-        out[:3, 3] = Tc[:3, :3].T @ (p - Tc[:3, 3])
-        if R is not None:
-            out[:3, :3] = Tc[:3, :3].T @ R
-        return out
+    def _pad_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        d = self.data
+        return (
+            d.geom_xpos[self._left].copy(),
+            d.geom_xpos[self._right].copy(),
+            d.xpos[self._wrist].copy(),
+        )
 
     def gripper_geometry(self, q: np.ndarray, *, open_gripper: bool = True) -> GripperGeometry:
         """Approach (wrist -> finger-pad midpoint) and closing (left -> right pad) directions.
@@ -256,24 +253,7 @@ class FetchSimReference(MujocoArmReadings):
         qb = self._check_q(q)
         if open_gripper:
             self.data.qpos[self._gripper_qadr] = 0.05
-        n = qb.shape[0]
-        approach, closing, mid = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-        site = np.empty((n, 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            left = self._to_canonical(d.geom_xpos[self._left].copy())[:3, 3]
-            right = self._to_canonical(d.geom_xpos[self._right].copy())[:3, 3]
-            root = self._to_canonical(d.xpos[self._wrist].copy())[:3, 3]
-            mid[i] = 0.5 * (left + right)
-            a = _unit(mid[i] - root)
-            c = right - left
-            c = _unit(c - (c @ a) * a)
-            approach[i], closing[i] = a, c
-            site[i] = self._to_canonical(
-                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
-            )
-        return GripperGeometry(approach=approach, closing=closing, pad_mid=mid, site=site)
+        return self._geometry(qb)
 
     def pad_width(self) -> float:
         """Gap in metres between the two finger boxes' inner faces (current ``data``)."""
@@ -288,10 +268,9 @@ class FetchSimReference(MujocoArmReadings):
     def measure_gripper_range(self, max_steps: int = 100, settle: float = 1e-5) -> GripperRange:
         """Drive the gripper fully open (+1), then fully closed (-1), arm command zero."""
         env = self.env
-        env.reset(seed=0)
         adr = self._gripper_qadr[0]
-        results = {}
-        for label, cmd in (("open", 1.0), ("closed", -1.0)):
+
+        def drive(cmd: float) -> None:
             last = float(env.data.qpos[adr])
             for _ in range(max_steps):
                 env.step(np.array([0.0, 0.0, 0.0, cmd], dtype=np.float32))
@@ -299,18 +278,9 @@ class FetchSimReference(MujocoArmReadings):
                 if abs(now - last) < settle:
                     break
                 last = now
-            self.data.qpos[:] = env.data.qpos
-            self._mujoco.mj_kinematics(self.model, self.data)
-            results[label] = (float(env.data.qpos[adr]), self.pad_width())
-        env.reset(seed=0)
-        self.data.qpos[:] = env.data.qpos
-        self._mujoco.mj_kinematics(self.model, self.data)
-        return GripperRange(
-            joint=GRIPPER_JOINTS[0],
-            qpos_open=results["open"][0],
-            qpos_closed=results["closed"][0],
-            width_open=results["open"][1],
-            width_closed=results["closed"][1],
+
+        return self._measure_range(
+            (1.0, -1.0), drive, lambda: env.reset(seed=0), lambda: env.data.qpos, self.pad_width
         )
 
     def close(self) -> None:

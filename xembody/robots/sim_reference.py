@@ -15,18 +15,29 @@ Frames:
   reports how the base body's own axes compare with it.
 - grip site: robosuite's ``gripper0_right_grip_site`` (the grasp point between the fingers).
 
+The reading types and the pose readings every MuJoCo reference shares live in
+:mod:`xembody.robots.sim_readings` (re-exported here).
+
 Importing this module imports no simulator; building a :class:`SimReference` imports robosuite.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from xembody.errors import EnvError, KinematicsError, closest
+from xembody.errors import EnvError, closest
+from xembody.robots.sim_readings import (
+    BaseFrameCheck,
+    GripperGeometry,
+    GripperRange,
+    MujocoArmReadings,
+    TCPAxes,
+    _unit,
+    tcp_axes_from_geometry,
+)
 
 __all__ = [
     "ROBOSUITE_ROBOTS",
@@ -54,207 +65,6 @@ ROBOT_PREFIX = "robot0_"
 GRIPPER_PREFIX = "gripper0_right_"
 BASE_BODY = "robot0_base"
 GRIP_SITE = "gripper0_right_grip_site"
-
-
-@dataclass(frozen=True)
-class BaseFrameCheck:
-    """How the sim's base body and table sit relative to the canonical frame.
-
-    ``base_x_angle_deg``: angle between the base body's x axis and canonical x (toward the table);
-    ``base_z_angle_deg``: angle between the base body's z axis and world up;
-    ``table_direction``: unit vector base -> table centre in the canonical frame (x > 0 means the
-    table is in front); ``table_found``: whether the env has a ``table`` body.
-    """
-
-    base_x_angle_deg: float
-    base_z_angle_deg: float
-    table_direction: tuple[float, float, float]
-    table_found: bool
-
-
-@dataclass(frozen=True)
-class GripperGeometry:
-    """Gripper geometry measured in the sim, in the canonical frame, per configuration.
-
-    ``approach  # (T, 3)`` unit vectors from the gripper's root body origin to the midpoint of the
-    finger pads; ``closing  # (T, 3)`` unit vectors from the left pad group's centre to the right
-    pad group's centre, made orthogonal to ``approach``; ``pad_mid  # (T, 3)`` that midpoint;
-    ``site  # (T, 4, 4)`` the grip site pose ``T_canonical_site``.
-    """
-
-    approach: np.ndarray
-    closing: np.ndarray
-    pad_mid: np.ndarray
-    site: np.ndarray
-
-
-@dataclass(frozen=True)
-class GripperRange:
-    """Gripper driven fully open and fully closed by its actuator (nothing between the fingers).
-
-    ``qpos_open`` / ``qpos_closed``: position of the first gripper joint; ``width_open`` /
-    ``width_closed``: :meth:`SimReference.pad_width` in metres at those positions.
-    """
-
-    joint: str
-    qpos_open: float
-    qpos_closed: float
-    width_open: float
-    width_closed: float
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
-@dataclass(frozen=True)
-class TCPAxes:
-    """TCP axes derived from the gripper geometry at one pose (see :func:`tcp_axes_from_geometry`).
-
-    ``R_site_tcp  # (3, 3)``: the TCP axes (columns x, y, z) in the grip-site frame, a signed
-    permutation of the site axes; ``closing_site  # (3,)``: the site axis from the left pads to the
-    right pads (used to measure the opening); ``approach_residual_deg`` /
-    ``closing_residual_deg``: angle between the chosen z / ±y axis and the measured direction.
-    """
-
-    R_site_tcp: np.ndarray
-    closing_site: np.ndarray
-    approach_residual_deg: float
-    closing_residual_deg: float
-
-
-def _snap(v: np.ndarray, exclude: tuple[int, ...] = ()) -> tuple[int, float]:
-    """Index and sign of the basis axis nearest the unit vector ``v`` (skipping ``exclude``)."""
-    scores = np.abs(v).astype(np.float64)
-    scores[list(exclude)] = -1.0
-    i = int(np.argmax(scores))
-    return i, float(np.sign(v[i]) or 1.0)
-
-
-def tcp_axes_from_geometry(geometry: GripperGeometry, forward: np.ndarray | None = None) -> TCPAxes:
-    """TCP axes from the gripper geometry measured at a reference pose (row 0 of ``geometry``).
-
-    z is the grip-site axis nearest the measured approach direction (gripper root -> pad
-    midpoint). y is the remaining site axis nearest the measured closing direction (left pads ->
-    right pads). Its sign is the one convention that makes the TCP orientation comparable across
-    robots: at the reference pose (the robot's robosuite default pose) the TCP x axis = y × z
-    points along ``forward`` (canonical +x), so that a gripper pointing down with fingers closing
-    along canonical y reads as 180 deg about canonical x (docs/conventions.md).
-    """
-    forward = np.array([1.0, 0.0, 0.0]) if forward is None else np.asarray(forward, float)
-    R_cs = geometry.site[0, :3, :3]
-    a_s = R_cs.T @ geometry.approach[0]
-    c_s = R_cs.T @ geometry.closing[0]
-    iz, sz = _snap(a_s)
-    iy, sy = _snap(c_s, exclude=(iz,))
-    z = np.zeros(3)
-    z[iz] = sz
-    closing = np.zeros(3)
-    closing[iy] = sy
-    y = closing.copy()
-    x = np.cross(y, z)
-    along = float((R_cs @ x) @ forward)
-    if abs(along) < 0.3:
-        raise EnvError(
-            f"TCP axes: at the reference pose the TCP x axis is nearly perpendicular to forward "
-            f"(cos {along:.2f}); cannot choose the closing-axis sign"
-        )
-    if along < 0:
-        y, x = -y, -x
-    R = np.stack([x, y, z], axis=1)
-    ang = lambda u, v: float(np.degrees(np.arccos(np.clip(abs(u @ v), -1.0, 1.0))))  # noqa: E731
-    return TCPAxes(
-        R_site_tcp=R,
-        closing_site=closing,
-        approach_residual_deg=ang(a_s, z),
-        closing_residual_deg=ang(c_s, y),
-    )
-
-
-class MujocoArmReadings:
-    """Pose readings shared by the simulator references (robosuite arms and Fetch).
-
-    A subclass sets ``_mujoco``, ``model``, ``data``, ``arm_joints``, ``_arm_jid``, ``_arm_qadr``,
-    ``_site`` and ``T_world_canonical``, and defines ``_to_canonical``, ``_missing`` (the message
-    for a name not in the model) and ``_q_owner`` (who the joint positions are for, in errors).
-    """
-
-    _mujoco: Any
-    model: Any
-    data: Any
-    arm_joints: tuple[str, ...]
-    _arm_jid: np.ndarray
-    _arm_qadr: np.ndarray
-    _site: int
-    T_world_canonical: np.ndarray
-
-    def _missing(self, kind: str, name: str) -> str:
-        raise NotImplementedError
-
-    @property
-    def _q_owner(self) -> str:
-        raise NotImplementedError
-
-    def _to_canonical(self, p: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
-        raise NotImplementedError
-
-    def _id(self, kind: str, name: str) -> int:
-        mujoco = self._mujoco
-        obj = {
-            "joint": mujoco.mjtObj.mjOBJ_JOINT,
-            "body": mujoco.mjtObj.mjOBJ_BODY,
-            "site": mujoco.mjtObj.mjOBJ_SITE,
-            "geom": mujoco.mjtObj.mjOBJ_GEOM,
-        }[kind]
-        i = int(mujoco.mj_name2id(self.model, obj, name))
-        if i < 0:
-            raise EnvError(self._missing(kind, name))
-        return i
-
-    def joint_ranges(self) -> list[tuple[float, float] | None]:
-        """Arm joint ranges from ``jnt_range`` (radians); ``None`` for unlimited joints."""
-        m = self.model
-        return [
-            (float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])) if m.jnt_limited[j] else None
-            for j in self._arm_jid
-        ]
-
-    def _check_q(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64)
-        q2 = q[None] if q.ndim == 1 else q
-        if q2.ndim != 2 or q2.shape[1] != len(self.arm_joints) or not np.all(np.isfinite(q2)):
-            raise KinematicsError(
-                f"q: expected finite joint positions of shape (T, {len(self.arm_joints)}) for "
-                f"{self._q_owner}, found shape {q.shape}"
-            )
-        return q2
-
-    def _pose(self, qi: np.ndarray) -> None:
-        self.data.qpos[self._arm_qadr] = qi
-        self._mujoco.mj_kinematics(self.model, self.data)
-
-    def grip_site_poses(self, q: np.ndarray) -> np.ndarray:
-        """``T_canonical_site  # (T, 4, 4)`` of the grip site for arm joints ``q  # (T, dof)``."""
-        qb = self._check_q(q)
-        out = np.empty((qb.shape[0], 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            out[i] = self._to_canonical(
-                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
-            )
-        return out
-
-    def body_poses(self, q: np.ndarray, body: str) -> np.ndarray:
-        """``T_canonical_body  # (T, 4, 4)`` of a named body for arm joints ``q  # (T, dof)``."""
-        qb = self._check_q(q)
-        b = self._id("body", body)
-        out = np.empty((qb.shape[0], 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            out[i] = self._to_canonical(d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy())
-        return out
 
 
 class SimReference(MujocoArmReadings):
@@ -356,15 +166,6 @@ class SimReference(MujocoArmReadings):
             )
         return found
 
-    def name(self, kind: str, i: int) -> str:
-        mujoco = self._mujoco
-        obj = {
-            "joint": mujoco.mjtObj.mjOBJ_JOINT,
-            "body": mujoco.mjtObj.mjOBJ_BODY,
-            "geom": mujoco.mjtObj.mjOBJ_GEOM,
-        }[kind]
-        return str(mujoco.mj_id2name(self.model, obj, i))
-
     def _canonical_frame(self) -> tuple[np.ndarray, BaseFrameCheck]:
         m, d = self.model, self.data
         self._mujoco.mj_kinematics(m, d)
@@ -388,15 +189,13 @@ class SimReference(MujocoArmReadings):
         )
         return T, check
 
-    def _to_canonical(self, p: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
-        Tc = self.T_world_canonical
-        pc = Tc[:3, :3].T @ (p - Tc[:3, 3])
-        if R is None:
-            return pc
-        out = np.eye(4)
-        out[:3, :3] = Tc[:3, :3].T @ R
-        out[:3, 3] = pc
-        return out
+    def _pad_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        d = self.data
+        return (
+            d.geom_xpos[self._left_pads].mean(axis=0),
+            d.geom_xpos[self._right_pads].mean(axis=0),
+            d.xpos[self._gripper_root].copy(),
+        )
 
     # ------------------------------------------------------------------ readings
     def open_gripper_qpos(self) -> np.ndarray:
@@ -438,24 +237,7 @@ class SimReference(MujocoArmReadings):
         qb = self._check_q(q)
         if open_gripper:
             self.data.qpos[self._gripper_qadr] = self.open_gripper_qpos()
-        n = qb.shape[0]
-        approach, closing, mid = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-        site = np.empty((n, 4, 4))
-        d = self.data
-        for i, qi in enumerate(qb):
-            self._pose(qi)
-            left = self._to_canonical(d.geom_xpos[self._left_pads].mean(axis=0))
-            right = self._to_canonical(d.geom_xpos[self._right_pads].mean(axis=0))
-            root = self._to_canonical(d.xpos[self._gripper_root].copy())
-            mid[i] = 0.5 * (left + right)
-            a = _unit(mid[i] - root)
-            c = right - left
-            c = _unit(c - (c @ a) * a)
-            approach[i], closing[i] = a, c
-            site[i] = self._to_canonical(
-                d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
-            )
-        return GripperGeometry(approach=approach, closing=closing, pad_mid=mid, site=site)
+        return self._geometry(qb)
 
     def pad_width(self, closing_site: np.ndarray) -> float:
         """Opening in metres between the finger pads along ``closing_site  # (3,)``.
@@ -492,25 +274,12 @@ class SimReference(MujocoArmReadings):
         :meth:`pad_width` along ``closing_site``.
         """
         env = self.env
-        env.reset()
-        j0 = self.gripper_joints[0]
-        adr = self._gripper_qadr[0]
-        results = {}
-        for label, cmd in (("open", -1.0), ("closed", 1.0)):
-            self._drive_gripper(cmd, max_steps, settle)
-            sim_data = env.sim.data._data
-            self.data.qpos[:] = sim_data.qpos
-            self._mujoco.mj_kinematics(self.model, self.data)
-            results[label] = (float(sim_data.qpos[adr]), self.pad_width(closing_site))
-        env.reset()
-        self.data.qpos[:] = env.sim.data._data.qpos
-        self._mujoco.mj_kinematics(self.model, self.data)
-        return GripperRange(
-            joint=j0,
-            qpos_open=results["open"][0],
-            qpos_closed=results["closed"][0],
-            width_open=results["open"][1],
-            width_closed=results["closed"][1],
+        return self._measure_range(
+            (-1.0, 1.0),
+            lambda cmd: self._drive_gripper(cmd, max_steps, settle),
+            env.reset,
+            lambda: env.sim.data._data.qpos,
+            lambda: self.pad_width(closing_site),
         )
 
     def close(self) -> None:

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
 
 REGISTRY_HELP = "user registry file (default: $XEMBODY_REGISTRY)"
 DATA_DIR_HELP = "TFDS data dir (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)"
@@ -20,6 +24,25 @@ def add_data_dir(parser: argparse.ArgumentParser, help: str = DATA_DIR_HELP) -> 
     parser.add_argument("--data-dir", help=help)
 
 
+def add_on_bad_recording(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--on-bad-recording {error,quarantine}`` (default ``error``)."""
+    parser.add_argument(
+        "--on-bad-recording", choices=("error", "quarantine"), default="error", help=help
+    )
+
+
+def picked(args: argparse.Namespace, *names: str, **overrides: Any) -> dict[str, Any]:
+    """``{name: args.<name>}`` for each of ``names``, then ``overrides``: options as keywords."""
+    return {**{name: getattr(args, name) for name in names}, **overrides}
+
+
+def config_from_args(cls: type[T], args: argparse.Namespace, **overrides: Any) -> T:
+    """A ``cls`` dataclass from the ``args`` attributes named like its fields, then
+    ``overrides`` (fields without a same-named option keep their defaults)."""
+    names = [f.name for f in dataclasses.fields(cls) if hasattr(args, f.name)]  # type: ignore[arg-type]
+    return cls(**picked(args, *names, **overrides))
+
+
 def write_text_report(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` to ``path`` atomically (parents created); returns the path."""
     from xembody._atomic import atomic_write_text
@@ -30,4 +53,13 @@ def write_text_report(path: str | os.PathLike[str], text: str) -> Path:
     return target
 
 
-__all__ = ["DATA_DIR_HELP", "REGISTRY_HELP", "add_data_dir", "add_registry", "write_text_report"]
+__all__ = [
+    "DATA_DIR_HELP",
+    "REGISTRY_HELP",
+    "add_data_dir",
+    "add_on_bad_recording",
+    "add_registry",
+    "config_from_args",
+    "picked",
+    "write_text_report",
+]

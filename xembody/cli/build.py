@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from xembody.cli._common import add_data_dir, add_on_bad_recording, add_registry, picked
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
@@ -14,9 +16,7 @@ def register(subparsers: Any) -> None:
         "data dir. The previous version stays loadable until the new one is complete.",
     )
     parser.add_argument("--raw", required=True, help="directory of native recordings")
-    parser.add_argument(
-        "--data-dir", help="TFDS data dir (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)"
-    )
+    add_data_dir(parser)
     parser.add_argument(
         "--configs", default="all", help="comma-separated configs: all and/or embodiment names"
     )
@@ -43,13 +43,11 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--verbose", action="store_true", help="keep TFDS's own messages and progress bars"
     )
-    parser.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    add_registry(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
-    parser.add_argument(
-        "--on-bad-recording",
-        choices=("error", "quarantine"),
-        default="error",
-        help="a truncated or invalid recording (NaN, wrong shape, missing key, zero steps, joint "
+    add_on_bad_recording(
+        parser,
+        "a truncated or invalid recording (NaN, wrong shape, missing key, zero steps, joint "
         "limits): 'error' (default) stops before anything is written; 'quarantine' leaves the "
         "bad episodes out and lists them in quarantine.json",
     )
@@ -82,16 +80,11 @@ def _build(args: argparse.Namespace) -> int:
         tfds.disable_progress_bar()
     summary = build(
         args.raw,
-        data_dir=args.data_dir,
         configs=configs,
-        image_size=args.image_size,
-        beam=args.beam,
-        workers=args.workers,
         progress=not args.no_progress,
-        beam_options=args.beam_options,
-        verbose=args.verbose,
-        on_bad_recording=args.on_bad_recording,
-    )
+        **picked(args, "data_dir", "image_size", "beam", "workers", "beam_options", "verbose",
+                 "on_bad_recording"),
+    )  # fmt: skip
     print()
     print(summary.table())
     quarantined = sum(r.num_quarantined for r in summary.results)

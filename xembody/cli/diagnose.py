@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from xembody.cli._common import add_data_dir, config_from_args
 from xembody.diagnose.experiment import BUDGETS, DiagnoseConfig
 from xembody.errors import UsageError
 
@@ -93,7 +94,7 @@ def register(subparsers: Any) -> None:
         help="how the rollout envs place the arm at reset; must match the data's "
         "episode_metadata/start (default: canonical)",
     )
-    p.add_argument("--data-dir", default=None, help="TFDS data dir (default: TFDS's own)")
+    add_data_dir(p)
     p.add_argument("--out", default="results")
     p.add_argument("--no-closed-loop", action="store_true", help="offline evaluation only")
     p.add_argument(
@@ -150,27 +151,13 @@ def _run(args: argparse.Namespace) -> int:
         registry[r]  # raises UnknownEmbodimentError with a suggestion
     from xembody.diagnose.experiment import run_diagnostic
 
-    config = DiagnoseConfig(
-        task=args.task,
+    config = config_from_args(
+        DiagnoseConfig,
+        args,
         robots=robots,
-        obs=args.obs,
-        steps=args.steps,
-        batch_size=args.batch_size,
-        chunk=args.chunk,
-        eval_rollouts=args.eval_rollouts,
-        episodes_per_robot=args.episodes_per_robot,
-        seed=args.seed,
-        data_dir=args.data_dir,
-        out=args.out,
         closed_loop=not args.no_closed_loop,
         successful_only=not args.include_failures,
-        obs_noise=args.obs_noise,
-        budget=args.budget,
         onehot=not args.no_onehot,
-        workers=args.workers,
-        target_episodes=args.target_episodes,
-        start=args.start,
-        raw=args.raw,
     )
     result = run_diagnostic(config)
     print(result.table())

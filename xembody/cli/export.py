@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from xembody.cli._common import add_data_dir
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser("export", help="export a built dataset to another format")
@@ -20,10 +22,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument(
-        "--data-dir",
-        help="TFDS data dir holding xdemo (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)",
-    )
+    add_data_dir(p)
     p.add_argument(
         "--overwrite",
         action="store_true",

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from xembody.cli._common import add_on_bad_recording, add_registry, picked
+
 FORMAT_HELP = (
     "robomimic: data/demo_N/{obs/robot0_joint_pos, obs/robot0_gripper_qpos, obs/*_image, actions}; "
     "hdf5 / npz: xembody's plain layout (docs/interchange.md); lerobot: a LeRobot v3 directory"
@@ -42,16 +44,14 @@ def register(subparsers: Any) -> None:
         "stored bottom-up; no otherwise)",
     )
     parser.add_argument("--overwrite", action="store_true", help="replace existing session files")
-    parser.add_argument(
-        "--on-bad-recording",
-        choices=("error", "quarantine"),
-        default="error",
-        help="what to do with an episode that fails the recording checks of `xembody build` "
+    add_on_bad_recording(
+        parser,
+        "what to do with an episode that fails the recording checks of `xembody build` "
         "(NaN/Inf, shapes, timestamps, joint limits, jumps, TCP reach, gripper range): 'error' "
         "(default) stops before anything is written; 'quarantine' writes the good episodes and "
         "lists the bad ones in <out>/quarantine.json",
     )
-    parser.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    add_registry(parser)
     parser.set_defaults(handler=_ingest)
 
 
@@ -63,16 +63,9 @@ def _ingest(args: argparse.Namespace) -> int:
         args.format,
         args.input,
         args.out,
-        task=args.task,
-        instruction=args.instruction,
-        fps=args.fps,
-        session=args.session,
-        episodes_per_session=args.episodes_per_session,
-        registry=args.registry,
-        flip_images=args.flip_images,
-        overwrite=args.overwrite,
-        on_bad_recording=args.on_bad_recording,
-    )
+        **picked(args, "task", "instruction", "fps", "session", "episodes_per_session",
+                 "registry", "flip_images", "overwrite", "on_bad_recording"),
+    )  # fmt: skip
     for line in summary.lines():
         print(line)
     return 0

@@ -7,16 +7,18 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from xembody.cli._common import add_registry
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser("robots", help="list, inspect, check and register robots")
     sub = parser.add_subparsers(dest="robots_command", metavar="ACTION")
     p_list = sub.add_parser("list", help="list registered embodiments")
-    p_list.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    add_registry(p_list)
     p_list.set_defaults(handler=_list)
     p_show = sub.add_parser("show", help="show one embodiment as a table")
     p_show.add_argument("name")
-    p_show.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    add_registry(p_show)
     p_show.set_defaults(handler=_show)
     _add_register_parser(sub)
     _add_check_parser(sub)
@@ -146,7 +148,7 @@ def _add_register_parser(sub: Any) -> None:
         metavar="V",
         help="T_ee_tcp: X Y Z [QX QY QZ QW], the TCP's pose in the end-effector link frame",
     )
-    p.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    add_registry(p)
     p.add_argument("--description", default="", help="one-line description")
     p.set_defaults(handler=_register)
 
@@ -260,7 +262,7 @@ def _add_check_parser(sub: Any) -> None:
     p.add_argument("--all", action="store_true", help="check every robosuite embodiment")
     p.add_argument("--samples", type=int, default=200, help="random configurations (default 200)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    add_registry(p)
     p.set_defaults(handler=_check)
 
 
@@ -301,7 +303,7 @@ def _add_calibrate_parser(sub: Any) -> None:
     p.add_argument("name", nargs="?", help="registered robot (omit with --all)")
     p.add_argument("--all", action="store_true", help="every simulated robot")
     p.add_argument("--tolerance", type=float, default=10.0, help="allowed error in %% (10)")
-    p.add_argument("--registry", help="user registry file (default: $XEMBODY_REGISTRY)")
+    add_registry(p)
     p.set_defaults(handler=_calibrate)
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
@@ -222,6 +222,26 @@ def examples(items: list[str], limit: int = 2) -> str:
     return shown + (f"; ... ({len(items) - limit} more)" if len(items) > limit else "")
 
 
+def outcome(
+    check_id: str,
+    embodiment: str,
+    ok: str,
+    *,
+    errors: Sequence[str] = (),
+    warnings: Sequence[str] = (),
+    value: Any = None,
+) -> list[Finding]:
+    """The findings of one check for one embodiment from its lists of problems: an ``error``
+    naming the first ``errors``, a ``warning`` naming the first ``warnings``, or, when both are
+    empty, one ``info`` saying ``ok`` (with ``value``)."""
+    out = [
+        Finding(check_id, embodiment, severity, examples(list(items)), len(items))
+        for severity, items in (("error", errors), ("warning", warnings))
+        if items
+    ]
+    return out or [Finding(check_id, embodiment, "info", ok, value)]
+
+
 def sort_findings(findings: Iterable[Finding], order: Iterable[str]) -> tuple[Finding, ...]:
     """Findings grouped by check in ``order`` (others after), then by embodiment (``all`` last)."""
     rank = {name: i for i, name in enumerate(order)}
@@ -250,5 +270,6 @@ __all__ = [
     "check_id_of",
     "examples",
     "needs_of",
+    "outcome",
     "sort_findings",
 ]

@@ -19,7 +19,7 @@ import numpy as np
 
 from xembody.validate.context import Context
 from xembody.validate.episodes import EpisodeData
-from xembody.validate.report import ALL, Finding, check, examples
+from xembody.validate.report import ALL, Finding, check, examples, outcome
 
 
 @check("structure.readable")
@@ -158,20 +158,8 @@ def check_language(ctx: Context) -> list[Finding]:
             if len(texts) > 1:
                 problems.append(f"{ep.episode_id}: {len(texts)} different instructions")
             per_task[ep.task][name].update(t for t in texts if t.strip())
-        if problems:
-            findings.append(
-                Finding("structure.language", name, "error", examples(problems), len(problems))
-            )
-        else:
-            findings.append(
-                Finding(
-                    "structure.language",
-                    name,
-                    "info",
-                    "an instruction on every step, constant per episode",
-                    0,
-                )
-            )
+        ok = "an instruction on every step, constant per episode"
+        findings += outcome("structure.language", name, ok, errors=problems, value=0)
     for task, robots in sorted(per_task.items()):
         distinct = sorted({t for ts in robots.values() for t in ts})
         if len(distinct) > 1:
@@ -257,25 +245,10 @@ def check_metadata(ctx: Context) -> list[Finding]:
                         f"{ep.where(step)}: {key} column {int(np.max(used)) - 1} is not zero, "
                         f"beyond the episode's {key}_dim = {int(width)} (padding must be zero)"
                     )
-        if problems:
-            findings.append(
-                Finding("structure.metadata", name, "error", examples(problems), len(problems))
-            )
-        if warnings:
-            findings.append(
-                Finding("structure.metadata", name, "warning", examples(warnings), len(warnings))
-            )
-        if not problems and not warnings:
-            findings.append(
-                Finding(
-                    "structure.metadata",
-                    name,
-                    "info",
-                    f"registered, {config.dof} DoF, joint mask/padding, discount and lengths "
-                    "consistent",
-                    config.dof,
-                )
-            )
+        ok = f"registered, {config.dof} DoF, joint mask/padding, discount and lengths consistent"
+        findings += outcome(
+            "structure.metadata", name, ok, errors=problems, warnings=warnings, value=config.dof
+        )
     return findings
 
 
@@ -307,26 +280,12 @@ def check_images(ctx: Context) -> list[Finding]:
                 mean = ep.steps.get(f"{cam}_mean")
                 if declared and mean is not None and len(mean) > 2 and np.ptp(mean) == 0:
                     warnings.append(f"{ep.episode_id}: {cam} never changes over the episode")
-        if problems:
-            findings.append(
-                Finding("structure.images", name, "error", examples(problems), len(problems))
-            )
-        if warnings:
-            findings.append(
-                Finding("structure.images", name, "warning", examples(warnings), len(warnings))
-            )
-        if not problems and not warnings:
-            wrist = [ep.metadata.get("has_wrist_image") for ep in episodes]
-            findings.append(
-                Finding(
-                    "structure.images",
-                    name,
-                    "info",
-                    f"{shapes['image']} images decode; wrist camera "
-                    f"{'present' if all(wrist) else 'absent (zeros)' if not any(wrist) else 'mixed'}",
-                    None,
-                )
-            )
+        wrist = [ep.metadata.get("has_wrist_image") for ep in episodes]
+        ok = (
+            f"{shapes['image']} images decode; wrist camera "
+            f"{'present' if all(wrist) else 'absent (zeros)' if not any(wrist) else 'mixed'}"
+        )
+        findings += outcome("structure.images", name, ok, errors=problems, warnings=warnings)
     return findings
 
 

@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from xembody._atomic import atomic_write_text, locked, remove_stale_temp_files
-from xembody.errors import ConfigError, RegistryError, URDFError
+from xembody.errors import ConfigError, URDFError
 from xembody.robots import registry as _registry
 from xembody.robots.config import NAME_PATTERN, GripperConfig, RobotConfig
 from xembody.robots.registry import (
@@ -51,6 +51,7 @@ from xembody.robots.registry import (
     format_registry_json,
     parse_registry_text,
     read_registry_file,
+    read_registry_text,
 )
 from xembody.robots.transforms import IDENTITY, Transform
 from xembody.robots.urdf_validation import MOVABLE_TYPES, UrdfReport, validate_urdf
@@ -128,12 +129,7 @@ def _existing(path: Path) -> tuple[str | None, dict[str, RobotConfig]]:
     """The registry's text (``None`` if the file does not exist) and its validated entries."""
     if not path.exists():
         return None, {}
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise RegistryError(f"{path}: registry is not UTF-8 text") from None
-    except OSError as exc:
-        raise RegistryError(f"{path}: cannot read registry ({exc.strerror})") from None
+    text = read_registry_text(path)
     return text, parse_registry_text(text, path)
 
 

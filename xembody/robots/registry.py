@@ -235,18 +235,22 @@ class Registry(Mapping[str, RobotConfig]):
         )
 
 
-def read_registry_file(path: str | os.PathLike[str]) -> dict[str, RobotConfig]:
-    """Parse and validate one registry file; raise :class:`RegistryError` listing every problem."""
+def read_registry_text(path: str | os.PathLike[str]) -> str:
+    """The UTF-8 text of the registry file ``path``; :class:`RegistryError` if it cannot be read."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise RegistryError(f"{path}: registry file not found") from None
     except OSError as exc:
         raise RegistryError(f"{path}: cannot read registry ({exc.strerror})") from None
     except UnicodeDecodeError:
         raise RegistryError(f"{path}: registry is not UTF-8 text") from None
-    return parse_registry_text(text, path)
+
+
+def read_registry_file(path: str | os.PathLike[str]) -> dict[str, RobotConfig]:
+    """Parse and validate one registry file; raise :class:`RegistryError` listing every problem."""
+    return parse_registry_text(read_registry_text(path), path)
 
 
 def parse_registry_text(text: str, path: str | os.PathLike[str]) -> dict[str, RobotConfig]:
@@ -391,6 +395,7 @@ __all__ = [
     "load_registry",
     "parse_registry_text",
     "read_registry_file",
+    "read_registry_text",
     "registry_to_json",
     "user_registry_path",
 ]

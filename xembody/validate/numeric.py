@@ -84,31 +84,18 @@ def check_action_range(ctx: Context) -> list[Finding]:
         finite = np.where(np.isfinite(a), a, 0.0)
         outside = np.abs(finite) > 1.0 + 1e-6
         saturated = np.isclose(np.abs(finite), 1.0, atol=1e-6)
-        if outside.any():
-            per = outside.sum(0)
-            dims = ", ".join(f"{d}={n}" for d, n in zip(ACTION_DIMS, per, strict=False) if n)
-            findings.append(
-                Finding(
-                    "numbers.action_range",
-                    name,
-                    "error",
-                    f"stored action outside [-1, 1] (not clipped): {dims}; max |a| = "
-                    f"{np.abs(finite).max():.3g}",
-                    per,
-                )
-            )
-        else:
-            per = saturated.sum(0)
-            dims = ", ".join(f"{d}={n}" for d, n in zip(ACTION_DIMS, per, strict=False) if n)
-            findings.append(
-                Finding(
-                    "numbers.action_range",
-                    name,
-                    "info",
-                    "motion in [-1, 1]; saturated at +-1: " + (dims or "none"),
-                    per,
-                )
-            )
+        bad = bool(outside.any())
+        per = (outside if bad else saturated).sum(0)
+        dims = ", ".join(f"{d}={n}" for d, n in zip(ACTION_DIMS, per, strict=False) if n)
+        message = (
+            f"stored action outside [-1, 1] (not clipped): {dims}; max |a| = "
+            f"{np.abs(finite).max():.3g}"
+            if bad
+            else "motion in [-1, 1]; saturated at +-1: " + (dims or "none")
+        )
+        findings.append(
+            Finding("numbers.action_range", name, "error" if bad else "info", message, per)
+        )
     return findings
 
 

@@ -54,23 +54,13 @@ def _histograms(
         bins = np.linspace(lo, hi, 41)
         for i, (name, v) in enumerate(data.items()):
             x = v[:, d][np.isfinite(v[:, d])]
-            ax.hist(
-                x,
-                bins=bins,
-                density=True,
-                histtype="stepfilled",
-                alpha=0.35,
-                color=colors[i % len(colors)],
-                label=f"{name} (n={x.size})",
-            )
-            ax.hist(
-                x,
-                bins=bins,
-                density=True,
-                histtype="step",
-                linewidth=1.2,
-                color=colors[i % len(colors)],
-            )
+            color = colors[i % len(colors)]
+            # a translucent fill with the legend entry, and a solid outline over it
+            for style in (
+                {"histtype": "stepfilled", "alpha": 0.35, "label": f"{name} (n={x.size})"},
+                {"histtype": "step", "linewidth": 1.2},
+            ):
+                ax.hist(x, bins=bins, density=True, color=color, **style)
         ax.set_title(dim)
         ax.set_xlabel(units[d])
         ax.set_yticks([])

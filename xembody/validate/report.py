@@ -234,9 +234,10 @@ def outcome(
     """The findings of one check for one embodiment from its lists of problems: an ``error``
     naming the first ``errors``, a ``warning`` naming the first ``warnings``, or, when both are
     empty, one ``info`` saying ``ok`` (with ``value``)."""
+    levels: tuple[tuple[Severity, Sequence[str]], ...] = (("error", errors), ("warning", warnings))
     out = [
         Finding(check_id, embodiment, severity, examples(list(items)), len(items))
-        for severity, items in (("error", errors), ("warning", warnings))
+        for severity, items in levels
         if items
     ]
     return out or [Finding(check_id, embodiment, "info", ok, value)]

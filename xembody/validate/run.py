@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from xembody.validate.context import Context, make_context
 from xembody.validate.episodes import PROVIDES, EpisodeReader, LoadedDataset
@@ -128,46 +129,29 @@ def validate_dataset(
     name: str,
     data_dir: str | os.PathLike[str] | None = None,
     split: str = "all",
-    *,
-    registry: str | os.PathLike[str] | None = None,
-    plots_dir: str | os.PathLike[str] | None = None,
-    checks: Sequence[Check] | None = None,
+    **options: Any,
 ) -> ValidationReport:
     """Validate ``name`` (``xdemo/<config>[:<version>]``) in ``data_dir`` (default
     ``$TFDS_DATA_DIR``), read as a consumer reads it; ``split``: ``all`` (train + val + test) or
-    one split name."""
+    one split name. ``options``: those of :func:`validate`."""
     from xembody.validate.readers.tfds import TfdsReader
 
-    reader = TfdsReader(name, data_dir, split)
-    return validate(reader, registry=registry, plots_dir=plots_dir, checks=checks)
+    return validate(TfdsReader(name, data_dir, split), **options)
 
 
-def validate_lerobot(
-    root: str | os.PathLike[str],
-    *,
-    registry: str | os.PathLike[str] | None = None,
-    plots_dir: str | os.PathLike[str] | None = None,
-    checks: Sequence[Check] | None = None,
-) -> ValidationReport:
+def validate_lerobot(root: str | os.PathLike[str], **options: Any) -> ValidationReport:
     """Validate the LeRobot v3.0 directory ``root`` written by ``xembody export lerobot``."""
     from xembody.validate.readers.lerobot import LeRobotReader
 
-    reader = LeRobotReader(Path(root))
-    return validate(reader, registry=registry, plots_dir=plots_dir, checks=checks)
+    return validate(LeRobotReader(Path(root)), **options)
 
 
-def validate_raw(
-    raw_dir: str | os.PathLike[str],
-    *,
-    registry: str | os.PathLike[str] | None = None,
-    plots_dir: str | os.PathLike[str] | None = None,
-    checks: Sequence[Check] | None = None,
-) -> ValidationReport:
-    """Validate the native HDF5 recordings under ``raw_dir`` (``xembody collect --out``)."""
+def validate_raw(raw_dir: str | os.PathLike[str], **options: Any) -> ValidationReport:
+    """Validate the native HDF5 recordings under ``raw_dir`` (``xembody collect --out``); the
+    robot configs come from ``options["registry"]`` as in :func:`validate`."""
     from xembody.validate.readers.raw import RawReader
 
-    reader = RawReader(Path(raw_dir), registry=registry)
-    return validate(reader, registry=registry, plots_dir=plots_dir, checks=checks)
+    return validate(RawReader(Path(raw_dir), registry=options.get("registry")), **options)
 
 
 __all__ = [

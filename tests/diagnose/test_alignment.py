@@ -35,6 +35,7 @@ def _episode(
     gain: float = 1.0,
     lag: int = 0,
     quat: np.ndarray = Q_DOWN,
+    obj_sink: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """States ``(T, 8)`` that move by ``gain * action * 0.05`` ``lag`` steps late, then are placed
     so that ``tcp - obj`` at the grasp step equals ``grasp_offset``; actions close at GRASP."""
@@ -42,6 +43,8 @@ def _episode(
     action[:, :3] = rng.uniform(-0.5, 0.5, (T, 3))
     action[:, 3:6] = rng.normal(0, 0.1, (T, 3))
     action[:, 6] = np.where(np.arange(T) < GRASP, 1.0, 0.0)
+    action[GRASP : GRASP + CLOSED_AFTER, :3] = 0.0  # hold while closing
+    action[GRASP + CLOSED_AFTER, 2] = 0.5  # then lift
     delta = np.zeros((T - 1, 3))  # delta[t] = state[t + 1] - state[t]
     for t in range(T - 1):
         if t - lag >= 0:
@@ -52,6 +55,7 @@ def _episode(
     # move the object so that the grasp offset is as requested without touching the start
     objects[GRASP:] = pos[GRASP] - grasp_offset
     objects[1:GRASP] = pos[GRASP] - grasp_offset
+    objects[GRASP + 1 :, 2] -= obj_sink  # pressed into the table while closing
     state = np.zeros((T, 8))
     state[:, :3] = pos
     state[:, 3:7] = quat
@@ -154,3 +158,26 @@ def test_everything_aligned_says_so() -> None:
     report = alignment_report({"a": _robot(5, **kw), "b": _robot(5, **kw)})
     assert report.largest.startswith("no misalignment beyond tolerance")
     assert all(m.excess == 0 for m in report.misalignments)
+
+
+def test_report_names_an_object_pressed_down_while_closing() -> None:
+    common: dict[str, Any] = {"obj": np.array([0.56, 0.0, -0.08]), "open_w": 0.080,
+                              "closed_w": 0.039, "grasp_offset": np.zeros(3),
+                              "start": np.array([0.45, 0.0, 0.10])}  # fmt: skip
+    panda = _robot(3, **common)
+    ur5e = _robot(4, obj_sink=0.007, **common)  # the Robotiq press: 7 mm, x3.5 the tolerance
+    report = alignment_report({"panda": panda, "ur5e": ur5e})
+    (pair,) = report.pairs
+    assert pair.close_object_dz_mm == pytest.approx(7.0, abs=1e-6)
+    assert pair.close_tcp_dz_mm == pytest.approx(0.0, abs=1e-6)
+    assert report.largest.startswith("largest misalignment: object pressed down while closing")
+    (r_ur5e,) = [r for r in report.robots if r.robot == "ur5e"]
+    assert r_ur5e.close_object_dz_mm == pytest.approx(-7.0, abs=1e-6)
+
+
+def test_action_w1_has_a_floor_for_dimensions_that_barely_move() -> None:
+    rng = np.random.default_rng(2)
+    a = rng.normal(0, 0.003, (2000, 1))  # 3 mrad-scale rotation noise
+    b = a + 0.001
+    assert relative_w1(a, b, floor=0.0)[0] > 0.3  # "0.3 std" of a dimension that barely moves
+    assert relative_w1(a, b)[0] == pytest.approx(0.001 / 0.02, rel=0.05)

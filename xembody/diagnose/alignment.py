@@ -11,6 +11,12 @@ first object's position in ``observation/object_state`` and the scaled ``action`
 - **action distribution**: mean and std per action dimension;
 - **physical gripper gap** ``state[7]``: at the steps commanded fully open (``action[6] == 1``)
   before the grasp, and :data:`CLOSED_AFTER` steps after the grasp step (closed on the object);
+- **drift while closing**: the TCP's and the object's height change (mm) from the grasp step to
+  the first step commanded upward (:data:`LIFT_ABOVE`), the lift. Fingers that press the object into the table show here (the
+  Robotiq linkages do: 30 N down on the cube), and an expert that follows the pressed object
+  down shows as TCP drift: the demonstrations then teach "move down while closing", which a
+  policy pooled with a gripper that does not press turns into a dive (README, "What the
+  diagnostic found");
 - **tracking**: achieved TCP motion against the *commanded* motion: the lag (0..:data:`MAX_LAG`
   steps) that maximizes the correlation, and the least-squares gain and the correlation at that
   lag. xdemo's ``action`` is the achieved delta itself (docs/conventions.md), so the commanded
@@ -20,7 +26,8 @@ first object's position in ``observation/object_state`` and the scaled ``action`
 
 Per pair of robots: start distance (mm, degrees), the distance between the mean offsets (mm), the
 gap differences (mm), the relative gain difference, the lag difference, and the 1-D Wasserstein
-distance of each action dimension relative to the pooled std of both robots' actions. The largest
+distance of each action dimension relative to the pooled std of both robots' actions (at least
+:data:`ACTION_STD_FLOOR`). The largest
 misalignment is the quantity furthest beyond its tolerance (:class:`Tolerances`).
 """
 
@@ -40,6 +47,10 @@ TRANSLATION_BOUND_M = 0.05
 CLOSE_BELOW = 0.5
 #: the closed gap is read this many steps after the grasp step
 CLOSED_AFTER = 8
+#: the smallest std the action W1 is measured in: 0.02 scaled = 1 mm or 10 mrad per step
+ACTION_STD_FLOOR = 0.02
+#: a scaled dz above this (1 mm per step) after the grasp step ends the close (the lift begins)
+LIFT_ABOVE = 0.02
 #: lags tried by the tracking estimate (steps)
 MAX_LAG = 5
 ACTION_NAMES = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
@@ -54,6 +65,7 @@ class Tolerances:
     start_deg: float = 5.0
     offset_mm: float = 5.0  # start and grasp TCP-object offsets
     gap_mm: float = 3.0  # open and closed gripper gaps
+    drift_mm: float = 2.0  # TCP and object height change while closing
     gain_rel: float = 0.10  # |gain_a / gain_b - 1|
     lag_steps: float = 1.0
     action_w1_std: float = 0.10  # Wasserstein-1 per action dimension / pooled std
@@ -74,6 +86,8 @@ class RobotAlignment:
     grasp_offset_std_mm: tuple[float, ...]
     open_gap_mm: float  # mean state[7] at steps commanded open (before the grasp)
     closed_gap_mm: float  # mean state[7] CLOSED_AFTER steps after the grasp (NaN: none)
+    close_tcp_dz_mm: float  # mean TCP height change from the grasp step to the lift (NaN: none)
+    close_object_dz_mm: float  # mean object height change over the same steps
     action_mean: tuple[float, ...]  # (7,)
     action_std: tuple[float, ...]  # (7,)
     gain: float  # least-squares achieved / commanded translation at the best lag
@@ -94,6 +108,8 @@ class PairAlignment:
     grasp_offset_diff_mm: tuple[float, ...]  # (3,) mean grasp offset a - b
     open_gap_mm: float  # |a - b|
     closed_gap_mm: float
+    close_tcp_dz_mm: float  # |a - b|
+    close_object_dz_mm: float  # |a - b|
     gain_rel: float  # |gain_a / gain_b - 1|
     lag_steps: int  # |lag_a - lag_b|
     action_w1: tuple[float, ...]  # (7,) Wasserstein-1 / pooled std, per action dimension
@@ -142,7 +158,7 @@ class AlignmentReport:
 
         robot_rows = [
             ["robot", "episodes", "start TCP mm", "start tcp-obj mm", "grasp tcp-obj mm (std)",
-             "open gap mm", "closed gap mm", "gain", "corr", "lag"],
+             "open gap mm", "closed gap mm", "close dz tcp/obj mm", "gain", "corr", "lag"],
         ]  # fmt: skip
         for r in self.robots:
             robot_rows.append(
@@ -154,6 +170,7 @@ class AlignmentReport:
                     f"{v(r.grasp_offset_mean_mm)} ± {v(r.grasp_offset_std_mm)}",
                     f(r.open_gap_mm),
                     f(r.closed_gap_mm),
+                    f"{f(r.close_tcp_dz_mm)} / {f(r.close_object_dz_mm)}",
                     f(r.gain, ".2f"),
                     f(r.correlation, ".2f"),
                     str(r.lag),
@@ -163,7 +180,7 @@ class AlignmentReport:
             ["pair", f"start mm [{t.start_mm:g}]", f"start deg [{t.start_deg:g}]",
              f"start offset mm [{t.offset_mm:g}]", f"grasp offset mm [{t.offset_mm:g}]",
              f"open gap mm [{t.gap_mm:g}]", f"closed gap mm [{t.gap_mm:g}]",
-             f"gain [{100 * t.gain_rel:g}%]", f"lag [{t.lag_steps:g}]",
+             f"close dz tcp/obj mm [{t.drift_mm:g}]", f"gain [{100 * t.gain_rel:g}%]", f"lag [{t.lag_steps:g}]",
              f"action W1/std [{t.action_w1_std:g}]"],
         ]  # fmt: skip
         for p in self.pairs:
@@ -177,6 +194,7 @@ class AlignmentReport:
                     f(p.grasp_offset_mm),
                     f(p.open_gap_mm),
                     f(p.closed_gap_mm),
+                    f"{f(p.close_tcp_dz_mm)} / {f(p.close_object_dz_mm)}",
                     f"{f(100 * p.gain_rel)}%",
                     str(p.lag_steps),
                     f"{f(p.action_w1[worst], '.2f')} ({ACTION_NAMES[worst]})",
@@ -308,6 +326,8 @@ def robot_alignment(
     grasp_off: list[np.ndarray] = []
     open_gap: list[float] = []
     closed_gap: list[float] = []
+    tcp_dz: list[float] = []
+    obj_dz: list[float] = []
     for s, o, a in zip(states, object_positions, actions, strict=True):
         s, o, a = (np.asarray(x, dtype=np.float64) for x in (s, o, a))
         starts.append(s[0, :3])
@@ -321,6 +341,11 @@ def robot_alignment(
             grasp_off.append(s[g, :3] - o[g, :3])
             if g + CLOSED_AFTER < len(s):
                 closed_gap.append(float(s[g + CLOSED_AFTER, 7]))
+            rising = np.flatnonzero(a[g:, 2] > LIFT_ABOVE)
+            if len(rising):  # the close: from the close command to the first upward command
+                end = g + int(rising[0])
+                tcp_dz.append(float(s[end, 2] - s[g, 2]))
+                obj_dz.append(float(o[end, 2] - o[g, 2]))
     all_actions = np.concatenate([np.asarray(a, dtype=np.float64) for a in actions])
     so_mean, so_std = _mean_std_mm(start_off)
     go_mean, go_std = _mean_std_mm(grasp_off)
@@ -337,6 +362,8 @@ def robot_alignment(
         grasp_offset_std_mm=go_std,
         open_gap_mm=1000.0 * float(np.mean(open_gap)) if open_gap else math.nan,
         closed_gap_mm=1000.0 * float(np.mean(closed_gap)) if closed_gap else math.nan,
+        close_tcp_dz_mm=1000.0 * float(np.mean(tcp_dz)) if tcp_dz else math.nan,
+        close_object_dz_mm=1000.0 * float(np.mean(obj_dz)) if obj_dz else math.nan,
         action_mean=tuple(map(float, all_actions.mean(0))),
         action_std=tuple(map(float, all_actions.std(0))),
         gain=gain,
@@ -346,9 +373,12 @@ def robot_alignment(
 
 
 # --------------------------------------------------------------------------------- pairs
-def relative_w1(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def relative_w1(a: np.ndarray, b: np.ndarray, floor: float = ACTION_STD_FLOOR) -> np.ndarray:
     """Wasserstein-1 distance per column of ``a (N, D)`` and ``b (M, D)``, divided by the pooled
-    std of that column (0 where both are the same constant)."""
+    std of that column or ``floor``, whichever is larger (0 where both are the same constant).
+
+    The floor keeps a dimension that barely moves from ranking first: a rotation dimension with
+    a 3 mrad std would otherwise call a 1 mrad shift "0.35 std"."""
     from scipy.stats import wasserstein_distance
 
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
@@ -356,7 +386,7 @@ def relative_w1(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     for k in range(a.shape[1]):
         w = float(wasserstein_distance(a[:, k], b[:, k]))
         std = float(np.concatenate([a[:, k], b[:, k]]).std())
-        out[k] = 0.0 if w <= 1e-12 else w / max(std, 1e-12)
+        out[k] = 0.0 if w <= 1e-12 else w / max(std, floor, 1e-12)
     return out
 
 
@@ -380,6 +410,8 @@ def pair_alignment(
         ),
         open_gap_mm=abs(a.open_gap_mm - b.open_gap_mm),
         closed_gap_mm=abs(a.closed_gap_mm - b.closed_gap_mm),
+        close_tcp_dz_mm=abs(a.close_tcp_dz_mm - b.close_tcp_dz_mm),
+        close_object_dz_mm=abs(a.close_object_dz_mm - b.close_object_dz_mm),
         gain_rel=abs(a.gain / b.gain - 1.0) if b.gain else math.inf,
         lag_steps=abs(a.lag - b.lag),
         action_w1=tuple(map(float, relative_w1(actions_a, actions_b))),
@@ -399,6 +431,10 @@ def misalignments(pair: PairAlignment, tol: Tolerances) -> list[Misalignment]:
         Misalignment("open gripper gap", a, b, pair.open_gap_mm, "mm", tol.gap_mm),
         Misalignment(f"closed gripper gap ({CLOSED_AFTER} steps after closing)", a, b,
                      pair.closed_gap_mm, "mm", tol.gap_mm),
+        Misalignment("TCP height drift while closing", a, b, pair.close_tcp_dz_mm, "mm",
+                     tol.drift_mm),
+        Misalignment("object pressed down while closing", a, b,
+                     pair.close_object_dz_mm, "mm", tol.drift_mm),
         Misalignment("tracking gain", a, b, 100 * pair.gain_rel, "%", 100 * tol.gain_rel),
         Misalignment("tracking lag", a, b, float(pair.lag_steps), "steps", tol.lag_steps),
     ]  # fmt: skip

@@ -57,6 +57,8 @@ class _Episode:
     closing_angle: float | None = None
     anchor: np.ndarray | None = None
     retries: int = 0
+    #: where the TCP holds while the fingers close (fixed at the first close step)
+    close_goal: np.ndarray | None = None
 
 
 class ScriptedExpert:
@@ -192,9 +194,14 @@ class ScriptedExpert:
             )
             return self._move(p, R, goal, R_goal, OPEN, speed=self.approach_speed)
         if ep.phase == 2:  # close
-            goal = aim + np.array([0.0, 0.0, grasp_dz])
+            # Hold where the closing started. Following the object instead is a feedback loop:
+            # fingers that press the object into the table (the Robotiq linkages do, ~1 mm at
+            # contact) move it down, the goal follows, the arm pushes harder, and the demos
+            # teach "dive while closing" (README, "What the diagnostic found").
+            if ep.close_goal is None:
+                ep.close_goal = aim + np.array([0.0, 0.0, grasp_dz])
             self._advance(True, min_count=12)
-            return self._move(p, R, goal, R_goal, CLOSED)
+            return self._move(p, R, ep.close_goal, R_goal, CLOSED)
         return None
 
 

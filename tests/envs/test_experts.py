@@ -1,0 +1,34 @@
+"""Scripted experts' closing rule, without a simulator (README "What the diagnostic found")."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import xembody.envs as xe
+
+DOWN_XYZW = np.array([1.0, 0.0, 0.0, 0.0])  # gripper down: 180 degrees about x
+
+
+def _obs(tcp: np.ndarray, cube: np.ndarray, width: float = 0.08) -> dict[str, np.ndarray]:
+    state = np.concatenate([tcp, DOWN_XYZW, [width]]).astype(np.float32)
+    objects = np.concatenate([cube, [0.0, 0.0, 0.0, 1.0]]).astype(np.float32)
+    return {"state": state, "object_state": objects}
+
+
+def test_lift_expert_holds_its_position_while_closing() -> None:
+    """While the fingers close, the expert holds where the closing started: a cube pressed
+    into the table must not pull the arm down after it (the feedback loop that taught the
+    pooled policy to dive on the Robotiq arms)."""
+    cube = np.array([0.56, 0.0, -0.082])
+    tcp = cube + np.array([0.0, 0.0, 0.005])
+    expert = xe.make_expert("Lift", seed=0)
+    expert.reset()
+    expert.ep.phase = 2  # closing, at the grasp pose
+    first = expert.act(_obs(tcp, cube))
+    assert first[6] < 0.5  # closing
+    sunk = expert.act(_obs(tcp, cube - np.array([0.0, 0.0, 0.004]), width=0.04))
+    assert sunk[6] < 0.5
+    np.testing.assert_allclose(sunk[:3], first[:3], atol=1e-6)
+    # and a held pose that drifted down is brought back up, not followed
+    low = expert.act(_obs(tcp - np.array([0.0, 0.0, 0.003]), cube - np.array([0.0, 0.0, 0.004])))
+    assert low[2] > 0

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from xembody._text import format_table
 from xembody.envs.control import (
     ROTATION_BOUND_RAD,
     TRANSLATION_BOUND_M,
@@ -240,12 +241,7 @@ def format_reports(reports: Sequence[CalibrationReport]) -> str:
                 f"{rep.hold_rot_drift_deg:.3f} deg",
             )
         )
-    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
-    out = []
-    for n, row in enumerate(lines):
-        out.append("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip())
-        if n == 0:
-            out.append("  ".join("-" * w for w in widths))
+    out = format_table(lines)
     for rep in reports:
         verdict = "PASS" if rep.passed else "FAIL: " + "; ".join(rep.failures)
         out.append(f"{rep.robot}: {verdict}")

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from xembody._text import format_table
 from xembody.errors import ConfigError
 from xembody.robots.config import RobotConfig
 from xembody.robots.transforms import matrix_to_quat_xyzw
@@ -126,12 +127,7 @@ class CheckReport:
                     "PASS" if r.passed else "FAIL",
                 )
             )
-        widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
-        lines = []
-        for k, row in enumerate(rows):
-            lines.append("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip())
-            if k == 0:
-                lines.append("  ".join("-" * w for w in widths))
+        lines = format_table(rows)
         lines.append(
             f"pass: position <= {POS_TOL_MM} mm, rotation <= {ROT_TOL_DEG} deg, TCP axes within "
             f"{AXIS_TOL_DEG} deg of the finger-pad geometry, base z up and table in front"

@@ -14,6 +14,15 @@ REGISTRY_HELP = "user registry file (default: $XEMBODY_REGISTRY)"
 DATA_DIR_HELP = "TFDS data dir (default: $TFDS_DATA_DIR or ~/tensorflow_datasets)"
 
 
+def add_command(subparsers: Any, name: str, summary: str, details: str) -> argparse.ArgumentParser:
+    """The subcommand ``name``: ``summary`` in the command list, ``details`` (a paragraph, line
+    breaks and indentation folded into spaces) in its own ``--help``."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        name, help=summary, description=" ".join(details.split())
+    )
+    return parser
+
+
 def add_registry(parser: argparse.ArgumentParser) -> None:
     """``--registry FILE``: a user registry beside the built-ins."""
     parser.add_argument("--registry", help=REGISTRY_HELP)
@@ -56,6 +65,7 @@ def write_text_report(path: str | os.PathLike[str], text: str) -> Path:
 __all__ = [
     "DATA_DIR_HELP",
     "REGISTRY_HELP",
+    "add_command",
     "add_data_dir",
     "add_on_bad_recording",
     "add_registry",

@@ -5,15 +5,22 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_data_dir, add_on_bad_recording, add_registry, picked
+from xembody.cli._common import (
+    add_command,
+    add_data_dir,
+    add_on_bad_recording,
+    add_registry,
+    picked,
+)
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "build",
-        help="build the TFDS dataset xdemo from native recordings",
-        description="Build xdemo/<config> from <raw>/<robot>/<task>/session_<k>.h5 into a TFDS "
-        "data dir. The previous version stays loadable until the new one is complete.",
+        "build the TFDS dataset xdemo from native recordings",
+        """Build xdemo/<config> from <raw>/<robot>/<task>/session_<k>.h5 into a TFDS data dir. The
+        previous version stays loadable until the new one is complete.""",
     )
     parser.add_argument("--raw", required=True, help="directory of native recordings")
     add_data_dir(parser)

@@ -5,18 +5,17 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from xembody.cli._common import add_command
 from xembody.errors import UsageError
 
 
 def register(subparsers: Any) -> None:
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "collect",
-        help="record scripted demonstrations on several robots (resumable, parallel)",
-        description=(
-            "Records expert episodes into <out>/<robot>/<task>/session_<k>.h5. Re-running the "
-            "same command collects only what is missing; a killed run loses at most the "
-            "episodes in flight."
-        ),
+        "record scripted demonstrations on several robots (resumable, parallel)",
+        """Records expert episodes into <out>/<robot>/<task>/session_<k>.h5. Re-running the same
+        command collects only what is missing; a killed run loses at most the episodes in flight.""",
     )
     p.add_argument("--task", default="Lift", help="task, or comma-separated tasks")
     p.add_argument("--robots", default="panda,ur5e,kinova3")

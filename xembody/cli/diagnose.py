@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from xembody.cli._common import add_data_dir, config_from_args
+from xembody.cli._common import add_command, add_data_dir, config_from_args
 from xembody.diagnose.experiment import BUDGETS, DiagnoseConfig
 from xembody.errors import UsageError
 
@@ -16,21 +16,19 @@ DEFAULTS = DiagnoseConfig()
 
 
 def register(subparsers: Any) -> None:
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "diagnose",
-        help="train BC on robot A, on B, and pooled; evaluate offline and in closed loop",
-        description=(
-            "Reads xdemo/<robot> and xdemo/all with tfds.load (build them first with "
-            "'xembody build'). Before training it writes an alignment report of the training "
-            "data per pair of robots (start pose, TCP-object offsets at the start and the grasp, "
-            "action distributions, gripper gap, tracking gain and lag) naming the largest "
-            "misalignment. Then it trains one policy per configuration (single, embodiment-blind "
-            "pooled, pooled with a one-hot embodiment input, leave-one-out) with the same seed "
-            "and an explicit budget (--budget), and reports success rates with Wilson 95% "
-            "intervals, each failed rollout's phase (not reached, no close, missed, dropped, "
-            "timed out) and a verdict per robot. --target-episodes K runs the low-data transfer "
-            "experiment instead."
-        ),
+        "train BC on robot A, on B, and pooled; evaluate offline and in closed loop",
+        """Reads xdemo/<robot> and xdemo/all with tfds.load (build them first with 'xembody build').
+        Before training it writes an alignment report of the training data per pair of robots
+        (start pose, TCP-object offsets at the start and the grasp, action distributions, gripper
+        gap, tracking gain and lag) naming the largest misalignment. Then it trains one policy
+        per configuration (single, embodiment-blind pooled, pooled with a one-hot embodiment
+        input, leave-one-out) with the same seed and an explicit budget (--budget), and reports
+        success rates with Wilson 95% intervals, each failed rollout's phase (not reached, no
+        close, missed, dropped, timed out) and a verdict per robot. --target-episodes K runs the
+        low-data transfer experiment instead.""",
     )
     p.add_argument("--task", default="Lift")
     p.add_argument("--robots", default="panda,ur5e", help="comma-separated registry names")

@@ -5,20 +5,20 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_data_dir
+from xembody.cli._common import add_command, add_data_dir
 
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser("export", help="export a built dataset to another format")
     sub = parser.add_subparsers(dest="export_format", metavar="FORMAT")
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "lerobot",
-        help="write xdemo/<config> as a LeRobotDataset v3.0 directory",
-        description="Write a built xdemo/<config> as a LeRobotDataset v3.0 directory "
-        "(meta/info.json, meta/stats.json, meta/tasks.parquet, meta/episodes/, data/; camera "
-        "frames as PNG inside the data parquet; object poses as observation.environment_state; "
-        "split episode lists in meta/xembody.json). The export is written beside --out and "
-        "swapped in whole.",
+        "write xdemo/<config> as a LeRobotDataset v3.0 directory",
+        """Write a built xdemo/<config> as a LeRobotDataset v3.0 directory (meta/info.json,
+        meta/stats.json, meta/tasks.parquet, meta/episodes/, data/; camera frames as PNG inside
+        the data parquet; object poses as observation.environment_state; split episode lists in
+        meta/xembody.json). The export is written beside --out and swapped in whole.""",
     )
     p.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
     p.add_argument("--out", required=True, help="output directory")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_on_bad_recording, add_registry, picked
+from xembody.cli._common import add_command, add_on_bad_recording, add_registry, picked
 
 FORMAT_HELP = (
     "robomimic: data/demo_N/{obs/robot0_joint_pos, obs/robot0_gripper_qpos, obs/*_image, actions}; "
@@ -16,14 +16,15 @@ FORMAT_HELP = (
 def register(subparsers: Any) -> None:
     from xembody.interchange.ingest import FORMATS
 
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "ingest",
-        help="convert recordings of a registered robot into native recordings",
-        description="Convert recordings of a registered robot (robomimic HDF5, plain HDF5/NPZ, "
-        "LeRobot v3) into native xembody recordings <out>/<robot>/<task>/session_<k>.h5, which "
-        "`xembody build` turns into xdemo/<robot> and includes in xdemo/all. Joints are matched "
-        "by name, other rates are resampled to the robot's control rate. Every episode is "
-        "checked as `xembody build` checks it before anything is written.",
+        "convert recordings of a registered robot into native recordings",
+        """Convert recordings of a registered robot (robomimic HDF5, plain HDF5/NPZ, LeRobot v3)
+        into native xembody recordings <out>/<robot>/<task>/session_<k>.h5, which `xembody
+        build` turns into xdemo/<robot> and includes in xdemo/all. Joints are matched by name,
+        other rates are resampled to the robot's control rate. Every episode is checked as
+        `xembody build` checks it before anything is written.""",
     )
     parser.add_argument("--robot", required=True, help="registered robot name")
     parser.add_argument("--format", required=True, choices=FORMATS, help=FORMAT_HELP)

@@ -7,7 +7,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from xembody.cli._common import add_registry
+from xembody.cli._common import add_command, add_registry
 
 
 def register(subparsers: Any) -> None:
@@ -87,15 +87,14 @@ def _print_table(rows: Sequence[Sequence[str]]) -> None:
 
 # ------------------------------------------------------------------ robots register (H3)
 def _add_register_parser(sub: Any) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "register",
-        help="validate a URDF and add the robot to a user registry",
-        description=(
-            "Validate a URDF arm (chain, joint limits, DoF, reach) and add it to the user registry "
-            "given by --registry or $XEMBODY_REGISTRY (one of them is required; the built-in "
-            "registry is written only when --registry names it). Without --workspace the "
-            "workspace is estimated from the reach R: x 0.2R..0.7R, y -0.4R..0.4R, z 0..0.58R."
-        ),
+        "validate a URDF and add the robot to a user registry",
+        """Validate a URDF arm (chain, joint limits, DoF, reach) and add it to the user registry
+        given by --registry or $XEMBODY_REGISTRY (one of them is required; the built-in registry
+        is written only when --registry names it). Without --workspace the workspace is estimated
+        from the reach R: x 0.2R..0.7R, y -0.4R..0.4R, z 0..0.58R.""",
     )
     p.add_argument("name", help="registry key: lowercase letters, digits, '_'")
     p.add_argument("--urdf", required=True, help="URDF file of the arm")
@@ -249,14 +248,13 @@ def _register(args: argparse.Namespace) -> int:
 
 
 def _add_check_parser(sub: Any) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "check",
-        help="check URDF kinematics against the simulator (FK vs grip site, TCP axes)",
-        description=(
-            "Compare URDF forward kinematics with the robosuite grip site over random joint "
-            "configurations within the limits; pass at <= 0.5 mm and <= 0.05 deg. Exit 1 if "
-            "any robot fails."
-        ),
+        "check URDF kinematics against the simulator (FK vs grip site, TCP axes)",
+        """Compare URDF forward kinematics with the robosuite grip site over random joint
+        configurations within the limits; pass at <= 0.5 mm and <= 0.05 deg. Exit 1 if any robot
+        fails.""",
     )
     p.add_argument("name", nargs="?", help="embodiment to check")
     p.add_argument("--all", action="store_true", help="check every robosuite embodiment")
@@ -293,12 +291,13 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _add_calibrate_parser(sub: Any) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "calibrate",
-        help="measure how far one common action moves a simulated robot (per axis)",
-        description="Command each motion axis for 10 steps from a fixed pose and compare the "
-        "achieved TCP motion with the commanded one; exit 1 if any axis is off by more than "
-        "the tolerance or the orientation drifts.",
+        "measure how far one common action moves a simulated robot (per axis)",
+        """Command each motion axis for 10 steps from a fixed pose and compare the achieved TCP
+        motion with the commanded one; exit 1 if any axis is off by more than the tolerance or
+        the orientation drifts.""",
     )
     p.add_argument("name", nargs="?", help="registered robot (omit with --all)")
     p.add_argument("--all", action="store_true", help="every simulated robot")

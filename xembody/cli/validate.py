@@ -5,20 +5,21 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_data_dir, add_registry, write_text_report
+from xembody.cli._common import add_command, add_data_dir, add_registry, write_text_report
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "validate",
-        help="check a built xdemo config, a LeRobot export or raw recordings",
-        description="Read xdemo/<config> the way a consumer does (TFDS), a LeRobot export "
-        "(--lerobot DIR, written by 'xembody export lerobot') or raw recordings (--raw DIR, "
-        "written by 'xembody collect') and run the same checks on it: features, flags, language; "
-        "NaN, ranges, clipping, quaternions; joint limits, workspace, FK and action consistency, "
-        "gripper sign, timing; action ranges, sign mirrors, TCP clusters and gripper gaps across "
-        "robots. A check that needs data the source lacks is reported as n/a. Exit status 1 "
-        "when any check reports an error.",
+        "check a built xdemo config, a LeRobot export or raw recordings",
+        """Read xdemo/<config> the way a consumer does (TFDS), a LeRobot export (--lerobot DIR,
+        written by 'xembody export lerobot') or raw recordings (--raw DIR, written by 'xembody
+        collect') and run the same checks on it: features, flags, language; NaN, ranges,
+        clipping, quaternions; joint limits, workspace, FK and action consistency, gripper sign,
+        timing; action ranges, sign mirrors, TCP clusters and gripper gaps across robots. A check
+        that needs data the source lacks is reported as n/a. Exit status 1 when any check reports
+        an error.""",
     )
     parser.add_argument(
         "name", nargs="?", help="dataset config, e.g. xdemo/all or xdemo/panda[:2.0.0]"

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from xembody.envs.fetch import register_fetch_envs
-from xembody.envs.registration import env_id, env_ids, register_envs
+from xembody.envs.registration import env_id, env_ids, register_all, register_envs
 from xembody.envs.robots import BUILTIN_SIM_ROBOTS, resolve_robot
 from xembody.envs.tasks import TASKS, TaskSpec, get_task
 
@@ -24,6 +24,7 @@ __all__ = [
     "get_task",
     "make",
     "make_expert",
+    "register_all",
     "register_envs",
     "resolve_robot",
 ]

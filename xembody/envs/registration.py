@@ -38,3 +38,39 @@ def register_envs() -> None:
                 max_episode_steps=None,
                 disable_env_checker=True,
             )
+
+
+def registered_robot_ids(registry: str | None = None) -> list[str]:
+    """Register ``xembody/<Task>-<Robot>-v0`` for every ``mujoco_urdf`` robot of the registry.
+
+    ``<Robot>`` is the entry's ``simulator.robot`` (``ur3`` -> ``Ur3``); the registry is read
+    (``registry`` or ``$XEMBODY_REGISTRY``), no simulator is imported. Returns the new ids.
+    """
+    import gymnasium
+
+    from xembody.robots.registry import load_registry
+
+    reg = load_registry(registry)
+    out = []
+    for name in reg:
+        sim = reg[name].simulator
+        if sim is None or sim.backend != "mujoco_urdf":
+            continue
+        for task in TASKS:
+            gid = f"xembody/{task}-{sim.robot}-v0"
+            if gid not in gymnasium.registry:
+                gymnasium.register(
+                    id=gid,
+                    entry_point=ENTRY_POINT,
+                    kwargs={"task": task, "robot": name, "registry": registry},
+                    max_episode_steps=None,
+                    disable_env_checker=True,
+                )
+                out.append(gid)
+    return out
+
+
+def register_all(registry: str | None = None) -> list[str]:
+    """Register the built-in ids and those of the registry's simulated URDF robots (idempotent)."""
+    register_envs()
+    return registered_robot_ids(registry)

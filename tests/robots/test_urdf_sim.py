@@ -1,0 +1,192 @@
+"""A registered URDF becomes a simulated robot (backend ``mujoco_urdf``): register -> check -> env
+episode -> collect -> build, in a temporary registry; bad input is one line with nothing written."""
+
+from __future__ import annotations
+
+import re
+import sysconfig
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from xembody.errors import ConfigError, EnvError, URDFError, XEmbodyError
+from xembody.robots.register import Registration, register_robot
+from xembody.robots.registry import REGISTRY_ENV
+
+ERD = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
+PANDA = ERD / "panda_description/urdf/panda.urdf"
+UR3 = ERD / "ur_description/urdf/ur3_robot.urdf"
+
+pytestmark = pytest.mark.skipif(not UR3.is_file(), reason="example-robot-data not installed")
+
+
+@pytest.fixture
+def user_registry(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    path = tmp_path / "registry.json"
+    monkeypatch.setenv(REGISTRY_ENV, str(path))  # inherited by collect's spawned workers
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    return path
+
+
+def _register(name: str, urdf: Path, ee_link: str, **kw: Any) -> Registration:
+    return register_robot(
+        name, urdf=urdf, ee_link=ee_link, gripper_width=(0.0, 0.08), simulate=True, **kw
+    )
+
+
+def test_register_env_collect_build(user_registry: Path, tmp_path: Path) -> None:
+    """Panda's URDF (example-robot-data, cut at panda_link8) with robosuite's PandaGripper attached:
+    the check passes at registration, an expert Lift episode succeeds through ``make`` and the
+    Gymnasium id, 2 episodes are collected and ``xdemo/<name>`` builds."""
+    import gymnasium
+
+    import xembody.envs as envs
+    from xembody.cli import main
+    from xembody.collect.collector import CollectConfig, collect
+    from xembody.collect.worker import WorkerOptions
+
+    result = _register("arm_urdf", PANDA, "panda_link8", gripper="parallel")
+    cfg = result.config
+    assert cfg.simulator is not None
+    assert cfg.simulator.backend == "mujoco_urdf" and cfg.simulator.gripper == "PandaGripper"
+    assert cfg.gripper.joint_names == ("finger_joint1", "finger_joint2")
+    # the grip site of the attached gripper is the TCP: 97 mm out along panda_link8's z axis
+    assert np.allclose(cfg.T_ee_tcp.translation, [0.0, 0.0, 0.097], atol=1e-3)
+
+    from xembody.robots.check import check_robot
+
+    assert check_robot(cfg, samples=20).passed
+
+    assert "xembody/Lift-ArmUrdf-v0" in envs.register_all()
+    env = gymnasium.make("xembody/Lift-ArmUrdf-v0", obs_mode="lowdim")
+    expert = envs.make_expert("Lift", seed=0)
+    obs, _ = env.reset(seed=5)
+    expert.reset()
+    success = False
+    for _ in range(200):
+        obs, _, success, truncated, info = env.step(expert.act(obs))
+        if success or truncated:
+            break
+    assert success
+    assert obs["joint_state"].shape == (7,) and info["gripper_qpos"].shape == (2,)
+    env.close()
+
+    raw = tmp_path / "raw"
+    options = WorkerOptions(image_size=32, cameras=(), failure_fraction=0.0)
+    summary = collect(
+        CollectConfig(
+            tasks=("Lift",), robots=("arm_urdf",), episodes=2, sessions=1, workers=1,
+            out=str(raw), options=options, seed=0,
+        ),
+        progress=False,
+    )  # fmt: skip
+    assert summary.recorded == 2
+    data = tmp_path / "tfds"
+    rc = main(
+        ["build", "--raw", str(raw), "--configs", "arm_urdf", "--data-dir", str(data),
+         "--no-progress"]
+    )  # fmt: skip
+    assert rc == 0
+    assert (data / "xdemo" / "arm_urdf").is_dir()
+
+
+def _edited(tmp_path: Path, edit: Callable[[str], str]) -> Path:
+    """A copy of ur3_robot.urdf, edited, with its mesh paths made absolute."""
+    text = UR3.read_text()
+    text = text.replace("package://example-robot-data/robots/", f"{ERD}/")
+    out = tmp_path / "arm.urdf"
+    out.write_text(edit(text))
+    return out
+
+
+def _one_line(exc: XEmbodyError) -> str:
+    msg = str(exc)
+    assert "\n" not in msg
+    return msg
+
+
+def test_missing_mesh_names_the_link(user_registry: Path, tmp_path: Path) -> None:
+    urdf = _edited(tmp_path, lambda t: t.replace("collision/forearm.stl", "collision/gone.stl"))
+    with pytest.raises(URDFError) as err:
+        _register("arm_a", urdf, "tool0")
+    assert re.search(r"arm\.urdf:\d+: link 'forearm_link': mesh file .*gone\.stl.* not found",
+                     _one_line(err.value))  # fmt: skip
+    assert not user_registry.exists()
+
+
+def test_missing_inertial_names_the_link(user_registry: Path, tmp_path: Path) -> None:
+    def drop(text: str) -> str:
+        i = text.index('<link name="wrist_1_link">')
+        a = text.index("<inertial>", i)
+        b = text.index("</inertial>", a) + len("</inertial>")
+        return text[:a] + text[b:]
+
+    with pytest.raises(URDFError) as err:
+        _register("arm_b", _edited(tmp_path, drop), "tool0")
+    assert "link 'wrist_1_link' moves but has no <inertial> with a positive <mass>" in _one_line(
+        err.value
+    )
+    assert not user_registry.exists()
+
+
+def test_gripper_not_found(user_registry: Path) -> None:
+    with pytest.raises(XEmbodyError) as err:
+        _register("arm_c", UR3, "tool0", gripper="urdf", gripper_joints=("finger_joint",))
+    assert "finger_joint" in _one_line(err.value)
+    assert not user_registry.exists()
+
+
+def test_cli_error_is_one_line(
+    user_registry: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from xembody.cli import main
+
+    urdf = _edited(tmp_path, lambda t: t.replace("collision/base.stl", "collision/none.stl"))
+    rc = main(["robots", "register", "arm_d", "--urdf", str(urdf), "--ee-link", "tool0",
+               "--simulate"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and err[0].startswith("error: ")
+    assert "link 'base_link': mesh file" in err[0]
+    assert not user_registry.exists()
+
+
+def test_unreachable_task_refused_before_collection(user_registry: Path, tmp_path: Path) -> None:
+    """UR3 (500 mm reach) mounted where every arm is: the far Lift cubes are out of its reach."""
+    from xembody.collect.collector import CollectConfig, collect
+    from xembody.collect.worker import WorkerOptions
+
+    result = _register("short_arm", UR3, "tool0")
+    assert result.config.simulator is not None
+    assert result.config.simulator.backend == "mujoco_urdf"
+    out = tmp_path / "raw"
+    config = CollectConfig(
+        tasks=("Lift",), robots=("short_arm",), episodes=2, sessions=1, workers=1, out=str(out),
+        options=WorkerOptions(image_size=32, cameras=(), failure_fraction=0.0), seed=0,
+    )  # fmt: skip
+    with pytest.raises(EnvError) as err:
+        collect(config, progress=False)
+    msg = _one_line(err.value)
+    assert "robot 'short_arm' cannot do task 'Lift'" in msg and "out of reach" in msg
+    assert not out.exists()
+
+
+def test_simulated_registration_needs_identity_base(user_registry: Path) -> None:
+    from xembody.robots.transforms import Transform
+
+    with pytest.raises(XEmbodyError, match="--base-transform"):
+        _register("arm_e", UR3, "tool0", base_transform=Transform((0.0, 0.0, 0.1)))
+    assert not user_registry.exists()
+
+
+def test_simulator_spec_validation() -> None:
+    from xembody.robots.config import SimulatorSpec
+
+    with pytest.raises(ConfigError, match=r"simulator\.init_qpos"):
+        SimulatorSpec(backend="mujoco_urdf", robot="Arm", gripper="PandaGripper")
+    with pytest.raises(ConfigError, match=r"simulator\.gripper"):
+        SimulatorSpec(backend="mujoco_urdf", robot="Arm", init_qpos=(0.0,))
+    with pytest.raises(ConfigError, match=r"simulator\.backend"):
+        SimulatorSpec(backend="bullet", robot="Arm")

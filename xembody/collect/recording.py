@@ -174,7 +174,7 @@ class Episode:
     def __post_init__(self) -> None:
         where = f"{self.source or '<memory>'}, episode_{self.meta.episode_id}"
         for name, ndim in _STEP_ARRAYS.items():
-            object.__setattr__(self, name, _as_float_array(getattr(self, name), ndim, where, name))
+            object.__setattr__(self, name, float_field(getattr(self, name), ndim, where, name))
         steps = self.joint_positions.shape[0]
         if steps == 0:
             raise RecordingError(f"{where}, field 'joint_positions': episode has zero steps")
@@ -186,7 +186,7 @@ class Episode:
             array = getattr(self, name)
             _expect_shape(where, name, array, (steps, *array.shape[1:]))
         for name in _STEP_ARRAYS:
-            _expect_finite(where, name, getattr(self, name))
+            expect_finite(where, name, getattr(self, name))
         if steps > 1 and not np.all(np.diff(self.timestamps) > 0):
             bad = int(np.argmin(np.diff(self.timestamps) > 0)) + 1
             raise RecordingError(
@@ -211,7 +211,7 @@ class Episode:
         for name in ("sim_qpos", "sim_qvel"):
             value = getattr(self, name)
             if value is not None:
-                array = _as_float_array(value, 2, where, name.replace("_", "/", 1))
+                array = float_field(value, 2, where, name.replace("_", "/", 1))
                 _expect_shape(where, name.replace("_", "/", 1), array, (steps, array.shape[1]))
                 object.__setattr__(self, name, array)
 
@@ -224,13 +224,22 @@ class Episode:
         return int(self.joint_positions.shape[1])
 
 
-def _as_float_array(value: Any, ndim: int, where: str, name: str) -> np.ndarray:
+def float_field(
+    value: Any, ndim: int, where: str, name: str, *, promote: bool = False
+) -> np.ndarray:
+    """Field ``name`` of the recording at ``where`` as a float64 array of ``ndim`` (1: ``(T,)``,
+    2: ``(T, n)``) dimensions; ``promote``: a ``(T,)`` field stands for ``(T, 1)``.
+
+    :class:`RecordingError` naming ``where`` and the field otherwise.
+    """
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise RecordingError(
             f"{where}, field {name!r}: expected numbers, found {value!r}"
         ) from None
+    if promote and ndim == 2 and array.ndim == 1:
+        array = array[:, None]
     if array.ndim != ndim:
         want = "(T,)" if ndim == 1 else "(T, n)"
         raise RecordingError(
@@ -248,12 +257,13 @@ def _expect_shape(where: str, name: str, array: np.ndarray, shape: tuple[int, ..
         )
 
 
-def _expect_finite(where: str, name: str, array: np.ndarray) -> None:
+def expect_finite(where: str, name: str, array: np.ndarray, unit: str = "step") -> None:
+    """:class:`RecordingError` naming the first ``unit`` (row) of ``array`` with a NaN or inf."""
     finite = np.isfinite(array)
     if not finite.all():
-        step = int(np.argwhere(~finite)[0][0])
+        row = int(np.argwhere(~finite)[0][0])
         raise RecordingError(
-            f"{where}, field {name!r}: expected finite numbers, found NaN or inf at step {step}"
+            f"{where}, field {name!r}: expected finite numbers, found NaN or inf at {unit} {row}"
         )
 
 
@@ -576,6 +586,8 @@ __all__ = [
     "EpisodeMeta",
     "RecordingHeader",
     "RecordingWriter",
+    "expect_finite",
+    "float_field",
     "list_recordings",
     "read_episode",
     "read_header",

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from xembody.collect.recording import expect_finite, float_field
 from xembody.errors import RecordingError
 
 
@@ -113,20 +114,8 @@ class SourceEpisode:
 
 
 def _floats(where: str, name: str, value: object, ndim: int) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise RecordingError(f"{where}, field {name!r}: expected numbers") from None
-    if ndim == 2 and array.ndim == 1:
-        array = array[:, None]
-    if array.ndim != ndim:
-        want = "(T,)" if ndim == 1 else "(T, n)"
-        raise RecordingError(f"{where}, field {name!r}: expected shape {want}, found {array.shape}")
-    if not np.all(np.isfinite(array)):
-        step = int(np.argwhere(~np.isfinite(array))[0][0])
-        raise RecordingError(
-            f"{where}, field {name!r}: expected finite numbers, found NaN or inf at sample {step}"
-        )
+    array = float_field(value, ndim, where, name, promote=True)
+    expect_finite(where, name, array, unit="sample")
     return array
 
 

@@ -85,6 +85,16 @@ _META_ATTRS = (
 START_MODES: tuple[str, ...] = ("canonical", "native")
 
 
+def session_key(robot: str, task: str, session: int) -> str:
+    """``<robot>/<task>/session_<k>``: a session's key, unique across a raw directory."""
+    return f"{robot}/{task}/session_{session}"
+
+
+def episode_key(robot: str, task: str, session: int, episode_id: int) -> str:
+    """``<robot>/<task>/session_<k>/episode_<id>``: an episode's key across a raw directory."""
+    return f"{session_key(robot, task, session)}/episode_{episode_id}"
+
+
 @dataclass(frozen=True)
 class EpisodeMeta:
     """What an episode is: who recorded it, on which task, and how it ended."""
@@ -137,12 +147,12 @@ class EpisodeMeta:
     @property
     def session_id(self) -> str:
         """``<robot>/<task>/session_<k>``: unique across a raw directory."""
-        return f"{self.robot}/{self.task}/session_{self.session}"
+        return session_key(self.robot, self.task, self.session)
 
     @property
     def key(self) -> str:
         """``<robot>/<task>/session_<k>/episode_<id>``: unique across a raw directory."""
-        return f"{self.session_id}/episode_{self.episode_id}"
+        return episode_key(self.robot, self.task, self.session, self.episode_id)
 
 
 @dataclass(frozen=True, eq=False)
@@ -586,6 +596,7 @@ __all__ = [
     "EpisodeMeta",
     "RecordingHeader",
     "RecordingWriter",
+    "episode_key",
     "expect_finite",
     "float_field",
     "list_recordings",
@@ -593,4 +604,5 @@ __all__ = [
     "read_header",
     "read_recording",
     "recording_path",
+    "session_key",
 ]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xembody.collect.recording import episode_key, session_key
 from xembody.errors import ConfigError
 
 
@@ -27,11 +28,12 @@ class EpisodeJob:
     @property
     def key(self) -> str:
         """``<robot>/<task>/session_<k>/episode_<id>`` (the recording's episode key)."""
-        return f"{self.robot}/{self.task}/session_{self.session}/episode_{self.episode_id}"
+        return episode_key(self.robot, self.task, self.session, self.episode_id)
 
     @property
     def session_key(self) -> str:
-        return f"{self.robot}/{self.task}/session_{self.session}"
+        """``<robot>/<task>/session_<k>`` (the recording's session key)."""
+        return session_key(self.robot, self.task, self.session)
 
 
 def job_seed(base_seed: int, robot: str, task: str, session: int, episode_id: int) -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command
+from xembody.cli._common import add_command, config_from_args
 from xembody.errors import UsageError
 
 
@@ -65,21 +65,10 @@ def _run(args: argparse.Namespace) -> int:
 
     for t in tasks:
         get_task(t)
-    config = CollectConfig(
-        tasks=tasks,
-        robots=robots,
-        episodes=args.episodes,
-        sessions=args.sessions,
-        workers=args.workers,
-        out=args.out,
-        seed=args.seed,
-        options=WorkerOptions(
-            image_size=args.image_size,
-            cameras=() if args.no_images else ("image", "wrist_image"),
-            failure_fraction=args.failure_fraction,
-            start=args.start,
-        ),
+    options = config_from_args(
+        WorkerOptions, args, cameras=() if args.no_images else ("image", "wrist_image")
     )
+    config = config_from_args(CollectConfig, args, tasks=tasks, robots=robots, options=options)
     summary = collect(config, progress=not args.no_progress)
     print(
         f"recorded {summary.recorded} episodes ({summary.steps} steps) in {summary.seconds:.0f} s, "

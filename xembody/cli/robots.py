@@ -7,7 +7,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from xembody.cli._common import add_command, add_registry
+from xembody.cli._common import add_command, add_registry, picked
 
 
 def register(subparsers: Any) -> None:
@@ -228,21 +228,15 @@ def _register(args: argparse.Namespace) -> int:
     tcp = IDENTITY if args.tcp_offset is None else _transform("--tcp-offset", args.tcp_offset)
     result = register_robot(
         args.name,
-        urdf=args.urdf,
-        ee_link=args.ee_link,
-        base_link=args.base_link,
         gripper_width=(lo, hi),
-        gripper_joints=args.gripper_joints,
         gripper_qpos=qpos,
         control_hz=hz,
         workspace=workspace,
         base_transform=base,
         tcp_offset=tcp,
-        registry=args.registry,
-        description=args.description,
-        simulate=args.simulate,
-        gripper=args.gripper,
-    )
+        **picked(args, "urdf", "ee_link", "base_link", "gripper_joints", "registry",
+                 "description", "simulate", "gripper"),
+    )  # fmt: skip
     print("\n".join(result.summary_lines()))
     return 0
 

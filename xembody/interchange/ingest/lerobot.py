@@ -49,10 +49,11 @@ def _names(spec: dict[str, Any]) -> list[str] | None:
     return None
 
 
-def _session_number(session_id: str) -> int | None:
-    tail = session_id.rsplit("/", 1)[-1]
-    if tail.startswith("session_") and tail[len("session_") :].isdigit():
-        return int(tail[len("session_") :])
+def _key_number(key: str, prefix: str) -> int | None:
+    """``k`` of a key whose last part is ``<prefix>k`` (``.../session_3`` -> 3), else None."""
+    tail = key.rsplit("/", 1)[-1]
+    if tail.startswith(prefix) and tail[len(prefix) :].isdigit():
+        return int(tail[len(prefix) :])
     return None
 
 
@@ -208,8 +209,8 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
                 terminated=row.get("xembody/terminated"),
                 task=row.get("xembody/task"),
                 instruction=str(task_list[0]) if task_list else None,
-                session=_session_number(session_id),
-                episode_id=_episode_number(str(row.get("xembody/episode_id", ""))),
+                session=_key_number(session_id, "session_"),
+                episode_id=_key_number(str(row.get("xembody/episode_id", "")), "episode_"),
             )
         except REJECTING_ERRORS as exc:
             yield Rejected(root, f"episode {index}", exc)
@@ -228,13 +229,6 @@ def _times(data: Any, rows: np.ndarray, fps: float) -> np.ndarray | None:
     if np.all(np.abs(t * fps - frames) <= 1e-3):
         return frames / fps
     return t
-
-
-def _episode_number(episode_id: str) -> int | None:
-    tail = episode_id.rsplit("/", 1)[-1]
-    if tail.startswith("episode_") and tail[len("episode_") :].isdigit():
-        return int(tail[len("episode_") :])
-    return None
 
 
 def _video(

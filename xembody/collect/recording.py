@@ -203,21 +203,7 @@ class Episode:
                 f"{where}, field 'timestamps': expected strictly increasing seconds, found "
                 f"{self.timestamps[bad - 1]!r} then {self.timestamps[bad]!r} at step {bad}"
             )
-        images: dict[str, np.ndarray] = {}
-        for camera, frames in self.images.items():
-            frames = np.asarray(frames)
-            label = f"images/{camera}"
-            if frames.dtype != np.uint8:
-                raise RecordingError(
-                    f"{where}, field {label!r}: expected uint8 pixels, found {frames.dtype}"
-                )
-            if frames.ndim != 4 or frames.shape[3] != 3:
-                raise RecordingError(
-                    f"{where}, field {label!r}: expected shape (T, H, W, 3), found {frames.shape}"
-                )
-            _expect_shape(where, label, frames, (steps, *frames.shape[1:]))
-            images[str(camera)] = frames
-        object.__setattr__(self, "images", images)
+        object.__setattr__(self, "images", image_fields(self.images, steps, where))
         for name in ("sim_qpos", "sim_qvel"):
             value = getattr(self, name)
             if value is not None:
@@ -257,6 +243,30 @@ def float_field(
             f"({array.ndim} dimensions)"
         )
     return array
+
+
+def image_fields(images: Mapping[str, Any], steps: int, where: str) -> dict[str, np.ndarray]:
+    """Every camera's frames as a uint8 ``(steps, H, W, 3)`` array (upright RGB), or a
+    :class:`RecordingError` naming ``where`` and the field ``images/<camera>``."""
+    out: dict[str, np.ndarray] = {}
+    for camera, value in images.items():
+        frames = np.asarray(value)
+        label = f"images/{camera}"
+        if frames.dtype != np.uint8:
+            raise RecordingError(
+                f"{where}, field {label!r}: expected uint8 pixels, found {frames.dtype}"
+            )
+        if frames.ndim != 4 or frames.shape[3] != 3:
+            raise RecordingError(
+                f"{where}, field {label!r}: expected shape (T, H, W, 3), found {frames.shape}"
+            )
+        if frames.shape[0] != steps:
+            raise RecordingError(
+                f"{where}, field {label!r}: expected {steps} frames (one per joint_positions "
+                f"row), found {frames.shape[0]}"
+            )
+        out[str(camera)] = frames
+    return out
 
 
 def _expect_shape(where: str, name: str, array: np.ndarray, shape: tuple[int, ...]) -> None:
@@ -599,6 +609,7 @@ __all__ = [
     "episode_key",
     "expect_finite",
     "float_field",
+    "image_fields",
     "list_recordings",
     "read_episode",
     "read_header",

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from xembody.collect.recording import expect_finite, float_field
+from xembody.collect.recording import expect_finite, float_field, image_fields
 from xembody.errors import RecordingError
 
 
@@ -92,21 +92,7 @@ class SourceEpisode:
                 f"{self.where}, field 'joint_velocities': expected shape {q.shape} (like "
                 f"joint_positions), found {self.joint_velocities.shape}"
             )
-        images: dict[str, np.ndarray] = {}
-        for camera, frames in self.images.items():
-            array = np.asarray(frames)
-            if array.dtype != np.uint8 or array.ndim != 4 or array.shape[3] != 3:
-                raise RecordingError(
-                    f"{self.where}, field 'images/{camera}': expected (T, H, W, 3) uint8, found "
-                    f"{array.shape} {array.dtype}"
-                )
-            if array.shape[0] != steps:
-                raise RecordingError(
-                    f"{self.where}, field 'images/{camera}': expected {steps} frames, found "
-                    f"{array.shape[0]}"
-                )
-            images[str(camera)] = array
-        object.__setattr__(self, "images", images)
+        object.__setattr__(self, "images", image_fields(self.images, steps, self.where))
 
     @property
     def num_samples(self) -> int:

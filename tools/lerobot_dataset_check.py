@@ -1,0 +1,95 @@
+"""Load ``xembody export lerobot`` directories with lerobot's own dataset classes.
+
+Run with the Python of a venv that has ``lerobot`` (0.4.4 checked; not xembody's venv, see
+docs/consumers.md), called by ``tools/lerobot_train_check.sh``::
+
+    HF_HUB_OFFLINE=1 LEROBOT_VENV/bin/python tools/lerobot_dataset_check.py EXPORTS NAME [NAME ...]
+
+``EXPORTS/<NAME>`` are export directories. For each: ``LeRobotDatasetMetadata`` and
+``LeRobotDataset`` on the train split of ``meta/xembody.json`` with ACT-style
+``delta_timestamps``; checks the item keys and shapes against ``meta/info.json``, that
+``action_is_pad`` is true exactly past the episode end, that ``meta/stats.json`` has every numeric
+and image feature and no bool one, and that no ``observation.*`` feature is bool. Then one
+``MultiLeRobotDataset`` over all NAMEs (lerobot keeps the keys common to all of them). Prints one
+line per dataset; exits 1 on the first failed check.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def check(root: Path, name: str) -> None:
+    import torch
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+
+    info = json.loads((root / "meta/info.json").read_text())
+    splits = json.loads((root / "meta/xembody.json").read_text())["splits"]
+    meta = LeRobotDatasetMetadata(name, root=root)
+    features = info["features"]
+    for key, spec in features.items():
+        numeric = spec["dtype"] in ("float32", "float64", "int64", "image", "video")
+        assert (key in meta.stats) == numeric, f"{name}: stats of {key} ({spec['dtype']})"
+        if key.startswith("observation."):
+            assert spec["dtype"] != "bool", f"{name}: bool policy input {key}"
+    horizon = 10
+    delta = {"action": [i / meta.fps for i in range(horizon)]}
+    train = LeRobotDataset(name, root=root, episodes=splits["train"], delta_timestamps=delta)
+    assert train.num_episodes == len(splits["train"]), f"{name}: train episodes"
+    # the last frame of the first train episode: its action chunk runs past the episode end
+    episodes = meta.episodes
+    first = splits["train"][0]
+    end = int(episodes[first]["dataset_to_index"])
+    start = int(episodes[first]["dataset_from_index"])
+    item = train[end - start - 1]
+    assert int(item["episode_index"]) == first, f"{name}: item episode {item['episode_index']}"
+    pad = item["action_is_pad"]
+    assert pad.tolist() == [False] + [True] * (horizon - 1), f"{name}: action_is_pad {pad}"
+    assert bool(item["is_action_pad"]), f"{name}: last frame not marked is_action_pad"
+    for key, spec in features.items():
+        if key == "action" or key not in item or spec["dtype"] in ("string",):
+            continue
+        value = item[key]
+        if spec["dtype"] in ("image", "video"):
+            assert tuple(value.shape) == (3, spec["shape"][0], spec["shape"][1]), key
+            assert value.dtype == torch.float32 and 0.0 <= float(value.min()) <= 1.0, key
+        elif spec["shape"] != [1]:
+            assert tuple(value.shape) == tuple(spec["shape"]), f"{name}: {key} {value.shape}"
+    from lerobot.datasets.utils import dataset_to_policy_features
+
+    kinds: dict[str, list[str]] = {}
+    for key, feature in dataset_to_policy_features(meta.features).items():
+        kinds.setdefault(feature.type.name, []).append(key)
+    assert kinds.get("VISUAL") or kinds.get("ENV"), f"{name}: no VISUAL or ENV input for ACT"
+    cameras = ", ".join(meta.camera_keys) or "none"
+    print(
+        f"{name}: LeRobotDataset ok: {meta.total_episodes} episodes, {meta.total_frames} frames, "
+        f"{meta.fps} fps, train {train.num_episodes} episodes / {train.num_frames} frames, "
+        f"cameras: {cameras}, {len(meta.stats)} stats features"
+    )
+    print(f"  policy features: {' '.join(f'{k}={v}' for k, v in sorted(kinds.items()))}")
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) < 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    exports, names = Path(argv[0]), argv[1:]
+    for name in names:
+        check(exports / name, name)
+    from lerobot.datasets.lerobot_dataset import MultiLeRobotDataset
+
+    multi = MultiLeRobotDataset(names, root=exports)
+    item = multi[len(multi) - 1]
+    print(
+        f"MultiLeRobotDataset ok: {len(names)} datasets, {multi.num_episodes} episodes, "
+        f"{multi.num_frames} frames, common keys {len(item) - 1}, "
+        f"dataset_index of the last frame {int(item['dataset_index'])}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

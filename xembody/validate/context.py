@@ -10,7 +10,7 @@ the registry, or with non-finite joints, have neither.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,6 +50,15 @@ class Context:
                 return np.asarray(stored, dtype=bool).reshape(7)
         config = self.configs.get(embodiment)
         return np.array(config.action_mask if config is not None else (True,) * 7, dtype=bool)
+
+    def registered(self) -> Iterator[tuple[str, tuple[EpisodeData, ...], RobotConfig]]:
+        """``(name, episodes, config)`` of each embodiment found in the registry (checks that
+        need a robot's limits, workspace or gripper skip the others; ``structure.metadata``
+        names them)."""
+        for name, episodes in self.episodes.items():
+            config = self.configs.get(name)
+            if config is not None:
+                yield name, episodes, config
 
     def dof(self, embodiment: str) -> int | None:
         config = self.configs.get(embodiment)

@@ -19,6 +19,7 @@ not command (registry ``action_mask`` false, e.g. a translation-only arm's rotat
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -70,50 +71,46 @@ def _motions(ctx: Context, robots: dict[str, list[EpisodeData]]) -> dict[str, np
     return {r: _motion(eps, ctx.action_mask(r)) for r, eps in robots.items()}
 
 
-@check("cross.action_range", "action")
-def check_action_range(ctx: Context) -> list[Finding]:
-    """``cross.action_range``: translation spans within a factor 1.5 of the other robots'."""
-    findings = []
+def _against_others(
+    ctx: Context, minimum: int
+) -> Iterator[tuple[str, str, np.ndarray, np.ndarray]]:
+    """``(task, robot, motion, others' motion)`` for each robot of a task shared with others,
+    where both have at least ``minimum`` steps."""
     for task, robots in _by_task(ctx).items():
         motion = _motions(ctx, robots)
         for robot, a in motion.items():
             others = np.concatenate([m for r, m in motion.items() if r != robot])
-            if len(a) < 5 or len(others) < 5:
+            if len(a) >= minimum and len(others) >= minimum:
+                yield task, robot, a, others
+
+
+@check("cross.action_range", "action")
+def check_action_range(ctx: Context) -> list[Finding]:
+    """``cross.action_range``: translation spans within a factor 1.5 of the other robots'."""
+    findings = []
+    for task, robot, a, others in _against_others(ctx, 5):
+        parts, flagged = [], []
+        for d in range(3):
+            x, y = _column(a, d), _column(others, d)
+            if len(x) < 5 or len(y) < 5:
+                continue  # not commanded by this robot or by all the others
+            span = float(np.quantile(x, 0.99) - np.quantile(x, 0.01))
+            ref = float(np.quantile(y, 0.99) - np.quantile(y, 0.01))
+            parts.append(f"{ACTION_DIMS[d]} {span:.3f}/{ref:.3f}")
+            if max(span, ref) < MIN_SPAN:
                 continue
-            parts, flagged = [], []
-            for d in range(3):
-                x, y = _column(a, d), _column(others, d)
-                if len(x) < 5 or len(y) < 5:
-                    continue  # not commanded by this robot or by all the others
-                span = float(np.quantile(x, 0.99) - np.quantile(x, 0.01))
-                ref = float(np.quantile(y, 0.99) - np.quantile(y, 0.01))
-                parts.append(f"{ACTION_DIMS[d]} {span:.3f}/{ref:.3f}")
-                if max(span, ref) < MIN_SPAN:
-                    continue
-                ratio = span / max(ref, 1e-9)
-                if ratio > RANGE_FACTOR or ratio < 1 / RANGE_FACTOR:
-                    flagged.append(f"{ACTION_DIMS[d]} span {span:.3f} vs {ref:.3f} ({ratio:.2f}x)")
-            if flagged:
-                findings.append(
-                    Finding(
-                        "cross.action_range",
-                        robot,
-                        "warning",
-                        f"task {task!r}: translation range differs from the other robots' by "
-                        f"more than {RANGE_FACTOR}x: " + "; ".join(flagged),
-                        flagged,
-                    )
-                )
-            else:
-                findings.append(
-                    Finding(
-                        "cross.action_range",
-                        robot,
-                        "info",
-                        f"task {task!r}: q01..q99 span (this/others) " + ", ".join(parts),
-                        None,
-                    )
-                )
+            ratio = span / max(ref, 1e-9)
+            if ratio > RANGE_FACTOR or ratio < 1 / RANGE_FACTOR:
+                flagged.append(f"{ACTION_DIMS[d]} span {span:.3f} vs {ref:.3f} ({ratio:.2f}x)")
+        if flagged:
+            summary = (
+                f"task {task!r}: translation range differs from the other robots' by "
+                f"more than {RANGE_FACTOR}x: " + "; ".join(flagged)
+            )
+            findings.append(Finding("cross.action_range", robot, "warning", summary, flagged))
+        else:
+            summary = f"task {task!r}: q01..q99 span (this/others) " + ", ".join(parts)
+            findings.append(Finding("cross.action_range", robot, "info", summary, None))
     return findings
 
 
@@ -136,53 +133,36 @@ def _off_centre(x: np.ndarray) -> bool:
 def check_action_sign(ctx: Context) -> list[Finding]:
     """``cross.action_sign``: a dimension that is the mirror image of the other robots'."""
     findings = []
-    for task, robots in _by_task(ctx).items():
-        motion = _motions(ctx, robots)
-        for robot, a in motion.items():
-            others = np.concatenate([m for r, m in motion.items() if r != robot])
-            if len(a) < 10 or len(others) < 10:
-                continue
-            flagged = []
-            values = {}
-            for d in range(6):
-                x, y = _column(a, d), _column(others, d)
-                if len(x) < 10 or len(y) < 10:
-                    continue  # not commanded by this robot or by all the others
-                d_same, d_mirror, span = mirror_distances(x, y)
-                values[ACTION_DIMS[d]] = [d_same, d_mirror]
-                if (
-                    _off_centre(x)
-                    and _off_centre(y)
-                    and np.sign(x.mean()) != np.sign(y.mean())
-                    and d_mirror < MIRROR_RATIO * d_same
-                    and d_same > MIRROR_MIN_GAP * max(span, MIN_SPAN)
-                ):
-                    flagged.append(
-                        f"{ACTION_DIMS[d]} (mean {x.mean():+.3f} vs "
-                        f"{y.mean():+.3f}; quantile distance {d_same:.3f}, "
-                        f"mirrored {d_mirror:.3f})"
-                    )
-            if flagged:
-                findings.append(
-                    Finding(
-                        "cross.action_sign",
-                        robot,
-                        "error",
-                        f"task {task!r}: likely sign error, distribution mirrors the other "
-                        "robots': " + "; ".join(flagged),
-                        values,
-                    )
+    for task, robot, a, others in _against_others(ctx, 10):
+        flagged = []
+        values = {}
+        for d in range(6):
+            x, y = _column(a, d), _column(others, d)
+            if len(x) < 10 or len(y) < 10:
+                continue  # not commanded by this robot or by all the others
+            d_same, d_mirror, span = mirror_distances(x, y)
+            values[ACTION_DIMS[d]] = [d_same, d_mirror]
+            if (
+                _off_centre(x)
+                and _off_centre(y)
+                and np.sign(x.mean()) != np.sign(y.mean())
+                and d_mirror < MIRROR_RATIO * d_same
+                and d_same > MIRROR_MIN_GAP * max(span, MIN_SPAN)
+            ):
+                flagged.append(
+                    f"{ACTION_DIMS[d]} (mean {x.mean():+.3f} vs "
+                    f"{y.mean():+.3f}; quantile distance {d_same:.3f}, "
+                    f"mirrored {d_mirror:.3f})"
                 )
-            else:
-                findings.append(
-                    Finding(
-                        "cross.action_sign",
-                        robot,
-                        "info",
-                        f"task {task!r}: no dimension mirrors the other robots'",
-                        values,
-                    )
-                )
+        if flagged:
+            summary = (
+                f"task {task!r}: likely sign error, distribution mirrors the other "
+                "robots': " + "; ".join(flagged)
+            )
+            findings.append(Finding("cross.action_sign", robot, "error", summary, values))
+        else:
+            summary = f"task {task!r}: no dimension mirrors the other robots'"
+            findings.append(Finding("cross.action_sign", robot, "info", summary, values))
     return findings
 
 
@@ -222,14 +202,13 @@ def check_workspace(ctx: Context) -> list[Finding]:
                 p for r, p in points.items() if r != robot and _scene(ctx, r) == _scene(ctx, robot)
             ]
             if not same:
+                summary = (
+                    f"task {task!r}: no other robot in the {_scene(ctx, robot)} scene; grasp "
+                    "positions not compared (table and base pose differ between scenes)"
+                )
                 findings.append(
                     Finding(
-                        "cross.workspace",
-                        robot,
-                        "info",
-                        f"task {task!r}: no other robot in the {_scene(ctx, robot)} scene; grasp "
-                        "positions not compared (table and base pose differ between scenes)",
-                        {"scene": _scene(ctx, robot)},
+                        "cross.workspace", robot, "info", summary, {"scene": _scene(ctx, robot)}
                     )
                 )
                 continue
@@ -240,28 +219,16 @@ def check_workspace(ctx: Context) -> list[Finding]:
             dist = float(np.linalg.norm(mine - ref))
             fmt = lambda v: "(" + ", ".join(f"{x:+.3f}" for x in v) + ")"  # noqa: E731
             value = {"median": mine, "others": ref, "distance_m": dist}
-            if dist > GRASP_DISTANCE:
-                findings.append(
-                    Finding(
-                        "cross.workspace",
-                        robot,
-                        "error",
-                        f"task {task!r}: median grasp TCP {fmt(mine)} m is {dist:.3f} m from "
-                        f"the other robots' {fmt(ref)}: offset base frame?",
-                        value,
-                    )
-                )
-            else:
-                findings.append(
-                    Finding(
-                        "cross.workspace",
-                        robot,
-                        "info",
-                        f"task {task!r}: median grasp TCP {fmt(mine)} m, {dist:.3f} m from "
-                        "the other robots'",
-                        value,
-                    )
-                )
+            far = dist > GRASP_DISTANCE
+            summary = (
+                f"task {task!r}: median grasp TCP {fmt(mine)} m is {dist:.3f} m from the "
+                f"other robots' {fmt(ref)}: offset base frame?"
+                if far
+                else f"task {task!r}: median grasp TCP {fmt(mine)} m, {dist:.3f} m from the "
+                "other robots'"
+            )
+            severity: Severity = "error" if far else "info"
+            findings.append(Finding("cross.workspace", robot, severity, summary, value))
     return findings
 
 
@@ -272,36 +239,26 @@ def check_gripper_gap(ctx: Context) -> list[Finding]:
 
     findings = []
     gaps = {}
-    for name in ctx.episodes:
-        config = ctx.configs.get(name)
-        if config is None:
-            continue
+    for name, _, config in ctx.registered():
         gap = float(opening_to_width(config.gripper, np.array(0.5)))
         gaps[name] = gap
         lo, hi = config.gripper.width_range
-        findings.append(
-            Finding(
-                "cross.gripper_gap",
-                name,
-                "info",
-                f"opening 0.5 = {gap * 1000:.1f} mm (width range {lo * 1000:.1f}.."
-                f"{hi * 1000:.1f} mm)",
-                gap,
-            )
+        summary = (
+            f"opening 0.5 = {gap * 1000:.1f} mm (width range {lo * 1000:.1f}..{hi * 1000:.1f} mm)"
         )
+        findings.append(Finding("cross.gripper_gap", name, "info", summary, gap))
     if len(gaps) >= 2:
         lo_gap, hi_gap = min(gaps.values()), max(gaps.values())
         spread = hi_gap - lo_gap
         ratio = hi_gap / lo_gap if lo_gap > 0 else float("inf")
         severity: Severity = "warning" if ratio > GAP_FACTOR else "info"
+        summary = (
+            f"gap at opening 0.5: {lo_gap * 1000:.1f}..{hi_gap * 1000:.1f} mm, spread "
+            f"{spread * 1000:.1f} mm ({ratio:.2f}x)"
+        )
         findings.append(
             Finding(
-                "cross.gripper_gap",
-                ALL,
-                severity,
-                f"gap at opening 0.5: {lo_gap * 1000:.1f}..{hi_gap * 1000:.1f} mm, spread "
-                f"{spread * 1000:.1f} mm ({ratio:.2f}x)",
-                {"gaps_m": gaps, "spread_m": spread},
+                "cross.gripper_gap", ALL, severity, summary, {"gaps_m": gaps, "spread_m": spread}
             )
         )
     return findings

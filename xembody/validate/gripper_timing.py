@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from xembody.validate.context import Context
-from xembody.validate.report import Finding, check
+from xembody.validate.report import Finding, Severity, check
 
 PERIOD_TOL = 0.2
 GRIPPER_LAGS = (0, 1, 2, 3, 5)
@@ -30,9 +30,8 @@ def check_gripper(ctx: Context) -> list[Finding]:
     from xembody.normalize.gripper import width_to_opening
 
     findings = []
-    for name, episodes in ctx.episodes.items():
-        config = ctx.configs.get(name)
-        if config is None or config.gripper.type == "none":
+    for name, episodes, config in ctx.registered():
+        if config.gripper.type == "none":
             continue
         corrs = {lag: [] for lag in GRIPPER_LAGS}  # type: dict[int, list[float]]
         for ep in episodes:
@@ -59,39 +58,32 @@ def check_gripper(ctx: Context) -> list[Finding]:
             continue
         best_lag = max(medians, key=lambda k: medians[k])
         best = medians[best_lag]
+        severity: Severity
         if best < GRIPPER_INVERTED_CORR:
-            findings.append(
-                Finding(
-                    "physics.gripper",
-                    name,
-                    "error",
+            severity, summary = (
+                "error",
+                (
                     f"commanded opening anti-correlates with the finger width (corr "
-                    f"{best:+.2f}): gripper inverted? (1 must be open)",
-                    medians,
-                )
+                    f"{best:+.2f}): gripper inverted? (1 must be open)"
+                ),
             )
         elif best < -GRIPPER_INVERTED_CORR:
-            findings.append(
-                Finding(
-                    "physics.gripper",
-                    name,
-                    "warning",
+            severity, summary = (
+                "warning",
+                (
                     f"commanded opening barely follows the finger width (best corr {best:+.2f} "
-                    f"at lag {best_lag})",
-                    medians,
-                )
+                    f"at lag {best_lag})"
+                ),
             )
         else:
-            findings.append(
-                Finding(
-                    "physics.gripper",
-                    name,
-                    "info",
+            severity, summary = (
+                "info",
+                (
                     f"commanded opening follows the finger width (corr {best:+.2f} at lag "
-                    f"{best_lag} steps): 1 = open",
-                    medians,
-                )
+                    f"{best_lag} steps): 1 = open"
+                ),
             )
+        findings.append(Finding("physics.gripper", name, severity, summary, medians))
     return findings
 
 
@@ -99,10 +91,7 @@ def check_gripper(ctx: Context) -> list[Finding]:
 def check_timestamps(ctx: Context) -> list[Finding]:
     """``physics.timestamps``: strictly increasing; period within 20 % of ``1 / control_hz``."""
     findings = []
-    for name, episodes in ctx.episodes.items():
-        config = ctx.configs.get(name)
-        if config is None:
-            continue
+    for name, episodes, config in ctx.registered():
         period = 1.0 / config.control_hz
         errors, warnings = [], []
         medians = []
@@ -128,35 +117,17 @@ def check_timestamps(ctx: Context) -> list[Finding]:
             if abs(ts[0]) > 0.5 * period:
                 warnings.append(f"{ep.episode_id}: starts at {ts[0]:.3f} s, expected 0")
         if errors:
-            findings.append(
-                Finding(
-                    "physics.timestamps",
-                    name,
-                    "error",
-                    f"{len(errors)} episode(s): " + "; ".join(errors[:2]),
-                    len(errors),
-                )
-            )
+            summary = f"{len(errors)} episode(s): " + "; ".join(errors[:2])
+            findings.append(Finding("physics.timestamps", name, "error", summary, len(errors)))
         if warnings:
-            findings.append(
-                Finding(
-                    "physics.timestamps",
-                    name,
-                    "warning",
-                    f"{len(warnings)} episode(s): " + "; ".join(warnings[:2]),
-                    len(warnings),
-                )
-            )
+            summary = f"{len(warnings)} episode(s): " + "; ".join(warnings[:2])
+            findings.append(Finding("physics.timestamps", name, "warning", summary, len(warnings)))
         if not errors and not warnings and medians:
+            summary = (
+                f"increasing, period {np.median(medians) * 1000:.1f} ms ({config.control_hz:g} Hz)"
+            )
             findings.append(
-                Finding(
-                    "physics.timestamps",
-                    name,
-                    "info",
-                    f"increasing, period {np.median(medians) * 1000:.1f} ms "
-                    f"({config.control_hz:g} Hz)",
-                    float(np.median(medians)),
-                )
+                Finding("physics.timestamps", name, "info", summary, float(np.median(medians)))
             )
     return findings
 

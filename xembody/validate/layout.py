@@ -45,15 +45,8 @@ def check_features(ctx: Context) -> list[Finding]:
     ]
     extra = [k for k in found if k not in expected]
     if missing:
-        findings.append(
-            Finding(
-                "structure.features",
-                ALL,
-                "error",
-                f"missing features: {', '.join(missing)}",
-                missing,
-            )
-        )
+        summary = f"missing features: {', '.join(missing)}"
+        findings.append(Finding("structure.features", ALL, "error", summary, missing))
     if wrong:
         findings.append(Finding("structure.features", ALL, "error", examples(wrong, 4), wrong))
     joint = found.get("steps/observation/joint_state")
@@ -62,40 +55,23 @@ def check_features(ctx: Context) -> list[Finding]:
         dofs = {n: c.dof for n, c in ctx.configs.items() if n in ctx.episodes}
         narrow = [f"{n} ({d} DoF)" for n, d in dofs.items() if d > width]
         if narrow:
-            findings.append(
-                Finding(
-                    "structure.features",
-                    ALL,
-                    "error",
-                    f"observation/joint_state has {width} columns, fewer than the DoF of "
-                    f"{', '.join(narrow)}",
-                    width,
-                )
+            summary = (
+                f"observation/joint_state has {width} columns, fewer than the DoF of "
+                f"{', '.join(narrow)}"
             )
+            findings.append(Finding("structure.features", ALL, "error", summary, width))
         elif (
             ctx.data.config != "all" and ctx.data.config in dofs and dofs[ctx.data.config] != width
         ):
-            findings.append(
-                Finding(
-                    "structure.features",
-                    ALL,
-                    "error",
-                    f"observation/joint_state has {width} columns; xdemo/{ctx.data.config} "
-                    f"has {dofs[ctx.data.config]} DoF",
-                    width,
-                )
+            summary = (
+                f"observation/joint_state has {width} columns; xdemo/{ctx.data.config} "
+                f"has {dofs[ctx.data.config]} DoF"
             )
+            findings.append(Finding("structure.features", ALL, "error", summary, width))
     if not findings:
         note = f"; extra: {', '.join(extra)}" if extra else ""
-        findings.append(
-            Finding(
-                "structure.features",
-                ALL,
-                "info",
-                f"{len(expected)} features with the expected shapes and dtypes{note}",
-                len(expected),
-            )
-        )
+        summary = f"{len(expected)} features with the expected shapes and dtypes{note}"
+        findings.append(Finding("structure.features", ALL, "info", summary, len(expected)))
     return findings
 
 

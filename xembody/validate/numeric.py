@@ -55,15 +55,8 @@ def check_finite(ctx: Context) -> list[Finding]:
                     counts[key] = counts.get(key, 0) + int(np.sum(~ok))
                     problems.setdefault(key, []).append(ep.where(int(np.flatnonzero(~ok)[0])))
         for key, where in problems.items():
-            findings.append(
-                Finding(
-                    "numbers.finite",
-                    name,
-                    "error",
-                    f"{key}: NaN/Inf on {counts[key]} step(s), first at {where[0]}",
-                    counts[key],
-                )
-            )
+            summary = f"{key}: NaN/Inf on {counts[key]} step(s), first at {where[0]}"
+            findings.append(Finding("numbers.finite", name, "error", summary, counts[key]))
         if not problems:
             steps = sum(ep.num_steps for ep in episodes)
             findings.append(
@@ -130,51 +123,33 @@ def check_clipping(ctx: Context) -> list[Finding]:
                 for d, n, m in zip(ACTION_DIMS, outliers, motion.max(0), strict=False)
                 if n
             )
-            findings.append(
-                Finding(
-                    "numbers.clipping",
-                    name,
-                    "warning",
-                    f"actions beyond +-{OUTLIER:g} before clipping: {dims} of {steps} steps",
-                    value,
-                )
-            )
+            summary = f"actions beyond +-{OUTLIER:g} before clipping: {dims} of {steps} steps"
+            findings.append(Finding("numbers.clipping", name, "warning", summary, value))
         heavy = clipped[:6] > CLIPPED_WARN_FRACTION * steps
         if heavy.any():
             dims = ", ".join(
                 f"{d}={n}" for d, n, h in zip(ACTION_DIMS, clipped, heavy, strict=False) if h
             )
-            findings.append(
-                Finding(
-                    "numbers.clipping",
-                    name,
-                    "warning",
-                    f"clipped on more than {CLIPPED_WARN_FRACTION:.0%} of {steps} steps: {dims}",
-                    value,
-                )
-            )
+            summary = f"clipped on more than {CLIPPED_WARN_FRACTION:.0%} of {steps} steps: {dims}"
+            findings.append(Finding("numbers.clipping", name, "warning", summary, value))
         if not outliers.any() and not heavy.any():
             dims = ", ".join(f"{d}={n}" for d, n in zip(ACTION_DIMS, clipped, strict=False) if n)
-            findings.append(
-                Finding(
-                    "numbers.clipping",
-                    name,
-                    "info",
-                    f"recomputed from joints: clipped {dims or 'none'}; none beyond +-{OUTLIER:g}",
-                    value,
-                )
-            )
+            summary = f"recomputed from joints: clipped {dims or 'none'}; none beyond +-{OUTLIER:g}"
+            findings.append(Finding("numbers.clipping", name, "info", summary, value))
     meta = ctx.data.metadata.get("action_clipped_count")
     recorded: list[int] = list(meta) if isinstance(meta, list) else []
     comparable = ctx.data.split == "all" and complete
     if comparable and len(recorded) == 7 and [int(v) for v in recorded[:6]] != total[:6].tolist():
+        summary = (
+            f"metadata action_clipped_count {recorded[:6]} differs from the "
+            f"recomputed {total[:6].tolist()}"
+        )
         findings.append(
             Finding(
                 "numbers.clipping",
                 ALL,
                 "warning",
-                f"metadata action_clipped_count {recorded[:6]} differs from the "
-                f"recomputed {total[:6].tolist()}",
+                summary,
                 {"metadata": recorded, "recomputed": total},
             )
         )
@@ -207,13 +182,16 @@ def check_gripper(ctx: Context) -> list[Finding]:
         if problems:
             findings.append(Finding("numbers.gripper", name, "error", "; ".join(problems)))
         elif g.size and w.size:
+            summary = (
+                f"opening {np.nanmin(g):.2f}..{np.nanmax(g):.2f} in [0, 1]; width "
+                f"{np.nanmin(w) * 1000:.1f}..{np.nanmax(w) * 1000:.1f} mm"
+            )
             findings.append(
                 Finding(
                     "numbers.gripper",
                     name,
                     "info",
-                    f"opening {np.nanmin(g):.2f}..{np.nanmax(g):.2f} in [0, 1]; width "
-                    f"{np.nanmin(w) * 1000:.1f}..{np.nanmax(w) * 1000:.1f} mm",
+                    summary,
                     [float(np.nanmin(w)), float(np.nanmax(w))],
                 )
             )
@@ -270,23 +248,27 @@ def check_quaternion(ctx: Context) -> list[Finding]:
                 f"(q_t . q_t+1 < 0; first at {first}): the same rotation, a jump for a learner"
             )
         if problems:
+            summary = "; ".join(problems)
             findings.append(
                 Finding(
                     "numbers.quaternion",
                     name,
                     "error",
-                    "; ".join(problems),
+                    summary,
                     {"sign_rule_broken": int(wrong.sum()), "sign_changes": flips},
                 )
             )
         else:
+            summary = (
+                f"unit (max |norm-1| {norm_err.max() if norm_err.size else 0:.1g}), {rule}, "
+                "no sign change between steps"
+            )
             findings.append(
                 Finding(
                     "numbers.quaternion",
                     name,
                     "info",
-                    f"unit (max |norm-1| {norm_err.max() if norm_err.size else 0:.1g}), {rule}, "
-                    "no sign change between steps",
+                    summary,
                     float(norm_err.max()) if norm_err.size else 0.0,
                 )
             )

@@ -71,10 +71,7 @@ def _diagnose_dims(stored: np.ndarray, reference: np.ndarray, bad: np.ndarray) -
 def check_joint_limits(ctx: Context) -> list[Finding]:
     """``physics.joint_limits``: each joint inside [lower, upper] (+-0.01 tolerated, warned)."""
     findings = []
-    for name, episodes in ctx.episodes.items():
-        config = ctx.configs.get(name)
-        if config is None:
-            continue
+    for name, episodes, config in ctx.registered():
         limits = np.asarray(config.joint_limits)  # (dof, 2)
         worst = np.zeros(config.dof)
         first: dict[int, str] = {}
@@ -97,36 +94,23 @@ def check_joint_limits(ctx: Context) -> list[Finding]:
             config.joint_names[j] for j in np.flatnonzero((worst > 0) & (worst <= JOINT_LIMIT_TOL))
         ]
         if errors:
+            summary = f"{len(errors)} joint(s) beyond the URDF limits: " + "; ".join(errors)
             findings.append(
                 Finding(
                     "physics.joint_limits",
                     name,
                     "error",
-                    f"{len(errors)} joint(s) beyond the URDF limits: " + "; ".join(errors),
+                    summary,
                     {config.joint_names[j]: worst[j] for j in sorted(first)},
                 )
             )
         if slight:
-            findings.append(
-                Finding(
-                    "physics.joint_limits",
-                    name,
-                    "warning",
-                    f"within {JOINT_LIMIT_TOL} of the limits but outside: {', '.join(slight)}",
-                    worst,
-                )
-            )
+            summary = f"within {JOINT_LIMIT_TOL} of the limits but outside: {', '.join(slight)}"
+            findings.append(Finding("physics.joint_limits", name, "warning", summary, worst))
         if not errors and not slight:
             margin = -worst.max() if worst.size else 0.0
-            findings.append(
-                Finding(
-                    "physics.joint_limits",
-                    name,
-                    "info",
-                    f"all {config.dof} joints inside the URDF limits (closest {margin:.3f})",
-                    margin,
-                )
-            )
+            summary = f"all {config.dof} joints inside the URDF limits (closest {margin:.3f})"
+            findings.append(Finding("physics.joint_limits", name, "info", summary, margin))
     return findings
 
 
@@ -134,10 +118,9 @@ def check_joint_limits(ctx: Context) -> list[Finding]:
 def check_workspace(ctx: Context) -> list[Finding]:
     """``physics.workspace``: TCP positions inside ``config.workspace`` (canonical frame)."""
     findings = []
-    for name, episodes in ctx.episodes.items():
-        config = ctx.configs.get(name)
+    for name, episodes, config in ctx.registered():
         states = [ep.state for ep in episodes if ep.state is not None]
-        if config is None or not states:
+        if not states:
             continue
         p = np.concatenate(states)[:, :3].astype(np.float64)
         p = p[np.all(np.isfinite(p), axis=1)]
@@ -154,27 +137,15 @@ def check_workspace(ctx: Context) -> list[Finding]:
             f"{ax} {lo:+.2f}..{hi:+.2f}" for ax, (lo, hi) in zip("xyz", ws, strict=True)
         )
         if frac == 0:
-            findings.append(
-                Finding(
-                    "physics.workspace",
-                    name,
-                    "info",
-                    f"TCP inside the workspace ({box} m within {declared})",
-                    0.0,
-                )
-            )
+            summary = f"TCP inside the workspace ({box} m within {declared})"
+            findings.append(Finding("physics.workspace", name, "info", summary, 0.0))
         else:
             severity: Severity = "error" if frac > WORKSPACE_ERROR_FRACTION else "warning"
-            findings.append(
-                Finding(
-                    "physics.workspace",
-                    name,
-                    severity,
-                    f"TCP outside the declared workspace on {frac:.0%} of {len(p)} steps "
-                    f"(TCP {box} m; declared {declared})",
-                    frac,
-                )
+            summary = (
+                f"TCP outside the declared workspace on {frac:.0%} of {len(p)} steps "
+                f"(TCP {box} m; declared {declared})"
             )
+            findings.append(Finding("physics.workspace", name, severity, summary, frac))
     return findings
 
 
@@ -224,30 +195,18 @@ def check_fk(ctx: Context) -> list[Finding]:
         if not checked:
             continue
         value = {"max_pos_err_m": pos_err, "max_rot_err_rad": rot_err}
+        summary = (
+            f"state = FK(joint_state) within {pos_err * 1000:.2g} mm, {rot_err:.2g} rad "
+            f"({checked} episodes)"
+        )
         if bad:
             ep, t, _, _ = bad[0]
             hint = _fk_diagnosis(np.asarray(ep.state), ctx.fk[ep.episode_id])
-            findings.append(
-                Finding(
-                    "physics.fk",
-                    name,
-                    "error",
-                    f"state != FK(joint_state) in {len(bad)}/{checked} episode(s): max "
-                    f"{pos_err * 1000:.3g} mm, {rot_err:.3g} rad (first at {ep.where(t)})" + hint,
-                    value,
-                )
+            summary = (
+                f"state != FK(joint_state) in {len(bad)}/{checked} episode(s): max "
+                f"{pos_err * 1000:.3g} mm, {rot_err:.3g} rad (first at {ep.where(t)})" + hint
             )
-        else:
-            findings.append(
-                Finding(
-                    "physics.fk",
-                    name,
-                    "info",
-                    f"state = FK(joint_state) within {pos_err * 1000:.2g} mm, {rot_err:.2g} rad "
-                    f"({checked} episodes)",
-                    value,
-                )
-            )
+        findings.append(Finding("physics.fk", name, "error" if bad else "info", summary, value))
     return findings
 
 
@@ -279,39 +238,24 @@ def check_actions(ctx: Context) -> list[Finding]:
         value = {"max_err_scaled": err, "steps": int(stored.shape[0])}
         if bad_eps:
             dims = err > ACTION_TOL
-            findings.append(
-                Finding(
-                    "physics.actions",
-                    name,
-                    "error",
-                    f"stored action != action recomputed from joint_state (FK) in "
-                    f"{len(bad_eps)}/{len(episodes)} episode(s): "
-                    + _diagnose_dims(stored, expected, dims),
-                    value,
-                )
+            summary = (
+                f"stored action != action recomputed from joint_state (FK) in "
+                f"{len(bad_eps)}/{len(episodes)} episode(s): "
+                + _diagnose_dims(stored, expected, dims)
             )
+            findings.append(Finding("physics.actions", name, "error", summary, value))
         if last_bad:
-            findings.append(
-                Finding(
-                    "physics.actions",
-                    name,
-                    "error",
-                    f"{len(last_bad)} episode(s) end with non-zero motion (last step must be "
-                    f"zero motion), e.g. {last_bad[0].episode_id}",
-                    len(last_bad),
-                )
+            summary = (
+                f"{len(last_bad)} episode(s) end with non-zero motion (last step must be "
+                f"zero motion), e.g. {last_bad[0].episode_id}"
             )
+            findings.append(Finding("physics.actions", name, "error", summary, len(last_bad)))
         if not bad_eps and not last_bad:
-            findings.append(
-                Finding(
-                    "physics.actions",
-                    name,
-                    "info",
-                    f"stored = recomputed from joints on {stored.shape[0]} unclipped steps "
-                    f"(max error {err.max():.1g} scaled); last step zero motion",
-                    value,
-                )
+            summary = (
+                f"stored = recomputed from joints on {stored.shape[0]} unclipped steps "
+                f"(max error {err.max():.1g} scaled); last step zero motion"
             )
+            findings.append(Finding("physics.actions", name, "info", summary, value))
     return findings
 
 
@@ -352,32 +296,21 @@ def check_integration(ctx: Context) -> list[Finding]:
         if not checked:
             continue
         value = {"max_pos_err_m": pos_err, "max_rot_err_rad": rot_err}
+        summary = (
+            f"integrated actions reproduce the states within {pos_err * 1000:.2g} mm, "
+            f"{rot_err:.2g} rad (unclipped steps)"
+        )
         if bad:
             s, d = np.concatenate(stored_d), np.concatenate(state_d)
             dims = np.zeros(7, dtype=bool)
             dims[:3] = np.abs(s - d).max(0) > POS_TOL
             hint = _diagnose_dims(s, d, dims[:3]) if dims.any() else "rotation differs"
-            findings.append(
-                Finding(
-                    "physics.integration",
-                    name,
-                    "error",
-                    f"integrated actions miss the next state in {len(bad)}/{checked} "
-                    f"episode(s): max {pos_err * 1000:.3g} mm, {rot_err:.3g} rad; {hint}",
-                    value,
-                )
+            summary = (
+                f"integrated actions miss the next state in {len(bad)}/{checked} "
+                f"episode(s): max {pos_err * 1000:.3g} mm, {rot_err:.3g} rad; {hint}"
             )
-        else:
-            findings.append(
-                Finding(
-                    "physics.integration",
-                    name,
-                    "info",
-                    f"integrated actions reproduce the states within {pos_err * 1000:.2g} mm, "
-                    f"{rot_err:.2g} rad (unclipped steps)",
-                    value,
-                )
-            )
+        severity: Severity = "error" if bad else "info"
+        findings.append(Finding("physics.integration", name, severity, summary, value))
     return findings
 
 

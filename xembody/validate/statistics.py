@@ -87,25 +87,11 @@ def check_statistics(ctx: Context) -> list[Finding]:
         )
         problems = _stat_problems(entry, a, commanded, st, len(eps))
         if problems:
-            findings.append(
-                Finding(
-                    "structure.statistics",
-                    name,
-                    "error",
-                    "xembody_statistics.json is stale: " + "; ".join(problems[:3]),
-                    problems,
-                )
-            )
+            summary = "xembody_statistics.json is stale: " + "; ".join(problems[:3])
+            findings.append(Finding("structure.statistics", name, "error", summary, problems))
         else:
-            findings.append(
-                Finding(
-                    "structure.statistics",
-                    name,
-                    "info",
-                    f"statistics match the {len(eps)} train episodes ({a.shape[0]} steps)",
-                    len(eps),
-                )
-            )
+            summary = f"statistics match the {len(eps)} train episodes ({a.shape[0]} steps)"
+            findings.append(Finding("structure.statistics", name, "info", summary, len(eps)))
     return findings
 
 

@@ -64,27 +64,15 @@ def check_flags(ctx: Context) -> list[Finding]:
         problems = [p for ep in episodes for p in _flag_problems(ep)]
         bad = sum(bool(_flag_problems(ep)) for ep in episodes)
         if problems:
-            findings.append(
-                Finding(
-                    "structure.flags",
-                    name,
-                    "error",
-                    f"{bad}/{len(episodes)} episode(s) with wrong is_first/is_last: "
-                    + examples(problems),
-                    bad,
-                )
+            summary = f"{bad}/{len(episodes)} episode(s) with wrong is_first/is_last: " + examples(
+                problems
             )
+            findings.append(Finding("structure.flags", name, "error", summary, bad))
         else:
-            findings.append(
-                Finding(
-                    "structure.flags",
-                    name,
-                    "info",
-                    f"{len(episodes)} episodes: one is_first on step 0, one is_last on the "
-                    "last step",
-                    0,
-                )
+            summary = (
+                f"{len(episodes)} episodes: one is_first on step 0, one is_last on the last step"
             )
+            findings.append(Finding("structure.flags", name, "info", summary, 0))
     return findings
 
 
@@ -113,31 +101,21 @@ def check_terminal(ctx: Context) -> list[Finding]:
             if success and not terminated:
                 late.append(ep.episode_id)
         if late:
-            findings.append(
-                Finding(
-                    "structure.terminal",
-                    name,
-                    "warning",
-                    f"{len(late)} successful episode(s) ended by the time limit (terminated=False), "
-                    f"e.g. {late[0]}",
-                    len(late),
-                )
+            summary = (
+                f"{len(late)} successful episode(s) ended by the time limit (terminated=False), "
+                f"e.g. {late[0]}"
             )
+            findings.append(Finding("structure.terminal", name, "warning", summary, len(late)))
         if problems:
             findings.append(
                 Finding("structure.terminal", name, "error", examples(problems), len(problems))
             )
         elif not late:
-            findings.append(
-                Finding(
-                    "structure.terminal",
-                    name,
-                    "info",
-                    f"{n_term} terminated (success/failure), {len(episodes) - n_term} by time "
-                    "limit; is_terminal matches",
-                    n_term,
-                )
+            summary = (
+                f"{n_term} terminated (success/failure), {len(episodes) - n_term} by time "
+                "limit; is_terminal matches"
             )
+            findings.append(Finding("structure.terminal", name, "info", summary, n_term))
     return findings
 
 
@@ -164,25 +142,11 @@ def check_language(ctx: Context) -> list[Finding]:
         distinct = sorted({t for ts in robots.values() for t in ts})
         if len(distinct) > 1:
             detail = "; ".join(f"{r}: {sorted(ts)}" for r, ts in sorted(robots.items()))
-            findings.append(
-                Finding(
-                    "structure.language",
-                    ALL,
-                    "error",
-                    f"task {task!r} has {len(distinct)} instructions across robots ({detail})",
-                    distinct,
-                )
-            )
+            summary = f"task {task!r} has {len(distinct)} instructions across robots ({detail})"
+            findings.append(Finding("structure.language", ALL, "error", summary, distinct))
         elif distinct:
-            findings.append(
-                Finding(
-                    "structure.language",
-                    ALL,
-                    "info",
-                    f"task {task!r}: {distinct[0]!r} on {len(robots)} robot(s)",
-                    distinct,
-                )
-            )
+            summary = f"task {task!r}: {distinct[0]!r} on {len(robots)} robot(s)"
+            findings.append(Finding("structure.language", ALL, "info", summary, distinct))
     return findings
 
 
@@ -195,16 +159,11 @@ def check_metadata(ctx: Context) -> list[Finding]:
         problems: list[str] = []
         warnings: list[str] = []
         if config is None:
-            findings.append(
-                Finding(
-                    "structure.metadata",
-                    name,
-                    "error",
-                    f"embodiment {name!r} is not in the registry: physics checks skipped "
-                    "(pass --registry)",
-                    None,
-                )
+            summary = (
+                f"embodiment {name!r} is not in the registry: physics checks skipped "
+                "(pass --registry)"
             )
+            findings.append(Finding("structure.metadata", name, "error", summary, None))
             continue
         for ep in episodes:
             dof = ep.metadata.get("dof")

@@ -203,20 +203,11 @@ def load_dataset(
         statistics, consumer = consumer, None  # a 1.0.0 build: one file, xembody's layout
     statistics = to_normalize_layout(statistics)
     return LoadedDataset(
-        name=location.name,
-        config=config,
-        version_dir=version_dir,
-        split=split,
-        episodes=tuple(episodes),
-        features=features,
-        split_ids=split_ids,
-        metadata=metadata,
-        statistics=statistics,
-        consumer_statistics=consumer,
-        declared_splits=tuple(declared),
-        source="tfds",
-        provides=frozenset(PROVIDES) - (frozenset() if cams else {"images"}),
-    )
+        name=location.name, config=config, version_dir=version_dir, split=split,
+        episodes=tuple(episodes), features=features, split_ids=split_ids, metadata=metadata,
+        statistics=statistics, consumer_statistics=consumer, declared_splits=tuple(declared),
+        source="tfds", provides=frozenset(PROVIDES) - (frozenset() if cams else {"images"}),
+    )  # fmt: skip
 
 
 def _view_ids(name: str, builder: Any, spec: Any, decoders: Any) -> tuple[str, ...]:

@@ -69,6 +69,22 @@ def closest(name: str, valid: Iterable[str]) -> str:
     return f" (did you mean {matches[0]!r}?)" if matches else ""
 
 
+def check_choice(
+    field: str,
+    value: str,
+    choices: Iterable[str],
+    error: type[XEmbodyError] = ConfigError,
+) -> str:
+    """``value`` if it is one of ``choices``; else ``error`` naming ``field``, the choices and the
+    closest one (``field: expected one of [...], found 'x' (did you mean 'y'?)``)."""
+    valid = list(choices)
+    if value not in valid:
+        raise error(
+            f"{field}: expected one of {valid}, found {value!r}{closest(str(value), valid)}"
+        )
+    return value
+
+
 __all__ = [
     "ConfigError",
     "DatasetError",
@@ -81,5 +97,6 @@ __all__ = [
     "UnknownEmbodimentError",
     "UsageError",
     "XEmbodyError",
+    "check_choice",
     "closest",
 ]

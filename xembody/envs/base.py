@@ -36,7 +36,7 @@ import numpy as np
 
 from xembody.envs.control import TargetPoseTracker
 from xembody.envs.rendering import check_render_quality
-from xembody.errors import EnvError, UsageError
+from xembody.errors import EnvError, UsageError, check_choice
 from xembody.normalize.state import gripper_widths, state_from_poses
 from xembody.robots.transforms import matrix_to_quat_xyzw
 
@@ -122,8 +122,7 @@ class SimArmEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         ``camera_names``: observation image key -> camera, when it differs from :attr:`CAMERAS`.
         """
-        if obs_mode not in OBS_MODES:
-            raise UsageError(f"obs_mode: expected one of {list(OBS_MODES)}, found {obs_mode!r}")
+        check_choice("obs_mode", obs_mode, OBS_MODES, UsageError)
         unknown = [c for c in cameras if c not in self.CAMERAS]
         if unknown:
             raise UsageError(f"cameras: expected names from {list(self.CAMERAS)}, found {unknown}")

@@ -9,17 +9,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from xembody.errors import UsageError
+from xembody.errors import UsageError, check_choice
 
 RENDER_QUALITIES: tuple[str, ...] = ("fast", "full")
 
 
 def check_render_quality(value: str) -> str:
-    if value not in RENDER_QUALITIES:
-        raise UsageError(
-            f"render_quality: expected one of {list(RENDER_QUALITIES)}, found {value!r}"
-        )
-    return value
+    return check_choice("render_quality", value, RENDER_QUALITIES, UsageError)
 
 
 def apply_fast_rendering(rs_env: Any) -> None:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody.errors import UsageError, closest
+from xembody.errors import UsageError, check_choice
 from xembody.normalize.statistics import DatasetStatistics, FeatureStatistics
 
 MODES: tuple[str, ...] = ("mean_std", "bounds")
@@ -67,10 +67,7 @@ class Normalizer:
         mode: str = "mean_std",
         mask: Sequence[bool] | np.ndarray | None = None,
     ) -> Normalizer:
-        if mode not in MODES:
-            raise UsageError(
-                f"mode: expected one of {list(MODES)}, found {mode!r}{closest(mode, MODES)}"
-            )
+        check_choice("mode", mode, MODES, UsageError)
         dim = len(stats.mean)
         m = np.ones(dim, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         if mask is None:
@@ -93,10 +90,7 @@ class Normalizer:
         mask: Sequence[bool] | np.ndarray | None = None,
     ) -> Normalizer:
         """Normalizer for ``feature`` (``"action"``/``"state"``) of ``embodiment`` (``"all"``)."""
-        if feature not in FEATURES:
-            raise UsageError(
-                f"feature: expected one of {list(FEATURES)}, found {feature!r}{closest(feature, FEATURES)}"
-            )
+        check_choice("feature", feature, FEATURES, UsageError)
         entry = stats[embodiment]
         return cls.from_feature(getattr(entry, feature), mode=mode, mask=mask)
 

@@ -196,26 +196,27 @@ class RunningStatistics:
         if self.count == 0:
             raise DatasetError("statistics: no data was added (count is 0)")
 
+    def _stat(self, value: np.ndarray) -> np.ndarray:
+        """A copy of the per-dimension statistic ``value``, once there is data."""
+        self._need_data()
+        return value.copy()
+
     @property
     def mean(self) -> np.ndarray:
-        self._need_data()
-        return self._mean.copy()
+        return self._stat(self._mean)
 
     @property
     def std(self) -> np.ndarray:
         """Population standard deviation (``ddof=0``, as ``numpy.std``)."""
-        self._need_data()
-        return np.sqrt(np.maximum(self._m2 / self.count, 0.0))
+        return np.sqrt(np.maximum(self._stat(self._m2) / self.count, 0.0))
 
     @property
     def min(self) -> np.ndarray:
-        self._need_data()
-        return self._min.copy()
+        return self._stat(self._min)
 
     @property
     def max(self) -> np.ndarray:
-        self._need_data()
-        return self._max.copy()
+        return self._stat(self._max)
 
     def quantile_error_bound(self) -> np.ndarray:
         """Per-dimension bound ``(D,)`` on ``|quantile(q) - numpy.quantile(x, q)|``: the bin width."""

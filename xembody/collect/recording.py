@@ -42,12 +42,15 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from xembody._version import __version__
 from xembody.errors import RecordingError
+
+if TYPE_CHECKING:
+    from xembody.robots.config import RobotConfig
 
 #: Version of this on-disk layout (file attribute ``format``).
 FORMAT_VERSION = 1
@@ -143,6 +146,22 @@ class EpisodeMeta:
             )
         object.__setattr__(self, "success", bool(self.success))
         object.__setattr__(self, "terminated", bool(self.terminated))
+
+    @classmethod
+    def for_robot(
+        cls, config: RobotConfig, *, task: str, session: int, episode_id: int, **fields: Any
+    ) -> EpisodeMeta:
+        """The meta of an episode of robot ``config``: ``robot``, ``joint_names`` and
+        ``control_hz`` from its registry entry, the other fields as given."""
+        return cls(
+            robot=config.name,
+            task=task,
+            session=session,
+            episode_id=episode_id,
+            joint_names=config.joint_names,
+            control_hz=config.control_hz,
+            **fields,
+        )
 
     @property
     def session_id(self) -> str:

@@ -202,13 +202,11 @@ def to_native(
     objects = np.zeros((steps, 0)) if source.object_state is None else source.object_state[sample]
     success = bool(np.any(reward > 0)) if source.success is None else bool(source.success)
     terminated = success if source.terminated is None else bool(source.terminated)
-    meta = EpisodeMeta(
-        robot=config.name,
+    meta = EpisodeMeta.for_robot(
+        config,
         task=task,
         session=session,
         episode_id=episode_id,
-        joint_names=config.joint_names,
-        control_hz=rate,
         instruction=instruction,
         success=success,
         terminated=terminated,

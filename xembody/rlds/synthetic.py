@@ -69,13 +69,11 @@ def synthetic_episode(
             base = xx[None] * 7 + yy[None] * 3 + np.arange(steps)[:, None, None] * 5 + c * 40
             frames = np.stack([base, base * 2 + 17, 255 - base], axis=-1) % 256
             images[camera] = frames.astype(np.uint8)  # (T, H, W, 3)
-    meta = EpisodeMeta(
-        robot=config.name,
+    meta = EpisodeMeta.for_robot(
+        config,
         task=task,
         session=session,
         episode_id=episode_id,
-        joint_names=config.joint_names,
-        control_hz=config.control_hz,
         instruction=instruction if instruction is not None else f"{task.replace('_', ' ')}",
         seed=seed,
         success=success,

@@ -13,6 +13,7 @@ gives them their id and the kinds of data they need (:data:`xembody.validate.epi
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -91,13 +92,7 @@ class Finding:
         object.__setattr__(self, "value", _json_ready(self.value))
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "check": self.check,
-            "embodiment": self.embodiment,
-            "severity": self.severity,
-            "message": self.message,
-            "value": self.value,
-        }
+        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ import numpy as np
 
 from xembody.validate.context import Context
 from xembody.validate.episodes import EpisodeData
-from xembody.validate.report import ALL, Finding, check, examples, outcome
+from xembody.validate.report import ALL, Finding, Severity, check, examples, outcome
 
 
 @check("structure.readable")
@@ -140,13 +140,17 @@ def check_language(ctx: Context) -> list[Finding]:
         findings += outcome("structure.language", name, ok, errors=problems, value=0)
     for task, robots in sorted(per_task.items()):
         distinct = sorted({t for ts in robots.values() for t in ts})
-        if len(distinct) > 1:
-            detail = "; ".join(f"{r}: {sorted(ts)}" for r, ts in sorted(robots.items()))
-            summary = f"task {task!r} has {len(distinct)} instructions across robots ({detail})"
-            findings.append(Finding("structure.language", ALL, "error", summary, distinct))
-        elif distinct:
-            summary = f"task {task!r}: {distinct[0]!r} on {len(robots)} robot(s)"
-            findings.append(Finding("structure.language", ALL, "info", summary, distinct))
+        if not distinct:
+            continue
+        many = len(distinct) > 1
+        detail = "; ".join(f"{r}: {sorted(ts)}" for r, ts in sorted(robots.items()))
+        summary = (
+            f"task {task!r} has {len(distinct)} instructions across robots ({detail})"
+            if many
+            else f"task {task!r}: {distinct[0]!r} on {len(robots)} robot(s)"
+        )
+        severity: Severity = "error" if many else "info"
+        findings.append(Finding("structure.language", ALL, severity, summary, distinct))
     return findings
 
 

@@ -20,7 +20,7 @@ from xembody.collect.manifest import EpisodeRecord, Manifest
 from xembody.collect.recording import EPISODE_PATTERN, read_header, recording_path
 from xembody.collect.schedule import EpisodeJob, plan_jobs
 from xembody.collect.worker import PARTS_DIR, JobResult, WorkerOptions, part_path, record_episode
-from xembody.errors import RecordingError, UsageError
+from xembody.errors import ConfigError, RecordingError
 
 
 @dataclass(frozen=True)
@@ -83,9 +83,9 @@ def collect(config: CollectConfig, *, progress: bool = True) -> CollectSummary:
     from tqdm import tqdm
 
     if config.workers < 1:
-        raise UsageError(f"--workers: expected an integer >= 1, found {config.workers}")
+        raise ConfigError(f"--workers: expected an integer >= 1, found {config.workers}")
     if not 0.0 <= config.options.failure_fraction <= 1.0:
-        raise UsageError(
+        raise ConfigError(
             f"--failure-fraction: expected a number in [0, 1], found {config.options.failure_fraction}"
         )
     jobs = plan_jobs(
@@ -102,7 +102,7 @@ def collect(config: CollectConfig, *, progress: bool = True) -> CollectSummary:
     for parent in (out, *out.parents):
         if parent.exists():
             if not parent.is_dir():
-                raise UsageError(f"--out: {parent} exists and is not a directory")
+                raise ConfigError(f"--out: {parent} exists and is not a directory")
             break
     out.mkdir(parents=True, exist_ok=True)
     manifest = Manifest.load(out)

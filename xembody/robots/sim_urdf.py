@@ -222,8 +222,8 @@ def compile_arm(
 ) -> ArmMJCF:
     """The robosuite MJCF of the arm ``base_link -> ee_link`` of ``urdf`` (module docstring).
 
-    ``gripper="attached"``: everything below ``ee_link`` is dropped, the URDF's own gripper
-    included (a robosuite gripper is attached there, pointing along :func:`approach_axis` and
+    ``gripper="attached"``: everything below ``ee_link``, and every branch off the links after
+    the last arm joint, is dropped, the URDF's own gripper included (a robosuite gripper is attached there, pointing along :func:`approach_axis` and
     turned by ``gripper_roll_deg`` about it). ``gripper="urdf"``: the subtree below
     ``ee_link`` becomes the gripper model, its movable joints must be ``gripper_joints``.
     """
@@ -252,6 +252,16 @@ def compile_arm(
             raise URDFError(f"{path}: arm joint {name!r} is not a movable joint of the URDF")
     if gripper == "attached":
         keep -= below_ee
+        # the URDF's own gripper may also hang beside ee_link (SO-101's jaw): every branch off
+        # the links after the last arm joint goes too
+        chain = model.chain(base_link, ee_link)
+        last = max(i for i, j in enumerate(chain.joints) if j.info.type in MOVABLE_TYPES)
+        tail = chain.links[last + 1 :]
+        for link in tail:
+            for j in children.get(link, []):
+                child = j.find("child").get("link")
+                if child not in chain.links:
+                    keep -= set(_subtree(children, child))
     else:
         found = [n for n, j in movable.items() if j.find("child").get("link") in below_ee]
         if not gripper_joints:

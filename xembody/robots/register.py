@@ -38,7 +38,7 @@ import sysconfig
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict, Unpack
 
 from xembody._atomic import atomic_write_text, locked, remove_stale_temp_files
 from xembody.errors import ConfigError, URDFError
@@ -249,6 +249,19 @@ def _gripper(
     )
 
 
+class EntryFields(TypedDict, total=False):
+    """The optional registry-entry fields of :func:`build_config` (its defaults apply)."""
+
+    base_link: str | None
+    gripper_joints: Sequence[str]
+    gripper_qpos: tuple[float, float] | None
+    control_hz: float
+    workspace: Sequence[tuple[float, float]] | None
+    base_transform: Transform
+    tcp_offset: Transform
+    description: str
+
+
 def build_config(
     name: str,
     *,
@@ -309,19 +322,15 @@ def register_robot(
     ee_link: str,
     gripper_width: tuple[float, float],
     registry: str | os.PathLike[str] | None = None,
-    base_link: str | None = None,
-    gripper_joints: Sequence[str] = (),
-    gripper_qpos: tuple[float, float] | None = None,
-    control_hz: float = 20.0,
-    workspace: Sequence[tuple[float, float]] | None = None,
-    base_transform: Transform = IDENTITY,
-    tcp_offset: Transform = IDENTITY,
-    description: str = "",
     lock_timeout: float = 60.0,
     simulate: bool = False,
     gripper: str = "auto",
+    **fields: Unpack[EntryFields],
 ) -> Registration:
     """Validate and add robot ``name`` to the user registry; see the module docstring.
+
+    ``urdf``, ``ee_link``, ``gripper_width`` and the :class:`EntryFields` are those of
+    :func:`build_config` (with its defaults).
 
     With ``simulate`` the entry gets the ``mujoco_urdf`` simulator
     (:func:`xembody.envs.urdf_robot.simulated_config`: the URDF compiled by MuJoCo, a robosuite
@@ -336,12 +345,13 @@ def register_robot(
     if gripper not in SIM_GRIPPERS:
         raise ConfigError(f"--gripper: expected one of {list(SIM_GRIPPERS)}, found {gripper!r}")
     if simulate:
-        if base_transform != IDENTITY:
+        if fields.get("base_transform", IDENTITY) != IDENTITY:
             raise ConfigError(
                 "--base-transform: a simulated URDF arm's base is its base link (identity)"
             )
-        mode = gripper if gripper != "auto" else ("urdf" if gripper_joints else "parallel")
-        if mode == "parallel" and tcp_offset != IDENTITY:
+        has_joints = bool(fields.get("gripper_joints", ()))
+        mode = gripper if gripper != "auto" else ("urdf" if has_joints else "parallel")
+        if mode == "parallel" and fields.get("tcp_offset", IDENTITY) != IDENTITY:
             raise ConfigError(
                 "--tcp-offset: with an attached parallel gripper its grip site is the TCP"
             )
@@ -352,18 +362,7 @@ def register_robot(
     _, current = _existing(path)
     check_name(name, builtins=builtins, user=set(current), registry_path=path)
     config, report, estimated = build_config(
-        name,
-        urdf=urdf,
-        ee_link=ee_link,
-        gripper_width=gripper_width,
-        base_link=base_link,
-        gripper_joints=gripper_joints,
-        gripper_qpos=gripper_qpos,
-        control_hz=control_hz,
-        workspace=workspace,
-        base_transform=base_transform,
-        tcp_offset=tcp_offset,
-        description=description,
+        name, urdf=urdf, ee_link=ee_link, gripper_width=gripper_width, **fields
     )
     if simulate:
         from xembody.envs.urdf_robot import simulated_config
@@ -395,6 +394,7 @@ def register_robot(
 
 __all__ = [
     "WORKSPACE_FRACTIONS",
+    "EntryFields",
     "Registration",
     "build_config",
     "check_name",

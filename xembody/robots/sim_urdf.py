@@ -27,9 +27,9 @@ A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / `
 in the MJCF (robosuite's names take precedence); joint names are kept, so the simulator's joints
 are the registry's ``joint_names``.
 
-With ``gripper="urdf"`` the subtree below ``ee_link`` is cut off into its own MJCF, a robosuite
-gripper model (one position actuator per gripper joint, ``grip_site`` at the TCP offset); see
-:func:`compile_arm`.
+The URDF's own gripper is not simulated: the links below ``ee_link``, and every branch off the
+links after the last arm joint (SO-101's jaw beside its ``gripper_frame_link``), are dropped, and
+a robosuite gripper is attached at ``right_hand`` (:mod:`xembody.envs.urdf_robot`).
 """
 
 from __future__ import annotations
@@ -65,16 +65,13 @@ ROBOT_VIEW = ("1.0 0 0.4", "0.653 0.271 0.271 0.653")
 class ArmMJCF:
     """The MJCF of one registered URDF arm (see the module docstring).
 
-    ``robot_xml``: the robosuite robot model; ``gripper_xml``: the URDF's own gripper as a
-    robosuite gripper model (``None`` when a robosuite gripper is attached); ``efforts``: the
-    motor limit of each arm joint (registry order); ``gripper_joints``: the gripper model's joints.
+    ``robot_xml``: the robosuite robot model; ``efforts``: the motor limit of each arm joint
+    (registry order).
     """
 
     robot_xml: str
-    gripper_xml: str | None
     joint_names: tuple[str, ...]
     efforts: tuple[float, ...]
-    gripper_joints: tuple[str, ...] = ()
     #: rotation of the attached gripper's mount (``right_hand``) in the ``ee_link`` frame, wxyz
     mount_quat_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
@@ -216,23 +213,18 @@ def compile_arm(
     base_link: str,
     ee_link: str,
     joint_names: Sequence[str],
-    gripper: str = "attached",
-    gripper_joints: Sequence[str] = (),
     gripper_roll_deg: float = 0.0,
 ) -> ArmMJCF:
     """The robosuite MJCF of the arm ``base_link -> ee_link`` of ``urdf`` (module docstring).
 
-    ``gripper="attached"``: everything below ``ee_link``, and every branch off the links after
-    the last arm joint, is dropped, the URDF's own gripper included (a robosuite gripper is attached there, pointing along :func:`approach_axis` and
-    turned by ``gripper_roll_deg`` about it). ``gripper="urdf"``: the subtree below
-    ``ee_link`` becomes the gripper model, its movable joints must be ``gripper_joints``.
+    Everything below ``ee_link``, and every branch off the links after the last arm joint, is
+    dropped (the URDF's own gripper); the robosuite gripper attached at ``right_hand`` points
+    along :func:`approach_axis`, turned by ``gripper_roll_deg`` about it.
     """
     import xml.etree.ElementTree as ET
 
     from xembody.robots.urdf_model import MOVABLE_TYPES, load_urdf
 
-    if gripper not in ("attached", "urdf"):
-        raise URDFError(f"gripper: expected 'attached' or 'urdf', found {gripper!r}")
     path = Path(urdf)
     model = load_urdf(path)
     root = copy.deepcopy(model.root)
@@ -250,42 +242,27 @@ def compile_arm(
     for name in arm:
         if name not in movable:
             raise URDFError(f"{path}: arm joint {name!r} is not a movable joint of the URDF")
-    if gripper == "attached":
-        keep -= below_ee
-        # the URDF's own gripper may also hang beside ee_link (SO-101's jaw): every branch off
-        # the links after the last arm joint goes too
-        chain = model.chain(base_link, ee_link)
-        last = max(i for i, j in enumerate(chain.joints) if j.info.type in MOVABLE_TYPES)
-        tail = chain.links[last + 1 :]
-        for link in tail:
-            for j in children.get(link, []):
-                child = j.find("child").get("link")
-                if child not in chain.links:
-                    keep -= set(_subtree(children, child))
-    else:
-        found = [n for n, j in movable.items() if j.find("child").get("link") in below_ee]
-        if not gripper_joints:
-            raise URDFError(
-                f"{path}: --gripper urdf: no gripper joints given (movable joints below ee_link "
-                f"{ee_link!r}: {found or 'none'})"
-            )
-        missing = [g for g in gripper_joints if g not in found]
-        if missing:
-            raise URDFError(
-                f"{path}: gripper joint(s) {missing} not found below ee_link {ee_link!r} "
-                f"(movable joints there: {found or 'none'})"
-            )
+    keep -= below_ee
+    # the URDF's own gripper may also hang beside ee_link (SO-101's jaw): every branch off the
+    # links after the last arm joint goes too
+    chain = model.chain(base_link, ee_link)
+    last = max(i for i, j in enumerate(chain.joints) if j.info.type in MOVABLE_TYPES)
+    for link in chain.links[last + 1 :]:
+        for j in children.get(link, []):
+            child = j.find("child").get("link")
+            if child not in chain.links:
+                keep -= set(_subtree(children, child))
     for name, j in movable.items():
         child = j.find("child").get("link")
-        if child in keep and name not in arm and child not in below_ee:
+        if child in keep and name not in arm:
             raise _fail(
                 path,
                 j,
                 f"joint {name!r} is movable but not an arm joint of the chain "
                 f"{base_link!r} -> {ee_link!r}; the simulator would leave it unactuated",
             )
-    # drop what is not simulated; check (and resolve the meshes of) what is
-    # a link moved by its own joint needs mass, inertia and collision geometry
+    # drop what is not simulated; check (and resolve the meshes of) what is: a link moved by its
+    # own joint needs mass and inertia
     moving = {j.find("child").get("link") for j in joints if j.get("type") in MOVABLE_TYPES} & keep
     for name, link in links.items():
         if name not in keep:
@@ -321,9 +298,7 @@ def compile_arm(
 
     worldbody = mjcf.find("worldbody")
     assert worldbody is not None
-    base = ET.Element("base_placeholder")
-    base.tag = "body"
-    base.attrib = {"name": "base", "pos": "0 0 0"}
+    base = ET.Element("body", {"name": "base", "pos": "0 0 0"})
     ET.SubElement(base, "inertial", {"pos": "0 0 0", "mass": "0", "diaginertia": "0 0 0"})
     ET.SubElement(
         base,
@@ -350,15 +325,10 @@ def compile_arm(
     ee_body = next((b for b in base.iter("body") if b.get("name") == ee_name), None)
     if ee_body is None:
         raise URDFError(f"{path}: ee_link {ee_link!r} has no body in the compiled model")
-    gripper_xml: str | None = None
-    if gripper == "urdf":
-        gripper_xml = _split_gripper(ee_body, mjcf, tuple(gripper_joints))
-    mount = (1.0, 0.0, 0.0, 0.0)
-    if gripper == "attached":
-        w, x, y, z = MOUNT_QUATS[approach_axis(model, base_link, ee_link)]
-        half = math.radians(gripper_roll_deg) / 2  # then about the approach axis (mount z)
-        c, s_ = math.cos(half), math.sin(half)
-        mount = (w * c - z * s_, x * c + y * s_, y * c - x * s_, z * c + w * s_)
+    w, x, y, z = MOUNT_QUATS[approach_axis(model, base_link, ee_link)]
+    half = math.radians(gripper_roll_deg) / 2  # then about the approach axis (mount z)
+    c, s_ = math.cos(half), math.sin(half)
+    mount = (w * c - z * s_, x * c + y * s_, y * c - x * s_, z * c + w * s_)
     hand = ET.SubElement(
         ee_body,
         "body",
@@ -413,14 +383,7 @@ def compile_arm(
     ET.indent(mjcf)
     return ArmMJCF(
         robot_xml=ET.tostring(mjcf, encoding="unicode"),
-        gripper_xml=gripper_xml,
         joint_names=tuple(arm),
         efforts=tuple(efforts),
-        gripper_joints=tuple(gripper_joints),
         mount_quat_wxyz=mount,
     )
-
-
-def _split_gripper(ee_body: Any, mjcf: Any, joints: tuple[str, ...]) -> str:
-    """Cut the bodies below ``ee_body`` into a robosuite gripper MJCF; returns its text."""
-    raise URDFError("gripper 'urdf': not implemented yet")

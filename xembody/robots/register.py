@@ -17,7 +17,8 @@
    - workspace, when not given, is estimated from the reach ``R`` (:func:`estimate_workspace`):
      ``x in [0.2 R, 0.7 R]``, ``y in [-0.4 R, 0.4 R]``, ``z in [0, 0.58 R]`` (canonical frame,
      rounded inward to the centimetre): a box in front of the base whose farthest corner lies
-     inside the reach sphere.
+     inside the reach sphere; a simulated arm's (``simulate``) reaches down to the table top,
+     ``z >= SIM_TABLE_Z``.
    - gripper: with ``gripper_joints`` the type is ``parallel`` and ``qpos_closed`` / ``qpos_open``
      come from the first joint's limits (the limit nearer zero is "closed", unless
      ``gripper_qpos`` gives them); without joints it is ``parallel`` with the width range only, or
@@ -31,6 +32,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -58,6 +60,9 @@ from xembody.robots.urdf_validation import MOVABLE_TYPES, UrdfReport, validate_u
 
 #: ``--gripper`` of a simulated registration.
 SIM_GRIPPERS: tuple[str, ...] = ("auto", "parallel", "urdf")
+#: The table top in the canonical frame of an arm at the common mount (robosuite's table at 0.8 m,
+#: the base at 0.912 m): the lower bound of a simulated arm's estimated workspace.
+SIM_TABLE_Z = -0.112
 #: Joint samples of the check a simulated registration must pass before it is written.
 SIM_CHECK_SAMPLES = 50
 
@@ -369,6 +374,9 @@ def register_robot(
         from xembody.robots.check import check_robot
 
         config = simulated_config(config, gripper=mode)
+        if estimated:  # mounted at the common place: its workspace reaches down to the table
+            (x, y, (z0, z1)) = config.workspace
+            config = dataclasses.replace(config, workspace=(x, y, (min(z0, SIM_TABLE_Z), z1)))
         check = check_robot(config, samples=SIM_CHECK_SAMPLES)
         if not check.passed:
             raise ConfigError(

@@ -15,10 +15,12 @@ import pytest
 from xembody.errors import ConfigError, EnvError, URDFError, XEmbodyError
 from xembody.robots.register import Registration, register_robot
 from xembody.robots.registry import REGISTRY_ENV
+from xembody.robots.transforms import Transform
 
 ERD = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
 PANDA = ERD / "panda_description/urdf/panda.urdf"
 UR3 = ERD / "ur_description/urdf/ur3_robot.urdf"
+Z1 = ERD / "z1_description/urdf/z1.urdf"
 
 pytestmark = pytest.mark.skipif(not UR3.is_file(), reason="example-robot-data not installed")
 
@@ -32,9 +34,8 @@ def user_registry(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 
 def _register(name: str, urdf: Path, ee_link: str, **kw: Any) -> Registration:
-    return register_robot(
-        name, urdf=urdf, ee_link=ee_link, gripper_width=(0.0, 0.08), simulate=True, **kw
-    )
+    kw.setdefault("gripper_width", (0.0, 0.08))
+    return register_robot(name, urdf=urdf, ee_link=ee_link, simulate=True, **kw)
 
 
 def test_register_env_collect_build(user_registry: Path, tmp_path: Path) -> None:
@@ -132,6 +133,31 @@ def test_missing_inertial_names_the_link(user_registry: Path, tmp_path: Path) ->
     assert not user_registry.exists()
 
 
+def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
+    """z1 with its own jaw (``--gripper urdf``): the jaw becomes a robosuite gripper model, the
+    check passes, and the common gripper command opens it to 80 mm and closes it."""
+    import xembody.envs as envs
+    from xembody.robots.check import check_robot
+
+    result = _register(
+        "jaw_arm", Z1, "link06", gripper="urdf", gripper_joints=("jointGripper",),
+        gripper_width=(0.0, 0.15), tcp_offset=Transform((0.17, 0.0, 0.0)),
+    )  # fmt: skip
+    cfg = result.config
+    assert cfg.simulator is not None and cfg.simulator.gripper == "urdf"
+    assert cfg.gripper.joint_names == ("jointGripper",)
+    assert np.allclose(cfg.T_ee_tcp.translation, [0.17, 0.0, 0.0])
+    assert check_robot(cfg, samples=20).passed
+    env = envs.make("Lift", "jaw_arm", obs_mode="lowdim")
+    obs, _ = env.reset(seed=0)
+    assert obs["state"][7] == pytest.approx(0.08, abs=2e-3)  # opening 1: 80 mm
+    hold = np.zeros(7, np.float32)
+    for _ in range(15):
+        obs, *_ = env.step(hold)  # opening 0: closed
+    assert obs["state"][7] < 2e-3 and env.gripper_qpos()[0] == pytest.approx(0.0, abs=1e-2)
+    env.close()
+
+
 def test_gripper_not_found(user_registry: Path) -> None:
     with pytest.raises(XEmbodyError) as err:
         _register("arm_c", UR3, "tool0", gripper="urdf", gripper_joints=("finger_joint",))
@@ -174,8 +200,6 @@ def test_unreachable_task_refused_before_collection(user_registry: Path, tmp_pat
 
 
 def test_simulated_registration_needs_identity_base(user_registry: Path) -> None:
-    from xembody.robots.transforms import Transform
-
     with pytest.raises(XEmbodyError, match="--base-transform"):
         _register("arm_e", UR3, "tool0", base_transform=Transform((0.0, 0.0, 0.1)))
     assert not user_registry.exists()

@@ -6,7 +6,9 @@ writes the MJCF to a per-process temporary directory and registers a
 ``REGISTERED_ROBOTS`` metaclass), mapped to robosuite's ``FixedBaseRobot``. From then on the robot
 is a robosuite robot like the built-ins: the same task scenes (mounted on the ``RethinkMount``, at
 UR5e's place in front of the table), the same OSC controller, the gripper ``simulator.gripper``
-attached at ``right_hand`` (a robosuite gripper class, e.g. ``PandaGripper``). So
+attached at ``right_hand`` (a robosuite gripper class, e.g. ``PandaGripper``; ``"urdf"``: the
+URDF's own gripper joints, registered as the robosuite gripper ``<Robot>Gripper`` by
+:func:`_register_own_gripper`). So
 :class:`~xembody.envs.env.XEmbodyEnv`, the experts, the calibration, the check, collection and
 the diagnostic serve it through their one code path.
 
@@ -30,8 +32,9 @@ from xembody.robots.config import RobotConfig
 __all__ = ["register_urdf_robot"]
 
 _LOCK = threading.Lock()
-#: robosuite robot name -> the config it was registered from (re-registered when it changes)
-_REGISTERED: dict[str, RobotConfig] = {}
+#: robosuite robot name -> (the config it was registered from, its robosuite (robot, gripper));
+#: re-registered when the config changes
+_REGISTERED: dict[str, tuple[RobotConfig, tuple[str, str]]] = {}
 _TMP: list[Path] = []
 
 
@@ -50,8 +53,9 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
             f"{None if sim is None else sim.backend!r}"
         )
     with _LOCK:
-        if _REGISTERED.get(sim.robot) == config:
-            return sim.robot, sim.gripper
+        done = _REGISTERED.get(sim.robot)
+        if done is not None and done[0] == config:
+            return done[1]
         from xembody._runtime import import_robosuite
 
         import_robosuite()
@@ -60,22 +64,27 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
 
         from xembody.robots.sim_urdf import compile_arm
 
+        own = sim.gripper == OWN_GRIPPER
         arm = compile_arm(
             config.urdf_path,
             base_link=config.base_link,
             ee_link=config.ee_link,
             joint_names=config.joint_names,
             gripper_roll_deg=sim.gripper_roll_deg,
+            own_gripper=config.gripper.joint_names if own else (),
+            T_ee_tcp=config.T_ee_tcp.matrix,
         )
         path = _tmp_dir() / f"{config.name}.xml"
         path.write_text(arm.robot_xml, encoding="utf-8")
+        gripper = sim.gripper
+        if own:
+            gripper = _register_own_gripper(config, arm)
         init_qpos = np.array(sim.init_qpos, dtype=np.float64)
         if init_qpos.shape != (config.dof,):
             raise ConfigError(
                 f"entry {config.name!r}, field 'simulator.init_qpos': expected {config.dof} joint "
                 f"positions, found {init_qpos.shape[0]}"
             )
-        gripper = sim.gripper
         fname = str(path)
 
         def __init__(self: Any, idn: int | str = 0) -> None:
@@ -106,8 +115,61 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
         }
         type(sim.robot, (ManipulatorModel,), namespace)  # the metaclass registers it
         ROBOT_CLASS_MAPPING[sim.robot] = FixedBaseRobot
-        _REGISTERED[sim.robot] = config
+        _REGISTERED[sim.robot] = (config, (sim.robot, gripper))
         return sim.robot, gripper
+
+
+#: ``simulator.gripper`` of an arm that drives the URDF's own gripper joints.
+OWN_GRIPPER = "urdf"
+
+
+def _register_own_gripper(config: RobotConfig, arm: Any) -> str:
+    """Register the URDF's own gripper (``arm.gripper_xml``) as a robosuite gripper; its name.
+
+    One command drives every gripper joint (robosuite's sign integrator, full travel in 10 steps
+    as its grippers): -1 opens to ``gripper.qpos_open``, +1 closes to ``gripper.qpos_closed``.
+    """
+    from robosuite.models.grippers import GRIPPER_MAPPING
+    from robosuite.models.grippers.gripper_model import GripperModel
+
+    name = f"{config.simulator.robot}Gripper" if config.simulator else f"{config.name}Gripper"
+    path = _tmp_dir() / f"{config.name}_gripper.xml"
+    path.write_text(str(arm.gripper_xml), encoding="utf-8")
+    fname = str(path)
+    g = config.gripper
+    n = len(g.joint_names)
+    # robosuite maps -1 / +1 onto the low / high end of each actuator's ctrlrange
+    flip = 1.0 if g.qpos_open < g.qpos_closed else -1.0
+    left, right = arm.gripper_pads
+
+    def __init__(self: Any, idn: int | str = 0) -> None:
+        GripperModel.__init__(self, fname, idn=idn)
+
+    def format_action(self: Any, action: np.ndarray) -> np.ndarray:
+        self.current_action = np.clip(
+            self.current_action + self.speed * np.sign(np.asarray(action)), -1.0, 1.0
+        )
+        return np.full(n, float(self.current_action[0]) * flip)
+
+    namespace: dict[str, Any] = {
+        "__init__": __init__,
+        "__doc__": f"{config.name}'s own gripper ({', '.join(g.joint_names)}) from {config.urdf}",
+        "__module__": __name__,
+        "format_action": format_action,
+        "speed": property(lambda _self: 0.2),
+        "dof": property(lambda _self: 1),
+        "init_qpos": property(lambda _self: np.full(n, g.qpos_open)),
+        "_important_geoms": property(
+            lambda _self: {
+                "left_finger": list(left),
+                "right_finger": list(right),
+                "left_fingerpad": list(left),
+                "right_fingerpad": list(right),
+            }
+        ),
+    }
+    GRIPPER_MAPPING[name] = type(name, (GripperModel,), namespace)
+    return name
 
 
 # ---------------------------------------------------------------------------- registration
@@ -170,14 +232,19 @@ def gripper_tcp(gripper: str) -> np.ndarray:
     model = gm.get_model(mode="mujoco")
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
+    pads = gm.important_geoms
+    return _tcp_from_pads(model, data, pads["left_fingerpad"], pads["right_fingerpad"])
+
+
+def _tcp_from_pads(model: Any, data: Any, left_pads: Any, right_pads: Any) -> np.ndarray:
+    """``T_mount_tcp  # (4, 4)`` of a posed gripper model (see :func:`gripper_tcp`)."""
     sid = next(i for i in range(model.nsite) if model.site(i).name.endswith("grip_site"))
     R_site = data.site_xmat[sid].reshape(3, 3)
 
-    def pads(side: str) -> np.ndarray:
-        names = gm.important_geoms[f"{side}_fingerpad"]
+    def centre(names: Any) -> np.ndarray:
         return np.mean([data.geom_xpos[model.geom(n).id] for n in names], axis=0)
 
-    left, right = pads("left"), pads("right")
+    left, right = centre(left_pads), centre(right_pads)
     a = 0.5 * (left + right)
     a = a / np.linalg.norm(a)
     c = right - left
@@ -192,6 +259,26 @@ def gripper_tcp(gripper: str) -> np.ndarray:
     T[:3, :3] = R_site @ R_site_tcp
     T[:3, 3] = data.site_xpos[sid]
     return T
+
+
+def _own_tcp(config: RobotConfig, arm: Any) -> np.ndarray:
+    """``T_ee_tcp  # (4, 4)`` of the URDF's own gripper: ``config.T_ee_tcp``'s origin, the axes
+    from its pads with the jaws open (:func:`_tcp_from_pads`, in the grip-site frame)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(str(arm.gripper_xml))
+    data = mujoco.MjData(model)
+    g = config.gripper
+    for name in g.joint_names:
+        data.qpos[model.jnt_qposadr[model.joint(name).id]] = g.qpos_open
+    mujoco.mj_kinematics(model, data)
+    T_hand_tcp = _tcp_from_pads(model, data, *arm.gripper_pads)
+    sid = model.site("grip_site").id
+    T_hand_site = np.eye(4)
+    T_hand_site[:3, :3] = data.site_xmat[sid].reshape(3, 3)
+    T_hand_site[:3, 3] = data.site_xpos[sid]
+    T_ee_site = np.asarray(config.T_ee_tcp.matrix)  # the site sits at the given TCP
+    return T_ee_site @ np.linalg.inv(T_hand_site) @ T_hand_tcp
 
 
 def _builtin_gripper(gripper: str) -> Any:
@@ -222,7 +309,9 @@ def _arm_height(xml: str, config: RobotConfig, q: np.ndarray) -> np.ndarray:
 def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> RobotConfig:
     """``config`` made a ``mujoco_urdf`` robot: compiled, gripper attached, initial joints chosen.
 
-    ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along
+    ``gripper="urdf"`` keeps the URDF's own gripper (``config.gripper`` from its joints and
+    width range) with the TCP at ``config.T_ee_tcp``'s origin and its axes from the jaws
+    (:func:`_own_tcp`). ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along
     :func:`xembody.robots.sim_urdf.approach_axis`; the URDF's own gripper links are dropped): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
     its grip site. ``simulator.init_qpos`` is the IK solution, over :data:`IK_SEEDS` seeds, of the
     first of :data:`HOME_POSITIONS` the arm reaches with the gripper down, keeping the arm
@@ -236,11 +325,8 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
     from xembody.robots.sim_urdf import compile_arm
     from xembody.robots.transforms import Transform
 
-    if gripper != "parallel":
-        raise ConfigError(
-            f"--gripper: {gripper!r} is not supported by the mujoco_urdf backend yet; use "
-            "--gripper parallel (a robosuite parallel gripper attached at ee_link)"
-        )
+    if gripper not in ("parallel", OWN_GRIPPER):
+        raise ConfigError(f"--gripper: expected 'parallel' or 'urdf', found {gripper!r}")
     import_robosuite()
     from robosuite.models.robots.robot_model import REGISTERED_ROBOTS
 
@@ -252,24 +338,31 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
             f"name: {config.name!r} would be robosuite robot {robot!r}, which robosuite already "
             "has; choose another name"
         )
-    T_hand_tcp = gripper_tcp(PARALLEL_GRIPPER)
+    own = gripper == OWN_GRIPPER
+    T_hand_tcp = np.eye(4) if own else gripper_tcp(PARALLEL_GRIPPER)
     rng = np.random.default_rng(0)
     init_qpos = None
-    for roll in GRIPPER_ROLLS_DEG:  # the wrist's range may allow only some turns of the gripper
+    for roll in (0.0,) if own else GRIPPER_ROLLS_DEG:  # the wrist may allow only some turns
         arm = compile_arm(
             config.urdf_path,
             base_link=config.base_link,
             ee_link=config.ee_link,
             joint_names=config.joint_names,
             gripper_roll_deg=roll,
+            own_gripper=config.gripper.joint_names if own else (),
+            T_ee_tcp=config.T_ee_tcp.matrix,
         )
-        w, x, y, z = arm.mount_quat_wxyz
-        T_ee_hand = np.eye(4)
-        T_ee_hand[:3, :3] = quat_xyzw_to_matrix(np.array([x, y, z, w]))
-        T_ee_tcp = Transform.from_matrix(T_ee_hand @ T_hand_tcp)
-        provisional = dataclasses.replace(
-            config, gripper=_builtin_gripper(PARALLEL_GRIPPER), T_ee_tcp=T_ee_tcp
-        )
+        if own:
+            T_ee_tcp = Transform.from_matrix(_own_tcp(config, arm))
+            provisional = dataclasses.replace(config, T_ee_tcp=T_ee_tcp)
+        else:
+            w, x, y, z = arm.mount_quat_wxyz
+            T_ee_hand = np.eye(4)
+            T_ee_hand[:3, :3] = quat_xyzw_to_matrix(np.array([x, y, z, w]))
+            T_ee_tcp = Transform.from_matrix(T_ee_hand @ T_hand_tcp)
+            provisional = dataclasses.replace(
+                config, gripper=_builtin_gripper(PARALLEL_GRIPPER), T_ee_tcp=T_ee_tcp
+            )
         kin = Kinematics(provisional)
         lo = np.maximum(kin.lower, -np.pi)
         hi = np.minimum(kin.upper, np.pi)
@@ -294,7 +387,7 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
     sim = SimulatorSpec(
         backend="mujoco_urdf",
         robot=robot,
-        gripper=PARALLEL_GRIPPER,
+        gripper=OWN_GRIPPER if own else PARALLEL_GRIPPER,
         init_qpos=tuple(float(v) for v in np.round(init_qpos, 6)),
         gripper_roll_deg=roll,
     )

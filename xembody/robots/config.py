@@ -156,7 +156,8 @@ class SimulatorSpec:
     """How to build the robot in a simulator (robosuite robot and gripper names).
 
     For ``mujoco_urdf``, ``robot`` is the name the generated robosuite model is registered under,
-    ``gripper`` the robosuite gripper attached at ``ee_link``, and ``init_qpos`` robosuite's initial
+    ``gripper`` the robosuite gripper attached at ``ee_link`` (``"urdf"``: the URDF's own gripper
+    joints), and ``init_qpos`` robosuite's initial
     arm joints (one per ``joint_names``).
     """
 

@@ -339,8 +339,8 @@ def register_robot(
 
     With ``simulate`` the entry gets the ``mujoco_urdf`` simulator
     (:func:`xembody.envs.urdf_robot.simulated_config`: the URDF compiled by MuJoCo, a robosuite
-    parallel gripper attached at ``ee_link`` with its grip site as ``T_ee_tcp``, initial joints
-    by IK), and is written only if ``xembody robots check`` passes on it (URDF FK against the
+    parallel gripper attached at ``ee_link`` with its grip site as ``T_ee_tcp``, or the URDF's own
+    gripper joints with the TCP at ``tcp_offset``, initial joints by IK), and is written only if ``xembody robots check`` passes on it (URDF FK against the
     simulator's TCP site). ``gripper``: ``auto`` (``urdf`` when ``gripper_joints`` are given,
     else ``parallel``), ``parallel`` or ``urdf``.
 

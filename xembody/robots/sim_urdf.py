@@ -27,9 +27,14 @@ A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / `
 in the MJCF (robosuite's names take precedence); joint names are kept, so the simulator's joints
 are the registry's ``joint_names``.
 
-The URDF's own gripper is not simulated: the links below ``ee_link``, and every branch off the
-links after the last arm joint (SO-101's jaw beside its ``gripper_frame_link``), are dropped, and
-a robosuite gripper is attached at ``right_hand`` (:mod:`xembody.envs.urdf_robot`).
+The gripper, either way a robosuite gripper model at ``right_hand`` (:mod:`xembody.envs.urdf_robot`):
+
+- **attached** (default): the links below ``ee_link``, and every branch off the links after the
+  last arm joint (SO-101's jaw beside its ``gripper_frame_link``), are dropped, and a robosuite
+  gripper is attached along :func:`approach_axis`;
+- **own** (``own_gripper``: the URDF's gripper joints): the links after the last arm joint are cut
+  into a gripper MJCF (:func:`_own_gripper`: one position servo per gripper joint, the grip site
+  at the registry's TCP, the pads for robosuite's ``important_geoms``).
 """
 
 from __future__ import annotations
@@ -74,6 +79,10 @@ class ArmMJCF:
     efforts: tuple[float, ...]
     #: rotation of the attached gripper's mount (``right_hand``) in the ``ee_link`` frame, wxyz
     mount_quat_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    #: the URDF's own gripper as a robosuite gripper model (``own_gripper``), else ``None``
+    gripper_xml: str | None = None
+    #: the own gripper's (left, right) finger-pad geoms
+    gripper_pads: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())
 
 
 #: ``right_hand`` rotation (wxyz) that points the attached gripper's z along an ee_link axis.
@@ -214,12 +223,19 @@ def compile_arm(
     ee_link: str,
     joint_names: Sequence[str],
     gripper_roll_deg: float = 0.0,
+    own_gripper: Sequence[str] = (),
+    T_ee_tcp: Any = None,
 ) -> ArmMJCF:
     """The robosuite MJCF of the arm ``base_link -> ee_link`` of ``urdf`` (module docstring).
 
     Everything below ``ee_link``, and every branch off the links after the last arm joint, is
     dropped (the URDF's own gripper); the robosuite gripper attached at ``right_hand`` points
     along :func:`approach_axis`, turned by ``gripper_roll_deg`` about it.
+
+    With ``own_gripper`` (the URDF's gripper joints) the links after the last arm joint are kept
+    and become a robosuite gripper model instead (:attr:`ArmMJCF.gripper_xml`, see
+    :func:`_own_gripper`), mounted at ``right_hand`` on the link of the last arm joint, with its
+    grip site at ``T_ee_tcp  # (4, 4)`` of ``ee_link``.
     """
     import xml.etree.ElementTree as ET
 
@@ -242,19 +258,32 @@ def compile_arm(
     for name in arm:
         if name not in movable:
             raise URDFError(f"{path}: arm joint {name!r} is not a movable joint of the URDF")
-    keep -= below_ee
-    # the URDF's own gripper may also hang beside ee_link (SO-101's jaw): every branch off the
-    # links after the last arm joint goes too
     chain = model.chain(base_link, ee_link)
     last = max(i for i, j in enumerate(chain.joints) if j.info.type in MOVABLE_TYPES)
-    for link in chain.links[last + 1 :]:
-        for j in children.get(link, []):
-            child = j.find("child").get("link")
-            if child not in chain.links:
-                keep -= set(_subtree(children, child))
+    hand_link = chain.links[last + 1]  # the link of the last arm joint
+    tail = set(_subtree(children, hand_link)) - {hand_link}
+    own = tuple(own_gripper)
+    if own:
+        bad = [
+            g for g in own if g not in movable or movable[g].find("child").get("link") not in tail
+        ]
+        if bad:
+            raise URDFError(
+                f"{path}: gripper joint(s) {bad} not found after the last arm joint (movable joints "
+                f"there: {[n for n, j in movable.items() if j.find('child').get('link') in tail]})"
+            )
+    else:
+        keep -= below_ee
+        # the URDF's own gripper may also hang beside ee_link (SO-101's jaw): every branch off
+        # the links after the last arm joint goes too
+        for link in chain.links[last + 1 :]:
+            for j in children.get(link, []):
+                child = j.find("child").get("link")
+                if child not in chain.links:
+                    keep -= set(_subtree(children, child))
     for name, j in movable.items():
         child = j.find("child").get("link")
-        if child in keep and name not in arm:
+        if child in keep and name not in arm and name not in own:
             raise _fail(
                 path,
                 j,
@@ -321,14 +350,33 @@ def compile_arm(
         worldbody.remove(el)
         base.append(el)
     worldbody.append(base)
-    ee_name = rename.get(ee_link, ee_link)
+    ee_name = rename.get(hand_link if own else ee_link, hand_link if own else ee_link)
     ee_body = next((b for b in base.iter("body") if b.get("name") == ee_name), None)
     if ee_body is None:
         raise URDFError(f"{path}: ee_link {ee_link!r} has no body in the compiled model")
+    _name_geoms(base)
+    gripper_xml: str | None = None
+    pads: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())
+    if own:
+        import numpy as np
+
+        T_hand_ee = np.eye(4)
+        for j in chain.joints[last + 1 :]:
+            T_hand_ee = T_hand_ee @ np.asarray(j.origin)
+        gripper_xml, pads = _own_gripper(
+            mjcf,
+            ee_body,
+            own,
+            T_hand_ee @ (np.eye(4) if T_ee_tcp is None else np.asarray(T_ee_tcp)),
+            movable,
+            model.robot_name,
+        )
     w, x, y, z = MOUNT_QUATS[approach_axis(model, base_link, ee_link)]
     half = math.radians(gripper_roll_deg) / 2  # then about the approach axis (mount z)
     c, s_ = math.cos(half), math.sin(half)
     mount = (w * c - z * s_, x * c + y * s_, y * c - x * s_, z * c + w * s_)
+    if own:
+        mount = (1.0, 0.0, 0.0, 0.0)  # the gripper model keeps the link's own frame
     hand = ET.SubElement(
         ee_body,
         "body",
@@ -345,7 +393,6 @@ def compile_arm(
             "fovy": "75",
         },
     )
-    _name_geoms(base)
     # adjacent links never collide (as in the URDF world: ROS, MoveIt). MuJoCo filters parent and
     # child only below a moving parent; a link jointed to a static one (the base) would rub on it.
     contact = mjcf.find("contact")
@@ -386,4 +433,103 @@ def compile_arm(
         joint_names=tuple(arm),
         efforts=tuple(efforts),
         mount_quat_wxyz=mount,
+        gripper_xml=gripper_xml,
+        gripper_pads=pads,
     )
+
+
+#: Position-servo stiffness of an own gripper joint: its URDF effort over this fraction of its range.
+GRIPPER_KP_RANGE = 0.25
+#: Armature of an own gripper joint (kg m^2 or kg): keeps the servo stable at MuJoCo's 2 ms step.
+GRIPPER_ARMATURE = 0.05
+
+
+def _own_gripper(
+    mjcf: Any,
+    hand: Any,
+    joints: tuple[str, ...],
+    T_hand_tcp: Any,
+    movable: dict[str, Any],
+    name: str,
+) -> tuple[str, tuple[tuple[str, ...], tuple[str, ...]]]:
+    """Move the gripper below ``hand`` (its geoms and child bodies) into a robosuite gripper MJCF.
+
+    The root body ``gripper_root`` sits at ``hand``'s frame; ``eef`` (``grip_site``) at
+    ``T_hand_tcp``; one position actuator per gripper joint over its URDF range (all driven by the
+    one command), stiffness :data:`GRIPPER_KP_RANGE`, force limited to the URDF effort. The pads
+    (``important_geoms``) are the geoms moved by the first gripper joint ("right") and the rest
+    ("left": the fixed jaw, or the second joint's); returns the MJCF and ``(left, right)`` pads.
+    """
+    import xml.etree.ElementTree as ET
+
+    import numpy as np
+
+    from xembody.robots.transforms import matrix_to_quat_xyzw
+
+    out = ET.Element("mujoco", {"model": f"{name}_gripper"})
+    ET.SubElement(out, "compiler", {"angle": "radian"})
+    asset = ET.SubElement(out, "asset")
+    world = ET.SubElement(out, "worldbody")
+    root = ET.SubElement(world, "body", {"name": "gripper_root", "pos": "0 0 0"})
+    ET.SubElement(
+        root, "site", {"name": "ft_frame", "pos": "0 0 0", "size": "0.01 0.01 0.01",
+                       "rgba": "1 0 0 1", "type": "sphere", "group": "1"}
+    )  # fmt: skip
+    for el in list(hand):
+        if el.tag in ("geom", "body"):
+            hand.remove(el)
+            root.append(el)
+    q = matrix_to_quat_xyzw(np.asarray(T_hand_tcp)[:3, :3])
+    eef = ET.SubElement(
+        root, "body", {"name": "eef", "pos": " ".join(f"{v:.9g}" for v in T_hand_tcp[:3, 3]),
+                       "quat": f"{q[3]:.9g} {q[0]:.9g} {q[1]:.9g} {q[2]:.9g}"}
+    )  # fmt: skip
+    ET.SubElement(eef, "site", {"name": "grip_site", "pos": "0 0 0", "size": "0.01 0.01 0.01",
+                                "rgba": "1 0 0 0.5", "type": "sphere", "group": "1"})  # fmt: skip
+    ET.SubElement(eef, "site", {"name": "grip_site_cylinder", "pos": "0 0 0", "size": "0.005 10",
+                                "rgba": "0 1 0 0.3", "type": "cylinder", "group": "1"})  # fmt: skip
+    used = {g.get("mesh") for g in root.iter("geom") if g.get("mesh")}
+    src = mjcf.find("asset")
+    for mesh in [] if src is None else list(src):
+        if mesh.get("name") in used:
+            asset.append(copy.deepcopy(mesh))
+    actuator = ET.SubElement(out, "actuator")
+    sides: list[list[str]] = []
+    for jname in joints:
+        body = next(
+            b for b in root.iter("body") if any(j.get("name") == jname for j in b.findall("joint"))
+        )
+        sides.append([str(g.get("name")) for g in body.iter("geom")])
+        joint = next(j for j in body.findall("joint") if j.get("name") == jname)
+        lo, hi = (float(v) for v in str(joint.get("range")).split())
+        limit = movable[jname].find("limit")
+        effort = (
+            float(str(limit.get("effort")))
+            if limit is not None and _positive(limit.get("effort"))
+            else DEFAULT_EFFORT
+        )
+        joint.set("armature", f"{GRIPPER_ARMATURE:g}")
+        ET.SubElement(
+            actuator, "position",
+            {"name": f"gripper_{jname}", "joint": jname, "ctrllimited": "true",
+             "ctrlrange": f"{lo:g} {hi:g}", "kp": f"{effort / (GRIPPER_KP_RANGE * (hi - lo)):g}",
+             "forcelimited": "true", "forcerange": f"{-effort:g} {effort:g}"},
+        )  # fmt: skip
+    moving = {g for side in sides for g in side}
+    if len(sides) == 1:  # the fixed jaw: the other geoms below the hand (else the hand's own)
+        fixed = [str(g.get("name")) for b in root.findall("body") for g in b.iter("geom")]
+        fixed = [g for g in fixed if g not in moving] or [
+            str(g.get("name")) for g in root.findall("geom")
+        ]
+        sides.append(fixed)
+    contact = ET.SubElement(out, "contact")
+    for parent in root.iter("body"):
+        for child in parent.findall("body"):
+            if child.find("joint") is not None:
+                ET.SubElement(contact, "exclude", {"body1": str(parent.get("name")),
+                                                   "body2": str(child.get("name"))})  # fmt: skip
+    sensor = ET.SubElement(out, "sensor")
+    ET.SubElement(sensor, "force", {"name": "force_ee", "site": "ft_frame"})
+    ET.SubElement(sensor, "torque", {"name": "torque_ee", "site": "ft_frame"})
+    ET.indent(out)
+    return ET.tostring(out, encoding="unicode"), (tuple(sides[1]), tuple(sides[0]))

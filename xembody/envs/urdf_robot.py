@@ -39,8 +39,14 @@ _TMP: list[Path] = []
 
 
 def _tmp_dir() -> Path:
+    """This process's directory of generated MJCF files (removed when the process exits)."""
     if not _TMP:
-        _TMP.append(Path(tempfile.mkdtemp(prefix="xembody-mujoco-urdf-")))
+        import atexit
+        import shutil
+
+        path = Path(tempfile.mkdtemp(prefix="xembody-mujoco-urdf-"))
+        atexit.register(shutil.rmtree, path, ignore_errors=True)
+        _TMP.append(path)
     return _TMP[0]
 
 

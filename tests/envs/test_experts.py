@@ -32,3 +32,31 @@ def test_lift_expert_holds_its_position_while_closing() -> None:
     # and a held pose that drifted down is brought back up, not followed
     low = expert.act(_obs(tcp - np.array([0.0, 0.0, 0.003]), cube - np.array([0.0, 0.0, 0.004])))
     assert low[2] > 0
+
+
+def test_lift_expert_lifts_when_the_fingers_settle_not_after_a_fixed_count() -> None:
+    cube = np.array([0.56, 0.0, -0.082])
+    tcp = cube + np.array([0.0, 0.0, 0.005])
+    expert = xe.make_expert("Lift", seed=0)
+    expert.reset()
+    expert.ep.phase = 2
+    widths = [0.080, 0.075, 0.068, 0.056, 0.042, 0.0409, 0.0395, 0.0387, 0.0382]  # closing
+    for w in widths:
+        expert.act(_obs(tcp, cube, width=w))
+        assert expert.ep.phase == 2, f"lifted at {w * 1000:.1f} mm while the fingers still close"
+    expert.act(_obs(tcp, cube, width=0.0381))  # settled: moved 0.1 mm
+    assert expert.ep.phase == 3
+    lift = expert.act(_obs(tcp, cube, width=0.0381))
+    assert lift[2] > 0 and lift[6] < 0.5  # up, still closed
+
+
+def test_lift_expert_waits_at_most_max_close_steps() -> None:
+    from xembody.envs.experts import MAX_CLOSE_STEPS
+
+    cube = np.array([0.56, 0.0, -0.082])
+    expert = xe.make_expert("Lift", seed=0)
+    expert.reset()
+    expert.ep.phase = 2
+    for k in range(MAX_CLOSE_STEPS + 1):  # a width that never settles (1 mm per step)
+        expert.act(_obs(cube + np.array([0.0, 0.0, 0.005]), cube, width=0.08 - 0.001 * k))
+    assert expert.ep.phase == 3

@@ -48,6 +48,13 @@ def _wrap(angle: float, period: float) -> float:
     return float((angle + period / 2) % period - period / 2)
 
 
+#: closing steps before a lift may start, and the most the expert waits for the fingers
+MIN_CLOSE_STEPS = 4
+MAX_CLOSE_STEPS = 16
+#: the fingers have settled when the width changed by less than this in one step (m)
+SETTLED_M = 0.0005
+
+
 @dataclass
 class _Episode:
     phase: int = 0
@@ -59,6 +66,8 @@ class _Episode:
     retries: int = 0
     #: where the TCP holds while the fingers close (fixed at the first close step)
     close_goal: np.ndarray | None = None
+    #: the gripper width at the previous closing step (m)
+    last_width: float | None = None
 
 
 class ScriptedExpert:
@@ -172,7 +181,7 @@ class ScriptedExpert:
 
     # ------------------------------------------------------------------ shared pick sequence
     def _pick(
-        self, p: np.ndarray, R: np.ndarray, obj: np.ndarray, grasp_dz: float
+        self, p: np.ndarray, R: np.ndarray, width: float, obj: np.ndarray, grasp_dz: float
     ) -> np.ndarray | None:
         """Phases 0-2 (hover, descend, close); returns None once the object is held."""
         ep = self.ep
@@ -200,7 +209,13 @@ class ScriptedExpert:
             # teach "dive while closing" (README, "What the diagnostic found").
             if ep.close_goal is None:
                 ep.close_goal = aim + np.array([0.0, 0.0, grasp_dz])
-            self._advance(True, min_count=12)
+            # Lift once the fingers have settled (on the object, or fully closed), not after a
+            # fixed count: a fixed wait leaves steps whose state no longer changes but whose
+            # action does (hold, then lift), and a memoryless policy averages them into a
+            # creeping lift before the fingers hold (panda pooled: lifted at 52 mm).
+            settled = ep.last_width is not None and abs(width - ep.last_width) < SETTLED_M
+            ep.last_width = width
+            self._advance(settled or ep.count >= MAX_CLOSE_STEPS, min_count=MIN_CLOSE_STEPS)
             return self._move(p, R, ep.close_goal, R_goal, CLOSED)
         return None
 
@@ -216,7 +231,7 @@ class LiftExpert(ScriptedExpert):
         cube = objects[0]
         if self.ep.anchor is None:
             self.ep.anchor = cube[:3].copy()
-        a = self._pick(p, R, cube, grasp_dz=0.005)
+        a = self._pick(p, R, width, cube, grasp_dz=0.005)
         if a is not None:
             return a
         if p[2] > self.ep.anchor[2] + 0.03 and self._retry_if_dropped(p, cube[:3]):
@@ -243,7 +258,7 @@ class StackExpert(ScriptedExpert):
     ) -> np.ndarray:
         cube_a, cube_b = objects[0], objects[1]
         ep = self.ep
-        a = self._pick(p, R, cube_a, grasp_dz=0.005)
+        a = self._pick(p, R, width, cube_a, grasp_dz=0.005)
         if a is not None:
             return a
         R_goal = down_rotation(ep.closing_angle or 0.0)
@@ -292,7 +307,7 @@ class PickPlaceCanExpert(ScriptedExpert):
         # aim at the compartment's corner region nearest the robot (the centre is ~0.86 m out)
         target[:2] -= (0.06, 0.07)
         ep = self.ep
-        a = self._pick(p, R, can, grasp_dz=0.01)
+        a = self._pick(p, R, width, can, grasp_dz=0.01)
         if a is not None:
             return a
         R_goal = down_rotation(ep.closing_angle or 0.0)

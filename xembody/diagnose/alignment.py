@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xembody._text import format_table
 from xembody.errors import DatasetError
 
 #: the scaled common action: 1.0 = 0.05 m per step (docs/conventions.md)
@@ -201,17 +202,9 @@ class AlignmentReport:
                 ]
             )
         lines = ["alignment of the training data (common frame; tolerance in brackets)"]
-        lines += [*format_rows(robot_rows), "", *format_rows(pair_rows)]
+        lines += [*format_table(robot_rows), "", *format_table(pair_rows)]
         lines += ["", self.largest]
         return "\n".join(lines)
-
-
-def format_rows(rows: list[list[str]]) -> list[str]:
-    """A text table: columns padded to their widest cell, a dashed rule under the header row."""
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return lines
 
 
 # ------------------------------------------------------------------------------ per robot
@@ -500,7 +493,6 @@ __all__ = [
     "RobotAlignment",
     "Tolerances",
     "alignment_report",
-    "format_rows",
     "grasp_step",
     "mean_quaternion",
     "pair_alignment",

@@ -31,7 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from xembody.diagnose.alignment import AlignmentReport, format_rows
+from xembody._text import format_table
+from xembody.diagnose.alignment import AlignmentReport
 from xembody.diagnose.data import EpisodeArrays, Transitions
 from xembody.diagnose.failures import FAILURES, OUTCOMES, SHORT, RolloutPhases, count_outcomes
 from xembody.diagnose.stats import (
@@ -153,7 +154,7 @@ class DiagnoseResult:
                 f"low-data transfer: each target robot trains on its first "
                 f"{self.config.target_episodes} episodes, the others on all of theirs"
             )
-        lines += format_rows(rows)
+        lines += format_table(rows)
         outcome_rows = [["training", "robot", *(SHORT[o] for o in OUTCOMES)]]
         for run in self.runs:
             for r, counts in run.failures.items():
@@ -162,7 +163,7 @@ class DiagnoseResult:
                 )
         if len(outcome_rows) > 1:
             lines += ["", "closed-loop outcomes (each rollout by the phase it failed in)"]
-            lines += format_rows(outcome_rows)
+            lines += format_table(outcome_rows)
         lines.append("")
         for v in self.verdicts:
             lines.append(v.sentence())

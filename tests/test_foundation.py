@@ -87,3 +87,22 @@ def test_data_errors_are_not_runtime_errors(cls: type) -> None:
 def test_closest_suggests() -> None:
     assert errors.closest("pandaa", ["panda", "ur5e"]) == " (did you mean 'panda'?)"
     assert errors.closest("zzz", ["panda"]) == ""
+
+
+def test_usage_error_is_raised_only_by_the_cli() -> None:
+    """Library code raises ``ConfigError`` or a data error; ``UsageError`` is for CLI flags."""
+    import ast
+    from pathlib import Path
+
+    root = Path(xembody.__file__).parent
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel.startswith("cli/") or rel == "errors.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (isinstance(node, ast.Name) and node.id == "UsageError") or (
+                isinstance(node, ast.alias) and node.name == "UsageError"
+            ):
+                found.append(f"{rel}:{getattr(node, 'lineno', '?')}")
+    assert not found, f"UsageError outside xembody/cli: {found}"

@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 import xembody.envs as xe
 from xembody.envs.calibration import calibrate, format_reports
 from xembody.envs.control import TargetPoseTracker, euler_xyz_to_matrix, matrix_to_euler_xyz
-from xembody.errors import UnknownEmbodimentError, UsageError
+from xembody.errors import ConfigError, UnknownEmbodimentError
 
 HOLD = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
 
@@ -214,7 +214,7 @@ def test_tracker_integrates_deltas_exactly() -> None:
 
 def test_errors_name_field_and_suggest(panda: xe.XEmbodyEnv) -> None:
     with pytest.raises(
-        UsageError, match=r"task: expected one of .* found 'Lfit' \(did you mean 'Lift'\?\)"
+        ConfigError, match=r"task: expected one of .* found 'Lfit' \(did you mean 'Lift'\?\)"
     ):
         xe.make("Lfit", "panda")
     with pytest.raises(
@@ -223,12 +223,12 @@ def test_errors_name_field_and_suggest(panda: xe.XEmbodyEnv) -> None:
     ):
         xe.XEmbodyEnv("Lift", "pandaa")
     with pytest.raises(
-        UsageError, match=r"obs_mode: expected one of \['rgb', 'lowdim'\], found 'depth'"
+        ConfigError, match=r"obs_mode: expected one of \['rgb', 'lowdim'\], found 'depth'"
     ):
         xe.make("Lift", "panda", obs_mode="depth")
-    with pytest.raises(UsageError, match=r"action: expected shape \(7,\), found \(6,\)"):
+    with pytest.raises(ConfigError, match=r"action: expected shape \(7,\), found \(6,\)"):
         panda.step(np.zeros(6, np.float32))
     with pytest.raises(
-        UsageError, match=r"failure_fraction: expected a number in \[0, 1\], found 1.5"
+        ConfigError, match=r"failure_fraction: expected a number in \[0, 1\], found 1.5"
     ):
         xe.make_expert("Lift", 0, failure_fraction=1.5)

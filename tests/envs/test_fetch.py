@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import xembody.envs as xe
 from xembody.envs.fetch import FETCH_TASKS, FetchEnv, fetch_env_id
-from xembody.errors import UnknownEmbodimentError, UsageError
+from xembody.errors import ConfigError, UnknownEmbodimentError
 from xembody.robots import get_robot
 
 HOLD = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
@@ -148,21 +148,21 @@ def test_reach_with_a_proportional_controller() -> None:
 
 
 def test_errors() -> None:
-    with pytest.raises(UsageError, match=r"task: expected one of \['Lift', 'Reach'\] on Fetch"):
+    with pytest.raises(ConfigError, match=r"task: expected one of \['Lift', 'Reach'\] on Fetch"):
         FetchEnv("Stack")
     with pytest.raises(
         UnknownEmbodimentError, match=r"robot 'panda'.*must be 'gymnasium_robotics'"
     ):
         FetchEnv("Lift", "panda")
-    with pytest.raises(UsageError, match=r"cameras: expected names from"):
+    with pytest.raises(ConfigError, match=r"cameras: expected names from"):
         FetchEnv("Lift", cameras=("eye",))
 
 
 def test_step_rejects_bad_actions(lift: FetchEnv) -> None:
     lift.reset(seed=0)
-    with pytest.raises(UsageError, match=r"action: expected shape \(7,\), found \(4,\)"):
+    with pytest.raises(ConfigError, match=r"action: expected shape \(7,\), found \(4,\)"):
         lift.step(np.zeros(4, dtype=np.float32))
-    with pytest.raises(UsageError, match=r"action: expected finite numbers"):
+    with pytest.raises(ConfigError, match=r"action: expected finite numbers"):
         lift.step(np.full(7, np.nan, dtype=np.float32))
 
 

@@ -7,7 +7,7 @@ import pytest
 
 import xembody.envs as xe
 from xembody.envs.env import XEmbodyEnv
-from xembody.errors import UsageError
+from xembody.errors import ConfigError
 from xembody.normalize.rotations import Q_REF_XYZW
 from xembody.normalize.state import state_from_joints
 from xembody.robots.registry import load_registry
@@ -66,7 +66,7 @@ def test_native_start_keeps_robosuites_joints() -> None:
         env.close()
     # robosuite's own home poses: panda's TCP ~12 cm ahead of ur5e's
     assert np.linalg.norm(starts["panda"] - starts["ur5e"]) > 0.05
-    with pytest.raises(UsageError, match=r"start: expected one of \['canonical', 'native'\]"):
+    with pytest.raises(ConfigError, match=r"start: expected one of \['canonical', 'native'\]"):
         xe.make("Lift", "panda", obs_mode="lowdim", start="home")
 
 

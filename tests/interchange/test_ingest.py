@@ -14,7 +14,7 @@ import pytest
 
 from xembody.cli import main
 from xembody.collect.recording import read_recording
-from xembody.errors import ConfigError, RecordingError, UsageError
+from xembody.errors import ConfigError, RecordingError
 from xembody.interchange.ingest import ingest, read_source
 from xembody.normalize.gripper import qpos_to_width
 from xembody.robots.config import RobotConfig
@@ -200,7 +200,9 @@ def test_errors_leave_nothing_behind(tmp_path: Path, z1_registry: Path, z1) -> N
     np.savez(src / "a.npz", joint_positions=joint_wave(z1, t, 0), fps=20.0, **grip)
     np.savez(src / "b.npz", joint_positions=joint_wave(z1, t, 1), **grip)  # no rate
     out = tmp_path / "raw"
-    with pytest.raises(UsageError, match=r"b\.npz: the recording has no timestamps and no rate"):
+    with pytest.raises(
+        RecordingError, match=r"b\.npz: the recording has no timestamps and no rate"
+    ):
         ingest(ROBOT, "npz", src, out, task="push", registry=z1_registry)
     assert not any(out.rglob("*.h5*"))
     summary = ingest(ROBOT, "npz", src, out, task="push", fps=20.0, session=4, registry=z1_registry)
@@ -230,5 +232,9 @@ def test_cli(tmp_path: Path, z1_registry: Path, z1, capsys: pytest.CaptureFixtur
     assert "ingested 1 episodes (4 steps) of 'z1arm', 1 resampled" in capsys.readouterr().out
     assert main([*args, "--session", "0"]) == 2
     assert "error: " in capsys.readouterr().err
+    # a bad value met in library code (ConfigError) is still one error line and exit 2
+    assert main([*args, "--fps", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err == "error: --fps: expected a positive number of Hz, found 0.0\n", err
     assert main([*args[:2], "nosuchbot", *args[3:], "--fps", "20"]) == 2
     assert "unknown embodiment 'nosuchbot'" in capsys.readouterr().err

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from xembody.errors import UsageError
+from xembody.errors import ConfigError, DatasetError
 from xembody.normalize import DatasetStatistics, StatisticsAccumulator
 
 FETCH_MASK = (True, True, True, False, False, False, True)
@@ -63,10 +63,10 @@ def test_mask_is_one_per_embodiment_and_survives_merge() -> None:
     acc = StatisticsAccumulator()
     acc.add_episode("fetch", a, s, FETCH_MASK)
     with pytest.raises(
-        UsageError, match=r"embodiment 'fetch' has mask .* \(one mask per embodiment\)"
+        DatasetError, match=r"embodiment 'fetch' has mask .* \(one mask per embodiment\)"
     ):
         acc.add_episode("fetch", a, s)
-    with pytest.raises(UsageError, match=r"action_mask: expected 7 booleans, found 3"):
+    with pytest.raises(ConfigError, match=r"action_mask: expected 7 booleans, found 3"):
         acc.add_episode("panda", a, s, (True, True, True))
     other = StatisticsAccumulator()
     other.add_episode("fetch", a, s, FETCH_MASK)
@@ -75,8 +75,6 @@ def test_mask_is_one_per_embodiment_and_survives_merge() -> None:
 
 
 def test_bad_mask_in_json_is_refused() -> None:
-    from xembody.errors import DatasetError
-
     rng = np.random.default_rng(3)
     acc = StatisticsAccumulator()
     for a, s in _episodes(rng, 1.0):

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from normalize.normalize_helpers import pose_trajectories, rotations
-from xembody.errors import RecordingError, UsageError
+from xembody.errors import ConfigError, RecordingError
 from xembody.normalize import (
     actions_from_poses,
     integrate_actions,
@@ -107,7 +107,7 @@ def test_single_pose_gives_no_actions_and_gripper_per_action_is_accepted() -> No
 def test_errors_are_pinned() -> None:
     T = np.tile(np.eye(4), (3, 1, 1))
     with pytest.raises(
-        UsageError,
+        ConfigError,
         match=r"rotation: expected one of \['rpy', 'axis_angle'\], found 'rpyy' \(did you mean 'rpy'\?\)",
     ):
         actions_from_poses(T, np.ones(3), rotation="rpyy")
@@ -210,7 +210,7 @@ def test_rotation_delta_encoding_is_inverted_by_decoding(R: np.ndarray, rotation
     angles = encode_rotation_delta(R, rotation)
     assert angles.shape == (16, 3)
     np.testing.assert_allclose(decode_rotation_delta(angles, rotation), R, atol=1e-12)
-    with pytest.raises(UsageError, match=r"rotation"):
+    with pytest.raises(ConfigError, match=r"rotation"):
         encode_rotation_delta(R, "quaternion")
 
 

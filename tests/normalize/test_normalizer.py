@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from xembody.errors import UsageError
+from xembody.errors import ConfigError
 from xembody.normalize import Normalizer, StatisticsAccumulator
 
 
@@ -61,15 +61,15 @@ def test_constant_dimension_is_not_blown_up() -> None:
 def test_normalizer_errors(stats) -> None:  # type: ignore[no-untyped-def]
     result, _, _ = stats
     with pytest.raises(
-        UsageError,
+        ConfigError,
         match=r"feature: expected one of \['action', 'state'\], found 'actions' \(did you mean 'action'\?\)",
     ):
         Normalizer.from_statistics(result, feature="actions")
     with pytest.raises(
-        UsageError, match=r"mode: expected one of \['mean_std', 'bounds'\], found 'minmax'"
+        ConfigError, match=r"mode: expected one of \['mean_std', 'bounds'\], found 'minmax'"
     ):
         Normalizer.from_statistics(result, mode="minmax")
-    with pytest.raises(UsageError, match=r"mask: expected 7 booleans, found shape \(8,\)"):
+    with pytest.raises(ConfigError, match=r"mask: expected 7 booleans, found shape \(8,\)"):
         Normalizer.from_statistics(result, mask=[True] * 8)
-    with pytest.raises(UsageError, match=r"x: expected shape \(\.\.\., 7\), found \(3, 8\)"):
+    with pytest.raises(ConfigError, match=r"x: expected shape \(\.\.\., 7\), found \(3, 8\)"):
         Normalizer.from_statistics(result).normalize(np.zeros((3, 8)))

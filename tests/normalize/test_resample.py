@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from xembody.errors import RecordingError, UsageError
+from xembody.errors import ConfigError, RecordingError
 from xembody.normalize import Trajectory, resample, resample_trajectory
 from xembody.robots import quat_xyzw_to_matrix
 
@@ -88,10 +88,10 @@ def test_other_input_errors() -> None:
         RecordingError, match=r"quats_xyzw: expected unit quaternions, found norm 2 at index 0"
     ):
         resample(t, np.zeros((4, 3)), 2 * q, np.zeros(4), 20)
-    with pytest.raises(UsageError, match=r"rate_hz: expected a positive number, found 0"):
+    with pytest.raises(ConfigError, match=r"rate_hz: expected a positive number, found 0"):
         resample(t, np.zeros((4, 3)), q, np.zeros(4), 0)
     with pytest.raises(
-        UsageError, match=r"gripper_mode: expected one of \['hold', 'nearest'\], found 'hodl'"
+        ConfigError, match=r"gripper_mode: expected one of \['hold', 'nearest'\], found 'hodl'"
     ):
         resample(t, np.zeros((4, 3)), q, np.zeros(4), 20, gripper_mode="hodl")
     one = resample(t[:1], np.zeros((1, 3)), q[:1], np.zeros(1), 20)

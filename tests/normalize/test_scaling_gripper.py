@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from xembody.errors import ConfigError, RecordingError, UsageError
+from xembody.errors import ConfigError, RecordingError
 from xembody.normalize import (
     OUTLIER_THRESHOLD,
     ActionScaler,
@@ -76,7 +76,7 @@ def test_scaler_metadata_and_validation() -> None:
         ConfigError, match=r"translation_bound: expected a positive number, found -1.0"
     ):
         ActionScaler(translation_bound=-1)
-    with pytest.raises(UsageError, match=r"rotation: expected one of .*found 'euler'"):
+    with pytest.raises(ConfigError, match=r"rotation: expected one of .*found 'euler'"):
         ActionScaler(rotation="euler")
     with pytest.raises(
         RecordingError, match=r"actions: expected shape \(\.\.\., 7\), found \(3, 6\)"

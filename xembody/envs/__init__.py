@@ -7,12 +7,17 @@ only when an environment is made).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from xembody._lazy import lazy_exports
 from xembody.envs.fetch import register_fetch_envs
 from xembody.envs.registration import env_id, env_ids, register_all, register_envs
 from xembody.envs.robots import BUILTIN_SIM_ROBOTS, resolve_robot
 from xembody.envs.tasks import TASKS, TaskSpec, get_task
+
+if TYPE_CHECKING:
+    from xembody.envs.env import XEmbodyEnv
+    from xembody.envs.experts import make_expert
 
 __all__ = [
     "BUILTIN_SIM_ROBOTS",
@@ -51,16 +56,9 @@ def make(task: str, robot: str, **kwargs: Any) -> Any:
     return XEmbodyEnv(task, robot, **kwargs)
 
 
-def __getattr__(name: str) -> Any:
-    if name == "XEmbodyEnv":
-        from xembody.envs.env import XEmbodyEnv
-
-        return XEmbodyEnv
-    if name == "make_expert":
-        from xembody.envs.experts import make_expert
-
-        return make_expert
-    raise AttributeError(f"module 'xembody.envs' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(
+    __name__, {"XEmbodyEnv": "xembody.envs.env", "make_expert": "xembody.envs.experts"}
+)
 
 
 register_envs()

@@ -36,7 +36,7 @@ import numpy as np
 
 from xembody.envs.control import TargetPoseTracker
 from xembody.envs.rendering import check_render_quality
-from xembody.errors import EnvError, UsageError, check_choice
+from xembody.errors import ConfigError, EnvError, check_choice
 from xembody.normalize.state import gripper_widths, state_from_poses
 from xembody.robots.transforms import matrix_to_quat_xyzw
 
@@ -122,14 +122,14 @@ class SimArmEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         ``camera_names``: observation image key -> camera, when it differs from :attr:`CAMERAS`.
         """
-        check_choice("obs_mode", obs_mode, OBS_MODES, UsageError)
+        check_choice("obs_mode", obs_mode, OBS_MODES)
         unknown = [c for c in cameras if c not in self.CAMERAS]
         if unknown:
-            raise UsageError(f"cameras: expected names from {list(self.CAMERAS)}, found {unknown}")
+            raise ConfigError(f"cameras: expected names from {list(self.CAMERAS)}, found {unknown}")
         if not (isinstance(image_size, int) and 8 <= image_size <= 1024):
-            raise UsageError(f"image_size: expected an int in [8, 1024], found {image_size!r}")
+            raise ConfigError(f"image_size: expected an int in [8, 1024], found {image_size!r}")
         if render_mode not in (None, "rgb_array"):
-            raise UsageError(f"render_mode: expected None or 'rgb_array', found {render_mode!r}")
+            raise ConfigError(f"render_mode: expected None or 'rgb_array', found {render_mode!r}")
         self.render_quality = check_render_quality(render_quality)
         self.obs_mode = obs_mode
         self.cameras = tuple(cameras) if obs_mode == "rgb" else ()
@@ -331,9 +331,9 @@ class SimArmEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float32)
         if a.shape != (7,):
-            raise UsageError(f"action: expected shape (7,), found {a.shape}")
+            raise ConfigError(f"action: expected shape (7,), found {a.shape}")
         if not np.all(np.isfinite(a)):
-            raise UsageError(f"action: expected finite numbers, found {a.tolist()}")
+            raise ConfigError(f"action: expected finite numbers, found {a.tolist()}")
         raw = self.command_for(np.clip(a, ACTION_LOW, ACTION_HIGH))
         backend_obs = self._step_backend(raw)
         self._step += 1

@@ -30,7 +30,7 @@ from xembody.envs.control import (
     matrix_to_rotvec,
     rotation_angle,
 )
-from xembody.errors import UsageError
+from xembody.errors import ConfigError
 
 AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 #: Start TCP position in the canonical base frame (m): 16 cm above the table's centre line.
@@ -129,7 +129,7 @@ def calibrate(
     """
     bad = [a for a in axes if a not in AXES]
     if bad:
-        raise UsageError(f"axes: expected names from {list(AXES)}, found {bad}")
+        raise ConfigError(f"axes: expected names from {list(AXES)}, found {bad}")
     from xembody.envs.env import XEmbodyEnv
     from xembody.envs.experts import down_rotation
 

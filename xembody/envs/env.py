@@ -49,7 +49,7 @@ from xembody.envs.gripper_control import GripperCalibration, GripperServo, calib
 from xembody.envs.rendering import apply_fast_rendering
 from xembody.envs.robots import SimRobot, resolve_robot
 from xembody.envs.tasks import TaskSpec, get_task
-from xembody.errors import EnvError, UsageError, check_choice
+from xembody.errors import EnvError, check_choice
 
 #: Observation key -> robosuite camera name.
 CAMERAS: dict[str, str] = {"image": "agentview", "wrist_image": "robot0_eye_in_hand"}
@@ -105,7 +105,7 @@ class XEmbodyEnv(SimArmEnv):
         start: str = "canonical",
         **options: Unpack[EnvOptions],
     ) -> None:
-        check_choice("start", start, START_MODES, UsageError)
+        check_choice("start", start, START_MODES)
         self.start = start
         self.task: TaskSpec = get_task(task)
         self.robot: SimRobot = resolve_robot(robot, registry)

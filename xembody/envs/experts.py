@@ -23,7 +23,7 @@ from xembody.envs.control import (
     matrix_to_euler_xyz,
 )
 from xembody.envs.tasks import get_task
-from xembody.errors import UsageError
+from xembody.errors import ConfigError
 from xembody.robots.transforms import quat_xyzw_to_matrix
 
 OPEN, CLOSED = 1.0, 0.0
@@ -87,11 +87,11 @@ class ScriptedExpert:
         self, seed: int | None = None, *, failure_fraction: float = 0.0, action_noise: float = 0.0
     ) -> None:
         if not 0.0 <= failure_fraction <= 1.0:
-            raise UsageError(
+            raise ConfigError(
                 f"failure_fraction: expected a number in [0, 1], found {failure_fraction}"
             )
         if action_noise < 0:
-            raise UsageError(f"action_noise: expected >= 0, found {action_noise}")
+            raise ConfigError(f"action_noise: expected >= 0, found {action_noise}")
         self.rng = np.random.default_rng(seed)
         self.failure_fraction = float(failure_fraction)
         self.action_noise = float(action_noise)
@@ -355,7 +355,7 @@ def make_expert(
     """The scripted expert of ``task``, seeded. Call ``reset()`` at each episode start."""
     get_task(task)
     if task not in EXPERTS:
-        raise UsageError(f"task {task!r}: no scripted expert; experts exist for {sorted(EXPERTS)}")
+        raise ConfigError(f"task {task!r}: no scripted expert; experts exist for {sorted(EXPERTS)}")
     return EXPERTS[task](seed, failure_fraction=failure_fraction, action_noise=action_noise)
 
 

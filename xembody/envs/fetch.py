@@ -49,7 +49,7 @@ import numpy as np
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix
 from xembody.envs.control import TRANSLATION_BOUND_M
 from xembody.envs.tasks import TASKS
-from xembody.errors import UsageError
+from xembody.errors import ConfigError
 
 #: Block rise (m) above its resting height that counts as lifted.
 LIFT_HEIGHT = 0.04
@@ -136,7 +136,7 @@ class FetchEnv(SimArmEnv):
         **options: Unpack[EnvOptions],
     ) -> None:
         if start != "native":
-            raise UsageError(
+            raise ConfigError(
                 f"start: {start!r} is not available on Fetch (gymnasium-robotics resets its own "
                 "arm; the canonical start is implemented for the robosuite arms); use "
                 "start='native'"
@@ -147,7 +147,7 @@ class FetchEnv(SimArmEnv):
         if task not in FETCH_TASKS:
             from xembody.errors import closest
 
-            raise UsageError(
+            raise ConfigError(
                 f"task: expected one of {sorted(FETCH_TASKS)} on Fetch, found {task!r}"
                 f"{closest(task, FETCH_TASKS)}"
             )

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from xembody.errors import UsageError, check_choice
+from xembody.errors import check_choice
 
 RENDER_QUALITIES: tuple[str, ...] = ("fast", "full")
 
 
 def check_render_quality(value: str) -> str:
-    return check_choice("render_quality", value, RENDER_QUALITIES, UsageError)
+    return check_choice("render_quality", value, RENDER_QUALITIES)
 
 
 def apply_fast_rendering(rs_env: Any) -> None:

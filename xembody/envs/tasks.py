@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xembody.errors import UsageError, closest
+from xembody.errors import ConfigError, closest
 
 
 @dataclass(frozen=True)
@@ -89,6 +89,6 @@ def get_task(name: str) -> TaskSpec:
     try:
         return TASKS[name]
     except KeyError:
-        raise UsageError(
+        raise ConfigError(
             f"task: expected one of {sorted(TASKS)}, found {name!r}{closest(name, TASKS)}"
         ) from None

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from xembody.collect.recording import Episode, EpisodeMeta
-from xembody.errors import RecordingError, UsageError
+from xembody.errors import ConfigError, RecordingError
 from xembody.interchange.source import SourceEpisode
 from xembody.robots.config import RobotConfig
 
@@ -83,11 +83,15 @@ def source_times(source: SourceEpisode, fps: float | None) -> np.ndarray:
             raise RecordingError(f"{source.where}, field {exc}") from None
     rate = fps if fps is not None else source.fps
     if rate is None:
-        raise UsageError(
+        raise RecordingError(
             f"{source.where}: the recording has no timestamps and no rate; pass --fps HZ"
         )
     if not (np.isfinite(rate) and rate > 0):
-        raise UsageError(f"--fps: expected a positive number of Hz, found {rate!r}")
+        if fps is not None:
+            raise ConfigError(f"--fps: expected a positive number of Hz, found {rate!r}")
+        raise RecordingError(
+            f"{source.where}, field fps: expected a positive number of Hz, found {rate!r}"
+        )
     return np.arange(source.num_samples, dtype=np.float64) / float(rate)
 
 

@@ -10,15 +10,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from xembody.errors import RecordingError, UsageError, closest
+from xembody.errors import ConfigError, RecordingError, closest
 
 ROTATION_ENCODINGS: tuple[str, ...] = ("rpy", "axis_angle")
 
 
 def check_rotation(rotation: str) -> str:
-    """Return ``rotation`` if it is a known rotation encoding, else raise :class:`UsageError`."""
+    """Return ``rotation`` if it is a known rotation encoding, else raise :class:`ConfigError`."""
     if rotation not in ROTATION_ENCODINGS:
-        raise UsageError(
+        raise ConfigError(
             f"rotation: expected one of {list(ROTATION_ENCODINGS)}, found {rotation!r}"
             f"{closest(str(rotation), ROTATION_ENCODINGS)}"
         )

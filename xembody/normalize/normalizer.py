@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody.errors import UsageError, check_choice
+from xembody.errors import ConfigError, check_choice
 from xembody.normalize.statistics import DatasetStatistics, FeatureStatistics
 
 MODES: tuple[str, ...] = ("mean_std", "bounds")
@@ -46,7 +46,7 @@ class Normalizer:
         sc = np.asarray(self.scale, dtype=np.float64).reshape(-1)
         mask = np.asarray(self.mask, dtype=bool).reshape(-1)
         if not (off.shape == sc.shape == mask.shape):
-            raise UsageError(
+            raise ConfigError(
                 f"Normalizer: expected offset, scale and mask of one length, found "
                 f"{off.shape[0]}, {sc.shape[0]} and {mask.shape[0]}"
             )
@@ -67,13 +67,13 @@ class Normalizer:
         mode: str = "mean_std",
         mask: Sequence[bool] | np.ndarray | None = None,
     ) -> Normalizer:
-        check_choice("mode", mode, MODES, UsageError)
+        check_choice("mode", mode, MODES)
         dim = len(stats.mean)
         m = np.ones(dim, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         if mask is None:
             m[-1] = False
         if m.shape != (dim,):
-            raise UsageError(f"mask: expected {dim} booleans, found shape {m.shape}")
+            raise ConfigError(f"mask: expected {dim} booleans, found shape {m.shape}")
         if mode == "mean_std":
             return cls(np.array(stats.mean), np.array(stats.std), m, mode)
         lo, hi = np.array(stats.q01), np.array(stats.q99)
@@ -90,13 +90,13 @@ class Normalizer:
         mask: Sequence[bool] | np.ndarray | None = None,
     ) -> Normalizer:
         """Normalizer for ``feature`` (``"action"``/``"state"``) of ``embodiment`` (``"all"``)."""
-        check_choice("feature", feature, FEATURES, UsageError)
+        check_choice("feature", feature, FEATURES)
         entry = stats[embodiment]
         return cls.from_feature(getattr(entry, feature), mode=mode, mask=mask)
 
     def _params(self, x: Any) -> tuple[Any, Any, Any]:
         if x.shape[-1] != self.dim:
-            raise UsageError(f"x: expected shape (..., {self.dim}), found {tuple(x.shape)}")
+            raise ConfigError(f"x: expected shape (..., {self.dim}), found {tuple(x.shape)}")
         if _is_torch(x):
             import torch
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xembody.errors import RecordingError, UsageError, closest
+from xembody.errors import ConfigError, RecordingError, closest
 from xembody.normalize._checks import float_array
 from xembody.normalize.rotations import canonical_quat_xyzw, quat_slerp
 
@@ -98,9 +98,9 @@ def resample_trajectory(
     """``trajectory`` resampled at ``rate_hz`` (see the module docstring)."""
     rate = float(rate_hz)
     if not (math.isfinite(rate) and rate > 0):
-        raise UsageError(f"rate_hz: expected a positive number, found {rate_hz!r}")
+        raise ConfigError(f"rate_hz: expected a positive number, found {rate_hz!r}")
     if gripper_mode not in GRIPPER_MODES:
-        raise UsageError(
+        raise ConfigError(
             f"gripper_mode: expected one of {list(GRIPPER_MODES)}, found {gripper_mode!r}"
             f"{closest(str(gripper_mode), GRIPPER_MODES)}"
         )

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from xembody.errors import DatasetError, UsageError
+from xembody.errors import ConfigError, DatasetError
 from xembody.normalize._checks import float_array
 
 if TYPE_CHECKING:
@@ -136,9 +136,9 @@ class RunningStatistics:
 
     def __init__(self, dim: int, *, bins: int = DEFAULT_BINS) -> None:
         if int(dim) < 1:
-            raise UsageError(f"dim: expected a positive integer, found {dim!r}")
+            raise ConfigError(f"dim: expected a positive integer, found {dim!r}")
         if int(bins) < 16:
-            raise UsageError(f"bins: expected an integer >= 16, found {bins!r}")
+            raise ConfigError(f"bins: expected an integer >= 16, found {bins!r}")
         self.dim = int(dim)
         self.bins = int(bins)
         self.count = 0
@@ -176,7 +176,7 @@ class RunningStatistics:
     def merge(self, other: RunningStatistics) -> None:
         """Fold ``other`` (same ``dim``) into this summary; exact, order-independent moments."""
         if other.dim != self.dim:
-            raise UsageError(f"merge: expected dim {self.dim}, found dim {other.dim}")
+            raise ConfigError(f"merge: expected dim {self.dim}, found dim {other.dim}")
         if other.count == 0:
             return
         self._combine(other.count, other._mean, other._m2, other._min, other._max)
@@ -222,7 +222,7 @@ class RunningStatistics:
         self._need_data()
         qs = np.atleast_1d(np.asarray(q, dtype=np.float64))
         if np.any((qs < 0) | (qs > 1)) or not np.all(np.isfinite(qs)):
-            raise UsageError(f"q: expected quantile levels in [0, 1], found {qs.tolist()}")
+            raise ConfigError(f"q: expected quantile levels in [0, 1], found {qs.tolist()}")
         h = (self.count - 1) * qs
         j = np.floor(h).astype(np.int64)
         g = h - j

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody.errors import DatasetError, RecordingError, UsageError
+from xembody.errors import ConfigError, DatasetError, RecordingError
 from xembody.normalize._checks import float_array
 from xembody.normalize.running import DEFAULT_BINS, RunningStatistics
 
@@ -254,7 +254,7 @@ class StatisticsAccumulator:
 
     def _slot(self, embodiment: str) -> tuple[RunningStatistics, RunningStatistics]:
         if not isinstance(embodiment, str) or not embodiment or embodiment in (POOLED, "pooled"):
-            raise UsageError(
+            raise ConfigError(
                 f"embodiment: expected a registry name other than {POOLED!r}, found {embodiment!r}"
             )
         if embodiment not in self._action:
@@ -266,13 +266,13 @@ class StatisticsAccumulator:
     def _set_mask(self, embodiment: str, action_mask: Sequence[bool] | None) -> None:
         mask = (True,) * self.action_dim if action_mask is None else tuple(map(bool, action_mask))
         if len(mask) != self.action_dim:
-            raise UsageError(
+            raise ConfigError(
                 f"action_mask: expected {self.action_dim} booleans, found {len(mask)} "
                 f"for {embodiment!r}"
             )
         known = self._masks.setdefault(embodiment, mask)
         if known != mask:
-            raise UsageError(
+            raise DatasetError(
                 f"action_mask: embodiment {embodiment!r} has mask {list(known)}, found "
                 f"{list(mask)} (one mask per embodiment)"
             )
@@ -299,7 +299,7 @@ class StatisticsAccumulator:
 
     def merge(self, other: StatisticsAccumulator) -> None:
         if (other.action_dim, other.state_dim) != (self.action_dim, self.state_dim):
-            raise UsageError(
+            raise ConfigError(
                 f"merge: expected dims ({self.action_dim}, {self.state_dim}), found "
                 f"({other.action_dim}, {other.state_dim})"
             )

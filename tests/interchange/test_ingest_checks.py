@@ -34,7 +34,7 @@ from xembody.robots.config import RobotConfig, resolve_urdf
 from xembody.robots.registry import load_registry
 
 ROBOT, TASK, RAIL_ROBOT = "panda", "Lift", "railpanda"
-STEP = 40  # where the point faults are put
+STEP = 20  # where the point faults are put (mid-episode: Lift episodes are 38-45 steps)
 Arrays = dict[str, Any]
 
 
@@ -222,7 +222,9 @@ def jump(a: Arrays) -> None:
     a["joint_positions"][STEP:, 0] += 1.0  # panda_joint1: 1 rad in 0.05 s, inside its limits
 
 
-TS_FIELD = r"field timestamps: not increasing at index 41: .* expected strictly increasing times"
+TS_FIELD = (
+    rf"field timestamps: not increasing at index {STEP + 1}: .* expected strictly increasing times"
+)
 # (fault, formats, robot, fault function, expected regexes of the error line besides the input)
 FAULTS: list[tuple[str, tuple[str, ...], str, Callable[[Arrays], None], tuple[str, ...]]] = [
     ("degrees", tuple(WRITERS), ROBOT, degrees,
@@ -232,11 +234,11 @@ FAULTS: list[tuple[str, tuple[str, ...], str, Callable[[Arrays], None], tuple[st
      (r"joint limits: panda_joint\d = [-+]\d+\.\d+ rad at step \d+ outside",
       r"looks like millimetres")),
     ("nan", tuple(WRITERS), ROBOT, nan,
-     (r"field 'joint_positions': expected finite numbers, found NaN or inf at sample 40",)),
+     (rf"field 'joint_positions': expected finite numbers, found NaN or inf at sample {STEP}",)),
     ("inf", ("robomimic", "hdf5", "npz"), ROBOT, inf,
-     (r"field 'gripper_qpos': expected finite numbers, found NaN or inf at sample 40",)),
+     (rf"field 'gripper_qpos': expected finite numbers, found NaN or inf at sample {STEP}",)),
     ("inf", ("lerobot",), ROBOT, inf,  # LeRobot: the gripper joints are joint columns
-     (r"field 'joint_positions': expected finite numbers, found NaN or inf at sample 40",)),
+     (rf"field 'joint_positions': expected finite numbers, found NaN or inf at sample {STEP}",)),
     ("shape", ("robomimic", "hdf5", "npz"), ROBOT, short_gripper,
      (r"field 'gripper_qpos': expected \d+ rows \(one per joint_positions sample\), found \d+",)),
     ("shape", ("lerobot",), ROBOT, too_few_names,
@@ -251,7 +253,7 @@ FAULTS: list[tuple[str, tuple[str, ...], str, Callable[[Arrays], None], tuple[st
       r"workspace: TCP at \(\+250\.\d+, .*\) m at step 0, 250\.\d+ m from the base, outside the "
       r"robot's reach 1\.9\d+ m")),
     ("jump", tuple(WRITERS), ROBOT, jump,
-     (r"joint jump: panda_joint1 moves (0\.99|1\.00)\d\d rad from step 39 to 40 \(0\.05 s\); its "
+     (rf"joint jump: panda_joint1 moves (0\.99|1\.00)\d\d rad from step {STEP - 1} to {STEP} \(0\.05 s\); its "
       r"velocity limit 2\.175 rad/s \(URDF\) allows at most 0\.346\d rad",)),
 ]  # fmt: skip
 CASES = [(f"{fmt}-{name}", fmt, robot, fault, expected)

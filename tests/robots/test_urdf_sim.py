@@ -4,6 +4,8 @@ episode -> collect -> build, in a temporary registry; bad input is one line with
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 import sysconfig
 from collections.abc import Callable
 from pathlib import Path
@@ -45,7 +47,6 @@ def test_register_env_collect_build(user_registry: Path, tmp_path: Path) -> None
     import gymnasium
 
     import xembody.envs as envs
-    from xembody.cli import main
     from xembody.collect.collector import CollectConfig, collect
     from xembody.collect.worker import WorkerOptions
 
@@ -86,11 +87,14 @@ def test_register_env_collect_build(user_registry: Path, tmp_path: Path) -> None
     )  # fmt: skip
     assert summary.recorded == 2
     data = tmp_path / "tfds"
-    rc = main(
-        ["build", "--raw", str(raw), "--configs", "arm_urdf", "--data-dir", str(data),
-         "--no-progress"]
+    # a new process, as a user's next command is: xdemo's TFDS configs are made from the registry
+    # when xembody.rlds.xdemo is first imported, and another test may have imported it already
+    done = subprocess.run(
+        [sys.executable, "-m", "xembody", "build", "--raw", str(raw), "--configs", "arm_urdf",
+         "--data-dir", str(data), "--no-progress"],
+        capture_output=True, text=True, timeout=600, check=False,
     )  # fmt: skip
-    assert rc == 0
+    assert done.returncode == 0, done.stderr[-2000:]
     assert (data / "xdemo" / "arm_urdf").is_dir()
 
 

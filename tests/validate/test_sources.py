@@ -7,17 +7,15 @@ its ``xdemo/all`` build (``conftest.py``). Each source passes clean, reports wha
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
-from validate_recordings import NAME, TASK, task_episodes
+from validate_recordings import NAME, TASK, copy_with_joint_beyond_limit
 
-from xembody.collect.recording import RecordingWriter, recording_path
-from xembody.robots.registry import load_registry
+from xembody.collect.recording import recording_path
 from xembody.validate import ValidationReport, validate_lerobot, validate_raw
 from xembody.validate.run import check_ids
 
@@ -107,19 +105,7 @@ def test_raw_faults_are_named(raw: Path, tmp_path: Path) -> None:
     """A joint past its limit (no build, no quarantine in the way) and an unreadable episode."""
     import h5py
 
-    config = load_registry()["panda"]
-    raw2 = tmp_path / "raw"
-    shutil.copytree(raw, raw2)
-    episodes = task_episodes(config, session=0, episodes=2, steps=30)
-    q = episodes[0].joint_positions.copy()
-    q[12:16, 6] = config.joint_limits[6][1] + 0.1
-    episodes[0] = dataclasses.replace(episodes[0], joint_positions=q)
-    with RecordingWriter(
-        recording_path(raw2, "panda", TASK, 0), robot="panda", task=TASK, session=0,
-        overwrite=True,
-    ) as writer:  # fmt: skip
-        for ep in episodes:
-            writer.append(ep)
+    raw2 = copy_with_joint_beyond_limit(raw, tmp_path / "raw")
     with h5py.File(recording_path(raw2, "ur5e", TASK, 1), "r+") as f:
         f["episode_1/timestamps"][3] = np.nan
 

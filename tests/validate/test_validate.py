@@ -9,7 +9,6 @@ validator only reads the TFDS files, as a consumer would.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import re
 import shutil
@@ -20,9 +19,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from validate_recordings import NAME, TASK, build_all, task_episodes
+from validate_recordings import NAME, TASK, build_all, copy_with_joint_beyond_limit
 
-from xembody.collect.recording import RecordingWriter, recording_path
 from xembody.errors import ConfigError, DatasetNotFoundError
 from xembody.robots.registry import load_registry
 from xembody.validate import Finding, ValidationReport, validate_dataset
@@ -274,19 +272,7 @@ def test_joint_beyond_limit_is_named(raw: Path, tmp_path: Path) -> None:
     """A joint 0.1 rad past its limit, consistent FK (the builder's quarantine is bypassed)."""
     from xembody.rlds import plan
 
-    config = load_registry()["panda"]
-    raw2 = tmp_path / "raw"
-    shutil.copytree(raw, raw2)
-    episodes = task_episodes(config, session=0, episodes=2, steps=30)
-    q = episodes[0].joint_positions.copy()
-    q[12:16, 6] = config.joint_limits[6][1] + 0.1
-    episodes[0] = dataclasses.replace(episodes[0], joint_positions=q)
-    with RecordingWriter(
-        recording_path(raw2, "panda", TASK, 0), robot="panda", task=TASK, session=0,
-        overwrite=True,
-    ) as writer:  # fmt: skip
-        for ep in episodes:
-            writer.append(ep)
+    raw2 = copy_with_joint_beyond_limit(raw, tmp_path / "raw")
     original = plan.check_episode
 
     def lenient(cfg: Any, episode: Any) -> list[str]:

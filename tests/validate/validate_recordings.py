@@ -175,6 +175,29 @@ def write_task_recordings(
     return paths
 
 
+def copy_with_joint_beyond_limit(raw: Path, out: Path) -> Path:
+    """A copy of ``raw`` at ``out`` whose panda session 0 has joint 7 0.1 rad past its upper limit
+    at steps 12-15 (FK consistent: the recording is rewritten from the joints)."""
+    import dataclasses
+    import shutil
+
+    from xembody.robots.registry import load_registry
+
+    config = load_registry()["panda"]
+    shutil.copytree(raw, out)
+    episodes = task_episodes(config, session=0, episodes=2, steps=30)
+    q = episodes[0].joint_positions.copy()
+    q[12:16, 6] = config.joint_limits[6][1] + 0.1
+    episodes[0] = dataclasses.replace(episodes[0], joint_positions=q)
+    with RecordingWriter(
+        recording_path(out, "panda", TASK, 0), robot="panda", task=TASK, session=0,
+        overwrite=True,
+    ) as writer:  # fmt: skip
+        for ep in episodes:
+            writer.append(ep)
+    return out
+
+
 def build_all(raw: Path, data_dir: Path) -> Path:
     """``xdemo/all`` of ``raw`` built into ``data_dir`` by the real builder (16 px images)."""
     from xembody.rlds import plan

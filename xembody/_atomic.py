@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import io
 import os
 import secrets
 import stat
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from xembody.errors import XEmbodyError
 
@@ -72,6 +74,13 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> None:
     """Replace ``path`` by ``text`` atomically; see :func:`atomic_write_bytes`."""
     atomic_write_bytes(path, text.encode(encoding))
+
+
+def atomic_save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 100) -> None:
+    """Save a matplotlib figure to ``path`` atomically (the format from the suffix)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+    atomic_write_bytes(path, buffer.getvalue())
 
 
 def _pid_alive(pid: int) -> bool:

@@ -459,6 +459,8 @@ def write_outputs(result: DiagnoseResult, out: Path, *, plot: bool = True) -> No
 def plot_success(result: DiagnoseResult, path: Path) -> None:
     import matplotlib
 
+    from xembody._atomic import atomic_save_figure
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -486,10 +488,8 @@ def plot_success(result: DiagnoseResult, path: Path) -> None:
     else:
         ax.text(0.5, 0.5, "no closed-loop evaluation", ha="center", transform=ax.transAxes)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=120)
+    atomic_save_figure(fig, path, dpi=120)
     plt.close(fig)
-    tmp.replace(path)
 
 
 __all__ = [

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from xembody._atomic import atomic_write_text
 from xembody.errors import ConfigError
 from xembody.robots.config import RobotConfig
 
@@ -81,7 +82,7 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
             T_ee_tcp=config.T_ee_tcp.matrix,
         )
         path = _tmp_dir() / f"{config.name}.xml"
-        path.write_text(arm.robot_xml, encoding="utf-8")
+        atomic_write_text(path, arm.robot_xml)
         gripper = sim.gripper
         if own:
             gripper = _register_own_gripper(config, arm)
@@ -140,7 +141,7 @@ def _register_own_gripper(config: RobotConfig, arm: Any) -> str:
 
     name = f"{config.simulator.robot}Gripper" if config.simulator else f"{config.name}Gripper"
     path = _tmp_dir() / f"{config.name}_gripper.xml"
-    path.write_text(str(arm.gripper_xml), encoding="utf-8")
+    atomic_write_text(path, str(arm.gripper_xml))
     fname = str(path)
     g = config.gripper
     n = len(g.joint_names)

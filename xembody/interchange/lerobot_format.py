@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from xembody._atomic import atomic_write_text
 from xembody.errors import DatasetError
 
 CODEBASE_VERSION = "v3.0"
@@ -213,7 +214,7 @@ def write_tasks(path: Path, tasks: Sequence[str]) -> None:
 
 def write_json(path: Path, body: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(body, indent=4, ensure_ascii=False) + "\n", encoding="utf-8")
+    atomic_write_text(path, json.dumps(body, indent=4, ensure_ascii=False) + "\n")
 
 
 def feature_stats(values: np.ndarray, valid: np.ndarray | None = None) -> dict[str, Any]:

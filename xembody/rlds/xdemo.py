@@ -37,6 +37,7 @@ from typing import Any, ClassVar
 
 import tensorflow_datasets as tfds
 
+from xembody._atomic import atomic_write_text
 from xembody.errors import DatasetError
 from xembody.rlds.convert import make_example
 from xembody.rlds.features import CAMERAS, FeatureLayout, feature_spec, tfds_features
@@ -405,13 +406,14 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
             "num_quarantined": len(plan.quarantine),
             "episodes": [q.to_dict() for q in plan.quarantine],
         }
-        (target / QUARANTINE_FILE).write_text(json.dumps(quarantine, indent=2) + "\n")
+        atomic_write_text(target / QUARANTINE_FILE, json.dumps(quarantine, indent=2) + "\n")
         split_sizes = {name: int(split.num_examples) for name, split in self.info.splits.items()}
         views = split_views(self._stored_order(plan), self.xdemo_config.pooled)
         self.info.metadata["split_views"] = views  # TFDS writes metadata.json after this method
         self.views = views
         layout = self._resolve_layout()
-        (target / CARD_FILE).write_text(
+        atomic_write_text(
+            target / CARD_FILE,
             dataset_card(
                 plan,
                 self.xdemo_config.name,
@@ -419,7 +421,7 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
                 split_sizes,
                 cameras=layout.cameras,
                 views=views,
-            )
+            ),
         )
 
 

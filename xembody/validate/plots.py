@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from xembody._atomic import atomic_save_figure
 from xembody.validate.context import ACTION_DIMS, STATE_DIMS, Context
 
 TRAJECTORIES_PER_ROBOT = 4
@@ -72,7 +73,7 @@ def _histograms(
     fig.legend(handles, labels, loc="upper center", ncol=max(1, len(labels)), fontsize=10,
                frameon=False, bbox_to_anchor=(0.5, 0.95))  # fmt: skip
     fig.tight_layout(rect=(0, 0, 1, 0.90))
-    fig.savefig(path, dpi=90)
+    atomic_save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path
 
@@ -118,7 +119,7 @@ def _trajectories(ctx: Context, path: Path) -> Path:
         fontsize=11,
     )
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.savefig(path, dpi=90)
+    atomic_save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path
 

@@ -1,0 +1,86 @@
+"""Training-seed spread of the diagnostic's single and pooled policies (not part of `make test`).
+
+Trains, for each seed, a single-robot policy per robot and one embodiment-blind pooled policy with
+the diagnostic's own functions and defaults (10,000 steps, input noise 0.02, successful episodes),
+rolls each out ``--rollouts`` times on its robot(s) with the diagnostic's seeds, and prints the
+success per seed and the mean. Example (about 15 min on 2 cores)::
+
+    python tools/seed_spread.py --data-dir tfds --robots panda,ur5e,kinova3 --seeds 0,1,2 --rollouts 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from multiprocessing import Pool
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _rollouts(args: tuple[dict, Any, str, str, list[int]]) -> list[str]:
+    import torch
+
+    from xembody.diagnose.evaluate import make_eval_env, policy_fn, rollout_seed, run_rollout
+    from xembody.diagnose.models import make_policy
+
+    torch.set_num_threads(1)
+    state_dict, spec, task, robot, indices = args
+    model = make_policy(spec)
+    model.load_state_dict(state_dict)
+    model.eval()
+    act = policy_fn(model)
+    env = make_eval_env(task, robot)
+    try:
+        return [run_rollout(env, act, rollout_seed(0, i)).outcome for i in indices]
+    finally:
+        env.close()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data-dir", required=True)
+    parser.add_argument("--task", default="Lift")
+    parser.add_argument("--robots", default="panda,ur5e,kinova3")
+    parser.add_argument("--seeds", default="0,1,2")
+    parser.add_argument("--rollouts", type=int, default=30)
+    parser.add_argument("--steps", type=int, default=10_000)
+    parser.add_argument("--json", type=Path, default=None, help="also write the results here")
+    args = parser.parse_args()
+
+    from xembody.diagnose.data import load_episodes, transitions_from_episodes
+    from xembody.diagnose.models import PolicySpec
+    from xembody.diagnose.train import TrainConfig, train_bc
+
+    robots = args.robots.split(",")
+    kw: dict[str, Any] = {"data_dir": args.data_dir, "successful_only": True}
+    sets = {f"single {r}": (load_episodes(f"xdemo/{r}", "train", **kw), [r]) for r in robots}
+    pooled = [e for r in robots for e in load_episodes("xdemo/all", "train", embodiments=[r], **kw)]
+    sets["pooled"] = (pooled, robots)
+    results: dict[str, dict[int, float]] = {}
+    with Pool(2) as pool:
+        for seed in map(int, args.seeds.split(",")):
+            for name, (episodes, evaluated) in sets.items():
+                data = transitions_from_episodes(episodes)
+                spec = PolicySpec(obs_dim=data.obs.shape[1])
+                config = TrainConfig(steps=args.steps, seed=seed, obs_noise=0.02)
+                model = train_bc(data, spec, config)
+                weights = {k: v.clone() for k, v in model.state_dict().items()}
+                for robot in evaluated:
+                    halves = [list(range(k, args.rollouts, 2)) for k in (0, 1)]
+                    jobs = [(weights, spec, args.task, robot, h) for h in halves]
+                    outcomes = [o for part in pool.map(_rollouts, jobs) for o in part]
+                    rate = float(np.mean([o == "success" for o in outcomes]))
+                    results.setdefault(f"{name} on {robot}", {})[seed] = rate
+                    print(f"seed {seed}: {name} on {robot}: {100 * rate:.0f}%", flush=True)
+    for key, by_seed in results.items():
+        xs = 100 * np.array(list(by_seed.values()))
+        print(f"{key}: mean {xs.mean():.0f}%, seeds {[round(x) for x in xs]}")
+    if args.json is not None:
+        args.json.write_text(json.dumps(results, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -104,7 +104,7 @@ def run() -> list[BenchRow]:
         states_and_actions_from_poses,
         tcp_poses,
     )
-    from xembody.normalize.gripper import qpos_to_opening, qpos_to_width
+    from xembody.normalize.gripper import OPENING_SCALE_M, qpos_to_opening, qpos_to_width
     from xembody.normalize.rotations import hemisphere_quat_xyzw, matrix_to_quat_xyzw, matrix_to_rpy
     from xembody.robots.kinematics import kinematics_for
 
@@ -135,7 +135,7 @@ def run() -> list[BenchRow]:
         if prev is None:
             return state, None
         rpy = matrix_to_rpy(T[:3, :3] @ prev[:3, :3].T)
-        opening = (w - w_lo) / (w_hi - w_lo)
+        opening = min(max(w / OPENING_SCALE_M, 0.0), 1.0)  # one physical scale (conventions)
         raw = np.concatenate([T[:3, 3] - prev[:3, 3], rpy, [opening]])
         scaled = np.clip(raw / bounds, -1.0, 1.0)
         scaled[6] = min(max(raw[6], 0.0), 1.0)

@@ -12,30 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
-from multiprocessing import Pool
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-
-def _rollouts(args: tuple[dict, Any, str, str, list[int]]) -> list[str]:
-    import torch
-
-    from xembody.diagnose.evaluate import make_eval_env, policy_fn, rollout_seed, run_rollout
-    from xembody.diagnose.models import make_policy
-
-    torch.set_num_threads(1)
-    state_dict, spec, task, robot, indices = args
-    model = make_policy(spec)
-    model.load_state_dict(state_dict)
-    model.eval()
-    act = policy_fn(model)
-    env = make_eval_env(task, robot)
-    try:
-        return [run_rollout(env, act, rollout_seed(0, i)).outcome for i in indices]
-    finally:
-        env.close()
 
 
 def main() -> int:
@@ -50,6 +30,7 @@ def main() -> int:
     args = parser.parse_args()
 
     from xembody.diagnose.data import load_episodes, transitions_from_episodes
+    from xembody.diagnose.evaluate import RolloutJob, RolloutPool
     from xembody.diagnose.models import PolicySpec
     from xembody.diagnose.train import TrainConfig, train_bc
 
@@ -59,19 +40,16 @@ def main() -> int:
     pooled = [e for r in robots for e in load_episodes("xdemo/all", "train", embodiments=[r], **kw)]
     sets["pooled"] = (pooled, robots)
     results: dict[str, dict[int, float]] = {}
-    with Pool(2) as pool:
+    with RolloutPool(workers=2) as pool:  # the diagnostic's rollouts: same envs, same seeds
         for seed in map(int, args.seeds.split(",")):
             for name, (episodes, evaluated) in sets.items():
                 data = transitions_from_episodes(episodes)
                 spec = PolicySpec(obs_dim=data.obs.shape[1])
                 config = TrainConfig(steps=args.steps, seed=seed, obs_noise=0.02)
                 model = train_bc(data, spec, config)
-                weights = {k: v.clone() for k, v in model.state_dict().items()}
-                for robot in evaluated:
-                    halves = [list(range(k, args.rollouts, 2)) for k in (0, 1)]
-                    jobs = [(weights, spec, args.task, robot, h) for h in halves]
-                    outcomes = [o for part in pool.map(_rollouts, jobs) for o in part]
-                    rate = float(np.mean([o == "success" for o in outcomes]))
+                jobs = [RolloutJob(args.task, robot, args.rollouts) for robot in evaluated]
+                for robot, phases in zip(evaluated, pool.run(model, jobs), strict=True):
+                    rate = float(np.mean([p.outcome == "success" for p in phases]))
                     results.setdefault(f"{name} on {robot}", {})[seed] = rate
                     print(f"seed {seed}: {name} on {robot}: {100 * rate:.0f}%", flush=True)
     for key, by_seed in results.items():

@@ -1,4 +1,4 @@
-"""Scripted experts' closing rule, without a simulator (README "What the diagnostic found")."""
+"""Scripted experts' closing rule, without a simulator (README "What it found")."""
 
 from __future__ import annotations
 

@@ -206,7 +206,7 @@ class ScriptedExpert:
             # Hold where the closing started. Following the object instead is a feedback loop:
             # fingers that press the object into the table (the Robotiq linkages do, ~1 mm at
             # contact) move it down, the goal follows, the arm pushes harder, and the demos
-            # teach "dive while closing" (README, "What the diagnostic found").
+            # teach "dive while closing" (README, "What it found").
             if ep.close_goal is None:
                 ep.close_goal = aim + np.array([0.0, 0.0, grasp_dz])
             # Lift once the fingers have settled (on the object, or fully closed), not after a

@@ -76,3 +76,17 @@ def test_counts_have_every_outcome_and_reject_unknown_ones() -> None:
 def test_mismatched_lengths_are_rejected() -> None:
     with pytest.raises(DatasetError, match="equal length"):
         classify_rollout(np.zeros((5, 3)), np.zeros((4, 3)), np.zeros((4, 7)), False)
+
+
+def test_a_cube_held_to_the_end_but_not_lifted_is_timed_out_not_missed() -> None:
+    """With the finger gaps: closed on the object (fingers stopped at 39 mm), the TCP still at it,
+    the cube risen only 8 mm (under lift_m): held, never lifted. Fingers closed on nothing (0 mm)
+    stay "closed and missed"."""
+    tcp, obj, act = _rollout(reach=0.01, close_at=12, lift=0.008)
+    held = np.full(T + 1, 0.039)
+    assert classify_rollout(tcp, obj, act, success=False, width=held).outcome == "timed_out"
+    empty = np.where(np.arange(T + 1) < 14, 0.08, 0.0)
+    assert classify_rollout(tcp, obj, act, success=False, width=empty).outcome == "closed_missed"
+    # open again at the end: not held
+    tcp, obj, act = _rollout(reach=0.01, close_at=12, reopen_at=25)
+    assert classify_rollout(tcp, obj, act, success=False, width=held).outcome == "closed_missed"

@@ -126,6 +126,7 @@ def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> R
     obs, info = env.reset(seed=env_seed)
     getattr(act, "reset", lambda: None)()
     tcp, obj, actions = [obs["state"][:3]], [obs["object_state"][:3]], []
+    width = [obs["state"][7]]
     done = success = False
     while not done:
         a = act(obs)
@@ -133,9 +134,12 @@ def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> R
         actions.append(a)
         tcp.append(obs["state"][:3])
         obj.append(obs["object_state"][:3])
+        width.append(obs["state"][7])
         success = success or bool(info.get("success", False))
         done = terminated or truncated
-    return classify_rollout(np.stack(tcp), np.stack(obj), np.stack(actions), success)
+    return classify_rollout(
+        np.stack(tcp), np.stack(obj), np.stack(actions), success, width=np.array(width)
+    )
 
 
 @dataclass(frozen=True)

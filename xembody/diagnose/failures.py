@@ -12,7 +12,10 @@ the policy's actions ``(T, 7)`` (``action[t]`` chosen at observation ``t``). In 
 3. the TCP never came within ``reach_m`` of the object: ``never_reached``;
 4. the commanded opening was never below ``close_below`` while within ``reach_m``:
    ``reached_no_close``;
-5. otherwise (closed near the object, the object never rose): ``closed_missed``.
+5. with the finger gaps ``width`` given: still commanded closed at the end, the fingers stopped
+   wider than ``held_width_m`` (something is between them) and the TCP within ``reach_m`` of the
+   object: it was held to the end but never lifted ``lift_m``, ``timed_out``;
+6. otherwise (closed near the object, the object never rose): ``closed_missed``.
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ class Thresholds:
     close_below: float = 0.5
     lift_m: float = 0.01
     left_hand_m: float = 0.02
+    #: fingers commanded closed that stop wider than this hold something
+    held_width_m: float = 0.005
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,7 @@ def classify_rollout(
     actions: np.ndarray,
     success: bool,
     thresholds: Thresholds | None = None,
+    width: np.ndarray | None = None,
 ) -> RolloutPhases:
     """Classify one rollout (see the module docstring); ``tcp`` and ``object_pos`` ``(T + 1, 3)``
     (or ``(T, 3)``), ``actions`` ``(T, 7)``."""
@@ -90,6 +96,13 @@ def classify_rollout(
         outcome = "never_reached"
     elif not closed_near:
         outcome = "reached_no_close"
+    elif (
+        width is not None
+        and act[-1, 6] < th.close_below
+        and float(np.asarray(width, dtype=np.float64).reshape(-1)[-1]) > th.held_width_m
+        and dist[-1] <= th.reach_m
+    ):
+        outcome = "timed_out"  # held to the end, never lifted lift_m
     else:
         outcome = "closed_missed"
     return RolloutPhases(

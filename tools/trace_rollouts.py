@@ -24,7 +24,7 @@ import numpy as np
 def _trace(args: tuple[dict, Any, str, str, list[int]]) -> list[dict[str, Any]]:
     import torch
 
-    from xembody.diagnose.evaluate import make_eval_env, policy_fn, rollout_seed
+    from xembody.diagnose.evaluate import make_eval_env, policy_fn, rollout_seed, trace_rollout
     from xembody.diagnose.models import make_policy
 
     torch.set_num_threads(1)
@@ -37,23 +37,17 @@ def _trace(args: tuple[dict, Any, str, str, list[int]]) -> list[dict[str, Any]]:
     traces = []
     try:
         for i in indices:
-            obs, _ = env.reset(seed=rollout_seed(0, i))
-            act.reset()  # type: ignore[attr-defined]
-            tr: dict[str, Any] = {"rollout": i, "tcp": [], "object": [], "width": [], "action": []}
-            done = success = False
-            while True:
-                tr["tcp"].append(obs["state"][:3].tolist())
-                tr["object"].append(obs["object_state"][:3].tolist())
-                tr["width"].append(float(obs["state"][7]))
-                if done:
-                    break
-                a = act(obs)
-                tr["action"].append(a.tolist())
-                obs, _, terminated, truncated, info = env.step(a)
-                success = success or bool(info.get("success", False))
-                done = terminated or truncated
-            tr["success"] = success
-            traces.append(tr)
+            t = trace_rollout(env, act, rollout_seed(0, i))
+            traces.append(
+                {
+                    "rollout": i,
+                    "tcp": t.tcp.tolist(),
+                    "object": t.obj.tolist(),
+                    "width": t.width.tolist(),
+                    "action": t.actions.tolist(),
+                    "success": t.success,
+                }
+            )
     finally:
         env.close()
     return traces

@@ -56,3 +56,20 @@ def test_the_seed_changes_the_rollouts(model: torch.nn.Module) -> None:
 def test_workers_must_be_positive() -> None:
     with pytest.raises(ConfigError, match="workers"):
         RolloutPool(0)
+
+
+def test_a_traced_expert_rollout_is_classified_a_success() -> None:
+    """trace_rollout keeps every step (T + 1 observations, T actions); run_rollout classifies the
+    same episode from it."""
+    import xembody.envs as xe
+    from xembody.diagnose.evaluate import make_eval_env, run_rollout, trace_rollout
+
+    env = make_eval_env("Lift", "panda", None, 80, "canonical")
+    expert = xe.make_expert("Lift", seed=0)
+    trace = trace_rollout(env, expert.act, env_seed=1000)
+    assert trace.success
+    assert len(trace.tcp) == len(trace.obj) == len(trace.width) == len(trace.actions) + 1
+    assert trace.obj[-1, 2] - trace.obj[0, 2] > 0.01  # the cube went up
+    expert = xe.make_expert("Lift", seed=0)
+    assert run_rollout(env, expert.act, env_seed=1000).outcome == "success"
+    env.close()

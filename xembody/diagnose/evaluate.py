@@ -121,8 +121,19 @@ def make_eval_env(
     return envs.make(task, robot, start=start, **kwargs)
 
 
-def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> RolloutPhases:
-    """One seeded episode of ``act`` in ``env``, classified from what it observed."""
+@dataclass(frozen=True)
+class RolloutTrace:
+    """What one closed-loop episode observed and did: ``T + 1`` observations, ``T`` actions."""
+
+    tcp: np.ndarray  # (T + 1, 3) state TCP position, canonical frame (m)
+    obj: np.ndarray  # (T + 1, 3) first object's position (m)
+    width: np.ndarray  # (T + 1,) state gripper width (m)
+    actions: np.ndarray  # (T, 7) the scaled common actions sent
+    success: bool  # the env reported success at some step
+
+
+def trace_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> RolloutTrace:
+    """One seeded episode of ``act`` in ``env``, every step kept."""
     obs, info = env.reset(seed=env_seed)
     getattr(act, "reset", lambda: None)()
     tcp, obj, actions = [obs["state"][:3]], [obs["object_state"][:3]], []
@@ -137,9 +148,13 @@ def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> R
         width.append(obs["state"][7])
         success = success or bool(info.get("success", False))
         done = terminated or truncated
-    return classify_rollout(
-        np.stack(tcp), np.stack(obj), np.stack(actions), success, width=np.array(width)
-    )
+    return RolloutTrace(np.stack(tcp), np.stack(obj), np.array(width), np.stack(actions), success)
+
+
+def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> RolloutPhases:
+    """One seeded episode of ``act`` in ``env``, classified from what it observed."""
+    t = trace_rollout(env, act, env_seed)
+    return classify_rollout(t.tcp, t.obj, t.actions, t.success, width=t.width)
 
 
 @dataclass(frozen=True)
@@ -292,6 +307,7 @@ __all__ = [
     "EVAL_SEED_OFFSET",
     "RolloutJob",
     "RolloutPool",
+    "RolloutTrace",
     "clip_action",
     "closed_loop_success",
     "episode_mse",
@@ -301,4 +317,5 @@ __all__ = [
     "rollout_seed",
     "run_rollout",
     "squared_errors",
+    "trace_rollout",
 ]

@@ -483,3 +483,21 @@ def test_import_is_light() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_urdf_simulated_arm_shares_the_robosuite_scene() -> None:
+    """cross.workspace compares grasp positions within one scene layout: a ``mujoco_urdf`` arm is
+    mounted in robosuite's task scene, so it is compared with the robosuite arms."""
+    import dataclasses
+
+    from xembody.validate.context import Context
+    from xembody.validate.cross import _scene
+
+    panda = load_registry()["panda"]
+    assert panda.simulator is not None
+    urdf = dataclasses.replace(
+        panda, simulator=dataclasses.replace(panda.simulator, backend="mujoco_urdf")
+    )
+    ctx = Context(data=None, configs={"panda": panda, "mine": urdf}, episodes={})  # type: ignore[arg-type]
+    assert _scene(ctx, "mine") == _scene(ctx, "panda") == "robosuite"
+    assert _scene(ctx, "unknown") == "?"

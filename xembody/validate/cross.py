@@ -181,10 +181,16 @@ def grasp_points(episodes: list[EpisodeData]) -> np.ndarray:
     return np.array(points).reshape(-1, 3)
 
 
+#: simulator backend -> scene layout: a ``mujoco_urdf`` arm is mounted in robosuite's task scene
+SCENE_OF_BACKEND: dict[str, str] = {"mujoco_urdf": "robosuite"}
+
+
 def _scene(ctx: Context, robot: str) -> str:
-    """The simulator backend ``robot`` was recorded in (its scene layout), ``"?"`` if unknown."""
+    """The scene layout ``robot`` was recorded in (its simulator backend's), ``"?"`` if unknown."""
     config = ctx.configs.get(robot)
-    return config.simulator.backend if config is not None and config.simulator else "?"
+    if config is None or not config.simulator:
+        return "?"
+    return SCENE_OF_BACKEND.get(config.simulator.backend, config.simulator.backend)
 
 
 @check("cross.workspace", "state")

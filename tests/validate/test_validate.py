@@ -496,7 +496,10 @@ def test_a_urdf_simulated_arm_shares_the_robosuite_scene() -> None:
     panda = load_registry()["panda"]
     assert panda.simulator is not None
     urdf = dataclasses.replace(
-        panda, simulator=dataclasses.replace(panda.simulator, backend="mujoco_urdf")
+        panda,
+        simulator=dataclasses.replace(
+            panda.simulator, backend="mujoco_urdf", robot="Mine", init_qpos=(0.0,) * 7
+        ),
     )
     ctx = Context(data=None, configs={"panda": panda, "mine": urdf}, episodes={})  # type: ignore[arg-type]
     assert _scene(ctx, "mine") == _scene(ctx, "panda") == "robosuite"

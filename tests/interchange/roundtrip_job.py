@@ -139,11 +139,11 @@ def native_diffs(a: Path, b: Path) -> dict[str, Any]:
     from xembody.collect.recording import list_recordings, read_recording
 
     out = {"files": [], "joint_positions": 0.0, "gripper_qpos": 0.0, "raw_action": 0.0,
-           "object_state": 0.0, "flags_equal": True, "cameras": []}  # fmt: skip
+           "object_state": 0.0, "reward": 0.0, "flags_equal": True, "cameras": []}  # fmt: skip
     for pa, pb in zip(list_recordings(a), list_recordings(b), strict=True):
         out["files"].append([pa.relative_to(a).as_posix(), pb.relative_to(b).as_posix()])
         for x, y in zip(read_recording(pa), read_recording(pb), strict=True):
-            for name in ("joint_positions", "gripper_qpos", "raw_action", "object_state"):
+            for name in ("joint_positions", "gripper_qpos", "raw_action", "object_state", "reward"):
                 u, v = getattr(x, name), getattr(y, name)
                 if u.shape != v.shape:
                     out[name] = float("inf")

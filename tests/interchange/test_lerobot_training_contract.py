@@ -14,6 +14,10 @@ What lerobot reads, from its source (``lerobot/datasets/utils.py`` ``dataset_to_
   ``delta_timestamps``; ``action_is_pad`` comes from ``dataset_from_index``/``dataset_to_index``.
 - ``--dataset.episodes`` selects episodes by ``episode_index`` (the train split of
   ``meta/xembody.json``).
+- every frame's ``action`` is a training target (lerobot masks only ``action_is_pad``, the chunk
+  steps past ``dataset_to_index``; it cannot mask by a dataset column): so no frame may hold
+  xdemo's zero-motion placeholder of the terminal step, which stays in
+  ``meta/xembody_terminal.parquet``.
 
 The exports come from HDF5 recordings of the built-in panda and ur5e (``ingest`` -> ``build`` ->
 ``export``), so no simulator runs here.
@@ -142,9 +146,60 @@ def test_export_holds_what_lerobot_train_reads(exports: dict[str, Path], name: s
     splits = json.loads((exports[name] / lr.XEMBODY_META_PATH).read_text())["splits"]
     assert splits["train"] == list(range(len(splits["train"]))) and splits["train"]
     assert {episodes[i]["xembody/split"] for i in splits["train"]} == {"train"}
-    # the last frame's zero-motion action is flagged (lerobot's action_is_pad does not cover it)
-    pad = lr.column_array(data, "is_action_pad")
-    np.testing.assert_array_equal(np.flatnonzero(pad), np.asarray(ends) - 1)
+    # one frame per action: no target is the terminal step's zero-motion placeholder
+    action = lr.column_array(data, "action")
+    assert not np.all(action[:, :6] == 0.0, axis=1).any()
+    assert "is_action_pad" not in features
+    assert sorted({e["length"] for e in episodes}) == [23, 26]  # recordings of 24 and 27 steps
+    done = lr.column_array(data, "next.done")
+    np.testing.assert_array_equal(np.flatnonzero(done), np.asarray(ends) - 1)
+    reward = lr.column_array(data, "next.reward")  # the recordings' final reward of 1
+    np.testing.assert_array_equal(reward, done.astype(np.float32))
+    assert stats["action"]["count"] == [info["total_frames"]]
+
+
+@pytest.mark.parametrize("name", ["img_panda", "lowdim_all"])
+def test_frames_are_the_xdemo_steps_that_have_an_action(
+    exports: dict[str, Path], name: str
+) -> None:
+    """Frame ``t`` holds xdemo step ``t`` (its observation and the action taken from it) for
+    ``t < T - 1``; step ``T - 1`` is the sidecar row."""
+    import pyarrow.parquet as pq
+    import tensorflow_datasets as tfds
+
+    from xembody.rlds.locate import locate
+
+    root = exports[name]
+    kind, config = name.split("_")
+    builder = tfds.builder_from_directory(
+        str(locate(f"xdemo/{config}", root.parent / f"tfds_{kind}").path)
+    )
+    _, _, data, episodes = _read(root)
+    side = pq.read_table(root / lr.TERMINAL_PATH)
+    by_id = {e["xembody/episode_id"]: e for e in episodes}
+    seen = 0
+    for split in ("train", "val", "test"):
+        for ep in tfds.as_numpy(builder.as_dataset(split=split, shuffle_files=False)):
+            steps = ep["steps"]
+            action = np.stack([s["action"] for s in steps])
+            state = np.stack([s["observation"]["state"] for s in steps])
+            e = by_id[ep["episode_metadata"]["episode_id"].decode()]
+            rows = slice(e["dataset_from_index"], e["dataset_to_index"])
+            assert e["length"] == len(action) - 1
+            np.testing.assert_array_equal(lr.column_array(data, "action")[rows], action[:-1])
+            np.testing.assert_array_equal(
+                lr.column_array(data, "observation.state")[rows], state[:-1]
+            )
+            np.testing.assert_array_equal(action[-1, :6], 0.0)  # xdemo's placeholder ...
+            last = int(
+                np.flatnonzero(lr.column_array(side, "episode_index") == e["episode_index"])[0]
+            )
+            np.testing.assert_array_equal(lr.column_array(side, "action")[last], action[-1])
+            np.testing.assert_array_equal(
+                lr.column_array(side, "observation.state")[last], state[-1]
+            )  # ... and the terminal observation are in the sidecar
+            seen += 1
+    assert seen == len(episodes) == side.num_rows
 
 
 def test_pooled_exports_hold_both_robots(exports: dict[str, Path]) -> None:

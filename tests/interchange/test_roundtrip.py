@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -38,7 +39,8 @@ def job(tmp_path_factory: pytest.TempPathFactory, z1_registry: Path) -> tuple[Pa
 def test_export_then_ingest_reproduces_the_dataset(job: tuple[Path, dict[str, Any]]) -> None:
     result = job[1]
     assert result["exports"][ROBOT] == {"cli_status": 0}
-    assert result["exports"]["all"] == {"episodes": 6, "frames": 3 * 17 + 3 * 19}
+    # one frame per action: each episode's terminal step is not a frame
+    assert result["exports"]["all"] == {"episodes": 6, "frames": 3 * 16 + 3 * 18}
     for name in ("per_robot", "pooled_vs_robot"):
         r = result[name]
         assert r["episodes"] == [6, 6] and r["lengths_equal"], name
@@ -58,6 +60,7 @@ def test_native_recordings_survive_the_round_trip(job: tuple[Path, dict[str, Any
         # xdemo 2.0.0 stores float32: the native float64 values come back rounded once
         assert 0.0 < native["joint_positions"] <= 1e-6
         assert native["raw_action"] <= 1e-6 and native["object_state"] <= 1e-6
+        assert native["reward"] == 0.0  # the last frame's folded reward is undone exactly
         assert native["gripper_qpos"] <= 1e-6  # via the float32 gripper_width of the state
         assert native["flags_equal"]
         wrist = [["agentview", "robot0_eye_in_hand"], ["image", "wrist_image"]]
@@ -72,7 +75,7 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     info = json.loads((root / lr.INFO_PATH).read_text())
     assert info["codebase_version"] == "v3.0" and info["fps"] == 20
     assert info["robot_type"] == ROBOT and info["total_episodes"] == 6
-    assert info["total_frames"] == 108 and info["total_tasks"] == 1
+    assert info["total_frames"] == 102 and info["total_tasks"] == 1  # 108 steps - 6 terminal
     assert info["data_path"] == "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
     assert set(info["splits"]) == {"train", "val", "test"}
     features = info["features"]
@@ -80,7 +83,7 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     # object poses where LeRobot's policies read environment state; no object_state
     assert features["observation.environment_state"]["dtype"] == "float32"
     assert "observation.object_state" not in features
-    assert features["is_action_pad"] == {"dtype": "bool", "shape": [1], "names": None}
+    assert "is_action_pad" not in features  # no frame holds the zero-motion placeholder
     assert features["observation.joint_state"]["names"] == [f"joint{i}" for i in range(1, 7)]
     assert features["raw_action"]["shape"] == [5]  # longest native command (3 + session 2)
     assert features["observation.images.image"] == {
@@ -112,11 +115,35 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     # per-episode image statistics (LeRobot's normalizer needs them after a dataset edit)
     assert np.asarray(episodes[0]["stats/observation.images.image/mean"]).shape == (3, 1, 1)
     assert episodes[0]["stats/observation.images.image/count"] == [episodes[0]["length"]]
-    assert not [k for k in episodes[0] if k.startswith(("stats/is_action_pad", "stats/next.done"))]
-    pad = data.column("is_action_pad").to_numpy()
-    assert pad.sum() == 6 and np.all(pad == data.column("next.done").to_numpy())
+    assert not [k for k in episodes[0] if k.startswith("stats/next.done")]
+    lengths = [e["length"] for e in episodes]
+    assert sorted(lengths) == [16, 16, 16, 18, 18, 18]  # 17 and 19 steps, one frame per action
+    done = data.column("next.done").to_numpy()
+    np.testing.assert_array_equal(np.flatnonzero(done), np.asarray(ends) - 1)
     action = lr.column_array(data, "action")
-    np.testing.assert_array_equal(action[pad, :6], 0.0)  # the flagged frames: zero motion
+    assert not np.all(action[:, :6] == 0.0, axis=1).any()  # no zero-motion placeholder target
+    # the recordings' reward is k on the terminal step (k = 1: the 19-step episodes): it lands
+    # on the last frame
+    reward = lr.column_array(data, "next.reward")
+    np.testing.assert_array_equal(reward[done], np.asarray(lengths) == 18)
+    assert not reward[~done].any()
+
+    side = pq.read_table(root / lr.TERMINAL_PATH)
+    assert side.num_rows == 6 and b"huggingface" in side.schema.metadata
+    assert side.column_names == [*(k for k in features if k != "index"), lr.LAST_FRAME_REWARD]
+    assert side.column("frame_index").to_pylist() == lengths
+    assert side.column("episode_index").to_pylist() == list(range(6))
+    side_action = lr.column_array(side, "action")
+    np.testing.assert_array_equal(side_action[:, :6], 0.0)  # the placeholder stays out of data/
+    np.testing.assert_allclose(
+        lr.column_array(side, "timestamp"), np.asarray(lengths) / 20.0, atol=1e-6
+    )
+    np.testing.assert_array_equal(lr.column_array(side, "next.reward"), reward[done])
+    assert lr.column_array(side, lr.LAST_FRAME_REWARD).tolist() == [0.0] * 6
+    assert lr.decode_image(side.column("observation.images.image")[0].as_py()["bytes"], "t").shape
+    xmeta = json.loads((root / lr.XEMBODY_META_PATH).read_text())
+    assert xmeta["export_format"] == lr.EXPORT_FORMAT == 2
+    assert xmeta["terminal_steps"] == lr.TERMINAL_PATH
 
     tasks = pq.read_table(root / lr.TASKS_PATH)
     pandas_meta = json.loads(tasks.schema.metadata[b"pandas"])
@@ -128,7 +155,7 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
         -1, 7
     )
     np.testing.assert_allclose(stats["action"]["mean"], action.mean(axis=0), atol=1e-6)
-    assert stats["action"]["count"] == [108]
+    assert stats["action"]["count"] == [102]  # the exported frames only
     assert np.asarray(stats["observation.images.image"]["mean"]).shape == (3, 1, 1)
     for key in ("min", "max", "mean", "std", "q01", "q99"):
         assert key in stats["observation.state"]
@@ -211,3 +238,95 @@ def test_lerobot_reader_errors(tmp_path: Path, z1) -> None:
     lr.write_json(tmp_path / lr.INFO_PATH, {"codebase_version": "v2.1", "fps": 30, "features": {}})
     with pytest.raises(DatasetError, match=r"expected a LeRobot v3 dataset .*found 'v2.1'"):
         list(read_source("lerobot", tmp_path, z1))
+
+
+def _as_format_1(new: Path, old: Path) -> None:
+    """``new`` as xembody exported it before the terminal sidecar (format 1): every step a frame,
+    the last one flagged ``is_action_pad``, no ``export_format`` in ``meta/xembody.json``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    shutil.copytree(new, old)
+    meta = json.loads((new / lr.XEMBODY_META_PATH).read_text())
+    episodes_path = old / lr.EPISODES_PATH.format(chunk_index=0, file_index=0)
+    episodes = pq.read_table(episodes_path).to_pylist()
+    steps, restored = lr.restore_terminal_steps(
+        new, lr.read_parquet_dir(new, "data"), episodes, meta
+    )
+    assert restored
+    steps = steps.sort_by([("episode_index", "ascending"), ("frame_index", "ascending")])
+    steps = steps.append_column("index", pa.array(np.arange(steps.num_rows)))
+    steps = steps.append_column("is_action_pad", steps.column("next.done"))
+    (old / lr.TERMINAL_PATH).unlink()
+    for path in (old / "data").glob("chunk-*/file-*.parquet"):
+        path.unlink()
+    pq.write_table(steps, old / lr.DATA_PATH.format(chunk_index=0, file_index=0))
+    first = 0
+    for e in episodes:
+        e["length"] += 1
+        e["dataset_from_index"], e["dataset_to_index"] = first, first + e["length"]
+        first += e["length"]
+    pq.write_table(pa.Table.from_pylist(episodes), episodes_path)
+    del meta["export_format"], meta["terminal_steps"]
+    lr.write_json(old / lr.XEMBODY_META_PATH, meta)
+    info = json.loads((old / lr.INFO_PATH).read_text())
+    info["total_frames"] = steps.num_rows
+    info["features"]["is_action_pad"] = {"dtype": "bool", "shape": [1], "names": None}
+    lr.write_json(old / lr.INFO_PATH, info)
+
+
+def _episodes_of(root: Path, z1: Any) -> list[Any]:
+    from xembody.interchange.ingest import read_source
+
+    return list(read_source("lerobot", root, z1))
+
+
+def test_format_1_exports_still_ingest(
+    job: tuple[Path, dict[str, Any]], tmp_path: Path, z1: Any
+) -> None:
+    """An export from before the terminal sidecar reads as the same episodes as today's."""
+    new = job[0] / f"lerobot_{ROBOT}"
+    _as_format_1(new, tmp_path / "old")
+    now, before = _episodes_of(new, z1), _episodes_of(tmp_path / "old", z1)
+    assert len(now) == len(before) == 6
+    for a, b in zip(now, before, strict=True):
+        assert a.joint_positions.shape[0] in (17, 19)  # the steps of the xdemo episode
+        for name in ("joint_positions", "timestamps", "gripper_width", "gripper_command",
+                     "actions", "reward", "object_state"):  # fmt: skip
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+        assert sorted(a.images) == sorted(b.images)
+        for camera in a.images:
+            np.testing.assert_array_equal(a.images[camera], b.images[camera])
+        assert (a.success, a.terminated, a.instruction) == (b.success, b.terminated, b.instruction)
+
+
+def test_terminal_sidecar_errors(job: tuple[Path, dict[str, Any]], tmp_path: Path, z1) -> None:
+    """A sidecar that does not match the episodes table is refused, naming file and field."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    bad = tmp_path / "bad"
+    shutil.copytree(job[0] / f"lerobot_{ROBOT}", bad)
+    side = pq.read_table(bad / lr.TERMINAL_PATH)
+    pq.write_table(side.slice(0, 5), bad / lr.TERMINAL_PATH)
+    with pytest.raises(
+        DatasetError,
+        match=r"xembody_terminal.parquet, field 'episode_index': 5 terminal steps for 6 episodes",
+    ):
+        _episodes_of(bad, z1)
+    frame = side.column("frame_index").to_numpy() + 1
+    position = side.schema.get_field_index("frame_index")
+    column = side.schema.field(position)
+    pq.write_table(side.set_column(position, column, pa.array(frame)), bad / lr.TERMINAL_PATH)
+    with pytest.raises(DatasetError, match=r"xembody_terminal.parquet, field 'frame_index'"):
+        _episodes_of(bad, z1)
+    (bad / lr.TERMINAL_PATH).unlink()
+    with pytest.raises(
+        DatasetError,
+        match=r"xembody.json, field 'export_format': format 2 keeps .* which is missing",
+    ):
+        _episodes_of(bad, z1)
+    meta = json.loads((bad / lr.XEMBODY_META_PATH).read_text())
+    lr.write_json(bad / lr.XEMBODY_META_PATH, {**meta, "export_format": 3})
+    with pytest.raises(DatasetError, match=r"field 'export_format': expected an integer 1..2"):
+        _episodes_of(bad, z1)

@@ -297,7 +297,8 @@ def test_lerobot_export_without_cameras(built: dict[str, Path], tmp_path: Path) 
     stats = json.loads((tmp_path / "lr" / lr.STATS_PATH).read_text())
     assert not [k for k, f in features.items() if f["dtype"] == "bool" and k in stats]
     data = lr.read_parquet_dir(tmp_path / "lr", "data")
-    env = lr.column_array(data, "observation.environment_state")
+    env = lr.column_array(data, "observation.environment_state").astype(np.float64)
     np.testing.assert_allclose(
         stats["observation.environment_state"]["mean"], env.mean(0), atol=1e-6
-    )
+    )  # float64, as the export computes them (a float32 mean is off by ~1e-6)
+    assert stats["action"]["count"] == [data.num_rows] == [summary.num_frames]

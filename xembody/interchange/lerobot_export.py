@@ -23,18 +23,27 @@ Frame features (``meta/info.json``):
 ``action``                         float32    (7,) scaled common action (docs/conventions.md)
 ``raw_action``                     float32    (A,) robot-native command, zero-padded to the
                                               longest; per-episode length in the episodes table
-``next.reward``                    float32    reward for the action taken at this frame
+``next.reward``                    float32    reward for the action taken at this frame;
+                                              the last frame adds the terminal step's
+                                              (the episode return is kept)
 ``next.done``                      bool       true on the last frame of an episode
-``is_terminal``                    bool       episode ended by success/failure on this frame
-``is_action_pad``                  bool       true on the last frame: its action is the
-                                              zero-motion placeholder (no next pose), not a
-                                              demonstrated action
+``is_terminal``                    bool       last frame: the episode ended by
+                                              success/failure (not by the time limit)
 ``observation.images.image``       image      third-person camera (PNG in the parquet)
 ``observation.images.wrist_image`` image      eye-in-hand camera (only if any episode has one)
 =================================  =========  =========================================
 
 plus LeRobot's ``timestamp`` (``frame_index / fps``), ``frame_index``, ``episode_index``,
-``index`` and ``task_index``. The LeRobot *task* is the language instruction. The episodes table
+``index`` and ``task_index``.
+
+**One frame per action.** An ``xdemo`` episode of ``T`` steps becomes ``T - 1`` frames: step
+``T - 1`` is an observation without an action (its stored action is the zero-motion placeholder:
+no next pose), and LeRobot's convention is that every frame's ``action`` is the action taken from
+that frame's observation, with ``next.done`` on the last frame. That terminal step goes to
+``meta/xembody_terminal.parquet`` (:data:`~xembody.interchange.lerobot_format.TERMINAL_PATH`,
+built by the same column code, with the same image features), so ``lerobot-train`` never sees
+the placeholder as a target and ``xembody ingest`` restores each episode exactly
+(:func:`~xembody.interchange.lerobot_format.restore_terminal_steps`). The LeRobot *task* is the language instruction. The episodes table
 carries LeRobot's columns, per-episode ``stats/<feature>/<stat>`` (images included: per-channel
 statistics of up to :data:`IMAGE_STAT_FRAMES` frames of that episode) and ``xembody/...`` columns
 (embodiment, task, episode and session ids, success, terminated, split, dof, raw_action_dim,
@@ -42,7 +51,7 @@ object_state_dim, has_image, has_wrist_image, file_path) so :mod:`xembody.interc
 restore native episodes; ``meta/xembody.json`` keeps the xdemo metadata (conventions, action
 bounds, source version) and the split episode lists.
 
-Statistics (``meta/stats.json``): every non-bool feature (LeRobot normalizes by feature; a bool
+Statistics (``meta/stats.json``, and per episode): the exported frames only; every non-bool feature (LeRobot normalizes by feature; a bool
 one cannot be normalized). Zero padding is left out: in ``all`` a ``observation.joint_state``
 column counts only the frames of robots that have that joint, ``raw_action`` and
 ``observation.environment_state`` columns only the episodes that fill them. Splits: LeRobot
@@ -72,8 +81,6 @@ SPLIT_ORDER: tuple[str, ...] = ("train", "val", "test")
 ENV_STATE = "observation.environment_state"
 #: Not under ``observation.``: LeRobot makes every ``observation.*`` key a normalized policy input.
 JOINT_MASK = "joint_state_mask"
-#: True on each episode's last frame, whose action is the zero-motion placeholder.
-ACTION_PAD = "is_action_pad"
 CAMERAS: tuple[str, ...] = ("image", "wrist_image")
 #: At most this many frames per episode are decoded for the image statistics.
 IMAGE_STAT_FRAMES = 16
@@ -98,6 +105,8 @@ class ExportSummary:
             f"wrote LeRobot v3.0 dataset {self.root} from xdemo/{self.config}",
             f"  {self.num_episodes} episodes, {self.num_frames} frames, {self.num_tasks} tasks, "
             f"{self.fps} fps, cameras: {', '.join(self.cameras) or 'none'}",
+            f"  one frame per action: each episode's terminal observation (no action) is in "
+            f"{lr.TERMINAL_PATH}",
             f"  {self.num_bytes / 1e6:.2f} MB in {self.seconds:.1f} s",
         ]
 
@@ -216,7 +225,6 @@ def export_lerobot(
     features["next.reward"] = {"dtype": "float32", "shape": [1], "names": None}
     features["next.done"] = {"dtype": "bool", "shape": [1], "names": None}
     features["is_terminal"] = {"dtype": "bool", "shape": [1], "names": None}
-    features[ACTION_PAD] = {"dtype": "bool", "shape": [1], "names": None}
     cameras: list[str] = []
     for camera, present in (("image", has_image), ("wrist_image", has_wrist)):
         if present:
@@ -240,6 +248,7 @@ def export_lerobot(
     valid: dict[str, list[np.ndarray]] = {}  # per column: which rows are real (not padding)
     rows: list[dict[str, Any]] = []
     image_samples: dict[str, list[np.ndarray]] = {c: [] for c in cameras}
+    terminal: list[dict[str, Any]] = []  # each episode's terminal step (one-row columns)
     writer = lr.FrameFileWriter(tmp, features, lr.DATA_FILES_SIZE_IN_MB)
     try:
         index = 0
@@ -251,33 +260,32 @@ def export_lerobot(
                     f"{source}: second pass met episode {frames['episode_id']!r}, expected "
                     f"{info['episode_id']!r}"
                 )
-            columns = _frame_columns(ep, episode_index, index, tasks, fps, raw_dim, obj_dim, pooled)
+            steps = _frame_columns(ep, episode_index, index, tasks, fps, raw_dim, obj_dim, pooled)
+            encoded = {camera: [bytes(b) for b in frames[camera]] for camera in cameras}
+            for camera in cameras:
+                key = f"observation.images.{camera}"
+                steps[key] = [
+                    {"bytes": b, "path": lr.IMAGE_PATH.format(
+                        image_key=key, episode_index=episode_index, frame_index=i)}
+                    for i, b in enumerate(encoded[camera])
+                ]  # fmt: skip
+            where = f"{source}, episode {episode_index} ({_text(info['episode_id'])})"
+            columns, last = _split_terminal(steps, where)
+            terminal.append(last)
             T = len(columns["frame_index"])
             real = _real_columns(ep, T, raw_dim, obj_dim)
             for name, values in columns.items():
-                if features[name]["dtype"] == "bool":
-                    continue  # no statistics of a bool feature
+                if features[name]["dtype"] in ("bool", "image"):
+                    continue  # no statistics of a bool feature; images: sampled below
                 numeric.setdefault(name, []).append(values)
                 if name in real:
                     valid.setdefault(name, []).append(real[name])
             episode_images: dict[str, np.ndarray] = {}
             for camera in cameras:
-                key = f"observation.images.{camera}"
-                encoded = [bytes(b) for b in frames[camera]]
-                columns[key] = [
-                    {"bytes": b, "path": lr.IMAGE_PATH.format(
-                        image_key=key, episode_index=episode_index, frame_index=i)}
-                    for i, b in enumerate(encoded)
-                ]  # fmt: skip
                 pick = np.unique(np.linspace(0, T - 1, min(T, IMAGE_STAT_FRAMES)).astype(int))
-                sampled = np.stack(
-                    [
-                        lr.decode_image(encoded[i], f"{source}, episode {episode_index}")
-                        for i in pick
-                    ]
-                )
+                sampled = np.stack([lr.decode_image(encoded[camera][i], where) for i in pick])
                 image_samples[camera].extend(sampled)
-                episode_images[key] = sampled
+                episode_images[f"observation.images.{camera}"] = sampled
             chunk, file = writer.write(columns)
             row = _episode_row(ep, episode_index, index, T, chunk, file, columns, features)
             for key, sampled in episode_images.items():
@@ -321,6 +329,8 @@ def export_lerobot(
             "source": f"xdemo/{config}",
             "source_version": source.name,
             "source_dir": str(source),
+            "export_format": lr.EXPORT_FORMAT,
+            "terminal_steps": lr.TERMINAL_PATH,
             "pooled": pooled,
             "splits": {
                 split: [i for i, e in enumerate(episodes) if e["split"] == split]
@@ -330,6 +340,7 @@ def export_lerobot(
             "xdemo_metadata": _jsonable(meta),
         }
         _write_episodes(tmp / lr.EPISODES_PATH.format(chunk_index=0, file_index=0), rows)
+        lr.write_table(tmp / lr.TERMINAL_PATH, _terminal_table(features, terminal))
         lr.write_tasks(tmp / lr.TASKS_PATH, tasks)
         lr.write_json(tmp / lr.STATS_PATH, stats_all)
         lr.write_json(tmp / lr.XEMBODY_META_PATH, xembody_meta)
@@ -357,7 +368,8 @@ def _frame_columns(
     ep: dict[str, Any], episode_index: int, first: int, tasks: list[str], fps: int,
     raw_dim: int, obj_dim: int, pooled: bool,
 ) -> dict[str, Any]:  # fmt: skip
-    """The numeric frame columns of one episode (see the module docstring for the features)."""
+    """The numeric columns of one episode's ``T`` steps (see the module docstring for the
+    features); :func:`_split_terminal` makes the ``T - 1`` frames of them."""
     steps = ep["steps"]
     obs = steps["observation"]
     T = int(steps["action"].shape[0])
@@ -376,7 +388,6 @@ def _frame_columns(
         "next.reward": steps["reward"].astype(np.float32),
         "next.done": frame_index == T - 1,
         "is_terminal": steps["is_terminal"].astype(bool),
-        ACTION_PAD: frame_index == T - 1,
         "timestamp": (frame_index / fps).astype(np.float32),
         "frame_index": frame_index,
         "episode_index": np.full(T, episode_index, dtype=np.int64),
@@ -384,6 +395,47 @@ def _frame_columns(
         "task_index": np.full(T, tasks.index(ep["instruction"]), dtype=np.int64),
     })  # fmt: skip
     return columns
+
+
+def _split_terminal(steps: dict[str, Any], where: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(frames, terminal)`` of one episode's step columns: frames ``0 .. T-2``, and step
+    ``T-1`` as one-row columns (no ``index``: it is not a frame) plus ``LAST_FRAME_REWARD``.
+
+    The last frame takes the episode's ending: ``next.done`` true, the terminal step's
+    ``is_terminal``, and its ``next.reward`` plus the terminal step's
+    (:mod:`xembody.interchange.lerobot_format`, "Terminal steps").
+    """
+    T = len(steps["frame_index"])
+    if T < 2:
+        raise DatasetError(
+            f"{where}: {T} step; a LeRobot episode needs at least one frame with an action, so "
+            "at least 2 steps"
+        )
+    frames = {k: v[:-1] for k, v in steps.items()}
+    terminal = {k: v[-1:] for k, v in steps.items() if k != "index"}
+    reward = np.array(frames["next.reward"], dtype=np.float32)
+    terminal[lr.LAST_FRAME_REWARD] = reward[-1:].copy()
+    reward[-1] += terminal["next.reward"][0]
+    done = np.array(frames["next.done"], dtype=bool)
+    done[-1] = True
+    ended = np.array(frames["is_terminal"], dtype=bool)
+    ended[-1] = bool(terminal["is_terminal"][0])
+    frames.update({"next.reward": reward, "next.done": done, "is_terminal": ended})
+    return frames, terminal
+
+
+def _terminal_table(features: dict[str, dict[str, Any]], terminal: list[dict[str, Any]]) -> Any:
+    """The ``meta/xembody_terminal.parquet`` table: one row per episode, in episode order."""
+    specs = {k: v for k, v in features.items() if k != "index"}
+    specs[lr.LAST_FRAME_REWARD] = {"dtype": "float32", "shape": [1], "names": None}
+    columns: dict[str, Any] = {}
+    for name, spec in specs.items():
+        parts = [t[name] for t in terminal]
+        if spec["dtype"] in ("image", "video"):
+            columns[name] = [cell for part in parts for cell in part]
+        else:
+            columns[name] = np.concatenate([np.asarray(p) for p in parts])
+    return lr.frames_table(specs, columns)
 
 
 def _real_columns(ep: dict[str, Any], T: int, raw_dim: int, obj_dim: int) -> dict[str, np.ndarray]:

@@ -14,6 +14,8 @@ Checked against the published layout (``lerobot/datasets/utils.py`` and
                                                            dataset_to_index, meta/episodes/...,
                                                            stats/<feature>/<stat>
     <root>/data/chunk-000/file-000.parquet                 one row per frame
+    <root>/meta/xembody_terminal.parquet                   xembody exports only: each episode's
+                                                           terminal step (see below)
 
 Frame columns always include LeRobot's defaults ``timestamp`` (float32), ``frame_index``,
 ``episode_index``, ``index``, ``task_index`` (int64). Image features (``dtype: "image"``) are
@@ -21,6 +23,17 @@ stored inside the data parquet as the Hugging Face ``datasets.Image`` struct ``{
 path}``, which is how LeRobot v3 keeps ``image`` features (``videos/`` holds only ``video``
 features). The parquet files carry the ``huggingface`` schema metadata so ``datasets`` restores
 the feature types. Only pyarrow and PIL are needed (no lerobot, no pandas).
+
+**Terminal steps.** An ``xdemo`` episode of ``T`` steps ends on an observation whose action is a
+zero-motion placeholder (there is no next pose to take a delta to). A LeRobot frame's ``action``
+is the action taken from that frame's observation, so ``xembody export lerobot`` (export format
+:data:`EXPORT_FORMAT`, ``meta/xembody.json`` ``export_format``) writes frames ``0 .. T-2`` only and
+keeps step ``T-1`` in :data:`TERMINAL_PATH`: one row per episode, the frame columns of that step
+(``frame_index`` = the episode's length in ``data/``, no ``index``) plus
+:data:`LAST_FRAME_REWARD`. The last frame in ``data/`` carries the ending: ``next.done`` true,
+``is_terminal`` of the terminal step, and ``next.reward`` = its own reward + the terminal step's
+(the episode return is kept). :func:`restore_terminal_steps` undoes this for the readers.
+Format 1 exports (before the sidecar; no ``export_format``) hold every step in ``data/``.
 """
 
 from __future__ import annotations
@@ -33,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from xembody._atomic import atomic_write_text
+from xembody._atomic import atomic_write_bytes, atomic_write_text
 from xembody.errors import DatasetError
 
 CODEBASE_VERSION = "v3.0"
@@ -42,6 +55,13 @@ STATS_PATH = "meta/stats.json"
 TASKS_PATH = "meta/tasks.parquet"
 EPISODES_DIR = "meta/episodes"
 XEMBODY_META_PATH = "meta/xembody.json"
+#: Each episode's terminal (observation-only) step of an xembody export (module docstring).
+TERMINAL_PATH = "meta/xembody_terminal.parquet"
+#: ``meta/xembody.json`` ``export_format``: 1 (every step a frame; implied when absent), 2 (the
+#: terminal step in :data:`TERMINAL_PATH`).
+EXPORT_FORMAT = 2
+#: Sidecar column: the last exported frame's own reward (``data/`` holds it plus the terminal's).
+LAST_FRAME_REWARD = "xembody/last_frame_reward"
 CHUNK_FILE_PATTERN = "chunk-{chunk_index:03d}/file-{file_index:03d}"
 DATA_PATH = "data/" + CHUNK_FILE_PATTERN + ".parquet"
 EPISODES_PATH = EPISODES_DIR + "/" + CHUNK_FILE_PATTERN + ".parquet"
@@ -212,6 +232,17 @@ def write_tasks(path: Path, tasks: Sequence[str]) -> None:
     pq.write_table(table, path)
 
 
+def write_table(path: Path, table: Any) -> None:
+    """Write one pyarrow table as a parquet file, atomically (:mod:`xembody._atomic`)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="snappy")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+
+
 def write_json(path: Path, body: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, json.dumps(body, indent=4, ensure_ascii=False) + "\n")
@@ -333,6 +364,87 @@ def read_tasks(root: Path) -> dict[int, str]:
     }
 
 
+def export_format(root: Path, meta: Mapping[str, Any]) -> int:
+    """The ``export_format`` of an xembody export's ``meta/xembody.json`` (``meta``; 1 if absent).
+
+    ``meta`` empty (no ``meta/xembody.json``: a dataset xembody did not write): 0.
+    """
+    if not meta:
+        return 0
+    value = meta.get("export_format", 1)
+    if not isinstance(value, int) or isinstance(value, bool) or not 1 <= value <= EXPORT_FORMAT:
+        raise DatasetError(
+            f"{root / XEMBODY_META_PATH}, field 'export_format': expected an integer 1.."
+            f"{EXPORT_FORMAT}, found {value!r} (written by a newer xembody?)"
+        )
+    return value
+
+
+def restore_terminal_steps(
+    root: Path, data: Any, episodes: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]
+) -> tuple[Any, bool]:
+    """``(table, restored)``: the frames of ``data`` as the ``xdemo`` steps they came from.
+
+    For an export of format >= 2 (``meta`` is its ``meta/xembody.json``) each episode's terminal
+    step is appended from :data:`TERMINAL_PATH` and the last frame's ending is moved back onto it
+    (``next.reward`` of the frame = :data:`LAST_FRAME_REWARD`, ``next.done`` and ``is_terminal``
+    false; see the module docstring); the table then has no ``index`` column and every episode
+    has ``length + 1`` rows (``restored`` true). Any other dataset: ``(data, False)`` unchanged.
+    ``episodes`` are the ``meta/episodes`` rows (``episode_index``, ``length``).
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if export_format(root, meta) < 2:
+        return data, False
+    path = root / TERMINAL_PATH
+    if not path.is_file():
+        raise DatasetError(
+            f"{root / XEMBODY_META_PATH}, field 'export_format': format {meta['export_format']} "
+            f"keeps each episode's terminal step in {TERMINAL_PATH}, which is missing"
+        )
+    try:
+        side = pq.read_table(path)
+    except (OSError, pa.ArrowInvalid) as exc:
+        raise DatasetError(f"{path}: cannot read parquet ({exc})") from None
+    columns = [c for c in data.column_names if c != "index"]
+    missing = [c for c in [*columns, LAST_FRAME_REWARD] if c not in side.column_names]
+    if missing:
+        raise DatasetError(f"{path}: columns {missing} missing (the data columns are {columns})")
+    lengths = {int(e["episode_index"]): int(e["length"]) for e in episodes}
+    side_ids = column_array(side, "episode_index").astype(np.int64)
+    if sorted(side_ids.tolist()) != sorted(lengths):
+        raise DatasetError(
+            f"{path}, field 'episode_index': {side.num_rows} terminal steps for "
+            f"{len(lengths)} episodes in {EPISODES_DIR} (expected one per episode)"
+        )
+    side_frames = column_array(side, "frame_index").astype(np.int64)
+    wrong = [int(i) for i, f in zip(side_ids, side_frames, strict=True) if f != lengths[int(i)]]
+    if wrong:
+        raise DatasetError(
+            f"{path}, field 'frame_index': episodes {wrong[:5]} have a terminal frame_index other "
+            f"than their length in {EPISODES_DIR}"
+        )
+    ids = column_array(data, "episode_index").astype(np.int64)
+    frame = column_array(data, "frame_index").astype(np.int64)
+    last = frame == np.array([lengths.get(int(i), -1) for i in ids]) - 1
+    reward_of = dict(zip(side_ids.tolist(), column_array(side, LAST_FRAME_REWARD), strict=True))
+    table = data.select(columns)
+    for name in ("next.reward", "next.done", "is_terminal"):
+        if name not in columns:
+            continue
+        values = column_array(table, name).copy()
+        if name == "next.reward":
+            values[last] = [reward_of[int(i)] for i in ids[last]]
+        else:
+            values[last] = False
+        position = table.schema.get_field_index(name)
+        field = table.schema.field(position)
+        table = table.set_column(position, field, pa.array(values, type=field.type))
+    side = side.select(columns).cast(table.schema)
+    return pa.concat_tables([table, side]), True
+
+
 def column_array(table: Any, name: str, rows: np.ndarray | None = None) -> np.ndarray:
     """A numeric frame column as ``(N,)`` or ``(N, n)`` numpy (fixed- or variable-size lists)."""
     import pyarrow as pa
@@ -353,15 +465,19 @@ __all__ = [
     "DATA_PATH",
     "DEFAULT_FEATURES",
     "EPISODES_PATH",
+    "EXPORT_FORMAT",
     "INFO_PATH",
+    "LAST_FRAME_REWARD",
     "STATS_PATH",
     "TASKS_PATH",
+    "TERMINAL_PATH",
     "XEMBODY_META_PATH",
     "FrameFileWriter",
     "arrow_column",
     "column_array",
     "decode_image",
     "encode_png",
+    "export_format",
     "feature_stats",
     "frames_table",
     "hf_schema_metadata",
@@ -369,7 +485,9 @@ __all__ = [
     "read_info",
     "read_parquet_dir",
     "read_tasks",
+    "restore_terminal_steps",
     "write_frames",
     "write_json",
+    "write_table",
     "write_tasks",
 ]

@@ -19,6 +19,11 @@ Features used, by name (``info.json`` ``features``):
   installed (frames at ``from_timestamp + frame_index / fps`` of the episode's mp4).
 - times: ``timestamp``; rate ``fps``. Task text: the episode's first task (-> instruction).
   xembody exports also restore the task name, session, success and terminated flags.
+- an xembody export's terminal steps (export format 2: ``meta/xembody_terminal.parquet``, the
+  observation after each episode's last frame) are put back
+  (:func:`~xembody.interchange.lerobot_format.restore_terminal_steps`), so each episode has the
+  steps of the ``xdemo`` episode it was exported from; format 1 exports and LeRobot datasets
+  xembody did not write are read as they are.
 """
 
 from __future__ import annotations
@@ -95,7 +100,10 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
     fps = float(info["fps"])
     xembody_meta: dict[str, Any] = {}
     if (root / lr.XEMBODY_META_PATH).is_file():
-        xembody_meta = json.loads((root / lr.XEMBODY_META_PATH).read_text(encoding="utf-8"))
+        try:
+            xembody_meta = json.loads((root / lr.XEMBODY_META_PATH).read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise DatasetError(f"{root / lr.XEMBODY_META_PATH}: invalid JSON ({exc})") from None
     ours = bool(xembody_meta)
     pooled = bool(xembody_meta.get("pooled", False))
     data = lr.read_parquet_dir(root, "data")
@@ -104,6 +112,7 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
     for column in ("episode_index", "frame_index"):
         if column not in data.column_names:
             raise DatasetError(f"{root}/data: column {column!r} missing")
+    data, restored = lr.restore_terminal_steps(root, data, episodes, xembody_meta)
 
     joint_key = "observation.joint_state" if "observation.joint_state" in features else (
         "observation.state"
@@ -138,9 +147,10 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
             frame_index = lr.column_array(data, "frame_index", rows).astype(np.int64)
             rows = rows[np.argsort(frame_index, kind="stable")]
             length = row.get("length")
-            if length is not None and int(length) != rows.size:
+            if length is not None and int(length) + restored != rows.size:
                 raise DatasetError(
-                    f"{where}: meta/episodes says length {length}, data has {rows.size} frames"
+                    f"{where}: meta/episodes says length {length}, data has "
+                    f"{rows.size - restored} frames"
                 )
             q = lr.column_array(data, joint_key, rows)
             if q.ndim == 1:

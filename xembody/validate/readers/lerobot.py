@@ -10,7 +10,10 @@ the xdemo metadata and split lists from ``meta/xembody.json``. What each check r
 - step flags: ``is_first`` = ``frame_index == 0``, ``is_last`` = ``next.done``;
 - language: the frame's task (``task_index`` -> ``meta/tasks.parquet``);
 - episode metadata: the ``xembody/...`` columns of the episodes table;
-- images: each PNG frame decoded (shape, peak, mean).
+- images: each PNG frame decoded (shape, peak, mean);
+- export format 2: each episode's terminal step from ``meta/xembody_terminal.parquet`` put back
+  (:func:`~xembody.interchange.lerobot_format.restore_terminal_steps`), so the checks see the
+  ``xdemo`` steps the export came from.
 
 Not in an export, so not applicable: the TFDS feature spec and the two xdemo statistics files
 (LeRobot's own ``meta/stats.json`` has another layout), and the per-step discount.
@@ -71,6 +74,7 @@ class LeRobotReader:
         for required in ("episode_index", "frame_index"):
             if required not in data.column_names:
                 raise DatasetError(f"{root}/data: column {required!r} missing")
+        data, _ = lr.restore_terminal_steps(root, data, rows, xmeta)
         cameras = [k for k, v in features.items() if v.get("dtype") == "image"]
         episode_column = lr.column_array(data, "episode_index").astype(np.int64)
         order = np.argsort(episode_column, kind="stable")

@@ -8,8 +8,11 @@ docs/consumers.md), called by ``tools/lerobot_train_check.sh``::
 ``EXPORTS/<NAME>`` are export directories. For each: ``LeRobotDatasetMetadata`` and
 ``LeRobotDataset`` on the train split of ``meta/xembody.json`` with ACT-style
 ``delta_timestamps``; checks the item keys and shapes against ``meta/info.json``, that
-``action_is_pad`` is true exactly past the episode end, that ``meta/stats.json`` has every numeric
-and image feature and no bool one, and that no ``observation.*`` feature is bool. Then one
+``action_is_pad`` is true exactly past the episode end, that the last frame is ``next.done``, that
+no frame's ``action`` is the zero-motion placeholder (each episode's terminal step is in
+``meta/xembody_terminal.parquet``, one row per episode, at ``frame_index`` = the episode's length),
+that ``meta/stats.json`` has every numeric and image feature and no bool one, and that no
+``observation.*`` feature is bool. Then one
 ``MultiLeRobotDataset`` over all NAMEs (lerobot keeps the keys common to all of them). Prints one
 line per dataset; exits 1 on the first failed check.
 """
@@ -19,6 +22,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 
 def check(root: Path, name: str) -> None:
@@ -47,7 +51,10 @@ def check(root: Path, name: str) -> None:
     assert int(item["episode_index"]) == first, f"{name}: item episode {item['episode_index']}"
     pad = item["action_is_pad"]
     assert pad.tolist() == [False] + [True] * (horizon - 1), f"{name}: action_is_pad {pad}"
-    assert bool(item["is_action_pad"]), f"{name}: last frame not marked is_action_pad"
+    assert bool(item["next.done"]), f"{name}: the last frame is not next.done"
+    assert bool((item["action"][0, :6] != 0).any()), f"{name}: zero-motion action on the last frame"
+    assert "is_action_pad" not in features, f"{name}: is_action_pad (an export before format 2)"
+    terminal = _terminal_steps(root, name, meta)
     for key, spec in features.items():
         if key == "action" or key not in item or spec["dtype"] in ("string",):
             continue
@@ -67,9 +74,29 @@ def check(root: Path, name: str) -> None:
     print(
         f"{name}: LeRobotDataset ok: {meta.total_episodes} episodes, {meta.total_frames} frames, "
         f"{meta.fps} fps, train {train.num_episodes} episodes / {train.num_frames} frames, "
-        f"cameras: {cameras}, {len(meta.stats)} stats features"
+        f"cameras: {cameras}, {len(meta.stats)} stats features, {terminal} terminal steps in "
+        "meta/xembody_terminal.parquet (frames = steps - 1 per episode)"
     )
     print(f"  policy features: {' '.join(f'{k}={v}' for k, v in sorted(kinds.items()))}")
+
+
+def _terminal_steps(root: Path, name: str, meta: Any) -> int:
+    """Checks the frames against the sidecar of terminal steps; returns its row count."""
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    episodes = meta.episodes
+    side = pq.read_table(root / "meta/xembody_terminal.parquet")
+    lengths = {int(e["episode_index"]): int(e["length"]) for e in episodes}
+    frames = dict(zip(side.column("episode_index").to_pylist(),
+                      side.column("frame_index").to_pylist(), strict=True))  # fmt: skip
+    assert frames == lengths, f"{name}: sidecar frame_index != episode length"
+    for path in sorted((root / "data").glob("chunk-*/file-*.parquet")):
+        column = pq.read_table(path, columns=["action"]).column("action").combine_chunks()
+        action = column.flatten().to_numpy().reshape(len(column), -1)
+        zero = np.all(action[:, :6] == 0, axis=1)
+        assert not zero.any(), f"{name}: {int(zero.sum())} zero-motion action targets in {path}"
+    return side.num_rows
 
 
 def main(argv: list[str]) -> int:

@@ -43,20 +43,23 @@ that frame's observation, with ``next.done`` on the last frame. That terminal st
 ``meta/xembody_terminal.parquet`` (:data:`~xembody.interchange.lerobot_format.TERMINAL_PATH`,
 built by the same column code, with the same image features), so ``lerobot-train`` never sees
 the placeholder as a target and ``xembody ingest`` restores each episode exactly
-(:func:`~xembody.interchange.lerobot_format.restore_terminal_steps`). The LeRobot *task* is the language instruction. The episodes table
-carries LeRobot's columns, per-episode ``stats/<feature>/<stat>`` (images included: per-channel
-statistics of up to :data:`IMAGE_STAT_FRAMES` frames of that episode) and ``xembody/...`` columns
-(embodiment, task, episode and session ids, success, terminated, split, dof, raw_action_dim,
-object_state_dim, has_image, has_wrist_image, file_path) so :mod:`xembody.interchange.ingest` can
-restore native episodes; ``meta/xembody.json`` keeps the xdemo metadata (conventions, action
-bounds, source version) and the split episode lists.
+(:func:`~xembody.interchange.lerobot_format.restore_terminal_steps`).
 
-Statistics (``meta/stats.json``, and per episode): the exported frames only; every non-bool feature (LeRobot normalizes by feature; a bool
-one cannot be normalized). Zero padding is left out: in ``all`` a ``observation.joint_state``
-column counts only the frames of robots that have that joint, ``raw_action`` and
-``observation.environment_state`` columns only the episodes that fill them. Splits: LeRobot
-ignores ``info.json`` ``splits`` (kept as episode ranges); select them with
-``LeRobotDataset(..., episodes=...)`` from ``meta/xembody.json`` ``splits`` (docs/consumers.md).
+The LeRobot *task* is the language instruction. The episodes table carries LeRobot's columns,
+per-episode ``stats/<feature>/<stat>`` (images included: per-channel statistics of up to
+:data:`IMAGE_STAT_FRAMES` frames of that episode) and ``xembody/...`` columns (embodiment, task,
+episode and session ids, success, terminated, split, dof, raw_action_dim, object_state_dim,
+has_image, has_wrist_image, file_path) so :mod:`xembody.interchange.ingest` can restore native
+episodes; ``meta/xembody.json`` keeps the xdemo metadata (conventions, action bounds, source
+version), the split episode lists and ``export_format``.
+
+Statistics (``meta/stats.json``, and per episode): over the exported frames only; every non-bool
+feature (LeRobot normalizes by feature; a bool one cannot be normalized). Zero padding is left
+out: in ``all`` a ``observation.joint_state`` column counts only the frames of robots that have
+that joint, ``raw_action`` and ``observation.environment_state`` columns only the episodes that
+fill them. Splits: LeRobot ignores ``info.json`` ``splits`` (kept as episode ranges); select them
+with ``LeRobotDataset(..., episodes=...)`` from ``meta/xembody.json`` ``splits``
+(docs/consumers.md).
 Values are the float32 ones of ``xdemo`` 2.0.0.
 """
 
@@ -105,7 +108,7 @@ class ExportSummary:
             f"wrote LeRobot v3.0 dataset {self.root} from xdemo/{self.config}",
             f"  {self.num_episodes} episodes, {self.num_frames} frames, {self.num_tasks} tasks, "
             f"{self.fps} fps, cameras: {', '.join(self.cameras) or 'none'}",
-            f"  one frame per action: each episode's terminal observation (no action) is in "
+            "  one frame per action: each episode's terminal observation (no action) is in "
             f"{lr.TERMINAL_PATH}",
             f"  {self.num_bytes / 1e6:.2f} MB in {self.seconds:.1f} s",
         ]

@@ -411,6 +411,9 @@ def restore_terminal_steps(
     missing = [c for c in [*columns, LAST_FRAME_REWARD] if c not in side.column_names]
     if missing:
         raise DatasetError(f"{path}: columns {missing} missing (the data columns are {columns})")
+    if any(e.get("length") is None for e in episodes):
+        raise DatasetError(f"{root}/{EPISODES_DIR}, field 'length': missing (needed to place the "
+                           f"terminal steps of {TERMINAL_PATH})")  # fmt: skip
     lengths = {int(e["episode_index"]): int(e["length"]) for e in episodes}
     side_ids = column_array(side, "episode_index").astype(np.int64)
     if sorted(side_ids.tolist()) != sorted(lengths):

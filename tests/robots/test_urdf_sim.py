@@ -23,6 +23,8 @@ ERD = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot
 PANDA = ERD / "panda_description/urdf/panda.urdf"
 UR3 = ERD / "ur_description/urdf/ur3_robot.urdf"
 Z1 = ERD / "z1_description/urdf/z1.urdf"
+SO101 = ERD / "so_arm_description/urdf/so101.urdf"
+SO101_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
 
 pytestmark = pytest.mark.skipif(not UR3.is_file(), reason="example-robot-data not installed")
 
@@ -159,7 +161,76 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
     for _ in range(15):
         obs, *_ = env.step(hold)  # opening 0: closed
     assert obs["state"][7] < 2e-3 and env.gripper_qpos()[0] == pytest.approx(0.0, abs=1e-2)
+
+    # z1's 30 N m motors under robosuite's full default armature saturated and oscillated: 138 mm
+    # short of the calibration pose, 74 mm drift while holding it
+    from xembody.envs.calibration import CALIBRATION_POSE, _move_to
+    from xembody.envs.experts import down_rotation
+
+    m, d = env.rs_env.sim.model._model, env.rs_env.sim.data._data
+    limits = m.actuator_ctrlrange[:6, 1]
+    T = env.fk_T_canonical_tcp()
+    _move_to(env, np.array(CALIBRATION_POSE), down_rotation(float(np.arctan2(T[1, 1], T[0, 1]))))
+    T0 = env.fk_T_canonical_tcp()
+    assert np.linalg.norm(T0[:3, 3] - CALIBRATION_POSE) < 5e-3
+    peak = 0.0
+    for _ in range(30):
+        env.step(np.array([0, 0, 0, 0, 0, 0, 1], np.float32))
+        peak = max(peak, float(np.max(np.abs(d.ctrl[:6]) / limits)))
+    assert np.linalg.norm(env.fk_T_canonical_tcp()[:3, 3] - T0[:3, 3]) < 2e-3
+    assert peak < 0.9  # the motors hold it with torque to spare
     env.close()
+
+
+def test_armature_scaled_to_the_motors() -> None:
+    """robosuite's default armature 5/(i+1) on Panda-sized motors (80 N m and up), scaled by the
+    median URDF effort over 80 N m below that: z1 (30 N m) 0.375, SO-101 (10 N m) 0.125."""
+    import xml.etree.ElementTree as ET
+
+    from xembody.robots.sim_urdf import armature_scale, compile_arm
+
+    assert armature_scale((87.0,) * 4 + (12.0,) * 3) == 1.0
+    assert armature_scale((30.0, 60.0, 30.0, 30.0, 30.0, 30.0)) == pytest.approx(0.375)
+    joints = tuple(f"joint{i}" for i in range(1, 7))
+    arm = compile_arm(Z1, base_link="world", ee_link="link06", joint_names=joints)
+    got = {
+        j.get("name"): float(j.get("armature", "nan"))
+        for j in ET.fromstring(arm.robot_xml).iter("joint")
+    }
+    assert [got[j] for j in joints] == pytest.approx([0.375 * 5.0 / (i + 1) for i in range(6)])
+
+
+def test_fixed_jaw_on_the_hand_link() -> None:
+    """SO-101's fixed jaw is a collision geom of its wrist link (``gripper_link``, beside the wrist
+    servo): the fixed pad is the geom nearest the TCP, not every geom of the link."""
+    arm = compile_arm_so101()
+    fixed, moving = arm.gripper_pads
+    assert fixed == ("gripper_link_col1",)  # wrist_roll_follower (the jaw), not the STS3215 servo
+    assert moving == ("moving_jaw_so101_v1_link_col0",)
+
+
+def compile_arm_so101() -> Any:
+    from xembody.robots.sim_urdf import compile_arm
+
+    return compile_arm(
+        SO101, base_link="base_link", ee_link="gripper_frame_link", joint_names=SO101_JOINTS,
+        own_gripper=("gripper",), T_ee_tcp=np.eye(4),
+    )  # fmt: skip
+
+
+def test_own_jaw_without_sound_axes_refused(user_registry: Path) -> None:
+    """SO-101's own jaw swings 110 deg open: the jaw centres are 35.7 deg from the TCP axes of
+    gripper_frame_link; refused naming the jaws and the option to use, nothing written."""
+    with pytest.raises(ConfigError) as err:
+        _register(
+            "so_jaw", SO101, "gripper_frame_link", gripper="urdf", gripper_joints=("gripper",),
+            gripper_width=(0.0, 0.1),
+        )  # fmt: skip
+    msg = _one_line(err.value)
+    assert "fixed jaw: link 'gripper_link' <collision> 2" in msg
+    assert "moving jaw: link 'moving_jaw_so101_v1_link' <collision> 1 (joint 'gripper')" in msg
+    assert "--gripper parallel" in msg and "nothing written" in msg
+    assert not user_registry.exists()
 
 
 def test_gripper_not_found(user_registry: Path) -> None:

@@ -30,7 +30,7 @@ from xembody._atomic import atomic_write_text
 from xembody.errors import ConfigError
 from xembody.robots.config import RobotConfig
 
-__all__ = ["register_urdf_robot"]
+__all__ = ["own_gripper_jaws", "register_urdf_robot"]
 
 _LOCK = threading.Lock()
 #: robosuite robot name -> (the config it was registered from, its robosuite (robot, gripper));
@@ -286,6 +286,30 @@ def _own_tcp(config: RobotConfig, arm: Any) -> np.ndarray:
     T_hand_site[:3, 3] = data.site_xpos[sid]
     T_ee_site = np.asarray(config.T_ee_tcp.matrix)  # the site sits at the given TCP
     return T_ee_site @ np.linalg.inv(T_hand_site) @ T_hand_tcp
+
+
+def own_gripper_jaws(config: RobotConfig) -> str:
+    """Which URDF collision geometry the own gripper of ``config`` takes as its jaws (for errors):
+    ``"fixed jaw: link 'L' <collision> 2; moving jaw: link 'M' <collision> 1 (joint 'J')"``."""
+    from xembody.robots.sim_urdf import compile_arm
+
+    arm = compile_arm(
+        config.urdf_path,
+        base_link=config.base_link,
+        ee_link=config.ee_link,
+        joint_names=config.joint_names,
+        own_gripper=config.gripper.joint_names,
+        T_ee_tcp=config.T_ee_tcp.matrix,
+    )
+
+    def where(geoms: tuple[str, ...]) -> str:
+        # geoms are named <link>_col<k> (sim_urdf._name_geoms): the link's k+1-th <collision>
+        parts = [g.rsplit("_col", 1) for g in geoms]
+        return ", ".join(f"link {link!r} <collision> {int(k) + 1}" for link, k in parts)
+
+    left, right = arm.gripper_pads
+    joints = ", ".join(repr(j) for j in config.gripper.joint_names)
+    return f"fixed jaw: {where(left)}; moving jaw: {where(right)} (joint {joints})"
 
 
 def _builtin_gripper(gripper: str) -> Any:

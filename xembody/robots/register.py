@@ -371,13 +371,26 @@ def register_robot(
     )
     if simulate:
         from xembody.envs.urdf_robot import simulated_config
-        from xembody.robots.check import check_robot
+        from xembody.robots.check import AXIS_TOL_DEG, check_robot
 
         config = simulated_config(config, gripper=mode)
         if estimated:  # mounted at the common place: its workspace reaches down to the table
             (x, y, (z0, z1)) = config.workspace
             config = dataclasses.replace(config, workspace=(x, y, (min(z0, SIM_TABLE_Z), z1)))
         check = check_robot(config, samples=SIM_CHECK_SAMPLES)
+        axes_off = max(check.approach_err_max_deg, check.closing_err_max_deg) > AXIS_TOL_DEG
+        if mode == "urdf" and axes_off:
+            from xembody.envs.urdf_robot import own_gripper_jaws
+
+            raise ConfigError(
+                f"robot {name!r}: the TCP axes at --ee-link {ee_link!r} are "
+                f"{check.approach_err_max_deg:.1f} deg (z) and {check.closing_err_max_deg:.1f} deg "
+                f"(y) from the axes of its own gripper's jaws ({own_gripper_jaws(config)}; "
+                f"approach: gripper root -> jaw centres, closing: fixed -> moving jaw, jaws open), "
+                f"more than {AXIS_TOL_DEG:g}: these jaws give no TCP axes the check can verify (a "
+                "jaw that swings open carries its centre sideways); register the arm with "
+                "--gripper parallel instead; nothing written"
+            )
         if not check.passed:
             raise ConfigError(
                 f"robot {name!r}: the simulated arm disagrees with its URDF ({'; '.join(check.failures)}); "

@@ -20,8 +20,14 @@ controllers and grippers, and every xembody environment, expert and check, serve
    body ``right_hand`` at ``ee_link`` (the gripper is attached to it, and the ``eye_in_hand``
    wrist camera looks along its z axis), a ``robotview`` camera, and one torque ``motor`` per arm
    joint with ``ctrlrange`` = the URDF ``<limit effort>`` (:data:`DEFAULT_EFFORT` when the file
-   gives none); contacts between a link and its parent link are excluded. Joint damping, friction loss and armature are robosuite's defaults for every arm
-   (robot_model.py: 0.1, 0.1, 5/(i+1)), which its OSC controller is tuned for.
+   gives none); contacts between a link and its parent link are excluded. Joint damping and
+   friction loss are the URDF's ``<dynamics>`` where it gives them, else robosuite's defaults
+   (robot_model.py: 0.1, 0.1). The armature is robosuite's default ``5 / (i + 1)`` kg m^2 (what
+   its OSC gains are tuned on) scaled by :func:`armature_scale`, the arm's median motor limit
+   against Panda's: robosuite's OSC scales every torque with the joint-space inertia, which the
+   armature dominates, so an arm with small motors under the full default saturates them and
+   oscillates at the torque limits (Unitree z1, 30 N m: 348 mm drift while holding still; at
+   0.375 of the default it holds within 0.3 mm, README "Simulate your own URDF robot").
 
 A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / ``urdf_right_hand``
 in the MJCF (robosuite's names take precedence); joint names are kept, so the simulator's joints
@@ -51,14 +57,36 @@ from typing import Any
 from xembody.errors import URDFError
 
 __all__ = [
+    "ARMATURE_REFERENCE_EFFORT",
     "DEFAULT_EFFORT",
     "RESERVED_BODIES",
     "ArmMJCF",
+    "armature_scale",
     "compile_arm",
+    "default_armature",
 ]
 
 #: Torque limit (N m or N) of an arm joint whose URDF ``<limit>`` gives no positive effort.
 DEFAULT_EFFORT = 50.0
+#: Motor torque (N m) robosuite's default armature and OSC gains go with: its Panda's first four
+#: joints (robosuite panda/robot.xml ctrlrange).
+ARMATURE_REFERENCE_EFFORT = 80.0
+
+
+def default_armature(i: int) -> float:
+    """robosuite's default armature of arm joint ``i`` (0-based; robot_model.py), kg m^2."""
+    return 5.0 / (i + 1)
+
+
+def armature_scale(efforts: Sequence[float]) -> float:
+    """The factor on :func:`default_armature` of an arm with motor limits ``efforts``:
+    ``min(1, median(efforts) / ARMATURE_REFERENCE_EFFORT)`` (1 for Panda, UR3; 0.375 for z1's
+    30 N m motors, 0.125 for SO-101's 10 N m servos)."""
+    import statistics
+
+    return min(1.0, statistics.median(efforts) / ARMATURE_REFERENCE_EFFORT)
+
+
 #: robosuite's body names, renamed in the URDF when a link uses them.
 RESERVED_BODIES = ("base", "right_hand")
 #: robosuite UR5e's wrist camera (pos, quat in the end-effector body): looks along +z.
@@ -425,8 +453,11 @@ def compile_arm(
                 "ctrlrange": f"{-e:g} {e:g}",
             },
         )
+    scale = armature_scale(efforts)
     for j in base.iter("joint"):
         j.attrib.pop("actuatorfrcrange", None)
+        if j.get("name") in arm:
+            j.set("armature", f"{scale * default_armature(arm.index(str(j.get('name')))):.6g}")
     ET.indent(mjcf)
     return ArmMJCF(
         robot_xml=ET.tostring(mjcf, encoding="unicode"),
@@ -516,12 +547,6 @@ def _own_gripper(
              "forcelimited": "true", "forcerange": f"{-effort:g} {effort:g}"},
         )  # fmt: skip
     moving = {g for side in sides for g in side}
-    if len(sides) == 1:  # the fixed jaw: the other geoms below the hand (else the hand's own)
-        fixed = [str(g.get("name")) for b in root.findall("body") for g in b.iter("geom")]
-        fixed = [g for g in fixed if g not in moving] or [
-            str(g.get("name")) for g in root.findall("geom")
-        ]
-        sides.append(fixed)
     contact = ET.SubElement(out, "contact")
     for parent in root.iter("body"):
         for child in parent.findall("body"):
@@ -532,4 +557,47 @@ def _own_gripper(
     ET.SubElement(sensor, "force", {"name": "force_ee", "site": "ft_frame"})
     ET.SubElement(sensor, "torque", {"name": "torque_ee", "site": "ft_frame"})
     ET.indent(out)
-    return ET.tostring(out, encoding="unicode"), (tuple(sides[1]), tuple(sides[0]))
+    xml = ET.tostring(out, encoding="unicode")
+    if len(sides) == 1:  # the fixed jaw: the other geoms below the hand (else the hand's own)
+        fixed = [str(g.get("name")) for b in root.findall("body") for g in b.iter("geom")]
+        fixed = [g for g in fixed if g not in moving] or _fixed_jaw(
+            xml, [str(g.get("name")) for g in root.findall("geom")], hand.get("name")
+        )
+        sides.append(fixed)
+    return xml, (tuple(sides[1]), tuple(sides[0]))
+
+
+#: Geoms of the hand link within this distance (m) of its nearest one to the TCP form the fixed jaw.
+FIXED_JAW_TOL = 0.005
+
+
+def _fixed_jaw(xml: str, candidates: list[str], link: Any) -> list[str]:
+    """The fixed jaw of a one-jaw gripper whose fixed finger is part of the hand link (SO-101's
+    ``gripper_link``: its wrist servo and its fixed jaw): the ``candidates`` (the hand link's
+    collision geoms) nearest the grip site, by MuJoCo's geom distance (convex hulls, as they
+    collide), within :data:`FIXED_JAW_TOL` of the nearest."""
+    import xml.etree.ElementTree as ET
+
+    import mujoco
+    import numpy as np
+
+    if not candidates:
+        raise URDFError(
+            f"link {link!r}: the gripper has one moving jaw and no fixed one: no collision geometry "
+            "on the link of the last arm joint or below it besides the moving jaw"
+        )
+    probe = ET.fromstring(xml)
+    eef = next(b for b in probe.iter("body") if b.get("name") == "eef")
+    ET.SubElement(eef, "geom", {"name": "xembody_tcp_probe", "type": "sphere", "size": "1e-4",
+                                "contype": "0", "conaffinity": "0", "mass": "0"})  # fmt: skip
+    model = mujoco.MjModel.from_xml_string(ET.tostring(probe, encoding="unicode"))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    tcp = model.geom("xembody_tcp_probe").id
+    fromto = np.zeros(6)
+    dist = {
+        g: float(mujoco.mj_geomDistance(model, data, tcp, model.geom(g).id, 1.0, fromto))
+        for g in candidates
+    }
+    nearest = min(dist.values())
+    return [g for g in candidates if dist[g] <= nearest + FIXED_JAW_TOL]

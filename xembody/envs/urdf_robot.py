@@ -291,7 +291,7 @@ def _own_tcp(config: RobotConfig, arm: Any) -> np.ndarray:
 def own_gripper_jaws(config: RobotConfig) -> str:
     """Which URDF collision geometry the own gripper of ``config`` takes as its jaws (for errors):
     ``"fixed jaw: link 'L' <collision> 2; moving jaw: link 'M' <collision> 1 (joint 'J')"``."""
-    from xembody.robots.sim_urdf import compile_arm
+    from xembody.robots.sim_urdf import collision_label, compile_arm
 
     arm = compile_arm(
         config.urdf_path,
@@ -303,9 +303,7 @@ def own_gripper_jaws(config: RobotConfig) -> str:
     )
 
     def where(geoms: tuple[str, ...]) -> str:
-        # geoms are named <link>_col<k> (sim_urdf._name_geoms): the link's k+1-th <collision>
-        parts = [g.rsplit("_col", 1) for g in geoms]
-        return ", ".join(f"link {link!r} <collision> {int(k) + 1}" for link, k in parts)
+        return ", ".join(collision_label(g) for g in geoms)
 
     left, right = arm.gripper_pads
     joints = ", ".join(repr(j) for j in config.gripper.joint_names)

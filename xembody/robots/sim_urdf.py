@@ -62,8 +62,10 @@ __all__ = [
     "RESERVED_BODIES",
     "ArmMJCF",
     "armature_scale",
+    "collision_label",
     "compile_arm",
     "default_armature",
+    "tcp_distances",
 ]
 
 #: Torque limit (N m or N) of an arm joint whose URDF ``<limit>`` gives no positive effort.
@@ -574,30 +576,54 @@ FIXED_JAW_TOL = 0.005
 def _fixed_jaw(xml: str, candidates: list[str], link: Any) -> list[str]:
     """The fixed jaw of a one-jaw gripper whose fixed finger is part of the hand link (SO-101's
     ``gripper_link``: its wrist servo and its fixed jaw): the ``candidates`` (the hand link's
-    collision geoms) nearest the grip site, by MuJoCo's geom distance (convex hulls, as they
-    collide), within :data:`FIXED_JAW_TOL` of the nearest."""
-    import xml.etree.ElementTree as ET
-
-    import mujoco
-    import numpy as np
-
+    collision geoms) nearest the grip site (:func:`tcp_distances`), within
+    :data:`FIXED_JAW_TOL` of the nearest."""
     if not candidates:
         raise URDFError(
             f"link {link!r}: the gripper has one moving jaw and no fixed one: no collision geometry "
             "on the link of the last arm joint or below it besides the moving jaw"
         )
-    probe = ET.fromstring(xml)
+    dist = tcp_distances(xml, {}, candidates)
+    nearest = min(dist.values())
+    return [g for g in candidates if dist[g] <= nearest + FIXED_JAW_TOL]
+
+
+def tcp_distances(
+    gripper_xml: str, qpos: dict[str, float], geoms: Sequence[str] | None = None
+) -> dict[str, float]:
+    """Distance (m) from the grip site of an own-gripper MJCF (:func:`_own_gripper`) to each of
+    its collision ``geoms`` (default: all), the gripper joints at ``qpos`` (name -> position,
+    others at 0): MuJoCo's geom distance to a point at the site, on the convex hulls the
+    simulator collides; negative inside a geom."""
+    import xml.etree.ElementTree as ET
+
+    import mujoco
+    import numpy as np
+
+    probe = ET.fromstring(gripper_xml)
     eef = next(b for b in probe.iter("body") if b.get("name") == "eef")
     ET.SubElement(eef, "geom", {"name": "xembody_tcp_probe", "type": "sphere", "size": "1e-4",
                                 "contype": "0", "conaffinity": "0", "mass": "0"})  # fmt: skip
     model = mujoco.MjModel.from_xml_string(ET.tostring(probe, encoding="unicode"))
     data = mujoco.MjData(model)
+    for name, q in qpos.items():
+        data.qpos[model.jnt_qposadr[model.joint(name).id]] = q
     mujoco.mj_kinematics(model, data)
     tcp = model.geom("xembody_tcp_probe").id
+    if geoms is None:
+        geoms = [
+            model.geom(i).name
+            for i in range(model.ngeom)
+            if i != tcp and (model.geom_contype[i] or model.geom_conaffinity[i])
+        ]
     fromto = np.zeros(6)
-    dist = {
+    return {
         g: float(mujoco.mj_geomDistance(model, data, tcp, model.geom(g).id, 1.0, fromto))
-        for g in candidates
+        for g in geoms
     }
-    nearest = min(dist.values())
-    return [g for g in candidates if dist[g] <= nearest + FIXED_JAW_TOL]
+
+
+def collision_label(geom: str) -> str:
+    """``"link 'L' <collision> k"`` of a generated geom name ``L_col<k-1>`` (:func:`_name_geoms`)."""
+    link, k = geom.rsplit("_col", 1)
+    return f"link {link!r} <collision> {int(k) + 1}"

@@ -583,18 +583,15 @@ def _fixed_jaw(xml: str, candidates: list[str], link: Any) -> list[str]:
             f"link {link!r}: the gripper has one moving jaw and no fixed one: no collision geometry "
             "on the link of the last arm joint or below it besides the moving jaw"
         )
-    dist = tcp_distances(xml, {}, candidates)
+    dist = tcp_distances(xml, candidates)
     nearest = min(dist.values())
     return [g for g in candidates if dist[g] <= nearest + FIXED_JAW_TOL]
 
 
-def tcp_distances(
-    gripper_xml: str, qpos: dict[str, float], geoms: Sequence[str] | None = None
-) -> dict[str, float]:
-    """Distance (m) from the grip site of an own-gripper MJCF (:func:`_own_gripper`) to each of
-    its collision ``geoms`` (default: all), the gripper joints at ``qpos`` (name -> position,
-    others at 0): MuJoCo's geom distance to a point at the site, on the convex hulls the
-    simulator collides; negative inside a geom."""
+def tcp_distances(gripper_xml: str, geoms: Sequence[str]) -> dict[str, float]:
+    """Distance (m) from the grip site of an own-gripper MJCF (:func:`_own_gripper`, joints at 0)
+    to each of its collision ``geoms``: MuJoCo's geom distance from a point at the site, on the
+    convex hulls the simulator collides; negative inside a geom."""
     import xml.etree.ElementTree as ET
 
     import mujoco
@@ -606,16 +603,8 @@ def tcp_distances(
                                 "contype": "0", "conaffinity": "0", "mass": "0"})  # fmt: skip
     model = mujoco.MjModel.from_xml_string(ET.tostring(probe, encoding="unicode"))
     data = mujoco.MjData(model)
-    for name, q in qpos.items():
-        data.qpos[model.jnt_qposadr[model.joint(name).id]] = q
     mujoco.mj_kinematics(model, data)
     tcp = model.geom("xembody_tcp_probe").id
-    if geoms is None:
-        geoms = [
-            model.geom(i).name
-            for i in range(model.ngeom)
-            if i != tcp and (model.geom_contype[i] or model.geom_conaffinity[i])
-        ]
     fromto = np.zeros(6)
     return {
         g: float(mujoco.mj_geomDistance(model, data, tcp, model.geom(g).id, 1.0, fromto))

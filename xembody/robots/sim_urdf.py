@@ -491,7 +491,9 @@ def _own_gripper(
     ``T_hand_tcp``; one position actuator per gripper joint over its URDF range (all driven by the
     one command), stiffness :data:`GRIPPER_KP_RANGE`, force limited to the URDF effort. The pads
     (``important_geoms``) are the geoms moved by the first gripper joint ("right") and the rest
-    ("left": the fixed jaw, or the second joint's); returns the MJCF and ``(left, right)`` pads.
+    ("left": the second joint's, or the fixed jaw: the geoms of the other links below the hand,
+    else the hand link's own nearest the TCP, :func:`_fixed_jaw`); returns the MJCF and
+    ``(left, right)`` pads.
     """
     import xml.etree.ElementTree as ET
 
@@ -560,7 +562,7 @@ def _own_gripper(
     ET.SubElement(sensor, "torque", {"name": "torque_ee", "site": "ft_frame"})
     ET.indent(out)
     xml = ET.tostring(out, encoding="unicode")
-    if len(sides) == 1:  # the fixed jaw: the other geoms below the hand (else the hand's own)
+    if len(sides) == 1:  # the fixed jaw: the other links' geoms below the hand, else the hand's
         fixed = [str(g.get("name")) for b in root.findall("body") for g in b.iter("geom")]
         fixed = [g for g in fixed if g not in moving] or _fixed_jaw(
             xml, [str(g.get("name")) for g in root.findall("geom")], hand.get("name")

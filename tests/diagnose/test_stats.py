@@ -24,6 +24,15 @@ def test_wilson_edges_stay_in_unit_interval() -> None:
     assert full.high == 1.0 and 0.8 < full.low < 0.9
 
 
+def test_wilson_interval_always_contains_the_rate() -> None:
+    """At 0 successes rounding left the low end a hair above 0 for some trial counts (3, 6, 7,
+    12, 14, ...), which made the plot's error bar negative and the Stack diagnostic crash."""
+    for n in range(1, 300):
+        for k in (0, n):
+            p = wilson_interval(k, n)
+            assert p.low <= p.rate <= p.high, (k, n)
+
+
 def test_wilson_rejects_impossible_counts() -> None:
     with pytest.raises(ConfigError, match="0 <= successes <= trials"):
         wilson_interval(5, 3)

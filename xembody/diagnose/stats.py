@@ -34,7 +34,9 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -
     denom = 1 + z * z / trials
     centre = (p + z * z / (2 * trials)) / denom
     half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return Proportion(successes, trials, max(0.0, centre - half), min(1.0, centre + half))
+    # the interval contains p; at 0 or trials successes rounding can put an end a hair past it
+    low = min(max(0.0, centre - half), p)
+    return Proportion(successes, trials, low, max(min(1.0, centre + half), p))
 
 
 @dataclass(frozen=True)

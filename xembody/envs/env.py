@@ -44,7 +44,6 @@ from typing import Any, Unpack
 import numpy as np
 
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix, rigid_inverse
-from xembody.envs.contact import rigid_arena
 from xembody.envs.control import matrix_to_rotvec
 from xembody.envs.gripper_control import GripperCalibration, GripperServo, calibrate_gripper
 from xembody.envs.rendering import apply_fast_rendering
@@ -204,7 +203,6 @@ class XEmbodyEnv(SimArmEnv):
                 f"could not build robosuite {self.task.robosuite_env} with robot "
                 f"{self.robot.robosuite_robot!r} and gripper {self.robot.robosuite_gripper!r}: {exc}"
             ) from exc
-        rigid_arena(env)
         if self.render_quality == "fast":
             apply_fast_rendering(env)
         return env

@@ -6,6 +6,9 @@ rolls each out ``--rollouts`` times on its robot(s) with the diagnostic's seeds,
 success per seed and the mean. Example (about 15 min on 2 cores)::
 
     python tools/seed_spread.py --data-dir tfds --robots panda,ur5e,kinova3 --seeds 0,1,2 --rollouts 30
+
+``--evaluate panda`` trains and rolls out only panda's single policy, and the pooled policy (on all
+``--robots``) only on panda.
 """
 
 from __future__ import annotations
@@ -23,9 +26,13 @@ def main() -> int:
     parser.add_argument("--data-dir", required=True)
     parser.add_argument("--task", default="Lift")
     parser.add_argument("--robots", default="panda,ur5e,kinova3")
+    parser.add_argument(
+        "--evaluate", default=None, help="only these robots' single policies and pooled on them"
+    )
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--rollouts", type=int, default=30)
     parser.add_argument("--steps", type=int, default=10_000)
+    parser.add_argument("--history", type=int, default=1, help="as xembody diagnose --history")
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
     args = parser.parse_args()
 
@@ -36,19 +43,20 @@ def main() -> int:
 
     robots = args.robots.split(",")
     kw: dict[str, Any] = {"data_dir": args.data_dir, "successful_only": True}
-    sets = {f"single {r}": (load_episodes(f"xdemo/{r}", "train", **kw), [r]) for r in robots}
+    evaluated = args.evaluate.split(",") if args.evaluate else robots
+    sets = {f"single {r}": (load_episodes(f"xdemo/{r}", "train", **kw), [r]) for r in evaluated}
     pooled = [e for r in robots for e in load_episodes("xdemo/all", "train", embodiments=[r], **kw)]
-    sets["pooled"] = (pooled, robots)
+    sets["pooled"] = (pooled, evaluated)
     results: dict[str, dict[int, float]] = {}
     with RolloutPool(workers=2) as pool:  # the diagnostic's rollouts: same envs, same seeds
         for seed in map(int, args.seeds.split(",")):
-            for name, (episodes, evaluated) in sets.items():
-                data = transitions_from_episodes(episodes)
-                spec = PolicySpec(obs_dim=data.obs.shape[1])
+            for name, (episodes, on) in sets.items():
+                data = transitions_from_episodes(episodes, history=args.history)
+                spec = PolicySpec(obs_dim=data.obs.shape[1], history=args.history)
                 config = TrainConfig(steps=args.steps, seed=seed, obs_noise=0.02)
                 model = train_bc(data, spec, config)
-                jobs = [RolloutJob(args.task, robot, args.rollouts) for robot in evaluated]
-                for robot, phases in zip(evaluated, pool.run(model, jobs), strict=True):
+                jobs = [RolloutJob(args.task, robot, args.rollouts) for robot in on]
+                for robot, phases in zip(on, pool.run(model, jobs), strict=True):
                     rate = float(np.mean([p.outcome == "success" for p in phases]))
                     results.setdefault(f"{name} on {robot}", {})[seed] = rate
                     print(f"seed {seed}: {name} on {robot}: {100 * rate:.0f}%", flush=True)

@@ -45,6 +45,13 @@ def register(subparsers: Any) -> None:
         help="Gaussian noise on the standardized inputs while training (0 = none)",
     )
     p.add_argument("--chunk", type=int, default=1, help="predict an action chunk of k steps")
+    p.add_argument(
+        "--history",
+        type=int,
+        default=DEFAULTS.history,
+        help="frames the policy sees per step: 1 (default) is memoryless; 2 adds each input's "
+        "change since the previous frame (e.g. how fast the fingers still close)",
+    )
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument(
         "--workers",
@@ -114,6 +121,7 @@ def _run(args: argparse.Namespace) -> int:
         ("--eval-rollouts", args.eval_rollouts, 1),
         ("--batch-size", args.batch_size, 1),
         ("--chunk", args.chunk, 1),
+        ("--history", args.history, 1),
         ("--workers", args.workers, 1),
     ):
         if value < low:

@@ -201,13 +201,17 @@ def load_episodes(
     return out if max_episodes is None else out[:max_episodes]
 
 
-def transitions_from_episodes(episodes: Sequence[EpisodeArrays], chunk: int = 1) -> Transitions:
-    """Flatten ``episodes`` into :class:`Transitions` (episode index = position in the list)."""
-    from xembody.diagnose.models import policy_features  # torch: only when training data is made
+def transitions_from_episodes(
+    episodes: Sequence[EpisodeArrays], chunk: int = 1, history: int = 1
+) -> Transitions:
+    """Flatten ``episodes`` into :class:`Transitions` (episode index = position in the list);
+    ``history`` frames of policy features per step (:func:`~xembody.diagnose.models.with_history`)."""
+    # torch: only when training data is made
+    from xembody.diagnose.models import policy_features, with_history
 
     if not episodes:
         raise DatasetError("expected at least one episode, found none")
-    obs = [policy_features(e.state, e.object_state) for e in episodes]
+    obs = [with_history(policy_features(e.state, e.object_state), history) for e in episodes]
     image = episodes[0].images is not None
     return Transitions(
         np.concatenate(obs),

@@ -12,7 +12,7 @@ import torch
 
 from xembody.diagnose.data import Transitions
 from xembody.diagnose.failures import RolloutPhases, classify_rollout
-from xembody.diagnose.models import ACTION_DIM, policy_features
+from xembody.diagnose.models import ACTION_DIM, policy_features, with_history
 from xembody.diagnose.stats import Proportion, wilson_interval
 from xembody.errors import ConfigError
 
@@ -78,13 +78,20 @@ def policy_fn(
     """Wrap a model as ``obs dict -> scaled action (7,)``, clipped; a chunk model's predictions
     are temporally ensembled (the returned function has ``reset()`` for each new episode).
     ``extra`` ``(E,)`` is appended to the policy features (e.g. a one-hot embodiment input)."""
-    chunk = int(getattr(getattr(model, "spec", None), "chunk", 1))
+    spec = getattr(model, "spec", None)
+    chunk = int(getattr(spec, "chunk", 1))
+    history = int(getattr(spec, "history", 1))
     ensemble = ChunkEnsemble(chunk) if chunk > 1 else None
     tail = None if extra is None else np.asarray(extra, dtype=np.float32).reshape(1, -1)
+    past: list[np.ndarray] = []  # this episode's policy features, the last ``history`` frames
 
     @torch.no_grad()
     def act(obs: dict) -> np.ndarray:
         x = policy_features(obs["state"][None], obs["object_state"][None])
+        if history > 1:
+            past[:] = [*past, x][-history:]
+            frames = np.concatenate([past[0]] * (history - len(past)) + past)
+            x = with_history(frames, history)[-1:]
         if tail is not None:
             x = np.concatenate([x, tail], axis=1)
         imgs = None
@@ -95,7 +102,12 @@ def policy_fn(
         a = out[:ACTION_DIM] if ensemble is None else ensemble(out)
         return clip_action(a).astype(np.float32)
 
-    act.reset = ensemble.reset if ensemble is not None else (lambda: None)  # type: ignore[attr-defined]
+    def reset() -> None:
+        past.clear()
+        if ensemble is not None:
+            ensemble.reset()
+
+    act.reset = reset  # type: ignore[attr-defined]
     return act
 
 

@@ -56,6 +56,8 @@ class DiagnoseConfig:
     steps: int = 10000
     batch_size: int = 256
     chunk: int = 1
+    #: frames of policy features per step (1: memoryless; 2 adds the change since the last frame)
+    history: int = 1
     eval_rollouts: int = 20
     episodes_per_robot: int | None = None
     seed: int = 0
@@ -299,6 +301,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
         r: transitions_from_episodes(
             load(f"xdemo/{r}", config.test_split, successful_only=config.successful_only),
             config.chunk,
+            config.history,
         )
         for r in robots
     }
@@ -344,11 +347,12 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
                     for r in item.train_robots
                     for e in (pooled_all[r][:K] if r == item.target else pooled_all[r])
                 ]
-            data = transitions_from_episodes(eps, config.chunk)
+            data = transitions_from_episodes(eps, config.chunk, config.history)
             if item.onehot:
                 data = with_onehot(data, robots)
             spec = PolicySpec(
-                obs_dim=data.obs.shape[1], chunk=config.chunk, image=image, cameras=cameras,
+                obs_dim=data.obs.shape[1], chunk=config.chunk, history=config.history,
+                image=image, cameras=cameras,
                 **({} if image_size is None else {"image_size": image_size}),
             )  # fmt: skip
             steps = budget_steps(config.budget, config.steps, len(data), reference)

@@ -45,12 +45,30 @@ def policy_features(state: np.ndarray, object_state: np.ndarray) -> np.ndarray:
     return np.concatenate(parts, axis=-1).reshape(T, -1).astype(np.float32)
 
 
+def with_history(features: np.ndarray, history: int) -> np.ndarray:
+    """One episode's policy features ``(T, D)`` with ``history - 1`` earlier frames: ``(T, D *
+    history)``, ``[x_t, x_t - x_{t-1}, ..., x_t - x_{t-history+1}]`` (before the first frame, the
+    first frame). ``history=1`` returns ``features``: a memoryless policy."""
+    if history < 1:
+        raise ConfigError(f"history: expected >= 1 frames, found {history}")
+    if history == 1:
+        return features
+    T = len(features)
+    parts = [features]
+    for k in range(1, history):
+        earlier = features[np.maximum(np.arange(T) - k, 0)]
+        parts.append(features - earlier)
+    return np.concatenate(parts, axis=1)
+
+
 @dataclass(frozen=True)
 class PolicySpec:
-    """What a policy sees and predicts."""
+    """What a policy sees and predicts (``history``: frames of policy features, see
+    :func:`with_history`)."""
 
     obs_dim: int
     chunk: int = 1
+    history: int = 1
     hidden: int = 256
     image: bool = False
     image_size: int = 64
@@ -168,4 +186,5 @@ __all__ = [
     "PolicySpec",
     "make_policy",
     "policy_features",
+    "with_history",
 ]

@@ -33,6 +33,7 @@ def main() -> int:
     parser.add_argument("--rollouts", type=int, default=30)
     parser.add_argument("--steps", type=int, default=10_000)
     parser.add_argument("--history", type=int, default=1, help="as xembody diagnose --history")
+    parser.add_argument("--history-inputs", default="all", choices=("all", "gripper"))
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
     args = parser.parse_args()
 
@@ -51,8 +52,14 @@ def main() -> int:
     with RolloutPool(workers=2) as pool:  # the diagnostic's rollouts: same envs, same seeds
         for seed in map(int, args.seeds.split(",")):
             for name, (episodes, on) in sets.items():
-                data = transitions_from_episodes(episodes, history=args.history)
-                spec = PolicySpec(obs_dim=data.obs.shape[1], history=args.history)
+                data = transitions_from_episodes(
+                    episodes, history=args.history, history_inputs=args.history_inputs
+                )
+                spec = PolicySpec(
+                    obs_dim=data.obs.shape[1],
+                    history=args.history,
+                    history_inputs=args.history_inputs,
+                )
                 config = TrainConfig(steps=args.steps, seed=seed, obs_noise=0.02)
                 model = train_bc(data, spec, config)
                 jobs = [RolloutJob(args.task, robot, args.rollouts) for robot in on]

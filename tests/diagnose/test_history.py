@@ -33,6 +33,10 @@ def test_with_history_appends_the_change_since_earlier_frames() -> None:
     np.testing.assert_array_equal(h[0, 3:], 0.0)  # before the first frame: the first frame
     np.testing.assert_array_equal(h[2, 3:], x[2] - x[1])
     assert with_history(x, 1) is x
+    y = np.arange(44, dtype=float).reshape(4, 11) ** 2
+    g = with_history(y, 3, "gripper")  # only the width column (9) is differenced
+    assert g.shape == (4, 13)
+    np.testing.assert_array_equal(g[3, 11:], [y[3, 9] - y[2, 9], y[3, 9] - y[1, 9]])
     with pytest.raises(ConfigError, match="history"):
         with_history(x, 0)
 
@@ -41,8 +45,8 @@ def test_rollout_features_equal_training_features_step_by_step() -> None:
     """policy_fn rebuilds, from one observation at a time, the rows transitions_from_episodes
     trained on (and starts over at reset)."""
     ep = _episode()
-    data = transitions_from_episodes([ep], history=3)
-    model = make_policy(PolicySpec(obs_dim=data.obs.shape[1], history=3))
+    data = transitions_from_episodes([ep], history=3, history_inputs="gripper")
+    model = make_policy(PolicySpec(obs_dim=data.obs.shape[1], history=3, history_inputs="gripper"))
     seen: list[np.ndarray] = []
     model.forward = lambda x, imgs=None: (seen.append(x.numpy()[0]), torch.zeros(1, 7))[1]  # type: ignore[method-assign]
     act = policy_fn(model)

@@ -52,6 +52,12 @@ def register(subparsers: Any) -> None:
         help="frames the policy sees per step: 1 (default) is memoryless; 2 adds each input's "
         "change since the previous frame (e.g. how fast the fingers still close)",
     )
+    p.add_argument(
+        "--history-inputs",
+        choices=("all", "gripper"),
+        default=DEFAULTS.history_inputs,
+        help="with --history > 1: the change of every input, or of the gripper width alone",
+    )
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument(
         "--workers",

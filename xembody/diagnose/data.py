@@ -202,7 +202,10 @@ def load_episodes(
 
 
 def transitions_from_episodes(
-    episodes: Sequence[EpisodeArrays], chunk: int = 1, history: int = 1
+    episodes: Sequence[EpisodeArrays],
+    chunk: int = 1,
+    history: int = 1,
+    history_inputs: str = "all",
 ) -> Transitions:
     """Flatten ``episodes`` into :class:`Transitions` (episode index = position in the list);
     ``history`` frames of policy features per step (:func:`~xembody.diagnose.models.with_history`)."""
@@ -211,7 +214,10 @@ def transitions_from_episodes(
 
     if not episodes:
         raise DatasetError("expected at least one episode, found none")
-    obs = [with_history(policy_features(e.state, e.object_state), history) for e in episodes]
+    obs = [
+        with_history(policy_features(e.state, e.object_state), history, history_inputs)
+        for e in episodes
+    ]
     image = episodes[0].images is not None
     return Transitions(
         np.concatenate(obs),

@@ -81,6 +81,7 @@ def policy_fn(
     spec = getattr(model, "spec", None)
     chunk = int(getattr(spec, "chunk", 1))
     history = int(getattr(spec, "history", 1))
+    history_inputs = str(getattr(spec, "history_inputs", "all"))
     ensemble = ChunkEnsemble(chunk) if chunk > 1 else None
     tail = None if extra is None else np.asarray(extra, dtype=np.float32).reshape(1, -1)
     past: list[np.ndarray] = []  # this episode's policy features, the last ``history`` frames
@@ -91,7 +92,7 @@ def policy_fn(
         if history > 1:
             past[:] = [*past, x][-history:]
             frames = np.concatenate([past[0]] * (history - len(past)) + past)
-            x = with_history(frames, history)[-1:]
+            x = with_history(frames, history, history_inputs)[-1:]
         if tail is not None:
             x = np.concatenate([x, tail], axis=1)
         imgs = None

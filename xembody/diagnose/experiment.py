@@ -58,6 +58,8 @@ class DiagnoseConfig:
     chunk: int = 1
     #: frames of policy features per step (1: memoryless; 2 adds the change since the last frame)
     history: int = 1
+    #: which inputs' earlier frames the policy sees (``HISTORY_INPUTS``: all, gripper)
+    history_inputs: str = "all"
     eval_rollouts: int = 20
     episodes_per_robot: int | None = None
     seed: int = 0
@@ -302,6 +304,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
             load(f"xdemo/{r}", config.test_split, successful_only=config.successful_only),
             config.chunk,
             config.history,
+            config.history_inputs,
         )
         for r in robots
     }
@@ -347,11 +350,14 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
                     for r in item.train_robots
                     for e in (pooled_all[r][:K] if r == item.target else pooled_all[r])
                 ]
-            data = transitions_from_episodes(eps, config.chunk, config.history)
+            data = transitions_from_episodes(
+                eps, config.chunk, config.history, config.history_inputs
+            )
             if item.onehot:
                 data = with_onehot(data, robots)
             spec = PolicySpec(
                 obs_dim=data.obs.shape[1], chunk=config.chunk, history=config.history,
+                history_inputs=config.history_inputs,
                 image=image, cameras=cameras,
                 **({} if image_size is None else {"image_size": image_size}),
             )  # fmt: skip

@@ -45,19 +45,29 @@ def policy_features(state: np.ndarray, object_state: np.ndarray) -> np.ndarray:
     return np.concatenate(parts, axis=-1).reshape(T, -1).astype(np.float32)
 
 
-def with_history(features: np.ndarray, history: int) -> np.ndarray:
-    """One episode's policy features ``(T, D)`` with ``history - 1`` earlier frames: ``(T, D *
-    history)``, ``[x_t, x_t - x_{t-1}, ..., x_t - x_{t-history+1}]`` (before the first frame, the
-    first frame). ``history=1`` returns ``features``: a memoryless policy."""
+#: which policy-feature columns ``with_history`` differences: all, or the gripper width alone
+#: (column 9 of :func:`policy_features`: TCP 3, rotation 6, width 1, then the objects)
+HISTORY_INPUTS: dict[str, slice] = {"all": slice(None), "gripper": slice(9, 10)}
+
+
+def with_history(features: np.ndarray, history: int, inputs: str = "all") -> np.ndarray:
+    """One episode's policy features ``(T, D)`` with ``history - 1`` earlier frames appended as
+    differences ``x_t - x_{t-k}``, k = 1 .. history - 1 (before the first frame, the first frame),
+    of the columns :data:`HISTORY_INPUTS` names. ``history=1`` returns ``features``: a memoryless
+    policy."""
     if history < 1:
         raise ConfigError(f"history: expected >= 1 frames, found {history}")
+    if inputs not in HISTORY_INPUTS:
+        raise ConfigError(
+            f"history inputs: expected one of {sorted(HISTORY_INPUTS)}, found {inputs!r}"
+        )
     if history == 1:
         return features
+    columns = features[:, HISTORY_INPUTS[inputs]]
     T = len(features)
     parts = [features]
     for k in range(1, history):
-        earlier = features[np.maximum(np.arange(T) - k, 0)]
-        parts.append(features - earlier)
+        parts.append(columns - columns[np.maximum(np.arange(T) - k, 0)])
     return np.concatenate(parts, axis=1)
 
 
@@ -69,6 +79,7 @@ class PolicySpec:
     obs_dim: int
     chunk: int = 1
     history: int = 1
+    history_inputs: str = "all"
     hidden: int = 256
     image: bool = False
     image_size: int = 64
@@ -180,6 +191,7 @@ def make_policy(spec: PolicySpec) -> nn.Module:
 
 __all__ = [
     "ACTION_DIM",
+    "HISTORY_INPUTS",
     "ImageEncoder",
     "ImagePolicy",
     "LowDimPolicy",

@@ -77,7 +77,9 @@ def policy_fn(
 ) -> Callable[[dict], np.ndarray]:
     """Wrap a model as ``obs dict -> scaled action (7,)``, clipped; a chunk model's predictions
     are temporally ensembled (the returned function has ``reset()`` for each new episode).
-    ``extra`` ``(E,)`` is appended to the policy features (e.g. a one-hot embodiment input)."""
+    ``extra`` ``(E,)`` is appended to the policy features (e.g. a one-hot embodiment input). A
+    model whose spec has ``history > 1`` sees the episode's earlier frames as in training
+    (:func:`~xembody.diagnose.models.with_history`); ``reset()`` forgets them."""
     spec = getattr(model, "spec", None)
     chunk = int(getattr(spec, "chunk", 1))
     history = int(getattr(spec, "history", 1))

@@ -1,4 +1,4 @@
-"""The diagnostic's data path: the successful-only filter and the executed-action clip."""
+"""The diagnostic's data path: the successful-only filter, no placeholder targets, the action clip."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xembody.diagnose.data import load_transitions
+from xembody.diagnose.data import load_episodes, load_transitions, transitions_from_episodes
 from xembody.diagnose.evaluate import clip_action
 from xembody.robots import load_registry
 
@@ -41,6 +41,20 @@ def test_successful_only_keeps_exactly_the_successful_episodes(data_dir: Path) -
     assert every.num_episodes == len(flags)
     assert good.num_episodes == sum(flags)
     assert 0 < len(good) < len(every)
+
+
+def test_the_last_steps_placeholder_action_is_never_a_training_target(data_dir: Path) -> None:
+    """Each episode gives T-1 rows: the last step's stored action is xdemo's zero-motion
+    placeholder (no next pose), and a policy trained on it learns to stop at the final state."""
+    episodes = load_episodes("xdemo/panda", "train", data_dir=data_dir)
+    assert all(not e.action[-1, :6].any() for e in episodes)  # the placeholder is there
+    data = transitions_from_episodes(episodes, chunk=2)
+    assert len(data) == sum(len(e) - 1 for e in episodes)
+    expected = np.concatenate([e.action[:-1] for e in episodes])
+    np.testing.assert_array_equal(data.actions[:, :7], expected)
+    # a chunk ends on the last real action, repeated, never on the placeholder
+    last = np.cumsum([len(e) - 1 for e in episodes]) - 1
+    np.testing.assert_array_equal(data.actions[last, 7:], data.actions[last, :7])
 
 
 def test_missing_dataset_is_named_and_nothing_is_created(tmp_path: Path) -> None:

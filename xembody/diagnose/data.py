@@ -2,7 +2,8 @@
 
 A policy sees ``observation/state`` (8) and ``observation/object_state`` (K) — and, for image
 policies, ``observation/image`` (+ ``wrist_image``) — and predicts the stored scaled ``action``
-(optionally a chunk of the next ``k`` actions, the last action repeated past the episode's end).
+(optionally a chunk of the next ``k`` actions, the last action repeated past the episode's end),
+on every step but the last, whose stored action is the zero-motion placeholder.
 """
 
 from __future__ import annotations
@@ -214,18 +215,24 @@ def transitions_from_episodes(
 
     if not episodes:
         raise DatasetError("expected at least one episode, found none")
+    # Every step but the last: the last step's stored action is xdemo's zero-motion placeholder
+    # (there is no next pose), not an action anyone took. Trained on, it teaches "stop" at the
+    # episode's final state: in Lift, the lifted cube, the lift being 2-3 steps long.
+    acted = [len(e) - 1 for e in episodes]
     obs = [
-        with_history(policy_features(e.state, e.object_state), history, history_inputs)
-        for e in episodes
+        with_history(policy_features(e.state, e.object_state), history, history_inputs)[:n]
+        for e, n in zip(episodes, acted, strict=True)
     ]
     image = episodes[0].images is not None
     return Transitions(
         np.concatenate(obs),
-        np.concatenate([_chunk(e.action, chunk) for e in episodes]),
-        np.concatenate([np.full(len(e), e.embodiment) for e in episodes]),
-        np.concatenate([np.full(len(e), i) for i, e in enumerate(episodes)]),
-        np.concatenate([e.images for e in episodes]) if image else None,  # type: ignore[misc]
-        np.concatenate([np.tile(e.mask, (len(e), 1)) for e in episodes]),
+        np.concatenate([_chunk(e.action[:n], chunk) for e, n in zip(episodes, acted, strict=True)]),
+        np.concatenate([np.full(n, e.embodiment) for e, n in zip(episodes, acted, strict=True)]),
+        np.concatenate([np.full(n, i) for i, n in enumerate(acted)]),
+        np.concatenate([e.images[:n] for e, n in zip(episodes, acted, strict=True)])  # type: ignore[index]
+        if image
+        else None,
+        np.concatenate([np.tile(e.mask, (n, 1)) for e, n in zip(episodes, acted, strict=True)]),
     )
 
 

@@ -49,7 +49,7 @@ def test_the_last_steps_placeholder_action_is_never_a_training_target(data_dir: 
     episodes = load_episodes("xdemo/panda", "train", data_dir=data_dir)
     assert all(not e.action[-1, :6].any() for e in episodes)  # the placeholder is there
     data = transitions_from_episodes(episodes, chunk=2)
-    assert len(data) == sum(len(e) - 1 for e in episodes)
+    assert len(data) == sum(e.acted for e in episodes) == sum(len(e) - 1 for e in episodes)
     expected = np.concatenate([e.action[:-1] for e in episodes])
     np.testing.assert_array_equal(data.actions[:, :7], expected)
     # a chunk ends on the last real action, repeated, never on the placeholder

@@ -88,6 +88,12 @@ class EpisodeArrays:
     def __len__(self) -> int:
         return len(self.action)
 
+    @property
+    def acted(self) -> int:
+        """Steps whose action is a training target: all but the last, whose stored action is
+        xdemo's zero-motion placeholder (there is no next pose)."""
+        return max(len(self.action) - 1, 0)
+
 
 _ORDER = re.compile(r"session_(\d+)/episode_(\d+)$")
 
@@ -215,10 +221,10 @@ def transitions_from_episodes(
 
     if not episodes:
         raise DatasetError("expected at least one episode, found none")
-    # Every step but the last: the last step's stored action is xdemo's zero-motion placeholder
-    # (there is no next pose), not an action anyone took. Trained on, it teaches "stop" at the
-    # episode's final state: in Lift, the lifted cube, the lift being 2-3 steps long.
-    acted = [len(e) - 1 for e in episodes]
+    # Every step but the last (EpisodeArrays.acted): the last step's stored action is a
+    # placeholder, not an action anyone took. Trained on, it teaches "stop" at the episode's
+    # final state: in Lift, the lifted cube, the lift being 2-3 steps long.
+    acted = [e.acted for e in episodes]
     obs = [
         with_history(policy_features(e.state, e.object_state), history, history_inputs)[:n]
         for e, n in zip(episodes, acted, strict=True)

@@ -330,7 +330,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     out = Path(config.out)
     write_outputs(DiagnoseResult(config, (), (), (), report), out, plot=False)
 
-    single_sizes = {r: sum(len(e) for e in eps) for r, eps in single_train.items()}
+    single_sizes = {r: sum(e.acted for e in eps) for r, eps in single_train.items()}
     reference = float(np.mean(list(single_sizes.values())))
     first = single_train[robots[0]][0]
     image_size = None if first.images is None else int(first.images.shape[-1])

@@ -15,6 +15,25 @@ def _obs(tcp: np.ndarray, cube: np.ndarray, width: float = 0.08) -> dict[str, np
     return {"state": state, "object_state": objects}
 
 
+def test_lift_expert_approaches_the_grasp_at_a_minimum_speed_and_never_overshoots() -> None:
+    """The final approach keeps 3 mm per step until its goal (5 mm above the cube centre),
+    instead of slowing proportionally to ~1.5 mm per step where the close comes."""
+    cube = np.array([0.56, 0.0, -0.082])
+    expert = xe.make_expert("Lift", seed=0)
+    expert.reset()
+
+    def descend(height_m: float) -> np.ndarray:
+        expert.ep.phase, expert.ep.count = 1, 0  # descending, open
+        return expert.act(_obs(cube + np.array([0.0, 0.0, height_m]), cube))
+
+    far = descend(0.035)  # 30 mm to go: the approach's cap
+    assert far[6] > 0.5
+    np.testing.assert_allclose(far[2], -expert.approach_speed, atol=1e-6)
+    for height in (0.012, 0.010):  # 7 and 5 mm to go: proportional would be 2.1 and 1.5 mm
+        np.testing.assert_allclose(descend(height)[2], -expert.min_approach_speed, atol=1e-6)
+    np.testing.assert_allclose(descend(0.006)[2], -0.001 / 0.05, atol=1e-6)  # 1 mm left: 1 mm
+
+
 def test_lift_expert_holds_its_position_while_closing() -> None:
     """While the fingers close, the expert holds where the closing started: a cube pressed
     into the table must not pull the arm down after it (the feedback loop that taught the

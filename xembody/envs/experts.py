@@ -80,6 +80,10 @@ class ScriptedExpert:
     rot_gain: float = 0.5
     #: max translation per step on the final approach to a grasp
     approach_speed: float = 0.15
+    #: min translation per step on that approach, until the goal (0.06 = 3 mm): a proportional
+    #: approach slows to ~1.5 mm per step where it closes, and a policy that has learned it
+    #: creeps, and hovers open above the cube (pooled panda, README "What it found")
+    min_approach_speed: float = 0.06
     #: max rotation per step, scaled units (1 = 0.5 rad)
     max_rot_speed: float = 0.1
 
@@ -121,13 +125,17 @@ class ScriptedExpert:
         R_goal: np.ndarray,
         grip: float,
         speed: float | None = None,
+        min_speed: float = 0.0,
     ) -> np.ndarray:
         a = np.zeros(7)
-        d = (goal - p) / TRANSLATION_BOUND_M * self.gain
-        n = np.linalg.norm(d)
+        full = (goal - p) / TRANSLATION_BOUND_M  # the whole remaining translation, scaled
+        d = full * self.gain
+        n = float(np.linalg.norm(d))
         limit = self.max_speed if speed is None else speed
         if n > limit:
             d *= limit / n
+        elif n < min_speed:  # at least min_speed, never past the goal
+            d = full * min(1.0, min_speed / max(float(np.linalg.norm(full)), 1e-12))
         a[:3] = d
         euler = matrix_to_euler_xyz(R_goal @ R.T)
         a[3:6] = np.clip(
@@ -201,7 +209,10 @@ class ScriptedExpert:
             self._advance(
                 (np.linalg.norm(err[:2]) < 0.006 and abs(err[2]) < 0.006) or ep.count > 60
             )
-            return self._move(p, R, goal, R_goal, OPEN, speed=self.approach_speed)
+            return self._move(
+                p, R, goal, R_goal, OPEN,
+                speed=self.approach_speed, min_speed=self.min_approach_speed,
+            )  # fmt: skip
         if ep.phase == 2:  # close
             # Hold where the closing started. Following the object instead is a feedback loop:
             # fingers that press the object into the table (the Robotiq linkages do, ~1 mm at

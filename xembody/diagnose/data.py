@@ -224,21 +224,19 @@ def transitions_from_episodes(
     # Every step but the last (EpisodeArrays.acted): the last step's stored action is a
     # placeholder, not an action anyone took. Trained on, it teaches "stop" at the episode's
     # final state: in Lift, the lifted cube, the lift being 2-3 steps long.
-    acted = [e.acted for e in episodes]
+    rows = [(e, e.acted) for e in episodes]
     obs = [
         with_history(policy_features(e.state, e.object_state), history, history_inputs)[:n]
-        for e, n in zip(episodes, acted, strict=True)
+        for e, n in rows
     ]
     image = episodes[0].images is not None
     return Transitions(
         np.concatenate(obs),
-        np.concatenate([_chunk(e.action[:n], chunk) for e, n in zip(episodes, acted, strict=True)]),
-        np.concatenate([np.full(n, e.embodiment) for e, n in zip(episodes, acted, strict=True)]),
-        np.concatenate([np.full(n, i) for i, n in enumerate(acted)]),
-        np.concatenate([e.images[:n] for e, n in zip(episodes, acted, strict=True)])  # type: ignore[index]
-        if image
-        else None,
-        np.concatenate([np.tile(e.mask, (n, 1)) for e, n in zip(episodes, acted, strict=True)]),
+        np.concatenate([_chunk(e.action[:n], chunk) for e, n in rows]),
+        np.concatenate([np.full(n, e.embodiment) for e, n in rows]),
+        np.concatenate([np.full(n, i) for i, (_, n) in enumerate(rows)]),
+        np.concatenate([e.images[:n] for e, n in rows]) if image else None,  # type: ignore[index]
+        np.concatenate([np.tile(e.mask, (n, 1)) for e, n in rows]),
     )
 
 

@@ -57,6 +57,22 @@ def test_the_last_steps_placeholder_action_is_never_a_training_target(data_dir: 
     np.testing.assert_array_equal(data.actions[last, 7:], data.actions[last, :7])
 
 
+def test_the_alignment_report_measures_the_training_targets_not_the_placeholder(
+    data_dir: Path,
+) -> None:
+    from xembody.diagnose.alignment import alignment_report
+    from xembody.diagnose.experiment import alignment_inputs
+
+    episodes = load_episodes("xdemo/panda", "train", data_dir=data_dir)
+    inputs = alignment_inputs({"panda": episodes})
+    assert [len(a) for a in inputs["panda"][2]] == [len(e) - 1 for e in episodes]
+    report = alignment_report(inputs)
+    targets = transitions_from_episodes(episodes).actions
+    np.testing.assert_allclose(report.robots[0].action_mean, targets.mean(0), atol=1e-6)
+    with_placeholder = np.concatenate([e.action for e in episodes]).mean(0)
+    assert not np.allclose(report.robots[0].action_mean[:3], with_placeholder[:3], atol=1e-6)
+
+
 def test_missing_dataset_is_named_and_nothing_is_created(tmp_path: Path) -> None:
     from xembody.errors import DatasetError
 

@@ -94,6 +94,11 @@ class EpisodeArrays:
         xdemo's zero-motion placeholder (there is no next pose)."""
         return max(len(self.action) - 1, 0)
 
+    @property
+    def targets(self) -> np.ndarray:
+        """``(acted, 7)``: the actions a policy is fit to (every step's but the last)."""
+        return self.action[: self.acted]
+
 
 _ORDER = re.compile(r"session_(\d+)/episode_(\d+)$")
 
@@ -232,7 +237,7 @@ def transitions_from_episodes(
     image = episodes[0].images is not None
     return Transitions(
         np.concatenate(obs),
-        np.concatenate([_chunk(e.action[:n], chunk) for e, n in rows]),
+        np.concatenate([_chunk(e.targets, chunk) for e, _ in rows]),
         np.concatenate([np.full(n, e.embodiment) for e, n in rows]),
         np.concatenate([np.full(n, i) for i, (_, n) in enumerate(rows)]),
         np.concatenate([e.images[:n] for e, n in rows]) if image else None,  # type: ignore[index]

@@ -266,6 +266,18 @@ def with_onehot(data: Transitions, robots: Sequence[str]) -> Transitions:
     return replace(data, obs=np.concatenate([data.obs, hot], axis=1))
 
 
+def alignment_inputs(
+    episodes: dict[str, list[EpisodeArrays]],
+) -> dict[str, tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]]:
+    """``{robot: (states, first-object positions, actions)}`` for :func:`alignment_report`; the
+    actions are the training targets (:attr:`EpisodeArrays.targets`), so the report's action
+    distribution is the one the policies are fit to, without the last step's placeholder."""
+    return {
+        r: ([e.state for e in eps], [e.object_state[:, :3] for e in eps], [e.targets for e in eps])
+        for r, eps in episodes.items()
+    }
+
+
 def target_selection(episodes: Sequence[EpisodeArrays], k: int, where: str) -> list[EpisodeArrays]:
     """The first ``k`` episodes (already in episode order); an error names ``where`` if fewer."""
     if len(episodes) < k:
@@ -319,14 +331,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     tracked = None
     if config.raw is not None:
         tracked = {r: tracking_from_recordings(config.raw, r, max_episodes=100) for r in robots}
-    report = alignment_report(
-        {
-            r: ([e.state for e in eps], [e.object_state[:, :3] for e in eps],
-                [e.action for e in eps])
-            for r, eps in pooled_all.items()
-        },
-        tracked=tracked,
-    )  # fmt: skip
+    report = alignment_report(alignment_inputs(pooled_all), tracked=tracked)
     out = Path(config.out)
     write_outputs(DiagnoseResult(config, (), (), (), report), out, plot=False)
 

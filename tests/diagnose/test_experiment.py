@@ -41,11 +41,12 @@ def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     reg = load_registry()
     for robot in ROBOTS:
         for session in range(8):
-            path = recording_path(root / "raw", robot, "lift", session)
-            with RecordingWriter(path, robot=robot, task="lift", session=session) as writer:
+            path = recording_path(root / "raw", robot, "Lift", session)
+            with RecordingWriter(path, robot=robot, task="Lift", session=session) as writer:
                 for k in range(4):
                     ep = synthetic_episode(reg[robot], session=session, episode_id=k, steps=20,
-                                           image_size=None, success=k % 2 == 0)  # fmt: skip
+                                           image_size=None, success=k % 2 == 0,
+                                           task="Lift")  # fmt: skip
                     pose = np.zeros((20, 7))
                     pose[:, :3], pose[:, 6] = ep.object_state[:, :3], 1.0
                     # rolled out in the default (canonical-start) envs: recorded as such

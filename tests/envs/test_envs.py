@@ -43,8 +43,11 @@ def test_import_is_light_and_registers_every_id() -> None:
         "print(len(xe.env_ids()))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert int(out.stdout.strip()) == len(xe.TASKS) * len(xe.BUILTIN_SIM_ROBOTS)
+    unreachable = sum(len(t.unreachable) for t in xe.TASKS.values())
+    assert int(out.stdout.strip()) == len(xe.TASKS) * len(xe.BUILTIN_SIM_ROBOTS) - unreachable
     assert "xembody/Lift-Panda-v0" in xe.env_ids()
+    assert "xembody/LiftNear-UR5e-v0" in xe.env_ids()
+    assert "xembody/LiftNear-IIWA-v0" not in xe.env_ids()  # it cannot reach the near cube
     assert gym.spec("xembody/Stack-XArm7-v0").entry_point == "xembody.envs.env:XEmbodyEnv"
 
 

@@ -131,3 +131,45 @@ def test_canonical_start_has_the_fingers_open_and_held_open(arms: dict[str, XEmb
         hi = registry[name].gripper.width_range[1]
         assert abs(widths[0] - min(0.08, hi)) < 0.004, (name, widths[0])
         assert max(widths) - min(widths) < 1e-3, (name, widths)
+
+
+#: the built-in arms that reach LiftNear's cube (iiwa's shoulder is too high: misses by 12-16 cm)
+NEAR_ARMS = ("panda", "ur5e", "kinova3")
+
+
+def test_lift_near_puts_the_cube_and_the_start_0_3_m_in_front_of_every_arm() -> None:
+    """LiftNear (for small arms) is Lift with the cube 0.30 m in front of the base: the same
+    start on every arm for the same seed, the cube inside the region collect checks for reach."""
+    from xembody.envs.reach import TASK_REGIONS
+
+    (x0, x1), (y0, y1), _ = TASK_REGIONS["LiftNear"]
+    starts = {}
+    for name in NEAR_ARMS:
+        env = xe.make("LiftNear", name, obs_mode="lowdim")
+        try:
+            for seed in range(4):
+                obs, _ = env.reset(seed=seed)
+                cube = obs["object_state"][:3]
+                assert x0 <= cube[0] <= x1 and y0 <= cube[1] <= y1, (name, seed, cube)
+                starts[name, seed] = env.fk_T_canonical_tcp()
+                assert not env.arm_contacts(obs["joint_state"].astype(np.float64)), name
+        finally:
+            env.close()
+    for (name, seed), T in starts.items():
+        ref = starts["panda", seed]
+        assert np.linalg.norm(T[:3, 3] - ref[:3, 3]) < 0.002, name
+        assert _angle_deg(T[:3, :3], ref[:3, :3]) < 1.0, name
+    nominal = xe.get_task("LiftNear").start_pose()
+    assert np.linalg.norm(starts["panda", 0][:3, 3] - nominal[:3, 3]) < 0.02 * np.sqrt(3) + 1e-9
+
+
+def test_arm_contacts_names_the_bodies_an_arm_pose_touches(arms: dict[str, XEmbodyEnv]) -> None:
+    """The canonical start never takes an IK solution that touches the arm, its mount or the
+    table: the contact check that guards it finds a pose folded onto the pedestal."""
+    env = arms["panda"].unwrapped
+    env.reset(seed=0)
+    assert env.arm_contacts(env.start_joints(env.task.start_pose())) == []
+    folded = np.array([-1.97, 1.66, 0.09, -2.72, 0.72, 2.91, 0.65])
+    touching = env.arm_contacts(folded)
+    assert "fixed_mount0_pedestal-robot0_link5" in touching
+    assert "robot0_link0-robot0_link5" in touching  # the arm on itself

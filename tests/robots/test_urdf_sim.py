@@ -164,15 +164,17 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
 
     # z1's 30 N m motors under robosuite's full default armature saturated and oscillated: 138 mm
     # short of the calibration pose, 74 mm drift while holding it
-    from xembody.envs.calibration import CALIBRATION_POSE, _move_to
+    from xembody.envs.calibration import _move_to
     from xembody.envs.experts import down_rotation
+
+    pose = np.array(env.task.calibration_position)
 
     m, d = env.rs_env.sim.model._model, env.rs_env.sim.data._data
     limits = m.actuator_ctrlrange[:6, 1]
     T = env.fk_T_canonical_tcp()
-    _move_to(env, np.array(CALIBRATION_POSE), down_rotation(float(np.arctan2(T[1, 1], T[0, 1]))))
+    _move_to(env, pose, down_rotation(float(np.arctan2(T[1, 1], T[0, 1]))))
     T0 = env.fk_T_canonical_tcp()
-    assert np.linalg.norm(T0[:3, 3] - CALIBRATION_POSE) < 5e-3
+    assert np.linalg.norm(T0[:3, 3] - pose) < 5e-3
     peak = 0.0
     for _ in range(30):
         env.step(np.array([0, 0, 0, 0, 0, 0, 1], np.float32))

@@ -296,6 +296,12 @@ def _add_calibrate_parser(sub: Any) -> None:
     p.add_argument("name", nargs="?", help="registered robot (omit with --all)")
     p.add_argument("--all", action="store_true", help="every simulated robot")
     p.add_argument("--tolerance", type=float, default=10.0, help="allowed error in %% (10)")
+    p.add_argument(
+        "--task",
+        default="Lift",
+        help="the task whose workspace the moves start in (its calibration_position; LiftNear "
+        "for arms that do not reach Lift's)",
+    )
     add_registry(p)
     p.set_defaults(handler=_calibrate)
 
@@ -324,6 +330,12 @@ def _calibrate(args: argparse.Namespace) -> int:
         names += [n for n in BUILTIN_SIM_ROBOTS if n not in names]
     else:
         names = [resolve_robot(args.name, args.registry).name]
-    reports = [calibrate(n, tolerance_pct=args.tolerance, registry=args.registry) for n in names]
+    from xembody.envs.tasks import get_task
+
+    get_task(args.task)  # unknown task: one line naming the known ones
+    reports = [
+        calibrate(n, tolerance_pct=args.tolerance, registry=args.registry, task=args.task)
+        for n in names
+    ]
     print(format_reports(reports))
     return 0 if all(r.passed for r in reports) else 1

@@ -98,6 +98,18 @@ def check_start_mode(start: str, episodes: dict[str, list[EpisodeArrays]]) -> No
             )
 
 
+def check_task(task: str, episodes: dict[str, list[EpisodeArrays]]) -> None:
+    """Refuse training data of another task than the rollouts' (the task is the second part of
+    ``episode_metadata/episode_id``: ``<robot>/<task>/session_<k>/episode_<id>``)."""
+    for robot, eps in episodes.items():
+        found = sorted({e.episode_id.split("/")[1] for e in eps if e.episode_id.count("/") >= 3})
+        if found and found != [task]:
+            raise DatasetError(
+                f"xdemo/{robot}: the episodes are of task {found}, the rollouts would run "
+                f"{task!r}; pass --task {found[0]}, or build a dataset of one task"
+            )
+
+
 @dataclass(frozen=True)
 class TrainingRun:
     name: str  # e.g. "panda", "pooled", "all-but-ur5e", "pooled-K30-panda"
@@ -321,6 +333,8 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
         for r in robots
     }
     if config.closed_loop:
+        check_task(config.task, single_train)
+        check_task(config.task, pooled_all)
         check_start_mode(config.start, single_train)
     K = config.target_episodes
     if K is not None:

@@ -1,7 +1,8 @@
 """Calibration of the common action on a simulated robot: does one command move every arm alike?
 
-From a fixed start pose in the shared workspace (TCP pointing down at ``CALIBRATION_POSE``, the
-canonical base frame), each of the six motion axes gets a constant command for ``steps`` steps,
+From a fixed start pose in the task's workspace (TCP pointing down at the task's
+:attr:`~xembody.envs.tasks.TaskSpec.calibration_position`, the canonical base frame; Lift: 16 cm
+above the table's centre line), each of the six motion axes gets a constant command for ``steps`` steps,
 then ``settle`` steps of zero command. The achieved TCP motion (URDF FK of the joint state) is
 compared with the commanded one:
 
@@ -33,8 +34,6 @@ from xembody.envs.control import (
 from xembody.errors import ConfigError
 
 AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
-#: Start TCP position in the canonical base frame (m): 16 cm above the table's centre line.
-CALIBRATION_POSE: tuple[float, float, float] = (0.50, 0.0, 0.06)
 
 
 @dataclass(frozen=True)
@@ -122,10 +121,12 @@ def calibrate(
     axes: Sequence[str] = AXES,
     env: Any = None,
     registry: str | None = None,
+    task: str = "Lift",
 ) -> CalibrationReport:
     """Measure the common-action calibration of ``robot`` (see the module docstring).
 
-    ``axes`` picks a subset of :data:`AXES`; ``env`` reuses an existing ``XEmbodyEnv``.
+    ``axes`` picks a subset of :data:`AXES`; ``env`` reuses an existing ``XEmbodyEnv`` (of
+    ``task``, whose ``calibration_position`` is the start).
     """
     bad = [a for a in axes if a not in AXES]
     if bad:
@@ -134,13 +135,13 @@ def calibrate(
     from xembody.envs.experts import down_rotation
 
     own = env is None
-    env = env or XEmbodyEnv("Lift", robot, obs_mode="lowdim", registry=registry)
+    env = env or XEmbodyEnv(task, robot, obs_mode="lowdim", registry=registry)
     try:
         env.reset(seed=0)
         T = env.fk_T_canonical_tcp()
         current = float(np.arctan2(T[1, 1], T[0, 1]))
         R_start = down_rotation(current)
-        start_p = np.array(CALIBRATION_POSE)
+        start_p = np.array(env.task.calibration_position)
         hold = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
         rows = []
         for i, axis in enumerate(AXES):

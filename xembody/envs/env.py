@@ -73,6 +73,8 @@ GRIPPER_SPEED = 0.2
 #: Seed of robosuite's model construction (scene randomization drawn once per env).
 MODEL_SEED = 0
 
+#: random IK starts tried when the nominal start's solution touches something
+START_IK_SEEDS = 64
 #: per process: (robosuite robot, gripper) -> (gripper calibration, open gripper joints)
 _GRIPPER_CALIBRATIONS: dict[tuple[str, str], tuple[GripperCalibration, np.ndarray]] = {}
 
@@ -134,6 +136,9 @@ class XEmbodyEnv(SimArmEnv):
         self._check_gripper_joints()
         self.T_site_tcp = np.eye(4)
         self._q_start_nominal: np.ndarray | None = None
+        self._built_contacts: set[str] | None = None
+        #: robosuite's initial arm joints (the canonical start overwrites ``init_qpos`` per reset)
+        self._home_qpos = np.array(self._rob.init_qpos, dtype=np.float64)
         if self.start == "canonical" and self._kin is None:
             raise EnvError(
                 f"robot {self.robot.name!r}: start='canonical' needs a registry entry (URDF) for "
@@ -213,7 +218,7 @@ class XEmbodyEnv(SimArmEnv):
             return
         name, (x0, x1), (y0, y1) = self.task.placement
         env = self.rs_env
-        obj = next(o for o in env.objects if o.name == name)
+        obj = next(o for o in env.model.mujoco_objects if o.name == name)
         sim = env.sim
         adr = sim.model.get_joint_qpos_addr(obj.joints[0])[0]
         sim.data.qpos[adr] = self.np_random.uniform(x0, x1)
@@ -385,26 +390,80 @@ class XEmbodyEnv(SimArmEnv):
 
         IK starts from the solution for the task's nominal start pose, itself found once from
         robosuite's initial joints, so every episode keeps the arm's usual elbow configuration.
+        Where a solution touches the arm itself, the mount or the table (UR3 at LiftNear's start:
+        a finger on its upper arm), it is replaced by the contact-free solution nearest the
+        preferred joints among :data:`START_IK_SEEDS` random IK starts (:meth:`_free_ik`).
         """
         assert self._kin is not None  # checked in __init__
         if self._q_start_nominal is None:
-            home = np.array(self._rob.init_qpos, dtype=np.float64)
-            nominal = self._kin.ik(self.task.start_pose(), home, max_iters=300)
-            if not nominal.converged:
-                raise EnvError(
-                    f"robot {self.robot.name!r}: task {self.task.name!r} start TCP position "
-                    f"{list(self.task.start_position)} (gripper down) is not reachable by IK "
-                    f"(error {nominal.pos_err * 1e3:.1f} mm, {np.degrees(nominal.rot_err):.2f} "
-                    "deg); use start='native'"
-                )
-            self._q_start_nominal = np.asarray(nominal.q)
-        result = self._kin.ik(T_start, self._q_start_nominal, max_iters=100)
-        if not result.converged:
-            raise EnvError(
-                f"robot {self.robot.name!r}: perturbed start TCP {T_start[:3, 3].round(4).tolist()} "
-                f"not reachable by IK (error {result.pos_err * 1e3:.1f} mm)"
-            )
-        return np.asarray(result.q, dtype=np.float64)
+            home = self._home_qpos
+            target = self.task.start_pose()
+            where = f"task {self.task.name!r} start TCP position {list(self.task.start_position)}"
+            self._q_start_nominal = self._free_ik(target, home, where, max_iters=300)
+        where = f"perturbed start TCP {T_start[:3, 3].round(4).tolist()}"
+        return self._free_ik(T_start, self._q_start_nominal, where, max_iters=100)
+
+    def _free_ik(self, target: np.ndarray, q0: np.ndarray, where: str, max_iters: int) -> Any:
+        """Arm joints ``(dof,)`` whose URDF TCP is ``target  # (4, 4)``, touching nothing: from
+        ``q0``, else the contact-free solution nearest ``q0`` over random IK starts."""
+        assert self._kin is not None
+        first = self._kin.ik(target, q0, max_iters=max_iters)
+        if first.converged and not self.arm_contacts(np.asarray(first.q)):
+            return np.asarray(first.q, dtype=np.float64)
+        lo, hi = np.maximum(self._kin.lower, -np.pi), np.minimum(self._kin.upper, np.pi)
+        seeds = np.random.default_rng(0).uniform(lo, hi, size=(START_IK_SEEDS, len(q0)))
+        tried = self._kin.ik(np.repeat(target[None], len(seeds), 0), seeds, max_iters=300)
+        free = [
+            q
+            for q, ok in zip(np.asarray(tried.q), np.asarray(tried.converged), strict=True)
+            if ok and not self.arm_contacts(q)
+        ]
+        if free:
+            return min(free, key=lambda q: float(np.linalg.norm(q - q0)))
+        touching = self.arm_contacts(np.asarray(first.q)) if first.converged else []
+        why = (
+            f"every IK solution touches {', '.join(touching)}"
+            if touching
+            else f"not reachable by IK (error {first.pos_err * 1e3:.1f} mm, "
+            f"{np.degrees(first.rot_err):.2f} deg)"
+        )
+        raise EnvError(
+            f"robot {self.robot.name!r}: {where} (gripper down): {why}; use start='native'"
+        )
+
+    def arm_contacts(self, q: np.ndarray) -> list[str]:
+        """The body pairs (``"a-b"``) the arm or its open gripper touches at joints
+        ``q  # (dof,)``, deeper than 1 mm, in a scratch copy of the scene. Left out: the task's
+        free objects (the cube), and the pairs that touch at robosuite's initial joints, which
+        belong to the arm's build (the Robotiq linkages, z1's gripper on its wrist link)."""
+        if self._built_contacts is None:
+            self._built_contacts = set(self._contacts(self._home_qpos))
+        return [c for c in self._contacts(q) if c not in self._built_contacts]
+
+    def _contacts(self, q: np.ndarray, depth: float = 1e-3) -> list[str]:
+        import mujoco
+
+        m = self.model
+        d = mujoco.MjData(m)
+        d.qpos[:] = self.data.qpos
+        d.qpos[self._qpos_idx] = q
+        d.qpos[self._gripper_qpos_idx] = self._gripper.init_qpos
+        mujoco.mj_forward(m, d)
+        free = mujoco.mjtJoint.mjJNT_FREE
+
+        def body(g: int) -> tuple[str, bool, bool]:
+            b = int(m.geom_bodyid[g])
+            name = m.body(b).name
+            root = int(m.body_rootid[b])
+            loose = m.body_jntnum[root] > 0 and m.jnt_type[m.body_jntadr[root]] == free
+            return name, name.startswith(("robot0_", "gripper0_")), bool(loose)
+
+        out = []
+        for c in d.contact[: d.ncon]:
+            (n1, arm1, loose1), (n2, arm2, loose2) = body(c.geom1), body(c.geom2)
+            if (arm1 or arm2) and not (loose1 or loose2) and c.dist < -depth:
+                out.append(f"{n1}-{n2}")
+        return sorted(set(out))
 
     def command_for(self, action: np.ndarray) -> np.ndarray:
         """Update the target by ``action  # (7,)`` and return the robosuite command it gives."""

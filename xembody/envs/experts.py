@@ -355,6 +355,7 @@ class PickPlaceCanExpert(ScriptedExpert):
 
 EXPERTS: dict[str, type[ScriptedExpert]] = {
     "Lift": LiftExpert,
+    "LiftNear": LiftExpert,  # the same waypoints, relative to the cube
     "Stack": StackExpert,
     "PickPlaceCan": PickPlaceCanExpert,
 }

@@ -1,4 +1,4 @@
-"""Gymnasium ids ``xembody/<Task>-<Robot>-v0`` for every task x built-in robot.
+"""Gymnasium ids ``xembody/<Task>-<Robot>-v0`` for every task x built-in robot that reaches it.
 
 Registration uses a string entry point, so importing :mod:`xembody.envs` does not import robosuite.
 """
@@ -17,27 +17,31 @@ def env_id(task: str, robot: str) -> str:
     return f"xembody/{task}-{sim}-v0"
 
 
+def _pairs() -> list[tuple[str, str]]:
+    """(task, built-in robot), task-major, without the arms a task lists as unreachable."""
+    return [(t, r) for t in TASKS for r in BUILTIN_SIM_ROBOTS if r not in TASKS[t].unreachable]
+
+
 def env_ids() -> list[str]:
     """All registered ids, task-major."""
-    return [env_id(t, r) for t in TASKS for r in BUILTIN_SIM_ROBOTS]
+    return [env_id(t, r) for t, r in _pairs()]
 
 
 def register_envs() -> None:
     """Register every id with Gymnasium (idempotent)."""
     import gymnasium
 
-    for task in TASKS:
-        for robot in BUILTIN_SIM_ROBOTS:
-            gid = env_id(task, robot)
-            if gid in gymnasium.registry:
-                continue
-            gymnasium.register(
-                id=gid,
-                entry_point=ENTRY_POINT,
-                kwargs={"task": task, "robot": robot},
-                max_episode_steps=None,
-                disable_env_checker=True,
-            )
+    for task, robot in _pairs():
+        gid = env_id(task, robot)
+        if gid in gymnasium.registry:
+            continue
+        gymnasium.register(
+            id=gid,
+            entry_point=ENTRY_POINT,
+            kwargs={"task": task, "robot": robot},
+            max_episode_steps=None,
+            disable_env_checker=True,
+        )
 
 
 def registered_robot_ids(registry: str | None = None) -> list[str]:

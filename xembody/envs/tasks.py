@@ -46,6 +46,11 @@ class TaskSpec:
     start_position: tuple[float, float, float] = (0.45, 0.0, 0.10)
     #: per-episode start perturbation: (position std in m, rotation std in rad per axis)
     start_noise: tuple[float, float] = (0.01, 0.03)
+    #: where ``xembody robots calibrate --task`` starts its moves (m, canonical frame, gripper
+    #: down): each axis then moves +10 cm or +20 deg, which must stay in the arm's reach
+    calibration_position: tuple[float, float, float] = (0.50, 0.0, 0.06)
+    #: built-in arms (registry names) that cannot reach the task: no Gymnasium id is registered
+    unreachable: tuple[str, ...] = ()
 
     @property
     def object_state_dim(self) -> int:
@@ -65,6 +70,20 @@ TASKS: dict[str, TaskSpec] = {
         instruction="pick up the red cube",
         horizon=200,
         objects=(TaskObject("cube", "cube_main"),),
+    ),
+    # Lift for small arms (UR3, z1): the cube 0.30 m in front of the base instead of 0.56 m
+    # (world x -0.26: the table's near half), the start above it (docs/conventions.md, "Task
+    # geometry"; Panda's elbow reaches its limit at 0.25 m)
+    "LiftNear": TaskSpec(
+        name="LiftNear",
+        robosuite_env="Lift",
+        instruction="pick up the red cube",
+        horizon=200,
+        objects=(TaskObject("cube", "cube_main"),),
+        placement=("cube", (-0.29, -0.23), (-0.03, 0.03)),
+        start_position=(0.30, 0.0, 0.08),
+        calibration_position=(0.30, 0.0, 0.06),
+        unreachable=("iiwa",),  # its shoulder sits 0.36 m up: 12-16 cm short with gripper down
     ),
     "Stack": TaskSpec(
         name="Stack",

@@ -184,7 +184,7 @@ def _register_own_gripper(config: RobotConfig, arm: Any) -> str:
 PARALLEL_GRIPPER = "PandaGripper"
 #: Turns of the attached gripper about its approach axis tried, in order (deg).
 GRIPPER_ROLLS_DEG: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)
-#: Random IK seeds tried for the initial joints (the highest arm, away from the table, wins).
+#: Random IK seeds tried for the initial joints (the highest arm, elbow up, wins).
 IK_SEEDS = 64
 #: Start positions tried, in order, for the initial joints (canonical frame, gripper down): the
 #: tasks' start pose, then nearer ones for short arms.
@@ -321,7 +321,12 @@ def _builtin_gripper(gripper: str) -> Any:
 
 
 def _arm_height(xml: str, config: RobotConfig, q: np.ndarray) -> np.ndarray:
-    """Lowest body height (m, base frame) of the arm ``xml`` at each row of ``q  # (N, dof)``."""
+    """Mean body height (m, base frame) of the arm ``xml`` at each row of ``q  # (N, dof)``.
+
+    The mean, not the lowest: with the TCP fixed, the lowest body is the gripper in every
+    solution, and the choice was arbitrary (UR3: the upper arm pointing back and down, onto its
+    pedestal); the mean is highest for the elbow-up solution.
+    """
     import mujoco
 
     model = mujoco.MjModel.from_xml_string(xml)
@@ -331,7 +336,7 @@ def _arm_height(xml: str, config: RobotConfig, q: np.ndarray) -> np.ndarray:
     for i, row in enumerate(q):
         data.qpos[adr] = row
         mujoco.mj_kinematics(model, data)
-        out[i] = data.xpos[2:, 2].min()  # skip the world and the base
+        out[i] = data.xpos[2:, 2].mean()  # skip the world and the base
     return out
 
 

@@ -137,8 +137,8 @@ def test_canonical_start_has_the_fingers_open_and_held_open(arms: dict[str, XEmb
 NEAR_ARMS = ("panda", "ur5e", "kinova3")
 
 
-def test_lift_near_puts_the_cube_and_the_start_0_3_m_in_front_of_every_arm() -> None:
-    """LiftNear (for small arms) is Lift with the cube 0.30 m in front of the base: the same
+def test_lift_near_puts_the_cube_and_the_start_0_35_m_in_front_of_every_arm() -> None:
+    """LiftNear (for small arms) is Lift with the cube 0.35 m in front of the base: the same
     start on every arm for the same seed, the cube inside the region collect checks for reach."""
     from xembody.envs.reach import TASK_REGIONS
 

@@ -71,17 +71,17 @@ TASKS: dict[str, TaskSpec] = {
         horizon=200,
         objects=(TaskObject("cube", "cube_main"),),
     ),
-    # Lift for small arms (UR3, z1): the cube 0.30 m in front of the base instead of 0.56 m
-    # (world x -0.26: the table's near half), the start above it (docs/conventions.md, "Task
-    # geometry"; Panda's elbow reaches its limit at 0.25 m)
+    # Lift for small arms (UR3, z1): the cube 0.35 m in front of the base instead of 0.56 m
+    # (world x -0.21: the table's near half), the start above it (docs/conventions.md, "Task
+    # geometry"). Not nearer: lifting a cube at 0.27 m puts Panda's elbow (joint 4) at its limit.
     "LiftNear": TaskSpec(
         name="LiftNear",
         robosuite_env="Lift",
         instruction="pick up the red cube",
         horizon=200,
         objects=(TaskObject("cube", "cube_main"),),
-        placement=("cube", (-0.29, -0.23), (-0.03, 0.03)),
-        start_position=(0.30, 0.0, 0.08),
+        placement=("cube", (-0.24, -0.18), (-0.03, 0.03)),
+        start_position=(0.35, 0.0, 0.08),
         calibration_position=(0.30, 0.0, 0.06),
         unreachable=("iiwa",),  # its shoulder sits 0.36 m up: 12-16 cm short with gripper down
     ),

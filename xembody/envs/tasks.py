@@ -12,7 +12,7 @@ canonical y (180 deg about x), perturbed per episode by Gaussian noise of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -63,23 +63,22 @@ class TaskSpec:
         return T
 
 
+_LIFT = TaskSpec(
+    name="Lift",
+    robosuite_env="Lift",
+    instruction="pick up the red cube",
+    horizon=200,
+    objects=(TaskObject("cube", "cube_main"),),
+)
+
 TASKS: dict[str, TaskSpec] = {
-    "Lift": TaskSpec(
-        name="Lift",
-        robosuite_env="Lift",
-        instruction="pick up the red cube",
-        horizon=200,
-        objects=(TaskObject("cube", "cube_main"),),
-    ),
+    "Lift": _LIFT,
     # Lift for small arms (UR3, z1): the cube 0.35 m in front of the base instead of 0.56 m
     # (world x -0.21: the table's near half), the start above it (docs/conventions.md, "Task
     # geometry"). Not nearer: lifting a cube at 0.27 m puts Panda's elbow (joint 4) at its limit.
-    "LiftNear": TaskSpec(
+    "LiftNear": replace(
+        _LIFT,
         name="LiftNear",
-        robosuite_env="Lift",
-        instruction="pick up the red cube",
-        horizon=200,
-        objects=(TaskObject("cube", "cube_main"),),
         placement=("cube", (-0.24, -0.18), (-0.03, 0.03)),
         start_position=(0.35, 0.0, 0.08),
         calibration_position=(0.30, 0.0, 0.06),

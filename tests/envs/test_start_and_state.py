@@ -173,3 +173,28 @@ def test_arm_contacts_names_the_bodies_an_arm_pose_touches(arms: dict[str, XEmbo
     touching = env.arm_contacts(folded)
     assert "fixed_mount0_pedestal-robot0_link5" in touching
     assert "robot0_link0-robot0_link5" in touching  # the arm on itself
+
+
+def test_grasp_poses_are_checked_for_contacts_and_payload(arms: dict[str, XEmbodyEnv]) -> None:
+    """Before collection a URDF arm's grasp poses must be contact-free and within its motors:
+    panda holds Lift's cube with margin, not a 30 kg one (its shoulder, joint 2, at 80 N m)."""
+    import mujoco
+
+    from xembody.envs.limits import grasp_pose_problems
+    from xembody.envs.reach import TASK_REGIONS
+
+    env = arms["panda"].unwrapped
+    env.reset(seed=0)
+    assert grasp_pose_problems(env, TASK_REGIONS["Lift"]) == []
+    m = env.model
+    cube = m.body("cube_main").id
+    mass = float(m.body_mass[cube])
+    try:
+        m.body_mass[cube] = 30.0
+        mujoco.mj_setConst(m, env.data)
+        (problem,) = grasp_pose_problems(env, TASK_REGIONS["Lift"])
+    finally:
+        m.body_mass[cube] = mass
+        mujoco.mj_setConst(m, env.data)
+    assert problem.startswith("robot 'panda' cannot do task 'Lift': payload: holding the 30.000 kg")
+    assert "joint 2" in problem and "of 80 N m; at most 80%" in problem

@@ -94,7 +94,10 @@ def task_reach_problems(config: RobotConfig, task: str) -> list[str]:
 def refuse_unreachable(robots: Iterable[str], tasks: Iterable[str]) -> None:
     """Raise :class:`EnvError` naming every (registered URDF robot, task) the arm cannot do.
 
-    Checked for robots of the ``mujoco_urdf`` backend (the built-in arms all reach every task).
+    Checked for robots of the ``mujoco_urdf`` backend (the built-in arms all reach every task):
+    the reach on the URDF (:func:`task_reach_problems`), then, on the simulated arm, a
+    contact-free grasp pose and the payload at each corner
+    (:func:`xembody.envs.limits.grasp_pose_problems`).
     """
     from xembody.robots import load_registry
 
@@ -106,6 +109,22 @@ def refuse_unreachable(robots: Iterable[str], tasks: Iterable[str]) -> None:
         if config.simulator is None or config.simulator.backend != "mujoco_urdf":
             continue
         for task in tasks:
-            problems.extend(task_reach_problems(config, task))
+            found = task_reach_problems(config, task)
+            if not found and task in TASK_REGIONS:
+                found = _simulated_problems(name, task)
+            problems.extend(found)
     if problems:
         raise EnvError("; ".join(problems) + "; nothing collected")
+
+
+def _simulated_problems(robot: str, task: str) -> list[str]:
+    """:func:`~xembody.envs.limits.grasp_pose_problems` on a fresh env of ``robot`` in ``task``."""
+    from xembody.envs.env import XEmbodyEnv
+    from xembody.envs.limits import grasp_pose_problems
+
+    env = XEmbodyEnv(task, robot, obs_mode="lowdim")
+    try:
+        env.reset(seed=0)
+        return grasp_pose_problems(env, TASK_REGIONS[task])
+    finally:
+        env.close()

@@ -348,8 +348,8 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
     (:func:`_own_tcp`). ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along
     :func:`xembody.robots.sim_urdf.approach_axis`; the URDF's own gripper links are dropped): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
     its grip site. ``simulator.init_qpos`` is the IK solution, over :data:`IK_SEEDS` seeds, of the
-    first of :data:`HOME_POSITIONS` the arm reaches with the gripper down, keeping the arm
-    highest above the table. Raises :class:`ConfigError` / :class:`~xembody.errors.URDFError`.
+    first of :data:`HOME_POSITIONS` the arm reaches with the gripper down, the elbow-up one (the
+    highest mean body height, :func:`_arm_height`). Raises :class:`ConfigError` / :class:`~xembody.errors.URDFError`.
     """
     import dataclasses
 

@@ -133,7 +133,7 @@ def test_canonical_start_has_the_fingers_open_and_held_open(arms: dict[str, XEmb
         assert max(widths) - min(widths) < 1e-3, (name, widths)
 
 
-#: the built-in arms that reach LiftNear's cube (iiwa's shoulder is too high: misses by 12-16 cm)
+#: built-in arms that reach LiftNear's cube (iiwa does not: by IK it misses by up to 72 mm)
 NEAR_ARMS = ("panda", "ur5e", "kinova3")
 
 

@@ -137,6 +137,7 @@ class XEmbodyEnv(SimArmEnv):
         self.T_site_tcp = np.eye(4)
         self._q_start_nominal: np.ndarray | None = None
         self._built_contacts: set[str] | None = None
+        self._scratch: Any = None  # MjData for the contact checks (never the simulated one)
         #: robosuite's initial arm joints (the canonical start overwrites ``init_qpos`` per reset)
         self._home_qpos = np.array(self._rob.init_qpos, dtype=np.float64)
         if self.start == "canonical" and self._kin is None:
@@ -392,43 +393,53 @@ class XEmbodyEnv(SimArmEnv):
         robosuite's initial joints, so every episode keeps the arm's usual elbow configuration.
         Where a solution touches the arm itself, the mount or the table (UR3 at LiftNear's start:
         a finger on its upper arm), it is replaced by the contact-free solution nearest the
-        preferred joints among :data:`START_IK_SEEDS` random IK starts (:meth:`_free_ik`).
+        preferred joints among :data:`START_IK_SEEDS` random IK starts (:meth:`contact_free_ik`).
         """
         assert self._kin is not None  # checked in __init__
         if self._q_start_nominal is None:
-            home = self._home_qpos
-            target = self.task.start_pose()
-            where = f"task {self.task.name!r} start TCP position {list(self.task.start_position)}"
-            self._q_start_nominal = self._free_ik(target, home, where, max_iters=300)
-        where = f"perturbed start TCP {T_start[:3, 3].round(4).tolist()}"
-        return self._free_ik(T_start, self._q_start_nominal, where, max_iters=100)
+            q, why = self.contact_free_ik(self.task.start_pose(), self._home_qpos)
+            if q is None:
+                raise EnvError(
+                    f"robot {self.robot.name!r}: task {self.task.name!r} start TCP position "
+                    f"{list(self.task.start_position)} (gripper down): {why}; use start='native'"
+                )
+            self._q_start_nominal = q
+        q, why = self.contact_free_ik(T_start, self._q_start_nominal, max_iters=100)
+        if q is None:
+            raise EnvError(
+                f"robot {self.robot.name!r}: perturbed start TCP {T_start[:3, 3].round(4).tolist()}"
+                f" (gripper down): {why}"
+            )
+        return q
 
-    def _free_ik(self, target: np.ndarray, q0: np.ndarray, where: str, max_iters: int) -> Any:
-        """Arm joints ``(dof,)`` whose URDF TCP is ``target  # (4, 4)``, touching nothing: from
-        ``q0``, else the contact-free solution nearest ``q0`` over random IK starts."""
+    def contact_free_ik(
+        self, target: np.ndarray, q0: np.ndarray | None = None, *, max_iters: int = 300
+    ) -> tuple[np.ndarray | None, str]:
+        """``(joints (dof,), "")`` whose URDF TCP is ``target  # (4, 4)`` and whose arm touches
+        nothing (:meth:`arm_contacts`): IK from ``q0`` (default robosuite's initial joints), else
+        the contact-free solution nearest ``q0`` over :data:`START_IK_SEEDS` random IK starts;
+        ``(None, why)`` when there is none."""
         assert self._kin is not None
+        q0 = self._home_qpos if q0 is None else np.asarray(q0, dtype=np.float64)
         first = self._kin.ik(target, q0, max_iters=max_iters)
         if first.converged and not self.arm_contacts(np.asarray(first.q)):
-            return np.asarray(first.q, dtype=np.float64)
+            return np.asarray(first.q, dtype=np.float64), ""
         lo, hi = np.maximum(self._kin.lower, -np.pi), np.minimum(self._kin.upper, np.pi)
         seeds = np.random.default_rng(0).uniform(lo, hi, size=(START_IK_SEEDS, len(q0)))
         tried = self._kin.ik(np.repeat(target[None], len(seeds), 0), seeds, max_iters=300)
         free = [
-            q
+            np.asarray(q, dtype=np.float64)
             for q, ok in zip(np.asarray(tried.q), np.asarray(tried.converged), strict=True)
             if ok and not self.arm_contacts(q)
         ]
         if free:
-            return min(free, key=lambda q: float(np.linalg.norm(q - q0)))
+            return min(free, key=lambda q: float(np.linalg.norm(q - q0))), ""
         touching = self.arm_contacts(np.asarray(first.q)) if first.converged else []
-        why = (
-            f"every IK solution touches {', '.join(touching)}"
-            if touching
-            else f"not reachable by IK (error {first.pos_err * 1e3:.1f} mm, "
+        if touching:
+            return None, f"every IK solution touches {', '.join(touching)}"
+        return None, (
+            f"not reachable by IK (error {first.pos_err * 1e3:.1f} mm, "
             f"{np.degrees(first.rot_err):.2f} deg)"
-        )
-        raise EnvError(
-            f"robot {self.robot.name!r}: {where} (gripper down): {why}; use start='native'"
         )
 
     def arm_contacts(self, q: np.ndarray) -> list[str]:
@@ -444,7 +455,9 @@ class XEmbodyEnv(SimArmEnv):
         import mujoco
 
         m = self.model
-        d = mujoco.MjData(m)
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(m)
+        d = self._scratch
         d.qpos[:] = self.data.qpos
         d.qpos[self._qpos_idx] = q
         d.qpos[self._gripper_qpos_idx] = self._gripper.init_qpos

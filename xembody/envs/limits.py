@@ -23,8 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from xembody.errors import EnvError
-
 __all__ = ["PAYLOAD_MARGIN", "grasp_pose_problems"]
 
 #: the static torque may use at most this fraction of a motor's limit (the rest moves the arm)
@@ -50,10 +48,9 @@ def grasp_pose_problems(env: Any, region: tuple[tuple[float, float], ...]) -> li
         T = env.task.start_pose()
         T[:3, 3] = corner
         where = f"grasp pose {tuple(round(c, 3) for c in corner)}"
-        try:
-            q = env._free_ik(T, env._home_qpos, where, max_iters=300)
-        except EnvError as exc:  # no contact-free solution (or none at all)
-            problems.append(str(exc).split(": ", 1)[1].split("; use start=")[0])
+        q, why = env.contact_free_ik(T)
+        if q is None:
+            problems.append(f"{where} (gripper down): {why}")
             continue
         scratch = mujoco.MjData(m)
         scratch.qpos[:] = d.qpos

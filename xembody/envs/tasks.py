@@ -82,7 +82,7 @@ TASKS: dict[str, TaskSpec] = {
         placement=("cube", (-0.24, -0.18), (-0.03, 0.03)),
         start_position=(0.35, 0.0, 0.08),
         calibration_position=(0.30, 0.0, 0.06),
-        unreachable=("iiwa",),  # its shoulder sits 0.36 m up: 12-16 cm short with gripper down
+        unreachable=("iiwa",),  # by IK on its URDF, gripper down: misses by up to 72 mm
     ),
     "Stack": TaskSpec(
         name="Stack",

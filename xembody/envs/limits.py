@@ -59,8 +59,10 @@ def grasp_pose_problems(env: Any, region: tuple[tuple[float, float], ...]) -> li
         jac = np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, scratch, jac, None, env._site_id)
         dofs = np.asarray(env._qvel_idx)
-        weight = np.array([0.0, 0.0, mass * -m.opt.gravity[2]])  # N, down: the hand holds it up
-        torque = scratch.qfrc_bias[dofs] + jac[:, dofs].T @ weight
+        # at rest the motors supply qfrc_bias (gravity) minus J^T F for the object's weight
+        # F = (0, 0, -m g) pulling the hand down
+        lift = np.array([0.0, 0.0, -mass * m.opt.gravity[2]])  # -F, N
+        torque = scratch.qfrc_bias[dofs] + jac[:, dofs].T @ lift
         use = np.abs(torque) / limits
         j = int(np.argmax(use))
         if worst is None or use[j] > worst[0]:

@@ -44,6 +44,8 @@ def grasp_pose_problems(env: Any, region: tuple[tuple[float, float], ...]) -> li
     limits = np.abs(m.actuator_ctrlrange[: env.dof, 1])
     problems: list[str] = []
     worst: tuple[float, str] | None = None
+    scratch = mujoco.MjData(m)  # never the simulated data
+    dofs = np.asarray(env._qvel_idx)
     for corner in product(*region):
         T = env.task.start_pose()
         T[:3, 3] = corner
@@ -52,13 +54,11 @@ def grasp_pose_problems(env: Any, region: tuple[tuple[float, float], ...]) -> li
         if q is None:
             problems.append(f"{where} (gripper down): {why}")
             continue
-        scratch = mujoco.MjData(m)
         scratch.qpos[:] = d.qpos
         scratch.qpos[env._qpos_idx] = q
         mujoco.mj_forward(m, scratch)
         jac = np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, scratch, jac, None, env._site_id)
-        dofs = np.asarray(env._qvel_idx)
         # at rest the motors supply qfrc_bias (gravity) minus J^T F for the object's weight
         # F = (0, 0, -m g) pulling the hand down
         lift = np.array([0.0, 0.0, -mass * m.opt.gravity[2]])  # -F, N

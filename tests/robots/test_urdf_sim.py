@@ -139,22 +139,42 @@ def test_missing_inertial_names_the_link(user_registry: Path, tmp_path: Path) ->
     assert not user_registry.exists()
 
 
+#: z1's own jaw as README "Simulate your own URDF robot" registers it: the TCP 27 mm from the fixed
+#: jaw's face, 15 mm above its tip; opened to 1 rad (57 deg) of its 90; the width measured.
+Z1_JAW = dict(
+    gripper="urdf", gripper_joints=("jointGripper",), gripper_width=None,
+    gripper_qpos=(0.0, -1.0), tcp_offset=Transform((0.185, 0.0, 0.018)),
+)  # fmt: skip
+
+
 def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
     """z1 with its own jaw (``--gripper urdf``): the jaw becomes a robosuite gripper model, the
-    check passes, and the common gripper command opens it to 80 mm and closes it."""
+    check passes, the servo spans the registered closed-open range and squeezes with 20 N at the
+    TCP, and the common gripper command opens it to 80 mm and closes it."""
+    import mujoco
+
     import xembody.envs as envs
     from xembody.robots.check import check_robot
+    from xembody.robots.sim_urdf import GRIP_FORCE
 
-    result = _register(
-        "jaw_arm", Z1, "link06", gripper="urdf", gripper_joints=("jointGripper",),
-        gripper_width=(0.0, 0.15), tcp_offset=Transform((0.17, 0.0, 0.0)),
-    )  # fmt: skip
+    result = _register("jaw_arm", Z1, "link06", **Z1_JAW)
     cfg = result.config
     assert cfg.simulator is not None and cfg.simulator.gripper == "urdf"
     assert cfg.gripper.joint_names == ("jointGripper",)
-    assert np.allclose(cfg.T_ee_tcp.translation, [0.17, 0.0, 0.0])
+    assert np.allclose(cfg.T_ee_tcp.translation, [0.185, 0.0, 0.018])
+    # measured at the TCP: 0 closed, 81.6 mm at 1 rad (the line through 0-0.75 rad, within 2.7 mm)
+    assert cfg.gripper.width_range == pytest.approx((0.0, 0.0816), abs=1e-3)
     assert check_robot(cfg, samples=20).passed
     env = envs.make("Lift", "jaw_arm", obs_mode="lowdim")
+    m0 = env.rs_env.sim.model._model
+    servo = m0.actuator("gripper0_right_gripper_jointGripper").id
+    assert m0.actuator_ctrlrange[servo] == pytest.approx([-1.0, 0.0])
+    # hinge 100 mm out along link06's x; TCP at (0.185, 0, 0.018): lever 86.9 mm; + 1 N m friction
+    lever = float(np.hypot(0.085, 0.018))
+    assert m0.actuator_forcerange[servo] == pytest.approx(
+        [-(GRIP_FORCE * lever + 1.0), GRIP_FORCE * lever + 1.0], rel=1e-3
+    )
+    assert mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_GEOM, "gripper0_right_gripperStator_col0") < 0
     obs, _ = env.reset(seed=0)
     assert obs["state"][7] == pytest.approx(0.08, abs=2e-3)  # opening 1: 80 mm
     hold = np.zeros(7, np.float32)
@@ -184,6 +204,40 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
     env.close()
 
 
+def test_a_width_that_is_not_the_measured_gap_is_refused(user_registry: Path) -> None:
+    """z1's swinging jaw given as 0-150 mm over its 90 deg (a linear guess): the jaws measure
+    0-82 mm at the TCP over 0-1 rad; refused with the measurement, nothing written."""
+    with pytest.raises(ConfigError) as err:
+        _register("jaw_guess", Z1, "link06", **{**Z1_JAW, "gripper_width": (0.0, 0.15)})
+    msg = _one_line(err.value)
+    assert re.search(r"the jaws measure 0\.0-8[12]\.\d mm apart at the TCP from 0 to -1", msg)
+    assert "leave --gripper-width out" in msg and "nothing written" in msg
+    assert not user_registry.exists()
+
+
+def test_jaw_gap_of_prismatic_fingers_is_twice_the_finger_travel() -> None:
+    """Panda's own fingers (two prismatic joints, 0-40 mm each) at the TCP 103.4 mm out along the
+    hand: the measured gap is 0-80 mm, a line within 0.1 mm."""
+    from scipy.spatial.transform import Rotation
+
+    from xembody.robots.jaw_gap import measure_jaw_gap
+    from xembody.robots.sim_urdf import compile_arm
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("z", -45, degrees=True).as_matrix()  # the hand's turn on link8
+    T[2, 3] = 0.1034
+    joints = ("panda_finger_joint1", "panda_finger_joint2")
+    arm = compile_arm(
+        PANDA, base_link="panda_link0", ee_link="panda_link8",
+        joint_names=tuple(f"panda_joint{i}" for i in range(1, 8)), own_gripper=joints,
+        T_ee_tcp=T, gripper_qpos=(0.0, 0.04),
+    )  # fmt: skip
+    gap = measure_jaw_gap(str(arm.gripper_xml), joints[0], 0.0, 0.04)
+    assert gap.width_closed == pytest.approx(0.0, abs=1e-4)
+    assert gap.width_open == pytest.approx(0.08, abs=1e-4)
+    assert gap.residual < 1e-4 and len(gap.gap) >= 15
+
+
 def test_armature_scaled_to_the_motors() -> None:
     """robosuite's default armature 5/(i+1) on Panda-sized motors (80 N m and up), scaled by the
     median URDF effort over 80 N m below that: z1 (30 N m) 0.375, SO-101 (10 N m) 0.125."""
@@ -204,11 +258,15 @@ def test_armature_scaled_to_the_motors() -> None:
 
 def test_fixed_jaw_on_the_hand_link() -> None:
     """SO-101's fixed jaw is a collision geom of its wrist link (``gripper_link``, beside the wrist
-    servo): the fixed pad is the geom nearest the TCP, not every geom of the link."""
+    servo): the fixed pad is the geom nearest the TCP, not every geom of the link. Both jaws are
+    split into convex pieces, and the pads are the pieces nearest the TCP."""
     arm = compile_arm_so101()
     fixed, moving = arm.gripper_pads
-    assert fixed == ("gripper_link_col1",)  # wrist_roll_follower (the jaw), not the STS3215 servo
-    assert moving == ("moving_jaw_so101_v1_link_col0",)
+    # wrist_roll_follower (the jaw), not the STS3215 servo: one piece of it, the nearest
+    assert len(fixed) == 1 and fixed[0].startswith("gripper_link_col1_part")
+    assert moving and all(g.startswith("moving_jaw_so101_v1_link_col0_part") for g in moving)
+    xml = arm.gripper_xml
+    assert 'name="gripper_link_col1"' not in xml and 'name="gripper_link_col0_part0"' in xml
 
 
 def compile_arm_so101() -> Any:
@@ -221,16 +279,20 @@ def compile_arm_so101() -> Any:
 
 
 def test_own_jaw_without_sound_axes_refused(user_registry: Path) -> None:
-    """SO-101's own jaw swings 110 deg open: the jaw centres are 35.7 deg from the TCP axes of
+    """SO-101's own jaw swings 110 deg open: the jaw centres are 38.5 deg from the TCP axes of
     gripper_frame_link; refused naming the jaws and the option to use, nothing written."""
     with pytest.raises(ConfigError) as err:
         _register(
             "so_jaw", SO101, "gripper_frame_link", gripper="urdf", gripper_joints=("gripper",),
-            gripper_width=(0.0, 0.1),
+            gripper_width=None,
         )  # fmt: skip
     msg = _one_line(err.value)
-    assert "fixed jaw: link 'gripper_link' <collision> 2" in msg
-    assert "moving jaw: link 'moving_jaw_so101_v1_link' <collision> 1 (joint 'gripper')" in msg
+    assert "fixed jaw: link 'gripper_link' <collision> 2 (convex piece " in msg
+    assert re.search(
+        r"moving jaw: link 'moving_jaw_so101_v1_link' <collision> 1 \(convex pieces [\d, ]+\) "
+        r"\(joint 'gripper'\)",
+        msg,
+    )
     assert "--gripper parallel" in msg and "nothing written" in msg
     assert not user_registry.exists()
 

@@ -104,8 +104,9 @@ def _add_register_parser(sub: Any) -> None:
         "--gripper-width",
         nargs=2,
         metavar=("MIN", "MAX"),
-        help="finger opening range in metres (0 0: no gripper); required unless --simulate "
-        "attaches a parallel gripper",
+        help="finger gap range in metres (0 0: no gripper); required unless --simulate: then "
+        "measured at the TCP for the URDF's own gripper (a given range must agree with it), or "
+        "the attached gripper's",
     )
     p.add_argument(
         "--simulate",
@@ -189,21 +190,19 @@ def _register(args: argparse.Namespace) -> int:
     from xembody.robots.register import register_robot
     from xembody.robots.transforms import IDENTITY
 
-    if args.gripper_width is None:
-        attached = args.simulate and (
-            args.gripper == "parallel" or (args.gripper == "auto" and not args.gripper_joints)
+    width = None
+    if args.gripper_width is None and not args.simulate:
+        raise UsageError(
+            "--gripper-width: required (MIN MAX in metres) unless --simulate measures it (own "
+            "gripper) or takes the attached gripper's"
         )
-        if not attached:
-            raise UsageError(
-                "--gripper-width: required (MIN MAX in metres) unless --simulate attaches a "
-                "parallel gripper"
-            )
-        args.gripper_width = ["0", "0.08"]  # replaced by the attached gripper's
-    lo, hi = _numbers("--gripper-width", args.gripper_width)
-    if lo < 0 or hi < 0:
-        raise UsageError(f"--gripper-width: widths must be >= 0 m, found {lo:g} {hi:g}")
-    if lo > hi:
-        raise UsageError(f"--gripper-width: MIN {lo:g} is greater than MAX {hi:g}")
+    if args.gripper_width is not None:
+        lo, hi = _numbers("--gripper-width", args.gripper_width)
+        if lo < 0 or hi < 0:
+            raise UsageError(f"--gripper-width: widths must be >= 0 m, found {lo:g} {hi:g}")
+        if lo > hi:
+            raise UsageError(f"--gripper-width: MIN {lo:g} is greater than MAX {hi:g}")
+        width = (lo, hi)
     (hz,) = _numbers("--control-hz", [args.control_hz])
     if hz <= 0:
         raise UsageError(f"--control-hz: expected a positive rate in Hz, found {args.control_hz}")
@@ -228,7 +227,7 @@ def _register(args: argparse.Namespace) -> int:
     tcp = IDENTITY if args.tcp_offset is None else _transform("--tcp-offset", args.tcp_offset)
     result = register_robot(
         args.name,
-        gripper_width=(lo, hi),
+        gripper_width=width,
         gripper_qpos=qpos,
         control_hz=hz,
         workspace=workspace,

@@ -69,18 +69,8 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
         from robosuite.models.robots.manipulators.manipulator_model import ManipulatorModel
         from robosuite.robots import ROBOT_CLASS_MAPPING, FixedBaseRobot
 
-        from xembody.robots.sim_urdf import compile_arm
-
         own = sim.gripper == OWN_GRIPPER
-        arm = compile_arm(
-            config.urdf_path,
-            base_link=config.base_link,
-            ee_link=config.ee_link,
-            joint_names=config.joint_names,
-            gripper_roll_deg=sim.gripper_roll_deg,
-            own_gripper=config.gripper.joint_names if own else (),
-            T_ee_tcp=config.T_ee_tcp.matrix,
-        )
+        arm = arm_mjcf(config, own=own, roll=sim.gripper_roll_deg)
         path = _tmp_dir() / f"{config.name}.xml"
         atomic_write_text(path, arm.robot_xml)
         gripper = sim.gripper
@@ -288,26 +278,34 @@ def _own_tcp(config: RobotConfig, arm: Any) -> np.ndarray:
     return T_ee_site @ np.linalg.inv(T_hand_site) @ T_hand_tcp
 
 
-def own_gripper_jaws(config: RobotConfig) -> str:
-    """Which URDF collision geometry the own gripper of ``config`` takes as its jaws (for errors):
-    ``"fixed jaw: link 'L' <collision> 2; moving jaw: link 'M' <collision> 1 (joint 'J')"``."""
-    from xembody.robots.sim_urdf import collision_label, compile_arm
+def arm_mjcf(config: RobotConfig, *, own: bool, roll: float = 0.0) -> Any:
+    """:func:`~xembody.robots.sim_urdf.compile_arm` of ``config``: with the URDF's own gripper
+    (its servos over the registry's closed-open range) or, turned ``roll`` deg, an attached one."""
+    from xembody.robots.sim_urdf import compile_arm
 
-    arm = compile_arm(
+    g = config.gripper
+    return compile_arm(
         config.urdf_path,
         base_link=config.base_link,
         ee_link=config.ee_link,
         joint_names=config.joint_names,
-        own_gripper=config.gripper.joint_names,
+        gripper_roll_deg=roll,
+        own_gripper=g.joint_names if own else (),
         T_ee_tcp=config.T_ee_tcp.matrix,
+        gripper_qpos=(g.qpos_closed, g.qpos_open) if own else None,
     )
 
-    def where(geoms: tuple[str, ...]) -> str:
-        return ", ".join(collision_label(g) for g in geoms)
 
-    left, right = arm.gripper_pads
+def own_gripper_jaws(config: RobotConfig) -> str:
+    """Which URDF collision geometry the own gripper of ``config`` takes as its jaws (for errors):
+    ``"fixed jaw: link 'L' <collision> 2; moving jaw: link 'M' <collision> 1 (joint 'J')"``."""
+    from xembody.robots.sim_urdf import collision_label
+
+    left, right = arm_mjcf(config, own=True).gripper_pads
     joints = ", ".join(repr(j) for j in config.gripper.joint_names)
-    return f"fixed jaw: {where(left)}; moving jaw: {where(right)} (joint {joints})"
+    return (
+        f"fixed jaw: {collision_label(left)}; moving jaw: {collision_label(right)} (joint {joints})"
+    )
 
 
 def _builtin_gripper(gripper: str) -> Any:
@@ -340,12 +338,46 @@ def _arm_height(xml: str, config: RobotConfig, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> RobotConfig:
+#: Largest difference (m) between a given width range of an own gripper and the measured one.
+WIDTH_TOL = 0.003
+
+
+def _measured_width(config: RobotConfig, given: tuple[float, float] | None) -> RobotConfig:
+    """``config`` with its own gripper's ``width_range`` measured at the TCP
+    (:func:`xembody.robots.jaw_gap.measure_jaw_gap`); a ``given`` range more than
+    :data:`WIDTH_TOL` off it is a :class:`ConfigError` that gives the measurement."""
+    import dataclasses
+
+    from xembody.robots.jaw_gap import measure_jaw_gap
+
+    g = config.gripper
+    gap = measure_jaw_gap(
+        str(arm_mjcf(config, own=True).gripper_xml), g.joint_names[0], g.qpos_closed, g.qpos_open
+    )
+    measured = (round(gap.width_closed, 6), round(gap.width_open, 6))
+    if (
+        given is not None
+        and max(abs(a - b) for a, b in zip(given, measured, strict=True)) > WIDTH_TOL
+    ):
+        raise ConfigError(
+            f"--gripper-width {given[0]:g} {given[1]:g}: the jaws measure "
+            f"{measured[0] * 1e3:.1f}-{measured[1] * 1e3:.1f} mm apart at the TCP from "
+            f"{g.qpos_closed:g} to {g.qpos_open:g} (linear within {gap.residual * 1e3:.1f} mm); "
+            "the width is the physical gap (docs/conventions.md, 'Gripper'): give that range, or "
+            "leave --gripper-width out to take it; nothing written"
+        )
+    return dataclasses.replace(config, gripper=dataclasses.replace(g, width_range=measured))
+
+
+def simulated_config(
+    config: RobotConfig, *, gripper: str = "parallel", width: tuple[float, float] | None = None
+) -> RobotConfig:
     """``config`` made a ``mujoco_urdf`` robot: compiled, gripper attached, initial joints chosen.
 
-    ``gripper="urdf"`` keeps the URDF's own gripper (``config.gripper`` from its joints and
-    width range) with the TCP at ``config.T_ee_tcp``'s origin and its axes from the jaws
-    (:func:`_own_tcp`). ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along
+    ``gripper="urdf"`` keeps the URDF's own gripper (``config.gripper``'s joints and closed and
+    open positions) with the TCP at ``config.T_ee_tcp``'s origin and its axes from the jaws
+    (:func:`_own_tcp`); its width range is measured at the TCP (:func:`_measured_width`; ``width``,
+    the range the user gave, if any, must agree with it). ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along
     :func:`xembody.robots.sim_urdf.approach_axis`; the URDF's own gripper links are dropped): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
     its grip site. ``simulator.init_qpos`` is the IK solution, over :data:`IK_SEEDS` seeds, of the
     first of :data:`HOME_POSITIONS` the arm reaches with the gripper down, the elbow-up one (the
@@ -356,7 +388,6 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
     from xembody._runtime import import_robosuite
     from xembody.robots.config import SimulatorSpec
     from xembody.robots.kinematics import Kinematics
-    from xembody.robots.sim_urdf import compile_arm
     from xembody.robots.transforms import Transform
 
     if gripper not in ("parallel", OWN_GRIPPER):
@@ -377,18 +408,10 @@ def simulated_config(config: RobotConfig, *, gripper: str = "parallel") -> Robot
     rng = np.random.default_rng(0)
     init_qpos = None
     for roll in (0.0,) if own else GRIPPER_ROLLS_DEG:  # the wrist may allow only some turns
-        arm = compile_arm(
-            config.urdf_path,
-            base_link=config.base_link,
-            ee_link=config.ee_link,
-            joint_names=config.joint_names,
-            gripper_roll_deg=roll,
-            own_gripper=config.gripper.joint_names if own else (),
-            T_ee_tcp=config.T_ee_tcp.matrix,
-        )
+        arm = arm_mjcf(config, own=own, roll=roll)
         if own:
             T_ee_tcp = Transform.from_matrix(_own_tcp(config, arm))
-            provisional = dataclasses.replace(config, T_ee_tcp=T_ee_tcp)
+            provisional = _measured_width(dataclasses.replace(config, T_ee_tcp=T_ee_tcp), width)
         else:
             w, x, y, z = arm.mount_quat_wxyz
             T_ee_hand = np.eye(4)

@@ -325,7 +325,7 @@ def register_robot(
     *,
     urdf: str | os.PathLike[str],
     ee_link: str,
-    gripper_width: tuple[float, float],
+    gripper_width: tuple[float, float] | None,
     registry: str | os.PathLike[str] | None = None,
     lock_timeout: float = 60.0,
     simulate: bool = False,
@@ -356,6 +356,11 @@ def register_robot(
             )
         has_joints = bool(fields.get("gripper_joints", ()))
         mode = gripper if gripper != "auto" else ("urdf" if has_joints else "parallel")
+    if gripper_width is None and not simulate:
+        raise ConfigError(
+            "gripper_width: required (MIN MAX in metres) unless --simulate measures it (own "
+            "gripper) or takes the attached gripper's"
+        )
         if mode == "parallel" and fields.get("tcp_offset", IDENTITY) != IDENTITY:
             raise ConfigError(
                 "--tcp-offset: with an attached parallel gripper its grip site is the TCP"
@@ -367,13 +372,13 @@ def register_robot(
     _, current = _existing(path)
     check_name(name, builtins=builtins, user=set(current), registry_path=path)
     config, report, estimated = build_config(
-        name, urdf=urdf, ee_link=ee_link, gripper_width=gripper_width, **fields
-    )
+        name, urdf=urdf, ee_link=ee_link, gripper_width=gripper_width or (0.0, 0.08), **fields
+    )  # without a width: replaced below by the measured or the attached gripper's
     if simulate:
         from xembody.envs.urdf_robot import simulated_config
         from xembody.robots.check import AXIS_TOL_DEG, check_robot
 
-        config = simulated_config(config, gripper=mode)
+        config = simulated_config(config, gripper=mode, width=gripper_width)
         if estimated:  # mounted at the common place: its workspace reaches down to the table
             (x, y, (z0, z1)) = config.workspace
             config = dataclasses.replace(config, workspace=(x, y, (min(z0, SIM_TABLE_Z), z1)))

@@ -255,6 +255,7 @@ def compile_arm(
     gripper_roll_deg: float = 0.0,
     own_gripper: Sequence[str] = (),
     T_ee_tcp: Any = None,
+    gripper_qpos: tuple[float, float] | None = None,
 ) -> ArmMJCF:
     """The robosuite MJCF of the arm ``base_link -> ee_link`` of ``urdf`` (module docstring).
 
@@ -265,7 +266,8 @@ def compile_arm(
     With ``own_gripper`` (the URDF's gripper joints) the links after the last arm joint are kept
     and become a robosuite gripper model instead (:attr:`ArmMJCF.gripper_xml`, see
     :func:`_own_gripper`), mounted at ``right_hand`` on the link of the last arm joint, with its
-    grip site at ``T_ee_tcp  # (4, 4)`` of ``ee_link``.
+    grip site at ``T_ee_tcp  # (4, 4)`` of ``ee_link``, each servo's range the registry's
+    ``gripper_qpos = (closed, open)`` where it lies within the joint's URDF range.
     """
     import xml.etree.ElementTree as ET
 
@@ -400,6 +402,7 @@ def compile_arm(
             T_hand_ee @ (np.eye(4) if T_ee_tcp is None else np.asarray(T_ee_tcp)),
             movable,
             model.robot_name,
+            gripper_qpos,
         )
     w, x, y, z = MOUNT_QUATS[approach_axis(model, base_link, ee_link)]
     half = math.radians(gripper_roll_deg) / 2  # then about the approach axis (mount z)
@@ -473,6 +476,11 @@ def compile_arm(
 
 #: Position-servo stiffness of an own gripper joint: its URDF effort over this fraction of its range.
 GRIPPER_KP_RANGE = 0.25
+#: Force (N) an own gripper's jaw presses with at the grip site at most: robosuite's PandaGripper
+#: finger servo limit (panda_gripper.xml ``forcerange``). A URDF's effort is its motor's, often far
+#: more: z1's 30 N m at 85 mm would squeeze 350 N, and MuJoCo's soft contacts let the jaws sink
+#: 20 mm into the cube.
+GRIP_FORCE = 20.0
 #: Armature of an own gripper joint (kg m^2 or kg): keeps the servo stable at MuJoCo's 2 ms step.
 GRIPPER_ARMATURE = 0.05
 
@@ -484,12 +492,14 @@ def _own_gripper(
     T_hand_tcp: Any,
     movable: dict[str, Any],
     name: str,
+    qpos: tuple[float, float] | None = None,
 ) -> tuple[str, tuple[tuple[str, ...], tuple[str, ...]]]:
     """Move the gripper below ``hand`` (its geoms and child bodies) into a robosuite gripper MJCF.
 
     The root body ``gripper_root`` sits at ``hand``'s frame; ``eef`` (``grip_site``) at
-    ``T_hand_tcp``; one position actuator per gripper joint over its URDF range (all driven by the
-    one command), stiffness :data:`GRIPPER_KP_RANGE`, force limited to the URDF effort. The pads
+    ``T_hand_tcp``; one position actuator per gripper joint over its URDF range, or over ``qpos``
+    (the registry's closed and open positions) where that lies within it (all driven by the
+    one command), stiffness :data:`GRIPPER_KP_RANGE`, force limited by :func:`_limit_grip`. The pads
     (``important_geoms``) are the geoms moved by the first gripper joint ("right") and the rest
     ("left": the second joint's, or the fixed jaw: the geoms of the other links below the hand,
     else the hand link's own nearest the TCP, :func:`_fixed_jaw`); returns the MJCF and
@@ -528,6 +538,7 @@ def _own_gripper(
     for mesh in [] if src is None else list(src):
         if mesh.get("name") in used:
             asset.append(copy.deepcopy(mesh))
+    _split_meshes(root, asset)
     actuator = ET.SubElement(out, "actuator")
     sides: list[list[str]] = []
     for jname in joints:
@@ -537,6 +548,9 @@ def _own_gripper(
         sides.append([str(g.get("name")) for g in body.iter("geom")])
         joint = next(j for j in body.findall("joint") if j.get("name") == jname)
         lo, hi = (float(v) for v in str(joint.get("range")).split())
+        ctrl = (lo, hi)
+        if qpos is not None and lo <= min(qpos) and max(qpos) <= hi:
+            ctrl = (min(qpos), max(qpos))
         limit = movable[jname].find("limit")
         effort = (
             float(str(limit.get("effort")))
@@ -547,7 +561,7 @@ def _own_gripper(
         ET.SubElement(
             actuator, "position",
             {"name": f"gripper_{jname}", "joint": jname, "ctrllimited": "true",
-             "ctrlrange": f"{lo:g} {hi:g}", "kp": f"{effort / (GRIPPER_KP_RANGE * (hi - lo)):g}",
+             "ctrlrange": f"{ctrl[0]:g} {ctrl[1]:g}", "kp": f"{effort / (GRIPPER_KP_RANGE * (hi - lo)):g}",
              "forcelimited": "true", "forcerange": f"{-effort:g} {effort:g}"},
         )  # fmt: skip
     moving = {g for side in sides for g in side}
@@ -560,6 +574,7 @@ def _own_gripper(
     sensor = ET.SubElement(out, "sensor")
     ET.SubElement(sensor, "force", {"name": "force_ee", "site": "ft_frame"})
     ET.SubElement(sensor, "torque", {"name": "torque_ee", "site": "ft_frame"})
+    _limit_grip(out)
     ET.indent(out)
     xml = ET.tostring(out, encoding="unicode")
     if len(sides) == 1:  # the fixed jaw: the other links' geoms below the hand, else the hand's
@@ -568,7 +583,87 @@ def _own_gripper(
             xml, [str(g.get("name")) for g in root.findall("geom")], hand.get("name")
         )
         sides.append(fixed)
-    return xml, (tuple(sides[1]), tuple(sides[0]))
+    left, right = (_jaw_pieces(xml, side) for side in (sides[1], sides[0]))
+    return xml, (left, right)
+
+
+def _limit_grip(out: Any) -> None:
+    """Cap each gripper servo of the gripper MJCF ``out`` so that, stalled on an object, its jaw
+    presses with :data:`GRIP_FORCE` at the grip site (a hinge: that times its distance from the
+    joint axis), plus the joint's dry friction (``frictionloss``, the URDF's ``<dynamics
+    friction>``), or at the URDF effort where that is lower."""
+    import xml.etree.ElementTree as ET
+
+    import mujoco
+    import numpy as np
+
+    model = mujoco.MjModel.from_xml_string(ET.tostring(out, encoding="unicode"))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    site = data.site_xpos[model.site("grip_site").id]
+    for el in out.find("actuator").findall("position"):
+        j = model.joint(el.get("joint")).id
+        lever = 1.0
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+            lever = float(np.linalg.norm(np.cross(site - data.xanchor[j], data.xaxis[j])))
+        effort = float(str(el.get("forcerange")).split()[1])
+        cap = min(effort, GRIP_FORCE * lever + float(model.dof_frictionloss[model.jnt_dofadr[j]]))
+        el.set("forcerange", f"{-cap:.6g} {cap:.6g}")
+
+
+def _split_meshes(root: Any, asset: Any) -> None:
+    """Replace each mesh geom below ``root`` by one geom per convex piece of its mesh
+    (:func:`~xembody.robots.convex_pieces.convex_pieces`): ``<geom>_part<i>`` on the mesh asset
+    ``<mesh>_part<i>``, with the geom's pose and the asset's scale. MuJoCo collides a mesh as its
+    hull, which fills the mouth of an L-shaped jaw."""
+    from xembody.robots.convex_pieces import convex_pieces
+
+    meshes = {m.get("name"): m for m in asset.findall("mesh")}
+    split: dict[str, int] = {}
+    for body in list(root.iter("body")):  # ``root`` itself first
+        for geom in list(body):
+            name = geom.get("mesh")
+            if geom.tag != "geom" or name not in meshes:
+                continue
+            if name not in split:
+                pieces = convex_pieces(str(meshes[name].get("file")))
+                split[name] = len(pieces) if len(pieces) > 1 else 0
+                for k, piece in enumerate(pieces if len(pieces) > 1 else ()):
+                    part = copy.deepcopy(meshes[name])
+                    part.set("name", f"{name}_part{k}")
+                    part.set("file", str(piece))
+                    part.set("content_type", "model/stl")
+                    asset.append(part)
+                if split[name]:
+                    asset.remove(meshes[name])
+            if not split[name]:
+                continue
+            i = list(body).index(geom)
+            body.remove(geom)
+            for k in reversed(range(split[name])):
+                part = copy.deepcopy(geom)
+                part.set("mesh", f"{name}_part{k}")
+                part.set("name", f"{geom.get('name')}_part{k}")
+                body.insert(i, part)
+
+
+def _jaw_pieces(xml: str, geoms: Sequence[str]) -> tuple[str, ...]:
+    """``geoms`` with each split mesh (:func:`_split_meshes`) narrowed to its pieces that form the
+    jaw: those within :data:`FIXED_JAW_TOL` of its piece nearest the grip site (joints at 0). The
+    jaw's face, not the wrist housing cast in the same mesh, is where it touches an object."""
+    split = [g for g in geoms if "_part" in g]
+    if not split:
+        return tuple(geoms)
+    dist = tcp_distances(xml, split)
+    nearest: dict[str, float] = {}
+    for g in split:
+        whole = g.partition("_part")[0]
+        nearest[whole] = min(nearest.get(whole, math.inf), dist[g])
+    return tuple(
+        g
+        for g in geoms
+        if "_part" not in g or dist[g] <= nearest[g.partition("_part")[0]] + FIXED_JAW_TOL
+    )
 
 
 #: Geoms of the hand link within this distance (m) of its nearest one to the TCP form the fixed jaw.
@@ -614,7 +709,19 @@ def tcp_distances(gripper_xml: str, geoms: Sequence[str]) -> dict[str, float]:
     }
 
 
-def collision_label(geom: str) -> str:
-    """``"link 'L' <collision> k"`` of a generated geom name ``L_col<k-1>`` (:func:`_name_geoms`)."""
-    link, k = geom.rsplit("_col", 1)
-    return f"link {link!r} <collision> {int(k) + 1}"
+def collision_label(geoms: Sequence[str]) -> str:
+    """``"link 'L' <collision> k"`` for each generated geom name ``L_col<k-1>`` (:func:`_name_geoms`),
+    joined by commas; the convex pieces ``L_col<k-1>_part<p-1>`` (:func:`_split_meshes`) of one
+    geom as one ``"link 'L' <collision> k (convex pieces p, q)"``."""
+    pieces: dict[str, list[int]] = {}
+    for geom in geoms:
+        base, _, part = geom.partition("_part")
+        pieces.setdefault(base, []).extend([int(part) + 1] if part else [])
+    labels = []
+    for base, parts in pieces.items():
+        link, k = base.rsplit("_col", 1)
+        label = f"link {link!r} <collision> {int(k) + 1}"
+        if parts:
+            label += f" (convex piece{'s' if len(parts) > 1 else ''} {', '.join(map(str, parts))})"
+        labels.append(label)
+    return ", ".join(labels)

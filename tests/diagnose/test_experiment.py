@@ -70,7 +70,11 @@ def test_plan_has_the_onehot_arm_and_the_low_data_pairs() -> None:
     names = [p.name for p in training_plan(("a", "b", "c"), onehot=True)]
     assert names == ["a", "b", "c", "pooled", "pooled+onehot", "all-but-a", "all-but-b",
                      "all-but-c"]  # fmt: skip
-    assert [p.name for p in training_plan(("a", "b"))] == ["a", "b", "pooled"]
+    two = training_plan(("a", "b"))  # leave-one-out of two: the other robot's data alone
+    assert [(p.name, p.train_robots, p.eval_robots) for p in two][2:] == [
+        ("pooled", ("a", "b"), ("a", "b")), ("all-but-a", ("b",), ("a",)),
+        ("all-but-b", ("a",), ("b",)),
+    ]  # fmt: skip
     low = training_plan(("a", "b"), onehot=True, target_episodes=5)
     assert [(p.name, p.target, p.eval_robots) for p in low] == [
         ("a-K5", "a", ("a",)), ("pooled-K5-a", "a", ("a",)), ("pooled+onehot-K5-a", "a", ("a",)),
@@ -118,7 +122,11 @@ def result(data_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Diagnose
 
 def test_runs_budget_and_onehot(result: DiagnoseResult) -> None:
     runs = {r.name: r for r in result.runs}
-    assert list(runs) == ["panda", "ur5e", "pooled", "pooled+onehot"]
+    assert list(runs) == ["panda", "ur5e", "pooled", "pooled+onehot", "all-but-panda",
+                          "all-but-ur5e"]  # fmt: skip
+    # leave-one-out of two robots: the other one's data, rolled out on the robot left out
+    assert runs["all-but-panda"].train_episodes == runs["ur5e"].train_episodes
+    assert set(runs["all-but-panda"].success) == {"panda"}
     mean_single = np.mean([runs["panda"].num_transitions, runs["ur5e"].num_transitions])
     for run in result.runs:  # epochs budget: steps proportional to the data
         assert run.steps == max(1, round(20 * run.num_transitions / mean_single))

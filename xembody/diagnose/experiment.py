@@ -2,8 +2,8 @@
 
 Train on each robot alone, on the pool of all robots (embodiment-blind: the verdict), on the pool
 with a one-hot embodiment input (an extra arm beside it: if it recovers what the blind pool loses,
-the representation conflicts; if not, the policy lacks capacity or data), and with more than two
-robots leave-one-robot-out. Evaluate every policy offline (action MSE per dimension on each
+the representation conflicts; if not, the policy lacks capacity or data), and leave-one-robot-out
+(with two robots: the other robot's data alone, the transfer to a robot never seen). Evaluate every policy offline (action MSE per dimension on each
 robot's held-out test split) and in closed loop (success over seeded rollouts in ``xembody.envs``,
 each rollout classified by the phase it failed in, :mod:`xembody.diagnose.failures`).
 
@@ -247,7 +247,7 @@ def training_plan(
     plan.append(PlanItem("pooled", robots, "pooled", robots))
     if onehot:
         plan.append(PlanItem("pooled+onehot", robots, "pooled-onehot", robots, onehot=True))
-    if len(robots) > 2:
+    if len(robots) >= 2:
         plan += [
             PlanItem(f"all-but-{r}", tuple(x for x in robots if x != r), "leave-one-out", (r,))
             for r in robots

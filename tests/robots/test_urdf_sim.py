@@ -205,7 +205,7 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
 
 
 def test_a_width_that_is_not_the_measured_gap_is_refused(user_registry: Path) -> None:
-    """z1's swinging jaw given as 0-150 mm over its 90 deg (a linear guess): the jaws measure
+    """z1's swinging jaw given as 0-150 mm over 0-1 rad (a guess): the jaws measure
     0-82 mm at the TCP over 0-1 rad; refused with the measurement, nothing written."""
     with pytest.raises(ConfigError) as err:
         _register("jaw_guess", Z1, "link06", **{**Z1_JAW, "gripper_width": (0.0, 0.15)})

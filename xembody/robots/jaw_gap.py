@@ -3,8 +3,8 @@
 The state's ``gripper_width`` is the physical gap between the fingers (docs/conventions.md,
 "Gripper"). For a URDF's own gripper the registry maps the first gripper joint linearly onto a
 width range; this module measures that range instead of trusting a number typed at registration
-(a jaw that swings open is no prismatic finger: z1's, given as 0-150 mm over its 90 deg, read
-48 mm on a 42 mm cube, where Panda reads 39 mm).
+(a jaw that swings open is no prismatic finger: z1's, guessed as 0-100 mm over 0-1 rad, read
+48-50 mm on the 41-43 mm Lift cube, where Panda reads 39 mm).
 
 :func:`measure_jaw_gap` poses the gripper model (:func:`xembody.robots.sim_urdf.compile_arm`'s
 ``gripper_xml``) at :data:`SAMPLES` joint positions from closed to open. At each, rays from the

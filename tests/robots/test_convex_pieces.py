@@ -63,3 +63,16 @@ def test_unreadable_mesh_names_the_file(tmp_path: Path) -> None:
         convex_pieces(bad)
     with pytest.raises(URDFError, match=r"missing\.stl"):
         convex_pieces(tmp_path / "missing.stl")
+
+
+def test_an_unwritable_cache_is_a_clear_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from xembody.errors import ConfigError
+    from xembody.robots.convex_pieces import CACHE_ENV
+
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv(CACHE_ENV, str(blocker / "cache"))
+    with pytest.raises(ConfigError, match=CACHE_ENV):
+        convex_pieces(_l_shape(tmp_path / "l.stl"))

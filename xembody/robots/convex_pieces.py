@@ -23,7 +23,7 @@ import secrets
 import shutil
 from pathlib import Path
 
-from xembody.errors import URDFError
+from xembody.errors import ConfigError, URDFError
 
 __all__ = ["CACHE_ENV", "MAX_PIECES", "cache_dir", "convex_pieces"]
 
@@ -73,9 +73,14 @@ def _decompose(path: Path, target: Path) -> None:
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) < 4:
         raise URDFError(f"{path}: not a readable collision mesh (no triangles)")
     parts = convex_decomposition(mesh, maxConvexHulls=MAX_PIECES)
-    target.parent.mkdir(parents=True, exist_ok=True)
     scratch = target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}"
-    scratch.mkdir()
+    try:
+        scratch.mkdir(parents=True)
+    except OSError as exc:
+        raise ConfigError(
+            f"{target.parent}: cannot write the convex pieces of {path.name} ({exc.strerror}); "
+            f"set {CACHE_ENV} to a writable directory"
+        ) from None
     try:
         for i, part in enumerate(parts):
             piece = trimesh.Trimesh(vertices=part["vertices"], faces=part["faces"])

@@ -48,6 +48,8 @@ def test_import_is_light_and_registers_every_id() -> None:
     assert "xembody/Lift-Panda-v0" in xe.env_ids()
     assert "xembody/LiftNear-UR5e-v0" in xe.env_ids()
     assert "xembody/LiftNear-IIWA-v0" not in xe.env_ids()  # it cannot reach the near cube
+    assert "xembody/LiftLow-Jaco-v0" in xe.env_ids()
+    assert "xembody/LiftLow-IIWA-v0" not in xe.env_ids()
     assert gym.spec("xembody/Stack-XArm7-v0").entry_point == "xembody.envs.env:XEmbodyEnv"
 
 

@@ -133,19 +133,22 @@ def test_canonical_start_has_the_fingers_open_and_held_open(arms: dict[str, XEmb
         assert max(widths) - min(widths) < 1e-3, (name, widths)
 
 
-#: built-in arms that reach LiftNear's cube (iiwa does not: by IK it misses by up to 72 mm)
+#: built-in arms that reach LiftNear's and LiftLow's cube (iiwa does not: by IK it misses
+#: LiftNear's grasp poses by up to 72 mm, and every one of LiftLow's)
 NEAR_ARMS = ("panda", "ur5e", "kinova3")
 
 
-def test_lift_near_puts_the_cube_and_the_start_0_35_m_in_front_of_every_arm() -> None:
-    """LiftNear (for small arms) is Lift with the cube 0.35 m in front of the base: the same
-    start on every arm for the same seed, the cube inside the region collect checks for reach."""
+@pytest.mark.parametrize("task", ["LiftNear", "LiftLow"])
+def test_small_arm_lifts_put_the_cube_and_the_start_in_front_of_every_arm(task: str) -> None:
+    """LiftNear and LiftLow (for small arms) are Lift with the cube 0.35 and 0.25 m in front of
+    the base: the same start on every arm for the same seed, the cube inside the region collect
+    checks for reach."""
     from xembody.envs.reach import TASK_REGIONS
 
-    (x0, x1), (y0, y1), _ = TASK_REGIONS["LiftNear"]
+    (x0, x1), (y0, y1), _ = TASK_REGIONS[task]
     starts = {}
     for name in NEAR_ARMS:
-        env = xe.make("LiftNear", name, obs_mode="lowdim")
+        env = xe.make(task, name, obs_mode="lowdim")
         try:
             for seed in range(4):
                 obs, _ = env.reset(seed=seed)
@@ -159,8 +162,32 @@ def test_lift_near_puts_the_cube_and_the_start_0_35_m_in_front_of_every_arm() ->
         ref = starts["panda", seed]
         assert np.linalg.norm(T[:3, 3] - ref[:3, 3]) < 0.002, name
         assert _angle_deg(T[:3, :3], ref[:3, :3]) < 1.0, name
-    nominal = xe.get_task("LiftNear").start_pose()
+    nominal = xe.get_task(task).start_pose()
     assert np.linalg.norm(starts["panda", 0][:3, 3] - nominal[:3, 3]) < 0.02 * np.sqrt(3) + 1e-9
+
+
+def test_lift_low_expert_hovers_and_lifts_low() -> None:
+    """LiftLow's expert (Lift's, with the task's hover 4.5 cm and lift 5 cm) lifts the cube on
+    panda without the TCP rising above the hover height more than the lift needs: with Lift's
+    10 cm hover it would pass z = +0.01 m."""
+    spec = xe.get_task("LiftLow")
+    assert (spec.hover, spec.lift) == (0.045, 0.05)
+    env = xe.make("LiftLow", "panda", obs_mode="lowdim")
+    expert = xe.make_expert("LiftLow", seed=0)
+    try:
+        obs, _ = env.reset(seed=3)
+        expert.reset()
+        cube_z = float(obs["object_state"][2])
+        heights, success = [], False
+        for _ in range(spec.horizon):
+            obs, _, success, truncated, _ = env.step(expert.act(obs))
+            heights.append(float(obs["state"][2]))
+            if success or truncated:
+                break
+    finally:
+        env.close()
+    assert success
+    assert max(heights[5:]) < cube_z + spec.lift + 0.02
 
 
 def test_arm_contacts_names_the_bodies_an_arm_pose_touches(arms: dict[str, XEmbodyEnv]) -> None:

@@ -297,6 +297,43 @@ def test_own_jaw_without_sound_axes_refused(user_registry: Path) -> None:
     assert not user_registry.exists()
 
 
+#: SO-101's own jaw as README "Simulate your own URDF robot" registers it: the TCP 25 mm from the
+#: fixed jaw's face and 18 mm back from its tip; opened to 0.8 rad of its 1.75.
+SO101_JAW = dict(
+    gripper="urdf", gripper_joints=("gripper",), gripper_width=None,
+    gripper_qpos=(-0.17, 0.8), tcp_offset=Transform((-0.025, 0.0, -0.012)),
+)  # fmt: skip
+
+
+def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -> None:
+    """SO-101's shoulder sinks 13.8 mm into robosuite's pedestal at its initial joints: the
+    pedestal stops colliding, and the pan joint, locked by that contact's friction before (a
+    6 cm move sideways made 12 mm), follows the common action."""
+    import xembody.envs as envs
+
+    cfg = _register("so_jaw_arm", SO101, "gripper_frame_link", **SO101_JAW).config
+    assert cfg.gripper.width_range == pytest.approx((0.0053, 0.0677), abs=1e-3)
+    env = envs.make("LiftLow", "so_jaw_arm", obs_mode="lowdim")
+    try:
+        assert env.mount_overlaps == ("fixed_mount0_pedestal_col",)
+        obs, _ = env.reset(seed=0)
+        y0 = float(obs["state"][1])
+        move = np.zeros(7, np.float32)
+        move[6] = 1.0
+        move[1] = 0.1  # 5 mm per step
+        for _ in range(12):
+            obs, *_ = env.step(move)
+        move[1] = 0.0
+        for _ in range(10):
+            obs, *_ = env.step(move)
+        assert float(obs["state"][1]) - y0 == pytest.approx(0.06, abs=0.005)
+    finally:
+        env.close()
+    panda = envs.make("Lift", "panda", obs_mode="lowdim")  # a built-in keeps every contact
+    assert panda.mount_overlaps == ()
+    panda.close()
+
+
 def test_gripper_not_found(user_registry: Path) -> None:
     with pytest.raises(XEmbodyError) as err:
         _register("arm_c", UR3, "tool0", gripper="urdf", gripper_joints=("finger_joint",))

@@ -88,7 +88,12 @@ class ScriptedExpert:
     max_rot_speed: float = 0.1
 
     def __init__(
-        self, seed: int | None = None, *, failure_fraction: float = 0.0, action_noise: float = 0.0
+        self,
+        seed: int | None = None,
+        *,
+        failure_fraction: float = 0.0,
+        action_noise: float = 0.0,
+        task: str | None = None,
     ) -> None:
         if not 0.0 <= failure_fraction <= 1.0:
             raise ConfigError(
@@ -96,6 +101,8 @@ class ScriptedExpert:
             )
         if action_noise < 0:
             raise ConfigError(f"action_noise: expected >= 0, found {action_noise}")
+        #: the task's geometry (hover and lift heights): ``task``, else the expert's own task
+        self.spec = get_task(task or self.task)
         self.rng = np.random.default_rng(seed)
         self.failure_fraction = float(failure_fraction)
         self.action_noise = float(action_noise)
@@ -199,7 +206,7 @@ class ScriptedExpert:
         aim = obj_p + (ep.offset if ep.failure == "miss_grasp" else 0.0)
         rot_err = np.degrees(np.arccos(np.clip((np.trace(R_goal @ R.T) - 1) / 2, -1, 1)))
         if ep.phase == 0:  # hover above
-            goal = aim + np.array([0.0, 0.0, 0.10])
+            goal = aim + np.array([0.0, 0.0, self.spec.hover])
             err = goal - p
             self._advance(np.linalg.norm(err[:2]) < 0.01 and abs(err[2]) < 0.02 and rot_err < 4)
             return self._move(p, R, goal, R_goal, OPEN)
@@ -232,7 +239,7 @@ class ScriptedExpert:
 
 
 class LiftExpert(ScriptedExpert):
-    """Lift: grasp the cube and raise it 15 cm."""
+    """Lift: grasp the cube and raise it (the task's ``lift``: 15 cm on Lift)."""
 
     task = "Lift"
 
@@ -248,7 +255,7 @@ class LiftExpert(ScriptedExpert):
         if p[2] > self.ep.anchor[2] + 0.03 and self._retry_if_dropped(p, cube[:3]):
             return self._policy(p, R, width, objects)
         R_goal = down_rotation(self.ep.closing_angle or 0.0)
-        goal = self.ep.anchor + np.array([0.0, 0.0, 0.15])
+        goal = self.ep.anchor + np.array([0.0, 0.0, self.spec.lift])
         grip = CLOSED
         if self.ep.failure == "early_release":
             # lets go before lifting: open in place, then lift the empty hand
@@ -356,6 +363,7 @@ class PickPlaceCanExpert(ScriptedExpert):
 EXPERTS: dict[str, type[ScriptedExpert]] = {
     "Lift": LiftExpert,
     "LiftNear": LiftExpert,  # the same waypoints, relative to the cube
+    "LiftLow": LiftExpert,  # the same, with the task's lower hover and lift
     "Stack": StackExpert,
     "PickPlaceCan": PickPlaceCanExpert,
 }
@@ -368,7 +376,9 @@ def make_expert(
     get_task(task)
     if task not in EXPERTS:
         raise ConfigError(f"task {task!r}: no scripted expert; experts exist for {sorted(EXPERTS)}")
-    return EXPERTS[task](seed, failure_fraction=failure_fraction, action_noise=action_noise)
+    return EXPERTS[task](
+        seed, failure_fraction=failure_fraction, action_noise=action_noise, task=task
+    )
 
 
 __all__ = [

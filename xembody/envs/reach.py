@@ -9,7 +9,7 @@ cannot put its TCP, pointing down, at the corners of that region cannot do the t
 :data:`TASK_REGIONS` holds, per task, the box (canonical frame, metres) where the scripted expert
 puts the TCP with the gripper down: the robosuite placement range of the object (Lift: the cube
 centre at x +-0.03 m, y +-0.03 m around the table centre, 0.56 m in front of the base; LiftNear:
-the same box 0.35 m in front of the base; Stack:
+the same box 0.35 m in front of the base; LiftLow: 0.25 m in front, lifted 5 cm; Stack:
 +-0.08 m) from the grasp height up to the lift height. Each corner is solved by IK on the registry
 URDF (joint limits included; from the initial joints and 15 random starts) with the gripper yawed by -45, 0 and 45 deg (the expert turns the
 fingers to the cube's faces). Tasks not listed are not checked.
@@ -31,6 +31,7 @@ __all__ = ["TASK_REGIONS", "YAWS_DEG", "refuse_unreachable", "task_reach_problem
 TASK_REGIONS: dict[str, tuple[tuple[float, float], ...]] = {
     "Lift": ((0.53, 0.59), (-0.03, 0.03), (-0.087, 0.063)),
     "LiftNear": ((0.32, 0.38), (-0.03, 0.03), (-0.087, 0.063)),
+    "LiftLow": ((0.22, 0.28), (-0.03, 0.03), (-0.087, -0.037)),
     "Stack": ((0.48, 0.64), (-0.08, 0.08), (-0.087, 0.063)),
 }
 #: gripper yaws (deg) about canonical z tried at each corner

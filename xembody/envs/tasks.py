@@ -51,6 +51,10 @@ class TaskSpec:
     calibration_position: tuple[float, float, float] = (0.50, 0.0, 0.06)
     #: built-in arms (registry names) that cannot reach the task: no Gymnasium id is registered
     unreachable: tuple[str, ...] = ()
+    #: the experts' pick: TCP height (m) above the object before the descent, and how far (m)
+    #: Lift's expert raises it (robosuite's Lift succeeds once the cube is 4 cm above the table)
+    hover: float = 0.10
+    lift: float = 0.15
 
     @property
     def object_state_dim(self) -> int:
@@ -83,6 +87,22 @@ TASKS: dict[str, TaskSpec] = {
         start_position=(0.35, 0.0, 0.08),
         calibration_position=(0.30, 0.0, 0.06),
         unreachable=("iiwa",),  # by IK on its URDF, gripper down: misses by up to 72 mm
+    ),
+    # Lift for arms as small as SO-101 (0.35 m reach, its base 11 cm above the table at the
+    # common mount): the cube 0.25 m in front of the base, a hover 4.5 cm and a lift 5 cm above
+    # it (docs/conventions.md, "Task geometry"); everything else is Lift's.
+    "LiftLow": replace(
+        _LIFT,
+        name="LiftLow",
+        placement=("cube", (-0.34, -0.28), (-0.03, 0.03)),
+        start_position=(0.25, 0.0, -0.035),
+        # no rotation noise: a 5-DoF arm (SO-101, droll masked) cannot tilt its gripper about x
+        # at a given position, and every arm gets the same perturbation
+        start_noise=(0.01, 0.0),
+        calibration_position=(0.20, 0.0, -0.06),
+        unreachable=("iiwa",),  # by IK on its URDF, gripper down: all 24 grasp poses missed
+        hover=0.045,
+        lift=0.05,
     ),
     "Stack": TaskSpec(
         name="Stack",

@@ -39,8 +39,11 @@ The gripper, either way a robosuite gripper model at ``right_hand`` (:mod:`xembo
   last arm joint (SO-101's jaw beside its ``gripper_frame_link``), are dropped, and a robosuite
   gripper is attached along :func:`approach_axis`;
 - **own** (``own_gripper``: the URDF's gripper joints): the links after the last arm joint are cut
-  into a gripper MJCF (:func:`_own_gripper`: one position servo per gripper joint, the grip site
-  at the registry's TCP, the pads for robosuite's ``important_geoms``).
+  into a gripper MJCF (:func:`_own_gripper`: one position servo per gripper joint over the
+  registry's closed-open range, its force capped at :data:`GRIP_FORCE` at the TCP by
+  :func:`_limit_grip`; every mesh split into convex pieces by :func:`_split_meshes`; the grip
+  site at the registry's TCP; the pads for robosuite's ``important_geoms``, each jaw's pieces
+  nearest the TCP).
 """
 
 from __future__ import annotations

@@ -240,20 +240,24 @@ def test_jaw_gap_of_prismatic_fingers_is_twice_the_finger_travel() -> None:
 
 def test_armature_scaled_to_the_motors() -> None:
     """robosuite's default armature 5/(i+1) on Panda-sized motors (80 N m and up), scaled by the
-    median URDF effort over 80 N m below that: z1 (30 N m) 0.375, SO-101 (10 N m) 0.125."""
+    square of the median URDF effort over 80 N m below that: z1 (30 N m) 0.14, SO-101 (10 N m)
+    0.016."""
     import xml.etree.ElementTree as ET
 
     from xembody.robots.sim_urdf import armature_scale, compile_arm
 
     assert armature_scale((87.0,) * 4 + (12.0,) * 3) == 1.0
-    assert armature_scale((30.0, 60.0, 30.0, 30.0, 30.0, 30.0)) == pytest.approx(0.375)
+    assert armature_scale((30.0, 60.0, 30.0, 30.0, 30.0, 30.0)) == pytest.approx(0.375**2)
+    assert armature_scale((10.0,) * 6) == pytest.approx(0.015625)
     joints = tuple(f"joint{i}" for i in range(1, 7))
     arm = compile_arm(Z1, base_link="world", ee_link="link06", joint_names=joints)
     got = {
         j.get("name"): float(j.get("armature", "nan"))
         for j in ET.fromstring(arm.robot_xml).iter("joint")
     }
-    assert [got[j] for j in joints] == pytest.approx([0.375 * 5.0 / (i + 1) for i in range(6)])
+    assert [got[j] for j in joints] == pytest.approx(
+        [0.375**2 * 5.0 / (i + 1) for i in range(6)], rel=1e-5
+    )
 
 
 def test_fixed_jaw_on_the_hand_link() -> None:

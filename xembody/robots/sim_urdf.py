@@ -23,11 +23,11 @@ controllers and grippers, and every xembody environment, expert and check, serve
    gives none); contacts between a link and its parent link are excluded. Joint damping and
    friction loss are the URDF's ``<dynamics>`` where it gives them, else robosuite's defaults
    (robot_model.py: 0.1, 0.1). The armature is robosuite's default ``5 / (i + 1)`` kg m^2 (what
-   its OSC gains are tuned on) scaled by :func:`armature_scale`, the arm's median motor limit
-   against Panda's: robosuite's OSC scales every torque with the joint-space inertia, which the
-   armature dominates, so an arm with small motors under the full default saturates them and
-   oscillates at the torque limits (Unitree z1, 30 N m: 348 mm drift while holding still; at
-   0.375 of the default it holds within 0.3 mm, README "Simulate your own URDF robot").
+   its OSC gains are tuned on) scaled by :func:`armature_scale`, the square of the arm's median
+   motor limit against Panda's: robosuite's OSC scales every torque with the joint-space
+   inertia, which the armature dominates, so an arm with small motors under the full default
+   saturates them and oscillates at the torque limits (Unitree z1, 30 N m: 348 mm drift while
+   holding still; README "Simulate your own URDF robot").
 
 A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / ``urdf_right_hand``
 in the MJCF (robosuite's names take precedence); joint names are kept, so the simulator's joints
@@ -85,11 +85,14 @@ def default_armature(i: int) -> float:
 
 def armature_scale(efforts: Sequence[float]) -> float:
     """The factor on :func:`default_armature` of an arm with motor limits ``efforts``:
-    ``min(1, median(efforts) / ARMATURE_REFERENCE_EFFORT)`` (1 for Panda, UR3; 0.375 for z1's
-    30 N m motors, 0.125 for SO-101's 10 N m servos)."""
+    ``min(1, (median(efforts) / ARMATURE_REFERENCE_EFFORT) ** 2)`` (1 for Panda, UR3; 0.14 for
+    z1's 30 N m motors, 0.016 for SO-101's 10 N m servos). Squared as a gear's: its ratio scales
+    the motor's torque once and the rotor's reflected inertia twice. Linear (0.125), SO-101's
+    shoulder and elbow saturated at the first step of 23 of 150 LiftLow episodes and the arm
+    folded onto the table; squared, those 23 succeed."""
     import statistics
 
-    return min(1.0, statistics.median(efforts) / ARMATURE_REFERENCE_EFFORT)
+    return min(1.0, (statistics.median(efforts) / ARMATURE_REFERENCE_EFFORT) ** 2)
 
 
 #: robosuite's body names, renamed in the URDF when a link uses them.

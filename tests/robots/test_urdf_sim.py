@@ -331,6 +331,11 @@ def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -
         for _ in range(10):
             obs, *_ = env.step(move)
         assert float(obs["state"][1]) - y0 == pytest.approx(0.06, abs=0.005)
+        # 5-DoF: droll is masked in its entry, so the calibration does not command it
+        from xembody.envs.calibration import calibrate
+
+        report = calibrate("so_jaw_arm", axes=("x", "roll"), hold_steps=5, env=env)
+        assert [r.axis for r in report.rows] == ["x"]
     finally:
         env.close()
     panda = envs.make("Lift", "panda", obs_mode="lowdim")  # a built-in keeps every contact

@@ -11,7 +11,9 @@ compared with the commanded one:
 - rotation rows: commanded degrees, achieved degrees about the axis, error %, position drift of the
   TCP (mm) and rotation drift about the other axes (deg).
 
-A final row holds zero command for ``hold_steps`` steps and reports the drift. A robot passes when
+An axis the robot's registry entry masks (``action_mask``: a motion the arm cannot make, SO-101's
+``droll``) is not commanded and has no row. A final row holds zero command for ``hold_steps``
+steps and reports the drift. A robot passes when
 every axis is within ``tolerance`` (10 %) and every rotation drift at zero rotation command is
 below ``max_rot_drift_deg`` (1 deg).
 """
@@ -136,6 +138,9 @@ def calibrate(
 
     own = env is None
     env = env or XEmbodyEnv(task, robot, obs_mode="lowdim", registry=registry)
+    config = env.robot.config
+    if config is not None:  # a masked axis is a motion the arm cannot make
+        axes = [a for a in axes if config.action_mask[AXES.index(a)]]
     try:
         env.reset(seed=0)
         T = env.fk_T_canonical_tcp()

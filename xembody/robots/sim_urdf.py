@@ -653,22 +653,29 @@ def _split_meshes(root: Any, asset: Any) -> None:
                 body.insert(i, part)
 
 
+def _piece_of(geom: str) -> tuple[str, int | None]:
+    """``(whole geom, piece index)`` of a convex piece ``<geom>_part<i>`` (:func:`_split_meshes`);
+    ``(geom, None)`` for a geom that was not split."""
+    import re
+
+    found = re.fullmatch(r"(.*)_part(\d+)", geom)
+    return (found.group(1), int(found.group(2))) if found else (geom, None)
+
+
 def _jaw_pieces(xml: str, geoms: Sequence[str]) -> tuple[str, ...]:
     """``geoms`` with each split mesh (:func:`_split_meshes`) narrowed to its pieces that form the
     jaw: those within :data:`FIXED_JAW_TOL` of its piece nearest the grip site (joints at 0). The
     jaw's face, not the wrist housing cast in the same mesh, is where it touches an object."""
-    split = [g for g in geoms if "_part" in g]
+    split = [g for g in geoms if _piece_of(g)[1] is not None]
     if not split:
         return tuple(geoms)
     dist = tcp_distances(xml, split)
     nearest: dict[str, float] = {}
     for g in split:
-        whole = g.partition("_part")[0]
+        whole = _piece_of(g)[0]
         nearest[whole] = min(nearest.get(whole, math.inf), dist[g])
     return tuple(
-        g
-        for g in geoms
-        if "_part" not in g or dist[g] <= nearest[g.partition("_part")[0]] + FIXED_JAW_TOL
+        g for g in geoms if g not in dist or dist[g] <= nearest[_piece_of(g)[0]] + FIXED_JAW_TOL
     )
 
 
@@ -721,8 +728,8 @@ def collision_label(geoms: Sequence[str]) -> str:
     geom as one ``"link 'L' <collision> k (convex pieces p, q)"``."""
     pieces: dict[str, list[int]] = {}
     for geom in geoms:
-        base, _, part = geom.partition("_part")
-        pieces.setdefault(base, []).extend([int(part) + 1] if part else [])
+        base, part = _piece_of(geom)
+        pieces.setdefault(base, []).extend([] if part is None else [part + 1])
     labels = []
     for base, parts in pieces.items():
         link, k = base.rsplit("_col", 1)

@@ -122,11 +122,12 @@ def measure_jaw_gap(gripper_xml: str, joint: str, qpos_closed: float, qpos_open:
             f"{int(found.sum())} of {SAMPLES} positions from {qpos_closed:g} to {qpos_open:g}; "
             "the gap cannot be measured there (is --tcp-offset between the jaws?)"
         )
+    from scipy.stats import theilslopes
+
     q, g = qs[found], gaps[found]
     # Theil-Sen: a sample off the line (jaw meshes that overlap when closed) does not tilt it
-    pairs = [(g[b] - g[a]) / (q[b] - q[a]) for a in range(len(q)) for b in range(a + 1, len(q))]
-    slope = float(np.median(pairs))
-    offset = float(np.median(g - slope * q))
+    fit = theilslopes(g, q, method="joint")  # intercept: median(g - slope q)
+    slope, offset = float(fit.slope), float(fit.intercept)
     error = np.abs(slope * q + offset - g)
     inlier = error <= OUTLIER
     return JawGap(

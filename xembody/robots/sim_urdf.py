@@ -589,7 +589,9 @@ def _own_gripper(
             xml, [str(g.get("name")) for g in root.findall("geom")], hand.get("name")
         )
         sides.append(fixed)
-    left, right = (_jaw_pieces(xml, side) for side in (sides[1], sides[0]))
+    split = [g for side in sides for g in side if _piece_of(g)[1] is not None]
+    dist = tcp_distances(xml, split) if split else {}
+    left, right = (_jaw_pieces(side, dist) for side in (sides[1], sides[0]))
     return xml, (left, right)
 
 
@@ -662,16 +664,13 @@ def _piece_of(geom: str) -> tuple[str, int | None]:
     return (found.group(1), int(found.group(2))) if found else (geom, None)
 
 
-def _jaw_pieces(xml: str, geoms: Sequence[str]) -> tuple[str, ...]:
+def _jaw_pieces(geoms: Sequence[str], dist: dict[str, float]) -> tuple[str, ...]:
     """``geoms`` with each split mesh (:func:`_split_meshes`) narrowed to its pieces that form the
-    jaw: those within :data:`FIXED_JAW_TOL` of its piece nearest the grip site (joints at 0). The
-    jaw's face, not the wrist housing cast in the same mesh, is where it touches an object."""
-    split = [g for g in geoms if _piece_of(g)[1] is not None]
-    if not split:
-        return tuple(geoms)
-    dist = tcp_distances(xml, split)
+    jaw: those within :data:`FIXED_JAW_TOL` of its piece nearest the grip site (``dist``: each
+    piece's :func:`tcp_distances`, joints at 0). The jaw's face, not the wrist housing cast in the
+    same mesh, is where it touches an object."""
     nearest: dict[str, float] = {}
-    for g in split:
+    for g in (g for g in geoms if g in dist):
         whole = _piece_of(g)[0]
         nearest[whole] = min(nearest.get(whole, math.inf), dist[g])
     return tuple(

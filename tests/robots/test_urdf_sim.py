@@ -310,8 +310,8 @@ SO101_JAW = dict(
 
 
 def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -> None:
-    """SO-101's shoulder sinks 13.8 mm into robosuite's pedestal at its initial joints: the
-    pedestal stops colliding, and the pan joint, locked by that contact's friction before (a
+    """SO-101's shoulder sinks 13.8 mm into robosuite's pedestal at every joint configuration:
+    that pair stops colliding, and the pan joint, locked by the contact's friction before (a
     6 cm move sideways made 12 mm), follows the common action."""
     import xembody.envs as envs
 
@@ -319,7 +319,9 @@ def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -
     assert cfg.gripper.width_range == pytest.approx((0.0053, 0.0677), abs=1e-3)
     env = envs.make("LiftLow", "so_jaw_arm", obs_mode="lowdim")
     try:
-        assert env.mount_overlaps == ("fixed_mount0_pedestal_col",)
+        [overlap] = env.overlaps
+        assert (overlap.body1, overlap.body2) == ("robot0_shoulder_link", "fixed_mount0_pedestal")
+        assert overlap.depth == pytest.approx(0.0138, abs=1e-3)
         obs, _ = env.reset(seed=0)
         y0 = float(obs["state"][1])
         move = np.zeros(7, np.float32)
@@ -339,7 +341,7 @@ def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -
     finally:
         env.close()
     panda = envs.make("Lift", "panda", obs_mode="lowdim")  # a built-in keeps every contact
-    assert panda.mount_overlaps == ()
+    assert panda.overlaps == ()
     panda.close()
 
 

@@ -46,6 +46,7 @@ import numpy as np
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix, rigid_inverse
 from xembody.envs.control import matrix_to_rotvec
 from xembody.envs.gripper_control import GripperCalibration, GripperServo, calibrate_gripper
+from xembody.envs.overlaps import Overlap
 from xembody.envs.rendering import apply_fast_rendering
 from xembody.envs.robots import SimRobot, resolve_robot
 from xembody.envs.tasks import TaskSpec, get_task
@@ -134,7 +135,9 @@ class XEmbodyEnv(SimArmEnv):
             simulator=f"robosuite {self.robot.robosuite_robot}",
         )
         self._check_gripper_joints()
-        self.mount_overlaps = self._release_mount()
+        #: body pairs of a registered URDF arm's model that penetrate at every joint configuration,
+        #: excluded from collision (:mod:`xembody.envs.overlaps`); the built-ins have none
+        self.overlaps: tuple[Overlap, ...] = getattr(rob.robot_model, "overlaps", ())
         self.T_site_tcp = np.eye(4)
         self._q_start_nominal: np.ndarray | None = None
         self._built_contacts: set[str] | None = None
@@ -227,33 +230,6 @@ class XEmbodyEnv(SimArmEnv):
         sim.data.qpos[adr + 1] = self.np_random.uniform(y0, y1)
         sim.data.qvel[sim.model.get_joint_qvel_addr(obj.joints[0])[0] :][:6] = 0.0
         sim.forward()
-
-    def _release_mount(self) -> tuple[str, ...]:
-        """A registered URDF arm (backend ``mujoco_urdf``) stands on robosuite's mount, which is
-        sized for the built-ins: where the arm's links overlap the mount's collision geoms at
-        robosuite's initial joints (SO-101's shoulder sinks 13.8 mm into the pedestal), those
-        mount geoms stop colliding, else the contact's friction locks the joint (SO-101's pan
-        did not move under its full 10 N m). Returns the released geoms; the built-ins keep
-        every contact."""
-        cfg = self.robot.config
-        if cfg is None or cfg.simulator is None or cfg.simulator.backend != "mujoco_urdf":
-            return ()
-        mount = self._rob.robot_model.base
-        if mount is None:
-            return ()
-        m, d = self.rs_env.sim.model._model, self.rs_env.sim.data._data
-        ids = {m.geom(name).id for name in mount.contact_geoms}
-        robot = self._rob.robot_model.naming_prefix
-        released = set()
-        for c in d.contact[: d.ncon]:
-            for mine, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                body = m.body(m.geom_bodyid[other]).name
-                if mine in ids and body.startswith(robot) and c.dist < 0:
-                    released.add(int(mine))
-        for g in released:
-            m.geom_contype[g] = 0
-            m.geom_conaffinity[g] = 0
-        return tuple(sorted(m.geom(g).name for g in released))
 
     def _check_gripper_joints(self) -> None:
         """The simulated gripper's joints must be the registry's ``gripper.joint_names``, in order.

@@ -87,11 +87,16 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
         def __init__(self: Any, idn: int | str = 0) -> None:
             ManipulatorModel.__init__(self, fname, idn=idn)
 
+        def add_gripper(self: Any, gripper: Any, arm_name: str | None = None) -> None:
+            ManipulatorModel.add_gripper(self, gripper, arm_name)
+            _exclude_persistent_overlaps(self)
+
         def prop(value: Any) -> property:
             return property(lambda _self: value() if callable(value) else value)
 
         namespace: dict[str, Any] = {
             "__init__": __init__,
+            "add_gripper": add_gripper,
             "__doc__": f"{config.name}: robosuite model generated from {config.urdf}",
             "__module__": __name__,
             "arms": ["right"],
@@ -114,6 +119,20 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
         ROBOT_CLASS_MAPPING[sim.robot] = FixedBaseRobot
         _REGISTERED[sim.robot] = (config, (sim.robot, gripper))
         return sim.robot, gripper
+
+
+def _exclude_persistent_overlaps(model: Any) -> None:
+    """Exclude the contacts of the assembled robot ``model`` (arm, mount and gripper, a robosuite
+    ``ManipulatorModel``) whose bodies penetrate at every joint configuration
+    (:func:`xembody.envs.overlaps.persistent_overlaps`); they are kept as ``model.overlaps``."""
+    import xml.etree.ElementTree as ET
+
+    from xembody.envs.overlaps import persistent_overlaps
+
+    found = persistent_overlaps(model.get_model(mode="mujoco"))
+    for o in found:
+        ET.SubElement(model.contact, "exclude", {"body1": o.body1, "body2": o.body2})
+    model.overlaps = found
 
 
 #: ``simulator.gripper`` of an arm that drives the URDF's own gripper joints.

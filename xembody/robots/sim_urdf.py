@@ -20,10 +20,10 @@ controllers and grippers, and every xembody environment, expert and check, serve
    body ``right_hand`` at ``ee_link`` (the gripper is attached to it, and the ``eye_in_hand``
    wrist camera looks along its z axis), a ``robotview`` camera, and one torque ``motor`` per arm
    joint with ``ctrlrange`` = the URDF ``<limit effort>`` (:data:`DEFAULT_EFFORT` when the file
-   gives none); contacts between a link and its parent link are excluded. Joint damping and
-   friction loss are the URDF's ``<dynamics>`` where it gives them, else robosuite's defaults
-   (robot_model.py: 0.1, 0.1). The armature is robosuite's default ``5 / (i + 1)`` kg m^2 (what
-   its OSC gains are tuned on) scaled by :func:`armature_scale`, the square of the arm's median
+   gives none); contacts between a link and its parent link are excluded. Joint damping is the
+   URDF's ``<dynamics damping>`` where it gives one, else robosuite's default (robot_model.py:
+   0.1); the arm joints' friction loss is robosuite's 0.1 (:data:`ARM_FRICTIONLOSS`). The
+   armature is robosuite's default ``5 / (i + 1)`` kg m^2 (what its OSC gains are tuned on) scaled by :func:`armature_scale`, the square of the arm's median
    motor limit against Panda's: robosuite's OSC scales every torque with the joint-space
    inertia, which the armature dominates, so an arm with small motors under the full default
    saturates them and oscillates at the torque limits (Unitree z1, 30 N m: 348 mm drift while
@@ -61,6 +61,7 @@ from xembody.errors import URDFError
 
 __all__ = [
     "ARMATURE_REFERENCE_EFFORT",
+    "ARM_FRICTIONLOSS",
     "DEFAULT_EFFORT",
     "RESERVED_BODIES",
     "ArmMJCF",
@@ -76,6 +77,14 @@ DEFAULT_EFFORT = 50.0
 #: Motor torque (N m) robosuite's default armature and OSC gains go with: its Panda's first four
 #: joints (robosuite panda/robot.xml ctrlrange).
 ARMATURE_REFERENCE_EFFORT = 80.0
+
+
+#: Dry friction (N m) of every arm joint: robosuite's default (robot_model.py), whatever the URDF's
+#: ``<dynamics friction>``. robosuite's OSC has no friction compensation, so a URDF's friction is a
+#: dead band of the common action: z1's 1-2 N m held the TCP 1.1-2.4 deg off its goal while
+#: translating and holding (``xembody robots calibrate``; 0.07 deg at 0.1). A real arm's drive
+#: compensates its own friction; the gripper joints keep the URDF's (:func:`_limit_grip`).
+ARM_FRICTIONLOSS = 0.1
 
 
 def default_armature(i: int) -> float:
@@ -469,6 +478,7 @@ def compile_arm(
         j.attrib.pop("actuatorfrcrange", None)
         if j.get("name") in arm:
             j.set("armature", f"{scale * default_armature(arm.index(str(j.get('name')))):.6g}")
+            j.set("frictionloss", f"{ARM_FRICTIONLOSS:g}")
     ET.indent(mjcf)
     return ArmMJCF(
         robot_xml=ET.tostring(mjcf, encoding="unicode"),

@@ -263,6 +263,13 @@ class SimArmEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """Arm joint positions ``(dof,)`` float64 (registry ``joint_names`` order)."""
         return np.array(self.data.qpos[self._qpos_idx], dtype=np.float64)
 
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)  # (dof,) each``: the arm joints' ranges (the registry URDF's; without a
+        registry entry unknown, so unbounded)."""
+        if self._kin is None:
+            return np.full(self.dof, -np.inf), np.full(self.dof, np.inf)
+        return np.asarray(self._kin.lower), np.asarray(self._kin.upper)
+
     def joint_velocities(self) -> np.ndarray:
         """Arm joint velocities ``(dof,)`` float64 (registry ``joint_names`` order)."""
         return np.array(self.data.qvel[self._qvel_idx], dtype=np.float64)

@@ -11,6 +11,16 @@ compared with the commanded one:
 - rotation rows: commanded degrees, achieved degrees about the axis, error %, position drift of the
   TCP (mm) and rotation drift about the other axes (deg).
 
+The moves are made in free space: the task's objects are moved 5 m aside after every reset (on
+LiftLow, whose calibration pose is 2 cm above the cube's top, a +x move drove SO-101's jaw into
+the cube and read as 12 deg of rotation drift).
+
+A move that brings an arm joint within :data:`LIMIT_MARGIN_RAD` of its range's end measures the
+range, not the tracking: the axis is then measured in the opposite direction, and the row says
+which joint stopped the first one (``limit``). z1 with its own jaw pitches +24 deg of the
+commanded +28.6 at the LiftNear calibration pose before ``joint4`` reaches its upper limit. An
+axis stopped both ways fails.
+
 An axis the robot's registry entry masks (``action_mask``: a motion the arm cannot make, SO-101's
 ``droll``) is not commanded and has no row. A final row holds zero command for ``hold_steps``
 steps and reports the drift. A robot passes when
@@ -36,6 +46,10 @@ from xembody.envs.control import (
 from xembody.errors import ConfigError
 
 AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
+#: A joint this near (rad or m) an end of its range during a move has reached its limit.
+LIMIT_MARGIN_RAD = 0.01
+#: How far (m, along the world's y) the task's objects are moved out of the way.
+OBJECTS_ASIDE_M = 5.0
 
 
 @dataclass(frozen=True)
@@ -49,6 +63,14 @@ class CalibrationRow:
     achieved_at_last_step: float
     off_axis_mm: float
     rot_drift_deg: float
+    #: the joint limits that stopped a move, e.g. ``("+pitch: joint4 upper",)``; a stopped ``+``
+    #: move is measured again with the opposite command (``commanded < 0``)
+    limits: tuple[str, ...] = ()
+
+    @property
+    def stopped(self) -> bool:
+        """Both directions ran into a joint limit: no tracking measurement."""
+        return len(self.limits) == 2
 
     @property
     def error_pct(self) -> float:
@@ -77,7 +99,9 @@ class CalibrationReport:
     def failures(self) -> list[str]:
         out = []
         for r in self.rows:
-            if abs(r.error_pct) > self.tolerance_pct:
+            if r.stopped:
+                out.append(f"{r.axis}: stopped by joint limits both ways ({'; '.join(r.limits)})")
+            elif abs(r.error_pct) > self.tolerance_pct:
                 out.append(f"{r.axis}: error {r.error_pct:+.1f}% > {self.tolerance_pct:g}%")
             if r.axis in ("x", "y", "z") and r.rot_drift_deg > self.max_rot_drift_deg:
                 out.append(f"{r.axis}: rotation drift {r.rot_drift_deg:.2f} deg")
@@ -108,6 +132,77 @@ def _move_to(env: Any, goal_p: np.ndarray, R_goal: np.ndarray, max_steps: int = 
     hold = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
     for _ in range(10):
         env.step(hold)
+
+
+def _start(env: Any, start_p: np.ndarray, R_start: np.ndarray) -> None:
+    """Reset ``env`` (seed 0), move the task's objects out of the way, drive to the start pose."""
+    import mujoco
+
+    env.reset(seed=0)
+    m, d = env.model, env.data
+    for j in range(m.njnt):
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+            d.qpos[m.jnt_qposadr[j] + 1] += OBJECTS_ASIDE_M
+    mujoco.mj_forward(m, d)
+    _move_to(env, start_p, R_start)
+
+
+def _move(
+    env: Any, i: int, command: float, steps: int, settle: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """Command ``command`` on axis ``i`` for ``steps`` steps, then hold ``settle``: the TCP pose
+    before, at the last commanded step and after, and the joint whose limit the arm reached
+    (``"joint4 upper"``; ``""``: none)."""
+    hold = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
+    a = hold.copy()
+    a[i] = command
+    lo, hi = env.joint_limits()
+    config = env.robot.config
+    names = config.joint_names if config is not None else [f"joint {k + 1}" for k in range(env.dof)]
+    reached = ""
+
+    def check() -> None:
+        nonlocal reached
+        q = env.joint_state()
+        for k in range(len(q)):
+            if not reached and q[k] - lo[k] < LIMIT_MARGIN_RAD:
+                reached = f"{names[k]} lower"
+            if not reached and hi[k] - q[k] < LIMIT_MARGIN_RAD:
+                reached = f"{names[k]} upper"
+
+    T0 = env.fk_T_canonical_tcp()
+    for _ in range(steps):
+        env.step(a)
+        check()
+    T_last = env.fk_T_canonical_tcp()
+    for _ in range(settle):
+        env.step(hold)
+        check()
+    return T0, T_last, env.fk_T_canonical_tcp(), reached
+
+
+def _row(
+    robot: str, i: int, command: float, steps: int,
+    T0: np.ndarray, T_last: np.ndarray, T1: np.ndarray, limits: tuple[str, ...],
+) -> CalibrationRow:  # fmt: skip
+    """The :class:`CalibrationRow` of a move on axis ``i`` (see :func:`_move`)."""
+    if i < 3:
+        cmd = command * TRANSLATION_BOUND_M * steps
+        d, d_last = T1[:3, 3] - T0[:3, 3], T_last[:3, 3] - T0[:3, 3]
+        return CalibrationRow(
+            robot, AXES[i], cmd, float(d[i]), float(d_last[i]),
+            1000.0 * float(np.linalg.norm(np.delete(d, i))),
+            float(np.degrees(rotation_angle(T1[:3, :3] @ T0[:3, :3].T))), limits,
+        )  # fmt: skip
+    j = i - 3
+    cmd = float(np.degrees(command * ROTATION_BOUND_RAD * steps))
+    rv = np.degrees(matrix_to_rotvec(T1[:3, :3] @ T0[:3, :3].T))
+    rv_last = np.degrees(matrix_to_rotvec(T_last[:3, :3] @ T0[:3, :3].T))
+    return CalibrationRow(
+        robot, AXES[i], cmd, float(rv[j]), float(rv_last[j]),
+        1000.0 * float(np.linalg.norm(T1[:3, 3] - T0[:3, 3])),
+        float(np.linalg.norm(np.delete(rv, j))), limits,
+    )  # fmt: skip
 
 
 def calibrate(
@@ -148,45 +243,20 @@ def calibrate(
         R_start = down_rotation(current)
         start_p = np.array(env.task.calibration_position)
         hold = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
-        rows = []
+        rows: list[CalibrationRow] = []
         for i, axis in enumerate(AXES):
             if axis not in axes:
                 continue
-            env.reset(seed=0)
-            _move_to(env, start_p, R_start)
-            T0 = env.fk_T_canonical_tcp()
-            a = hold.copy()
-            a[i] = translation_cmd if i < 3 else rotation_cmd
-            for _ in range(steps):
-                env.step(a)
-            T_last = env.fk_T_canonical_tcp()
-            for _ in range(settle):
-                env.step(hold)
-            T1 = env.fk_T_canonical_tcp()
-            if i < 3:
-                cmd = translation_cmd * TRANSLATION_BOUND_M * steps
-                d, d_last = T1[:3, 3] - T0[:3, 3], T_last[:3, 3] - T0[:3, 3]
-                rows.append(
-                    CalibrationRow(
-                        robot, axis, cmd, float(d[i]), float(d_last[i]),
-                        1000.0 * float(np.linalg.norm(np.delete(d, i))),
-                        float(np.degrees(rotation_angle(T1[:3, :3] @ T0[:3, :3].T))),
-                    )
-                )  # fmt: skip
-            else:
-                j = i - 3
-                cmd = float(np.degrees(rotation_cmd * ROTATION_BOUND_RAD * steps))
-                rv = np.degrees(matrix_to_rotvec(T1[:3, :3] @ T0[:3, :3].T))
-                rv_last = np.degrees(matrix_to_rotvec(T_last[:3, :3] @ T0[:3, :3].T))
-                rows.append(
-                    CalibrationRow(
-                        robot, axis, cmd, float(rv[j]), float(rv_last[j]),
-                        1000.0 * float(np.linalg.norm(T1[:3, 3] - T0[:3, 3])),
-                        float(np.linalg.norm(np.delete(rv, j))),
-                    )
-                )  # fmt: skip
-        env.reset(seed=0)
-        _move_to(env, start_p, R_start)
+            cmd = translation_cmd if i < 3 else rotation_cmd
+            limits: list[str] = []
+            for sign in (1.0, -1.0):
+                _start(env, start_p, R_start)
+                T0, T_last, T1, joint = _move(env, i, sign * cmd, steps, settle)
+                if not joint:
+                    break
+                limits.append(f"{'+-'[sign < 0]}{axis}: {joint}")
+            rows.append(_row(env.robot.name, i, sign * cmd, steps, T0, T_last, T1, tuple(limits)))
+        _start(env, start_p, R_start)
         T0 = env.fk_T_canonical_tcp()
         for _ in range(hold_steps):
             env.step(hold)
@@ -249,6 +319,11 @@ def format_reports(reports: Sequence[CalibrationReport]) -> str:
         )
     out = format_table(lines)
     for rep in reports:
+        for r in rep.rows:
+            if r.limits and not r.stopped:
+                out.append(
+                    f"{rep.robot}: {r.limits[0]} limit reached; {r.axis} measured the other way"
+                )
         verdict = "PASS" if rep.passed else "FAIL: " + "; ".join(rep.failures)
         out.append(f"{rep.robot}: {verdict}")
     return "\n".join(out)

@@ -22,11 +22,12 @@ controllers and grippers, and every xembody environment, expert and check, serve
    joint with ``ctrlrange`` = the URDF ``<limit effort>`` (:data:`DEFAULT_EFFORT` when the file
    gives none); contacts between a link and its parent link are excluded. Joint damping is the
    URDF's ``<dynamics damping>`` where it gives one, else robosuite's default (robot_model.py:
-   0.1); the arm joints' friction loss is robosuite's 0.1 (:data:`ARM_FRICTIONLOSS`). The
-   armature is robosuite's default ``5 / (i + 1)`` kg m^2 (what its OSC gains are tuned on) scaled by :func:`armature_scale`, the square of the arm's median
-   motor limit against Panda's: robosuite's OSC scales every torque with the joint-space
-   inertia, which the armature dominates, so an arm with small motors under the full default
-   saturates them and oscillates at the torque limits (Unitree z1, 30 N m: 348 mm drift while
+   0.1); the arm joints' friction loss is robosuite's 0.1 (:data:`ARM_FRICTIONLOSS`) and their
+   armature robosuite's default ``5 / (i + 1)`` kg m^2 (what its OSC gains are tuned on), both
+   scaled by :func:`armature_scale`, the square of the arm's median motor limit against Panda's
+   (with the armature, the friction's dead band under OSC stays the built-ins'): robosuite's OSC
+   scales every torque with the joint-space inertia, which the armature dominates, so an arm with
+   small motors under the full default saturates them and oscillates at the torque limits (Unitree z1, 30 N m: 348 mm drift while
    holding still; README "Simulate your own URDF robot").
 
 A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / ``urdf_right_hand``
@@ -79,11 +80,13 @@ DEFAULT_EFFORT = 50.0
 ARMATURE_REFERENCE_EFFORT = 80.0
 
 
-#: Dry friction (N m) of every arm joint: robosuite's default (robot_model.py), whatever the URDF's
-#: ``<dynamics friction>``. robosuite's OSC has no friction compensation, so a URDF's friction is a
-#: dead band of the common action: z1's 1-2 N m held the TCP 1.1-2.4 deg off its goal while
-#: translating and holding (``xembody robots calibrate``; 0.07 deg at 0.1). A real arm's drive
-#: compensates its own friction; the gripper joints keep the URDF's (:func:`_limit_grip`).
+#: Dry friction (N m) of the arm joints before :func:`armature_scale`: robosuite's default
+#: (robot_model.py), whatever the URDF's ``<dynamics friction>``. robosuite's OSC has no friction
+#: compensation, so friction is a dead band of the common action, of about ``friction / (kp *
+#: inertia)``; scaled with the armature, the band is the built-ins'. z1's URDF 1-2 N m held its TCP
+#: 1.1-2.4 deg off the goal while translating and holding, and SO-101's unscaled 0.1 N m 1.4-3.4
+#: deg (``xembody robots calibrate``); scaled, both pass. A real arm's drive compensates its own
+#: friction; the gripper joints keep the URDF's (:func:`_limit_grip`).
 ARM_FRICTIONLOSS = 0.1
 
 
@@ -478,7 +481,7 @@ def compile_arm(
         j.attrib.pop("actuatorfrcrange", None)
         if j.get("name") in arm:
             j.set("armature", f"{scale * default_armature(arm.index(str(j.get('name')))):.6g}")
-            j.set("frictionloss", f"{ARM_FRICTIONLOSS:g}")
+            j.set("frictionloss", f"{scale * ARM_FRICTIONLOSS:.6g}")
     ET.indent(mjcf)
     return ArmMJCF(
         robot_xml=ET.tostring(mjcf, encoding="unicode"),

@@ -203,6 +203,38 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
     assert peak < 0.9  # the motors hold it with torque to spare
     env.close()
 
+    # at LiftNear's calibration pose +28.6 deg of pitch takes joint4 to its upper limit (after
+    # +24 deg): that is the range, not the tracking, so the pitch is measured the other way
+    from xembody.envs.calibration import calibrate
+
+    near = envs.make("LiftNear", "jaw_arm", obs_mode="lowdim")
+    try:
+        report = calibrate("jaw_arm", axes=("pitch",), hold_steps=5, env=near)
+    finally:
+        near.close()
+    [row] = report.rows
+    assert row.limits == ("+pitch: joint4 upper",) and not row.stopped
+    assert row.commanded < 0 and abs(row.error_pct) < 10.0 and report.passed
+
+
+def test_attached_gripper_overlapping_the_wrist_is_excluded(user_registry: Path) -> None:
+    """z1's ``link04`` hull reaches the attached PandaGripper's hand at every joint configuration:
+    that contact braked the wrist (roll followed 30 % of the command); excluded, z1 rolls and
+    yaws as commanded, and its URDF's 1-2 N m joint friction no longer holds it off its goal."""
+    import xembody.envs as envs
+    from xembody.envs.calibration import calibrate
+
+    _register("z1_hand", Z1, "link06", gripper="parallel")
+    env = envs.make("LiftNear", "z1_hand", obs_mode="lowdim")
+    try:
+        [overlap] = env.overlaps
+        assert (overlap.body1, overlap.body2) == ("robot0_link04", "gripper0_right_right_gripper")
+        report = calibrate("z1_hand", axes=("y", "roll", "yaw"), env=env)
+    finally:
+        env.close()
+    assert report.passed, report.failures
+    assert all(abs(r.error_pct) < 5.0 for r in report.rows)
+
 
 def test_a_width_that_is_not_the_measured_gap_is_refused(user_registry: Path) -> None:
     """z1's swinging jaw given as 0-150 mm over 0-1 rad (a guess): the jaws measure
@@ -336,8 +368,10 @@ def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -
         # 5-DoF: droll is masked in its entry, so the calibration does not command it
         from xembody.envs.calibration import calibrate
 
-        report = calibrate("so_jaw_arm", axes=("x", "roll"), hold_steps=5, env=env)
-        assert [r.axis for r in report.rows] == ["x"]
+        # in free space (the cube moved aside), with its friction scaled with its armature
+        report = calibrate("so_jaw_arm", axes=("x", "y", "roll"), env=env)
+        assert [r.axis for r in report.rows] == ["x", "y"]
+        assert report.passed, report.failures
     finally:
         env.close()
     panda = envs.make("Lift", "panda", obs_mode="lowdim")  # a built-in keeps every contact

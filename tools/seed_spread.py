@@ -8,7 +8,8 @@ success per seed and the mean. Example (about 15 min on 2 cores)::
     python tools/seed_spread.py --data-dir tfds --robots panda,ur5e,kinova3 --seeds 0,1,2 --rollouts 30
 
 ``--evaluate panda`` trains and rolls out only panda's single policy, and the pooled policy (on all
-``--robots``) only on panda.
+``--robots``) only on panda. ``xembody diagnose --seeds N`` trains every policy of the diagnostic
+(leave-one-out and one-hot too) over N seeds; this script is the cheaper subset.
 """
 
 from __future__ import annotations

@@ -186,3 +186,31 @@ def test_low_data_transfer(data_dir: Path, tmp_path: Path) -> None:
     assert "low-data transfer" in res.table()
     with pytest.raises(DatasetError, match=r"xdemo/panda train.*at least 999"):
         run_diagnostic(_config(data_dir, tmp_path / "x", target_episodes=999, closed_loop=False))
+
+
+def test_several_training_seeds_per_policy(data_dir: Path, tmp_path: Path) -> None:
+    """``seeds=2``: every policy trains with seeds 3 and 4; a cell counts both policies' rollouts
+    (on the same episode seeds) and keeps each one's rate; the MSE is the mean of the two."""
+    from xembody.diagnose import train
+
+    original, seeds = train.train_bc, []
+
+    def spy(data: Any, spec: Any, config: Any, **kw: Any) -> Any:
+        seeds.append(config.seed)
+        return original(data, spec, config, **kw)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(train, "train_bc", spy)
+        res = run_diagnostic(_config(data_dir, tmp_path, seed=3, seeds=2, onehot=False))
+        one = run_diagnostic(_config(data_dir, tmp_path / "one", seed=3, onehot=False))
+    assert seeds[:10] == [3, 4] * 5 and seeds[10:] == [3] * 5
+    for run, single_seed in zip(res.runs, one.runs, strict=True):
+        for robot, p in run.success.items():
+            assert p.trials == 2 == len(run.rollouts[robot]) == sum(run.failures[robot].values())
+            assert len(run.seed_success[robot]) == 2
+            assert p.successes == sum(round(x) for x in run.seed_success[robot])
+            # the first seed's policy is the one-seed run's: same weights, same rollouts
+            assert run.seed_success[robot][0] == single_seed.seed_success[robot][0]
+        # the mean of two policies' MSE differs from the first one's alone
+        assert run.mse != single_seed.mse
+    assert "2 training seeds per policy (3-4)" in res.table()

@@ -92,6 +92,14 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
+        "--seeds",
+        type=int,
+        default=DEFAULTS.seeds,
+        metavar="N",
+        help="train every policy N times (seeds SEED..SEED+N-1), each rolled out --eval-rollouts "
+        "times: a cell's success counts all of their rollouts and lists each seed's (default: 1)",
+    )
+    p.add_argument(
         "--raw",
         metavar="DIR",
         default=None,
@@ -129,6 +137,7 @@ def _run(args: argparse.Namespace) -> int:
         ("--chunk", args.chunk, 1),
         ("--history", args.history, 1),
         ("--workers", args.workers, 1),
+        ("--seeds", args.seeds, 1),
     ):
         if value < low:
             raise UsageError(f"{flag}: expected an integer >= {low}, found {value}")

@@ -14,6 +14,12 @@ Budget: ``"steps"`` gives every policy the same gradient steps; ``"epochs"`` sca
 steps with its data, ``steps * N / mean(N_single)``, so that every policy sees as many epochs as
 a single-robot policy of the mean size at ``steps``. Same seed for every policy.
 
+Training seeds (``seeds = n``): every policy is trained ``n`` times, with seeds ``seed`` to ``seed
++ n - 1``, and each is rolled out ``eval_rollouts`` times on the same episode seeds. A cell's
+success counts the rollouts of all ``n`` (so its p-values count rollouts, not seeds), its offline
+MSE is the mean over the ``n``, and ``seed_success`` keeps each seed's rate. Seeds alone move a
+cell by up to 43 points (README, "What it found"), so a one-seed verdict can be the seed's.
+
 Low-data transfer (``target_episodes = K``): for each robot in turn as the target, the target
 keeps only its first ``K`` training episodes (episode order) while the others keep theirs; the
 single policy on the ``K`` episodes is compared with the pooled one (``K`` + the others') on the
@@ -63,6 +69,8 @@ class DiagnoseConfig:
     eval_rollouts: int = 20
     episodes_per_robot: int | None = None
     seed: int = 0
+    #: training seeds per policy: ``seed`` .. ``seed + seeds - 1`` (module docstring)
+    seeds: int = 1
     data_dir: str | None = None
     out: str = "results"
     test_split: str = "test"
@@ -126,6 +134,8 @@ class TrainingRun:
     target: str | None = None  # low-data transfer: the robot with few episodes
     failures: dict[str, dict[str, int]] = field(default_factory=dict)  # robot -> outcome counts
     rollouts: dict[str, list[RolloutPhases]] = field(default_factory=dict)  # robot -> each one
+    #: robot -> success rate of each training seed's policy (``DiagnoseConfig.seeds``)
+    seed_success: dict[str, list[float]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -153,10 +163,16 @@ class DiagnoseResult:
             row = [f"{run.name} ({run.kind})", str(run.steps)]
             for r in robots:
                 p = run.success.get(r)
+                per_seed = run.seed_success.get(r, [])
                 row.append(
                     "-"
                     if p is None
                     else f"{100 * p.rate:5.1f}% [{100 * p.low:.0f}-{100 * p.high:.0f}]"
+                    + (
+                        f" ({'/'.join(f'{100 * x:.0f}' for x in per_seed)})"
+                        if len(per_seed) > 1
+                        else ""
+                    )
                 )
             for r in robots:
                 m = run.mse.get(r)
@@ -169,6 +185,12 @@ class DiagnoseResult:
             lines.append(
                 f"low-data transfer: each target robot trains on its first "
                 f"{self.config.target_episodes} episodes, the others on all of theirs"
+            )
+        if self.config.seeds > 1:
+            lines.append(
+                f"{self.config.seeds} training seeds per policy ({self.config.seed}-"
+                f"{self.config.seed + self.config.seeds - 1}): success over all their rollouts "
+                "(each seed's in parentheses), MSE their mean"
             )
         lines += format_table(rows)
         outcome_rows = [["training", "robot", *(SHORT[o] for o in OUTCOMES)]]
@@ -300,15 +322,46 @@ def target_selection(episodes: Sequence[EpisodeArrays], k: int, where: str) -> l
     return list(episodes[:k])
 
 
+def _train_and_evaluate(
+    config: DiagnoseConfig, item: PlanItem, data: Transitions, spec: Any, steps: int, seed: int,
+    test: dict[str, Transitions], robots: Sequence[str], image_size: int | None, pool: Any,
+    bar: Any,
+) -> tuple[dict[str, np.ndarray], dict[str, list[RolloutPhases]]]:  # fmt: skip
+    """Train ``item``'s policy with ``seed``: its per-episode MSE on each robot's ``test``
+    transitions and its rollouts on each of ``item.eval_robots`` (none without closed loop)."""
+    from xembody.diagnose.evaluate import RolloutJob, episode_mse
+    from xembody.diagnose.train import TrainConfig, train_bc
+
+    train_cfg = TrainConfig(
+        steps=steps, batch_size=config.batch_size, seed=seed, obs_noise=config.obs_noise
+    )
+    label = f"train {item.name}" + (f" seed {seed}" if config.seeds > 1 else "")
+    model = train_bc(data, spec, train_cfg, progress=label)
+    per_episode = {
+        r: episode_mse(model, with_onehot(t, robots) if item.onehot else t) for r, t in test.items()
+    }
+    if not config.closed_loop:
+        return per_episode, {}
+    jobs = [
+        RolloutJob(
+            config.task, r, config.eval_rollouts, config.seed,
+            tuple(map(float, onehot_vector(r, robots))) if item.onehot else None,
+            image_size, start=config.start,
+        )
+        for r in item.eval_robots
+    ]  # fmt: skip
+    results = pool.run(model, jobs, image=spec.image, progress=lambda: bar.update(1))
+    return per_episode, dict(zip(item.eval_robots, results, strict=True))
+
+
 def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     """Run the whole experiment and write JSON, the table and a bar chart into ``config.out``."""
     from tqdm import tqdm
 
     from xembody.diagnose.alignment import alignment_report
     from xembody.diagnose.data import load_episodes, transitions_from_episodes
-    from xembody.diagnose.evaluate import RolloutJob, RolloutPool, episode_mse
+    from xembody.diagnose.evaluate import RolloutPool
     from xembody.diagnose.models import PolicySpec
-    from xembody.diagnose.train import TrainConfig, train_bc
 
     if config.budget not in BUDGETS:
         raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
@@ -356,7 +409,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     cameras = 1 if first.images is None else int(first.images.shape[1])
     plan = training_plan(robots, onehot=config.onehot, target_episodes=K)
     runs: list[TrainingRun] = []
-    total = sum(len(item.eval_robots) for item in plan) * config.eval_rollouts
+    total = sum(len(item.eval_robots) for item in plan) * config.eval_rollouts * config.seeds
     bar = tqdm(total=total if config.closed_loop else 0, desc="rollouts", leave=False)
     with RolloutPool(config.workers if config.closed_loop else 1) as pool:
         for item in plan:
@@ -381,38 +434,25 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
                 **({} if image_size is None else {"image_size": image_size}),
             )  # fmt: skip
             steps = budget_steps(config.budget, config.steps, len(data), reference)
-            train_cfg = TrainConfig(
-                steps=steps,
-                batch_size=config.batch_size,
-                seed=config.seed,
-                obs_noise=config.obs_noise,
-            )
-            model = train_bc(data, spec, train_cfg, progress=f"train {item.name}")
-            per_episode = {
-                r: episode_mse(model, with_onehot(t, robots) if item.onehot else t)
-                for r, t in test.items()
-            }
+            seeded = [
+                _train_and_evaluate(
+                    config, item, data, spec, steps, seed, test, robots, image_size, pool, bar
+                )
+                for seed in range(config.seed, config.seed + config.seeds)
+            ]
+            per_episode = {r: np.mean([s[0][r] for s in seeded], axis=0) for r in test}
             success: dict[str, Proportion] = {}
             failures: dict[str, dict[str, int]] = {}
             phases: dict[str, list[RolloutPhases]] = {}
-            if config.closed_loop:
-                jobs = [
-                    RolloutJob(
-                        config.task,
-                        r,
-                        config.eval_rollouts,
-                        config.seed,
-                        tuple(map(float, onehot_vector(r, robots))) if item.onehot else None,
-                        image_size,
-                        start=config.start,
-                    )
-                    for r in item.eval_robots
+            seed_success: dict[str, list[float]] = {}
+            for r in seeded[0][1]:
+                rs = [p for s in seeded for p in s[1][r]]
+                counts = count_outcomes(p.outcome for p in rs)
+                success[r] = wilson_interval(counts["success"], len(rs))
+                failures[r], phases[r] = counts, rs
+                seed_success[r] = [
+                    float(np.mean([p.outcome == "success" for p in s[1][r]])) for s in seeded
                 ]
-                results = pool.run(model, jobs, image=image, progress=lambda: bar.update(1))
-                for r, rs in zip(item.eval_robots, results, strict=True):
-                    counts = count_outcomes(p.outcome for p in rs)
-                    success[r] = wilson_interval(counts["success"], len(rs))
-                    failures[r], phases[r] = counts, rs
             runs.append(
                 TrainingRun(
                     name=item.name,
@@ -431,6 +471,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
                     target=item.target,
                     failures=failures,
                     rollouts=phases,
+                    seed_success=seed_success,
                 )
             )
     bar.close()

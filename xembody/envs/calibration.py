@@ -98,13 +98,18 @@ class CalibrationReport:
     @property
     def failures(self) -> list[str]:
         out = []
+        stopped: dict[str, list[str]] = {}  # the joints' limits -> the axes they stopped both ways
         for r in self.rows:
             if r.stopped:
-                out.append(f"{r.axis}: stopped by joint limits both ways ({'; '.join(r.limits)})")
-            elif abs(r.error_pct) > self.tolerance_pct:
+                where = sorted({limit.split(": ", 1)[1] for limit in r.limits})
+                stopped.setdefault(" and ".join(where), []).append(r.axis)
+                continue
+            if abs(r.error_pct) > self.tolerance_pct:
                 out.append(f"{r.axis}: error {r.error_pct:+.1f}% > {self.tolerance_pct:g}%")
             if r.axis in ("x", "y", "z") and r.rot_drift_deg > self.max_rot_drift_deg:
                 out.append(f"{r.axis}: rotation drift {r.rot_drift_deg:.2f} deg")
+        for limit, names in stopped.items():
+            out.append(f"{', '.join(names)}: both directions stopped at the {limit} limit")
         if self.hold_rot_drift_deg > self.max_rot_drift_deg:
             out.append(f"hold: rotation drift {self.hold_rot_drift_deg:.3f} deg")
         return out

@@ -10,7 +10,9 @@ attached at ``right_hand`` (a robosuite gripper class, e.g. ``PandaGripper``; ``
 URDF's own gripper joints, registered as the robosuite gripper ``<Robot>Gripper`` by
 :func:`_register_own_gripper`). So
 :class:`~xembody.envs.env.XEmbodyEnv`, the experts, the calibration, the check, collection and
-the diagnostic serve it through their one code path.
+the diagnostic serve it through their one code path. Bodies of the assembled robot (arm, mount,
+gripper) that penetrate at every joint configuration stop colliding with each other
+(:mod:`xembody.envs.overlaps`, :func:`_exclude_persistent_overlaps`).
 
 ``simulator.init_qpos`` (written at registration, :mod:`xembody.robots.register`) is robosuite's
 initial joint configuration: the IK solution of the canonical start pose, or the nearest reachable

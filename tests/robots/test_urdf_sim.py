@@ -271,9 +271,9 @@ def test_jaw_gap_of_prismatic_fingers_is_twice_the_finger_travel() -> None:
 
 
 def test_armature_scaled_to_the_motors() -> None:
-    """robosuite's default armature 5/(i+1) on Panda-sized motors (80 N m and up), scaled by the
-    square of the median URDF effort over 80 N m below that: z1 (30 N m) 0.14, SO-101 (10 N m)
-    0.016."""
+    """robosuite's default armature 5/(i+1) and friction loss 0.1 on Panda-sized motors (80 N m
+    and up), scaled by the square of the median URDF effort over 80 N m below that: z1 (30 N m)
+    0.14, SO-101 (10 N m) 0.016."""
     import xml.etree.ElementTree as ET
 
     from xembody.robots.sim_urdf import armature_scale, compile_arm
@@ -290,6 +290,12 @@ def test_armature_scaled_to_the_motors() -> None:
     assert [got[j] for j in joints] == pytest.approx(
         [0.375**2 * 5.0 / (i + 1) for i in range(6)], rel=1e-5
     )
+    # the friction loss too: robosuite's 0.1 scaled alike, not the URDF's 1-2 N m; damping kept
+    elems = {j.get("name"): j for j in ET.fromstring(arm.robot_xml).iter("joint")}
+    assert [float(elems[j].get("frictionloss", "nan")) for j in joints] == pytest.approx(
+        [0.375**2 * 0.1] * 6, rel=1e-5
+    )
+    assert [float(elems[j].get("damping", "nan")) for j in joints] == [1.0, 2.0, 1.0, 1.0, 1.0, 1.0]
 
 
 def test_fixed_jaw_on_the_hand_link() -> None:

@@ -168,11 +168,17 @@ class XEmbodyEnv(SimArmEnv):
         )
         parts = ctrl["body_parts"]
         arm = parts["right"] if "right" in parts else parts["arms"]["right"]
+        gains = np.broadcast_to(np.asarray(kp, dtype=np.float64), (6,)).copy()
+        cfg = self.robot.config
+        if cfg is not None and cfg.simulator is not None and cfg.simulator.backend == "mujoco_urdf":
+            from xembody.envs.urdf_robot import orientation_gain
+
+            gains[3:] *= orientation_gain(cfg)  # the wrist as stiff as the built-ins'
         arm.update(
             type="OSC_POSE",
             input_type="absolute",
             input_ref_frame="world",
-            kp=list(kp) if isinstance(kp, Sequence) else float(kp),
+            kp=gains.tolist(),
             damping_ratio=damping_ratio,
             interpolation=None,
             uncouple_pos_ori=False,  # decoupled OSC rings on Kinova3 / Jaco / IIWA

@@ -32,12 +32,12 @@ from xembody._atomic import atomic_write_text
 from xembody.errors import ConfigError
 from xembody.robots.config import RobotConfig
 
-__all__ = ["own_gripper_jaws", "register_urdf_robot"]
+__all__ = ["orientation_gain", "own_gripper_jaws", "register_urdf_robot"]
 
 _LOCK = threading.Lock()
-#: robosuite robot name -> (the config it was registered from, its robosuite (robot, gripper));
-#: re-registered when the config changes
-_REGISTERED: dict[str, tuple[RobotConfig, tuple[str, str]]] = {}
+#: robosuite robot name -> (the config it was registered from, its robosuite (robot, gripper), its
+#: :func:`~xembody.robots.sim_urdf.armature_scale`); re-registered when the config changes
+_REGISTERED: dict[str, tuple[RobotConfig, tuple[str, str], float]] = {}
 _TMP: list[Path] = []
 
 
@@ -119,7 +119,9 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
         }
         type(sim.robot, (ManipulatorModel,), namespace)  # the metaclass registers it
         ROBOT_CLASS_MAPPING[sim.robot] = FixedBaseRobot
-        _REGISTERED[sim.robot] = (config, (sim.robot, gripper))
+        from xembody.robots.sim_urdf import armature_scale
+
+        _REGISTERED[sim.robot] = (config, (sim.robot, gripper), armature_scale(arm.efforts))
         return sim.robot, gripper
 
 
@@ -135,6 +137,24 @@ def _exclude_persistent_overlaps(model: Any) -> None:
     for o in found:
         ET.SubElement(model.contact, "exclude", {"body1": o.body1, "body2": o.body2})
     model.overlaps = found
+
+
+def orientation_gain(config: RobotConfig) -> float:
+    """The factor on robosuite's OSC orientation stiffness ``kp`` for ``config``'s arm (registered
+    by :func:`register_urdf_robot`): ``1 / armature_scale``.
+
+    OSC's stiffness against an external torque is the joint-space inertia times ``kp``, and the
+    armature that dominates that inertia is scaled down for small motors
+    (:func:`~xembody.robots.sim_urdf.armature_scale`). An own gripper with one moving jaw presses
+    the object against the table, and the table's reaction turns a soft wrist: z1's rolled 2.4 deg
+    while its jaw closed, SO-101's yawed 2.1 deg (Panda's parallel fingers: 0.0); with this
+    factor 0.4 and 0.05 deg. The position gains stay robosuite's, so the TCP follows the common
+    action as the built-ins' does (``xembody robots calibrate``)."""
+    sim = config.simulator
+    done = _REGISTERED.get(sim.robot) if sim is not None else None
+    if done is None or done[0] != config:
+        raise ConfigError(f"robot {config.name!r} is not a registered mujoco_urdf robot")
+    return 1.0 / done[2]
 
 
 #: ``simulator.gripper`` of an arm that drives the URDF's own gripper joints.

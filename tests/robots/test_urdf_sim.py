@@ -175,6 +175,10 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
         [-(GRIP_FORCE * lever + 1.0), GRIP_FORCE * lever + 1.0], rel=1e-3
     )
     assert mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_GEOM, "gripper0_right_gripperStator_col0") < 0
+    # the wrist as stiff as the built-ins': orientation gain / armature scale (0.375^2), position
+    # gain robosuite's
+    osc = env.rs_env.robots[0].part_controllers["right"]
+    assert np.allclose(osc.kp, [1000.0] * 3 + [200.0 / 0.375**2] * 3)
     obs, _ = env.reset(seed=0)
     assert obs["state"][7] == pytest.approx(0.08, abs=2e-3)  # opening 1: 80 mm
     hold = np.zeros(7, np.float32)
@@ -381,7 +385,10 @@ def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -
     finally:
         env.close()
     panda = envs.make("Lift", "panda", obs_mode="lowdim")  # a built-in keeps every contact
-    assert panda.overlaps == ()
+    assert panda.overlaps == ()  # and robosuite's gains
+    assert np.allclose(
+        panda.rs_env.robots[0].part_controllers["right"].kp, [1000.0] * 3 + [200.0] * 3
+    )
     panda.close()
 
 

@@ -17,7 +17,7 @@ the cube and read as 12 deg of rotation drift).
 
 A move that brings an arm joint within :data:`LIMIT_MARGIN_RAD` of its range's end measures the
 range, not the tracking: the axis is then measured in the opposite direction, and the row says
-which joint stopped the first one (``limit``). z1 with its own jaw pitches +24 deg of the
+which joint stopped the first one (``limits``). z1 with its own jaw pitches +24 deg of the
 commanded +28.6 at the LiftNear calibration pose before ``joint4`` reaches its upper limit. An
 axis stopped both ways fails.
 
@@ -169,11 +169,10 @@ def _move(
     def check() -> None:
         nonlocal reached
         q = env.joint_state()
-        for k in range(len(q)):
-            if not reached and q[k] - lo[k] < LIMIT_MARGIN_RAD:
-                reached = f"{names[k]} lower"
-            if not reached and hi[k] - q[k] < LIMIT_MARGIN_RAD:
-                reached = f"{names[k]} upper"
+        low, high = q - lo < LIMIT_MARGIN_RAD, hi - q < LIMIT_MARGIN_RAD
+        if not reached and (low | high).any():
+            k = int(np.flatnonzero(low | high)[0])
+            reached = f"{names[k]} {'lower' if low[k] else 'upper'}"
 
     T0 = env.fk_T_canonical_tcp()
     for _ in range(steps):

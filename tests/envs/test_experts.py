@@ -70,12 +70,10 @@ def test_lift_expert_lifts_when_the_fingers_settle_not_after_a_fixed_count() -> 
 
 
 def test_lift_expert_waits_at_most_max_close_steps() -> None:
-    from xembody.envs.experts import MAX_CLOSE_STEPS
-
     cube = np.array([0.56, 0.0, -0.082])
     expert = xe.make_expert("Lift", seed=0)
     expert.reset()
     expert.ep.phase = 2
-    for k in range(MAX_CLOSE_STEPS + 1):  # a width that never settles (1 mm per step)
+    for k in range(expert.max_close_steps + 1):  # a width that never settles (1 mm per step)
         expert.act(_obs(cube + np.array([0.0, 0.0, 0.005]), cube, width=0.08 - 0.001 * k))
     assert expert.ep.phase == 3

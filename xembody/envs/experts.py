@@ -48,13 +48,6 @@ def _wrap(angle: float, period: float) -> float:
     return float((angle + period / 2) % period - period / 2)
 
 
-#: closing steps before a lift may start, and the most the expert waits for the fingers
-MIN_CLOSE_STEPS = 4
-MAX_CLOSE_STEPS = 16
-#: the fingers have settled when the width changed by less than this in one step (m)
-SETTLED_M = 0.0005
-
-
 @dataclass
 class _Episode:
     phase: int = 0
@@ -86,6 +79,11 @@ class ScriptedExpert:
     min_approach_speed: float = 0.06
     #: max rotation per step, scaled units (1 = 0.5 rad)
     max_rot_speed: float = 0.1
+    #: closing steps before a lift may start, and the most the expert waits for the fingers
+    min_close_steps: int = 4
+    max_close_steps: int = 16
+    #: the fingers have settled when the width changed by less than this in one step (m)
+    settled_m: float = 0.0005
 
     def __init__(
         self,
@@ -231,9 +229,11 @@ class ScriptedExpert:
             # fixed count: a fixed wait leaves steps whose state no longer changes but whose
             # action does (hold, then lift), and a memoryless policy averages them into a
             # creeping lift before the fingers hold (panda pooled: lifted at 52 mm).
-            settled = ep.last_width is not None and abs(width - ep.last_width) < SETTLED_M
+            settled = ep.last_width is not None and abs(width - ep.last_width) < self.settled_m
             ep.last_width = width
-            self._advance(settled or ep.count >= MAX_CLOSE_STEPS, min_count=MIN_CLOSE_STEPS)
+            self._advance(
+                settled or ep.count >= self.max_close_steps, min_count=self.min_close_steps
+            )
             return self._move(p, R, ep.close_goal, R_goal, CLOSED)
         return None
 
@@ -242,6 +242,8 @@ class LiftExpert(ScriptedExpert):
     """Lift: grasp the cube and raise it (the task's ``lift``: 15 cm on Lift)."""
 
     task = "Lift"
+    #: max translation per step while lifting, scaled units (None: ``max_speed``)
+    lift_speed: float | None = None
 
     def _policy(
         self, p: np.ndarray, R: np.ndarray, width: float, objects: np.ndarray
@@ -263,7 +265,7 @@ class LiftExpert(ScriptedExpert):
                 self._advance(False)
                 return self._move(p, R, p, R_goal, OPEN)
             grip = OPEN
-        return self._move(p, R, goal, R_goal, grip)
+        return self._move(p, R, goal, R_goal, grip, speed=self.lift_speed)
 
 
 class StackExpert(ScriptedExpert):

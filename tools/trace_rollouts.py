@@ -4,7 +4,8 @@ Trains one policy with the diagnostic's functions (``--train single`` on ``xdemo
 ``pooled`` on every robot of ``xdemo/all``), rolls it out on ``--robot`` and writes every step (TCP,
 object, width, action) to ``--out``. It prints, for successes and failures, the TCP-object offset
 at the first close command, how many steps later the policy first commands "up" (dz > 0.1) and
-the finger width then, whether it re-opened, and the deepest TCP dive below the close height:
+the finger width then, whether it re-opened, the deepest TCP dive below the close height, and
+how far the TCP rose over the object and the object itself while the fingers stayed closed:
 the measurements behind README "What it found" (the ur5e dive, the panda early lift). Example::
 
     python tools/trace_rollouts.py --data-dir tfds --robot ur5e --train pooled --rollouts 30
@@ -63,12 +64,18 @@ def grasp_summary(tr: dict[str, Any]) -> dict[str, Any] | None:
     t0 = int(closed[0])
     up = np.flatnonzero(a[t0:, 2] > 0.1)
     lift = t0 + int(up[0]) if len(up) else None
+    opened = np.flatnonzero(a[t0:, 6] >= 0.5)
+    held = slice(t0, t0 + int(opened[0]) + 1 if len(opened) else len(a) + 1)
+    over = tcp[held, 2] - obj[held, 2]  # the TCP's height over the cube while closed
     return {
         "offset_mm": (1000.0 * (obj[t0] - tcp[t0])).round(1).tolist(),
         "lift_after": None if lift is None else lift - t0,
         "width_at_lift_mm": None if lift is None else round(float(width[lift]), 1),
         "reopened": bool(np.any(a[t0:, 6] >= 0.5)),
         "dive_mm": round(float(1000.0 * (tcp[t0, 2] - tcp[t0:, 2].min())), 1),
+        # how far the fingers slid up the object, and how far it rose, until they re-opened
+        "slide_mm": round(float(1000.0 * (over.max() - over[0])), 1),
+        "object_rise_mm": round(float(1000.0 * (obj[held, 2].max() - obj[t0, 2])), 1),
     }
 
 
@@ -126,7 +133,9 @@ def main() -> int:
             f"(range {min(lift) if lift else '-'}-{max(lift) if lift else '-'}), width then "
             f"{np.median(width) if width else '-'} mm; re-opened {sum(r['reopened'] for r in rows)}; "
             f"dive below the close height: median {np.median([r['dive_mm'] for r in rows]):.1f} mm, "
-            f"max {max(r['dive_mm'] for r in rows):.1f} mm"
+            f"max {max(r['dive_mm'] for r in rows):.1f} mm; while closed, the TCP rose over the "
+            f"object by median {np.median([r['slide_mm'] for r in rows]):.1f} mm and the object "
+            f"by {np.median([r['object_rise_mm'] for r in rows]):.1f} mm"
         )
     return 0
 

@@ -71,7 +71,7 @@ def grasp_summary(tr: dict[str, Any]) -> dict[str, Any] | None:
         "offset_mm": (1000.0 * (obj[t0] - tcp[t0])).round(1).tolist(),
         "lift_after": None if lift is None else lift - t0,
         "width_at_lift_mm": None if lift is None else round(float(width[lift]), 1),
-        "reopened": bool(np.any(a[t0:, 6] >= 0.5)),
+        "reopened": bool(len(opened)),
         "dive_mm": round(float(1000.0 * (tcp[t0, 2] - tcp[t0:, 2].min())), 1),
         # how far the fingers slid up the object, and how far it rose, until they re-opened
         "slide_mm": round(float(1000.0 * (over.max() - over[0])), 1),

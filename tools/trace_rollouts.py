@@ -65,7 +65,7 @@ def grasp_summary(tr: dict[str, Any]) -> dict[str, Any] | None:
     up = np.flatnonzero(a[t0:, 2] > 0.1)
     lift = t0 + int(up[0]) if len(up) else None
     opened = np.flatnonzero(a[t0:, 6] >= 0.5)
-    held = slice(t0, t0 + int(opened[0]) + 1 if len(opened) else len(a) + 1)
+    held = slice(t0, t0 + int(opened[0]) + 1 if len(opened) else None)
     over = tcp[held, 2] - obj[held, 2]  # the TCP's height over the cube while closed
     return {
         "offset_mm": (1000.0 * (obj[t0] - tcp[t0])).round(1).tolist(),

@@ -170,8 +170,9 @@ def _move(
         nonlocal reached
         q = env.joint_state()
         low, high = q - lo < LIMIT_MARGIN_RAD, hi - q < LIMIT_MARGIN_RAD
-        if not reached and (low | high).any():
-            k = int(np.flatnonzero(low | high)[0])
+        stopped = np.flatnonzero(low | high)
+        if not reached and len(stopped):
+            k = int(stopped[0])
             reached = f"{names[k]} {'lower' if low[k] else 'upper'}"
 
     T0 = env.fk_T_canonical_tcp()

@@ -49,14 +49,15 @@ def register(subparsers: Any) -> None:
         "--history",
         type=int,
         default=DEFAULTS.history,
-        help="frames the policy sees per step: 1 (default) is memoryless; 2 adds each input's "
-        "change since the previous frame (e.g. how fast the fingers still close)",
+        help="frames the policy sees per step: 1 is memoryless; 2 (default) adds the change "
+        "since the previous frame of the inputs --history-inputs names",
     )
     p.add_argument(
         "--history-inputs",
         choices=("all", "gripper"),
         default=DEFAULTS.history_inputs,
-        help="with --history > 1: the change of every input, or of the gripper width alone",
+        help="with --history > 1: the change of the gripper width alone (default: how fast the "
+        "fingers still close), or of every input",
     )
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument(

@@ -62,10 +62,12 @@ class DiagnoseConfig:
     steps: int = 10000
     batch_size: int = 256
     chunk: int = 1
-    #: frames of policy features per step (1: memoryless; 2 adds the change since the last frame)
-    history: int = 1
+    #: frames of policy features per step (1: memoryless; 2 adds the change since the last frame).
+    #: The default, 2 frames of the gripper width alone, gives the policy the finger rate that
+    #: the scripted experts lift on (README, "What it found", item 9)
+    history: int = 2
     #: which inputs' earlier frames the policy sees (``HISTORY_INPUTS``: all, gripper)
-    history_inputs: str = "all"
+    history_inputs: str = "gripper"
     eval_rollouts: int = 20
     episodes_per_robot: int | None = None
     seed: int = 0

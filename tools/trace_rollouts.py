@@ -80,6 +80,8 @@ def grasp_summary(tr: dict[str, Any]) -> dict[str, Any] | None:
 
 
 def main() -> int:
+    from xembody.diagnose.experiment import DiagnoseConfig
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", required=True)
     parser.add_argument("--robot", required=True)
@@ -91,6 +93,12 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rollouts", type=int, default=30)
     parser.add_argument("--steps", type=int, default=10_000)
+    parser.add_argument(
+        "--history", type=int, default=DiagnoseConfig.history, help="as xembody diagnose --history"
+    )
+    parser.add_argument(
+        "--history-inputs", default=DiagnoseConfig.history_inputs, choices=("all", "gripper")
+    )
     parser.add_argument("--out", type=Path, default=Path("traces.json"))
     args = parser.parse_args()
 
@@ -108,8 +116,12 @@ def main() -> int:
             for r in args.robots.split(",")
             for e in load_episodes("xdemo/all", "train", embodiments=[r], **kw)
         ]
-    data = transitions_from_episodes(episodes)
-    spec = PolicySpec(obs_dim=data.obs.shape[1])
+    data = transitions_from_episodes(
+        episodes, history=args.history, history_inputs=args.history_inputs
+    )
+    spec = PolicySpec(
+        obs_dim=data.obs.shape[1], history=args.history, history_inputs=args.history_inputs
+    )
     model = train_bc(data, spec, TrainConfig(steps=args.steps, seed=args.seed, obs_noise=0.02))
     weights = {k: v.clone() for k, v in model.state_dict().items()}
     halves = [list(range(k, args.rollouts, 2)) for k in (0, 1)]

@@ -183,7 +183,13 @@ def test_low_data_transfer(data_dir: Path, tmp_path: Path) -> None:
     pooled = load_episodes("xdemo/all", "train", data_dir=data_dir, embodiments=["panda"],
                            successful_only=True)  # fmt: skip
     assert [e.episode_id for e in single[:2]] == [e.episode_id for e in pooled[:2]]
-    assert "low-data transfer" in res.table()
+    assert "the others on all of theirs" in res.table()
+    # the setting: K target episodes plus a fixed number of each other robot's
+    capped = run_diagnostic(_config(data_dir, tmp_path / "cap", target_episodes=2,
+                                    episodes_per_robot=3, closed_loop=False, onehot=False))  # fmt: skip
+    runs = {r.name: r for r in capped.runs}
+    assert runs["pooled-K2-panda"].train_episodes == {"panda": 2, "ur5e": 3}
+    assert "the others on their first 3" in capped.table()
     with pytest.raises(DatasetError, match=r"xdemo/panda train.*at least 999"):
         run_diagnostic(_config(data_dir, tmp_path / "x", target_episodes=999, closed_loop=False))
 

@@ -184,9 +184,11 @@ class DiagnoseResult:
         if self.alignment is not None:
             lines += [self.alignment.table(), ""]
         if self.config.target_episodes is not None:
+            cap = self.config.episodes_per_robot
+            others = "all of theirs" if cap is None else f"their first {cap}"
             lines.append(
                 f"low-data transfer: each target robot trains on its first "
-                f"{self.config.target_episodes} episodes, the others on all of theirs"
+                f"{self.config.target_episodes} episodes, the others on {others}"
             )
         if self.config.seeds > 1:
             lines.append(

@@ -23,7 +23,7 @@ import numpy as np
 
 
 def main() -> int:
-    from xembody.diagnose.experiment import DiagnoseConfig  # its defaults are this tool's
+    from xembody.cli.diagnose import add_history_args  # the experiment's defaults
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", required=True)
@@ -35,12 +35,7 @@ def main() -> int:
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--rollouts", type=int, default=30)
     parser.add_argument("--steps", type=int, default=10_000)
-    parser.add_argument(
-        "--history", type=int, default=DiagnoseConfig.history, help="as xembody diagnose --history"
-    )
-    parser.add_argument(
-        "--history-inputs", default=DiagnoseConfig.history_inputs, choices=("all", "gripper")
-    )
+    add_history_args(parser)
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
     args = parser.parse_args()
 

@@ -80,7 +80,7 @@ def grasp_summary(tr: dict[str, Any]) -> dict[str, Any] | None:
 
 
 def main() -> int:
-    from xembody.diagnose.experiment import DiagnoseConfig
+    from xembody.cli.diagnose import add_history_args  # the experiment's defaults
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", required=True)
@@ -93,12 +93,7 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rollouts", type=int, default=30)
     parser.add_argument("--steps", type=int, default=10_000)
-    parser.add_argument(
-        "--history", type=int, default=DiagnoseConfig.history, help="as xembody diagnose --history"
-    )
-    parser.add_argument(
-        "--history-inputs", default=DiagnoseConfig.history_inputs, choices=("all", "gripper")
-    )
+    add_history_args(parser)
     parser.add_argument("--out", type=Path, default=Path("traces.json"))
     args = parser.parse_args()
 

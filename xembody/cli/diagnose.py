@@ -15,6 +15,24 @@ from xembody.errors import UsageError
 DEFAULTS = DiagnoseConfig()
 
 
+def add_history_args(p: argparse.ArgumentParser) -> None:
+    """``--history`` and ``--history-inputs`` with the experiment's defaults (also the tools')."""
+    p.add_argument(
+        "--history",
+        type=int,
+        default=DEFAULTS.history,
+        help="frames the policy sees per step: 1 is memoryless; 2 (default) adds the change "
+        "since the previous frame of the inputs --history-inputs names",
+    )
+    p.add_argument(
+        "--history-inputs",
+        choices=("all", "gripper"),
+        default=DEFAULTS.history_inputs,
+        help="with --history > 1: the change of the gripper width alone (default: how fast the "
+        "fingers still close), or of every input",
+    )
+
+
 def register(subparsers: Any) -> None:
     p = add_command(
         subparsers,
@@ -45,20 +63,7 @@ def register(subparsers: Any) -> None:
         help="Gaussian noise on the standardized inputs while training (0 = none)",
     )
     p.add_argument("--chunk", type=int, default=1, help="predict an action chunk of k steps")
-    p.add_argument(
-        "--history",
-        type=int,
-        default=DEFAULTS.history,
-        help="frames the policy sees per step: 1 is memoryless; 2 (default) adds the change "
-        "since the previous frame of the inputs --history-inputs names",
-    )
-    p.add_argument(
-        "--history-inputs",
-        choices=("all", "gripper"),
-        default=DEFAULTS.history_inputs,
-        help="with --history > 1: the change of the gripper width alone (default: how fast the "
-        "fingers still close), or of every input",
-    )
+    add_history_args(p)
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument(
         "--workers",

@@ -7,7 +7,6 @@ import contextlib
 import io
 import json
 import math
-import multiprocessing
 import os
 import re
 import shutil
@@ -18,6 +17,7 @@ import sysconfig
 from collections.abc import Callable
 from pathlib import Path
 
+import _child
 import numpy as np
 import pytest
 
@@ -365,29 +365,23 @@ def test_cli_subprocess_no_traceback(builtin: Path, tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- concurrency
-def _register_worker(reg: str, name: str, urdf: str, barrier: object) -> None:
-    barrier.wait()  # type: ignore[attr-defined]
-    try:
-        register_robot(name, urdf=urdf, ee_link="tool", gripper_width=(0, 0.08), registry=reg)
-    except XEmbodyError as exc:
-        print(f"{name}: {exc}", file=sys.stderr)
-        os._exit(3)
-    os._exit(0)
-
-
-def test_concurrent_registrations_lose_nothing(builtin: Path, tmp_path: Path) -> None:
-    reg = tmp_path / "user.json"
-    ctx = multiprocessing.get_context("fork")
-    barrier = ctx.Barrier(8)
+def test_concurrent_registrations_lose_nothing(tmp_path: Path) -> None:
+    """Eight real processes, each released at the same moment, register one robot each."""
+    reg, go = tmp_path / "user.json", tmp_path / "go"
     names = [f"arm_{i}" for i in range(8)]
+    ready = [tmp_path / f"ready_{n}" for n in names]
     procs = [
-        ctx.Process(target=_register_worker, args=(str(reg), n, str(GOOD), barrier)) for n in names
+        _child.start("register", str(reg), n, str(GOOD), str(go), str(r))
+        for n, r in zip(names, ready, strict=True)
     ]
-    for p in procs:
-        p.start()
-    for p in procs:
-        p.join(timeout=60)
-    assert [p.exitcode for p in procs] == [0] * 8
+    try:
+        assert all(_child.wait_for(r) for r in ready)  # all imported, all waiting
+        go.touch()
+        errors = [p.communicate(timeout=120)[1] for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+    assert [p.returncode for p in procs] == [0] * 8, errors
     assert sorted(read_registry_file(reg)) == names
     assert not list(tmp_path.glob(".user.json.*.tmp"))
 
@@ -411,19 +405,10 @@ def test_atomic_write_replaces_keeps_mode_and_leaves_no_temp(tmp_path: Path) -> 
 def test_locked_excludes_other_holders(tmp_path: Path) -> None:
     target = tmp_path / "reg.json"
     assert lock_path(target) == tmp_path / "reg.json.lock"
-    ctx = multiprocessing.get_context("fork")
-    ready, release = ctx.Event(), ctx.Event()
-
-    def hold() -> None:
-        with locked(target):
-            ready.set()
-            release.wait(20)
-        os._exit(0)
-
-    holder = ctx.Process(target=hold)
-    holder.start()
+    ready, release = tmp_path / "ready", tmp_path / "release"
+    holder = _child.start("hold", str(target), str(ready), str(release))
     try:
-        assert ready.wait(20)
+        assert _child.wait_for(ready)
         with (
             pytest.raises(
                 XEmbodyError, match=r"could not acquire the lock .*reg\.json\.lock within 0\.2 s"
@@ -432,7 +417,8 @@ def test_locked_excludes_other_holders(tmp_path: Path) -> None:
         ):
             pass
     finally:
-        release.set()
-        holder.join(20)
+        release.touch()
+        holder.communicate(timeout=60)
+    assert holder.returncode == 0
     with locked(target, timeout=5) as lock_file:
         assert lock_file.exists()

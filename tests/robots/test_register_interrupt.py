@@ -9,7 +9,6 @@ writer exactly before and after the atomic ``os.replace``.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import re
 import signal
@@ -18,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+import _child
 import pytest
 
 from xembody import _atomic
@@ -130,28 +130,13 @@ def test_failed_replace_leaves_the_registry_byte_identical(
     assert _others(reg) == []  # the temporary file is removed on failure
 
 
-def _kill_at(reg: str, where: str) -> None:
-    """Child: register ``arm_x`` and SIGKILL itself just before / just after ``os.replace``."""
-
-    def die(*args: object) -> None:
-        os.kill(os.getpid(), signal.SIGKILL)
-
-    if where == "before":
-        _atomic.os.replace = die  # type: ignore[assignment]
-    else:
-        _atomic._fsync_directory = die  # type: ignore[assignment]
-    register_robot("arm_x", urdf=GOOD, ee_link="tool", gripper_width=(0, 0.08), registry=reg)
-    os._exit(0)  # not reached
-
-
 @pytest.mark.parametrize("where", ["before", "after"])
 def test_kill_just_before_or_after_the_replace(tmp_path: Path, where: str) -> None:
     reg = _seeded(tmp_path / "reg")
     before = reg.read_bytes()
-    child = multiprocessing.get_context("fork").Process(target=_kill_at, args=(str(reg), where))
-    child.start()
-    child.join(60)
-    assert child.exitcode == -signal.SIGKILL
+    child = _child.start("kill", str(reg), str(GOOD), where)  # SIGKILLs itself at ``where``
+    child.communicate(timeout=120)
+    assert child.returncode == -signal.SIGKILL
     if where == "before":
         assert reg.read_bytes() == before
         (tmp,) = _others(reg)  # the complete new text, never moved into place

@@ -15,6 +15,7 @@ from xembody.diagnose.experiment import (
     DiagnoseConfig,
     DiagnoseResult,
     budget_steps,
+    default_chunk,
     onehot_vector,
     run_diagnostic,
     training_plan,
@@ -90,6 +91,28 @@ def test_budget_steps() -> None:
         budget_steps("bogus", 1000, 1, 1.0)
 
 
+def test_chunk_defaults_to_the_tasks() -> None:
+    """Stack's policies predict 8-step chunks unless told (single-step ones fail it); Lift's 1."""
+    from xembody.cli import build_parser
+
+    assert (default_chunk("Stack"), default_chunk("Lift"), default_chunk("PickPlaceCan")) == (
+        8,
+        1,
+        1,
+    )
+    assert DiagnoseConfig(task="Stack").policy_chunk == 8
+    assert DiagnoseConfig(task="Stack", chunk=1).policy_chunk == 1
+    assert DiagnoseConfig(task="Lift").policy_chunk == 1
+    parser = build_parser()
+    for argv, chunk in (
+        (["--task", "Stack"], 8),
+        (["--task", "Stack", "--chunk", "2"], 2),
+        ([], 1),
+    ):
+        args = parser.parse_args(["diagnose", *argv])
+        assert DiagnoseConfig(task=args.task, chunk=args.chunk).policy_chunk == chunk
+
+
 def test_onehot_features_follow_the_robot_order() -> None:
     from xembody.diagnose.data import Transitions
 
@@ -153,6 +176,7 @@ def test_alignment_report_in_json_and_table(result: DiagnoseResult, data_dir: Pa
     out = Path(result.config.out)
     doc = json.loads((out / "diagnose.json").read_text())  # strict JSON: no NaN
     assert doc["config"]["budget"] == "epochs"
+    assert doc["config"]["chunk"] == 1  # recorded resolved: Lift's default
     assert [r["steps"] for r in doc["runs"]] == [r.steps for r in result.runs]
     report = doc["alignment"]
     assert [r["robot"] for r in report["robots"]] == list(ROBOTS)

@@ -62,7 +62,13 @@ def register(subparsers: Any) -> None:
         default=DEFAULTS.obs_noise,
         help="Gaussian noise on the standardized inputs while training (0 = none)",
     )
-    p.add_argument("--chunk", type=int, default=1, help="predict an action chunk of k steps")
+    p.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        help="predict an action chunk of k steps, temporally ensembled (default: 8 on Stack, "
+        "where single-step policies fail, 1 on every other task)",
+    )
     add_history_args(p)
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument(
@@ -140,7 +146,7 @@ def _run(args: argparse.Namespace) -> int:
         ("--steps", args.steps, 1),
         ("--eval-rollouts", args.eval_rollouts, 1),
         ("--batch-size", args.batch_size, 1),
-        ("--chunk", args.chunk, 1),
+        ("--chunk", 1 if args.chunk is None else args.chunk, 1),
         ("--history", args.history, 1),
         ("--workers", args.workers, 1),
         ("--seeds", args.seeds, 1),

@@ -52,6 +52,15 @@ from xembody.diagnose.stats import (
 from xembody.errors import ConfigError, DatasetError
 
 BUDGETS = ("steps", "epochs")
+#: the action chunk a task's policies predict when ``chunk`` is not given: single-step policies
+#: fail Stack's stages (2-42% closed loop, 8-step chunks 74-96%; README, "Stack on three arms");
+#: every other task: 1 (Lift meets its targets with it, README)
+TASK_CHUNKS: dict[str, int] = {"Stack": 8}
+
+
+def default_chunk(task: str) -> int:
+    """The action chunk ``task``'s policies predict by default (``TASK_CHUNKS``, else 1)."""
+    return TASK_CHUNKS.get(task, 1)
 
 
 @dataclass(frozen=True)
@@ -61,7 +70,9 @@ class DiagnoseConfig:
     obs: str = "lowdim"  # "lowdim" | "image"
     steps: int = 10000
     batch_size: int = 256
-    chunk: int = 1
+    #: action chunk (steps) the policies predict, temporally ensembled; None: the task's default
+    #: (``default_chunk``), recorded resolved in the results
+    chunk: int | None = None
     #: frames of policy features per step (1: memoryless; 2 adds the change since the last frame).
     #: The default, 2 frames of the gripper width alone, gives the policy the finger rate that
     #: the scripted experts lift on (README, "What it found", item 9)
@@ -95,6 +106,11 @@ class DiagnoseConfig:
     #: native recordings the dataset was built from: the alignment report's tracking (commanded
     #: vs achieved motion) needs them, as xdemo stores only the achieved motion
     raw: str | None = None
+
+    @property
+    def policy_chunk(self) -> int:
+        """``chunk``, or the task's default when it is None."""
+        return default_chunk(self.task) if self.chunk is None else self.chunk
 
 
 def check_start_mode(start: str, episodes: dict[str, list[EpisodeArrays]]) -> None:
@@ -369,6 +385,8 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
 
     if config.budget not in BUDGETS:
         raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
+    config = replace(config, chunk=config.policy_chunk)  # the results record the chunk used
+    chunk = config.policy_chunk
     image = config.obs == "image"
     robots = config.robots
 
@@ -383,7 +401,7 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     test = {
         r: transitions_from_episodes(
             load(f"xdemo/{r}", config.test_split, successful_only=config.successful_only),
-            config.chunk,
+            chunk,
             config.history,
             config.history_inputs,
         )
@@ -426,13 +444,11 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
                     for r in item.train_robots
                     for e in (pooled_all[r][:K] if r == item.target else pooled_all[r])
                 ]
-            data = transitions_from_episodes(
-                eps, config.chunk, config.history, config.history_inputs
-            )
+            data = transitions_from_episodes(eps, chunk, config.history, config.history_inputs)
             if item.onehot:
                 data = with_onehot(data, robots)
             spec = PolicySpec(
-                obs_dim=data.obs.shape[1], chunk=config.chunk, history=config.history,
+                obs_dim=data.obs.shape[1], chunk=chunk, history=config.history,
                 history_inputs=config.history_inputs,
                 image=image, cameras=cameras,
                 **({} if image_size is None else {"image_size": image_size}),
@@ -573,6 +589,7 @@ __all__ = [
     "PlanItem",
     "TrainingRun",
     "budget_steps",
+    "default_chunk",
     "onehot_vector",
     "run_diagnostic",
     "target_selection",

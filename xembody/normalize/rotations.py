@@ -13,6 +13,8 @@ over any leading dimensions:
   angles lie in ``[-pi, pi]`` with ``pitch`` in ``[-pi/2, pi/2]``; in gimbal lock yaw is 0 and the
   rotation is still exact.
 - Rotation vectors (axis-angle) are ``angle * unit_axis`` with ``angle`` in ``[0, pi]``.
+- Foreign representations (:data:`ROTATION_REPRESENTATIONS`, what ``xembody audit`` tells apart
+  and the conventions vocabulary names): :func:`encode_rotation` and :func:`decode_rotation`.
 
 The matrix-level conversions are defined in :mod:`xembody.robots.transforms` (robots/ needs them
 and may not import normalize/) and re-exported here. The action's rotation encoding, built on
@@ -102,9 +104,108 @@ def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.asarray((r0 * Rotation.from_rotvec(t * step)).as_quat(canonical=True))
 
 
+#: The twelve Euler axis orders (six Tait-Bryan, six proper), each extrinsic or intrinsic.
+EULER_ORDERS: tuple[str, ...] = (
+    "xyz", "xzy", "yxz", "yzx", "zxy", "zyx", "xyx", "xzx", "yxy", "yzy", "zxz", "zyz",
+)  # fmt: skip
+#: Every rotation representation by name, with its number of values. Euler angles are named
+#: ``euler_<order>_<extrinsic|intrinsic>`` (scipy's lowercase and uppercase sequences); ``rot6d``
+#: is the first two rows of the matrix, row-major (pytorch3d's ``matrix_to_rotation_6d``);
+#: ``matrix`` is the 3x3 matrix row-major.
+ROTATION_SIZES: dict[str, int] = {
+    "quat_xyzw": 4,
+    "quat_wxyz": 4,
+    "rotvec": 3,
+    **{f"euler_{o}_{kind}": 3 for o in EULER_ORDERS for kind in ("extrinsic", "intrinsic")},
+    "rot6d": 6,
+    "matrix": 9,
+}
+ROTATION_REPRESENTATIONS: tuple[str, ...] = tuple(ROTATION_SIZES)
+#: Angle units of the representations that hold angles (Euler angles, rotation vectors).
+ANGLE_UNITS: dict[str, float] = {"rad": 1.0, "deg": float(np.pi / 180.0)}
+
+
+def has_angles(representation: str) -> bool:
+    """Whether ``representation`` holds angles (so a unit ``rad``/``deg`` applies)."""
+    return representation == "rotvec" or representation.startswith("euler_")
+
+
+def _euler_seq(representation: str) -> str:
+    _, order, kind = representation.split("_")
+    return order if kind == "extrinsic" else order.upper()
+
+
+def _check_representation(representation: str, unit: str) -> None:
+    from xembody.errors import check_choice
+
+    check_choice("rotation representation", representation, ROTATION_REPRESENTATIONS)
+    check_choice("angle unit", unit, tuple(ANGLE_UNITS))
+
+
+def encode_rotation(R: np.ndarray, representation: str, unit: str = "rad") -> np.ndarray:
+    """Values ``(..., ROTATION_SIZES[representation])`` of rotations ``R  # (..., 3, 3)``.
+
+    Quaternions come with ``w >= 0`` (scipy's canonical sign); angles in ``unit``.
+    """
+    _check_representation(representation, unit)
+    R = np.asarray(R, dtype=np.float64)
+    if representation == "matrix":
+        return R.reshape(*R.shape[:-2], 9).copy()
+    if representation == "rot6d":
+        return R[..., :2, :].reshape(*R.shape[:-2], 6).copy()
+    r = Rotation.from_matrix(R, assume_valid=True)
+    if representation in ("quat_xyzw", "quat_wxyz"):
+        q = np.asarray(r.as_quat(canonical=True))
+        return q if representation == "quat_xyzw" else np.roll(q, 1, axis=-1)
+    if representation == "rotvec":
+        out = np.asarray(r.as_rotvec())
+    else:
+        out = np.asarray(r.as_euler(_euler_seq(representation), suppress_warnings=True))
+    return out / ANGLE_UNITS[unit]
+
+
+def decode_rotation(values: np.ndarray, representation: str, unit: str = "rad") -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` of ``values`` in ``representation`` (inverse of
+    :func:`encode_rotation`). Quaternions are normalized, a 6-D value is orthonormalized
+    (Gram-Schmidt) and a matrix is projected onto the nearest rotation (scipy)."""
+    _check_representation(representation, unit)
+    v = np.asarray(values, dtype=np.float64)
+    size = ROTATION_SIZES[representation]
+    if v.shape[-1:] != (size,):
+        from xembody.errors import RecordingError
+
+        raise RecordingError(
+            f"{representation}: expected {size} values per rotation, found shape {v.shape}"
+        )
+    lead = v.shape[:-1]
+    if representation == "matrix":
+        flat = Rotation.from_matrix(v.reshape(-1, 3, 3)).as_matrix()
+        return np.asarray(flat).reshape(*lead, 3, 3)
+    if representation == "rot6d":
+        a, b = v[..., :3], v[..., 3:]
+        r0 = a / np.linalg.norm(a, axis=-1, keepdims=True)
+        b = b - np.sum(r0 * b, axis=-1, keepdims=True) * r0
+        r1 = b / np.linalg.norm(b, axis=-1, keepdims=True)
+        return np.stack([r0, r1, np.cross(r0, r1)], axis=-2)
+    if representation in ("quat_xyzw", "quat_wxyz"):
+        q = v if representation == "quat_xyzw" else np.roll(v, -1, axis=-1)
+        return quat_xyzw_to_matrix(q)
+    angles = v * ANGLE_UNITS[unit]
+    if representation == "rotvec":
+        return rotvec_to_matrix(angles)
+    return np.asarray(Rotation.from_euler(_euler_seq(representation), angles).as_matrix())
+
+
 __all__ = [
+    "ANGLE_UNITS",
+    "EULER_ORDERS",
     "Q_REF_XYZW",
+    "ROTATION_REPRESENTATIONS",
+    "ROTATION_SIZES",
     "canonical_quat_xyzw",
+    "decode_rotation",
+    "encode_rotation",
+    "has_angles",
     "hemisphere_quat_xyzw",
     "matrix_to_quat_xyzw",
     "matrix_to_rotvec",

@@ -58,6 +58,10 @@ class EnvError(XEmbodyError, RuntimeError):
     """A simulated environment could not be built or stepped."""
 
 
+class ResultRecordError(XEmbodyError, ValueError):
+    """A results record (``results/<name>.record.json``) is missing, malformed or in the way."""
+
+
 class UsageError(XEmbodyError, ValueError):
     """A command-line argument is out of range or inconsistent (meant for ``xembody.cli``;
     library functions raise :class:`ConfigError` for a bad argument value)."""
@@ -93,6 +97,7 @@ __all__ = [
     "KinematicsError",
     "RecordingError",
     "RegistryError",
+    "ResultRecordError",
     "URDFError",
     "UnknownEmbodimentError",
     "UsageError",

@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "ingest",
     "export",
     "demo",
+    "results",
 )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -13,13 +14,22 @@ import pytest
 from xembody.errors import ConfigError
 from xembody.normalize.card import (
     CARD_FILE,
-    UNDETERMINED,
+    NO_OXE_ENCODING,
     CardError,
+    CardKeys,
+    EmbodimentCard,
     card_from_dict,
     load_card,
     read_card,
     write_card,
     xdemo_card,
+)
+from xembody.normalize.conventions import (
+    ActionConventions,
+    Conventions,
+    GripperEncoding,
+    StateConventions,
+    Undetermined,
 )
 from xembody.robots.registry import load_registry
 
@@ -30,11 +40,11 @@ def registry():
 
 
 @pytest.fixture(scope="module")
-def panda_card(registry):
+def panda_card(registry) -> EmbodimentCard:
     return xdemo_card([registry["panda"]], "xdemo/panda")
 
 
-def _doc(card) -> dict[str, Any]:
+def _doc(card: EmbodimentCard) -> dict[str, Any]:
     return copy.deepcopy(card.to_dict())
 
 
@@ -52,43 +62,56 @@ def test_xdemo_card_states_the_conventions(registry, panda_card) -> None:
         "state_encoding": "POS_QUAT",
         "state_encoding_value": 2,
     }
-    assert doc["control_hz"] == registry["panda"].control_hz
+    assert doc["conventions"]["control_hz"] == registry["panda"].control_hz
     robot = doc["robots"][0]
-    data = registry["panda"].urdf_path.read_bytes()
-    assert robot["urdf_sha256"] == hashlib.sha256(data).hexdigest()
+    assert (
+        robot["urdf_sha256"] == hashlib.sha256(registry["panda"].urdf_path.read_bytes()).hexdigest()
+    )
     assert robot["joint_names"] == list(registry["panda"].joint_names)
-    rot = doc["action"]["fields"]["rotation"]
-    assert (rot["representation"], rot["order"], rot["axes"], rot["units"], rot["frame"]) == (
-        "euler",
+    assert doc["keys"]["state"] == ["observation/state"]
+    assert doc["keys"]["joints"] == "observation/joint_state"
+    # the field-by-field description
+    translation, rotation, gripper = doc["layout"]["action"]
+    assert translation == {
+        "field": "translation",
+        "index": [0, 3],
+        "mode": "delta",
+        "units": "m",
+        "frame": "base",
+        "scale": 0.05,
+        "normalization": "fixed",
+    }
+    assert (rotation["index"], rotation["order"], rotation["axes"], rotation["units"]) == (
+        [3, 6],
         "xyz",
         "extrinsic",
         "rad",
-        "base",
     )
-    assert rot["index"] == [3, 6] and rot["scale"] == 0.5
-    grip = doc["action"]["fields"]["gripper"]
-    assert (grip["range"], grip["polarity"], grip["mode"]) == (
+    assert (rotation["frame"], rotation["scale"]) == ("base", 0.5)
+    assert (gripper["index"], gripper["range"], gripper["polarity"], gripper["mode"]) == (
+        [6, 7],
         [0.0, 1.0],
-        "high_is_open",
+        "open_high",
         "absolute",
     )
-    assert doc["state"]["fields"]["rotation"]["representation"] == "quat_xyzw"
-    assert doc["joints"]["index"] == [0, registry["panda"].dof]
-    assert panda_card.undetermined() == ()
+    position, quaternion, width = doc["layout"]["state"]
+    assert (position["index"], quaternion["index"], width["index"]) == ([0, 3], [3, 7], [7, 8])
+    assert quaternion["representation"] == "quat_xyzw"
+    assert panda_card.undetermined() == {}
+    # the stored action of xdemo: the vocabulary's own xdemo conventions
+    assert replace(panda_card.conventions, control_hz=20.0) == Conventions.xdemo()
 
 
-def test_pooled_card_pads_the_joints(registry) -> None:
-    configs = [registry[n] for n in ("panda", "ur5e")]
-    card = xdemo_card(configs, "xdemo/all")
+def test_pooled_card_names_every_robot_and_the_mask(registry) -> None:
+    card = xdemo_card([registry[n] for n in ("panda", "ur5e")], "xdemo/all", cameras=())
     assert [r.name for r in card.robots] == ["panda", "ur5e"]
-    assert card.joints is not None
-    assert card.joints.mask_key == "observation/joint_state_mask"
-    assert card.joints.slot.index == (0, max(c.dof for c in configs))
+    assert card.keys.joints_mask == "observation/joint_state_mask"
+    assert card.cameras == {}
     assert read_card(card.to_json()) == card
 
 
 def _set(doc: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
-    node = doc
+    node: Any = doc
     keys = path.split(".")
     for key in keys[:-1]:
         node = node[int(key)] if key.isdigit() else node[key]
@@ -107,52 +130,28 @@ _DELETE = object()
     [
         ("schema_version", 2, r"field 'schema_version': this xembody reads version 1"),
         ("schema", "other", r"field 'schema': expected 'xembody/embodiment-card'"),
-        ("control_hz", -5, r"field 'control_hz': expected a positive finite number"),
+        ("nmae", "x", r"field 'nmae': unknown key; .*did you mean 'name'"),
+        ("conventions", _DELETE, r"field 'conventions': missing"),
+        ("conventions.control_hz", -5, r"field 'conventions.control_hz'"),
         (
-            "action.fields.rotation.order",
-            "xzz",
-            r"field 'action.fields.rotation.order': expected one of .*found 'xzz'",
+            "conventions.action.rotation",
+            "euler_xzz_intrinsic",
+            r"field 'conventions.action.rotation': expected one of",
         ),
-        ("action.fields.rotation.axes", "inward", r"'action.fields.rotation.axes'"),
-        (
-            "action.fields.rotation.representation",
-            "quat_xyzw",
-            r"'action.fields.rotation.index': representation 'quat_xyzw' has 4 columns",
-        ),
-        ("action.fields.rotation.units", "grad", r"'action.fields.rotation.units'.*'rad'"),
-        ("action.fields.translation.units", "inch", r"'action.fields.translation.units'"),
-        ("action.fields.translation.frame", "world", r"'action.fields.translation.frame'"),
-        ("action.fields.translation.index", [2, 1], r"expected \[start, stop\)"),
-        (
-            "action.fields.translation.index",
-            [2, 5],
-            r"'action.fields.rotation.index': \[3, 6\] overlaps field 'translation'",
-        ),
-        ("action.fields.gripper.index", [7, 8], r"runs past the block's size 7"),
-        ("action.fields.gripper.polarity", "up", r"'action.fields.gripper.polarity'"),
-        ("action.fields.gripper.range", [1, 0], r"low < high"),
-        ("action.kind", "ee_velocity", r"'action.kind'.*did you mean"),
-        ("action.lag", -1, r"'action.lag': expected an integer >= 0"),
-        ("action.fields.rotation.scale", 0, r"'action.fields.rotation.scale'"),
-        (
-            "action.fields.rotation.normalization",
-            {"type": "mean_std", "mean": [0, 0, 0], "std": [1, 1, 1]},
-            r"give scale or normalization, not both",
-        ),
-        (
-            "action.fields.rotation.oder",
-            "xyz",
-            r"'action.fields.rotation.oder': unknown key.*'order'",
-        ),
+        ("conventions.action.rotation_unit", "grad", r"'conventions.action.rotation_unit'"),
+        ("conventions.action.translation_unit", "inch", r"'conventions.action.translation_unit'"),
+        ("conventions.action.frame", "world", r"'conventions.action.frame'"),
+        ("conventions.action.gripper.polarity", "up", r"'conventions.action.gripper.polarity'"),
+        ("conventions.action.gripper.index", 9, r"'conventions.action.gripper.index'"),
+        ("conventions.action.kind", "ee_velocity", r"'conventions.action.kind'"),
+        ("conventions.action.lag", -1, r"'conventions.action.lag'"),
+        ("conventions.state.rotaton", "quat_xyzw", r"'conventions.state.rotaton': unknown field"),
         ("robots.0.urdf_sha256", "abc", r"'robots\[0\].urdf_sha256': expected 64 lowercase hex"),
-        (
-            "state.fields.rotation.units",
-            "rad",
-            r"'state.fields.rotation.units': a quat_xyzw has no",
-        ),
+        ("robots.0.T_ee_tcp", {"translation": [0, 0]}, r"'robots\[0\].T_ee_tcp'"),
+        ("keys.action", [], r"'keys.action': expected at least one key"),
+        ("keys.stat", ["x"], r"'keys.stat': unknown key.*did you mean 'state'"),
         ("oxe.state_encoding", "POS_EULER", r"'oxe.state_encoding': 'POS_EULER' does not match"),
-        ("frames.T_ee_tcp", {"translation": [0, 0]}, r"'frames.T_ee_tcp'"),
-        ("action.fields.rotation.order", _DELETE, r"'action.fields.rotation.order': missing"),
+        ("layout.action.1.units", "deg", r"'layout.action\[1\].units': units is 'deg', the conv"),
     ],
 )
 def test_every_field_is_validated(panda_card, path: str, value: Any, match: str) -> None:
@@ -163,7 +162,17 @@ def test_every_field_is_validated(panda_card, path: str, value: Any, match: str)
         card_from_dict(doc, "my_card.json")
 
 
-def test_errors_name_the_file(tmp_path: Path, panda_card) -> None:
+def test_a_hand_edit_of_the_conventions_needs_the_derived_blocks_dropped(panda_card) -> None:
+    doc = _doc(panda_card)
+    doc["conventions"]["action"]["rotation_unit"] = "deg"
+    with pytest.raises(CardError, match=r"'layout.action\[1\].units'.*delete 'layout'"):
+        card_from_dict(doc, "my_card.json")
+    del doc["layout"]
+    card = card_from_dict(doc, "my_card.json")
+    assert card.conventions.action.rotation_unit == "deg"
+
+
+def test_errors_name_the_file(tmp_path: Path) -> None:
     path = tmp_path / "card.json"
     path.write_text("{not json")
     with pytest.raises(CardError, match=rf"^{path}: not JSON"):
@@ -174,72 +183,46 @@ def test_errors_name_the_file(tmp_path: Path, panda_card) -> None:
 
 
 def test_write_refuses_an_invalid_card_and_keeps_the_old_file(tmp_path: Path, panda_card) -> None:
-    from dataclasses import replace
-
     path = write_card(panda_card, tmp_path / CARD_FILE)
     before = path.read_bytes()
-    bad = replace(panda_card, control_hz=float("nan"))
-    with pytest.raises(CardError, match="control_hz"):
+    bad = replace(panda_card, keys=CardKeys(action=()))
+    with pytest.raises(CardError, match=r"keys\.action"):
         write_card(bad, path)
     assert path.read_bytes() == before
 
 
-def test_undetermined_fields_are_listed(panda_card) -> None:
-    doc = _doc(panda_card)
-    doc["action"]["fields"]["rotation"]["order"] = UNDETERMINED
-    doc["action"]["fields"]["gripper"]["polarity"] = UNDETERMINED
-    doc["control_hz"] = UNDETERMINED
-    doc["reasons"] = {"action.fields.rotation.order": "the rotations never leave one axis"}
-    card = card_from_dict(doc)
-    assert card.undetermined() == (
-        "action.fields.gripper.polarity",
-        "action.fields.rotation.order",
-        "control_hz",
+def test_undetermined_fields_round_trip(panda_card) -> None:
+    why = "the rotations never leave one axis"
+    conventions = replace(
+        panda_card.conventions,
+        action=replace(panda_card.conventions.action, rotation=Undetermined(why)),
+        control_hz=Undetermined("no timestamps"),
     )
-    assert card.action.gripper is not None and card.action.gripper.open_value is None
+    card = replace(panda_card, conventions=conventions)
+    assert card.undetermined() == {
+        "conventions.action.rotation": why,
+        "conventions.control_hz": "no timestamps",
+    }
+    assert card.oxe_action_encoding == NO_OXE_ENCODING
     assert read_card(card.to_json()) == card
 
 
-def test_a_foreign_card_by_hand() -> None:
-    """A card as a user writes it for a LIBERO-like dataset: Euler state, -1 = open gripper."""
-    doc = {
-        "schema": "xembody/embodiment-card",
-        "schema_version": 1,
-        "name": "my_libero_copy",
-        "control_hz": 20,
-        "state": {
-            "key": "observation/state",
-            "size": 8,
-            "fields": {
-                "position": {"index": [0, 3], "units": "m"},
-                "rotation": {
-                    "index": [3, 6],
-                    "representation": "rotvec",
-                    "units": "rad",
-                },
-                "gripper": {"index": [6, 7], "quantity": "joint", "units": "m", "range": [0, 0.04]},
-            },
-        },
-        "action": {
-            "key": "action",
-            "size": 7,
-            "kind": "ee_delta",
-            "fields": {
-                "translation": {"index": [0, 3], "units": "m", "scale": 0.0125},
-                "rotation": {
-                    "index": [3, 6],
-                    "representation": "rotvec",
-                    "units": "rad",
-                    "frame": "base",
-                },
-                "gripper": {"index": [6, 7], "range": [-1, 1], "polarity": "high_is_closed"},
-            },
-        },
-    }
-    card = card_from_dict(doc, "libero.json")
+def test_a_foreign_card_libero_like() -> None:
+    """LIBERO-like: axis-angle state, -1 = open gripper action; OXE names what it can."""
+    conventions = Conventions(
+        state=StateConventions(
+            size=8, rotation="rotvec", gripper=GripperEncoding(6, (0.0, 0.04), "open_high")
+        ),
+        action=ActionConventions(
+            rotation="rotvec", gripper=GripperEncoding(6, (-1.0, 1.0), "closed_high")
+        ),
+    )
+    card = EmbodimentCard(
+        "libero_copy", conventions, CardKeys(state=("observation/state",), action=("action",))
+    )
     assert card.oxe_action_encoding == "EEF_POS"
-    assert card.oxe_state_encoding == UNDETERMINED  # OXE has no rotation-vector proprio
-    assert card.action.gripper is not None
-    assert (card.action.gripper.open_value, card.action.gripper.closed_value) == (-1.0, 1.0)
-    assert card.frames.T_canonical_base is None  # not stated: undetermined
-    assert "frames.T_canonical_base" in card.undetermined()
+    assert card.oxe_state_encoding == NO_OXE_ENCODING  # OXE has no rotation-vector proprio
+    again = read_card(card.to_json(), "libero.json")
+    assert again == card
+    grip = again.to_dict()["layout"]["action"][2]
+    assert (grip["range"], grip["polarity"]) == ([-1.0, 1.0], "closed_high")

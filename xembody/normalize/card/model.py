@@ -1,30 +1,42 @@
-"""The embodiment card's data model: the vocabulary of conventions and the card's dataclasses.
+"""The embodiment card's data model: conventions, where the fields are, which robot, OXE names.
 
-Each dataclass's ``to_dict`` writes its part of the JSON document; :mod:`.parse` reads and
-validates it. The vocabulary (representations, Euler orders, frames, units, gripper quantities and
-polarities) is the one every card uses, xdemo's own (:mod:`.xdemo`) and the audit's alike.
+A card is :class:`~xembody.normalize.conventions.Conventions` (the one convention vocabulary,
+every field possibly undetermined) plus what a file needs beside it: the feature ``keys`` the
+state, action, joints and timestamps are read from, the robots (URDF identity), the cameras, and
+two blocks derived from the conventions for readers: OXE's ``action_encoding`` /
+``state_encoding`` and the field-by-field ``layout``. :mod:`.parse` reads and validates a card,
+:mod:`.xdemo` builds xdemo's own.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from xembody.errors import ConfigError
+from xembody.normalize.conventions import (
+    ActionConventions,
+    Conventions,
+    GripperEncoding,
+    Scaling,
+    StateConventions,
+    Undetermined,
+    is_determined,
+)
+from xembody.normalize.rotations import ROTATION_SIZES, has_angles
+from xembody.robots.transforms import Transform
 
 #: ``schema`` of every card; ``schema_version`` is :data:`SCHEMA_VERSION`.
 SCHEMA = "xembody/embodiment-card"
 SCHEMA_VERSION = 1
 #: The card's file name in a build's version directory and in exports.
 CARD_FILE = "embodiment.json"
-#: The value of a convention the data (or the card's author) cannot tell.
-UNDETERMINED = "undetermined"
+
 #: OXE's encodings (Octo ``octo/data/oxe/oxe_dataset_configs.py`` ``ProprioEncoding`` /
 #: ``ActionEncoding``; OpenVLA ``prismatic/vla/datasets/rlds/oxe/configs.py`` ``StateEncoding``,
-#: which has the same values): name -> the IntEnum value.
+#: the same values): name -> the IntEnum value.
 OXE_STATE_ENCODINGS: dict[str, int] = {
     "NONE": -1,
     "POS_EULER": 1,
@@ -38,298 +50,45 @@ OXE_ACTION_ENCODINGS: dict[str, int] = {
     "JOINT_POS_BIMANUAL": 3,
     "EEF_R6": 4,
 }
-ACTION_KINDS = ("ee_delta", "ee_absolute", "joint_delta", "joint_absolute", "joint_velocity")
-LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-ANGLE_UNITS: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0}
-#: Rotation representations and how many numbers each takes.
-ROTATION_SIZES: dict[str, int] = {
-    "quat_xyzw": 4,
-    "quat_wxyz": 4,
-    "euler": 3,
-    "rotvec": 3,
-    "rot6d": 6,
-    "matrix": 9,
-}
-#: The 12 Euler sequences (6 Tait-Bryan, 6 proper), lowercase; ``axes`` says extrinsic/intrinsic.
-EULER_ORDERS = ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx", "xyx", "xzx", "yxy", "yzy", "zxz", "zyz")
-EULER_AXES = ("extrinsic", "intrinsic")
-#: Delta frames: ``base`` = ``R[t+1] R[t]^T`` and ``p[t+1] - p[t]``; ``tool`` = ``R[t]^T R[t+1]``
-#: and ``R[t]^T (p[t+1] - p[t])``.
-FRAMES = ("base", "tool")
-GRIPPER_QUANTITIES = ("opening", "width", "joint")
-GRIPPER_MODES = ("absolute", "toggle", "delta")
-POLARITIES = ("high_is_open", "high_is_closed")
-NORMALIZATIONS = ("mean_std", "bounds")
+#: An encoding OXE has no name for (an absolute pose, joint velocities, a rotation vector state)
+#: or that depends on an undetermined convention.
+NO_OXE_ENCODING = "none_in_oxe"
 
 
 class CardError(ConfigError):
     """An embodiment card is unreadable or invalid (names the file and the field)."""
 
 
-def _undetermined(value: Any) -> bool:
-    return isinstance(value, str) and value == UNDETERMINED
-
-
 @dataclass(frozen=True)
-class Normalization:
-    """How a field's stored numbers were normalized from its physical values (in its units).
+class CardKeys:
+    """Where a card's vectors are in a dataset: each vector is its ``keys`` concatenated in order
+    (``observation/state``; or fractal's ``base_pose_tool_reached`` + ``gripper_closed``).
 
-    ``mean_std``: ``stored = (x - mean) / std``; ``bounds``: ``stored = 2 (x - low) / (high -
-    low) - 1`` (``[low, high]`` -> ``[-1, 1]``). One number per column of the field.
+    ``state`` ``()``: no end-effector state. ``joints``/``joints_mask``/``timestamps`` None: the
+    dataset has none (``joints_mask``: a pooled build's mask of the real, unpadded columns).
     """
 
-    type: str
-    mean: tuple[float, ...] = ()
-    std: tuple[float, ...] = ()
-    low: tuple[float, ...] = ()
-    high: tuple[float, ...] = ()
+    state: tuple[str, ...] = ()
+    action: tuple[str, ...] = ("action",)
+    joints: str | None = None
+    joints_mask: str | None = None
+    timestamps: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        if self.type == "mean_std":
-            return {"type": self.type, "mean": list(self.mean), "std": list(self.std)}
-        return {"type": self.type, "low": list(self.low), "high": list(self.high)}
-
-
-@dataclass(frozen=True)
-class Slot:
-    """Where a field's numbers are: feature ``key`` columns ``index = [start, stop)``."""
-
-    key: str
-    index: tuple[int, int]
-
-    @property
-    def size(self) -> int:
-        return self.index[1] - self.index[0]
-
-
-def _slot_dict(slot: Slot, default_key: str | None) -> dict[str, Any]:
-    out: dict[str, Any] = {} if slot.key == default_key else {"key": slot.key}
-    out["index"] = list(slot.index)
-    return out
-
-
-@dataclass(frozen=True)
-class PositionField:
-    """End-effector position (state: absolute; action: per ``mode``) in ``units``.
-
-    ``frame``: the frame a delta is expressed in (``base`` or ``tool``; an absolute position is in
-    the base frame). ``scale``: stored = value / scale (``0.05``: 0.05 m -> 1.0), or
-    ``normalization``; ``clip``: the stored range the values were clipped to (None: not clipped).
-    """
-
-    slot: Slot
-    units: str = "m"
-    mode: str = "absolute"
-    frame: str = "base"
-    scale: float | str | None = None
-    normalization: Normalization | str | None = None
-    clip: tuple[float, float] | None = None
-    description: str = ""
-
-    def to_dict(self, default_key: str | None) -> dict[str, Any]:
-        out = _slot_dict(self.slot, default_key)
-        out.update({"mode": self.mode, "units": self.units, "frame": self.frame})
-        _scaling_dict(out, self.scale, self.normalization, self.clip)
-        if self.description:
-            out["description"] = self.description
-        return out
-
-
-@dataclass(frozen=True)
-class RotationField:
-    """End-effector orientation (state: absolute) or rotation delta (action).
-
-    ``representation``: :data:`ROTATION_SIZES`; Euler angles also have ``order``
-    (:data:`EULER_ORDERS`) and ``axes`` (``extrinsic`` / ``intrinsic``); angles (Euler, rotation
-    vector) have ``units`` (``rad`` / ``deg``). ``frame``: a delta's frame (:data:`FRAMES`).
-    """
-
-    slot: Slot
-    representation: str
-    order: str | None = None
-    axes: str | None = None
-    units: str | None = None
-    mode: str = "absolute"
-    frame: str = "base"
-    scale: float | str | None = None
-    normalization: Normalization | str | None = None
-    clip: tuple[float, float] | None = None
-    description: str = ""
-
-    def to_dict(self, default_key: str | None) -> dict[str, Any]:
-        out = _slot_dict(self.slot, default_key)
-        out.update({"mode": self.mode, "representation": self.representation})
-        if self.order is not None:
-            out["order"] = self.order
-        if self.axes is not None:
-            out["axes"] = self.axes
-        if self.units is not None:
-            out["units"] = self.units
-        out["frame"] = self.frame
-        _scaling_dict(out, self.scale, self.normalization, self.clip)
-        if self.description:
-            out["description"] = self.description
-        return out
-
-
-@dataclass(frozen=True)
-class GripperField:
-    """The gripper: ``quantity`` (``opening``: a command or state on an open/closed scale,
-    ``width``: the finger gap, ``joint``: a gripper joint), ``range = (low, high)`` of its values
-    with ``polarity`` saying which end is open, ``mode`` (``absolute`` target, ``toggle``,
-    ``delta``) and ``units`` (``m``/``mm`` for a width, ``rad``/``m`` for a joint, None for an
-    opening)."""
-
-    slot: Slot
-    quantity: str = "opening"
-    range: tuple[float, float] | str = (0.0, 1.0)
-    polarity: str = "high_is_open"
-    mode: str = "absolute"
-    units: str | None = None
-    description: str = ""
-
-    def to_dict(self, default_key: str | None) -> dict[str, Any]:
-        out = _slot_dict(self.slot, default_key)
-        out.update(
-            {
-                "quantity": self.quantity,
-                "mode": self.mode,
-                "range": self.range if isinstance(self.range, str) else list(self.range),
-                "polarity": self.polarity,
-            }
-        )
-        if self.units is not None:
-            out["units"] = self.units
-        if self.description:
-            out["description"] = self.description
-        return out
-
-    @property
-    def open_value(self) -> float | None:
-        """The value meaning fully open (None where range or polarity is undetermined)."""
-        if isinstance(self.range, str) or self.polarity == UNDETERMINED:
-            return None
-        return self.range[1] if self.polarity == "high_is_open" else self.range[0]
-
-    @property
-    def closed_value(self) -> float | None:
-        """The value meaning fully closed (None where range or polarity is undetermined)."""
-        if isinstance(self.range, str) or self.polarity == UNDETERMINED:
-            return None
-        return self.range[0] if self.polarity == "high_is_open" else self.range[1]
-
-
-@dataclass(frozen=True)
-class JointsField:
-    """Joint positions (state) or joint commands (action): ``names`` of the columns in order
-    (``()``: not named; the robot's order), ``units`` ``rad`` or ``deg``, optional ``mask_key``
-    (a pooled build's per-step mask of the real, unpadded columns)."""
-
-    slot: Slot
-    names: tuple[str, ...] | str = ()
-    units: str = "rad"
-    mask_key: str | None = None
-    scale: float | str | None = None
-    normalization: Normalization | str | None = None
-    description: str = ""
-
-    def to_dict(self, default_key: str | None) -> dict[str, Any]:
-        out = _slot_dict(self.slot, default_key)
-        out["units"] = self.units
-        if self.names:
-            out["names"] = self.names if isinstance(self.names, str) else list(self.names)
-        if self.mask_key is not None:
-            out["mask_key"] = self.mask_key
-        _scaling_dict(out, self.scale, self.normalization, None)
-        if self.description:
-            out["description"] = self.description
-        return out
-
-
-def _scaling_dict(
-    out: dict[str, Any],
-    scale: float | str | None,
-    normalization: Normalization | str | None,
-    clip: tuple[float, float] | None,
-) -> None:
-    if scale is not None:
-        out["scale"] = scale
-    if normalization is not None:
-        out["normalization"] = (
-            normalization if isinstance(normalization, str) else normalization.to_dict()
-        )
-    if clip is not None:
-        out["clip"] = list(clip)
-
-
-@dataclass(frozen=True)
-class StateSpec:
-    """The end-effector state: ``position``, ``rotation``, ``gripper`` (each optional) of the
-    TCP (or, with ``frames.T_ee_tcp``, of another end-effector point) in the base frame."""
-
-    key: str | None
-    size: int | None
-    position: PositionField | None = None
-    rotation: RotationField | None = None
-    gripper: GripperField | None = None
-    description: str = ""
-
-    def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        if self.key is not None:
-            out["key"] = self.key
-        if self.size is not None:
-            out["size"] = self.size
-        if self.description:
-            out["description"] = self.description
-        fields: dict[str, Any] = {}
-        for name in ("position", "rotation", "gripper"):
-            piece = getattr(self, name)
-            if piece is not None:
-                fields[name] = piece.to_dict(self.key)
-        out["fields"] = fields
-        return out
-
-
-@dataclass(frozen=True)
-class ActionSpec:
-    """The action: ``kind`` (:data:`ACTION_KINDS`), ``lag`` (action ``t`` is reached at state
-    ``t + lag``; xdemo: 1) and its fields (``translation``/``rotation`` for end-effector kinds,
-    ``joints`` for joint kinds, ``gripper``)."""
-
-    key: str | None
-    size: int | None
-    kind: str
-    lag: int | str = 1
-    translation: PositionField | None = None
-    rotation: RotationField | None = None
-    joints: JointsField | None = None
-    gripper: GripperField | None = None
-    description: str = ""
-
-    def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        if self.key is not None:
-            out["key"] = self.key
-        if self.size is not None:
-            out["size"] = self.size
-        out.update({"kind": self.kind, "lag": self.lag})
-        if self.description:
-            out["description"] = self.description
-        fields: dict[str, Any] = {}
-        for name in ("translation", "rotation", "joints", "gripper"):
-            piece = getattr(self, name)
-            if piece is not None:
-                fields[name] = piece.to_dict(self.key)
-        out["fields"] = fields
-        return out
+        return {
+            "state": list(self.state),
+            "action": list(self.action),
+            "joints": self.joints,
+            "joints_mask": self.joints_mask,
+            "timestamps": self.timestamps,
+        }
 
 
 @dataclass(frozen=True)
 class RobotIdentity:
     """A robot the data was recorded on: its registry ``name`` and, where known, the URDF
-    (``urdf``: the registry's reference, ``urdf_sha256`` of the file's bytes), the links, the
-    joints in order and the two fixed transforms of docs/conventions.md ("Frames")."""
+    (``urdf``: the registry's reference, ``urdf_sha256``: SHA-256 of the file's bytes), the links,
+    the joints in column order and the two fixed transforms of docs/conventions.md ("Frames")."""
 
     name: str
     urdf: str | None = None
@@ -337,8 +96,8 @@ class RobotIdentity:
     base_link: str | None = None
     ee_link: str | None = None
     joint_names: tuple[str, ...] = ()
-    T_canonical_urdfbase: Any = None  # xembody.robots.transforms.Transform
-    T_ee_tcp: Any = None
+    T_canonical_urdfbase: Transform | None = None
+    T_ee_tcp: Transform | None = None
     gripper_width_range: tuple[float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -349,96 +108,41 @@ class RobotIdentity:
         if self.joint_names:
             out["joint_names"] = list(self.joint_names)
         for key in ("T_canonical_urdfbase", "T_ee_tcp"):
-            if getattr(self, key) is not None:
-                out[key] = getattr(self, key).to_dict()
+            value = getattr(self, key)
+            if value is not None:
+                out[key] = value.to_dict()
         if self.gripper_width_range is not None:
             out["gripper_width_range"] = list(self.gripper_width_range)
         return out
 
 
 @dataclass(frozen=True)
-class Frames:
-    """The data's frames against xembody's canonical ones (docs/conventions.md, "Frames").
-
-    ``T_canonical_base``: the pose of the data's base frame in the canonical base frame
-    (identity: the data is in the canonical frame); ``T_ee_tcp``: the TCP in the frame of the
-    end-effector point the data's poses describe (identity: they describe the TCP). ``None`` in
-    a loaded card where the card says ``"undetermined"``.
-    """
-
-    base: str = ""
-    tcp: str = ""
-    T_canonical_base: Any = None  # Transform | None (undetermined)
-    T_ee_tcp: Any = None
-
-    def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        if self.base:
-            out["base"] = self.base
-        if self.tcp:
-            out["tcp"] = self.tcp
-        for key in ("T_canonical_base", "T_ee_tcp"):
-            value = getattr(self, key)
-            out[key] = UNDETERMINED if value is None else value.to_dict()
-        return out
-
-
-@dataclass(frozen=True)
 class EmbodimentCard:
-    """One card (module docstring); :meth:`to_dict` is the JSON document.
-
-    ``reasons``: why a field is undetermined (``{"action.rotation.order": "the rotations never
-    leave one axis"}``), by the field's dotted path.
-    """
+    """One card (module docstring); :meth:`to_dict` is the JSON document."""
 
     name: str
-    action: ActionSpec
-    state: StateSpec | None = None
-    joints: JointsField | None = None
-    timestamps: str | None = None
-    control_hz: float | str = UNDETERMINED
+    conventions: Conventions
+    keys: CardKeys = field(default_factory=CardKeys)
     robots: tuple[RobotIdentity, ...] = ()
-    frames: Frames = field(default_factory=Frames)
     cameras: Mapping[str, str] = field(default_factory=dict)
     description: str = ""
-    reasons: Mapping[str, str] = field(default_factory=dict)
 
-    # ----------------------------------------------------------------- OXE encodings
     @property
     def oxe_action_encoding(self) -> str:
-        """OXE's ``action_encoding`` name (``EEF_POS``, ``EEF_R6``, ``JOINT_POS``) or
-        ``undetermined`` (an action OXE has no encoding for: an absolute pose, velocities)."""
-        kind = self.action.kind
-        if kind == "ee_delta":
-            rot = self.action.rotation
-            if rot is not None and rot.representation == "rot6d":
-                return "EEF_R6"
-            return "EEF_POS"
-        if kind == "joint_delta":
-            return "JOINT_POS"
-        return UNDETERMINED
+        """OXE's ``action_encoding`` name, or :data:`NO_OXE_ENCODING`."""
+        return oxe_action_encoding(self.conventions.action)
 
     @property
     def oxe_state_encoding(self) -> str:
-        """OXE's ``state_encoding`` (Octo: ``proprio_encoding``) name."""
-        state = self.state
-        if state is not None and state.position is not None and state.rotation is not None:
-            rep = state.rotation.representation
-            if rep in ("quat_xyzw", "quat_wxyz"):
-                return "POS_QUAT"
-            if rep == "euler":
-                return "POS_EULER"
-            return UNDETERMINED
-        if self.joints is not None:
-            return "JOINT"
-        return "NONE"
+        """OXE's ``state_encoding`` (Octo: ``proprio_encoding``) name, or :data:`NO_OXE_ENCODING`."""
+        return oxe_state_encoding(self.conventions.state, self.keys)
 
-    def undetermined(self) -> tuple[str, ...]:
-        """Dotted paths of every field the card leaves undetermined."""
-        return tuple(sorted(_undetermined_paths(self.to_dict())))
+    def undetermined(self) -> dict[str, str]:
+        """``{dotted field: reason}`` of every undetermined convention (``conventions.`` prefix)."""
+        return {f"conventions.{k}": v for k, v in self.conventions.undetermined().items()}
 
-    # ----------------------------------------------------------------- (de)serialization
     def to_dict(self) -> dict[str, Any]:
+        action_encoding, state_encoding = self.oxe_action_encoding, self.oxe_state_encoding
         out: dict[str, Any] = {
             "schema": SCHEMA,
             "schema_version": SCHEMA_VERSION,
@@ -446,29 +150,149 @@ class EmbodimentCard:
         }
         if self.description:
             out["description"] = self.description
-        action_encoding, state_encoding = self.oxe_action_encoding, self.oxe_state_encoding
         out["oxe"] = {
             "action_encoding": action_encoding,
             "action_encoding_value": OXE_ACTION_ENCODINGS.get(action_encoding),
             "state_encoding": state_encoding,
             "state_encoding_value": OXE_STATE_ENCODINGS.get(state_encoding),
         }
-        out["control_hz"] = self.control_hz
         out["robots"] = [r.to_dict() for r in self.robots]
-        out["frames"] = self.frames.to_dict()
-        out["state"] = None if self.state is None else self.state.to_dict()
-        out["action"] = self.action.to_dict()
-        out["joints"] = None if self.joints is None else self.joints.to_dict(None)
-        out["timestamps"] = self.timestamps
+        out["keys"] = self.keys.to_dict()
+        out["conventions"] = self.conventions.to_dict()
+        out["layout"] = layout(self.conventions, self.keys)
         if self.cameras:
             out["cameras"] = dict(self.cameras)
-        if self.reasons:
-            out["reasons"] = dict(self.reasons)
         return out
 
     def to_json(self) -> str:
         """The JSON text: two-space indent, lists of numbers or names on one line."""
         return _dump(self.to_dict(), 0) + "\n"
+
+
+def oxe_action_encoding(action: ActionConventions) -> str:
+    """``EEF_POS`` (end-effector delta, 3-value rotation), ``EEF_R6`` (6-D rotation delta),
+    ``JOINT_POS`` (joint delta), else :data:`NO_OXE_ENCODING`."""
+    if action.kind == "ee_delta" and is_determined(action.rotation):
+        return "EEF_R6" if action.rotation == "rot6d" else "EEF_POS"
+    if action.kind == "joint_delta":
+        return "JOINT_POS"
+    return NO_OXE_ENCODING
+
+
+def oxe_state_encoding(state: StateConventions, keys: CardKeys) -> str:
+    """``POS_QUAT`` / ``POS_EULER`` (an end-effector state), ``JOINT`` (joints only), ``NONE``
+    (no proprio), else :data:`NO_OXE_ENCODING`."""
+    if state.size and keys.state:
+        rotation = state.rotation
+        if rotation in ("quat_xyzw", "quat_wxyz"):
+            return "POS_QUAT"
+        if isinstance(rotation, str) and rotation.startswith("euler_"):
+            return "POS_EULER"
+        return NO_OXE_ENCODING
+    return "JOINT" if keys.joints else "NONE"
+
+
+# ------------------------------------------------------------------------------------ layout
+def _value(value: Any) -> Any:
+    if isinstance(value, Undetermined):
+        return {"undetermined": value.reason}
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def _span(start: Any, width: int) -> Any:
+    return _value(start) if not is_determined(start) else [int(start), int(start) + width]
+
+
+def _scaling(scaling: Any) -> dict[str, Any]:
+    if not is_determined(scaling):
+        return {"scaling": _value(scaling)}
+    assert isinstance(scaling, Scaling)
+    if scaling == Scaling():
+        return {}
+    if len(set(scaling.scale)) == 1 and not any(scaling.offset):
+        return {"scale": scaling.scale[0], "normalization": scaling.normalization}
+    return {
+        "scale": list(scaling.scale),
+        "offset": list(scaling.offset),
+        "normalization": scaling.normalization,
+    }
+
+
+def _rotation(rep: Any, unit: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {"representation": _value(rep)}
+    if isinstance(rep, str) and rep.startswith("euler_"):
+        _, order, axes = rep.split("_")
+        out.update({"order": order, "axes": axes})
+    if not is_determined(rep) or has_angles(str(rep)):
+        out["units"] = _value(unit)
+    return out
+
+
+def _gripper(g: GripperEncoding, quantity: str) -> dict[str, Any] | None:
+    if g.index is None:
+        return None
+    entry: dict[str, Any] = {"field": "gripper", "index": _span(g.index, 1), "quantity": quantity}
+    entry.update({"mode": _value(g.mode), "range": _value(g.range), "polarity": _value(g.polarity)})
+    return entry
+
+
+def layout(conventions: Conventions, keys: CardKeys) -> dict[str, list[dict[str, Any]]]:
+    """The field-by-field description of ``conventions``: per vector, each field's ``index``
+    ``[start, stop)``, absolute or delta, rotation representation and order, units, scale,
+    frame, gripper range and polarity. Derived: a loaded card's ``layout`` must equal it."""
+    s, a = conventions.state, conventions.action
+    out: dict[str, list[dict[str, Any]]] = {}
+    if s.size and keys.state:
+        state: list[dict[str, Any]] = [
+            {"field": "position", "index": _span(s.position_index, 3), "mode": "absolute",
+             "units": _value(s.position_unit), "frame": "base"},
+        ]  # fmt: skip
+        size = ROTATION_SIZES.get(str(s.rotation), 0)
+        rotation = {"field": "rotation", "index": _span(s.rotation_index, size), "mode": "absolute"}
+        rotation.update(_rotation(s.rotation, s.rotation_unit))
+        if str(s.rotation).startswith("quat_"):
+            rotation["quat_sign"] = _value(s.quat_sign)
+        state.append(rotation)
+        grip = _gripper(s.gripper, "finger gap: closed + (open - closed) * width / 0.08 m")
+        if grip is not None:
+            state.append(grip)
+        out["state"] = state
+    action: list[dict[str, Any]] = []
+    delta = a.kind in ("ee_delta", "joint_delta")
+    if a.kind in ("ee_delta", "ee_absolute") or not is_determined(a.kind):
+        mode = {"ee_delta": "delta", "ee_absolute": "absolute"}.get(str(a.kind), _value(a.kind))
+        translation: dict[str, Any] = {
+            "field": "translation", "index": _span(a.translation_index, 3), "mode": mode,
+            "units": _value(a.translation_unit),
+        }  # fmt: skip
+        if delta or not is_determined(a.kind):
+            translation["frame"] = _value(a.frame)
+        translation.update(_scaling(a.translation_scaling))
+        action.append(translation)
+        size = ROTATION_SIZES.get(str(a.rotation), 0)
+        rotation = {"field": "rotation", "index": _span(a.rotation_index, size), "mode": mode}
+        rotation.update(_rotation(a.rotation, a.rotation_unit))
+        if delta or not is_determined(a.kind):
+            rotation["frame"] = _value(a.frame)
+        if size == 3:
+            rotation.update(_scaling(a.rotation_scaling))
+        action.append(rotation)
+    else:
+        kinds = {"joint_delta": "delta", "joint_absolute": "absolute", "joint_velocity": "velocity"}
+        start = a.joints_index
+        index: Any = _value(start)
+        if isinstance(start, int):
+            column = a.gripper.index
+            after = isinstance(column, int) and column > start
+            index = [start, column if after else a.size]
+        action.append({"field": "joints", "index": index, "mode": kinds[str(a.kind)]})
+    gripper_entry = _gripper(a.gripper, "commanded opening")
+    if gripper_entry is not None:
+        action.append(gripper_entry)
+    out["action"] = action
+    return out
 
 
 def _dump(value: Any, depth: int) -> str:
@@ -484,48 +308,18 @@ def _dump(value: Any, depth: int) -> str:
     return json.dumps(list(value) if isinstance(value, tuple) else value)
 
 
-def _undetermined_paths(value: Any, path: str = "") -> list[str]:
-    if _undetermined(value):
-        return [path]
-    if isinstance(value, Mapping):
-        if path == "reasons":
-            return []
-        return [
-            p
-            for k, v in value.items()
-            for p in _undetermined_paths(v, f"{path}.{k}" if path else k)
-        ]
-    return []
-
-
 __all__ = [
-    "ACTION_KINDS",
-    "ANGLE_UNITS",
     "CARD_FILE",
-    "EULER_AXES",
-    "EULER_ORDERS",
-    "FRAMES",
-    "GRIPPER_MODES",
-    "GRIPPER_QUANTITIES",
-    "LENGTH_UNITS",
-    "NORMALIZATIONS",
+    "NO_OXE_ENCODING",
     "OXE_ACTION_ENCODINGS",
     "OXE_STATE_ENCODINGS",
-    "POLARITIES",
-    "ROTATION_SIZES",
     "SCHEMA",
     "SCHEMA_VERSION",
-    "UNDETERMINED",
-    "ActionSpec",
     "CardError",
+    "CardKeys",
     "EmbodimentCard",
-    "Frames",
-    "GripperField",
-    "JointsField",
-    "Normalization",
-    "PositionField",
     "RobotIdentity",
-    "RotationField",
-    "Slot",
-    "StateSpec",
+    "layout",
+    "oxe_action_encoding",
+    "oxe_state_encoding",
 ]

@@ -17,6 +17,7 @@ from xembody.normalize.conventions import (
     Scaling,
     StateConventions,
     Undetermined,
+    action_motion,
     to_common,
     to_foreign,
 )
@@ -140,6 +141,27 @@ def test_to_common_inverts_to_foreign(name: str) -> None:
         assert isinstance(lag, int) and back.gripper_open is not None
         inner = slice(max(0, lag - 1), episode.num_steps - 1)  # the rows the lag keeps
         np.testing.assert_allclose(back.gripper_open[inner], episode.gripper_open[inner])
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_action_motion_recovers_the_common_motion(name: str) -> None:
+    from xembody.normalize.actions import relative_rotations
+
+    conventions = VARIANTS[name]
+    episode = _episode()
+    foreign = to_foreign(conventions, episode)
+    poses = to_common(conventions, foreign).poses
+    dp, R_delta, valid = action_motion(conventions, foreign, poses)
+    lag = conventions.action.lag
+    assert isinstance(lag, int)
+    expect_valid = np.zeros(episode.num_steps, bool)
+    expect_valid[max(0, lag - 1) : episode.num_steps - 1] = True  # rows t + lag - 1 in 0..T-2
+    np.testing.assert_array_equal(valid, expect_valid)
+    P = episode.poses
+    np.testing.assert_allclose(dp[valid], (P[1:, :3, 3] - P[:-1, :3, 3])[valid[:-1]], atol=1e-9)
+    np.testing.assert_allclose(R_delta[valid], relative_rotations(P[:, :3, :3])[valid[:-1]],
+                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(R_delta[~valid], np.eye(3)[None].repeat((~valid).sum(), 0))
 
 
 def test_common_ee_delta_is_the_xembody_action() -> None:

@@ -567,6 +567,73 @@ def _decode_gripper(g: GripperEncoding, v: np.ndarray, initial: float | None) ->
     return start + np.cumsum(v / (opened - closed))
 
 
+def action_motion(
+    conventions: Conventions, episode: ForeignEpisode, poses: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The motion each end-effector action commands, in the common convention.
+
+    ``poses  # (T, 4, 4)``: the episode's canonical TCP poses (:func:`to_common`). Returns
+    ``(dp  # (T, 3) m, R_delta  # (T, 3, 3), valid  # (T,) bool)`` in the canonical base frame:
+    row ``t`` is the motion from pose ``t`` that the action of step ``t`` (lag undone) commands,
+    ``p[t] + dp[t]`` and ``R_delta[t] @ R[t]`` its target; rows no action commands (the lag's
+    ends, the last step) are zero, identity and not ``valid``. For ``ee_delta`` it is the
+    decoded delta applied to the data's own pose (base or tool frame), for ``ee_absolute`` the
+    decoded target pose, both mapped back through the ``base``/``tcp`` frames.
+    """
+    c = conventions
+    a = c.action
+    kind = _need(a.kind, "action.kind")
+    if kind not in ("ee_delta", "ee_absolute"):
+        raise ConfigError(f"action.kind: {kind!r} commands joints, not an end-effector motion")
+    steps = episode.num_steps
+    action = _rows(episode.action, a.size, "action", steps)
+    P = np.asarray(poses, np.float64)
+    base = _need(c.state.base, "state.base").matrix
+    tcp = _need(c.state.tcp, "state.tcp").matrix
+    D = base @ P @ tcp
+    lag = _need(a.lag, "action.lag")
+    rep = _need(a.rotation, "action.rotation")
+    unit = _angle_unit(rep, a.rotation_unit, "action")
+    start = _need(a.translation_index, "action.translation_index")
+    length = LENGTH_UNITS[_need(a.translation_unit, "action.translation_unit")]
+    trans = (
+        _need(a.translation_scaling, "action.translation_scaling").invert(
+            action[:, start : start + 3]
+        )
+        * length
+    )
+    r0 = _need(a.rotation_index, "action.rotation_index")
+    values = action[:, r0 : r0 + ROTATION_SIZES[rep]]
+    if ROTATION_SIZES[rep] == 3:
+        values = _need(a.rotation_scaling, "action.rotation_scaling").invert(values)
+    R_act = decode_rotation(values, rep, unit)
+    # foreign row t carries common step m = t + lag - 1
+    m = np.arange(steps) + lag - 1
+    target = np.zeros((steps, 4, 4))
+    target[:, 3, 3] = 1.0
+    if kind == "ee_absolute":
+        target[:, :3, :3], target[:, :3, 3] = R_act, trans
+    else:
+        frame = _need(a.frame, "action.frame")
+        Dm = D[m.clip(0, steps - 1)]
+        if frame == "base":
+            target[:, :3, :3] = R_act @ Dm[:, :3, :3]
+            target[:, :3, 3] = Dm[:, :3, 3] + trans
+        else:
+            target[:, :3, :3] = Dm[:, :3, :3] @ R_act
+            target[:, :3, 3] = Dm[:, :3, 3] + np.einsum("tij,tj->ti", Dm[:, :3, :3], trans)
+    goal = np.linalg.inv(base) @ target @ np.linalg.inv(tcp)
+    dp = np.zeros((steps, 3))
+    R_delta = np.broadcast_to(np.eye(3), (steps, 3, 3)).copy()
+    valid = np.zeros(steps, dtype=bool)
+    ok = (m >= 0) & (m <= steps - 2)
+    rows = np.flatnonzero(ok)
+    dp[m[rows]] = goal[rows, :3, 3] - P[m[rows], :3, 3]
+    R_delta[m[rows]] = goal[rows, :3, :3] @ np.swapaxes(P[m[rows], :3, :3], -1, -2)
+    valid[m[rows]] = True
+    return dp, R_delta, valid
+
+
 # --- helpers ---------------------------------------------------------------------------------------
 
 
@@ -710,6 +777,7 @@ __all__ = [
     "Scaling",
     "StateConventions",
     "Undetermined",
+    "action_motion",
     "is_determined",
     "to_common",
     "to_foreign",

@@ -29,6 +29,10 @@ Checks, in this order (``docs/conventions.md`` for the units):
 - **gripper**: the commanded opening ``common_action[:, 6]`` in [0, 1]; the first gripper joint's
   position within the registry's closed..open range widened by :data:`GRIPPER_RANGE_TOLERANCE`
   of that range on both sides (simulated fingers overshoot the registry's range by up to 83 %).
+
+An end-effector-only episode (``state``, no joints) has no joint limits, jumps or FK to check:
+its **workspace** check takes the stored TCP position, its **state** check the quaternion's unit
+norm (within :data:`QUAT_NORM_TOLERANCE`) and a finger gap >= 0 and <= :data:`MAX_GAP_M`.
 """
 
 from __future__ import annotations
@@ -44,6 +48,10 @@ from xembody.collect.recording import Episode
 from xembody.errors import RecordingError, URDFError
 from xembody.robots.config import RobotConfig
 
+#: An end-effector-only state's quaternion norm may differ from 1 by this much.
+QUAT_NORM_TOLERANCE = 1e-3
+#: An end-effector-only state's finger gap (m) beyond this is no gap in metres.
+MAX_GAP_M = 0.5
 #: Joint positions may exceed the registry limits by this much (rad or m) before quarantine.
 JOINT_LIMIT_TOLERANCE = 0.01
 MIN_STEPS = 2
@@ -230,10 +238,38 @@ def check_episode(config: RobotConfig, episode: Episode) -> list[str]:
             "(resample before building)"
         )
     facts = chain_facts(config)
+    if episode.state is not None:
+        problems += _ee_state(episode.state)
+        problems += _reach(facts, episode.state[:, :3])
+        problems += _gripper(config, facts, episode)
+        return problems
     problems += _joint_limits(config, facts, episode.joint_positions)
     problems += _jumps(config, facts, episode.joint_positions, episode.timestamps)
     problems += _workspace(config, facts, episode.joint_positions)
     problems += _gripper(config, facts, episode)
+    return problems
+
+
+def _ee_state(state: np.ndarray) -> list[str]:
+    """An end-effector-only state: unit quaternions, a finger gap in metres."""
+    problems = []
+    norm = np.linalg.norm(state[:, 3:7], axis=1)
+    bad = np.abs(norm - 1.0) > QUAT_NORM_TOLERANCE
+    if bad.any():
+        step = int(np.argmax(bad))
+        problems.append(
+            f"state: quaternion norm {norm[step]:.4f} at step {step}, expected 1 (+/- "
+            f"{QUAT_NORM_TOLERANCE:g})"
+        )
+    gap = state[:, 7]
+    bad = (gap < 0) | (gap > MAX_GAP_M)
+    if bad.any():
+        step = int(np.argmax(bad))
+        hint = "; looks like millimetres: convert to metres" if gap.max() > MAX_GAP_M else ""
+        problems.append(
+            f"state: gripper width {gap[step]:+.4f} m at step {step}, expected 0..{MAX_GAP_M:g} m"
+            f"{hint}"
+        )
     return problems
 
 
@@ -282,7 +318,11 @@ def _jumps(config: RobotConfig, facts: ChainFacts, q: np.ndarray, t: np.ndarray)
 def _workspace(config: RobotConfig, facts: ChainFacts, q: np.ndarray) -> list[str]:
     from xembody.robots.kinematics import kinematics_for
 
-    p = kinematics_for(config).fk(q)[:, :3, 3]  # (T, 3) TCP in the canonical base frame
+    return _reach(facts, kinematics_for(config).fk(q)[:, :3, 3])
+
+
+def _reach(facts: ChainFacts, p: np.ndarray) -> list[str]:
+    """``p  # (T, 3)``: TCP positions in the canonical base frame, within the robot's reach."""
     distance = np.linalg.norm(p, axis=1)  # (T,)
     reach = facts.reach * (1.0 + REACH_MARGIN)
     bad = distance > reach

@@ -13,6 +13,9 @@ Layout on disk::
             timestamps        (T,)      float64   seconds since the episode start, increasing
             reward            (T,)      float64
             object_state      (T, K)    float64   task objects (K may be 0)
+            state             (T, 8)    float64   end-effector-only episodes: the 8-D common state
+                                                  (docs/conventions.md), the joint arrays then
+                                                  have zero columns (optional)
             images/<camera>   (T, H, W, 3) uint8  upright (row 0 = top), gzip, chunk (1, H, W, 3)
             sim/qpos          (T, nq)   float64   MuJoCo state per step, for replay (optional)
             sim/qvel          (T, nv)   float64
@@ -26,6 +29,12 @@ timestamp) and the action taken at ``t`` after that observation (``raw_action[t]
 ``T`` observations and ``T`` actions; the last action is the one sent at the final observation.
 
 ``terminated`` is true when the episode ended by success or failure, false when it ran out of time.
+
+End-effector-only episodes (ingested through an embodiment card from a dataset without joints)
+hold ``state`` (the card-converted TCP pose and finger gap) and ``joint_positions``,
+``joint_velocities`` and ``gripper_qpos`` with zero columns: the joint state is absent
+(:attr:`Episode.has_joints` false), and ``common_action`` is the card-converted action, scaled
+by the fixed bounds but not clipped (the builder clips it).
 
 Files are written to ``<file>.tmp`` and moved into place with :func:`os.replace` on close, so a
 reader never sees a half-written file. Every problem found while reading (truncated or corrupt
@@ -199,6 +208,8 @@ class Episode:
     sim_qvel: np.ndarray | None = None
     sim_model_xml: str | None = None
     source: str = ""
+    #: ``(T, 8)``: the common state of an end-effector-only episode (None: from the joints)
+    state: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         where = f"{self.source or '<memory>'}, episode_{self.meta.episode_id}"
@@ -208,6 +219,17 @@ class Episode:
         if steps == 0:
             raise RecordingError(f"{where}, field 'joint_positions': episode has zero steps")
         dof = len(self.meta.joint_names)
+        if self.state is not None:
+            state = float_field(self.state, 2, where, "state")
+            _expect_shape(where, "state", state, (steps, 8))
+            expect_finite(where, "state", state)
+            object.__setattr__(self, "state", state)
+            dof = 0  # end-effector only: the joint arrays have no columns
+            if self.gripper_qpos.shape[1]:
+                raise RecordingError(
+                    f"{where}, field 'gripper_qpos': an end-effector-only episode (with 'state') "
+                    f"has no joint arrays, found {self.gripper_qpos.shape[1]} columns"
+                )
         _expect_shape(where, "joint_positions", self.joint_positions, (steps, dof))
         _expect_shape(where, "joint_velocities", self.joint_velocities, (steps, dof))
         _expect_shape(where, "common_action", self.common_action, (steps, 7))
@@ -237,6 +259,11 @@ class Episode:
     @property
     def dof(self) -> int:
         return int(self.joint_positions.shape[1])
+
+    @property
+    def has_joints(self) -> bool:
+        """False for an end-effector-only episode (its ``state`` stands in for the joints)."""
+        return self.state is None
 
 
 def float_field(
@@ -399,6 +426,8 @@ class RecordingWriter:
         group = self._file.create_group(f"episode_{meta.episode_id}")
         for name in _STEP_ARRAYS:
             group.create_dataset(name, data=getattr(episode, name))
+        if episode.state is not None:
+            group.create_dataset("state", data=episode.state)
         images = group.create_group("images")
         for camera, frames in episode.images.items():
             images.create_dataset(
@@ -425,6 +454,7 @@ class RecordingWriter:
         for key in _META_ATTRS:
             value = getattr(meta, key)
             group.attrs[key] = list(value) if key == "joint_names" else value
+        group.attrs["has_joints"] = episode.has_joints
         self._ids.add(meta.episode_id)
         self._file.flush()
 
@@ -565,6 +595,7 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
                 f"{where}, attribute 'episode_id': expected {episode_id} (the group name), "
                 f"found {meta.episode_id}"
             )
+        state = group["state"][()] if "state" in group else None
         frames: dict[str, np.ndarray] = {}
         if images and "images" in group:
             for camera, dataset in group["images"].items():
@@ -586,6 +617,7 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
             sim_qvel=sim_qvel,
             sim_model_xml=model_xml,
             source=str(path),
+            state=state,
             **arrays,
         )
     except (OSError, KeyError, RuntimeError) as exc:

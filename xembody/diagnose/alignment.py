@@ -270,7 +270,8 @@ def tracking_from_recordings(
     raw_dir: str, robot: str, *, max_episodes: int | None = None
 ) -> tuple[float, float, int]:
     """``(gain, correlation, lag)`` of ``robot``'s native recordings under ``raw_dir``: the TCP
-    by URDF FK of ``joint_positions`` against the commanded ``common_action`` translation."""
+    by URDF FK of ``joint_positions`` (an end-effector-only episode: its stored state) against
+    the commanded ``common_action`` translation."""
     from xembody.collect.recording import list_recordings, read_header, read_recording
     from xembody.errors import DatasetError
     from xembody.normalize.state import tcp_poses
@@ -282,7 +283,10 @@ def tracking_from_recordings(
         if read_header(path).robot != robot:
             continue
         for episode in read_recording(path, images=False, sim=False):
-            positions.append(tcp_poses(config, episode.joint_positions)[:, :3, 3])
+            if episode.state is not None:  # end-effector only: the stored TCP, no joints
+                positions.append(episode.state[:, :3])
+            else:
+                positions.append(tcp_poses(config, episode.joint_positions)[:, :3, 3])
             commanded.append(episode.common_action)
             if max_episodes is not None and len(positions) >= max_episodes:
                 break

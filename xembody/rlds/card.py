@@ -133,7 +133,8 @@ Each example is one episode (RLDS): `steps` with `observation/{{image, wrist_ima
 joint_state, object_state, timestamp}}` (`joint_state_mask` in `all`), `action`, `raw_action`,
 `reward`, `discount`, `is_first`, `is_last`, `is_terminal`, `language_instruction`, and
 `episode_metadata/{{embodiment, task, success, terminated, episode_id, session_id, file_path,
-start, dof, raw_action_dim, object_state_dim, action_mask, has_image, has_wrist_image}}`.
+start, dof, raw_action_dim, object_state_dim, action_mask, has_image, has_wrist_image,
+has_joint_state}}`.
 Cameras: {camera_text}. Every float step feature is float32.
 
 {_table(rows)}

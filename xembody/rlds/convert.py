@@ -15,6 +15,11 @@ Formulas (also in the dataset card), for an episode of ``T`` steps:
   (zero motion, the last gripper target).
 - ``action[t] = clip(raw[t] / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`` (gripper in [0, 1]).
 
+End-effector-only episodes (a recording's ``state``, no joints; ingested through an embodiment
+card) keep their recorded ``state`` and ``common_action`` (scaled by the bounds above, clipped
+here); ``observation/joint_state`` is zeros and ``episode_metadata/has_joint_state`` false (in
+``xdemo/all`` also ``joint_state_mask``).
+
 Stored precision: every float step feature is float32 (:mod:`xembody.rlds.features`);
 ``raw_action`` and ``object_state`` are zero-padded to fixed widths.
 """
@@ -91,6 +96,8 @@ def convert_numeric(
     """
     from xembody.normalize.steps import steps_from_joints
 
+    if episode.state is not None:
+        return _convert_recorded(episode, rotation)
     # the commanded opening (common_action[:, 6]), not the reached one
     steps = steps_from_joints(
         config,
@@ -104,6 +111,21 @@ def convert_numeric(
         action=np.asarray(steps.scaled.scaled, dtype=np.float32),
         clipped_count=steps.scaled.clipped_count,
         outlier_count=steps.scaled.outlier_count,
+    )
+
+
+def _convert_recorded(episode: Episode, rotation: str) -> ConvertedEpisode:
+    """An end-effector-only episode: its recorded state, its recorded action clipped."""
+    from xembody.normalize.scaling import ActionScaler
+
+    scaler = ActionScaler(rotation=rotation)
+    scaled = scaler.scale(episode.common_action * scaler.bounds)
+    assert episode.state is not None  # the caller's test
+    return ConvertedEpisode(
+        state=np.asarray(episode.state, dtype=np.float32),
+        action=np.asarray(scaled.scaled, dtype=np.float32),
+        clipped_count=scaled.clipped_count,
+        outlier_count=scaled.outlier_count,
     )
 
 
@@ -222,7 +244,8 @@ def episode_example(
         else:
             frames[camera] = np.zeros((T, *image_size, 3), dtype=np.uint8)
     joint_state = np.zeros((T, joint_dim), dtype=np.float32)
-    joint_state[:, : config.dof] = episode.joint_positions
+    if episode.has_joints:
+        joint_state[:, : config.dof] = episode.joint_positions
     raw_action = _padded(episode.raw_action, T, RAW_ACTION_DIM)
     object_state = _padded(episode.object_state, T, OBJECT_STATE_DIM)
     timestamps = np.asarray(episode.timestamps, dtype=np.float32)
@@ -232,7 +255,7 @@ def episode_example(
     problems = check_flags(is_first, is_last, is_terminal)
     if problems:  # pragma: no cover - constructed above; kept as the documented invariant
         raise XEmbodyError(f"{meta.key}: {'; '.join(problems)}")
-    mask = np.arange(joint_dim) < config.dof
+    mask = (np.arange(joint_dim) < config.dof) & episode.has_joints
     steps = []
     for t in range(T):
         observation: dict[str, Any] = {camera: frames[camera][t] for camera in cameras}
@@ -278,6 +301,7 @@ def episode_example(
             "action_mask": np.asarray(config.action_mask, dtype=np.bool_),
             "has_image": main_cam is not None,
             "has_wrist_image": wrist_cam is not None,
+            "has_joint_state": episode.has_joints,
         },
     }
 

@@ -62,6 +62,9 @@ METADATA_DOCS: dict[str, str] = {
     "episode_metadata/action_mask": "registry action_mask: true for an action dimension the "
     "embodiment commands; false dims (e.g. fetch's rotation) carry no command and are left out "
     "of losses, pooled statistics and cross-embodiment checks",
+    "episode_metadata/has_joint_state": "false: an end-effector-only episode (ingested through "
+    "an embodiment card from data without joints); observation/joint_state is zeros, not a "
+    "measurement",
     "episode_metadata/start": "how the robot was placed at reset: 'canonical' (IK to the task's "
     "start TCP pose) or 'native' (robosuite's initial joints)",
 }
@@ -177,6 +180,9 @@ def tfds_features(layout: FeatureLayout) -> Any:
         "has_image": f.Scalar(dtype=np.bool_, doc="false: observation/image is all zeros"),
         "has_wrist_image": f.Scalar(
             dtype=np.bool_, doc="false: observation/wrist_image is all zeros (no wrist camera)"
+        ),
+        "has_joint_state": f.Scalar(
+            dtype=np.bool_, doc=METADATA_DOCS["episode_metadata/has_joint_state"]
         ),
     }
     return f.FeaturesDict({"steps": f.Dataset(steps), "episode_metadata": f.FeaturesDict(metadata)})

@@ -5,7 +5,9 @@ TCP poses by URDF forward kinematics of the stored ``observation/joint_state`` (
 columns), and ``recomputed[episode_id]  # (T, 7)``, the raw (unscaled, unclipped) action implied by
 those poses (docs/conventions.md formulas; the gripper dimension is the stored commanded opening, which
 joint positions cannot reproduce; the last step is zero motion). Episodes of robots missing from
-the registry, or with non-finite joints, have neither.
+the registry, with non-finite joints, or without joint state (end-effector only:
+``episode_metadata/has_joint_state`` false), have neither; the checks that need the joints report
+those episodes as ``n/a`` (:func:`without_joints`), never as passed.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 
 from xembody.robots.config import RobotConfig
 from xembody.validate.episodes import EpisodeData, LoadedDataset
+from xembody.validate.report import Finding
 
 #: Per-dimension bounds of the stored action (docs/conventions.md, "7-D action"): scaled = raw / bound.
 ACTION_BOUNDS = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0])
@@ -65,9 +68,33 @@ class Context:
         return config.dof if config is not None else None
 
 
+def has_joint_state(ep: EpisodeData) -> bool:
+    """False for an end-effector-only episode (no ``joint_state``, or metadata saying so)."""
+    flag = ep.metadata.get("has_joint_state")
+    return ep.joint_state is not None and (flag is None or bool(flag))
+
+
+def without_joints(ctx: Context, check_id: str) -> list[Finding]:
+    """``n/a`` findings of ``check_id``: per embodiment, the episodes without joint state (a check
+    that needs the joints says it did not look at them, rather than passing them)."""
+    findings = []
+    for name, episodes in ctx.episodes.items():
+        missing = [ep for ep in episodes if not has_joint_state(ep)]
+        if missing:
+            summary = (
+                f"not applicable to {len(missing)} of {len(episodes)} episode(s): no joint state "
+                f"(end-effector only, e.g. {missing[0].episode_id}); not checked"
+            )
+            findings.append(Finding(check_id, name, "n/a", summary, len(missing)))
+    return findings
+
+
 def arm_joints(ep: EpisodeData, dof: int) -> np.ndarray | None:
     """``q  # (T, dof)`` of ``ep`` (padding dropped), or None when absent or too narrow."""
-    if ep.joint_state is None or ep.joint_state.ndim != 2 or ep.joint_state.shape[1] < dof:
+    if not has_joint_state(ep):
+        return None
+    assert ep.joint_state is not None  # has_joint_state
+    if ep.joint_state.ndim != 2 or ep.joint_state.shape[1] < dof:
         return None
     return np.asarray(ep.joint_state[:, :dof], dtype=np.float64)
 
@@ -121,6 +148,8 @@ __all__ = [
     "STATE_DIMS",
     "Context",
     "arm_joints",
+    "has_joint_state",
     "make_context",
     "recompute_raw",
+    "without_joints",
 ]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from xembody.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context
+from xembody.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context, without_joints
 from xembody.validate.report import ALL, Finding, check
 
 #: |norm - 1| above this is not a unit quaternion (state is float32).
@@ -153,7 +153,7 @@ def check_clipping(ctx: Context) -> list[Finding]:
                 {"metadata": recorded, "recomputed": total},
             )
         )
-    return findings
+    return findings + without_joints(ctx, "numbers.clipping")
 
 
 @check("numbers.gripper", "action", "state")

@@ -13,7 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from xembody.validate.context import ACTION_BOUNDS, ACTION_DIMS, Context, arm_joints
+from xembody.validate.context import (
+    ACTION_BOUNDS,
+    ACTION_DIMS,
+    Context,
+    arm_joints,
+    without_joints,
+)
 from xembody.validate.episodes import EpisodeData
 from xembody.validate.report import Finding, Severity, check
 
@@ -75,10 +81,12 @@ def check_joint_limits(ctx: Context) -> list[Finding]:
         limits = np.asarray(config.joint_limits)  # (dof, 2)
         worst = np.zeros(config.dof)
         first: dict[int, str] = {}
+        checked = 0
         for ep in episodes:
             q = arm_joints(ep, config.dof)
             if q is None:
                 continue
+            checked += 1
             over = np.maximum(limits[:, 0] - q, q - limits[:, 1])  # (T, dof), > 0 outside
             over = np.where(np.isfinite(over), over, 0.0)
             worst = np.maximum(worst, over.max(axis=0))
@@ -89,6 +97,8 @@ def check_joint_limits(ctx: Context) -> list[Finding]:
                         f"{config.joint_names[j]} = {q[t, j]:+.4f} outside "
                         f"[{limits[j, 0]:+.4f}, {limits[j, 1]:+.4f}] at {ep.where(t)}"
                     )
+        if not checked:
+            continue  # no joint state: without_joints says so
         errors = [first[j] for j in sorted(first)]
         slight = [
             config.joint_names[j] for j in np.flatnonzero((worst > 0) & (worst <= JOINT_LIMIT_TOL))
@@ -111,7 +121,7 @@ def check_joint_limits(ctx: Context) -> list[Finding]:
             margin = -worst.max() if worst.size else 0.0
             summary = f"all {config.dof} joints inside the URDF limits (closest {margin:.3f})"
             findings.append(Finding("physics.joint_limits", name, "info", summary, margin))
-    return findings
+    return findings + without_joints(ctx, "physics.joint_limits")
 
 
 @check("physics.workspace", "state")
@@ -207,7 +217,7 @@ def check_fk(ctx: Context) -> list[Finding]:
                 f"{pos_err * 1000:.3g} mm, {rot_err:.3g} rad (first at {ep.where(t)})" + hint
             )
         findings.append(Finding("physics.fk", name, "error" if bad else "info", summary, value))
-    return findings
+    return findings + without_joints(ctx, "physics.fk")
 
 
 @check("physics.actions", "stored_action", "joint_state")
@@ -256,7 +266,7 @@ def check_actions(ctx: Context) -> list[Finding]:
                 f"(max error {err.max():.1g} scaled); last step zero motion"
             )
             findings.append(Finding("physics.actions", name, "info", summary, value))
-    return findings
+    return findings + without_joints(ctx, "physics.actions")
 
 
 @check("physics.integration", "stored_state", "stored_action")

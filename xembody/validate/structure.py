@@ -17,7 +17,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from xembody.validate.context import Context
+from xembody.validate.context import Context, has_joint_state
 from xembody.validate.episodes import EpisodeData
 from xembody.validate.report import ALL, Finding, Severity, check, examples, outcome
 
@@ -178,11 +178,11 @@ def check_metadata(ctx: Context) -> list[Finding]:
                 if np.any(pad != 0):
                     problems.append(f"{ep.episode_id}: joint_state padding is not zero")
             if ep.joint_state_mask is not None:
-                want = np.arange(ep.joint_state_mask.shape[1]) < config.dof
+                joints = has_joint_state(ep)
+                want = (np.arange(ep.joint_state_mask.shape[1]) < config.dof) & joints
                 if not np.all(ep.joint_state_mask == want[None]):
-                    problems.append(
-                        f"{ep.episode_id}: joint_state_mask is not {config.dof} x true then false"
-                    )
+                    expected = f"{config.dof} x true then false" if joints else "all false"
+                    problems.append(f"{ep.episode_id}: joint_state_mask is not {expected}")
             mask = ep.metadata.get("action_mask")
             if mask is not None and tuple(bool(m) for m in np.ravel(mask)) != config.action_mask:
                 problems.append(

@@ -11,7 +11,9 @@ recorded; cameras are named ``image`` / ``wrist_image`` as the build names them.
 Not in a recording, so not applicable: the TFDS feature spec, splits, statistics files, per-step
 ``is_first``/``is_last``/``is_terminal`` and the per-episode metadata of a build; and every check
 that compares a stored state or action with the joints (here both are derived from the joints,
-so such a comparison could not fail).
+so such a comparison could not fail). End-effector-only episodes (ingested through a card) are
+the exception: their state and action are stored, not derived, so a directory that holds one
+provides ``stored_state`` and ``stored_action``; their joint state is absent.
 """
 
 from __future__ import annotations
@@ -65,6 +67,7 @@ class RawReader:
         episodes: list[EpisodeData] = []
         unreadable: list[str] = []
         cameras_seen = False
+        stored = False
         for path in list_recordings(root):
             try:
                 header = read_header(path)
@@ -92,6 +95,7 @@ class RawReader:
                         cameras_seen = True
                         steps.update(image_summary(camera, ep.images[name]))
                 T = ep.num_steps
+                stored |= not ep.has_joints
                 episodes.append(
                     EpisodeData(
                         split="raw",
@@ -106,9 +110,10 @@ class RawReader:
                             "dof": ep.dof,
                             "has_image": named["image"] is not None,
                             "has_wrist_image": named["wrist_image"] is not None,
+                            "has_joint_state": ep.has_joints,
                         },
                         state=None if converted is None else converted.state,
-                        joint_state=ep.joint_positions,
+                        joint_state=ep.joint_positions if ep.has_joints else None,
                         joint_state_mask=None,
                         action=None if converted is None else converted.action,
                         reward=ep.reward,
@@ -122,6 +127,8 @@ class RawReader:
                     )
                 )
         lacks = LACKS | (frozenset() if cameras_seen else {"images"})
+        if stored:
+            lacks -= {"stored_state", "stored_action"}
         return LoadedDataset(
             name=str(root),
             config="raw",

@@ -247,11 +247,14 @@ def _episode(split: str, ep: Mapping[str, Any]) -> EpisodeData:
     language = take("language_instruction")
     if language is not None:
         language = np.array([_text(v) for v in language], dtype=object)
+    joint_state = take("joint_state")
+    if meta.get("has_joint_state") is False:  # end-effector only: zeros, not a measurement
+        joint_state = None
     return EpisodeData(
         split=split,
         metadata=meta,
         state=take("state"),
-        joint_state=take("joint_state"),
+        joint_state=joint_state,
         joint_state_mask=take("joint_state_mask"),
         action=take("action"),
         reward=take("reward"),

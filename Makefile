@@ -26,6 +26,7 @@ demo: install
 lint: install
 	$(VENV)/bin/ruff check xembody tests benchmarks
 	$(VENV)/bin/ruff format --check xembody tests benchmarks
+	$(VENV)/bin/lint-imports
 
 format: install
 	$(VENV)/bin/ruff format xembody tests benchmarks

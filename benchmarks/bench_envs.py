@@ -43,7 +43,7 @@ def xembody_rate() -> tuple[float, Any]:
 
 
 def robosuite_rate() -> float:
-    from xembody._runtime import import_robosuite
+    from xembody.sim.runtime import import_robosuite
 
     rs = import_robosuite()
     env = rs.make(

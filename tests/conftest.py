@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from xembody.robots.convex_pieces import CACHE_ENV
+from xembody.sim.convex_pieces import CACHE_ENV
 
 
 @pytest.fixture(autouse=True, scope="session")

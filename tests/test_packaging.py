@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: top-level modules of the heavy extras (what the core must never import)
 HEAVY = (
     "tensorflow", "tensorflow_datasets", "tensorflow_metadata", "robosuite", "mujoco", "torch",
-    "gymnasium", "gymnasium_robotics", "h5py", "pyarrow", "PIL", "cv2", "matplotlib",
+    "gymnasium", "gymnasium_robotics", "pyarrow", "PIL", "cv2", "matplotlib",
     "apache_beam", "absl", "etils", "pytorch_kinematics",
 )  # fmt: skip
 

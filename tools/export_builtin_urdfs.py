@@ -120,8 +120,8 @@ def _workspace(kin, table: dict, q_home: np.ndarray, rng: np.random.Generator): 
 
 def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig, dict]:
     from xembody.robots.kinematics import Kinematics
-    from xembody.robots.mjcf_export import export_serial_urdf
-    from xembody.robots.sim_reference import (
+    from xembody.sim.mjcf_export import export_serial_urdf
+    from xembody.sim.reference import (
         BASE_BODY,
         GRIPPER_PREFIX,
         ROBOT_PREFIX,
@@ -242,13 +242,13 @@ def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig
 
 
 def _robosuite_version() -> str:
-    from xembody._runtime import import_robosuite
+    from xembody.sim.runtime import import_robosuite
 
     return str(import_robosuite().__version__)
 
 
 def main(argv: list[str] | None = None) -> int:
-    from xembody.robots.sim_reference import ROBOSUITE_ROBOTS
+    from xembody.sim.reference import ROBOSUITE_ROBOTS
 
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--only", nargs="*", choices=sorted(ROBOSUITE_ROBOTS), default=None)

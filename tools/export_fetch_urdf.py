@@ -3,10 +3,10 @@
     .venv/bin/python tools/export_fetch_urdf.py [--dry-run]
 
 1. build gymnasium-robotics' FetchPickAndPlace scene as xembody runs it
-   (:func:`xembody.robots.fetch_reference.build_fetch_env`: 20 Hz, torso at its lower limit);
+   (:func:`xembody.sim.fetch_reference.build_fetch_env`: 20 Hz, torso at its lower limit);
 2. export the chain ``robot0:torso_lift_link -> robot0:gripper_link`` (the seven arm joints) from
    the compiled MuJoCo model to ``xembody/robots/urdf/fetch.urdf`` with
-   :func:`xembody.robots.mjcf_export.export_serial_urdf` (names minus ``robot0:``);
+   :func:`xembody.sim.mjcf_export.export_serial_urdf` (names minus ``robot0:``);
 3. ``T_canonical_urdfbase``: the torso link in the canonical frame (origin at the
    ``robot0:shoulder_pan_link`` mount, base-link axes), measured in the sim;
 4. ``T_ee_tcp``: the grip site ``robot0:grip`` with the TCP axes derived from the finger geoms
@@ -60,10 +60,10 @@ def build_entry(*, write_urdf: bool) -> tuple[RobotConfig, dict]:
     import gymnasium_robotics
     import mujoco
 
-    from xembody.robots import fetch_reference as ref
+    from xembody.sim import fetch_reference as ref
     from xembody.robots.kinematics import Kinematics
-    from xembody.robots.mjcf_export import export_serial_urdf
-    from xembody.robots.sim_reference import tcp_axes_from_geometry
+    from xembody.sim.mjcf_export import export_serial_urdf
+    from xembody.sim.reference import tcp_axes_from_geometry
 
     sim = ref.FetchSimReference("FetchPickAndPlace")
     exported = export_serial_urdf(

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from xembody.robots.sim_reference import ROBOSUITE_ROBOTS
+from xembody.sim.reference import ROBOSUITE_ROBOTS
 
 ROOT = Path(__file__).resolve().parents[1]
 REGISTRY = ROOT / "xembody" / "embodiment_registry.json"
@@ -52,9 +52,9 @@ def _geom_frame(sim, geom: int) -> tuple[np.ndarray, np.ndarray]:  # type: ignor
 def graft(name: str, robot: str) -> tuple[str, list[dict]]:
     import mujoco
 
-    from xembody.robots.mjcf_export import export_serial_urdf, matrix_to_rpy
+    from xembody.sim.mjcf_export import export_serial_urdf, matrix_to_rpy
     from xembody.robots.registry import load_registry
-    from xembody.robots.sim_reference import GRIPPER_PREFIX, sim_reference
+    from xembody.sim.reference import GRIPPER_PREFIX, sim_reference
 
     config = load_registry()[name]
     sim = sim_reference(robot)
@@ -141,7 +141,7 @@ def _oriented(name: str, entry: dict, pads: list[dict]) -> list[dict]:
     from xembody.robots.config import RobotConfig
     from xembody.robots.pads import pad_gap
     from xembody.robots.registry import format_registry_json, parse_registry_text
-    from xembody.robots.sim_reference import sim_reference
+    from xembody.sim.reference import sim_reference
 
     sim = sim_reference(ROBOTS[name])
     open_q = sim.open_gripper_qpos()
@@ -164,7 +164,7 @@ def _reset_gap(name: str) -> float:
     """The pad gap (m) at robosuite's reset positions of the gripper joints."""
     from xembody.robots.pads import pad_gap
     from xembody.robots.registry import load_registry
-    from xembody.robots.sim_reference import sim_reference
+    from xembody.sim.reference import sim_reference
 
     sim = sim_reference(ROBOTS[name])
     q0 = np.asarray(sim.gripper_model.init_qpos, dtype=np.float64)
@@ -178,7 +178,7 @@ def check(name: str, robot: str) -> tuple[float, tuple[float, float]]:
 
     from xembody.robots.pads import pad_gap
     from xembody.robots.registry import load_registry
-    from xembody.robots.sim_reference import sim_reference, tcp_axes_from_geometry
+    from xembody.sim.reference import sim_reference, tcp_axes_from_geometry
 
     config = load_registry()[name]
     sim = sim_reference(robot)

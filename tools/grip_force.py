@@ -5,7 +5,7 @@ normal forces of the gripper's contacts on the cube (MuJoCo ``mj_contactForce``)
 sums over ``--episodes`` episodes (seeds 1000...) and the expert's successes. With
 ``--finger-cap N`` the gripper's actuator force limits are set to +-N first (to try a stronger
 grip). The measurements behind README "Known limits" (Jaco's fingers) and the own-gripper force
-cap (``xembody.robots.sim_urdf.GRIP_FORCE``). Example::
+cap (``xembody.sim.urdf_mjcf.GRIP_FORCE``). Example::
 
     python tools/grip_force.py --task Lift --robots panda,ur5e,kinova3,iiwa,jaco
 """

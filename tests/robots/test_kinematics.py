@@ -24,8 +24,8 @@ from xembody.errors import KinematicsError, URDFError
 from xembody.robots import get_robot, load_registry
 from xembody.robots.config import RobotConfig
 from xembody.robots.kinematics import Kinematics, kinematics_for, rotation_error
-from xembody.robots.mjcf_export import export_serial_urdf
 from xembody.robots.transforms import Transform, matrix_to_rpy, rpy_to_matrix
+from xembody.sim.mjcf_export import export_serial_urdf
 
 ROBOTS = ("panda", "ur5e", "jaco")  # public URDF, 6-DoF exported, 7-DoF exported
 

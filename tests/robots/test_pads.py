@@ -15,7 +15,7 @@ from xembody.robots.registry import load_registry
 def test_pad_gap_equals_the_simulators_pad_boxes(name: str) -> None:
     import mujoco
 
-    from xembody.robots.sim_reference import sim_reference, tcp_axes_from_geometry
+    from xembody.sim.reference import sim_reference, tcp_axes_from_geometry
 
     config = load_registry()[name]
     assert config.simulator is not None

@@ -10,8 +10,9 @@ import pytest
 from xembody.cli import main
 from xembody.errors import ConfigError
 from xembody.robots import get_robot, load_registry
-from xembody.robots.check import POS_TOL_MM, ROT_TOL_DEG, CheckReport, check_robot, check_robots
-from xembody.robots.sim_reference import (
+from xembody.robots.transforms import Transform
+from xembody.sim.check import POS_TOL_MM, ROT_TOL_DEG, CheckReport, check_robot, check_robots
+from xembody.sim.reference import (
     BASE_BODY,
     GRIPPER_PREFIX,
     ROBOSUITE_ROBOTS,
@@ -19,7 +20,6 @@ from xembody.robots.sim_reference import (
     sim_reference,
     tcp_axes_from_geometry,
 )
-from xembody.robots.transforms import Transform
 
 BUILTINS = tuple(ROBOSUITE_ROBOTS)
 SAMPLES = 50
@@ -62,7 +62,7 @@ def test_entry_matches_the_simulator(name: str) -> None:
         j.removeprefix(GRIPPER_PREFIX) for j in sim.gripper_joints
     )
     if c.urdf.startswith("package:xembody/"):
-        from xembody.robots.mjcf_export import export_serial_urdf
+        from xembody.sim.mjcf_export import export_serial_urdf
 
         assert c.joint_names == tuple(j.removeprefix(ROBOT_PREFIX) for j in sim.arm_joints)
         ex = export_serial_urdf(

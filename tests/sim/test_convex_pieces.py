@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from xembody.errors import URDFError
-from xembody.robots.convex_pieces import convex_pieces
+from xembody.sim.convex_pieces import convex_pieces
 
 
 def _l_shape(path: Path) -> Path:
@@ -69,7 +69,7 @@ def test_an_unwritable_cache_is_a_clear_error(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from xembody.errors import ConfigError
-    from xembody.robots.convex_pieces import CACHE_ENV
+    from xembody.sim.convex_pieces import CACHE_ENV
 
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")

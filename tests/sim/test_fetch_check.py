@@ -9,8 +9,9 @@ import pytest
 
 from xembody.cli import main
 from xembody.robots import get_robot
-from xembody.robots.check import POS_TOL_MM, ROT_TOL_DEG, check_robot
-from xembody.robots.fetch_reference import (
+from xembody.robots.transforms import Transform
+from xembody.sim.check import POS_TOL_MM, ROT_TOL_DEG, check_robot
+from xembody.sim.fetch_reference import (
     ARM_JOINTS,
     PREFIX,
     TORSO_JOINT,
@@ -19,7 +20,6 @@ from xembody.robots.fetch_reference import (
     build_fetch_env,
     fetch_sim_reference,
 )
-from xembody.robots.transforms import Transform
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_entry_matches_the_simulator(sim: FetchSimReference) -> None:
 
 def test_shipped_urdf_is_the_export(sim: FetchSimReference) -> None:
     """The committed URDF is what tools/export_fetch_urdf.py writes from the compiled model."""
-    from xembody.robots.mjcf_export import export_serial_urdf
+    from xembody.sim.mjcf_export import export_serial_urdf
 
     exported = export_serial_urdf(
         sim.model, PREFIX + "torso_lift_link", PREFIX + "gripper_link", robot_name="fetch",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import pytest
 
-from xembody.envs.overlaps import persistent_overlaps
+from xembody.sim.overlaps import persistent_overlaps
 
 #: ``hub`` turns about z inside ``housing`` (a sphere on the axis: always inside the box); ``arm``
 #: swings a box past ``post``, touching it in some configurations only.

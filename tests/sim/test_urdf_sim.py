@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 
 from xembody.errors import ConfigError, EnvError, URDFError, XEmbodyError
-from xembody.robots.register import Registration, register_robot
+from xembody.robots.register import Registration
 from xembody.robots.registry import REGISTRY_ENV
 from xembody.robots.transforms import Transform
+from xembody.sim.register import register_simulated_robot
 
 ERD = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
 PANDA = ERD / "panda_description/urdf/panda.urdf"
@@ -39,7 +40,7 @@ def user_registry(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def _register(name: str, urdf: Path, ee_link: str, **kw: Any) -> Registration:
     kw.setdefault("gripper_width", (0.0, 0.08))
-    return register_robot(name, urdf=urdf, ee_link=ee_link, simulate=True, **kw)
+    return register_simulated_robot(name, urdf=urdf, ee_link=ee_link, **kw)
 
 
 def test_register_env_collect_build(user_registry: Path, tmp_path: Path) -> None:
@@ -60,7 +61,7 @@ def test_register_env_collect_build(user_registry: Path, tmp_path: Path) -> None
     # the grip site of the attached gripper is the TCP: 97 mm out along panda_link8's z axis
     assert np.allclose(cfg.T_ee_tcp.translation, [0.0, 0.0, 0.097], atol=1e-3)
 
-    from xembody.robots.check import check_robot
+    from xembody.sim.check import check_robot
 
     assert check_robot(cfg, samples=20).passed
 
@@ -154,8 +155,8 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
     import mujoco
 
     import xembody.envs as envs
-    from xembody.robots.check import check_robot
-    from xembody.robots.sim_urdf import GRIP_FORCE
+    from xembody.sim.check import check_robot
+    from xembody.sim.urdf_mjcf import GRIP_FORCE
 
     result = _register("jaw_arm", Z1, "link06", **Z1_JAW)
     cfg = result.config
@@ -256,8 +257,8 @@ def test_jaw_gap_of_prismatic_fingers_is_twice_the_finger_travel() -> None:
     hand: the measured gap is 0-80 mm, a line within 0.1 mm."""
     from scipy.spatial.transform import Rotation
 
-    from xembody.robots.jaw_gap import measure_jaw_gap
-    from xembody.robots.sim_urdf import compile_arm
+    from xembody.sim.jaw_gap import measure_jaw_gap
+    from xembody.sim.urdf_mjcf import compile_arm
 
     T = np.eye(4)
     T[:3, :3] = Rotation.from_euler("z", -45, degrees=True).as_matrix()  # the hand's turn on link8
@@ -280,7 +281,7 @@ def test_armature_scaled_to_the_motors() -> None:
     0.14, SO-101 (10 N m) 0.016."""
     import xml.etree.ElementTree as ET
 
-    from xembody.robots.sim_urdf import armature_scale, compile_arm
+    from xembody.sim.urdf_mjcf import armature_scale, compile_arm
 
     assert armature_scale((87.0,) * 4 + (12.0,) * 3) == 1.0
     assert armature_scale((30.0, 60.0, 30.0, 30.0, 30.0, 30.0)) == pytest.approx(0.375**2)
@@ -316,7 +317,7 @@ def test_fixed_jaw_on_the_hand_link() -> None:
 
 
 def compile_arm_so101() -> Any:
-    from xembody.robots.sim_urdf import compile_arm
+    from xembody.sim.urdf_mjcf import compile_arm
 
     return compile_arm(
         SO101, base_link="base_link", ee_link="gripper_frame_link", joint_names=SO101_JOINTS,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 from xembody.cli._common import add_command, add_registry, picked
@@ -187,7 +188,6 @@ def _transform(flag: str, values: Sequence[str]) -> Any:
 
 def _register(args: argparse.Namespace) -> int:
     from xembody.errors import UsageError
-    from xembody.robots.register import register_robot
     from xembody.robots.transforms import IDENTITY
 
     width = None
@@ -225,7 +225,15 @@ def _register(args: argparse.Namespace) -> int:
         else _transform("--base-transform", args.base_transform)
     )
     tcp = IDENTITY if args.tcp_offset is None else _transform("--tcp-offset", args.tcp_offset)
-    result = register_robot(
+    if args.simulate:
+        from xembody.sim.register import register_simulated_robot
+
+        register: Any = partial(register_simulated_robot, gripper=args.gripper)
+    else:
+        from xembody.robots.register import register_robot
+
+        register = register_robot
+    result = register(
         args.name,
         gripper_width=width,
         gripper_qpos=qpos,
@@ -234,7 +242,7 @@ def _register(args: argparse.Namespace) -> int:
         base_transform=base,
         tcp_offset=tcp,
         **picked(args, "urdf", "ee_link", "base_link", "gripper_joints", "registry",
-                 "description", "simulate", "gripper"),
+                 "description"),
     )  # fmt: skip
     print("\n".join(result.summary_lines()))
     return 0
@@ -276,7 +284,7 @@ def _check(args: argparse.Namespace) -> int:
             raise UsageError("robots check --all: no embodiment with a robosuite simulator")
     else:
         configs = [reg[args.name]]
-    from xembody.robots.check import check_robots
+    from xembody.sim.check import check_robots
 
     report = check_robots(configs, samples=args.samples, seed=args.seed)
     print(report.table())
@@ -329,7 +337,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         names += [n for n in BUILTIN_SIM_ROBOTS if n not in names]
     else:
         names = [resolve_robot(args.name, args.registry).name]
-    from xembody.envs.tasks import get_task
+    from xembody.tasks import get_task
 
     get_task(args.task)  # unknown task: one line naming the known ones
     reports = [

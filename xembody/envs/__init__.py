@@ -13,7 +13,7 @@ from xembody._lazy import lazy_exports
 from xembody.envs.fetch import register_fetch_envs
 from xembody.envs.registration import env_id, env_ids, register_all, register_envs
 from xembody.envs.robots import BUILTIN_SIM_ROBOTS, resolve_robot
-from xembody.envs.tasks import TASKS, TaskSpec, get_task
+from xembody.tasks import TASKS, TaskSpec, get_task
 
 if TYPE_CHECKING:
     from xembody.envs.env import XEmbodyEnv

@@ -1,7 +1,7 @@
 """Calibration of the common action on a simulated robot: does one command move every arm alike?
 
 From a fixed start pose in the task's workspace (TCP pointing down at the task's
-:attr:`~xembody.envs.tasks.TaskSpec.calibration_position`, the canonical base frame; Lift: 16 cm
+:attr:`~xembody.tasks.TaskSpec.calibration_position`, the canonical base frame; Lift: 16 cm
 above the table's centre line), each of the six motion axes gets a constant command for ``steps`` steps,
 then ``settle`` steps of zero command. The achieved TCP motion (URDF FK of the joint state) is
 compared with the commanded one:

@@ -31,7 +31,7 @@ objects have the same distribution in the canonical frame on every arm.
 
 Start (docs/conventions.md, "Task geometry"): with ``start="canonical"`` (the default) every reset
 places the arm by inverse kinematics on its registry URDF at the task's start TCP pose
-(:attr:`~xembody.envs.tasks.TaskSpec.start_position`, gripper pointing down) moved by a seeded
+(:attr:`~xembody.tasks.TaskSpec.start_position`, gripper pointing down) moved by a seeded
 perturbation that depends only on the episode seed, so every arm starts from the same TCP pose for
 the same seed. ``start="native"`` keeps robosuite's initial joints and its joint noise.
 """
@@ -46,11 +46,11 @@ import numpy as np
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix, rigid_inverse
 from xembody.envs.control import matrix_to_rotvec
 from xembody.envs.gripper_control import GripperCalibration, GripperServo, calibrate_gripper
-from xembody.envs.overlaps import Overlap
 from xembody.envs.rendering import apply_fast_rendering
 from xembody.envs.robots import SimRobot, resolve_robot
-from xembody.envs.tasks import TaskSpec, get_task
 from xembody.errors import EnvError, check_choice
+from xembody.sim.overlaps import Overlap
+from xembody.tasks import TaskSpec, get_task
 
 #: Observation key -> robosuite camera name.
 CAMERAS: dict[str, str] = {"image": "agentview", "wrist_image": "robot0_eye_in_hand"}
@@ -136,7 +136,7 @@ class XEmbodyEnv(SimArmEnv):
         )
         self._check_gripper_joints()
         #: body pairs of a registered URDF arm's model that penetrate at every joint configuration,
-        #: excluded from collision (:mod:`xembody.envs.overlaps`); the built-ins have none
+        #: excluded from collision (:mod:`xembody.sim.overlaps`); the built-ins have none
         self.overlaps: tuple[Overlap, ...] = getattr(rob.robot_model, "overlaps", ())
         self.T_site_tcp = np.eye(4)
         self._q_start_nominal: np.ndarray | None = None
@@ -158,7 +158,7 @@ class XEmbodyEnv(SimArmEnv):
 
     # ---------------------------------------------------------------- construction
     def _build(self, kp: float | Sequence[float], damping_ratio: float) -> Any:
-        from xembody._runtime import import_robosuite
+        from xembody.sim.runtime import import_robosuite
 
         rs = import_robosuite()
         from robosuite.controllers import load_composite_controller_config
@@ -171,7 +171,7 @@ class XEmbodyEnv(SimArmEnv):
         gains = np.broadcast_to(np.asarray(kp, dtype=np.float64), (6,)).copy()
         cfg = self.robot.config
         if cfg is not None and cfg.simulator is not None and cfg.simulator.backend == "mujoco_urdf":
-            from xembody.envs.urdf_robot import orientation_gain
+            from xembody.sim.urdf_robot import orientation_gain
 
             gains[3:] *= orientation_gain(cfg)  # the wrist as stiff as the built-ins'
         arm.update(

@@ -22,9 +22,9 @@ from xembody.envs.control import (
     TRANSLATION_BOUND_M,
     matrix_to_euler_xyz,
 )
-from xembody.envs.tasks import get_task
 from xembody.errors import ConfigError
 from xembody.robots.transforms import quat_xyzw_to_matrix
+from xembody.tasks import get_task
 
 OPEN, CLOSED = 1.0, 0.0
 FAILURE_MODES: tuple[str, ...] = ("miss_grasp", "early_release")

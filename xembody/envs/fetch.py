@@ -2,7 +2,7 @@
 
 A second simulator beside robosuite, as a backend of :class:`~xembody.envs.base.SimArmEnv` (the
 common spaces, state, bookkeeping and accessors are the base's). The gymnasium-robotics environment is ``self.fetch_env``
-(composition; built by :func:`xembody.robots.fetch_reference.build_fetch_env`: 20 Hz, torso at its
+(composition; built by :func:`xembody.sim.fetch_reference.build_fetch_env`: 20 Hz, torso at its
 lower limit). Tasks:
 
 - ``Lift`` (``xembody/Lift-Fetch-v0``) on ``FetchPickAndPlace``: success when the block's centre
@@ -48,8 +48,8 @@ import numpy as np
 
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix
 from xembody.envs.control import TRANSLATION_BOUND_M
-from xembody.envs.tasks import TASKS
 from xembody.errors import ConfigError
+from xembody.tasks import TASKS
 
 #: Block rise (m) above its resting height that counts as lifted.
 LIFT_HEIGHT = 0.04
@@ -160,7 +160,7 @@ class FetchEnv(SimArmEnv):
         self._configure(names, **options)
         self.fetch_env = self._build()
 
-        from xembody.robots import fetch_reference as ref
+        from xembody.sim import fetch_reference as ref
 
         m = self.model
         arm = [m.joint(j).id for j in ref.ARM_JOINTS]
@@ -185,7 +185,7 @@ class FetchEnv(SimArmEnv):
 
     # ---------------------------------------------------------------- construction
     def _build(self) -> Any:
-        from xembody.robots.fetch_reference import build_fetch_env
+        from xembody.sim.fetch_reference import build_fetch_env
 
         size = max(self.image_size, 128)
         env = build_fetch_env(self.task.scene, width=size, height=size)

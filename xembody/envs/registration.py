@@ -6,7 +6,7 @@ Registration uses a string entry point, so importing :mod:`xembody.envs` does no
 from __future__ import annotations
 
 from xembody.envs.robots import BUILTIN_SIM_ROBOTS
-from xembody.envs.tasks import TASKS
+from xembody.tasks import TASKS
 
 ENTRY_POINT = "xembody.envs.env:XEmbodyEnv"
 

@@ -1,7 +1,7 @@
 """Which registered robots the environments can build, and how (no simulator import).
 
 A robot is simulated when its registry entry has ``simulator.backend == "robosuite"``, or
-``"mujoco_urdf"`` (a registered URDF, made a robosuite robot by :mod:`xembody.envs.urdf_robot`). The seven
+``"mujoco_urdf"`` (a registered URDF, made a robosuite robot by :mod:`xembody.sim.urdf_robot`). The seven
 built-in arms are always available under the robosuite names below (used for the Gymnasium ids,
 ``xembody/<Task>-<Robot>-v0``), also before their registry entries exist.
 """
@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 from xembody.errors import UnknownEmbodimentError, closest
 from xembody.robots.config import RobotConfig, SimulatorSpec
-from xembody.robots.sim_reference import ROBOSUITE_ROBOTS
+from xembody.sim.reference import ROBOSUITE_ROBOTS
 
 #: Built-in registry key -> robosuite robot name (also the ``<Robot>`` part of the env ids): the
-#: robots package's table (:data:`xembody.robots.sim_reference.ROBOSUITE_ROBOTS`).
+#: robots package's table (:data:`xembody.sim.reference.ROBOSUITE_ROBOTS`).
 BUILTIN_SIM_ROBOTS: dict[str, str] = ROBOSUITE_ROBOTS
 
 
@@ -54,7 +54,7 @@ def resolve_robot(robot: str, registry: str | None = None) -> SimRobot:
     if key in names:
         config = reg[key]
         if config.simulator is not None and config.simulator.backend == "mujoco_urdf":
-            from xembody.envs.urdf_robot import (
+            from xembody.sim.urdf_robot import (
                 register_urdf_robot,  # a robosuite robot from then on
             )
 

@@ -27,15 +27,11 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from xembody.errors import ConfigError, DatasetError
 from xembody.normalize._checks import float_array
-
-if TYPE_CHECKING:
-    from xembody.normalize.statistics import FeatureStatistics
 
 DEFAULT_BINS = 8192
 _MIN_EXPONENT = -1074
@@ -233,22 +229,6 @@ class RunningStatistics:
             hi = hist.order_statistics(j1, self._min[d], self._max[d])
             out[:, d] = lo + g * (hi - lo)
         return out[0] if np.ndim(q) == 0 else out
-
-    def summary(self) -> FeatureStatistics:
-        """The finished per-dimension statistics (mean, std, min, max, q01, q99, bound)."""
-        from xembody.normalize.statistics import FeatureStatistics
-
-        q01, q99 = self.quantile([0.01, 0.99])
-        return FeatureStatistics(
-            mean=tuple(self.mean.tolist()),
-            std=tuple(self.std.tolist()),
-            min=tuple(self.min.tolist()),
-            max=tuple(self.max.tolist()),
-            q01=tuple(q01.tolist()),
-            q99=tuple(q99.tolist()),
-            quantile_error_bound=tuple(self.quantile_error_bound().tolist()),
-            count=self.count,
-        )
 
 
 __all__ = ["DEFAULT_BINS", "RunningStatistics"]

@@ -101,6 +101,21 @@ class FeatureStatistics:
         )
 
 
+def summarize(running: RunningStatistics) -> FeatureStatistics:
+    """The finished per-dimension statistics of ``running`` (mean, std, min, max, q01, q99, bound)."""
+    q01, q99 = running.quantile([0.01, 0.99])
+    return FeatureStatistics(
+        mean=tuple(running.mean.tolist()),
+        std=tuple(running.std.tolist()),
+        min=tuple(running.min.tolist()),
+        max=tuple(running.max.tolist()),
+        q01=tuple(q01.tolist()),
+        q99=tuple(q99.tolist()),
+        quantile_error_bound=tuple(running.quantile_error_bound().tolist()),
+        count=running.count,
+    )
+
+
 @dataclass(frozen=True)
 class EmbodimentStatistics:
     """Statistics of one embodiment (or of the pooled set)."""
@@ -317,13 +332,13 @@ class StatisticsAccumulator:
     def _entry(
         self, a: RunningStatistics, s: RunningStatistics, episodes: int, mask: tuple[bool, ...]
     ) -> EmbodimentStatistics:
-        action = dataclasses.replace(a.summary(), mask=mask)
-        return EmbodimentStatistics(action, s.summary(), a.count, episodes)
+        action = dataclasses.replace(summarize(a), mask=mask)
+        return EmbodimentStatistics(action, summarize(s), a.count, episodes)
 
     def _pooled_action(self, pooled: RunningStatistics) -> FeatureStatistics:
         """Pooled action statistics, dimension ``d`` over the embodiments that command ``d``."""
         names = self.embodiments
-        full = pooled.summary()
+        full = summarize(pooled)
         values = {k: list(getattr(full, k)) for k in _FIELDS}
         groups: dict[tuple[str, ...], list[int]] = {}
         for d in range(self.action_dim):
@@ -335,7 +350,7 @@ class StatisticsAccumulator:
             part = RunningStatistics(self.action_dim, bins=self.bins)
             for n in members:
                 part.merge(self._action[n])
-            summary = part.summary()
+            summary = summarize(part)
             for d in dims:
                 for k in _FIELDS:
                     values[k][d] = getattr(summary, k)[d]
@@ -358,7 +373,7 @@ class StatisticsAccumulator:
             )
         pooled = EmbodimentStatistics(
             self._pooled_action(pooled_a),
-            pooled_s.summary(),
+            summarize(pooled_s),
             pooled_a.count,
             sum(self._episodes.values()),
         )
@@ -373,4 +388,5 @@ __all__ = [
     "FeatureStatistics",
     "RunningStatistics",
     "StatisticsAccumulator",
+    "summarize",
 ]

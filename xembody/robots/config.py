@@ -147,7 +147,7 @@ class GripperConfig:
 
 
 #: Simulator backends: robosuite's built-in arms, gymnasium-robotics' Fetch, and a registered URDF
-#: compiled by MuJoCo into a robosuite robot (:mod:`xembody.envs.urdf_robot`).
+#: compiled by MuJoCo into a robosuite robot (:mod:`xembody.sim.urdf_robot`).
 SIMULATOR_BACKENDS: tuple[str, ...] = ("robosuite", "gymnasium_robotics", "mujoco_urdf")
 
 

@@ -17,8 +17,8 @@
    - workspace, when not given, is estimated from the reach ``R`` (:func:`estimate_workspace`):
      ``x in [0.2 R, 0.7 R]``, ``y in [-0.4 R, 0.4 R]``, ``z in [0, 0.58 R]`` (canonical frame,
      rounded inward to the centimetre): a box in front of the base whose farthest corner lies
-     inside the reach sphere; a simulated arm's (``simulate``) reaches down to the table top,
-     ``z >= SIM_TABLE_Z``.
+     inside the reach sphere (a simulated registration, :mod:`xembody.sim.register`, extends it
+     down to the table top).
    - gripper: with ``gripper_joints`` the type is ``parallel`` and ``qpos_closed`` / ``qpos_open``
      come from the first joint's limits (the limit nearer zero is "closed", unless
      ``gripper_qpos`` gives them); without joints it is ``parallel`` with the width range only, or
@@ -32,12 +32,11 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
 import sysconfig
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypedDict, Unpack
@@ -57,14 +56,6 @@ from xembody.robots.registry import (
 )
 from xembody.robots.transforms import IDENTITY, Transform
 from xembody.robots.urdf_validation import MOVABLE_TYPES, UrdfReport, validate_urdf
-
-#: ``--gripper`` of a simulated registration.
-SIM_GRIPPERS: tuple[str, ...] = ("auto", "parallel", "urdf")
-#: The table top in the canonical frame of an arm at the common mount (robosuite's table at 0.8 m,
-#: the base at 0.912 m): the lower bound of a simulated arm's estimated workspace.
-SIM_TABLE_Z = -0.112
-#: Joint samples of the check a simulated registration must pass before it is written.
-SIM_CHECK_SAMPLES = 50
 
 #: Workspace box as fractions of the reach: (x, y, z) ranges.
 WORKSPACE_FRACTIONS: tuple[tuple[float, float], ...] = ((0.2, 0.7), (-0.4, 0.4), (0.0, 0.58))
@@ -320,6 +311,12 @@ def build_config(
     return config, report, estimated
 
 
+#: A step that completes a built config before it is written (``(config, workspace_estimated) ->
+#: config``): the simulated registration (:func:`xembody.sim.register.register_simulated_robot`)
+#: passes one that adds the simulator and runs the check. It raises to write nothing.
+CompleteStep = Callable[[RobotConfig, bool], RobotConfig]
+
+
 def register_robot(
     name: str,
     *,
@@ -328,43 +325,24 @@ def register_robot(
     gripper_width: tuple[float, float] | None,
     registry: str | os.PathLike[str] | None = None,
     lock_timeout: float = 60.0,
-    simulate: bool = False,
-    gripper: str = "auto",
+    complete: CompleteStep | None = None,
     **fields: Unpack[EntryFields],
 ) -> Registration:
     """Validate and add robot ``name`` to the user registry; see the module docstring.
 
     ``urdf``, ``ee_link``, ``gripper_width`` and the :class:`EntryFields` are those of
-    :func:`build_config` (with its defaults).
-
-    With ``simulate`` the entry gets the ``mujoco_urdf`` simulator
-    (:func:`xembody.envs.urdf_robot.simulated_config`: the URDF compiled by MuJoCo, a robosuite
-    parallel gripper attached at ``ee_link`` with its grip site as ``T_ee_tcp``, or the URDF's own
-    gripper joints with the TCP at ``tcp_offset``, initial joints by IK), and is written only if ``xembody robots check`` passes on it (URDF FK against the
-    simulator's TCP site). ``gripper``: ``auto`` (``urdf`` when ``gripper_joints`` are given,
-    else ``parallel``), ``parallel`` or ``urdf``.
+    :func:`build_config` (with its defaults). ``complete`` (:data:`CompleteStep`) may replace the
+    built config before it is written; with it ``gripper_width`` may be ``None`` (the step sets
+    the width).
 
     Raises :class:`~xembody.errors.XEmbodyError` subclasses (``ConfigError``, ``RegistryError``,
-    ``URDFError``, ``ConfigError``); on any error the registry file is left untouched.
+    ``URDFError``); on any error the registry file is left untouched.
     """
-    if gripper not in SIM_GRIPPERS:
-        raise ConfigError(f"--gripper: expected one of {list(SIM_GRIPPERS)}, found {gripper!r}")
-    if simulate:
-        if fields.get("base_transform", IDENTITY) != IDENTITY:
-            raise ConfigError(
-                "--base-transform: a simulated URDF arm's base is its base link (identity)"
-            )
-        has_joints = bool(fields.get("gripper_joints", ()))
-        mode = gripper if gripper != "auto" else ("urdf" if has_joints else "parallel")
-    if gripper_width is None and not simulate:
+    if gripper_width is None and complete is None:
         raise ConfigError(
             "gripper_width: required (MIN MAX in metres) unless --simulate measures it (own "
             "gripper) or takes the attached gripper's"
         )
-        if mode == "parallel" and fields.get("tcp_offset", IDENTITY) != IDENTITY:
-            raise ConfigError(
-                "--tcp-offset: with an attached parallel gripper its grip site is the TCP"
-            )
     path = resolve_registry_path(registry)
     if not path.parent.is_dir():
         raise ConfigError(f"--registry: directory {path.parent} does not exist")
@@ -373,34 +351,9 @@ def register_robot(
     check_name(name, builtins=builtins, user=set(current), registry_path=path)
     config, report, estimated = build_config(
         name, urdf=urdf, ee_link=ee_link, gripper_width=gripper_width or (0.0, 0.08), **fields
-    )  # without a width: replaced below by the measured or the attached gripper's
-    if simulate:
-        from xembody.envs.urdf_robot import simulated_config
-        from xembody.robots.check import AXIS_TOL_DEG, check_robot
-
-        config = simulated_config(config, gripper=mode, width=gripper_width)
-        if estimated:  # mounted at the common place: its workspace reaches down to the table
-            (x, y, (z0, z1)) = config.workspace
-            config = dataclasses.replace(config, workspace=(x, y, (min(z0, SIM_TABLE_Z), z1)))
-        check = check_robot(config, samples=SIM_CHECK_SAMPLES)
-        axes_off = max(check.approach_err_max_deg, check.closing_err_max_deg) > AXIS_TOL_DEG
-        if mode == "urdf" and axes_off:
-            from xembody.envs.urdf_robot import own_gripper_jaws
-
-            raise ConfigError(
-                f"robot {name!r}: the TCP axes at --ee-link {ee_link!r} are "
-                f"{check.approach_err_max_deg:.1f} deg (z) and {check.closing_err_max_deg:.1f} deg "
-                f"(y) from the axes of its own gripper's jaws ({own_gripper_jaws(config)}; "
-                f"approach: gripper root -> jaw centres, closing: fixed -> moving jaw, jaws open), "
-                f"more than {AXIS_TOL_DEG:g}: these jaws give no TCP axes the check can verify (a "
-                "jaw that swings open carries its centre sideways); register the arm with "
-                "--gripper parallel instead; nothing written"
-            )
-        if not check.passed:
-            raise ConfigError(
-                f"robot {name!r}: the simulated arm disagrees with its URDF ({'; '.join(check.failures)}); "
-                "nothing written"
-            )
+    )  # without a width: ``complete`` replaces it
+    if complete is not None:
+        config = complete(config, estimated)
     with locked(path, timeout=lock_timeout):
         remove_stale_temp_files(path)  # left by a register that was killed mid-write
         text, current = _existing(path)  # re-read inside the lock: others may have written
@@ -420,6 +373,7 @@ def register_robot(
 
 __all__ = [
     "WORKSPACE_FRACTIONS",
+    "CompleteStep",
     "EntryFields",
     "Registration",
     "build_config",

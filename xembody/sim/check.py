@@ -1,7 +1,7 @@
 """``xembody robots check``: URDF kinematics against the simulator's own reading.
 
 For a robot with a robosuite simulator spec (or gymnasium-robotics' Fetch, through
-:mod:`xembody.robots.fetch_reference`), over ``samples`` random joint configurations drawn
+:mod:`xembody.sim.fetch_reference`), over ``samples`` random joint configurations drawn
 uniformly within the config's joint limits:
 
 - **pose**: ``Kinematics.fk(q)`` (``T_canonical_tcp``) against the grip site in the sim composed
@@ -53,7 +53,7 @@ AXIS_TOL_DEG = 10.0
 #: (the robot base's forward axis) misses gymnasium-robotics' table centre by 0.59 deg.
 TABLE_TOL_DEG = 1.0
 #: Simulator backends the check can build (robosuite; gymnasium-robotics' Fetch; a registered URDF
-#: made a robosuite robot, :mod:`xembody.envs.urdf_robot`).
+#: made a robosuite robot, :mod:`xembody.sim.urdf_robot`).
 CHECKED_BACKENDS = ("robosuite", "gymnasium_robotics", "mujoco_urdf")
 #: The canonical TCP orientation: pointing down, fingers closing along canonical y.
 R_TCP_DOWN = np.diag([1.0, -1.0, -1.0])
@@ -154,7 +154,7 @@ def _vec_angle_deg(u: np.ndarray, v: np.ndarray, *, signed: bool) -> np.ndarray:
 def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> RobotCheck:
     """Check one robot against its robosuite model (see the module docstring)."""
     from xembody.robots.kinematics import kinematics_for
-    from xembody.robots.sim_reference import sim_reference, tcp_axes_from_geometry
+    from xembody.sim.reference import sim_reference, tcp_axes_from_geometry
 
     if config.simulator is None or config.simulator.backend not in CHECKED_BACKENDS:
         raise ConfigError(
@@ -165,13 +165,13 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
         raise ConfigError(f"samples: expected at least 1, found {samples}")
     sim: Any
     if config.simulator.backend == "gymnasium_robotics":
-        from xembody.robots.fetch_reference import fetch_sim_reference
+        from xembody.sim.fetch_reference import fetch_sim_reference
 
         sim = fetch_sim_reference(config.simulator.robot)
     else:
         robot, gripper = config.simulator.robot, config.simulator.gripper or "default"
         if config.simulator.backend == "mujoco_urdf":
-            from xembody.envs.urdf_robot import register_urdf_robot
+            from xembody.sim.urdf_robot import register_urdf_robot
 
             robot, gripper = register_urdf_robot(config)
         sim = sim_reference(robot, gripper)

@@ -7,7 +7,7 @@ reaches 9 mm past the jaw's face onto the TCP axis, so the gripper lands on the 
 away instead of closing around it. The meshes of a URDF's own gripper are therefore split into
 convex pieces by V-HACD (:func:`trimesh.decomposition.convex_decomposition`, the ``vhacdx``
 package that yourdfpy's ``trimesh[easy]`` installs); each piece becomes one MuJoCo geom
-(:func:`xembody.robots.sim_urdf._own_gripper`).
+(:func:`xembody.sim.urdf_mjcf._own_gripper`).
 
 V-HACD takes a few seconds per mesh, so the pieces are kept in a cache directory
 (``$XEMBODY_CACHE``, else ``$XDG_CACHE_HOME/xembody``, else ``~/.cache/xembody``), keyed by the

@@ -1,6 +1,6 @@
 """The simulator's own reading of the gymnasium-robotics Fetch arm (``fetch``): model and grip site.
 
-The counterpart of :mod:`xembody.robots.sim_reference` for the ``gymnasium_robotics`` backend:
+The counterpart of :mod:`xembody.sim.reference` for the ``gymnasium_robotics`` backend:
 what the URDF kinematics of ``fetch`` are checked against, and the one place that says how the
 Fetch scenes are built (so that the check, the URDF export and ``xembody.envs.fetch`` simulate the
 same robot).
@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from xembody.errors import EnvError, closest
-from xembody.robots.sim_readings import (
+from xembody.sim.readings import (
     BaseFrameCheck,
     GripperGeometry,
     GripperRange,
@@ -175,8 +175,8 @@ def build_fetch_env(
 class FetchSimReference(MujocoArmReadings):
     """The Fetch arm in its gymnasium-robotics scene, posed joint by joint (see module doc).
 
-    Offers what :func:`xembody.robots.check.check_robot` reads from a robosuite
-    :class:`~xembody.robots.sim_reference.SimReference`: ``arm_joints``, ``init_qpos``,
+    Offers what :func:`xembody.sim.check.check_robot` reads from a robosuite
+    :class:`~xembody.sim.reference.SimReference`: ``arm_joints``, ``init_qpos``,
     ``grip_site_poses``, ``gripper_geometry``, ``base_frame_check``; plus ``body_poses``,
     ``joint_ranges`` and ``measure_gripper_range`` for the URDF export.
     """

@@ -6,7 +6,7 @@ width range; this module measures that range instead of trusting a number typed 
 (a jaw that swings open is no prismatic finger: z1's, guessed as 0-100 mm over 0-1 rad, read
 48-50 mm on the 41-43 mm Lift cube, where Panda reads 39 mm).
 
-:func:`measure_jaw_gap` poses the gripper model (:func:`xembody.robots.sim_urdf.compile_arm`'s
+:func:`measure_jaw_gap` poses the gripper model (:func:`xembody.sim.urdf_mjcf.compile_arm`'s
 ``gripper_xml``) at :data:`SAMPLES` joint positions from closed to open. At each, rays from the
 fixed jaw's face along the closing axis (the TCP's y axis, signed from the fixed jaw towards the
 moving one) find the moving jaw's face, on :data:`LINES` lines across a band of +-:data:`BAND`

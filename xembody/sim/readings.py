@@ -3,8 +3,8 @@
 The reading types (:class:`BaseFrameCheck`, :class:`GripperGeometry`, :class:`GripperRange`), the
 TCP axes derived from the gripper geometry (:func:`tcp_axes_from_geometry`), and
 :class:`MujocoArmReadings`, the pose readings the robosuite reference
-(:class:`xembody.robots.sim_reference.SimReference`) and the Fetch reference
-(:class:`xembody.robots.fetch_reference.FetchSimReference`) share: the URDF kinematics are checked
+(:class:`xembody.sim.reference.SimReference`) and the Fetch reference
+(:class:`xembody.sim.fetch_reference.FetchSimReference`) share: the URDF kinematics are checked
 against these readings (docs/conventions.md).
 """
 

@@ -16,7 +16,7 @@ Frames:
 - grip site: robosuite's ``gripper0_right_grip_site`` (the grasp point between the fingers).
 
 The reading types and the pose readings every MuJoCo reference shares live in
-:mod:`xembody.robots.sim_readings` (re-exported here).
+:mod:`xembody.sim.readings` (re-exported here).
 
 Importing this module imports no simulator; building a :class:`SimReference` imports robosuite.
 """
@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from xembody.errors import EnvError, closest
-from xembody.robots.sim_readings import (
+from xembody.sim.readings import (
     BaseFrameCheck,
     GripperGeometry,
     GripperRange,
@@ -75,7 +75,7 @@ class SimReference(MujocoArmReadings):
     """
 
     def __init__(self, robot: str, gripper: str = "default") -> None:
-        from xembody._runtime import import_robosuite
+        from xembody.sim.runtime import import_robosuite
 
         suite = import_robosuite()
         import mujoco

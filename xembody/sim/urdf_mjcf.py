@@ -1,7 +1,7 @@
 """A registered URDF arm as a MuJoCo model for robosuite (the ``mujoco_urdf`` simulator backend).
 
 :func:`compile_arm` turns the registry entry's URDF into the MJCF of a robosuite robot model
-(:mod:`xembody.envs.urdf_robot` registers it with robosuite), so that the robosuite task scenes,
+(:mod:`xembody.sim.urdf_robot` registers it with robosuite), so that the robosuite task scenes,
 controllers and grippers, and every xembody environment, expert and check, serve it unchanged:
 
 1. **Checks** (each a one-line :class:`~xembody.errors.URDFError` naming the file, line and link):
@@ -34,7 +34,7 @@ A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / `
 in the MJCF (robosuite's names take precedence); joint names are kept, so the simulator's joints
 are the registry's ``joint_names``.
 
-The gripper, either way a robosuite gripper model at ``right_hand`` (:mod:`xembody.envs.urdf_robot`):
+The gripper, either way a robosuite gripper model at ``right_hand`` (:mod:`xembody.sim.urdf_robot`):
 
 - **attached** (default): the links below ``ee_link``, and every branch off the links after the
   last arm joint (SO-101's jaw beside its ``gripper_frame_link``), are dropped, and a robosuite
@@ -634,10 +634,10 @@ def _limit_grip(out: Any) -> None:
 
 def _split_meshes(root: Any, asset: Any) -> None:
     """Replace each mesh geom below ``root`` by one geom per convex piece of its mesh
-    (:func:`~xembody.robots.convex_pieces.convex_pieces`): ``<geom>_part<i>`` on the mesh asset
+    (:func:`~xembody.sim.convex_pieces.convex_pieces`): ``<geom>_part<i>`` on the mesh asset
     ``<mesh>_part<i>``, with the geom's pose and the asset's scale. MuJoCo collides a mesh as its
     hull, which fills the mouth of an L-shaped jaw."""
-    from xembody.robots.convex_pieces import convex_pieces
+    from xembody.sim.convex_pieces import convex_pieces
 
     meshes = {m.get("name"): m for m in asset.findall("mesh")}
     split: dict[str, int] = {}

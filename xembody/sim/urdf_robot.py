@@ -1,6 +1,6 @@
 """A ``mujoco_urdf`` registry entry as a robosuite robot, registered at run time.
 
-:func:`register_urdf_robot` compiles the entry's URDF (:func:`xembody.robots.sim_urdf.compile_arm`),
+:func:`register_urdf_robot` compiles the entry's URDF (:func:`xembody.sim.urdf_mjcf.compile_arm`),
 writes the MJCF to a per-process temporary directory and registers a
 :class:`robosuite.models.robots.ManipulatorModel` subclass named ``simulator.robot`` (robosuite's
 ``REGISTERED_ROBOTS`` metaclass), mapped to robosuite's ``FixedBaseRobot``. From then on the robot
@@ -12,7 +12,7 @@ URDF's own gripper joints, registered as the robosuite gripper ``<Robot>Gripper`
 :class:`~xembody.envs.env.XEmbodyEnv`, the experts, the calibration, the check, collection and
 the diagnostic serve it through their one code path. Bodies of the assembled robot (arm, mount,
 gripper) that penetrate at every joint configuration stop colliding with each other
-(:mod:`xembody.envs.overlaps`, :func:`_exclude_persistent_overlaps`).
+(:mod:`xembody.sim.overlaps`, :func:`_exclude_persistent_overlaps`).
 
 ``simulator.init_qpos`` (written at registration, :mod:`xembody.robots.register`) is robosuite's
 initial joint configuration: the IK solution of the canonical start pose, or the nearest reachable
@@ -36,7 +36,7 @@ __all__ = ["orientation_gain", "own_gripper_jaws", "register_urdf_robot"]
 
 _LOCK = threading.Lock()
 #: robosuite robot name -> (the config it was registered from, its robosuite (robot, gripper), its
-#: :func:`~xembody.robots.sim_urdf.armature_scale`); re-registered when the config changes
+#: :func:`~xembody.sim.urdf_mjcf.armature_scale`); re-registered when the config changes
 _REGISTERED: dict[str, tuple[RobotConfig, tuple[str, str], float]] = {}
 _TMP: list[Path] = []
 
@@ -65,7 +65,7 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
         done = _REGISTERED.get(sim.robot)
         if done is not None and done[0] == config:
             return done[1]
-        from xembody._runtime import import_robosuite
+        from xembody.sim.runtime import import_robosuite
 
         import_robosuite()
         from robosuite.models.robots.manipulators.manipulator_model import ManipulatorModel
@@ -119,7 +119,7 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
         }
         type(sim.robot, (ManipulatorModel,), namespace)  # the metaclass registers it
         ROBOT_CLASS_MAPPING[sim.robot] = FixedBaseRobot
-        from xembody.robots.sim_urdf import armature_scale
+        from xembody.sim.urdf_mjcf import armature_scale
 
         _REGISTERED[sim.robot] = (config, (sim.robot, gripper), armature_scale(arm.efforts))
         return sim.robot, gripper
@@ -128,10 +128,10 @@ def register_urdf_robot(config: RobotConfig) -> tuple[str, str]:
 def _exclude_persistent_overlaps(model: Any) -> None:
     """Exclude the contacts of the assembled robot ``model`` (arm, mount and gripper, a robosuite
     ``ManipulatorModel``) whose bodies penetrate at every joint configuration
-    (:func:`xembody.envs.overlaps.persistent_overlaps`); they are kept as ``model.overlaps``."""
+    (:func:`xembody.sim.overlaps.persistent_overlaps`); they are kept as ``model.overlaps``."""
     import xml.etree.ElementTree as ET
 
-    from xembody.envs.overlaps import persistent_overlaps
+    from xembody.sim.overlaps import persistent_overlaps
 
     found = persistent_overlaps(model.get_model(mode="mujoco"))
     for o in found:
@@ -145,7 +145,7 @@ def orientation_gain(config: RobotConfig) -> float:
 
     OSC's stiffness against an external torque is the joint-space inertia times ``kp``, and the
     armature that dominates that inertia is scaled down for small motors
-    (:func:`~xembody.robots.sim_urdf.armature_scale`). An own gripper with one moving jaw presses
+    (:func:`~xembody.sim.urdf_mjcf.armature_scale`). An own gripper with one moving jaw presses
     the object against the table, and the table's reaction turns a soft wrist: z1's rolled 2.4 deg
     while its jaw closed, SO-101's yawed 2.1 deg (Panda's parallel fingers: 0.0); with this
     factor 0.4 and 0.05 deg. The position gains stay robosuite's, so the TCP follows the common
@@ -254,7 +254,7 @@ def gripper_tcp(gripper: str) -> np.ndarray:
 
     The origin is the gripper's grip site; the axes are the site axes nearest the approach
     direction (mount -> finger-pad midpoint: z) and the closing direction (left -> right pads:
-    y), as :func:`xembody.robots.sim_reference.tcp_axes_from_geometry` derives them in the full
+    y), as :func:`xembody.sim.reference.tcp_axes_from_geometry` derives them in the full
     scene, with the sign that keeps TCP x nearest the mount's x.
     """
     import mujoco
@@ -320,9 +320,9 @@ def _own_tcp(config: RobotConfig, arm: Any) -> np.ndarray:
 
 
 def arm_mjcf(config: RobotConfig, *, own: bool, roll: float = 0.0) -> Any:
-    """:func:`~xembody.robots.sim_urdf.compile_arm` of ``config``: with the URDF's own gripper
+    """:func:`~xembody.sim.urdf_mjcf.compile_arm` of ``config``: with the URDF's own gripper
     (its servos over the registry's closed-open range) or, turned ``roll`` deg, an attached one."""
-    from xembody.robots.sim_urdf import compile_arm
+    from xembody.sim.urdf_mjcf import compile_arm
 
     g = config.gripper
     return compile_arm(
@@ -340,7 +340,7 @@ def arm_mjcf(config: RobotConfig, *, own: bool, roll: float = 0.0) -> Any:
 def own_gripper_jaws(config: RobotConfig) -> str:
     """Which URDF collision geometry the own gripper of ``config`` takes as its jaws (for errors):
     ``"fixed jaw: link 'L' <collision> 2; moving jaw: link 'M' <collision> 1 (joint 'J')"``."""
-    from xembody.robots.sim_urdf import collision_label
+    from xembody.sim.urdf_mjcf import collision_label
 
     left, right = arm_mjcf(config, own=True).gripper_pads
     joints = ", ".join(repr(j) for j in config.gripper.joint_names)
@@ -385,11 +385,11 @@ WIDTH_TOL = 0.003
 
 def _measured_width(config: RobotConfig, given: tuple[float, float] | None) -> RobotConfig:
     """``config`` with its own gripper's ``width_range`` measured at the TCP
-    (:func:`xembody.robots.jaw_gap.measure_jaw_gap`); a ``given`` range more than
+    (:func:`xembody.sim.jaw_gap.measure_jaw_gap`); a ``given`` range more than
     :data:`WIDTH_TOL` off it is a :class:`ConfigError` that gives the measurement."""
     import dataclasses
 
-    from xembody.robots.jaw_gap import measure_jaw_gap
+    from xembody.sim.jaw_gap import measure_jaw_gap
 
     g = config.gripper
     gap = measure_jaw_gap(
@@ -419,17 +419,17 @@ def simulated_config(
     open positions) with the TCP at ``config.T_ee_tcp``'s origin and its axes from the jaws
     (:func:`_own_tcp`); its width range is measured at the TCP (:func:`_measured_width`; ``width``,
     the range the user gave, if any, must agree with it). ``gripper="parallel"`` attaches :data:`PARALLEL_GRIPPER` at ``ee_link`` (pointing along
-    :func:`xembody.robots.sim_urdf.approach_axis`; the URDF's own gripper links are dropped): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
+    :func:`xembody.sim.urdf_mjcf.approach_axis`; the URDF's own gripper links are dropped): the gripper block is that gripper's (the built-in arm's that carries it) and ``T_ee_tcp``
     its grip site. ``simulator.init_qpos`` is the IK solution, over :data:`IK_SEEDS` seeds, of the
     first of :data:`HOME_POSITIONS` the arm reaches with the gripper down, the elbow-up one (the
     highest mean body height, :func:`_arm_height`). Raises :class:`ConfigError` / :class:`~xembody.errors.URDFError`.
     """
     import dataclasses
 
-    from xembody._runtime import import_robosuite
     from xembody.robots.config import SimulatorSpec
     from xembody.robots.kinematics import Kinematics
     from xembody.robots.transforms import Transform
+    from xembody.sim.runtime import import_robosuite
 
     if gripper not in ("parallel", OWN_GRIPPER):
         raise ConfigError(f"--gripper: expected 'parallel' or 'urdf', found {gripper!r}")

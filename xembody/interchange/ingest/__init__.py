@@ -183,7 +183,7 @@ def _next_session(out: Path, robot: str, task: str) -> int:
 
 def default_instruction(task: str) -> str:
     """The canonical instruction of a known simulated task, else the task name in words."""
-    from xembody.envs.tasks import TASKS
+    from xembody.tasks import TASKS
 
     for name, spec in TASKS.items():
         if name.lower() == task.lower():

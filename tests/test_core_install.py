@@ -1,0 +1,121 @@
+"""``pip install xembody`` without extras, in a fresh venv: it registers a robot, computes states
+and actions, ingests recordings and validates them, and has no simulator, TensorFlow or torch.
+
+The venv is real (``python -m venv``, ``pip install`` of a copy of this source tree with
+``constraints.txt``, the package registries reached as ``make install`` reaches them). What it
+cannot do without extras (build, collect, diagnose, ``validate NAME``, LeRobot files) is listed in
+docs/architecture.md.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+#: what ``[sim]``, ``[rlds]`` and ``[torch]`` bring; none may be installed in the core venv
+EXTRAS_ONLY = ("mujoco", "robosuite", "gymnasium", "tensorflow", "tensorflow_datasets", "torch",
+               "cv2", "pyarrow", "matplotlib")  # fmt: skip
+Z1 = "package:example-robot-data/z1_description/urdf/z1.urdf"
+
+#: Runs in the core venv: the robot registered by the CLI, its steps by the library, an NPZ
+#: recording ingested and validated by the CLI. Prints one JSON line.
+CORE_SCRIPT = """
+import importlib.util, json, subprocess, sys
+from pathlib import Path
+
+import numpy as np
+
+from xembody.normalize.steps import steps_from_joints
+from xembody.robots import load_registry
+from xembody.robots.config import resolve_urdf
+
+work = Path(sys.argv[1])
+cli = str(Path(sys.executable).with_name("xembody"))
+registry = work / "registry.json"
+run = lambda *a: subprocess.run([cli, *a], capture_output=True, text=True)
+reg = run("robots", "register", "z1arm", "--urdf", str(resolve_urdf(sys.argv[2])),
+          "--ee-link", "gripperStator", "--gripper-joints", "jointGripper",
+          "--gripper-width", "0", "0.08", "--registry", str(registry))
+assert reg.returncode == 0, reg.stderr
+config = load_registry(registry)["z1arm"]
+q = np.load(work / "q.npy")
+grip = np.where(np.arange(len(q)) < len(q) // 2, -1.5, 0.0)
+steps = steps_from_joints(config, q, grip[:, None], (grip < -0.5).astype(float))
+np.savez(work / "ep.npz", joint_positions=q, joint_names=np.array(config.joint_names),
+         fps=np.array(20.0), gripper_qpos=grip)
+ing = run("ingest", "--robot", "z1arm", "--format", "npz", "--input", str(work / "ep.npz"),
+          "--out", str(work / "raw"), "--task", "wipe", "--registry", str(registry))
+val = run("validate", "--raw", str(work / "raw"), "--registry", str(registry),
+          "--json", str(work / "validate.json"))
+print(json.dumps({
+    "state": steps.state.tolist(), "action": steps.scaled.scaled.tolist(),
+    "ingest": [ing.returncode, ing.stdout + ing.stderr],
+    "validate": [val.returncode, val.stdout + val.stderr],
+    "installed": [m for m in sys.argv[3].split(",") if importlib.util.find_spec(m)],
+}))
+"""
+
+
+@pytest.fixture(scope="module")
+def core_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A venv holding xembody's core dependencies only (no extras)."""
+    base = tmp_path_factory.mktemp("core")
+    source = base / "source"
+    shutil.copytree(ROOT / "xembody", source / "xembody",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, source / name)
+    venv = base / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    pip = subprocess.run(
+        [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet",
+         "-c", str(ROOT / "constraints.txt"), str(source)],
+        capture_output=True, text=True, timeout=1200,
+    )  # fmt: skip
+    assert pip.returncode == 0, pip.stderr[-4000:]
+    return venv
+
+
+def test_the_core_without_extras_registers_normalizes_ingests_validates(
+    core_venv: Path, tmp_path: Path
+) -> None:
+    from xembody.normalize.steps import steps_from_joints
+    from xembody.robots.config import resolve_urdf
+    from xembody.robots.register import build_config
+
+    config, _, _ = build_config("z1arm", urdf=resolve_urdf(Z1), ee_link="gripperStator",
+                                gripper_joints=["jointGripper"], gripper_width=(0.0, 0.08))  # fmt: skip
+    t = np.arange(40)[:, None] / 20.0
+    # inside the estimated workspace, at most 2 cm per step
+    q = np.array([0.0, 1.8, -1.2, -0.6, 0.0, 0.0]) + 0.1 * np.sin(np.pi * t + np.arange(6))
+    np.save(tmp_path / "q.npy", q)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    proc = subprocess.run(
+        [str(core_venv / "bin" / "python"), "-c", textwrap.dedent(CORE_SCRIPT),
+         str(tmp_path), Z1, ",".join(EXTRAS_ONLY)],
+        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["installed"] == [], f"extras installed in the core venv: {out['installed']}"
+    grip = np.where(np.arange(len(q)) < len(q) // 2, -1.5, 0.0)
+    steps = steps_from_joints(config, q, grip[:, None], (grip < -0.5).astype(float))
+    # the same numbers as the full install computes
+    np.testing.assert_array_equal(np.asarray(out["state"], np.float32), steps.state)
+    np.testing.assert_array_equal(np.asarray(out["action"]), steps.scaled.scaled)
+    code, text = out["ingest"]
+    assert code == 0, text
+    assert (tmp_path / "raw" / "z1arm" / "wipe" / "session_0.h5").is_file(), text
+    code, text = out["validate"]
+    assert code == 0, text
+    report = json.loads((tmp_path / "validate.json").read_text(encoding="utf-8"))
+    assert report["ok"] is True, text

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from xembody.cli import build_parser
-from xembody.results.render import RESULTS_PAGE, doc_pages
+from xembody.results.render import GENERATED, RESULTS_PAGE, doc_pages
 
 REPO = Path(__file__).resolve().parents[1]
 SHELL = {"bash", "sh", "shell", "console"}
@@ -137,3 +137,50 @@ def test_runnable_blocks_run(block: Block, tmp_path: Path) -> None:
         argv = ["bash", "-euo", "pipefail", "-c", block.code]
     done = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"{block.where}:\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+
+
+def _sentences(text: str) -> set[str]:
+    """The prose sentences of a page of at least 80 characters (code blocks and tables aside,
+    whitespace folded)."""
+    prose = []
+    in_fence = False
+    for line in text.splitlines():
+        if line.strip().startswith("```"):
+            in_fence = not in_fence
+        elif not in_fence and not line.lstrip().startswith("|"):
+            prose.append(line.strip().lstrip("-*> ").strip())
+    joined = re.sub(r"\s+", " ", " ".join(prose))
+    return {s for s in re.split(r"(?<=[.!?:;])\s", joined) if len(s) >= 80}
+
+
+def test_no_passage_on_two_pages() -> None:
+    """Each topic lives on one page: no sentence of 80 characters or more is on two pages."""
+    seen: dict[str, str] = {}
+    repeated = []
+    for page in doc_pages(REPO):
+        for sentence in _sentences((REPO / page).read_text()):
+            if sentence in seen and seen[sentence] != str(page):
+                repeated.append(f"{seen[sentence]} and {page}: {sentence[:100]}...")
+            seen.setdefault(sentence, str(page))
+    assert not repeated, "\n".join(repeated)
+
+
+#: a repository path: a file with an extension, or a directory written with its trailing slash
+_PATH = re.compile(
+    r"(?<![\w./-])((?:xembody|tools|tests|benchmarks|docs)/[\w./-]*?"
+    r"(?:\.(?:py|md|json|sh|toml|txt|urdf)\b|/(?![\w.-])))"
+)
+
+
+def test_paths_in_docs_exist() -> None:
+    """Every repository path a page names (``xembody/...``, ``tools/...``, ``tests/...``,
+    ``benchmarks/...``, ``docs/...``: files with their extension, directories with a trailing
+    slash) exists, so a moved module cannot leave the docs behind (docs/cli.md is generated)."""
+    missing = []
+    for page in doc_pages(REPO):
+        for n, line in enumerate((REPO / page).read_text().splitlines(), 1):
+            for m in _PATH.finditer(line):
+                path = m.group(1)
+                if not (REPO / path).exists() and Path(path) not in GENERATED:
+                    missing.append(f"{page}:{n}: {path}")
+    assert not missing, "\n".join(missing)

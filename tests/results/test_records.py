@@ -135,6 +135,8 @@ def test_diagnose_views(tmp_path: Path) -> None:
     assert success[3] == "| pooled | 100% | 98% |"
     verdicts = render_view("diagnose", "verdicts", output)
     assert verdicts[3].startswith("| ur5e | 84% | 98% | +14 | 0.014 | pooling helps | x0.60 |")
+    summary = render_view("diagnose", "summary", output)
+    assert summary[3] == "| ur5e | 84% | 98% | +14 (p=0.014) | pooling helps | - |"
     with pytest.raises(ResultRecordError, match="the views"):
         render_view("diagnose", "nope", output)
 

@@ -31,6 +31,13 @@ from xembody.results.render import BLOCK_CLOSE, BLOCK_OPEN, RESULTS_DIR, doc_pag
 NOT_RESULTS: tuple[tuple[str, str], ...] = (
     # ingest's tolerance for "already on the control grid"
     ("docs/interchange.md", r"within 0\.1 % of a\s+period"),
+    # the diagnostic's confidence level and its alignment tolerance for the tracking gain
+    ("docs/diagnostic.md", r"95% (intervals|interval)"),
+    ("docs/diagnostic.md", r"tracking gain 10 %"),
+    # the calibration's pass threshold
+    ("docs/pipeline.md", r"within 10% of the command"),
+    # collect's motor-load limit for the reach check
+    ("docs/simulate.md", r"at most 80% of every arm\s+motor's limit"),
 )
 
 _CITE = re.compile(

@@ -106,8 +106,8 @@ def render_results_page(records: Sequence[Record]) -> str:
         "- Render this page and every embedded table: `xembody results render`; `--check` fails",
         "  on a page that differs from its rendering or a cited number that is in no record.",
         "- Embed one table in another page between `<!-- results NAME VIEW -->` and",
-        "  `<!-- /results -->` (views of a diagnose record: `success`, `verdicts`, `failures`,",
-        "  `config`; of a table record: `table`). Cite numbers in prose by linking the record",
+        "  `<!-- /results -->` (views of a diagnose record: `success`, `verdicts`, `summary`,",
+        "  `failures`, `config`; of a table record: `table`). Cite numbers in prose by linking the record",
         "  (`results.md#NAME`) in the same paragraph or list item.",
         "",
     ]

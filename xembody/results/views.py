@@ -4,7 +4,8 @@ Kinds (``KINDS``) and their views (the first of each kind is its default):
 
 - ``diagnose`` (a ``diagnose.json``): ``success`` (closed-loop success per training and robot,
   each seed's rate in parentheses; for a low-data run the target's single and pooled policies),
-  ``verdicts`` (pooled vs single per robot, closed loop and offline), ``failures`` (the phase
+  ``verdicts`` (pooled vs single per robot, closed loop and offline), ``summary`` (one row per
+  robot: single, pooled, verdict, leave-one-out), ``failures`` (the phase
   each failed rollout failed in), ``config`` (the experiment's settings).
 - ``table`` (any JSON object with ``columns`` and ``rows``, e.g. a bench JSON): ``table``.
 
@@ -148,6 +149,27 @@ def diagnose_verdicts(output: Mapping[str, Any]) -> list[str]:
     return markdown_table(rows)
 
 
+def diagnose_summary(output: Mapping[str, Any]) -> list[str]:
+    """One row per robot: single, pooled, their difference and verdict, leave-one-out."""
+    rows: list[list[str]] = [
+        ["robot", "single", "pooled", "pooled - single", "verdict", "leave-one-out"]
+    ]
+    for v in output["verdicts"]:
+        r = v["robot"]
+        loo = _runs(output, "leave-one-out", r)
+        rows.append(
+            [
+                r,
+                pct(_rate(v["single"])),
+                pct(_rate(v["pooled"])),
+                f"{v['difference_points']:+.0f} (p={v['p_value']:.3f})",
+                v["label"],
+                pct(_rate(loo[0]["success"][r])) if loo else "-",
+            ]
+        )
+    return markdown_table(rows)
+
+
 def diagnose_failures(output: Mapping[str, Any]) -> list[str]:
     outcomes: list[str] = []
     for run in output["runs"]:
@@ -205,6 +227,7 @@ KINDS: dict[str, dict[str, View]] = {
     "diagnose": {
         "success": diagnose_success,
         "verdicts": diagnose_verdicts,
+        "summary": diagnose_summary,
         "failures": diagnose_failures,
         "config": diagnose_config,
     },

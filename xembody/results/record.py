@@ -108,17 +108,23 @@ def record_path(results_dir: str | os.PathLike[str], name: str) -> Path:
     return Path(results_dir) / f"{name}{RECORD_SUFFIX}"
 
 
+def _json_object(path: Path, what: str) -> dict[str, Any]:
+    """The JSON object in ``path``; missing, not JSON or not an object: one error naming it."""
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ResultRecordError(f"{path}: no such file ({what})") from None
+    except json.JSONDecodeError as exc:
+        raise ResultRecordError(f"{path}: not JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise ResultRecordError(f"{path}: expected a JSON object")
+    return data
+
+
 def read_record(path: str | os.PathLike[str]) -> Record:
     """The record in ``path``; a malformed one is a :class:`ResultRecordError` naming file and field."""
     p = Path(path)
-    try:
-        data = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise ResultRecordError(f"{p}: no such record") from None
-    except json.JSONDecodeError as exc:
-        raise ResultRecordError(f"{p}: not JSON: {exc}") from None
-    if not isinstance(data, dict):
-        raise ResultRecordError(f"{p}: expected a JSON object")
+    data = _json_object(p, "a results record")
     if data.get("schema") != RECORD_SCHEMA:
         raise ResultRecordError(
             f"{p}: field 'schema': expected {RECORD_SCHEMA}, found {data.get('schema')!r}"
@@ -244,14 +250,7 @@ def make_record(
     from xembody.results.views import KINDS, detect_kind
 
     src = Path(source)
-    try:
-        output = json.loads(src.read_text())
-    except FileNotFoundError:
-        raise ResultRecordError(f"{src}: no such file (the run's output JSON)") from None
-    except json.JSONDecodeError as exc:
-        raise ResultRecordError(f"{src}: not JSON: {exc}") from None
-    if not isinstance(output, dict):
-        raise ResultRecordError(f"{src}: expected a JSON object")
+    output = _json_object(src, "the run's output JSON")
     found = check_choice("kind", kind or detect_kind(output), sorted(KINDS))
     if revision is None:
         sha, dirty = git_revision(repo)

@@ -151,28 +151,29 @@ def render_pages(root: str | os.PathLike[str] = ".") -> dict[Path, str]:
     return pages
 
 
-def stale_pages(root: str | os.PathLike[str] = ".") -> list[Path]:
-    """The pages whose content differs from :func:`render_pages`."""
-    base = Path(root)
-    stale = []
+def _changed(base: Path) -> dict[Path, str]:
+    """The pages of :func:`render_pages` whose file differs from (or lacks) their content."""
+    changed = {}
     for page, text in render_pages(base).items():
         path = base / page
         if not path.is_file() or path.read_text() != text:
-            stale.append(page)
-    return stale
+            changed[page] = text
+    return changed
+
+
+def stale_pages(root: str | os.PathLike[str] = ".") -> list[Path]:
+    """The pages whose content differs from :func:`render_pages`."""
+    return list(_changed(Path(root)))
 
 
 def write_pages(root: str | os.PathLike[str] = ".") -> list[Path]:
     """Write every page that :func:`render_pages` changes; returns the pages written."""
     base = Path(root)
-    written = []
-    for page, text in render_pages(base).items():
-        path = base / page
-        if not path.is_file() or path.read_text() != text:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(path, text)
-            written.append(page)
-    return written
+    changed = _changed(base)
+    for page, text in changed.items():
+        (base / page).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(base / page, text)
+    return list(changed)
 
 
 __all__ = [

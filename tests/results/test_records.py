@@ -241,11 +241,6 @@ def test_repository_results_pages_are_current() -> None:
     assert stale_pages(REPO) == [], "run: xembody results render"
 
 
-#: pages whose results do not cite records yet (the README's experiment logs and the page that
-#: quotes them); a page leaves this set when its numbers cite records, and the set must end empty
-UNCONVERTED = {"README.md", "docs/conventions.md"}
-
-
 def test_repository_docs_cite_only_recorded_numbers() -> None:
-    problems = [p for p in check_citations(REPO) if p.page not in UNCONVERTED]
+    problems = check_citations(REPO)
     assert problems == [], "\n".join(map(str, problems))

@@ -24,10 +24,25 @@ def register(subparsers: Any) -> None:
         into native xembody recordings <out>/<robot>/<task>/session_<k>.h5, which `xembody
         build` turns into xdemo/<robot> and includes in xdemo/all. Joints are matched by name,
         other rates are resampled to the robot's control rate. Every episode is checked as
-        `xembody build` checks it before anything is written.""",
+        `xembody build` checks it before anything is written. With --card, a dataset xembody did
+        not write (TFDS/RLDS, LeRobot v3 or recordings) is converted from the conventions its
+        embodiment card states (`xembody audit --card` writes one); a convention the card leaves
+        undetermined is refused, naming the field.""",
     )
-    parser.add_argument("--robot", required=True, help="registered robot name")
-    parser.add_argument("--format", required=True, choices=FORMATS, help=FORMAT_HELP)
+    parser.add_argument(
+        "--robot", help="registered robot name (required without --card; default: the card's)"
+    )
+    parser.add_argument("--format", choices=FORMATS, help=FORMAT_HELP + " (without --card)")
+    parser.add_argument(
+        "--card",
+        help="embodiment card (embodiment.json) stating the dataset's conventions "
+        "(docs/conventions.md, 'The embodiment card')",
+    )
+    parser.add_argument(
+        "--layout",
+        choices=("rlds", "lerobot", "recordings"),
+        help="with --card: the dataset's layout (default: detected)",
+    )
     parser.add_argument("--input", required=True, help="file or directory to read")
     parser.add_argument("--out", default="data/raw", help="raw recording directory (data/raw)")
     parser.add_argument("--task", help="task name (default: what the recording says)")
@@ -57,8 +72,29 @@ def register(subparsers: Any) -> None:
 
 
 def _ingest(args: argparse.Namespace) -> int:
-    from xembody.interchange.ingest import ingest
+    from xembody.errors import UsageError
+    from xembody.interchange.ingest import ingest, ingest_card
 
+    if args.card is not None:
+        for flag, value in (("--format", args.format), ("--fps", args.fps),
+                            ("--flip-images", args.flip_images)):  # fmt: skip
+            if value is not None:
+                raise UsageError(f"{flag}: not used with --card (the card states the layout)")
+        summary = ingest_card(
+            args.card,
+            args.input,
+            args.out,
+            **picked(args, "robot", "layout", "task", "instruction", "session",
+                     "episodes_per_session", "registry", "overwrite", "on_bad_recording"),
+        )  # fmt: skip
+        for line in summary.lines():
+            print(line)
+        return 0
+    for flag, value in (("--robot", args.robot), ("--format", args.format)):
+        if value is None:
+            raise UsageError(f"{flag}: required without --card")
+    if args.layout is not None:
+        raise UsageError("--layout: only used with --card")
     summary = ingest(
         args.robot,
         args.format,

@@ -36,12 +36,14 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
-from xembody.collect.recording import RecordingWriter, recording_path
+import numpy as np
+
+from xembody.collect.recording import Episode, RecordingWriter, recording_path
 from xembody.errors import ConfigError, RecordingError, XEmbodyError, closest
 from xembody.interchange.ingest.rejected import REJECTING_ERRORS, Rejected
 from xembody.interchange.source import SourceEpisode
@@ -219,6 +221,33 @@ class _Bad:
     kind: type[XEmbodyError]
 
 
+class _Item(Protocol):
+    """What the first pass reads of every episode (a SourceEpisode, a CardRecord)."""
+
+    @property
+    def where(self) -> str: ...
+    @property
+    def task(self) -> str | None: ...
+    @property
+    def instruction(self) -> str | None: ...
+    @property
+    def session(self) -> int | None: ...
+    @property
+    def episode_id(self) -> int | None: ...
+
+
+@dataclass(frozen=True)
+class _Input:
+    """One input to ingest: its ``(file, episode or Rejected)`` stream (read twice: planning,
+    then writing), how one episode becomes a native one, and whether that resamples it."""
+
+    items: Callable[[], Iterator[tuple[Path, Any]]]
+    convert: Callable[..., Episode]
+    resampled: Callable[[RobotConfig, Any], bool]
+    #: the name of the input in ``quarantine.json`` (``format``)
+    label: str
+
+
 @dataclass
 class _Plan:
     accepted: list[_Accepted]
@@ -232,20 +261,16 @@ def _one_line(text: str) -> str:
 
 def _plan(
     config: RobotConfig,
-    fmt: str,
-    input_path: str | os.PathLike[str],
+    source: _Input,
     out_dir: Path,
     *,
     task: str | None,
     instruction: str | None,
-    fps: float | None,
     session: int | None,
     episodes_per_session: int | None,
-    flip_images: bool | None,
 ) -> _Plan:
     """The first pass: read, convert and check every episode; assign sessions to the good ones."""
     from xembody.collect.checks import check_episode
-    from xembody.interchange.convert import on_grid, source_times, to_native
     from xembody.rlds.plan import QuarantinedEpisode
 
     plan = _Plan([], [], 0)
@@ -261,35 +286,29 @@ def _plan(
         entry = QuarantinedEpisode(str(file), k, config.name, tuple(_one_line(r) for r in reasons))
         plan.bad.append(_Bad(entry, name, _one_line(message), kind))
 
-    for index, (file, item) in enumerate(
-        read_items(fmt, input_path, config, flip_images=flip_images)
-    ):
+    for index, (file, item) in enumerate(source.items()):
         k = position.get(file, 0)
         position[file] = k + 1
         if isinstance(item, Rejected):
             at = None if item.episode is None else k
             reject(file, at, item.episode, [str(item.error)], str(item.error), type(item.error))
             continue
-        source = item
-        episode_name = _episode_name(file, source.where)
-        name = task or source.task
+        episode_name = _episode_name(file, item.where)
+        name = task or item.task
         if not name:
             raise ConfigError(
-                f"{source.where}: the recording does not name its task; pass --task NAME"
+                f"{item.where}: the recording does not name its task; pass --task NAME"
             )
         if not _TASK_PATTERN.match(name):
-            message = f"{source.where}, field 'task': not a usable name {name!r}"
+            message = f"{item.where}, field 'task': not a usable name {name!r}"
             reject(file, k, episode_name, [message], message)
             continue
         try:
-            native = to_native(
-                config, source, task=name, session=0, episode_id=k, fps=fps,
-                expert=f"ingest:{fmt}",
-            )  # fmt: skip
+            native = source.convert(config, item, task=name, session=0, episode_id=k)
         except REJECTING_ERRORS as exc:
             reject(file, k, episode_name, [str(exc)], str(exc), type(exc))
             continue
-        resampled = not on_grid(source_times(source, fps), config.control_hz)
+        resampled = source.resampled(config, item)
         reasons = check_episode(config, native)
         if reasons:
             note = (
@@ -297,7 +316,7 @@ def _plan(
                 if resampled
                 else ""
             )
-            reject(file, k, episode_name, reasons, f"{source.where}: {'; '.join(reasons)}{note}")
+            reject(file, k, episode_name, reasons, f"{item.where}: {'; '.join(reasons)}{note}")
             continue
         plan.resampled += resampled
         j = seen_per_task.get(name, 0)
@@ -306,8 +325,8 @@ def _plan(
         episode_id: int | None = None
         if session is not None:
             number = int(session) + block
-        elif source.session is not None:
-            number, episode_id = source.session, source.episode_id
+        elif item.session is not None:
+            number, episode_id = item.session, item.episode_id
         else:
             if name not in next_free:
                 next_free[name] = _next_session(out_dir, config.name, name)
@@ -321,7 +340,7 @@ def _plan(
                 task=name,
                 session=number,
                 episode_id=int(episode_id),
-                instruction=instruction or source.instruction or default_instruction(name),
+                instruction=instruction or item.instruction or default_instruction(name),
                 steps=native.num_steps,
             )
         )
@@ -386,10 +405,45 @@ def ingest(
     :class:`~xembody.errors.RecordingError` / ``ConfigError`` / ``DatasetError`` naming the file,
     the episode and the field; nothing is written then.
     """
-    from xembody.interchange.convert import to_native
+    from xembody.interchange.convert import on_grid, source_times, to_native
     from xembody.robots.registry import load_registry
 
     config = load_registry(registry)[robot]
+    expert = f"ingest:{fmt}"
+
+    def convert(config: RobotConfig, item: SourceEpisode, **fields: Any) -> Episode:
+        return to_native(config, item, fps=fps, expert=expert, **fields)
+
+    def resampled(config: RobotConfig, item: SourceEpisode) -> bool:
+        return not on_grid(source_times(item, fps), config.control_hz)
+
+    source = _Input(
+        items=lambda: read_items(fmt, input_path, config, flip_images=flip_images),
+        convert=convert,
+        resampled=resampled,
+        label=fmt,
+    )
+    return _ingest(
+        config, source, input_path, out, task=task, instruction=instruction, session=session,
+        episodes_per_session=episodes_per_session, overwrite=overwrite,
+        on_bad_recording=on_bad_recording,
+    )  # fmt: skip
+
+
+def _ingest(
+    config: RobotConfig,
+    source: _Input,
+    input_path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    task: str | None,
+    instruction: str | None,
+    session: int | None,
+    episodes_per_session: int | None,
+    overwrite: bool,
+    on_bad_recording: str,
+) -> IngestSummary:
+    """Both passes of one input (see :func:`ingest`)."""
     if on_bad_recording not in BAD_RECORDING_POLICIES:
         raise ConfigError(
             f"--on-bad-recording: expected one of {', '.join(BAD_RECORDING_POLICIES)}, found "
@@ -409,8 +463,8 @@ def ingest(
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"--out: {out_dir} is not a directory")
     plan = _plan(
-        config, fmt, input_path, out_dir, task=task, instruction=instruction, fps=fps,
-        session=session, episodes_per_session=episodes_per_session, flip_images=flip_images,
+        config, source, out_dir, task=task, instruction=instruction, session=session,
+        episodes_per_session=episodes_per_session,
     )  # fmt: skip
     if on_bad_recording == "error":
         _refuse_bad(plan)
@@ -429,9 +483,7 @@ def ingest(
     writers: dict[tuple[str, int], RecordingWriter] = {}
     counts: dict[tuple[str, int], list[int]] = {}
     try:
-        for index, (_, item) in enumerate(
-            read_items(fmt, input_path, config, flip_images=flip_images)
-        ):
+        for index, (_, item) in enumerate(source.items()):
             accepted = todo.get(index)
             if accepted is None:
                 continue
@@ -450,15 +502,13 @@ def ingest(
                 writer.open()
                 writers[key] = writer
                 counts[key] = [0, 0]
-            native = to_native(
+            native = source.convert(
                 config,
                 item,
                 task=accepted.task,
                 session=accepted.session,
                 episode_id=accepted.episode_id,
                 instruction=accepted.instruction,
-                fps=fps,
-                expert=f"ingest:{fmt}",
             )
             writers[key].append(native)
             counts[key][0] += 1
@@ -474,7 +524,7 @@ def ingest(
     files = tuple((writers[key].path, counts[key][0], counts[key][1]) for key in sorted(writers))
     quarantine_file = None
     if on_bad_recording == "quarantine":
-        quarantine_file = _write_quarantine(out_dir, config, fmt, input_path, plan)
+        quarantine_file = _write_quarantine(out_dir, config, source.label, input_path, plan)
     return IngestSummary(
         robot=config.name,
         files=files,
@@ -503,13 +553,129 @@ def _write_quarantine(
     return path
 
 
+def _check_identity(card: Any, where: str, config: RobotConfig) -> None:
+    """A card that names the robot's URDF by hash must name the registry's file."""
+    from xembody.normalize.card import urdf_sha256
+
+    for i, identity in enumerate(card.robots):
+        if identity.name != config.name or identity.urdf_sha256 is None:
+            continue
+        found = urdf_sha256(config.urdf_path)
+        if identity.urdf_sha256 != found:
+            raise ConfigError(
+                f"{where}, field 'robots[{i}].urdf_sha256': the card's URDF "
+                f"({identity.urdf_sha256[:12]}...) is not the registry's {config.urdf_path} "
+                f"({found[:12]}...); the data was recorded with other kinematics"
+            )
+
+
+def card_items(
+    card: Any, input_path: str | os.PathLike[str], layout: str | None = None
+) -> Iterator[tuple[Path, Any]]:
+    """``(input, CardRecord or Rejected)`` of every episode of the dataset at ``input_path``,
+    read by the audit's source readers (``layout``: ``rlds``, ``lerobot`` or ``recordings``;
+    detected when None). A step field ``reward`` becomes the episode's reward."""
+    from xembody.interchange.audit.sources import open_source
+    from xembody.interchange.ingest.card import CardRecord
+
+    root = Path(input_path)
+    raw = open_source(root, layout)
+    episodes = raw.read()
+    while True:
+        try:
+            where, arrays = next(episodes)
+        except StopIteration:
+            return
+        except REJECTING_ERRORS as exc:
+            yield root, Rejected(root, None, exc)
+            return
+        reward = arrays.get("reward")
+        yield (
+            root,
+            CardRecord(
+                where=where,
+                arrays=arrays,
+                reward=None if reward is None else np.asarray(reward, dtype=np.float64).reshape(-1),
+            ),
+        )
+
+
+def ingest_card(
+    card_path: str | os.PathLike[str],
+    input_path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    robot: str | None = None,
+    layout: str | None = None,
+    task: str | None = None,
+    instruction: str | None = None,
+    session: int | None = None,
+    episodes_per_session: int | None = None,
+    registry: str | os.PathLike[str] | None = None,
+    overwrite: bool = False,
+    on_bad_recording: str = "error",
+) -> IngestSummary:
+    """``xembody ingest --card``: convert the dataset at ``input_path`` in the conventions of the
+    card at ``card_path`` into native recordings of its robot under ``out``.
+
+    The robot is ``robot`` (a registered name), else the card's only robot. Conversion rules:
+    :mod:`xembody.interchange.ingest.card`; checks, two passes, quarantine and sessions as for
+    :func:`ingest`. A convention the conversion needs that the card leaves undetermined is
+    refused naming the card field (:class:`~xembody.interchange.ingest.card.CardConventionError`),
+    before anything is written.
+    """
+    from xembody.interchange.convert import on_grid
+    from xembody.interchange.ingest.card import card_to_native
+    from xembody.normalize.card import load_card
+    from xembody.robots.registry import load_registry
+
+    card = load_card(card_path)
+    where = str(card_path)
+    if robot is None:
+        names = [r.name for r in card.robots]
+        if len(names) != 1:
+            raise ConfigError(
+                f"{where}, field 'robots': names {names or 'no robot'}; pass --robot NAME (a "
+                "registered robot) to say which robot the data is of"
+            )
+        robot = names[0]
+    config = load_registry(registry)[robot]
+    _check_identity(card, where, config)
+    rate = card.conventions.control_hz
+
+    def convert(config: RobotConfig, item: Any, **fields: Any) -> Episode:
+        return card_to_native(card, where, config, item, expert="ingest:card", **fields)
+
+    def resampled(config: RobotConfig, item: Any) -> bool:
+        from xembody.interchange.ingest.card import foreign_episode
+
+        stamps = foreign_episode(card, item).timestamps
+        if stamps is None:
+            return abs(float(rate) - config.control_hz) > 1e-9  # type: ignore[arg-type]
+        return not on_grid(np.asarray(stamps), config.control_hz)
+
+    source = _Input(
+        items=lambda: card_items(card, input_path, layout),
+        convert=convert,
+        resampled=resampled,
+        label="card",
+    )
+    return _ingest(
+        config, source, input_path, out, task=task, instruction=instruction, session=session,
+        episodes_per_session=episodes_per_session, overwrite=overwrite,
+        on_bad_recording=on_bad_recording,
+    )  # fmt: skip
+
+
 __all__ = [
     "BAD_RECORDING_POLICIES",
     "FORMATS",
     "QUARANTINE_FILE",
     "IngestSummary",
+    "card_items",
     "default_instruction",
     "ingest",
+    "ingest_card",
     "read_items",
     "read_source",
 ]

@@ -64,8 +64,10 @@ class CardKeys:
     """Where a card's vectors are in a dataset: each vector is its ``keys`` concatenated in order
     (``observation/state``; or fractal's ``base_pose_tool_reached`` + ``gripper_closed``).
 
-    ``state`` ``()``: no end-effector state. ``joints``/``joints_mask``/``timestamps`` None: the
-    dataset has none (``joints_mask``: a pooled build's mask of the real, unpadded columns).
+    ``state`` ``()``: no end-effector state. ``joints``/``joints_mask``/``timestamps``/
+    ``object_state`` None: the dataset has none (``joints_mask``: a pooled build's mask of the
+    real, unpadded columns; ``object_state``: task objects, copied as they are, xdemo's 7 numbers
+    per object in the canonical base frame).
     """
 
     state: tuple[str, ...] = ()
@@ -73,6 +75,7 @@ class CardKeys:
     joints: str | None = None
     joints_mask: str | None = None
     timestamps: str | None = None
+    object_state: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -81,6 +84,7 @@ class CardKeys:
             "joints": self.joints,
             "joints_mask": self.joints_mask,
             "timestamps": self.timestamps,
+            "object_state": self.object_state,
         }
 
 

@@ -28,6 +28,7 @@ XDEMO_KEYS = CardKeys(
     action=("action",),
     joints="observation/joint_state",
     timestamps="observation/timestamp",
+    object_state="observation/object_state",
 )
 XDEMO_CAMERAS: dict[str, str] = {
     "image": "third-person RGB, uint8 HxWx3, upright",

@@ -13,8 +13,9 @@ the card give one native :class:`~xembody.collect.recording.Episode` of the card
   undetermined (...)``), before anything is written: ingest never guesses;
 - **with joints** (``keys.joints``): a joint recording as plain ingest makes it
   (:func:`xembody.interchange.convert.to_native`: joints by the card robot's names, resampled to
-  the robot's rate), the gripper from the card-converted gap, the command from the card-converted
-  opening;
+  the robot's rate), the gripper from ``keys.gripper_joints`` or else the card-converted gap (the
+  registry's linear width map, as plain ingest maps a width), the command from the
+  card-converted opening;
 - **end-effector only** (no ``keys.joints``): the state is the card-converted pose and gap, the
   joint state is absent (zero-column joint arrays, ``Episode.state``), and the action is the
   motion the card-decoded action commands, scaled by xdemo's fixed bounds (0.05 m, 0.5 rad) and
@@ -252,6 +253,9 @@ def _with_joints(
         if robot.name == config.name and robot.joint_names:
             names = robot.joint_names
     assert foreign.joints is not None
+    gripper_joints = None
+    if card.keys.gripper_joints is not None:
+        gripper_joints = _vector(record, (card.keys.gripper_joints,), "keys.gripper_joints")
     source = SourceEpisode(
         where=record.where,
         joint_positions=foreign.joints,
@@ -259,7 +263,8 @@ def _with_joints(
         timestamps=foreign.timestamps,
         fps=None if foreign.timestamps is not None or not is_determined(card.conventions.control_hz)
         else float(card.conventions.control_hz),  # type: ignore[arg-type]
-        gripper_width=common.gripper_width,
+        gripper_qpos=gripper_joints,
+        gripper_width=None if gripper_joints is not None else common.gripper_width,
         gripper_command=common.gripper_open,
         actions=foreign.action,
         reward=record.reward,

@@ -64,16 +64,18 @@ class CardKeys:
     """Where a card's vectors are in a dataset: each vector is its ``keys`` concatenated in order
     (``observation/state``; or fractal's ``base_pose_tool_reached`` + ``gripper_closed``).
 
-    ``state`` ``()``: no end-effector state. ``joints``/``joints_mask``/``timestamps``/
-    ``object_state`` None: the dataset has none (``joints_mask``: a pooled build's mask of the
-    real, unpadded columns; ``object_state``: task objects, copied as they are, xdemo's 7 numbers
-    per object in the canonical base frame).
+    ``state`` ``()``: no end-effector state. ``joints``/``joints_mask``/``gripper_joints``/
+    ``timestamps``/``object_state`` None: the dataset has none (``joints_mask``: a pooled build's
+    mask of the real, unpadded columns; ``gripper_joints``: the native gripper joint positions;
+    ``object_state``: task objects, copied as they are, xdemo's 7 numbers per object in the
+    canonical base frame).
     """
 
     state: tuple[str, ...] = ()
     action: tuple[str, ...] = ("action",)
     joints: str | None = None
     joints_mask: str | None = None
+    gripper_joints: str | None = None
     timestamps: str | None = None
     object_state: str | None = None
 
@@ -83,6 +85,7 @@ class CardKeys:
             "action": list(self.action),
             "joints": self.joints,
             "joints_mask": self.joints_mask,
+            "gripper_joints": self.gripper_joints,
             "timestamps": self.timestamps,
             "object_state": self.object_state,
         }

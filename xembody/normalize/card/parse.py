@@ -117,6 +117,9 @@ def _keys(where: str, value: Any) -> CardKeys:
         action=action,
         joints=_text(where, "keys.joints", raw.get("joints"), optional=True),
         joints_mask=_text(where, "keys.joints_mask", raw.get("joints_mask"), optional=True),
+        gripper_joints=_text(
+            where, "keys.gripper_joints", raw.get("gripper_joints"), optional=True
+        ),
         timestamps=_text(where, "keys.timestamps", raw.get("timestamps"), optional=True),
         object_state=_text(where, "keys.object_state", raw.get("object_state"), optional=True),
     )

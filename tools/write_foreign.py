@@ -16,7 +16,7 @@ canonical TCP poses (URDF FK of the joints), finger gap and commanded opening, k
 No joints are written (the end-effector-only case of public datasets). The layout is the plain
 HDF5 one ``xembody ingest`` and ``xembody audit`` read: ``<out>/episodes.h5`` with one group per
 episode holding ``state (T, 8)``, ``actions (T, 7)``, ``object_state (T, K)``, ``reward (T,)``
-(1.0 from the step the episode succeeded) and ``timestamps (T,)``.
+(1.0 on the last step of a successful episode) and ``timestamps (T,)``.
 
 It also writes ``<out>/naive_card.json``: the card of a user who takes the data at face value,
 as if it were in the common (xdemo) convention at the robot's rate: xdemo's conventions with the
@@ -78,7 +78,8 @@ def foreign_episodes(raw: Path, robot: str, task: str, every: int) -> list[dict[
             t = episode.timestamps[keep]
             common = CommonEpisode(poses, width, opening, None, t)
             foreign = to_foreign(conventions, common)
-            reward = np.maximum.accumulate(episode.reward > 0)[keep].astype(np.float64)
+            reward = np.zeros(len(keep))  # RLDS style: 1.0 on the last step of a success
+            reward[-1] = float(episode.meta.success)
             out.append(
                 {
                     KEYS["state"]: foreign.state,

@@ -102,6 +102,20 @@ def test_xdemo_card_states_the_conventions(registry, panda_card) -> None:
     assert replace(panda_card.conventions, control_hz=20.0) == Conventions.xdemo()
 
 
+def test_every_key_round_trips(panda_card) -> None:
+    keys = CardKeys(
+        state=("observation/base_pose_tool_reached", "observation/gripper_closed"),
+        action=("action/world_vector", "action/rotation_delta"),
+        joints="observation/joint_state",
+        joints_mask="observation/joint_state_mask",
+        gripper_joints="observation/gripper_qpos",
+        timestamps="observation/timestamp",
+        object_state="observation/object_state",
+    )
+    card = replace(panda_card, keys=keys)
+    assert read_card(card.to_json()) == card
+
+
 def test_pooled_card_names_every_robot_and_the_mask(registry) -> None:
     card = xdemo_card([registry[n] for n in ("panda", "ur5e")], "xdemo/all", cameras=())
     assert [r.name for r in card.robots] == ["panda", "ur5e"]

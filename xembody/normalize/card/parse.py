@@ -105,9 +105,9 @@ def _dotted(text: str) -> tuple[str, str]:
 def _keys(where: str, value: Any) -> CardKeys:
     if value is None:
         return CardKeys()
-    raw = _object(
-        where, "keys", value, [], ["state", "action", "joints", "joints_mask", "timestamps"]
-    )
+    known = ("state", "action", "joints", "joints_mask", "gripper_joints", "timestamps",
+             "object_state")  # fmt: skip
+    raw = _object(where, "keys", value, [], known)
     state = _names(where, "keys.state", raw.get("state", []))
     action = _names(where, "keys.action", raw.get("action", ["action"]))
     if not action:

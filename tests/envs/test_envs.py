@@ -12,8 +12,10 @@ from gymnasium.utils.env_checker import check_env
 
 import xembody.envs as xe
 from xembody.envs.calibration import calibrate, format_reports
-from xembody.envs.control import TargetPoseTracker, euler_xyz_to_matrix, matrix_to_euler_xyz
+from xembody.envs.control import TargetPoseTracker
 from xembody.errors import ConfigError, UnknownEmbodimentError
+from xembody.normalize.actions import decode_rotation_delta, encode_rotation_delta
+from xembody.tasks import robosuite_tasks
 
 HOLD = np.array([0, 0, 0, 0, 0, 0, 1], dtype=np.float32)
 
@@ -43,8 +45,9 @@ def test_import_is_light_and_registers_every_id() -> None:
         "print(len(xe.env_ids()))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    unreachable = sum(len(t.unreachable) for t in xe.TASKS.values())
-    assert int(out.stdout.strip()) == len(xe.TASKS) * len(xe.BUILTIN_SIM_ROBOTS) - unreachable
+    tasks = robosuite_tasks()
+    unreachable = sum(len(t.unreachable) for t in tasks.values())
+    assert int(out.stdout.strip()) == len(tasks) * len(xe.BUILTIN_SIM_ROBOTS) - unreachable
     assert "xembody/Lift-Panda-v0" in xe.env_ids()
     assert "xembody/LiftNear-UR5e-v0" in xe.env_ids()
     assert "xembody/LiftNear-IIWA-v0" not in xe.env_ids()  # it cannot reach the near cube
@@ -209,9 +212,9 @@ def test_tracker_integrates_deltas_exactly() -> None:
     for _ in range(3):
         T = tracker.update(a, tracker.T_target)
     np.testing.assert_allclose(T[:3, 3], 3 * a[:3] * 0.05)
-    R1 = euler_xyz_to_matrix(a[3:6] * 0.5)
+    R1 = decode_rotation_delta(a[3:6] * 0.5, "rpy")
     np.testing.assert_allclose(T[:3, :3], R1 @ R1 @ R1, atol=1e-12)
-    np.testing.assert_allclose(matrix_to_euler_xyz(R1), a[3:6] * 0.5, atol=1e-12)
+    np.testing.assert_allclose(encode_rotation_delta(R1, "rpy"), a[3:6] * 0.5, atol=1e-12)
     lead = TargetPoseTracker(max_lead=0.03)
     lead.reset(T0)
     assert np.linalg.norm(lead.update(np.array([1.0, 1, 0, 0, 0, 0, 0]), T0)[:3, 3]) <= 0.03 + 1e-12

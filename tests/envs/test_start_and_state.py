@@ -143,9 +143,9 @@ def test_small_arm_lifts_put_the_cube_and_the_start_in_front_of_every_arm(task: 
     """LiftNear and LiftLow (for small arms) are Lift with the cube 0.35 and 0.25 m in front of
     the base: the same start on every arm for the same seed, the cube inside the region collect
     checks for reach."""
-    from xembody.envs.reach import TASK_REGIONS
+    from xembody.tasks import get_task
 
-    (x0, x1), (y0, y1), _ = TASK_REGIONS[task]
+    (x0, x1), (y0, y1), _ = get_task(task).reach_region
     starts = {}
     for name in NEAR_ARMS:
         env = xe.make(task, name, obs_mode="lowdim")
@@ -208,18 +208,18 @@ def test_grasp_poses_are_checked_for_contacts_and_payload(arms: dict[str, XEmbod
     import mujoco
 
     from xembody.envs.limits import grasp_pose_problems
-    from xembody.envs.reach import TASK_REGIONS
+    from xembody.tasks import get_task
 
     env = arms["panda"].unwrapped
     env.reset(seed=0)
-    assert grasp_pose_problems(env, TASK_REGIONS["Lift"]) == []
+    assert grasp_pose_problems(env, get_task("Lift").reach_region) == []
     m = env.model
     cube = m.body("cube_main").id
     mass = float(m.body_mass[cube])
     try:
         m.body_mass[cube] = 30.0
         mujoco.mj_setConst(m, env.data)
-        (problem,) = grasp_pose_problems(env, TASK_REGIONS["Lift"])
+        (problem,) = grasp_pose_problems(env, get_task("Lift").reach_region)
     finally:
         m.body_mass[cube] = mass
         mujoco.mj_setConst(m, env.data)

@@ -216,13 +216,8 @@ def test_rotation_delta_encoding_is_inverted_by_decoding(R: np.ndarray, rotation
 
 def test_tracker_applies_actions_with_the_convention_that_computes_them() -> None:
     """Actions computed from a pose trajectory, fed to the envs' target tracker, re-trace it."""
-    from xembody.envs.control import (
-        ROTATION_BOUND_RAD,
-        TRANSLATION_BOUND_M,
-        TargetPoseTracker,
-        euler_xyz_to_matrix,
-        matrix_to_euler_xyz,
-    )
+    from xembody.envs.control import TargetPoseTracker
+    from xembody.normalize.scaling import ROTATION_BOUND_RAD, TRANSLATION_BOUND_M
 
     rng = np.random.default_rng(11)
     n = 60
@@ -240,8 +235,3 @@ def test_tracker_applies_actions_with_the_convention_that_computes_them() -> Non
     for a in raw / bounds:
         targets.append(tracker.update(a, targets[-1]))
     np.testing.assert_allclose(np.stack(targets), T, atol=1e-9)
-    # the tracker's helpers are the action convention's encoder and decoder
-    np.testing.assert_array_equal(
-        euler_xyz_to_matrix(raw[5, 3:6]), decode_rotation_delta(raw[5, 3:6])
-    )
-    np.testing.assert_array_equal(matrix_to_euler_xyz(steps[5]), encode_rotation_delta(steps[5]))

@@ -23,8 +23,8 @@ from hypothesis import strategies as st
 from xembody.errors import KinematicsError, URDFError
 from xembody.robots import get_robot, load_registry
 from xembody.robots.config import RobotConfig
-from xembody.robots.kinematics import Kinematics, kinematics_for, rotation_error
-from xembody.robots.transforms import Transform, matrix_to_rpy, rpy_to_matrix
+from xembody.robots.kinematics import Kinematics, kinematics_for
+from xembody.robots.transforms import Transform, angle_between, matrix_to_rpy, rpy_to_matrix
 from xembody.sim.mjcf_export import export_serial_urdf
 
 ROBOTS = ("panda", "ur5e", "jaco")  # public URDF, 6-DoF exported, 7-DoF exported
@@ -113,7 +113,7 @@ def test_ik_round_trip(kin: Kinematics) -> None:
     assert res.converged.all(), f"not converged: pos {res.pos_err[~res.converged]}"
     T_back = kin.fk(res.q)
     assert np.linalg.norm(T_back[:, :3, 3] - T[:, :3, 3], axis=-1).max() <= 1e-5
-    assert rotation_error(T_back[:, :3, :3], T[:, :3, :3]).max() <= 1e-4
+    assert angle_between(T_back[:, :3, :3], T[:, :3, :3]).max() <= 1e-4
     np.testing.assert_allclose(
         res.pos_err, np.linalg.norm(T_back[:, :3, 3] - T[:, :3, 3], axis=-1), atol=1e-12
     )
@@ -249,7 +249,7 @@ def test_exporter_matches_mujoco_with_offsets_refs_and_slides(tmp_path: Path) ->
         p = R_b.T @ (data.xpos[tip] - p_b)
         T = kin.fk(qi)
         errs_p.append(np.linalg.norm(T[:3, 3] - p))
-        errs_r.append(rotation_error(T[:3, :3], R))
+        errs_r.append(angle_between(T[:3, :3], R))
     assert max(errs_p) < 1e-12 and max(errs_r) < 1e-12  # float64 end to end
 
 
@@ -335,7 +335,7 @@ def test_fk_and_jacobian_match_pytorch_kinematics_and_mujoco(name: str) -> None:
         J_pk, T_pk_ee = chain.jacobian(th, ret_eef_pose=True)
     T_pk = kin.T_canonical_urdfbase @ T_pk_ee.numpy() @ kin.T_ee_tcp
     assert np.abs(T[:, :3, 3] - T_pk[:, :3, 3]).max() < 1e-6
-    assert rotation_error(T[:, :3, :3], T_pk[:, :3, :3]).max() < 1e-6
+    assert angle_between(T[:, :3, :3], T_pk[:, :3, :3]).max() < 1e-6
     # pk's Jacobian is of the ee_link origin in the URDF base frame, columns in chain order
     J = kin.jacobian(q[:20])
     J_ee = np.zeros_like(J)
@@ -349,7 +349,7 @@ def test_fk_and_jacobian_match_pytorch_kinematics_and_mujoco(name: str) -> None:
     # MuJoCo compiles the same URDF in float64: agreement far below pk's float32 floor
     T_mj = kin.T_canonical_urdfbase @ _mujoco_base_ee(cfg, q[:50]) @ kin.T_ee_tcp
     assert np.abs(T[:50, :3, 3] - T_mj[:, :3, 3]).max() < 1e-12
-    assert rotation_error(T[:50, :3, :3], T_mj[:, :3, :3]).max() < 1e-12
+    assert angle_between(T[:50, :3, :3], T_mj[:, :3, :3]).max() < 1e-12
     # the decision of docs/kinematics.md: pk's float32 URDF constants put even its float64 FK
     # 1e-8..4e-7 off MuJoCo on every built-in robot (a test reference, never the implementation);
     # should pk ever parse in float64, this fails and the decision is worth revisiting

@@ -40,6 +40,13 @@ def add_on_bad_recording(parser: argparse.ArgumentParser, help: str) -> None:
     )
 
 
+def add_start(parser: argparse.ArgumentParser, help: str, default: str = "canonical") -> None:
+    """``--start``: how the arms are placed at reset (:data:`xembody.tasks.START_MODES`)."""
+    from xembody.tasks import START_MODES
+
+    parser.add_argument("--start", choices=START_MODES, default=default, help=help)
+
+
 def picked(args: argparse.Namespace, *names: str, **overrides: Any) -> dict[str, Any]:
     """``{name: args.<name>}`` for each of ``names``, then ``overrides``: options as keywords."""
     return {**{name: getattr(args, name) for name in names}, **overrides}

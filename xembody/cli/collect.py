@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, config_from_args
+from xembody.cli._common import add_command, add_start, config_from_args
 from xembody.errors import UsageError
 
 
@@ -26,11 +26,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--image-size", type=int, default=128)
     p.add_argument("--no-images", action="store_true", help="record no camera images")
     p.add_argument("--failure-fraction", type=float, default=0.15)
-    p.add_argument(
-        "--start",
-        choices=("canonical", "native"),
-        default="canonical",
-        help="arm placement at reset: canonical = IK to the task's start TCP pose (same for every "
+    add_start(
+        p,
+        "arm placement at reset: canonical = IK to the task's start TCP pose (same for every "
         "robot), native = robosuite's initial joints (default: canonical)",
     )
     p.add_argument("--seed", type=int, default=0)

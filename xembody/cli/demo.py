@@ -11,6 +11,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from xembody.cli._common import add_start
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -38,11 +40,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--steps", type=int, default=10000, help="BC gradient steps per configuration")
     p.add_argument("--eval-rollouts", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--start",
-        choices=("canonical", "native"),
-        default="canonical",
-        help="arm placement at reset for collection and closed-loop evaluation",
+    add_start(
+        p,
+        "arm placement at reset for collection and closed-loop evaluation",
     )
     p.set_defaults(handler=_run)
 

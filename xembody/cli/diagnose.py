@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from xembody.cli._common import add_command, add_data_dir, config_from_args
+from xembody.cli._common import add_command, add_data_dir, add_start, config_from_args
 from xembody.diagnose.experiment import BUDGETS, DiagnoseConfig
 from xembody.errors import UsageError
 
@@ -118,12 +118,11 @@ def register(subparsers: Any) -> None:
         help="the native recordings the dataset was built from: the alignment report's tracking "
         "gain and lag (commanded vs achieved TCP motion) come from them",
     )
-    p.add_argument(
-        "--start",
-        choices=("canonical", "native"),
-        default=DEFAULTS.start,
-        help="how the rollout envs place the arm at reset; must match the data's "
+    add_start(
+        p,
+        "how the rollout envs place the arm at reset; must match the data's "
         "episode_metadata/start (default: canonical)",
+        default=DEFAULTS.start,
     )
     add_data_dir(p)
     p.add_argument("--out", default="results")

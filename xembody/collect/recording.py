@@ -57,6 +57,7 @@ import numpy as np
 
 from xembody._version import __version__
 from xembody.errors import RecordingError
+from xembody.tasks import START_MODES
 
 if TYPE_CHECKING:
     from xembody.robots.config import RobotConfig
@@ -92,9 +93,6 @@ _META_ATTRS = (
     "joint_names",
     "start",
 )
-#: How an episode's robot was placed at reset (docs/conventions.md, "Task geometry"):
-#: ``canonical`` (IK to the task's start TCP pose) or ``native`` (robosuite's initial joints).
-START_MODES: tuple[str, ...] = ("canonical", "native")
 
 
 def session_key(robot: str, task: str, session: int) -> str:

@@ -26,7 +26,7 @@ class WorkerOptions:
     cameras: tuple[str, ...] = ("image", "wrist_image")
     failure_fraction: float = 0.15
     record_sim_state: bool = True
-    #: how each arm is placed at reset (``xembody.envs.env.START_MODES``)
+    #: how each arm is placed at reset (``xembody.tasks.START_MODES``)
     start: str = "canonical"
 
 

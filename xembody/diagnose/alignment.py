@@ -43,6 +43,7 @@ import numpy as np
 
 from xembody._text import format_table
 from xembody.errors import DatasetError
+from xembody.normalize.rotations import hemisphere_quat_xyzw, quat_angle_between
 
 #: the scaled common action: 1.0 = 0.05 m per step (docs/conventions.md)
 TRANSLATION_BOUND_M = 0.05
@@ -220,8 +221,6 @@ def mean_quaternion(quats_xyzw: np.ndarray) -> np.ndarray:
     """Sign-free mean ``(4,)`` of unit quaternions ``(N, 4)``: the principal eigenvector of
     ``sum q q^T`` (q and -q count the same), returned with the state's sign rule
     (``q . q_ref >= 0``, docs/conventions.md)."""
-    from xembody.normalize.rotations import hemisphere_quat_xyzw
-
     q = np.asarray(quats_xyzw, dtype=np.float64)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     _, vecs = np.linalg.eigh(q.T @ q)
@@ -229,9 +228,8 @@ def mean_quaternion(quats_xyzw: np.ndarray) -> np.ndarray:
 
 
 def rotation_angle_deg(qa: np.ndarray, qb: np.ndarray) -> float:
-    """Angle (degrees) of the rotation between two unit quaternions (sign-free)."""
-    d = abs(float(np.dot(qa, qb))) / float(np.linalg.norm(qa) * np.linalg.norm(qb))
-    return math.degrees(2.0 * math.acos(min(1.0, d)))
+    """Angle (degrees) of the rotation between two quaternions (xyzw, sign-free)."""
+    return math.degrees(float(quat_angle_between(qa, qb)))
 
 
 def tracking(

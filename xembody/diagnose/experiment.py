@@ -52,15 +52,15 @@ from xembody.diagnose.stats import (
 from xembody.errors import ConfigError, DatasetError
 
 BUDGETS = ("steps", "epochs")
-#: the action chunk a task's policies predict when ``chunk`` is not given: single-step policies
-#: fail Stack's stages (2-42% closed loop, 8-step chunks 74-96%; README, "Stack on three arms");
-#: every other task: 1 (Lift meets its targets with it, README)
-TASK_CHUNKS: dict[str, int] = {"Stack": 8}
 
 
 def default_chunk(task: str) -> int:
-    """The action chunk ``task``'s policies predict by default (``TASK_CHUNKS``, else 1)."""
-    return TASK_CHUNKS.get(task, 1)
+    """The action chunk ``task``'s policies predict by default: the task table's
+    :attr:`~xembody.tasks.TaskSpec.diagnose_chunk` (1 for a task not in the table)."""
+    from xembody.tasks import TASKS
+
+    spec = TASKS.get(task)
+    return 1 if spec is None else spec.diagnose_chunk
 
 
 @dataclass(frozen=True)

@@ -37,13 +37,9 @@ from typing import Any
 import numpy as np
 
 from xembody._text import format_table
-from xembody.envs.control import (
-    ROTATION_BOUND_RAD,
-    TRANSLATION_BOUND_M,
-    matrix_to_rotvec,
-    rotation_angle,
-)
 from xembody.errors import ConfigError
+from xembody.normalize.rotations import matrix_to_rotvec, rotation_angle
+from xembody.normalize.scaling import ROTATION_BOUND_RAD, TRANSLATION_BOUND_M
 
 AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 #: A joint this near (rad or m) an end of its range during a move has reached its limit.
@@ -121,12 +117,12 @@ class CalibrationReport:
 
 def _move_to(env: Any, goal_p: np.ndarray, R_goal: np.ndarray, max_steps: int = 80) -> None:
     """Drive the TCP of ``env`` to ``goal_p`` / ``R_goal`` (canonical frame), then hold 10 steps."""
-    from xembody.envs.control import matrix_to_euler_xyz
+    from xembody.normalize.actions import encode_rotation_delta
 
     for _ in range(max_steps):
         T = env.fk_T_canonical_tcp()
         err = goal_p - T[:3, 3]
-        rot = matrix_to_euler_xyz(R_goal @ T[:3, :3].T)
+        rot = encode_rotation_delta(R_goal @ T[:3, :3].T, "rpy")
         a = np.zeros(7, dtype=np.float32)
         a[:3] = np.clip(err / TRANSLATION_BOUND_M * 0.3, -0.3, 0.3)
         a[3:6] = np.clip(rot / ROTATION_BOUND_RAD * 0.5, -0.1, 0.1)

@@ -23,40 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from xembody.normalize.actions import decode_rotation_delta, encode_rotation_delta
-from xembody.robots.transforms import matrix_to_rotvec as _matrix_to_rotvec
-from xembody.robots.transforms import rotation_angle as _rotation_angle
-
-#: Declared action bounds (docs/conventions.md): one unit of scaled action is this much motion per step.
-TRANSLATION_BOUND_M = 0.05
-ROTATION_BOUND_RAD = 0.5
-
-
-def euler_xyz_to_matrix(euler: np.ndarray) -> np.ndarray:
-    """``R_delta  # (3, 3)`` of the action's rotation dims ``(droll, dpitch, dyaw)`` (radians).
-
-    The common action's decoding, :func:`xembody.normalize.actions.decode_rotation_delta`: the
-    tracker applies actions with the very function that inverts how they are computed.
-    """
-    return decode_rotation_delta(np.asarray(euler, dtype=np.float64), "rpy")
-
-
-def matrix_to_euler_xyz(R: np.ndarray) -> np.ndarray:
-    """The action's rotation dims ``(droll, dpitch, dyaw)  # (3,)`` of ``R_delta  # (3, 3)``.
-
-    :func:`xembody.normalize.actions.encode_rotation_delta` (how actions are computed).
-    """
-    return encode_rotation_delta(R, "rpy")
-
-
-def rotation_angle(R: np.ndarray) -> float:
-    """Angle (rad) of the rotation ``R  # (3, 3)``."""
-    return float(_rotation_angle(R))
-
-
-def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
-    """Axis-angle vector ``(3,)`` of ``R  # (3, 3)`` (robust near 0 and pi)."""
-    return _matrix_to_rotvec(R)
+from xembody.normalize.actions import decode_rotation_delta
+from xembody.normalize.rotations import matrix_to_rotvec, rotation_angle, rotvec_to_matrix
+from xembody.normalize.scaling import ROTATION_BOUND_RAD, TRANSLATION_BOUND_M
 
 
 @dataclass
@@ -81,12 +50,10 @@ class TargetPoseTracker:
 
     def command_pose(self) -> np.ndarray:
         """``T_canonical_command  # (4, 4)``: the target with velocity feed-forward."""
-        from scipy.spatial.transform import Rotation
-
         T = self.T_target.copy()
         T[:3, 3] += self.lead_steps * (self.T_target[:3, 3] - self.T_previous[:3, 3])
         rv = matrix_to_rotvec(self.T_target[:3, :3] @ self.T_previous[:3, :3].T)
-        T[:3, :3] = Rotation.from_rotvec(self.lead_steps * rv).as_matrix() @ self.T_target[:3, :3]
+        T[:3, :3] = rotvec_to_matrix(self.lead_steps * rv) @ self.T_target[:3, :3]
         return T
 
     def update(self, action: np.ndarray, T_canonical_tcp: np.ndarray) -> np.ndarray:
@@ -106,15 +73,13 @@ class TargetPoseTracker:
         dist = float(np.linalg.norm(lead))
         if dist > self.max_lead:
             p = achieved_p + lead * (self.max_lead / dist)
-        R = euler_xyz_to_matrix(a[3:] * self.rotation_bound) @ T[:3, :3]
+        R = decode_rotation_delta(a[3:] * self.rotation_bound, "rpy") @ T[:3, :3]
         R_achieved = T_canonical_tcp[:3, :3]
         R_lead = R @ R_achieved.T
-        angle = rotation_angle(R_lead)
+        angle = float(rotation_angle(R_lead))
         if angle > self.max_lead_rot:
             rv = matrix_to_rotvec(R_lead)
-            from scipy.spatial.transform import Rotation
-
-            R = Rotation.from_rotvec(rv * (self.max_lead_rot / angle)).as_matrix() @ R_achieved
+            R = rotvec_to_matrix(rv * (self.max_lead_rot / angle)) @ R_achieved
         # re-orthonormalize against drift of repeated products
         u, _, vt = np.linalg.svd(R)
         T[:3, :3] = u @ vt

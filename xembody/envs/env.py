@@ -44,13 +44,13 @@ from typing import Any, Unpack
 import numpy as np
 
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix, rigid_inverse
-from xembody.envs.control import matrix_to_rotvec
 from xembody.envs.gripper_control import GripperCalibration, GripperServo, calibrate_gripper
 from xembody.envs.rendering import apply_fast_rendering
 from xembody.envs.robots import SimRobot, resolve_robot
-from xembody.errors import EnvError, check_choice
+from xembody.errors import ConfigError, EnvError, check_choice
+from xembody.normalize.rotations import matrix_to_rotvec, rotvec_to_matrix
 from xembody.sim.overlaps import Overlap
-from xembody.tasks import TaskSpec, get_task
+from xembody.tasks import START_MODES, TaskSpec, get_task, robosuite_tasks
 
 #: Observation key -> robosuite camera name.
 CAMERAS: dict[str, str] = {"image": "agentview", "wrist_image": "robot0_eye_in_hand"}
@@ -59,10 +59,6 @@ CAMERAS: dict[str, str] = {"image": "agentview", "wrist_image": "robot0_eye_in_h
 #: Sawyer and push the TCP centimetres off its path).
 DEFAULT_KP: tuple[float, ...] = (1000.0, 1000.0, 1000.0, 200.0, 200.0, 200.0)
 DEFAULT_DAMPING = 1.0
-
-
-#: How an arm is placed at reset (see the module docstring); also ``EpisodeMeta.start``.
-START_MODES: tuple[str, ...] = ("canonical", "native")
 
 
 #: robosuite grippers integrate the +-1 command at ``speed`` per step; all but the Jaco hand use
@@ -111,6 +107,11 @@ class XEmbodyEnv(SimArmEnv):
         check_choice("start", start, START_MODES)
         self.start = start
         self.task: TaskSpec = get_task(task)
+        if self.task.robosuite_env is None:
+            raise ConfigError(
+                f"task {task!r}: no robosuite scene (it runs on Fetch only); robosuite tasks: "
+                f"{sorted(robosuite_tasks())}"
+            )
         self.robot: SimRobot = resolve_robot(robot, registry)
         self._configure(**options)
         self.rs_env = self._build(kp, damping_ratio)
@@ -386,13 +387,11 @@ class XEmbodyEnv(SimArmEnv):
         The task's start pose moved by the task's perturbation, drawn from the episode's generator
         only (no robot-specific draw), so every arm gets the same pose for the same seed.
         """
-        from scipy.spatial.transform import Rotation
-
         pos_std, rot_std = self.task.start_noise
         dp = np.clip(self.np_random.normal(0.0, pos_std, 3), -2 * pos_std, 2 * pos_std)
         dr = np.clip(self.np_random.normal(0.0, rot_std, 3), -2 * rot_std, 2 * rot_std)
         T = self.task.start_pose()
-        T[:3, :3] = Rotation.from_rotvec(dr).as_matrix() @ T[:3, :3]
+        T[:3, :3] = rotvec_to_matrix(dr) @ T[:3, :3]
         T[:3, 3] += dp
         return T
 

@@ -17,14 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from xembody.envs.control import (
-    ROTATION_BOUND_RAD,
-    TRANSLATION_BOUND_M,
-    matrix_to_euler_xyz,
-)
 from xembody.errors import ConfigError
-from xembody.robots.transforms import quat_xyzw_to_matrix
-from xembody.tasks import get_task
+from xembody.normalize.actions import encode_rotation_delta
+from xembody.normalize.rotations import angle_between, quat_xyzw_to_matrix
+from xembody.normalize.scaling import ROTATION_BOUND_RAD, TRANSLATION_BOUND_M
+from xembody.tasks import TASKS, get_task
 
 OPEN, CLOSED = 1.0, 0.0
 FAILURE_MODES: tuple[str, ...] = ("miss_grasp", "early_release")
@@ -142,7 +139,7 @@ class ScriptedExpert:
         elif n < min_speed:  # at least min_speed, never past the goal
             d = full * min(1.0, min_speed / max(float(np.linalg.norm(full)), 1e-12))
         a[:3] = d
-        euler = matrix_to_euler_xyz(R_goal @ R.T)
+        euler = encode_rotation_delta(R_goal @ R.T, "rpy")
         a[3:6] = np.clip(
             euler / ROTATION_BOUND_RAD * self.rot_gain, -self.max_rot_speed, self.max_rot_speed
         )
@@ -202,7 +199,7 @@ class ScriptedExpert:
         R_obj = np.asarray(quat_xyzw_to_matrix(obj[3:7]))
         R_goal = self._grasp_rotation(R, R_obj)
         aim = obj_p + (ep.offset if ep.failure == "miss_grasp" else 0.0)
-        rot_err = np.degrees(np.arccos(np.clip((np.trace(R_goal @ R.T) - 1) / 2, -1, 1)))
+        rot_err = np.degrees(angle_between(R_goal, R))
         if ep.phase == 0:  # hover above
             goal = aim + np.array([0.0, 0.0, self.spec.hover])
             err = goal - p
@@ -362,12 +359,13 @@ class PickPlaceCanExpert(ScriptedExpert):
         return self._move(p, R, goal, R_goal, OPEN)
 
 
+#: The expert classes by name (what :attr:`xembody.tasks.TaskSpec.expert` names).
+EXPERT_CLASSES: dict[str, type[ScriptedExpert]] = {
+    cls.__name__: cls for cls in (LiftExpert, StackExpert, PickPlaceCanExpert)
+}
+#: task -> its expert class, from the task table
 EXPERTS: dict[str, type[ScriptedExpert]] = {
-    "Lift": LiftExpert,
-    "LiftNear": LiftExpert,  # the same waypoints, relative to the cube
-    "LiftLow": LiftExpert,  # the same, with the task's lower hover and lift
-    "Stack": StackExpert,
-    "PickPlaceCan": PickPlaceCanExpert,
+    name: EXPERT_CLASSES[spec.expert] for name, spec in TASKS.items() if spec.expert is not None
 }
 
 
@@ -385,6 +383,7 @@ def make_expert(
 
 __all__ = [
     "EXPERTS",
+    "EXPERT_CLASSES",
     "LiftExpert",
     "PickPlaceCanExpert",
     "ScriptedExpert",

@@ -47,9 +47,9 @@ import gymnasium as gym
 import numpy as np
 
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix
-from xembody.envs.control import TRANSLATION_BOUND_M
 from xembody.errors import ConfigError
-from xembody.tasks import TASKS
+from xembody.normalize.scaling import TRANSLATION_BOUND_M
+from xembody.tasks import TaskSpec, fetch_tasks
 
 #: Block rise (m) above its resting height that counts as lifted.
 LIFT_HEIGHT = 0.04
@@ -62,23 +62,8 @@ GRIPPER_CAMERA = "gripper_camera_rgb"
 BLOCK_RGBA = (0.8, 0.1, 0.1, 1.0)
 
 
-@dataclass(frozen=True)
-class FetchTask:
-    """One task on Fetch: gymnasium-robotics scene, instruction, horizon (steps), tracked object."""
-
-    name: str
-    scene: str
-    instruction: str
-    horizon: int
-    object_name: str
-
-
-FETCH_TASKS: dict[str, FetchTask] = {
-    "Lift": FetchTask(
-        "Lift", "FetchPickAndPlace", TASKS["Lift"].instruction, TASKS["Lift"].horizon, "cube"
-    ),
-    "Reach": FetchTask("Reach", "FetchReach", "move the gripper to the red target", 50, "target"),
-}
+#: The tasks on Fetch: the task table's entries with a Fetch scene.
+FETCH_TASKS: dict[str, TaskSpec] = fetch_tasks()
 
 
 def fetch_env_id(task: str) -> str:
@@ -172,7 +157,7 @@ class FetchEnv(SimArmEnv):
             grip_site=m.site(ref.GRIP_SITE).id,
             simulator="Fetch",
         )
-        self._object = m.body("object0").id if self.task.scene == "FetchPickAndPlace" else -1
+        self._object = m.body("object0").id if self.task.fetch_scene == "FetchPickAndPlace" else -1
         if self.task.name == "Lift":
             m.site_rgba[m.site("target0").id, 3] = 0.0  # the pick-and-place goal is not used
             block = m.geom("object0").id
@@ -188,7 +173,7 @@ class FetchEnv(SimArmEnv):
         from xembody.sim.fetch_reference import build_fetch_env
 
         size = max(self.image_size, 128)
-        env = build_fetch_env(self.task.scene, width=size, height=size)
+        env = build_fetch_env(str(self.task.fetch_scene), width=size, height=size)
         if self.render_quality == "fast":
             env.model.vis.quality.offsamples = 0
             env.model.light_castshadow[:] = 0
@@ -283,7 +268,6 @@ __all__ = [
     "FETCH_TASKS",
     "LIFT_HEIGHT",
     "FetchEnv",
-    "FetchTask",
     "fetch_env_id",
     "register_fetch_envs",
     "resolve_fetch_robot",

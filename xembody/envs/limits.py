@@ -31,7 +31,7 @@ PAYLOAD_MARGIN = 0.8
 
 def grasp_pose_problems(env: Any, region: tuple[tuple[float, float], ...]) -> list[str]:
     """Why ``env``'s arm cannot hold the task's objects at the corners of ``region`` (canonical
-    frame, m, gripper down; :data:`xembody.envs.reach.TASK_REGIONS`); empty: it can."""
+    frame, m, gripper down; :attr:`xembody.tasks.TaskSpec.reach_region`); empty: it can."""
     import mujoco
 
     m, d = env.model, env.data

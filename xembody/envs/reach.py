@@ -6,13 +6,12 @@ cannot put its TCP, pointing down, at the corners of that region cannot do the t
 ``xembody collect`` refuses it with the reason before anything is written
 (:func:`refuse_unreachable`), instead of recording episodes that fail at the far cubes.
 
-:data:`TASK_REGIONS` holds, per task, the box (canonical frame, metres) where the scripted expert
-puts the TCP with the gripper down: the robosuite placement range of the object (Lift: the cube
-centre at x +-0.03 m, y +-0.03 m around the table centre, 0.56 m in front of the base; LiftNear:
-the same box 0.35 m in front of the base; LiftLow: 0.25 m in front, lifted 5 cm; Stack:
-+-0.08 m) from the grasp height up to the lift height. Each corner is solved by IK on the registry
-URDF (joint limits included; from the initial joints and 15 random starts) with the gripper yawed by -45, 0 and 45 deg (the expert turns the
-fingers to the cube's faces). Tasks not listed are not checked.
+:attr:`xembody.tasks.TaskSpec.reach_region` holds, per task, the box (canonical frame, metres)
+where the scripted expert puts the TCP with the gripper down: the placement range of the object
+from the grasp height up to the lift height. Each corner is solved by IK on the registry URDF
+(joint limits included; from the initial joints and random starts, :data:`IK_SEEDS` in all) with
+the gripper yawed by each of :data:`YAWS_DEG` (the expert turns the fingers to the cube's faces).
+A task without a region is not checked.
 """
 
 from __future__ import annotations
@@ -23,17 +22,10 @@ from itertools import product
 import numpy as np
 
 from xembody.errors import EnvError
+from xembody.normalize.rotations import rpy_to_matrix
 from xembody.robots.config import RobotConfig
 
-__all__ = ["TASK_REGIONS", "YAWS_DEG", "refuse_unreachable", "task_reach_problems"]
-
-#: task -> ((x0, x1), (y0, y1), (z0, z1)): the TCP region (canonical frame, m, gripper down).
-TASK_REGIONS: dict[str, tuple[tuple[float, float], ...]] = {
-    "Lift": ((0.53, 0.59), (-0.03, 0.03), (-0.087, 0.063)),
-    "LiftNear": ((0.32, 0.38), (-0.03, 0.03), (-0.087, 0.063)),
-    "LiftLow": ((0.22, 0.28), (-0.03, 0.03), (-0.087, -0.037)),
-    "Stack": ((0.48, 0.64), (-0.08, 0.08), (-0.087, 0.063)),
-}
+__all__ = ["YAWS_DEG", "reach_region", "refuse_unreachable", "task_reach_problems"]
 #: gripper yaws (deg) about canonical z tried at each corner
 YAWS_DEG: tuple[float, ...] = (-45.0, 0.0, 45.0)
 #: IK starts per pose: the initial joints and random joints within the limits
@@ -42,13 +34,19 @@ IK_SEEDS = 16
 REACH_TOL_M = 1e-3
 
 
+def reach_region(task: str) -> tuple[tuple[float, float], ...] | None:
+    """The task's :attr:`~xembody.tasks.TaskSpec.reach_region` (``None``: unknown or unchecked)."""
+    from xembody.tasks import TASKS
+
+    spec = TASKS.get(task)
+    return None if spec is None else spec.reach_region
+
+
 def task_reach_problems(config: RobotConfig, task: str) -> list[str]:
     """Why ``config``'s arm cannot do ``task`` (empty: it can, or the task is not checked)."""
-    from scipy.spatial.transform import Rotation
-
     from xembody.robots.kinematics import kinematics_for
 
-    region = TASK_REGIONS.get(task)
+    region = reach_region(task)
     if region is None:
         return []
     kin = kinematics_for(config)
@@ -57,7 +55,7 @@ def task_reach_problems(config: RobotConfig, task: str) -> list[str]:
     for corner in product(*region):
         for yaw in YAWS_DEG:
             T = np.eye(4)
-            T[:3, :3] = Rotation.from_euler("z", yaw, degrees=True).as_matrix() @ down
+            T[:3, :3] = rpy_to_matrix(np.array([0.0, 0.0, np.radians(yaw)])) @ down
             T[:3, 3] = corner
             targets.append(T)
             labels.append((corner, yaw))
@@ -111,14 +109,17 @@ def refuse_unreachable(robots: Iterable[str], tasks: Iterable[str]) -> None:
             continue
         for task in tasks:
             found = task_reach_problems(config, task)
-            if not found and task in TASK_REGIONS:
-                found = _simulated_problems(name, task)
+            region = reach_region(task)
+            if not found and region is not None:
+                found = _simulated_problems(name, task, region)
             problems.extend(found)
     if problems:
         raise EnvError("; ".join(problems) + "; nothing collected")
 
 
-def _simulated_problems(robot: str, task: str) -> list[str]:
+def _simulated_problems(
+    robot: str, task: str, region: tuple[tuple[float, float], ...]
+) -> list[str]:
     """:func:`~xembody.envs.limits.grasp_pose_problems` on a fresh env of ``robot`` in ``task``."""
     from xembody.envs.env import XEmbodyEnv
     from xembody.envs.limits import grasp_pose_problems
@@ -126,6 +127,6 @@ def _simulated_problems(robot: str, task: str) -> list[str]:
     env = XEmbodyEnv(task, robot, obs_mode="lowdim")
     try:
         env.reset(seed=0)
-        return grasp_pose_problems(env, TASK_REGIONS[task])
+        return grasp_pose_problems(env, region)
     finally:
         env.close()

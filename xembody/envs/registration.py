@@ -1,4 +1,5 @@
-"""Gymnasium ids ``xembody/<Task>-<Robot>-v0`` for every task x built-in robot that reaches it.
+"""Gymnasium ids ``xembody/<Task>-<Robot>-v0`` for every robosuite task x built-in robot that
+reaches it.
 
 Registration uses a string entry point, so importing :mod:`xembody.envs` does not import robosuite.
 """
@@ -6,7 +7,7 @@ Registration uses a string entry point, so importing :mod:`xembody.envs` does no
 from __future__ import annotations
 
 from xembody.envs.robots import BUILTIN_SIM_ROBOTS
-from xembody.tasks import TASKS
+from xembody.tasks import robosuite_tasks
 
 ENTRY_POINT = "xembody.envs.env:XEmbodyEnv"
 
@@ -19,7 +20,8 @@ def env_id(task: str, robot: str) -> str:
 
 def _pairs() -> list[tuple[str, str]]:
     """(task, built-in robot), task-major, without the arms a task lists as unreachable."""
-    return [(t, r) for t in TASKS for r in BUILTIN_SIM_ROBOTS if r not in TASKS[t].unreachable]
+    tasks = robosuite_tasks()
+    return [(t, r) for t in tasks for r in BUILTIN_SIM_ROBOTS if r not in tasks[t].unreachable]
 
 
 def env_ids() -> list[str]:
@@ -60,7 +62,7 @@ def registered_robot_ids(registry: str | None = None) -> list[str]:
         sim = reg[name].simulator
         if sim is None or sim.backend != "mujoco_urdf":
             continue
-        for task in TASKS:
+        for task in robosuite_tasks():
             gid = f"xembody/{task}-{sim.robot}-v0"
             if gid not in gymnasium.registry:
                 gymnasium.register(

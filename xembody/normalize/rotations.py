@@ -31,10 +31,12 @@ from scipy.spatial.transform import Rotation
 
 from xembody.robots.transforms import (
     EULER_SEQ,
+    angle_between,
     matrix_to_quat_xyzw,
     matrix_to_rotvec,
     matrix_to_rpy,
     quat_xyzw_to_matrix,
+    rotation_angle,
     rotvec_to_matrix,
     rpy_to_matrix,
 )
@@ -90,6 +92,12 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
 def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
     """xyzw quaternions ``(..., 4)`` with ``w >= 0`` from rotation vectors ``(..., 3)``."""
     return np.asarray(Rotation.from_rotvec(np.asarray(rotvec, np.float64)).as_quat(canonical=True))
+
+
+def quat_angle_between(q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+    """Geodesic angle in radians ``(...)`` between the rotations of quaternions
+    ``q_a, q_b  # (..., 4)`` (xyzw, normalized here; the sign of either does not matter)."""
+    return angle_between(quat_xyzw_to_matrix(q_a), quat_xyzw_to_matrix(q_b))
 
 
 def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -202,6 +210,7 @@ __all__ = [
     "Q_REF_XYZW",
     "ROTATION_REPRESENTATIONS",
     "ROTATION_SIZES",
+    "angle_between",
     "canonical_quat_xyzw",
     "decode_rotation",
     "encode_rotation",
@@ -210,12 +219,14 @@ __all__ = [
     "matrix_to_quat_xyzw",
     "matrix_to_rotvec",
     "matrix_to_rpy",
+    "quat_angle_between",
     "quat_conjugate",
     "quat_multiply",
     "quat_slerp",
     "quat_to_rotvec",
     "quat_to_rpy",
     "quat_xyzw_to_matrix",
+    "rotation_angle",
     "rotvec_to_matrix",
     "rotvec_to_quat",
     "rpy_to_matrix",

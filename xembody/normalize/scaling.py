@@ -21,6 +21,10 @@ from xembody.robots.config import ACTION_DIMS
 
 #: |scaled value| above this, before clipping, counts as an outlier (a likely recording fault).
 OUTLIER_THRESHOLD = 2.0
+#: The declared action bounds (docs/conventions.md): one unit of stored action is this much
+#: motion per step.
+TRANSLATION_BOUND_M = 0.05
+ROTATION_BOUND_RAD = 0.5
 
 
 @dataclass(frozen=True)
@@ -41,8 +45,8 @@ class ScaleResult:
 class ActionScaler:
     """Maps raw common actions (metres, radians, opening) to the stored ``[-1, 1]`` action."""
 
-    translation_bound: float = 0.05
-    rotation_bound: float = 0.5
+    translation_bound: float = TRANSLATION_BOUND_M
+    rotation_bound: float = ROTATION_BOUND_RAD
     rotation: str = "rpy"
 
     def __post_init__(self) -> None:
@@ -102,4 +106,10 @@ class ActionScaler:
         }
 
 
-__all__ = ["OUTLIER_THRESHOLD", "ActionScaler", "ScaleResult"]
+__all__ = [
+    "OUTLIER_THRESHOLD",
+    "ROTATION_BOUND_RAD",
+    "TRANSLATION_BOUND_M",
+    "ActionScaler",
+    "ScaleResult",
+]

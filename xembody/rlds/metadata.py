@@ -9,9 +9,9 @@ from __future__ import annotations
 from typing import Any
 
 from xembody._version import __version__
-from xembody.collect.recording import START_MODES
 from xembody.normalize.rotations import Q_REF_XYZW
 from xembody.rlds.plan import BuildPlan
+from xembody.tasks import START_MODES
 
 #: The state quaternion's sign reference (xyzw): gripper pointing down = 180 deg about canonical x.
 Q_REF: list[float] = [float(v) for v in Q_REF_XYZW]

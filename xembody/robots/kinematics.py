@@ -34,10 +34,10 @@ import numpy as np
 
 from xembody.errors import KinematicsError, URDFError, closest
 from xembody.robots.config import RobotConfig
-from xembody.robots.transforms import matrix_to_rotvec, rotation_angle
+from xembody.robots.transforms import matrix_to_rotvec
 from xembody.robots.urdf_model import UrdfChain, load_urdf
 
-__all__ = ["FoldedChain", "IKResult", "Kinematics", "kinematics_for", "rotation_error"]
+__all__ = ["FoldedChain", "IKResult", "Kinematics", "kinematics_for"]
 
 
 @dataclass(frozen=True)
@@ -179,11 +179,6 @@ def _columns_to_matrix(G: np.ndarray) -> np.ndarray:
     T[:, :3, :] = G.transpose(2, 1, 0)
     T[:, 3, 3] = 1.0
     return T
-
-
-def rotation_error(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
-    """Geodesic angle in radians between rotations ``R_a, R_b  # (..., 3, 3)`` -> ``(...)``."""
-    return rotation_angle(np.einsum("...ji,...jk->...ik", R_a, R_b))  # R_a^T R_b
 
 
 class Kinematics:

@@ -87,6 +87,12 @@ def rotation_angle(R: np.ndarray) -> np.ndarray:
     return np.asarray(Rotation.from_matrix(R, assume_valid=True).magnitude())
 
 
+def angle_between(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """Geodesic angle in radians ``(...)``, in ``[0, pi]``, between rotations
+    ``R_a, R_b  # (..., 3, 3)``: the angle of ``R_a^T R_b``."""
+    return rotation_angle(np.einsum("...ji,...jk->...ik", R_a, R_b))
+
+
 _Q_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
@@ -167,6 +173,7 @@ __all__ = [
     "EULER_SEQ",
     "IDENTITY",
     "Transform",
+    "angle_between",
     "matrix_to_quat_xyzw",
     "matrix_to_rotvec",
     "matrix_to_rpy",

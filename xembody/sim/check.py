@@ -139,9 +139,9 @@ class CheckReport:
 
 
 def _angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
-    from xembody.robots.kinematics import rotation_error
+    from xembody.robots.transforms import angle_between
 
-    return np.degrees(rotation_error(R_a, R_b))
+    return np.degrees(angle_between(R_a, R_b))
 
 
 def _vec_angle_deg(u: np.ndarray, v: np.ndarray, *, signed: bool) -> np.ndarray:

@@ -17,14 +17,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from xembody.robots.config import RobotConfig
+from xembody.normalize.scaling import ActionScaler
+from xembody.normalize.state import STATE_DIMS
+from xembody.robots.config import ACTION_DIMS, RobotConfig
 from xembody.validate.episodes import EpisodeData, LoadedDataset
 from xembody.validate.report import Finding
 
 #: Per-dimension bounds of the stored action (docs/conventions.md, "7-D action"): scaled = raw / bound.
-ACTION_BOUNDS = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0])
-ACTION_DIMS = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
-STATE_DIMS = ("x", "y", "z", "qx", "qy", "qz", "qw", "gripper_width")
+ACTION_BOUNDS = ActionScaler().bounds
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,6 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from xembody.normalize.rotations import (
+    angle_between,
+    matrix_to_quat_xyzw,
+    quat_angle_between,
+    quat_xyzw_to_matrix,
+)
 from xembody.validate.context import (
     ACTION_BOUNDS,
     ACTION_DIMS,
@@ -33,17 +39,8 @@ ACTION_TOL = np.array([POS_TOL / 0.05] * 3 + [ROT_TOL / 0.5] * 3)
 WORKSPACE_ERROR_FRACTION = 0.5
 
 
-def _angle(q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
-    """Rotation angle (rad) between unit quaternions ``(..., 4)`` (sign-insensitive)."""
-    na = q_a / np.maximum(np.linalg.norm(q_a, axis=-1, keepdims=True), 1e-12)
-    nb = q_b / np.maximum(np.linalg.norm(q_b, axis=-1, keepdims=True), 1e-12)
-    dot = np.clip(np.abs(np.sum(na * nb, axis=-1)), 0.0, 1.0)
-    return 2.0 * np.arccos(dot)
-
-
 def _state_poses(state: np.ndarray) -> np.ndarray:
     """``T  # (T, 4, 4)`` from stored states (quaternion normalized)."""
-    from xembody.robots.transforms import quat_xyzw_to_matrix
 
     q = state[:, 3:7].astype(np.float64)
     q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-12)
@@ -160,12 +157,11 @@ def check_workspace(ctx: Context) -> list[Finding]:
 
 
 def _fk_diagnosis(stored: np.ndarray, T_fk: np.ndarray) -> str:
-    from xembody.robots.transforms import matrix_to_quat_xyzw
 
     hints = []
     q_fk = matrix_to_quat_xyzw(T_fk[:, :3, :3])
     q_st = stored[:, 3:7].astype(np.float64)
-    if np.median(_angle(q_st[:, [1, 2, 3, 0]], q_fk)) < 1e-3:
+    if np.median(quat_angle_between(q_st[:, [1, 2, 3, 0]], q_fk)) < 1e-3:
         hints.append("stored quaternion is wxyz, expected xyzw")
     offset = np.median(stored[:, :3] - T_fk[:, :3, 3], axis=0)
     spread = np.abs(stored[:, :3] - T_fk[:, :3, 3] - offset).max()
@@ -179,7 +175,6 @@ def _fk_diagnosis(stored: np.ndarray, T_fk: np.ndarray) -> str:
 @check("physics.fk", "stored_state", "joint_state")
 def check_fk(ctx: Context) -> list[Finding]:
     """``physics.fk``: stored ``state`` = URDF FK of stored ``joint_state``."""
-    from xembody.robots.transforms import matrix_to_quat_xyzw
 
     findings = []
     for name, episodes in ctx.episodes.items():
@@ -195,7 +190,7 @@ def check_fk(ctx: Context) -> list[Finding]:
             checked += 1
             s = ep.state.astype(np.float64)
             dp = np.linalg.norm(s[:, :3] - T_fk[:, :3, 3], axis=1)
-            dr = _angle(s[:, 3:7], matrix_to_quat_xyzw(T_fk[:, :3, :3]))
+            dr = quat_angle_between(s[:, 3:7], matrix_to_quat_xyzw(T_fk[:, :3, :3]))
             dp, dr = np.nan_to_num(dp, nan=np.inf), np.nan_to_num(dr, nan=np.inf)
             pos_err, rot_err = max(pos_err, float(dp.max())), max(rot_err, float(dr.max()))
             wrong = (dp > POS_TOL) | (dr > ROT_TOL)
@@ -296,8 +291,7 @@ def check_integration(ctx: Context) -> list[Finding]:
             pred = integrate_actions(T[:-1][keep], raw[:, None, :])[:, 1]  # (K, 4, 4)
             target = T[1:][keep]
             dp = np.linalg.norm(pred[:, :3, 3] - target[:, :3, 3], axis=1)
-            R_err = np.einsum("kij,kjl->kil", pred[:, :3, :3], np.swapaxes(target[:, :3, :3], 1, 2))
-            dr = np.arccos(np.clip((np.trace(R_err, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+            dr = angle_between(pred[:, :3, :3], target[:, :3, :3])
             pos_err, rot_err = max(pos_err, float(dp.max())), max(rot_err, float(dr.max()))
             stored_d.append(raw[:, :3])
             state_d.append(target[:, :3, 3] - T[:-1][keep][:, :3, 3])

@@ -40,12 +40,11 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from xembody.collect.recording import Episode
-from xembody.errors import RecordingError, URDFError
+from xembody.errors import RecordingError
 from xembody.robots.config import RobotConfig
 
 #: An end-effector-only state's quaternion norm may differ from 1 by this much.
@@ -117,55 +116,33 @@ def chain_facts(config: RobotConfig) -> ChainFacts:
 
 
 def _read_chain_facts(config: RobotConfig) -> ChainFacts:
-    import yourdfpy
+    from xembody.robots.urdf_model import load_urdf
 
-    path = config.urdf_path
-    try:
-        model = yourdfpy.URDF.load(
-            str(path),
-            build_scene_graph=False,
-            build_collision_scene_graph=False,
-            load_meshes=False,
-            load_collision_meshes=False,
-        )
-        joints = model.joint_map
-    except Exception as exc:  # yourdfpy raises whatever its parser hits
-        raise URDFError(
-            f"robot {config.name!r}: yourdfpy could not load {path} ({type(exc).__name__}: {exc})"
-        ) from None
-    by_child = {joint.child: joint for joint in joints.values()}
-    chain: list[Any] = []
-    link = config.ee_link
-    while link != config.base_link and link in by_child and len(chain) <= len(joints):
-        chain.append(by_child[link])
-        link = by_child[link].parent
-    if link != config.base_link:
-        raise URDFError(
-            f"robot {config.name!r}: no chain from base_link {config.base_link!r} to ee_link "
-            f"{config.ee_link!r} in {path}"
-        )
-    in_chain = {joint.name: joint for joint in chain}
+    model = load_urdf(config.urdf_path)
+    chain = model.chain(config.base_link, config.ee_link)
+    urdf_joints = {joint.name: joint for joint in model.robot.joints}
+    in_chain = {joint.name for joint in chain.joints}
     limits = dict(zip(config.joint_names, config.joint_limits, strict=True))
     reach = float(np.linalg.norm(config.T_canonical_urdfbase.translation))
     reach += float(np.linalg.norm(config.T_ee_tcp.translation))
-    for joint in chain:
-        if joint.origin is not None:
-            reach += float(np.linalg.norm(np.asarray(joint.origin, dtype=np.float64)[:3, 3]))
+    for joint in reversed(chain.joints):  # from the end effector down
+        reach += float(np.linalg.norm(joint.origin[:3, 3]))
         if joint.type == "prismatic" and joint.name in limits:
             reach += max(abs(v) for v in limits[joint.name])
     kinds, speeds, from_urdf = [], [], []
     for name in config.joint_names:
-        joint = in_chain.get(name)
-        kind = "prismatic" if joint is not None and joint.type == "prismatic" else "revolute"
-        velocity = 0.0 if joint is None or joint.limit is None else joint.limit.velocity
-        velocity = float(velocity) if velocity is not None else 0.0
+        info = model.joints.get(name) if name in in_chain else None
+        kind = "prismatic" if info is not None and info.type == "prismatic" else "revolute"
+        limit = urdf_joints[name].limit if info is not None else None
+        velocity = 0.0 if limit is None or limit.velocity is None else float(limit.velocity)
         ok = math.isfinite(velocity) and velocity > 0
         default = DEFAULT_PRISMATIC_SPEED if kind == "prismatic" else DEFAULT_REVOLUTE_SPEED
         kinds.append(kind)
         speeds.append(velocity if ok else default)
         from_urdf.append(ok)
     grip = config.gripper.joint_names[0] if config.gripper.joint_names else None
-    gripper_kind = None if grip is None or grip not in joints else str(joints[grip].type)
+    info = None if grip is None else model.joints.get(grip)
+    gripper_kind = None if info is None else str(info.type)
     return ChainFacts(tuple(kinds), tuple(speeds), tuple(from_urdf), reach, gripper_kind)
 
 

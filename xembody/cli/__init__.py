@@ -61,8 +61,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if handler is None:
         parser.print_help()
         return 0 if args.command is None else 2
+    from xembody.cli._common import registry_for
+
     try:
-        code = handler(args)
+        with registry_for(args):
+            code = handler(args)
     except XEmbodyError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return 2

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -24,8 +27,77 @@ def add_command(subparsers: Any, name: str, summary: str, details: str) -> argpa
 
 
 def add_registry(parser: argparse.ArgumentParser) -> None:
-    """``--registry FILE``: a user registry beside the built-ins."""
-    parser.add_argument("--registry", help=REGISTRY_HELP)
+    """``--registry FILE``: a user registry beside the built-ins (for the whole command, its
+    worker processes included: :func:`registry_for`)."""
+    parser.add_argument("--registry", metavar="FILE", help=REGISTRY_HELP)
+
+
+@contextlib.contextmanager
+def registry_for(args: argparse.Namespace) -> Iterator[None]:
+    """``$XEMBODY_REGISTRY`` set to ``args.registry`` (when given) while the command runs, so
+    every stage and every worker process it starts reads that registry; restored afterwards."""
+    from xembody.robots.registry import REGISTRY_ENV
+
+    registry = getattr(args, "registry", None)
+    if not registry:
+        yield
+        return
+    old = os.environ.get(REGISTRY_ENV)
+    os.environ[REGISTRY_ENV] = str(Path(registry).expanduser().resolve())
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(REGISTRY_ENV, None)
+        else:
+            os.environ[REGISTRY_ENV] = old
+
+
+class _Deprecated(argparse.Action):
+    """An old spelling of an option: works, and says on stderr which one replaces it."""
+
+    def __init__(self, *args: Any, replacement: str, **kwargs: Any) -> None:
+        self.replacement = replacement
+        super().__init__(*args, **kwargs)
+
+    def __call__(
+        self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+        option_string: str | None = None,
+    ) -> None:  # fmt: skip
+        sys.stderr.write(f"warning: {option_string} is deprecated; use {self.replacement}\n")
+        setattr(namespace, self.dest, self.const if self.nargs == 0 else values)
+
+
+def add_raw(
+    parser: argparse.ArgumentParser,
+    help: str,
+    *,
+    default: str | None = None,
+    required: bool = False,
+    old: str | None = None,
+) -> None:
+    """``--raw DIR``: the folder of native recordings, where a command writes them (collect,
+    ingest) and where it reads them (build, validate, diagnose). ``old``: a deprecated spelling."""
+    parser.add_argument("--raw", metavar="DIR", default=default, required=required, help=help)
+    if old is not None:
+        parser.add_argument(
+            old, dest="raw", metavar="DIR", action=_Deprecated, replacement="--raw",
+            help=argparse.SUPPRESS,
+        )  # fmt: skip
+
+
+def add_no_progress(parser: argparse.ArgumentParser) -> None:
+    """``--no-progress``: no progress display (:mod:`xembody._progress`)."""
+    parser.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bars (without a terminal they print one line per 10%%)",
+    )
+
+
+def add_image_size(parser: argparse.ArgumentParser, default: int, help: str) -> None:
+    """``--image-size N``: camera frames of N x N pixels; ``0``: no cameras."""
+    parser.add_argument("--image-size", type=int, default=default, metavar="N", help=help)
 
 
 def add_data_dir(parser: argparse.ArgumentParser, help: str = DATA_DIR_HELP) -> None:

@@ -8,6 +8,7 @@ from typing import Any
 from xembody.cli._common import (
     add_command,
     add_data_dir,
+    add_no_progress,
     add_on_bad_recording,
     add_registry,
     picked,
@@ -51,7 +52,7 @@ def register(subparsers: Any) -> None:
         "--verbose", action="store_true", help="keep TFDS's own messages and progress bars"
     )
     add_registry(parser)
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_no_progress(parser)
     add_on_bad_recording(
         parser,
         "a truncated or invalid recording (NaN, wrong shape, missing key, zero steps, joint "

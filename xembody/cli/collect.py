@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_start, config_from_args
+from xembody.cli._common import (
+    _Deprecated,
+    add_command,
+    add_image_size,
+    add_no_progress,
+    add_raw,
+    add_registry,
+    add_start,
+    config_from_args,
+)
 from xembody.errors import UsageError
 
 
@@ -14,7 +23,7 @@ def register(subparsers: Any) -> None:
         subparsers,
         "collect",
         "record scripted demonstrations on several robots (resumable, parallel)",
-        """Records expert episodes into <out>/<robot>/<task>/session_<k>.h5. Re-running the same
+        """Records expert episodes into <raw>/<robot>/<task>/session_<k>.h5. Re-running the same
         command collects only what is missing; a killed run loses at most the episodes in flight.""",
     )
     p.add_argument("--task", default="Lift", help="task, or comma-separated tasks")
@@ -22,9 +31,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--episodes", type=int, default=50, help="episodes per robot and task")
     p.add_argument("--sessions", type=int, default=5, help="collection sessions per robot and task")
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", default="data/raw")
-    p.add_argument("--image-size", type=int, default=128)
-    p.add_argument("--no-images", action="store_true", help="record no camera images")
+    add_raw(
+        p, "where the recordings are written (default: data/raw)", default="data/raw", old="--out"
+    )
+    add_image_size(p, 128, "record two N x N cameras (0: no cameras; default 128)")
+    p.add_argument(
+        "--no-images", dest="image_size", nargs=0, const=0, action=_Deprecated,
+        replacement="--image-size 0", help=argparse.SUPPRESS,
+    )  # fmt: skip
     p.add_argument("--failure-fraction", type=float, default=0.15)
     add_start(
         p,
@@ -33,8 +47,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--replay", metavar="FILE", help="replay a recording and check it reproduces")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--episode", type=int, default=None, help="with --replay: one episode id")
+    add_registry(p)
+    add_no_progress(p)
     p.set_defaults(handler=_run)
 
 
@@ -52,8 +67,11 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise UsageError(f"--episodes: expected an integer >= 1, found {args.episodes}")
-    if not 16 <= args.image_size <= 512:
-        raise UsageError(f"--image-size: expected an integer in [16, 512], found {args.image_size}")
+    if args.image_size != 0 and not 16 <= args.image_size <= 512:
+        raise UsageError(
+            f"--image-size: expected 0 (no cameras) or an integer in [16, 512], found "
+            f"{args.image_size}"
+        )
     robots = tuple(r.strip() for r in args.robots.split(",") if r.strip())
     tasks = tuple(t.strip() for t in args.task.split(",") if t.strip())
     registry = load_registry()
@@ -63,10 +81,13 @@ def _run(args: argparse.Namespace) -> int:
 
     for t in tasks:
         get_task(t)
+    cameras = ("image", "wrist_image") if args.image_size > 0 else ()
     options = config_from_args(
-        WorkerOptions, args, cameras=() if args.no_images else ("image", "wrist_image")
+        WorkerOptions, args, cameras=cameras, image_size=args.image_size or 128
     )
-    config = config_from_args(CollectConfig, args, tasks=tasks, robots=robots, options=options)
+    config = config_from_args(
+        CollectConfig, args, tasks=tasks, robots=robots, options=options, out=args.raw
+    )
     summary = collect(config, progress=not args.no_progress)
     print(
         f"recorded {summary.recorded} episodes ({summary.steps} steps) in {summary.seconds:.0f} s, "
@@ -74,5 +95,5 @@ def _run(args: argparse.Namespace) -> int:
     )
     for key, (s, n) in sorted(summary.successes.items()):
         print(f"  {key:24s} {s:4d}/{n:<4d} successful ({100 * s / n:.0f}%)")
-    print(f"recordings under {args.out}/")
+    print(f"recordings under {args.raw}/")
     return 0

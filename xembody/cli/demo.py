@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from xembody.cli._common import add_start
+from xembody.cli._common import add_image_size, add_no_progress, add_registry, add_start
 
 
 def register(subparsers: Any) -> None:
@@ -28,12 +28,11 @@ def register(subparsers: Any) -> None:
         help="episodes per robot (about 100 reach the train split; the diagnostic's single-robot "
         "policies need that many to succeed reliably)",
     )
-    p.add_argument(
-        "--image-size",
-        type=int,
-        default=0,
-        help="record two N x N cameras (0: low-dimensional only, as the lowdim diagnostic needs; "
-        "cameras make collection 3-5x slower on CPU rendering)",
+    add_image_size(
+        p,
+        0,
+        "record two N x N cameras (0, the default: no cameras, low-dimensional only, as the lowdim "
+        "diagnostic needs; cameras make collection several times slower on CPU rendering)",
     )
     p.add_argument("--sessions", type=int, default=10)
     p.add_argument("--workers", type=int, default=2)
@@ -44,6 +43,8 @@ def register(subparsers: Any) -> None:
         p,
         "arm placement at reset for collection and closed-loop evaluation",
     )
+    add_registry(p)
+    add_no_progress(p)
     p.set_defaults(handler=_run)
 
 
@@ -63,21 +64,22 @@ def _run(args: argparse.Namespace) -> int:
     work = Path(args.workdir)
     raw, data_dir, results = work / "raw", work / "tensorflow_datasets", work / "results"
     os.environ.setdefault("TFDS_DATA_DIR", str(data_dir))
+    quiet = ["--no-progress"] if args.no_progress else []
     steps: list[tuple[str, list[str]]] = [
         ("collect", ["collect", "--task", args.task, "--robots", args.robots,
                      "--episodes", str(args.episodes), "--sessions", str(args.sessions),
-                     "--workers", str(args.workers), "--out", str(raw), "--seed", str(args.seed),
-                     "--start", args.start,
-                     *(["--image-size", str(args.image_size)] if args.image_size > 0
-                       else ["--no-images"])]),
+                     "--workers", str(args.workers), "--raw", str(raw), "--seed", str(args.seed),
+                     "--start", args.start, "--image-size", str(args.image_size), *quiet]),
         ("build", ["build", "--raw", str(raw), "--data-dir", str(data_dir),
-                   "--configs", "all," + args.robots, "--on-bad-recording", "quarantine"]),
+                   "--configs", "all," + args.robots, "--on-bad-recording", "quarantine",
+                   *quiet]),
         ("validate", ["validate", "xdemo/all", "--data-dir", str(data_dir),
                       "--plots", str(work / "plots"), "--json", str(work / "validation.json")]),
         ("diagnose", ["diagnose", "--task", args.task, "--robots", args.robots,
                       "--steps", str(args.steps), "--eval-rollouts", str(args.eval_rollouts),
                       "--seed", str(args.seed), "--data-dir", str(data_dir), "--out", str(results),
-                      "--start", args.start, "--workers", str(args.workers), "--raw", str(raw)]),
+                      "--start", args.start, "--workers", str(args.workers), "--raw", str(raw),
+                      *quiet]),
     ]  # fmt: skip
     from xembody.cli import COMMAND_MODULES
 

@@ -7,7 +7,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-from xembody.cli._common import add_command, add_data_dir, add_start, config_from_args
+from xembody.cli._common import (
+    add_command,
+    add_data_dir,
+    add_no_progress,
+    add_registry,
+    add_start,
+    config_from_args,
+)
 from xembody.diagnose.experiment import BUDGETS, DiagnoseConfig
 from xembody.errors import UsageError
 
@@ -133,6 +140,8 @@ def register(subparsers: Any) -> None:
         help="also train on, and measure offline MSE on, unsuccessful episodes (default: "
         "successful ones only)",
     )
+    add_registry(p)
+    add_no_progress(p)
     p.set_defaults(handler=_run)
 
 
@@ -191,7 +200,7 @@ def _run(args: argparse.Namespace) -> int:
         successful_only=not args.include_failures,
         onehot=not args.no_onehot,
     )
-    result = run_diagnostic(config)
+    result = run_diagnostic(config, progress=not args.no_progress)
     print(result.table())
     print(f"\nwrote {args.out}/diagnose.json, diagnose.txt, diagnose.png")
     return 0

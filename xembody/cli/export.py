@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_data_dir
+from xembody.cli._common import add_command, add_data_dir, add_registry
 
 
 def register(subparsers: Any) -> None:
@@ -28,6 +28,7 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="replace an existing --out (atomically: readers see the old or the new export)",
     )
+    add_registry(p)
     p.set_defaults(handler=_lerobot)
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 

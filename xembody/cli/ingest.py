@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_on_bad_recording, add_registry, picked
+from xembody.cli._common import add_command, add_on_bad_recording, add_raw, add_registry, picked
 
 FORMAT_HELP = (
     "robomimic: data/demo_N/{obs/robot0_joint_pos, obs/robot0_gripper_qpos, obs/*_image, actions}; "
@@ -21,7 +21,7 @@ def register(subparsers: Any) -> None:
         "ingest",
         "convert recordings of a registered robot into native recordings",
         """Convert recordings of a registered robot (robomimic HDF5, plain HDF5/NPZ, LeRobot v3)
-        into native xembody recordings <out>/<robot>/<task>/session_<k>.h5, which `xembody
+        into native xembody recordings <raw>/<robot>/<task>/session_<k>.h5, which `xembody
         build` turns into xdemo/<robot> and includes in xdemo/all. Joints are matched by name,
         other rates are resampled to the robot's control rate. Every episode is checked as
         `xembody build` checks it before anything is written. With --card, a dataset xembody did
@@ -44,7 +44,10 @@ def register(subparsers: Any) -> None:
         help="with --card: the dataset's layout (default: detected)",
     )
     parser.add_argument("--input", required=True, help="file or directory to read")
-    parser.add_argument("--out", default="data/raw", help="raw recording directory (data/raw)")
+    add_raw(
+        parser, "where the native recordings are written (default: data/raw)", default="data/raw",
+        old="--out",
+    )  # fmt: skip
     parser.add_argument("--task", help="task name (default: what the recording says)")
     parser.add_argument("--instruction", help="language instruction (default: the task's)")
     parser.add_argument("--fps", type=float, help="source rate in Hz when it has no timestamps")
@@ -65,7 +68,7 @@ def register(subparsers: Any) -> None:
         "what to do with an episode that fails the recording checks of `xembody build` "
         "(NaN/Inf, shapes, timestamps, joint limits, jumps, TCP reach, gripper range): 'error' "
         "(default) stops before anything is written; 'quarantine' writes the good episodes and "
-        "lists the bad ones in <out>/quarantine.json",
+        "lists the bad ones in <raw>/quarantine.json",
     )
     add_registry(parser)
     parser.set_defaults(handler=_ingest)
@@ -99,7 +102,7 @@ def _ingest(args: argparse.Namespace) -> int:
         args.robot,
         args.format,
         args.input,
-        args.out,
+        args.raw,
         **picked(args, "task", "instruction", "fps", "session", "episodes_per_session",
                  "registry", "flip_images", "overwrite", "on_bad_recording"),
     )  # fmt: skip

@@ -80,7 +80,7 @@ def collect(config: CollectConfig, *, progress: bool = True) -> CollectSummary:
     """Collect every planned episode that the manifest does not list as finished yet."""
     import time
 
-    from tqdm import tqdm
+    from xembody._progress import progress_bar
 
     if config.workers < 1:
         raise ConfigError(f"--workers: expected an integer >= 1, found {config.workers}")
@@ -119,7 +119,7 @@ def collect(config: CollectConfig, *, progress: bool = True) -> CollectSummary:
     skipped = len(jobs) - len(todo)
     start = time.perf_counter()
     steps = 0
-    bar = tqdm(total=len(jobs), initial=skipped, unit="ep", desc="collect", disable=not progress)
+    bar = progress_bar(len(jobs), "collect", "ep", enabled=progress, initial=skipped)
     remaining = {k: {j.key for j in g if j in todo} for k, g in by_session.items()}
 
     def finished(result: JobResult) -> None:

@@ -356,7 +356,7 @@ def _train_and_evaluate(
         steps=steps, batch_size=config.batch_size, seed=seed, obs_noise=config.obs_noise
     )
     label = f"train {item.name}" + (f" seed {seed}" if config.seeds > 1 else "")
-    model = train_bc(data, spec, train_cfg, progress=label)
+    model = train_bc(data, spec, train_cfg, progress=label if bar.enabled else None)
     per_episode = {
         r: episode_mse(model, with_onehot(t, robots) if item.onehot else t) for r, t in test.items()
     }
@@ -374,10 +374,11 @@ def _train_and_evaluate(
     return per_episode, dict(zip(item.eval_robots, results, strict=True))
 
 
-def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
-    """Run the whole experiment and write JSON, the table and a bar chart into ``config.out``."""
-    from tqdm import tqdm
+def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> DiagnoseResult:
+    """Run the whole experiment and write JSON, the table and a bar chart into ``config.out``.
 
+    ``progress``: progress bars of the training and the rollouts (:mod:`xembody._progress`)."""
+    from xembody._progress import progress_bar
     from xembody.diagnose.alignment import alignment_report
     from xembody.diagnose.data import load_episodes, transitions_from_episodes
     from xembody.diagnose.evaluate import RolloutPool
@@ -432,7 +433,9 @@ def run_diagnostic(config: DiagnoseConfig) -> DiagnoseResult:
     plan = training_plan(robots, onehot=config.onehot, target_episodes=K)
     runs: list[TrainingRun] = []
     total = sum(len(item.eval_robots) for item in plan) * config.eval_rollouts * config.seeds
-    bar = tqdm(total=total if config.closed_loop else 0, desc="rollouts", leave=False)
+    bar = progress_bar(
+        total if config.closed_loop else 0, "rollouts", "ep", enabled=progress, leave=False
+    )
     with RolloutPool(config.workers if config.closed_loop else 1) as pool:
         for item in plan:
             if item.kind == "single":

@@ -34,7 +34,7 @@ def train_bc(
     progress: str | None = None,
 ) -> torch.nn.Module:
     """Train a policy for exactly ``config.steps`` gradient steps; same seed -> same weights."""
-    from tqdm import tqdm
+    from xembody._progress import progress_bar
 
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
@@ -53,8 +53,10 @@ def train_bc(
     optim = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=config.steps)
     model.train()
-    bar = tqdm(range(config.steps), desc=progress or "train", leave=False, disable=progress is None)
-    for _ in bar:
+    bar = progress_bar(
+        config.steps, progress or "train", "step", enabled=progress is not None, leave=False
+    )
+    for _ in range(config.steps):
         idx = torch.from_numpy(rng.integers(0, len(obs), size=config.batch_size))
         x = obs[idx]
         if config.obs_noise > 0:
@@ -68,6 +70,8 @@ def train_bc(
         optim.step()
         sched.step()
         bar.set_postfix(loss=f"{loss.item():.4f}", refresh=False)
+        bar.update(1)
+    bar.close()
     model.eval()
     return model
 

@@ -321,20 +321,10 @@ def no_episodes_error(
     )
 
 
-class _NoBar:
-    def update(self, n: int) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
 def _progress(total: int, desc: str, enabled: bool) -> Any:
-    if not enabled or total == 0:
-        return _NoBar()
-    from tqdm import tqdm
+    from xembody._progress import progress_bar
 
-    return tqdm(total=total, desc=desc, unit="file", leave=False)
+    return progress_bar(total, desc, "file", enabled=enabled and total > 0, leave=False)
 
 
 __all__ = [

@@ -19,10 +19,10 @@ from typing import Any
 
 
 def episode_bar(total: int, desc: str) -> Any:
-    """A tqdm bar over ``total`` episodes (rate in episodes/s and ETA)."""
-    from tqdm import tqdm
+    """The progress bar (:func:`xembody._progress.progress_bar`) over ``total`` episodes."""
+    from xembody._progress import progress_bar
 
-    return tqdm(total=total, desc=desc, unit="ep", dynamic_ncols=True, leave=True)
+    return progress_bar(total, desc, "ep")
 
 
 def touch_marker(directory: str, key: str) -> None:

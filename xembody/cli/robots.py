@@ -86,7 +86,7 @@ def _print_table(rows: Sequence[Sequence[str]]) -> None:
             print("  ".join("-" * w for w in widths))
 
 
-# ------------------------------------------------------------------ robots register (H3)
+# ------------------------------------------------------------------ robots register
 def _add_register_parser(sub: Any) -> None:
     p = add_command(
         sub,

@@ -28,7 +28,7 @@ Checks, in this order (``docs/conventions.md`` for the units):
   this check cannot fail; it catches prismatic joints far outside their travel (millimetres).
 - **gripper**: the commanded opening ``common_action[:, 6]`` in [0, 1]; the first gripper joint's
   position within the registry's closed..open range widened by :data:`GRIPPER_RANGE_TOLERANCE`
-  of that range on both sides (simulated fingers overshoot the registry's range by up to 83 %).
+  of that range on both sides (simulated fingers overshoot the registry's range).
 
 An end-effector-only episode (``state``, no joints) has no joint limits, jumps or FK to check:
 its **workspace** check takes the stored TCP position, its **state** check the quaternion's unit
@@ -69,7 +69,7 @@ DEFAULT_PRISMATIC_SPEED = 1.0
 #: The reach sphere is the summed link lengths times (1 + REACH_MARGIN).
 REACH_MARGIN = 0.05
 #: The first gripper joint may leave its closed..open range by this fraction of the range (real
-#: robosuite episodes reach -0.24 and 1.83 of it: kinova3).
+#: robosuite episodes go beyond both ends: kinova3's fingers).
 GRIPPER_RANGE_TOLERANCE = 2.0
 #: A unit hint needs the worst value this far outside the limits, as a fraction of the range
 #: (a simulator's overshoot of a few hundredths of a radian is no unit mistake).

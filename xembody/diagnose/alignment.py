@@ -14,11 +14,11 @@ step's zero-motion placeholder, so the action distribution is the one the polici
 - **physical gripper gap** ``state[7]``: at the steps commanded fully open (``action[6] == 1``)
   before the grasp, and :data:`CLOSED_AFTER` steps after the grasp step (closed on the object);
 - **drift while closing**: the TCP's and the object's height change (mm) from the grasp step to
-  the first step commanded upward (:data:`LIFT_ABOVE`), the lift. Fingers that press the object into the table show here (the
-  Robotiq linkages do: 30 N down on the cube), and an expert that follows the pressed object
-  down shows as TCP drift: the demonstrations then teach "move down while closing", which a
-  policy pooled with a gripper that does not press turns into a dive (README, "What the
-  diagnostic found");
+  the first step commanded upward (:data:`LIFT_ABOVE`), the lift. Fingers that press the object
+  into the table show here (the Robotiq linkages do), and an expert that follows the pressed
+  object down shows as TCP drift: the demonstrations then teach "move down while closing", which
+  a policy pooled with a gripper that does not press turns into a dive (docs/diagnostic.md,
+  "What made pooling work");
 - **tracking**: achieved TCP motion against the *commanded* motion: the lag (0..:data:`MAX_LAG`
   steps) that maximizes the correlation, and the least-squares gain and the correlation at that
   lag. xdemo's ``action`` is the achieved delta itself (docs/conventions.md), so the commanded

@@ -17,8 +17,9 @@ a single-robot policy of the mean size at ``steps``. Same seed for every policy.
 Training seeds (``seeds = n``): every policy is trained ``n`` times, with seeds ``seed`` to ``seed
 + n - 1``, and each is rolled out ``eval_rollouts`` times on the same episode seeds. A cell's
 success counts the rollouts of all ``n`` (so its p-values count rollouts, not seeds), its offline
-MSE is the mean over the ``n``, and ``seed_success`` keeps each seed's rate. Seeds alone move a
-cell by up to 43 points (README, "What it found"), so a one-seed verdict can be the seed's.
+MSE is the mean over the ``n``, and ``seed_success`` keeps each seed's rate. The training seed
+alone moves a cell's success (docs/diagnostic.md, "How to read it"), so a one-seed verdict can be
+the seed's.
 
 Low-data transfer (``target_episodes = K``): for each robot in turn as the target, the target
 keeps only its first ``K`` training episodes (episode order) while the others keep theirs; the
@@ -75,7 +76,7 @@ class DiagnoseConfig:
     chunk: int | None = None
     #: frames of policy features per step (1: memoryless; 2 adds the change since the last frame).
     #: The default, 2 frames of the gripper width alone, gives the policy the finger rate that
-    #: the scripted experts lift on (README, "What it found", item 9)
+    #: the scripted experts lift on (docs/diagnostic.md, "What made pooling work")
     history: int = 2
     #: which inputs' earlier frames the policy sees (``HISTORY_INPUTS``: all, gripper)
     history_inputs: str = "gripper"

@@ -72,7 +72,7 @@ class ScriptedExpert:
     approach_speed: float = 0.15
     #: min translation per step on that approach, until the goal (0.06 = 3 mm): a proportional
     #: approach slows to ~1.5 mm per step where it closes, and a policy that has learned it
-    #: creeps, and hovers open above the cube (pooled panda, README "What it found")
+    #: creeps, and hovers open above the cube (docs/diagnostic.md, "What made pooling work")
     min_approach_speed: float = 0.06
     #: max rotation per step, scaled units (1 = 0.5 rad)
     max_rot_speed: float = 0.1
@@ -217,15 +217,15 @@ class ScriptedExpert:
             )  # fmt: skip
         if ep.phase == 2:  # close
             # Hold where the closing started. Following the object instead is a feedback loop:
-            # fingers that press the object into the table (the Robotiq linkages do, ~1 mm at
-            # contact) move it down, the goal follows, the arm pushes harder, and the demos
-            # teach "dive while closing" (README, "What it found").
+            # fingers that press the object into the table (the Robotiq linkages do) move it
+            # down, the goal follows, the arm pushes harder, and the demos teach "dive while
+            # closing" (docs/diagnostic.md, "What made pooling work").
             if ep.close_goal is None:
                 ep.close_goal = aim + np.array([0.0, 0.0, grasp_dz])
             # Lift once the fingers have settled (on the object, or fully closed), not after a
             # fixed count: a fixed wait leaves steps whose state no longer changes but whose
             # action does (hold, then lift), and a memoryless policy averages them into a
-            # creeping lift before the fingers hold (panda pooled: lifted at 52 mm).
+            # creeping lift before the fingers hold.
             settled = ep.last_width is not None and abs(width - ep.last_width) < self.settled_m
             ep.last_width = width
             self._advance(

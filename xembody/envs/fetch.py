@@ -29,8 +29,8 @@ Action: ``Box([-1]*6 + [0], [1]*7)`` (docs/conventions.md, 0.05 m per unit). Fet
 pulled toward "pointing down" by Fetch itself. The rotation dims of the common action are ignored
 (the registry's ``action_mask`` masks them). The translation is integrated into a target TCP
 position (:class:`~xembody.envs.control.TargetPoseTracker`, velocity feed-forward) and the native
-``d = clip((p_command - p_tcp) / 0.05, -1, 1)`` is sent: a native unit moves the TCP only about
-70 % of 0.05 m in one 20 Hz step, so a one-to-one mapping would under-shoot every command.
+``d = clip((p_command - p_tcp) / 0.05, -1, 1)`` is sent: a native unit moves the TCP less than
+0.05 m in one 20 Hz step, so a one-to-one mapping would under-shoot every command.
 Gripper: native ``2 * g - 1`` (Fetch: +1 opens, -1 closes). ``raw_action`` is the 4-D native
 command exactly as sent.
 

@@ -32,10 +32,9 @@ from xembody.normalize.gripper import OPENING_SCALE_M
 SERVO_SPEED = 0.1
 #: commanded openings below this close the fingers fully (pressing on what they hold), at or above
 #: it they open to the common open gap: the execution is binary, as robosuite's own gripper
-#: command (its sign) and the consumers' binarized gripper actions (OpenVLA, Octo) are. A
-#: continuous target gap was tried: a BC policy's 0.1-0.3 at the grasp then asked for a 8-24 mm
-#: gap on a 40 mm cube, pressed with a fraction of the force, and the cube slipped (single-robot
-#: Lift success on ur5e fell from 100% to 44%).
+#: command (its sign) and the consumers' binarized gripper actions (OpenVLA, Octo) are. With a
+#: continuous target gap, a BC policy's small opening at the grasp asks for a gap narrower than
+#: the cube but presses with only a fraction of the force, and the cube slips.
 CLOSE_BELOW = 0.5
 
 

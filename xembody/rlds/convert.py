@@ -144,8 +144,8 @@ def resize_frames(frames: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     ).astype(np.uint8)
 
 
-#: zlib level of the stored PNGs: 1 is ~3-5x faster to write than PIL's default 6 and ~15 %
-#: larger; PNG is lossless at every level, so the decoded images are the same.
+#: zlib level of the stored PNGs: 1 writes faster than PIL's default 6 at a somewhat larger
+#: size; PNG is lossless at every level, so the decoded images are the same.
 PNG_COMPRESSION = 1
 
 

@@ -3,9 +3,10 @@
 A registered URDF arm (backend ``mujoco_urdf``) is assembled from parts that were not made for
 each other: robosuite's mount and grippers, and link meshes that MuJoCo collides as their convex
 hulls. Where two bodies of the assembled robot penetrate at *every* joint configuration (z1's
-``link04`` hull and an attached PandaGripper's hand, at least 3.0 mm deep in 100 of 100 random poses),
-the contact is no self-collision the arm could avoid: it is a constant brake on the joints between
-the two (z1's roll followed 30 % of the common action). Such a pair cannot separate, so it is
+``link04`` hull and an attached PandaGripper's hand, in every one of :data:`SAMPLES` random
+poses), the contact is no self-collision the arm could avoid: it is a constant brake on the joints
+between the two (z1's roll follows only part of the common action). Such a pair cannot separate,
+so it is
 excluded as MuJoCo excludes a parent and its child (:func:`persistent_overlaps`), and every other
 contact stays.
 """

@@ -27,8 +27,8 @@ controllers and grippers, and every xembody environment, expert and check, serve
    scaled by :func:`armature_scale`, the square of the arm's median motor limit against Panda's
    (with the armature, the friction's dead band under OSC stays the built-ins'): robosuite's OSC
    scales every torque with the joint-space inertia, which the armature dominates, so an arm with
-   small motors under the full default saturates them and oscillates at the torque limits (Unitree z1, 30 N m: 348 mm drift while
-   holding still; README "Simulate your own URDF robot").
+   small motors under the full default saturates them and oscillates at the torque limits
+   (docs/simulate.md, "What ``--simulate`` builds").
 
 A link named ``base`` or ``right_hand`` in the URDF is renamed ``urdf_base`` / ``urdf_right_hand``
 in the MJCF (robosuite's names take precedence); joint names are kept, so the simulator's joints

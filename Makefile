@@ -24,13 +24,13 @@ demo: install
 	$(VENV)/bin/xembody demo
 
 lint: install
-	$(VENV)/bin/ruff check xembody tests benchmarks
-	$(VENV)/bin/ruff format --check xembody tests benchmarks
+	$(VENV)/bin/ruff check xembody tests benchmarks tools
+	$(VENV)/bin/ruff format --check xembody tests benchmarks tools
 	$(VENV)/bin/lint-imports
 
 format: install
-	$(VENV)/bin/ruff format xembody tests benchmarks
-	$(VENV)/bin/ruff check --fix xembody tests benchmarks
+	$(VENV)/bin/ruff format xembody tests benchmarks tools
+	$(VENV)/bin/ruff check --fix xembody tests benchmarks tools
 
 typecheck: install
 	$(VENV)/bin/mypy

@@ -60,8 +60,8 @@ def build_entry(*, write_urdf: bool) -> tuple[RobotConfig, dict]:
     import gymnasium_robotics
     import mujoco
 
-    from xembody.sim import fetch_reference as ref
     from xembody.robots.kinematics import Kinematics
+    from xembody.sim import fetch_reference as ref
     from xembody.sim.mjcf_export import export_serial_urdf
     from xembody.sim.reference import tcp_axes_from_geometry
 

@@ -52,8 +52,8 @@ def _geom_frame(sim, geom: int) -> tuple[np.ndarray, np.ndarray]:  # type: ignor
 def graft(name: str, robot: str) -> tuple[str, list[dict]]:
     import mujoco
 
-    from xembody.sim.mjcf_export import export_serial_urdf, matrix_to_rpy
     from xembody.robots.registry import load_registry
+    from xembody.sim.mjcf_export import export_serial_urdf, matrix_to_rpy
     from xembody.sim.reference import GRIPPER_PREFIX, sim_reference
 
     config = load_registry()[name]

@@ -169,6 +169,16 @@ class ScriptedExpert:
         self.ep = _Episode(failure=None, retries=self.ep.retries + 1)
         return True
 
+    def _carry_grip(self, p: np.ndarray, held_p: np.ndarray) -> float | None:
+        """The gripper command while carrying the object at ``held_p``: closed, open once an
+        early release has begun; ``None`` when it was dropped and the episode starts over
+        (:meth:`_retry_if_dropped`)."""
+        ep = self.ep
+        grip = OPEN if ep.failure == "early_release" and ep.phase >= 4 else CLOSED
+        if ep.phase in (4, 5) and self._retry_if_dropped(p, held_p):
+            return None
+        return grip
+
     def _advance(self, done: bool | np.bool_, min_count: int = 0) -> None:
         self.ep.count += 1
         if done and self.ep.count >= min_count:
@@ -281,10 +291,8 @@ class StackExpert(ScriptedExpert):
         R_goal = down_rotation(ep.closing_angle or 0.0)
         top_b = cube_b[:3] + np.array([0.0, 0.0, 0.025 + 0.02])  # B half size + A half size
         carry_z = top_b[2] + 0.06
-        grip = CLOSED
-        if ep.failure == "early_release" and ep.phase >= 4:
-            grip = OPEN
-        if ep.phase in (4, 5) and self._retry_if_dropped(p, cube_a[:3]):
+        grip = self._carry_grip(p, cube_a[:3])
+        if grip is None:
             return self._policy(p, R, width, objects)
         if ep.phase == 3:  # lift
             goal = np.array([p[0], p[1], carry_z])
@@ -329,10 +337,8 @@ class PickPlaceCanExpert(ScriptedExpert):
             return a
         R_goal = down_rotation(ep.closing_angle or 0.0)
         carry_z = target[2] + 0.22
-        grip = CLOSED
-        if ep.failure == "early_release" and ep.phase >= 4:
-            grip = OPEN
-        if ep.phase in (4, 5) and self._retry_if_dropped(p, can[:3]):
+        grip = self._carry_grip(p, can[:3])
+        if grip is None:
             return self._policy(p, R, width, objects)
         if ep.phase == 3:  # lift straight up
             if ep.anchor is None:

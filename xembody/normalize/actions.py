@@ -197,12 +197,10 @@ def actions_from_joints(
     Prefer the commanded opening: fingers blocked by a grasped object never reach 0, so the
     reached opening under-states a close command.
     """
-    T = tcp_poses(config, q)
-    steps = T.shape[:-2]
-    if gripper_open is None:
-        widths = gripper_widths(config, gripper_qpos, steps)  # (..., T)
-        gripper_open = width_to_opening(config.gripper, widths)[..., 1:]
-    return actions_from_poses(T, gripper_open, rotation)
+    _, actions = states_and_actions_from_joints(
+        config, q, gripper_qpos, gripper_open=gripper_open, rotation=rotation
+    )
+    return actions
 
 
 def states_and_actions_from_joints(

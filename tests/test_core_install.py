@@ -53,7 +53,7 @@ steps = steps_from_joints(config, q, grip[:, None], (grip < -0.5).astype(float))
 np.savez(work / "ep.npz", joint_positions=q, joint_names=np.array(config.joint_names),
          fps=np.array(20.0), gripper_qpos=grip)
 ing = run("ingest", "--robot", "z1arm", "--format", "npz", "--input", str(work / "ep.npz"),
-          "--out", str(work / "raw"), "--task", "wipe", "--registry", str(registry))
+          "--raw", str(work / "raw"), "--task", "wipe", "--registry", str(registry))
 val = run("validate", "--raw", str(work / "raw"), "--registry", str(registry),
           "--json", str(work / "validate.json"))
 print(json.dumps({

@@ -32,7 +32,7 @@ if [ "${SKIP_DATA:-0}" != 1 ]; then
     # shellcheck disable=SC2086
     "$PY" -m xembody collect $COLLECT --image-size 64 --out "$WORK/raw_img"
     # shellcheck disable=SC2086
-    "$PY" -m xembody collect $COLLECT --no-images --out "$WORK/raw_lowdim"
+    "$PY" -m xembody collect $COLLECT --image-size 0 --raw "$WORK/raw_lowdim"
     for kind in img lowdim; do
         "$PY" -m xembody build --raw "$WORK/raw_$kind" --data-dir "$WORK/tfds_$kind" \
             --configs panda,all --image-size 64 --no-progress

@@ -20,7 +20,7 @@ def _command(out: Path) -> list[str]:
     return [
         sys.executable, "-m", "xembody", "collect", "--task", "Lift", "--robots", "panda",
         "--episodes", str(EPISODES), "--sessions", str(SESSIONS), "--workers", "1",
-        "--out", str(out), "--no-images", "--failure-fraction", "0", "--seed", "5",
+        "--raw", str(out), "--image-size", "0", "--failure-fraction", "0", "--seed", "5",
     ]  # fmt: skip
 
 

@@ -227,7 +227,7 @@ def test_cli(tmp_path: Path, z1_registry: Path, z1, capsys: pytest.CaptureFixtur
     np.savez(tmp_path / "ep.npz", joint_positions=joint_wave(z1, t, 3),
              joint_names=np.array(z1.joint_names), gripper_width=np.full(8, 0.02))  # fmt: skip
     args = ["ingest", "--robot", ROBOT, "--format", "npz", "--input", str(tmp_path / "ep.npz"),
-            "--out", str(tmp_path / "raw"), "--task", "poke", "--registry", str(z1_registry)]  # fmt: skip
+            "--raw", str(tmp_path / "raw"), "--task", "poke", "--registry", str(z1_registry)]  # fmt: skip
     assert main([*args, "--fps", "40"]) == 0
     assert "ingested 1 episodes (4 steps) of 'z1arm', 1 resampled" in capsys.readouterr().out
     assert main([*args, "--session", "0"]) == 2

@@ -291,7 +291,7 @@ def error_line(code: object, out: str, err: str) -> str:
 
 
 def ingest_argv(robot: str, fmt: str, source: Path, out: Path, *extra: str) -> list[str]:
-    argv = ["ingest", "--robot", robot, "--format", fmt, "--input", str(source), "--out", str(out)]
+    argv = ["ingest", "--robot", robot, "--format", fmt, "--input", str(source), "--raw", str(out)]
     return [*argv, "--task", TASK, *extra]
 
 

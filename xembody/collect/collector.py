@@ -102,7 +102,7 @@ def collect(config: CollectConfig, *, progress: bool = True) -> CollectSummary:
     for parent in (out, *out.parents):
         if parent.exists():
             if not parent.is_dir():
-                raise ConfigError(f"--out: {parent} exists and is not a directory")
+                raise ConfigError(f"--raw: {parent} exists and is not a directory")
             break
     out.mkdir(parents=True, exist_ok=True)
     manifest = Manifest.load(out)

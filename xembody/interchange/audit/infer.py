@@ -1,0 +1,929 @@
+"""The audit: every convention of a source's data decided by hypothesis testing.
+
+:func:`infer` takes an :class:`~xembody.interchange.audit.data.AuditData` and returns an
+:class:`~xembody.interchange.audit.report.AuditResult`: one
+:class:`~xembody.interchange.audit.findings.Finding` per convention and the
+:class:`~xembody.normalize.conventions.Conventions` they make up (undetermined where the data
+cannot tell). The order:
+
+1. the rate, from timestamps (or the rate the source declares);
+2. the motion search (:mod:`~xembody.interchange.audit.motion`) on a sample of episodes: action
+   kind, lag, frame, translation and rotation encodings, the state's rotation representation;
+3. with joints and a robot, the state against forward kinematics
+   (:mod:`~xembody.interchange.audit.frames`): base and TCP frames, position unit;
+4. the gripper (:mod:`~xembody.interchange.audit.gripper`);
+5. the winning hypothesis re-scored on every episode (the residual the report gives).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from xembody.interchange.audit.data import AuditData, AuditEpisode
+from xembody.interchange.audit.findings import (
+    Finding,
+    decide,
+    fmt,
+    stated,
+    undetermined,
+)
+from xembody.interchange.audit.fit import affine_residual
+from xembody.interchange.audit.frames import FrameFit, fit_frames
+from xembody.interchange.audit.gripper import GripperTest, gripper_tests, named_range
+from xembody.interchange.audit.motion import (
+    SEARCH_ROWS,
+    Hypothesis,
+    Search,
+    StateCandidate,
+    Timeline,
+    state_candidates,
+)
+from xembody.normalize.conventions import (
+    LENGTH_UNITS,
+    ActionConventions,
+    Conventions,
+    GripperEncoding,
+    Scaling,
+    StateConventions,
+    Undetermined,
+)
+from xembody.normalize.gripper import OPENING_SCALE_M
+from xembody.normalize.rotations import ANGLE_UNITS, ROTATION_SIZES, Q_REF_XYZW
+from xembody.robots.transforms import Transform
+
+#: Relative tolerance of a scale read as a unit (1, 0.01, 0.001 m; 1 rad, 1 deg).
+UNIT_TOLERANCE = 1e-3
+#: A delta or toggle gripper column is zero but on at most this fraction of the steps (its
+#: entries are the changes of a command that holds its level).
+SPARSE_FRACTION = 0.2
+#: A rate is stated when every time step is within this fraction of the median one.
+RATE_JITTER = 0.05
+
+
+@dataclass(frozen=True)
+class _Sample:
+    episodes: list[AuditEpisode]
+    timeline: Timeline
+    action: np.ndarray
+    state: np.ndarray | None
+    joints: np.ndarray | None
+    fk: np.ndarray | None  # (P, 4, 4) canonical TCP poses
+    gripper_width: np.ndarray | None  # (P,) finger gap by FK of the gripper joints
+
+
+def _sample(data: AuditData, limit: int = SEARCH_ROWS) -> _Sample:
+    """Evenly spaced episodes with at most ``limit`` rows in all (at least one episode)."""
+    episodes = list(data.episodes)
+    total = sum(e.num_steps for e in episodes)
+    if total > limit:
+        step = total / limit
+        chosen, rows = [], 0
+        for i in np.unique(np.linspace(0, len(episodes) - 1, num=max(1, int(len(episodes) / step)))
+                           .astype(int)):  # fmt: skip
+            chosen.append(episodes[i])
+            rows += episodes[i].num_steps
+            if rows >= limit:
+                break
+        episodes = chosen
+    return _concat(data, episodes)
+
+
+def _concat(data: AuditData, episodes: list[AuditEpisode]) -> _Sample:
+    lengths = np.array([e.num_steps for e in episodes])
+    action = np.concatenate([e.action for e in episodes])
+    state = np.concatenate([e.state for e in episodes]) if data.has_state else None
+    joints = np.concatenate([e.joints for e in episodes]) if data.has_joints else None
+    fk = width = None
+    robot = data.robot
+    if robot is not None and joints is not None and joints.shape[1] >= robot.dof:
+        from xembody.normalize.state import gripper_widths, tcp_poses
+
+        fk = tcp_poses(robot, joints[:, : robot.dof])
+        grip = None
+        if episodes[0].gripper_joints is not None:
+            grip = np.concatenate([e.gripper_joints for e in episodes])  # type: ignore[misc]
+        if grip is not None and robot.gripper.joint_names:
+            width = gripper_widths(robot, grip, (len(grip),))
+    return _Sample(episodes, Timeline(lengths), action, state, joints, fk, width)
+
+
+def _episode_start(timeline: Timeline) -> np.ndarray:
+    return np.repeat(timeline.pose_offset, timeline.lengths)
+
+
+def _split(values: np.ndarray, timeline: Timeline) -> list[np.ndarray]:
+    return np.split(values, np.cumsum(timeline.lengths)[:-1])
+
+
+# --- rate ----------------------------------------------------------------------------------------
+
+
+def _rate(data: AuditData) -> Finding:
+    steps = [np.diff(e.timestamps) for e in data.episodes if e.timestamps is not None]
+    if not steps:
+        if data.fps:
+            return stated("control_hz", float(data.fps), f"{data.fps:g} Hz",
+                          "declared by the source (no timestamps to check it)", "medium")  # fmt: skip
+        return undetermined("control_hz", "no timestamps, and the source declares no rate")
+    dt = np.concatenate(steps)
+    if np.any(dt <= 0):
+        return undetermined("control_hz", "timestamps do not increase")
+    median = float(np.median(dt))
+    spread = float(np.max(np.abs(dt - median)) / median)
+    hz = 1.0 / median
+    if spread > RATE_JITTER:
+        return undetermined(
+            "control_hz", f"time steps vary by {spread:.0%} around {median * 1e3:.4g} ms"
+        )
+    hz = _snap(hz, 1e-3)
+    note = f"; the source declares {data.fps:g} Hz" if data.fps and abs(data.fps - hz) > 1e-3 else ""
+    return stated("control_hz", hz, f"{hz:g} Hz",
+                  f"timestamps: median step {median * 1e3:.4g} ms, spread {spread:.1%}{note}")  # fmt: skip
+
+
+def _snap(value: float, tol: float) -> float:
+    """``value`` rounded to 4 significant digits when that moves it by less than ``tol``."""
+    if value == 0 or not math.isfinite(value):
+        return value
+    rounded = float(f"{value:.4g}")
+    return rounded if abs(rounded - value) <= tol * abs(value) else value
+
+
+# --- profiles ------------------------------------------------------------------------------------
+
+
+def _profile(
+    hyps: Iterable[Hypothesis], key: Callable[[Hypothesis], Any]
+) -> dict[Any, float]:
+    out: dict[Any, float] = {}
+    for h in hyps:
+        v = key(h)
+        r = h.residual
+        if v is None or not math.isfinite(r):
+            continue
+        out[v] = min(out.get(v, math.inf), r)
+    return out
+
+
+def _best(hyps: Iterable[Hypothesis]) -> Hypothesis | None:
+    tested = [h for h in hyps if math.isfinite(h.residual) and not h.pruned]
+    return min(tested, key=lambda h: h.residual) if tested else None
+
+
+def _kind_name(kind: str) -> str:
+    return {"joint_motion": "joint delta or velocity"}.get(kind, kind)
+
+
+# --- scalings ------------------------------------------------------------------------------------
+
+
+def _classify_scale(
+    alpha: np.ndarray, beta: np.ndarray, spread: float, stored: np.ndarray, units: dict[str, float]
+) -> tuple[str, Scaling, str]:
+    """``(unit, scaling, words)`` of a fitted ``physical = alpha * stored + beta`` (``alpha`` in
+    the base unit of ``units``; ``spread``: the physical values' RMS variation)."""
+    a = np.asarray(alpha, np.float64)
+    b = np.asarray(beta, np.float64)
+    n = len(a)
+    no_offset = bool(np.all(np.abs(b) <= 1e-4 * max(spread, 1e-12)))
+    uniform = bool(np.ptp(a) <= UNIT_TOLERANCE * np.max(np.abs(a)))
+    if no_offset and uniform:
+        mean_a = float(np.mean(a))
+        for name, factor in units.items():
+            if abs(mean_a - factor) <= UNIT_TOLERANCE * factor:
+                return name, Scaling.fixed(1.0, n), name
+        base = next(iter(units))
+        s = _snap(mean_a, 1e-5)
+        return base, Scaling.fixed(s, n), f"fixed scale: {s:.6g} {base} = 1.0"
+    base = next(iter(units))
+    z = np.asarray(stored, np.float64)
+    if np.allclose(z.mean(axis=0), 0, atol=1e-3) and np.allclose(z.std(axis=0), 1, atol=1e-3):
+        kind, words = "mean_std", "normalized by mean/std"
+    elif np.allclose(z.min(axis=0), -1, atol=1e-3) and np.allclose(z.max(axis=0), 1, atol=1e-3):
+        kind, words = "bounds", "normalized to [-1, 1] by bounds"
+    else:
+        kind, words = "fixed", "affine"
+    scale = Scaling(tuple(float(v) for v in a), tuple(float(v) for v in b), kind)
+    return base, scale, f"{words} (scale {_vec(a)} {base}, offset {_vec(b)} {base})"
+
+
+def _vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+
+
+# --- the audit -----------------------------------------------------------------------------------
+
+
+@dataclass
+class _Findings:
+    items: list[Finding]
+
+    def add(self, finding: Finding) -> Finding:
+        self.items.append(finding)
+        return finding
+
+
+def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
+    """The findings, the conventions they make up and a summary of the search (timings, sizes)."""
+    started = time.perf_counter()
+    out = _Findings([])
+    rate = out.add(_rate(data))
+    hz = rate.value if rate.determined else None
+    sample = _sample(data)
+    S = sample.state.shape[1] if sample.state is not None else 0
+    positions = rot_block = None
+    if sample.state is not None and S >= 3:
+        positions = sample.state[:, :3]
+        rot_block = sample.state[:, 3:] if S > 3 else None
+    cands: list[StateCandidate]
+    if sample.state is not None:
+        cands = state_candidates(rot_block)
+    elif sample.fk is not None:
+        positions = sample.fk[:, :3, 3]
+        cands = state_candidates(None, forward=sample.fk[:, :3, :3])
+    else:
+        cands = []
+    search = Search(sample.timeline, sample.action, positions, cands, _arm_joints(sample, data))
+    hyps = search.end_effector() + search.joint()
+    summary: dict[str, Any] = {
+        "hypotheses": len(hyps),
+        "search_episodes": len(sample.episodes),
+        "search_rows": int(sample.timeline.lengths.sum()),
+    }
+
+    kind_f = out.add(
+        decide("action.kind", _profile(hyps, lambda h: h.kind), name=_kind_name,
+               unexcited="neither the end-effector state nor the joints move")
+    )  # fmt: skip
+    kind = kind_f.value if kind_f.determined else None
+    pool = [h for h in hyps if kind is None or h.kind == kind]
+    best = _best(pool)
+    if kind == "joint_motion" and best is not None and best.joints_fit is not None:
+        kind_f = out.items[-1] = _joint_motion_kind(kind_f, best, hz)
+
+    lag_f = out.add(decide("action.lag", _profile(pool, lambda h: h.lag),
+                           name=lambda k: f"{k} (action t reached at state t+{k})"))  # fmt: skip
+    if lag_f.determined:
+        pool = [h for h in pool if h.lag == lag_f.value]
+        best = _best(pool)
+    ee = kind in ("ee_delta", "ee_absolute")
+    frame_f = None
+    if kind == "ee_delta":
+        frame_f = out.add(decide("action.frame", _profile(pool, lambda h: h.frame),
+                                 tie=_frame_tie(sample, cands, best)))  # fmt: skip
+        if frame_f.determined:
+            pool = [h for h in pool if h.frame == frame_f.value]
+            best = _best(pool)
+
+    # state position unit and frames (FK), state rotation
+    fk_fits = _fk_fits(sample, cands) if sample.fk is not None and sample.state is not None else {}
+    state_rot_f, state_unit_f, state_pool = _state_rotation(out, pool, cands, fk_fits, ee, data)
+    if state_pool is not None:
+        pool = state_pool
+        best = _best(pool)
+    chosen_state = _chosen_state(cands, state_rot_f, state_unit_f)
+    pos_unit_f = out.add(_position_unit(sample, fk_fits.get(chosen_state) if chosen_state is not None
+                                        else None, data))  # fmt: skip
+    frames_f = _frames_findings(out, fk_fits.get(chosen_state) if chosen_state is not None else None,
+                                sample, data)  # fmt: skip
+    quat_f = out.add(_quat_sign(sample, state_rot_f))
+
+    # action encodings
+    trans = rot = rot_scale = None
+    if ee and best is not None:
+        trans = out.add(_translation(pool, best, sample, pos_unit_f))
+        rot = out.add(_action_rotation(pool, sample, cands, best))
+        if rot.determined:
+            pool = [h for h in pool if h.rotation == rot.value]
+            best = _best(pool) or best
+        rot_scale = out.add(_rotation_scale(pool, rot, best, sample))
+    # gripper
+    used_action = _used_action_columns(best, kind, sample)
+    used_state = set(range(min(S, 3 + _rotation_size(state_rot_f, S))))
+    grip = _gripper(out, sample, used_action, used_state, data)
+
+    conventions = _conventions(
+        data, sample, rate, kind_f, lag_f, frame_f, best, trans, rot, rot_scale, state_rot_f,
+        state_unit_f, pos_unit_f, quat_f, frames_f, grip,
+    )  # fmt: skip
+    summary["seconds"] = time.perf_counter() - started
+    return out.items, conventions, summary
+
+
+def _arm_joints(sample: _Sample, data: AuditData) -> np.ndarray | None:
+    if sample.joints is None:
+        return None
+    if data.robot is not None and sample.joints.shape[1] >= data.robot.dof:
+        return sample.joints[:, : data.robot.dof]
+    return sample.joints
+
+
+def _joint_motion_kind(f: Finding, best: Hypothesis, hz: float | None) -> Finding:
+    assert best.joints_fit is not None
+    alpha = float(np.median(best.joints_fit.alpha))
+    if abs(alpha - 1.0) <= UNIT_TOLERANCE:
+        return Finding("action.kind", "joint_delta", "joint_delta", f.confidence,
+                       f"{f.evidence}; joint motion per step x {alpha:.4g}", f.winner_residual,
+                       f.runner_up, f.runner_up_residual)  # fmt: skip
+    if hz is not None and abs(alpha * hz - 1.0) <= 1e-2:
+        return Finding("action.kind", "joint_velocity", "joint_velocity", f.confidence,
+                       f"{f.evidence}; joint motion = action x {alpha:.4g} s (1/{hz:g} Hz)",
+                       f.winner_residual, f.runner_up, f.runner_up_residual)  # fmt: skip
+    return undetermined(
+        "action.kind",
+        f"the action is joint motion x {alpha:.4g}: a velocity at {1 / alpha:.4g} Hz or a scaled "
+        + ("delta; no timestamps to tell" if hz is None else f"delta (the rate is {hz:g} Hz)"),
+        f.evidence,
+    )
+
+
+def _frame_tie(sample: _Sample, cands: Sequence[StateCandidate], best: Hypothesis | None) -> str:
+    if best is not None and best.state is not None:
+        R = cands[best.state].R
+        spread = np.degrees(
+            np.max(np.linalg.norm(R - R.mean(axis=0), axis=(1, 2))) / np.sqrt(8) * 2
+        )
+        return (
+            "base and tool frame predict the same motion: the orientation barely changes "
+            f"(within {spread:.2g} deg) and is aligned with the base axes"
+        )
+    return "base and tool frame predict the same motion"
+
+
+def _rotation_size(f: Finding | None, S: int) -> int:
+    if f is not None and f.determined and f.value in ROTATION_SIZES:
+        return ROTATION_SIZES[str(f.value)]
+    return max(0, min(S - 3, 4)) if S > 3 else 0
+
+
+def _state_rotation(
+    out: _Findings,
+    pool: list[Hypothesis],
+    cands: Sequence[StateCandidate],
+    fk_fits: dict[int, FrameFit],
+    ee: bool,
+    data: AuditData,
+) -> tuple[Finding | None, Finding | None, list[Hypothesis] | None]:
+    if not data.has_state:
+        return None, None, None
+    if not cands:
+        f = out.add(undetermined("state.rotation", "the state has no rotation columns (3 or fewer)"))
+        return f, None, None
+    profile_by: dict[int, float] = {}
+    if ee:
+        for h in pool:
+            if h.state is not None and math.isfinite(h.residual):
+                profile_by[h.state] = min(profile_by.get(h.state, math.inf), h.residual)
+    for s, fit in fk_fits.items():
+        r = fit.rotation_relative
+        if math.isfinite(r):
+            profile_by[s] = max(profile_by.get(s, 0.0), r) if s in profile_by or not ee else r
+    if not profile_by:
+        why = ("the actions are joint commands and there are no joints with a robot (--robot) to "
+               "test the state against") if not ee else "the orientation never changes"  # fmt: skip
+        f = out.add(undetermined("state.rotation", why))
+        return f, None, None
+    rep_profile: dict[str, float] = {}
+    for s, r in profile_by.items():
+        rep = cands[s].rotation
+        rep_profile[rep] = min(rep_profile.get(rep, math.inf), r)
+    f = out.add(decide("state.rotation", rep_profile, tie=_axis_tie(cands, profile_by)))
+    unit_f = None
+    new_pool = None
+    if f.determined:
+        units = {cands[s].unit: r for s, r in profile_by.items() if cands[s].rotation == f.value}
+        if str(f.value).startswith("euler_") or f.value == "rotvec":
+            unit_f = out.add(decide("state.rotation_unit", units))
+        chosen = _chosen_state(cands, f, unit_f)
+        if chosen is not None:
+            new_pool = [h for h in pool if h.state in (None, chosen)]
+    return f, unit_f, new_pool
+
+
+def _axis_tie(cands: Sequence[StateCandidate], profile_by: dict[int, float]) -> str | None:
+    best = min(profile_by, key=lambda s: profile_by[s])
+    R = cands[best].R
+    rel = np.swapaxes(R[:1], -1, -2) @ R
+    from xembody.normalize.rotations import matrix_to_rotvec
+
+    v = matrix_to_rotvec(rel)
+    if np.max(np.linalg.norm(v, axis=1)) < 1e-6:
+        return "the orientation never changes, so every representation reads it alike"
+    sv = np.linalg.svd(v, compute_uv=False)
+    if sv[1] < 1e-2 * sv[0]:
+        return "the rotations never leave one axis, where these representations agree"
+    return None
+
+
+def _chosen_state(
+    cands: Sequence[StateCandidate], rot: Finding | None, unit: Finding | None
+) -> int | None:
+    if rot is None or not rot.determined:
+        return None
+    for s, c in enumerate(cands):
+        if c.rotation == rot.value and (unit is None or not unit.determined or c.unit == unit.value):
+            return s
+    return None
+
+
+def _fk_fits(sample: _Sample, cands: Sequence[StateCandidate]) -> dict[int, FrameFit]:
+    assert sample.fk is not None and sample.state is not None
+    start = _episode_start(sample.timeline)
+    return {
+        s: fit_frames(c.R, sample.state[:, :3], sample.fk, start) for s, c in enumerate(cands)
+    }
+
+
+def _position_unit(sample: _Sample, fit: FrameFit | None, data: AuditData) -> Finding:
+    if not data.has_state or sample.state is None or sample.state.shape[1] < 3:
+        return undetermined("state.position_unit", "no end-effector state")
+    if fit is not None:
+        for name, factor in LENGTH_UNITS.items():
+            if abs(fit.unit / factor - 1) < 1e-2:
+                return stated("state.position_unit", name, name,
+                              f"forward kinematics: 1 data unit = {fit.unit:.6g} m")  # fmt: skip
+        return undetermined(
+            "state.position_unit", f"forward kinematics gives 1 data unit = {fit.unit:.6g} m"
+        )
+    radius = float(np.median(np.linalg.norm(sample.state[:, :3], axis=1)))
+    ranges = {"m": (0.1, 2.0), "cm": (10.0, 200.0), "mm": (100.0, 2000.0)}
+    fits = [u for u, (lo, hi) in ranges.items() if lo <= radius <= hi]
+    if len(fits) == 1:
+        return stated("state.position_unit", fits[0], fits[0],
+                      f"assumed from the workspace: the TCP lies {radius:.3g} {fits[0]} from the "
+                      "origin (no joints with a robot to check it)", "low")  # fmt: skip
+    return undetermined(
+        "state.position_unit",
+        f"the TCP lies {radius:.3g} units from the origin, which fits "
+        f"{' or '.join(fits) if fits else 'no usual unit'}; no joints with a robot (--robot) to "
+        "measure it",
+    )
+
+
+def _frames_findings(
+    out: _Findings, fit: FrameFit | None, sample: _Sample, data: AuditData
+) -> tuple[Finding, Finding]:
+    if fit is None:
+        why = (
+            "no joints with a registered robot (--robot) to fit the data's frames against "
+            "forward kinematics"
+        )
+        if not data.has_state:
+            why = "no end-effector state"
+        return out.add(undetermined("state.base", why)), out.add(undetermined("state.tcp", why))
+    ok = fit.position_mm <= 1.0 and fit.rotation_deg <= 0.5 and fit.excited
+    evidence = (
+        f"forward kinematics: residual {fit.position_mm:.3g} mm, {fit.rotation_deg:.3g} deg"
+    )
+    if not ok:
+        reason = (
+            "the orientation turns about one axis only, which leaves the frames' rotation "
+            "about it open"
+            if not fit.excited
+            else f"the fit leaves {fit.position_mm:.3g} mm and {fit.rotation_deg:.3g} deg"
+        )
+        return (
+            out.add(undetermined("state.base", reason, evidence)),
+            out.add(undetermined("state.tcp", reason, evidence)),
+        )
+    base = Transform.from_matrix(_tidy(fit.X))
+    tcp = Transform.from_matrix(_tidy(fit.Y))
+    return (
+        out.add(Finding("state.base", base, _pose_words(base), "high", evidence)),
+        out.add(Finding("state.tcp", tcp, _pose_words(tcp), "high", evidence)),
+    )
+
+
+def _tidy(T: np.ndarray) -> np.ndarray:
+    """Entries within 1e-6 of 0 or +-1 snapped (an identity reads as one)."""
+    out = np.array(T, dtype=np.float64)
+    for v in (0.0, 1.0, -1.0):
+        out[np.abs(out - v) < 1e-6] = v
+    u, _, vt = np.linalg.svd(out[:3, :3])
+    out[:3, :3] = u @ vt
+    return out
+
+
+def _pose_words(t: Transform) -> str:
+    from xembody.normalize.rotations import quat_to_rotvec
+
+    angle = float(np.degrees(np.linalg.norm(quat_to_rotvec(np.array(t.quaternion_xyzw)))))
+    if np.allclose(t.translation, 0, atol=1e-4) and angle < 0.01:
+        return "identity"
+    xyz = ", ".join(f"{v * 1e3:.1f}" for v in t.translation)
+    return f"({xyz}) mm, rotated {angle:.1f} deg"
+
+
+def _quat_sign(sample: _Sample, rot: Finding | None) -> Finding:
+    if rot is None or not rot.determined or not str(rot.value).startswith("quat_"):
+        return undetermined("state.quat_sign", "the state's rotation is not a quaternion")
+    assert sample.state is not None
+    q = sample.state[:, 3:7]
+    if rot.value == "quat_wxyz":
+        q = np.roll(q, -1, axis=1)
+    holds = {
+        "hemisphere": bool(np.all(q @ Q_REF_XYZW >= -1e-6)),
+        "w_nonneg": bool(np.all(q[:, 3] >= -1e-6)),
+    }
+    a, b = _episode_pairs(sample.timeline)
+    flips = int(np.sum(np.sum(q[a] * q[b], axis=1) < 0))
+    evidence = f"{flips} sign changes between consecutive steps"
+    rules = [k for k, v in holds.items() if v]
+    if len(rules) == 1:
+        return stated("state.quat_sign", rules[0], rules[0], evidence)
+    if not rules and flips == 0:
+        return stated("state.quat_sign", "continuous", "continuous", evidence)
+    reason = (
+        "both the hemisphere and the w >= 0 rule hold on this data"
+        if rules
+        else "neither sign rule holds and the sign jumps"
+    )
+    return undetermined("state.quat_sign", reason, evidence)
+
+
+def _episode_pairs(timeline: Timeline) -> tuple[np.ndarray, np.ndarray]:
+    return timeline.transitions
+
+
+def _translation(
+    pool: list[Hypothesis], best: Hypothesis, sample: _Sample, unit: Finding
+) -> Finding:
+    fit = best.translation_fit
+    if fit is None or not math.isfinite(best.r_translation):
+        return undetermined("action.translation", "the position never moves")
+    rows, target = _translation_target(best, sample)
+    stored = sample.action[rows, int(best.translation_index or 0) :][:, :3]
+    factor = LENGTH_UNITS[str(unit.value)] if unit.determined else None
+    spread = float(np.sqrt(np.mean(np.sum((target - target.mean(0)) ** 2, axis=1))))
+    if factor is None:
+        alpha = fit.alpha
+        words = ", ".join(f"{a:.6g}" for a in alpha)
+        return undetermined(
+            "action.translation",
+            f"one action unit is [{words}] state units, and the state's position unit is "
+            "undetermined",
+        )
+    labels: dict[Any, float] = {}
+    base_unit, scaling, words = _classify_scale(
+        fit.alpha * factor, fit.beta * factor, spread * factor, stored, LENGTH_UNITS
+    )
+    labels[(base_unit, scaling, words)] = fit.residual
+    for name, f in LENGTH_UNITS.items():
+        alt = affine_residual(stored, target * factor, min_variation=0.0, affine=False,
+                              alpha0=np.full(3, f))  # fmt: skip
+        key = (name, Scaling(), name)
+        if key[2] != words:
+            labels[key] = min(labels.get(key, math.inf), alt.residual)
+    return decide("action.translation", labels, name=lambda k: k[2])
+
+
+def _translation_target(h: Hypothesis, sample: _Sample) -> tuple[np.ndarray, np.ndarray]:
+    assert sample.state is not None or sample.fk is not None
+    p = sample.state[:, :3] if sample.state is not None else sample.fk[:, :3, 3]  # type: ignore[index]
+    if h.kind == "ee_absolute":
+        rows, poses = sample.timeline.absolute(h.lag)
+        return rows, p[poses]
+    rows, tr = sample.timeline.delta(h.lag)
+    a, b = sample.timeline.transitions
+    return rows, p[b[tr]] - p[a[tr]]
+
+
+def _action_rotation(
+    pool: list[Hypothesis], sample: _Sample, cands: Sequence[StateCandidate], best: Hypothesis
+) -> Finding:
+    tested = [h for h in pool if h.rotation is not None and math.isfinite(h.r_rotation)]
+    if not tested:
+        width = sample.action.shape[1] - int(best.translation_index or 0) - 3
+        why = (
+            "the rotation never moves"
+            if width >= 3 and cands
+            else "no rotation columns after the translation"
+            if width < 3
+            else "the state has no rotation to test the action's against"
+        )
+        return undetermined("action.rotation", why)
+    tie = None
+    if best.state is not None and best.kind == "ee_delta":
+        tie = _delta_axis_tie(cands[best.state].R, sample, best)
+    return decide("action.rotation", _profile(tested, lambda h: h.rotation), tie=tie)
+
+
+def _delta_axis_tie(R: np.ndarray, sample: _Sample, h: Hypothesis) -> str | None:
+    from xembody.normalize.rotations import matrix_to_rotvec
+
+    a, b = sample.timeline.transitions
+    v = matrix_to_rotvec(R[b] @ np.swapaxes(R[a], -1, -2))
+    sv = np.linalg.svd(v, compute_uv=False)
+    if sv[0] < 1e-6:
+        return "the rotation never moves"
+    if sv[1] < 1e-2 * sv[0]:
+        return "the rotations never leave one axis, where these representations agree"
+    if sv[2] < 1e-3 * sv[0]:
+        return "the rotations stay in one plane, where these representations agree"
+    return None
+
+
+def _rotation_scale(
+    pool: list[Hypothesis], rot: Finding, best: Hypothesis, sample: _Sample
+) -> Finding:
+    if not rot.determined:
+        return undetermined("action.rotation_scale", "the action's rotation is undetermined")
+    rep = str(rot.value)
+    labels: dict[Any, float] = {}
+    for h in pool:
+        if h.rotation != rep or not math.isfinite(h.r_rotation) or h.pruned:
+            continue
+        if h.rotation_unit in ANGLE_UNITS:
+            key: Any = (h.rotation_unit, Scaling(), h.rotation_unit)
+        elif h.rotation_unit == "rad" or h.rotation_unit is None:
+            key = ("rad", Scaling(), "as stored")
+        else:
+            assert h.rotation_fit is not None
+            rows, _ = sample.timeline.delta(h.lag)
+            stored = sample.action[rows, int(h.rotation_index or 3) :][:, :3]
+            key = _classify_scale(h.rotation_fit.alpha, h.rotation_fit.beta, 1.0, stored,
+                                  ANGLE_UNITS)  # fmt: skip
+        labels[key] = min(labels.get(key, math.inf), h.residual)
+    if ROTATION_SIZES[rep] != 3:
+        return stated("action.rotation_scale", ("rad", Scaling(), "as stored"), "as stored",
+                      f"{rep} holds no angles", rot.confidence)  # fmt: skip
+    return decide("action.rotation_scale", labels, name=lambda k: k[2])
+
+
+def _used_action_columns(best: Hypothesis | None, kind: str | None, sample: _Sample) -> set[int]:
+    if best is None:
+        return set()
+    used: set[int] = set()
+    if best.translation_index is not None and kind in ("ee_delta", "ee_absolute"):
+        used |= set(range(best.translation_index, best.translation_index + 3))
+        if best.rotation is not None and best.rotation_index is not None:
+            used |= set(range(best.rotation_index, best.rotation_index + ROTATION_SIZES[best.rotation]))
+    if best.joints_index is not None and sample.joints is not None:
+        n = best.joints_fit.alpha.shape[0] if best.joints_fit is not None else 0
+        used |= set(range(best.joints_index, best.joints_index + n))
+    return used
+
+
+@dataclass(frozen=True)
+class _Grip:
+    state: GripperEncoding
+    action: GripperEncoding
+
+
+def _gripper(
+    out: _Findings, sample: _Sample, used_action: set[int], used_state: set[int], data: AuditData
+) -> _Grip:
+    tl = sample.timeline
+    A = sample.action
+    free = [c for c in range(A.shape[1]) if c not in used_action and np.ptp(A[:, c]) > 0]
+    S = sample.state.shape[1] if sample.state is not None else 0
+    state_free = [c for c in range(S) if c not in used_state and np.ptp(sample.state[:, c]) > 0]  # type: ignore[index]
+    physical = sample.gripper_width / OPENING_SCALE_M if sample.gripper_width is not None else None
+
+    # the state's gripper column
+    state_enc = GripperEncoding(None)
+    state_ref: np.ndarray | None = None
+    if state_free:
+        assert sample.state is not None
+        if physical is not None and np.ptp(physical) > 1e-4:
+            fits = {}
+            for c in state_free:
+                fit = affine_residual(physical[:, None], sample.state[:, c : c + 1],
+                                      min_variation=0.0)  # fmt: skip
+                slope = float(fit.alpha[0])
+                fits[c] = (min(fit.residual, affine_residual(
+                    physical[:, None], -sample.state[:, c : c + 1], min_variation=0.0).residual),
+                    fit)  # fmt: skip
+            col_f = out.add(decide("state.gripper.index", {c: r for c, (r, _) in fits.items()},
+                                   name=lambda c: f"column {c}"))  # fmt: skip
+            if col_f.determined:
+                c = int(col_f.value)
+                fit = fits[c][1]
+                v = sample.state[:, c]
+                slope, icpt = _line(physical, v)
+                lo, hi = sorted((icpt, icpt + slope))
+                polarity = "open_high" if slope > 0 else "closed_high"
+                ev = f"against the finger gap by forward kinematics: {col_f.evidence}"
+                out.add(Finding("state.gripper.range", (lo, hi), named_range(lo, hi), "high", ev))
+                out.add(Finding("state.gripper.polarity", polarity, polarity, "high", ev))
+                state_enc = GripperEncoding(c, (_snap(lo, 1e-6), _snap(hi, 1e-6)), polarity)
+                state_ref = v
+        else:
+            if len(state_free) == 1:
+                c = state_free[0]
+                out.add(stated("state.gripper.index", c, f"column {c}",
+                               "the one state column that is not position or rotation",
+                               "medium"))  # fmt: skip
+                why = ("no gripper joints of a registered robot to tell open from closed, or "
+                       "the gripper's scale")  # fmt: skip
+                out.add(undetermined("state.gripper.range", why))
+                out.add(undetermined("state.gripper.polarity", why))
+                state_enc = GripperEncoding(c, Undetermined(why), Undetermined(why))
+                state_ref = sample.state[:, c]
+            else:
+                out.add(undetermined(
+                    "state.gripper.index",
+                    f"state columns {state_free} are neither position nor rotation, and no "
+                    "gripper joints tell which is the gripper",
+                ))  # fmt: skip
+                state_enc = GripperEncoding(Undetermined("several candidate columns"))
+    elif data.has_state:
+        out.add(stated("state.gripper.index", None, "none",
+                       "every state column is position or rotation (or constant)", "medium"))  # fmt: skip
+
+    # the action's gripper column
+    reference = physical if physical is not None and np.ptp(physical) > 1e-4 else state_ref
+    polar = physical is not None and reference is physical
+    if state_ref is not None and reference is state_ref and state_enc.polarity in (
+        "open_high", "closed_high"
+    ):  # fmt: skip
+        polar = True
+        if state_enc.polarity == "closed_high":
+            reference = -state_ref
+    if not free:
+        out.add(stated("action.gripper.index", None, "none",
+                       "every action column is claimed by the motion (or constant)", "medium"))  # fmt: skip
+        return _Grip(state_enc, GripperEncoding(None))
+    if reference is None:
+        why = "no gripper state or gripper joints to test the action's gripper against"
+        if len(free) == 1:
+            c = free[0]
+            out.add(stated("action.gripper.index", c, f"column {c}",
+                           "the one action column the motion does not explain", "medium"))  # fmt: skip
+        else:
+            out.add(undetermined("action.gripper.index", why))
+            c = None
+        for name in ("mode", "polarity", "range"):
+            out.add(undetermined(f"action.gripper.{name}", why))
+        return _Grip(state_enc, GripperEncoding(c if c is not None else Undetermined(why),
+                                                Undetermined(why), Undetermined(why),
+                                                Undetermined(why)))  # fmt: skip
+    ref = _split(reference, tl)
+    columns = {c: _split(A[:, c], tl) for c in free}
+    tests = gripper_tests(columns, ref)
+    for t in list(tests):
+        v = A[:, t.column]
+        sparse = np.mean(np.abs(v) > 1e-6 * np.max(np.abs(v))) <= SPARSE_FRACTION
+        mixed = np.min(v) < 0 < np.max(v)
+        if (t.mode != "absolute" and not sparse) or (t.mode == "toggle" and mixed):
+            tests.remove(t)
+    if not any(abs(t.correlation) > 0 for t in tests):
+        why = "the gripper never opens or closes"
+        out.add(undetermined("action.gripper.index", why))
+        for name in ("mode", "polarity", "range"):
+            out.add(undetermined(f"action.gripper.{name}", why))
+        return _Grip(state_enc, GripperEncoding(Undetermined(why), Undetermined(why),
+                                                Undetermined(why), Undetermined(why)))  # fmt: skip
+    col_f = out.add(decide("action.gripper.index", _min_by(tests, lambda t: t.column, None),
+                           name=lambda c: f"column {c}"))  # fmt: skip
+    if not col_f.determined:
+        why = "the gripper column is undetermined"
+        for name in ("mode", "polarity", "range"):
+            out.add(undetermined(f"action.gripper.{name}", why))
+        return _Grip(state_enc, GripperEncoding(col_f.value, Undetermined(why),
+                                                Undetermined(why), Undetermined(why)))  # fmt: skip
+    c = int(col_f.value)
+    mine = [t for t in tests if t.column == c]
+    mode_f = out.add(decide("action.gripper.mode", _min_by(mine, lambda t: t.mode, None)))
+    v = A[:, c]
+    mode = mode_f.value if mode_f.determined else None
+    polarity: Any
+    if mode == "toggle":
+        polarity = "open_high"
+        out.add(stated("action.gripper.polarity", polarity, "none (a toggle)",
+                       "a toggle has no polarity", mode_f.confidence))  # fmt: skip
+    elif mode is not None and polar:
+        t_mode = [t for t in mine if t.mode == mode]
+        pol_f = out.add(decide("action.gripper.polarity",
+                               {p: min(t.residual(p) for t in t_mode)
+                                for p in ("open_high", "closed_high")},
+                               name=_polarity_words))  # fmt: skip
+        polarity = pol_f.value
+    elif mode is not None:
+        t_mode = [t for t in mine if t.mode == mode][0]
+        same = t_mode.correlation > 0
+        polarity = Undetermined(
+            f"no physical reference for open and closed (no gripper joints of a registered "
+            f"robot); the command moves {'with' if same else 'against'} state column "
+            f"{_state_col(state_enc)}"
+        )
+        out.add(undetermined("action.gripper.polarity", polarity.reason))
+    else:
+        polarity = Undetermined("the gripper's mode is undetermined")
+        out.add(undetermined("action.gripper.polarity", polarity.reason))
+    lo, hi = float(np.min(v)), float(np.max(v))
+    if mode in ("delta", "toggle"):
+        lo, hi = 0.0, float(np.max(np.abs(v)))
+    levels = np.unique(np.round(v, 6))
+    binary = mode == "absolute" and len(levels) == 2
+    range_words = named_range(lo, hi)
+    range_f = out.add(stated(
+        "action.gripper.range", (lo, hi), range_words,
+        f"{'two levels' if binary else 'observed minimum and maximum'} over the data"
+        + ("" if binary or mode != "absolute" else " (the fingers may never reach the ends)"),
+        "high" if binary else "medium",
+    )) if mode is not None else out.add(undetermined("action.gripper.range",
+                                                     "the gripper's mode is undetermined"))  # fmt: skip
+    return _Grip(
+        state_enc,
+        GripperEncoding(c, range_f.value, polarity, mode if mode is not None else mode_f.value),
+    )
+
+
+def _state_col(enc: GripperEncoding) -> str:
+    return str(enc.index)
+
+
+def _polarity_words(p: str) -> str:
+    return "1 = open (open_high)" if p == "open_high" else "1 = closed (closed_high)"
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    slope, icpt = np.polyfit(x, y, 1)
+    return float(slope), float(icpt)
+
+
+def _min_by(tests: Sequence[GripperTest], key: Callable[[GripperTest], Any], polarity: Any
+            ) -> dict[Any, float]:  # fmt: skip
+    out: dict[Any, float] = {}
+    for t in tests:
+        k = key(t)
+        out[k] = min(out.get(k, math.inf), t.residual(polarity))
+    return out
+
+
+# --- conventions ---------------------------------------------------------------------------------
+
+
+def _value(f: Finding | None, default: Any, missing: str | None = None) -> Any:
+    if f is None:
+        return default if missing is None else Undetermined(missing)
+    return f.value
+
+
+def _conventions(
+    data: AuditData, sample: _Sample, rate: Finding, kind_f: Finding, lag_f: Finding,
+    frame_f: Finding | None, best: Hypothesis | None, trans: Finding | None, rot: Finding | None,
+    rot_scale: Finding | None, state_rot: Finding | None, state_unit: Finding | None,
+    pos_unit: Finding, quat: Finding, frames: tuple[Finding, Finding], grip: _Grip,
+) -> Conventions:  # fmt: skip
+    S = sample.state.shape[1] if sample.state is not None else 0
+    A = sample.action.shape[1]
+    kind = kind_f.value
+    rep = _value(state_rot, "quat_xyzw", "no rotation")
+    state = StateConventions(
+        size=S,
+        position_index=0,
+        position_unit=pos_unit.value,
+        rotation_index=3,
+        rotation=rep if S > 3 or isinstance(rep, Undetermined) else Undetermined("no rotation"),
+        rotation_unit=_value(state_unit, "rad"),
+        quat_sign=quat.value if quat.determined else "hemisphere" if not str(rep).startswith(
+            "quat_") else quat.value,  # fmt: skip
+        gripper=grip.state,
+        base=frames[0].value,
+        tcp=frames[1].value,
+    ) if S >= 3 else StateConventions(size=0, gripper=GripperEncoding(None))  # fmt: skip
+    t_unit: Any = "m"
+    t_scaling: Any = Scaling()
+    if trans is not None:
+        if trans.determined:
+            t_unit, t_scaling = trans.value[0], trans.value[1]
+        else:
+            t_unit = t_scaling = trans.value
+    r_unit: Any = "rad"
+    r_scaling: Any = Scaling()
+    if rot_scale is not None:
+        if rot_scale.determined:
+            r_unit, r_scaling = rot_scale.value[0], rot_scale.value[1]
+        else:
+            r_unit = r_scaling = rot_scale.value
+    ee = kind in ("ee_delta", "ee_absolute")
+    g = grip.action
+    gripper_index = g.index
+    action = ActionConventions(
+        size=A,
+        kind=kind,
+        lag=lag_f.value,
+        frame=_value(frame_f, "base") if kind != "ee_absolute" else "base",
+        translation_index=(best.translation_index or 0) if ee and best is not None else 0,
+        translation_unit=t_unit,
+        translation_scaling=t_scaling,
+        rotation_index=(best.rotation_index or 3) if ee and best is not None and
+        best.rotation_index is not None and best.rotation_index + 3 <= A else 0,  # fmt: skip
+        rotation=rot.value if rot is not None else Undetermined("no rotation test"),
+        rotation_unit=r_unit,
+        rotation_scaling=r_scaling,
+        joints_index=(best.joints_index or 0) if best is not None else 0,
+        gripper=GripperEncoding(gripper_index, g.range, g.polarity, g.mode),
+    )
+    return Conventions(state=state, action=action, control_hz=rate.value)
+
+
+__all__ = ["infer"]

@@ -1,0 +1,375 @@
+"""Motion hypotheses: what the action commands, when it is reached, in which frame and encoding.
+
+Every hypothesis predicts, for each action row ``t``, a target from the states (or the joints)
+and is scored by how well the stored action explains it (:mod:`xembody.interchange.audit.fit`):
+
+- ``ee_delta``, frame ``base`` or ``tool``, lag ``k``: the motion from pose ``t + k - 1`` to pose
+  ``t + k``: translation ``p[b] - p[a]`` (tool: ``R[a]^T (p[b] - p[a])``), rotation
+  ``R[b] R[a]^T`` (tool: ``R[a]^T R[b]``);
+- ``ee_absolute``, lag ``k``: pose ``t + k``;
+- ``joint_motion`` (a joint delta, or a velocity: the same up to the rate), ``joint_absolute``.
+
+Translations are fitted per dimension (units, fixed scales and statistics normalizations are all
+affine). A rotation is compared in rotation space: the stored values decoded in each
+representation and unit against the predicted rotation, by angle. Deltas in a 3-value
+representation whose encoding is smooth near the identity (rotation vectors, Tait-Bryan angles)
+are also fitted per dimension, which finds degrees, fixed scales and normalizations.
+
+The search runs on a sample of the episodes (:data:`SEARCH_ROWS` rows); combinations whose
+translation residual is :data:`PRUNE_RATIO` times the best one's are not given a rotation test
+(their translation residual stands for their residual: a lower bound, so a pruned value can only
+look closer to the winner than it is).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from xembody.interchange.audit.fit import Fit, affine_residual, relative_residual
+from xembody.normalize.rotations import (
+    ANGLE_UNITS,
+    EULER_ORDERS,
+    ROTATION_SIZES,
+    decode_rotation,
+    encode_rotation,
+)
+
+LAGS: tuple[int, ...] = (0, 1, 2, 3)
+#: Representations whose small-rotation encoding is smooth (fitted per dimension for deltas).
+AFFINE_ROTATIONS: tuple[str, ...] = ("rotvec",) + tuple(
+    f"euler_{o}_{kind}"
+    for o in EULER_ORDERS
+    if len(set(o)) == 3
+    for kind in ("extrinsic", "intrinsic")
+)
+SEARCH_ROWS = 3000
+PRUNE_RATIO = 100.0
+#: Smallest RMS rotation (rad) a rotation test needs.
+MIN_ROTATION = 1e-5
+#: Smallest RMS translation, relative to the positions' RMS magnitude, a translation test needs.
+MIN_TRANSLATION = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class Timeline:
+    """Row and pose bookkeeping of episodes of ``lengths`` steps, concatenated."""
+
+    lengths: np.ndarray
+
+    @cached_property
+    def pose_offset(self) -> np.ndarray:
+        return np.concatenate([[0], np.cumsum(self.lengths)[:-1]]).astype(np.int64)
+
+    @cached_property
+    def trans_offset(self) -> np.ndarray:
+        return np.concatenate([[0], np.cumsum(self.lengths - 1)[:-1]]).astype(np.int64)
+
+    @cached_property
+    def row_episode(self) -> np.ndarray:
+        return np.repeat(np.arange(len(self.lengths)), self.lengths)
+
+    @cached_property
+    def row_t(self) -> np.ndarray:
+        return np.arange(int(self.lengths.sum())) - self.pose_offset[self.row_episode]
+
+    @cached_property
+    def transitions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pose indices ``(a, b)`` of every transition ``a -> a + 1`` inside an episode."""
+        e = np.repeat(np.arange(len(self.lengths)), self.lengths - 1)
+        m = np.arange(int((self.lengths - 1).sum())) - self.trans_offset[e]
+        a = self.pose_offset[e] + m
+        return a, a + 1
+
+    def delta(self, lag: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(rows, transitions)``: action rows whose lagged transition exists, and its index."""
+        m = self.row_t + lag - 1
+        T = self.lengths[self.row_episode]
+        ok = (m >= 0) & (m <= T - 2)
+        rows = np.flatnonzero(ok)
+        return rows, self.trans_offset[self.row_episode[rows]] + m[rows]
+
+    def absolute(self, lag: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(rows, poses)``: action rows whose lagged pose exists, and its index."""
+        target = self.row_t + lag
+        ok = target <= self.lengths[self.row_episode] - 1
+        rows = np.flatnonzero(ok)
+        return rows, self.pose_offset[self.row_episode[rows]] + target[rows]
+
+
+@dataclass(frozen=True, eq=False)
+class StateCandidate:
+    """One reading of the state's rotation columns: ``rotation`` (a representation, or ``fk``),
+    its ``unit`` and the rotations ``R  # (P, 3, 3)`` it gives."""
+
+    rotation: str
+    unit: str
+    R: np.ndarray
+
+    @property
+    def label(self) -> str:
+        angles = self.rotation == "rotvec" or self.rotation.startswith("euler_")
+        return f"{self.rotation} ({self.unit})" if angles else self.rotation
+
+
+@dataclass(frozen=True)
+class Hypothesis:
+    """One combination tested, with its residuals (NaN: not tested by the data)."""
+
+    kind: str
+    lag: int
+    frame: str | None = None
+    state: int | None = None
+    translation_index: int | None = None
+    rotation_index: int | None = None
+    rotation: str | None = None
+    #: ``rad``/``deg`` for a rotation compared as stored; ``affine`` for a per-dimension fit
+    rotation_unit: str | None = None
+    joints_index: int | None = None
+    r_translation: float = float("nan")
+    r_rotation: float = float("nan")
+    r_joints: float = float("nan")
+    translation_fit: Fit | None = field(default=None, compare=False)
+    rotation_fit: Fit | None = field(default=None, compare=False)
+    joints_fit: Fit | None = field(default=None, compare=False)
+    pruned: bool = False
+
+    @property
+    def residual(self) -> float:
+        parts = [r for r in (self.r_translation, self.r_rotation, self.r_joints) if np.isfinite(r)]
+        return max(parts) if parts else float("nan")
+
+
+def state_candidates(
+    rotation_values: np.ndarray | None, forward: np.ndarray | None = None
+) -> list[StateCandidate]:
+    """Every reading of the state's rotation block ``(P, n)`` that its values allow.
+
+    A block of 4 is read as quaternions only when every row has unit norm, 6 as a 6-D rotation
+    only when its two rows are unit and orthogonal, 9 as a matrix only when orthonormal; 3 values
+    as any Euler sequence or rotation vector, in radians (unless a value exceeds ``4 pi``) or in
+    degrees. ``forward``: rotations from forward kinematics, the only candidate when given.
+    """
+    if forward is not None:
+        return [StateCandidate("fk", "rad", forward)]
+    if rotation_values is None:
+        return []
+    v = np.asarray(rotation_values, np.float64)
+    out: list[StateCandidate] = []
+    for rep in valid_representations(v):
+        units = ("rad", "deg") if rep == "rotvec" or rep.startswith("euler_") else ("rad",)
+        for unit in units:
+            if unit == "rad" and np.max(np.abs(v[:, : ROTATION_SIZES[rep]])) > 4 * np.pi:
+                continue
+            R = decode_rotation(v[:, : ROTATION_SIZES[rep]], rep, unit)
+            out.append(StateCandidate(rep, unit, R))
+    return out
+
+
+def valid_representations(block: np.ndarray) -> list[str]:
+    """Representations whose size fits ``block  # (N, n)`` (its first columns) and whose
+    constraints every row meets."""
+    n = block.shape[1]
+    reps: list[str] = []
+    if n >= 9:
+        M = block[:, :9].reshape(-1, 3, 3)
+        if np.allclose(M @ np.swapaxes(M, -1, -2), np.eye(3), atol=1e-3):
+            reps.append("matrix")
+    if n >= 6:
+        a, b = block[:, :3], block[:, 3:6]
+        unit = np.abs(np.linalg.norm(a, axis=1) - 1) < 1e-3
+        unit &= np.abs(np.linalg.norm(b, axis=1) - 1) < 1e-3
+        if np.all(unit) and np.all(np.abs(np.sum(a * b, axis=1)) < 1e-3):
+            reps.append("rot6d")
+    if n >= 4 and np.all(np.abs(np.linalg.norm(block[:, :4], axis=1) - 1) < 1e-3):
+        reps += ["quat_xyzw", "quat_wxyz"]
+    if n >= 3:
+        reps += [r for r, size in ROTATION_SIZES.items() if size == 3]
+    return reps
+
+
+def rotation_distance(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """Angles (rad) between rotations ``(N, 3, 3)``: ``2 asin(||Ra - Rb||_F / sqrt(8))``."""
+    d = np.linalg.norm((Ra - Rb).reshape(len(Ra), 9), axis=1)
+    return 2 * np.arcsin(np.clip(d / np.sqrt(8.0), 0.0, 1.0))
+
+
+class Search:
+    """The hypothesis search over one sample of episodes (module docstring)."""
+
+    def __init__(
+        self,
+        timeline: Timeline,
+        action: np.ndarray,
+        positions: np.ndarray | None,
+        states: Sequence[StateCandidate],
+        joints: np.ndarray | None,
+    ) -> None:
+        self.timeline = timeline
+        self.action = np.asarray(action, np.float64)
+        self.positions = positions
+        self.states = list(states)
+        self.joints = joints
+        self._decoded: dict[tuple[str, str, int], np.ndarray | None] = {}
+        self._deltas: dict[tuple[int, str], np.ndarray] = {}
+        self._encoded: dict[tuple[int, str, str], np.ndarray] = {}
+
+    # --- end-effector -------------------------------------------------------------------------
+
+    def end_effector(self) -> list[Hypothesis]:
+        """Every end-effector hypothesis (empty without positions)."""
+        if self.positions is None or self.action.shape[1] < 3:
+            return []
+        p = self.positions
+        a_idx, b_idx = self.timeline.transitions
+        dp = p[b_idx] - p[a_idx]
+        min_t = MIN_TRANSLATION * float(np.sqrt(np.mean(np.sum(p * p, axis=1)))) + 1e-12
+        starts = [i for i in (0, 1) if i + 3 <= self.action.shape[1]]
+        combos: list[Hypothesis] = []
+        for lag in LAGS:
+            rows, tr = self.timeline.delta(lag)
+            for i in starts:
+                X = self.action[rows, i : i + 3]
+                fit = affine_residual(X, dp[tr], min_variation=min_t)
+                combos.append(Hypothesis("ee_delta", lag, "base", None, i, r_translation=fit.residual,
+                                         translation_fit=fit))  # fmt: skip
+                for s, cand in enumerate(self.states):
+                    Ra = cand.R[a_idx[tr]]
+                    local = np.einsum("nji,nj->ni", Ra, dp[tr])
+                    fit = affine_residual(X, local, min_variation=min_t)
+                    combos.append(Hypothesis("ee_delta", lag, "tool", s, i,
+                                             r_translation=fit.residual, translation_fit=fit))  # fmt: skip
+            rows, poses = self.timeline.absolute(lag)
+            for i in starts:
+                fit = affine_residual(self.action[rows, i : i + 3], p[poses], min_variation=min_t)
+                combos.append(Hypothesis("ee_absolute", lag, None, None, i,
+                                         r_translation=fit.residual, translation_fit=fit))  # fmt: skip
+        tested = [h.r_translation for h in combos if np.isfinite(h.r_translation)]
+        best = min(tested) if tested else float("nan")
+        out: list[Hypothesis] = []
+        for h in combos:
+            if np.isfinite(best) and h.r_translation > PRUNE_RATIO * max(best, 1e-9):
+                out.append(_with(h, pruned=True))
+                continue
+            out += self._rotations(h)
+        return out
+
+    def _rotations(self, h: Hypothesis) -> list[Hypothesis]:
+        j = int(h.translation_index or 0) + 3
+        width = self.action.shape[1] - j
+        if width < 3 or not self.states:
+            return [h]
+        block = self.action[:, j:]
+        reps = valid_representations(block)
+        states = range(len(self.states)) if h.state is None else [h.state]
+        out: list[Hypothesis] = []
+        for s in states:
+            if h.kind == "ee_delta":
+                rows, tr = self.timeline.delta(h.lag)
+                target = self._delta(s, str(h.frame))[tr]
+                norm = float(np.sqrt(np.mean(rotation_distance(target, _eye(len(target))) ** 2)))
+            else:
+                rows, poses = self.timeline.absolute(h.lag)
+                target = self.states[s].R[poses]
+                norm = 1.0
+            for rep in reps:
+                units = ("rad", "deg") if rep == "rotvec" or rep.startswith("euler_") else ("rad",)
+                for unit in units:
+                    decoded = self._decode(rep, unit, j)
+                    if decoded is None:
+                        continue
+                    if norm < MIN_ROTATION:
+                        r = float("nan")
+                    else:
+                        r = relative_residual(rotation_distance(decoded[rows], target), norm)
+                    out.append(_with(h, state=s, rotation_index=j, rotation=rep,
+                                     rotation_unit=unit, r_rotation=r))  # fmt: skip
+                if h.kind == "ee_delta" and rep in AFFINE_ROTATIONS:
+                    E = self._encode(s, str(h.frame), rep)[tr]
+                    fit = affine_residual(
+                        self.action[rows, j : j + 3], E, min_variation=MIN_ROTATION, angles=True,
+                        scale=norm if norm >= MIN_ROTATION else None,
+                    )  # fmt: skip
+                    out.append(_with(h, state=s, rotation_index=j, rotation=rep,
+                                     rotation_unit="affine", r_rotation=fit.residual,
+                                     rotation_fit=fit))  # fmt: skip
+        return out
+
+    def _delta(self, s: int, frame: str) -> np.ndarray:
+        key = (s, frame)
+        if key not in self._deltas:
+            a, b = self.timeline.transitions
+            R = self.states[s].R
+            if frame == "base":
+                self._deltas[key] = R[b] @ np.swapaxes(R[a], -1, -2)
+            else:
+                self._deltas[key] = np.swapaxes(R[a], -1, -2) @ R[b]
+        return self._deltas[key]
+
+    def _encode(self, s: int, frame: str, rep: str) -> np.ndarray:
+        key = (s, frame, rep)
+        if key not in self._encoded:
+            self._encoded[key] = encode_rotation(self._delta(s, frame), rep, "rad")
+        return self._encoded[key]
+
+    def _decode(self, rep: str, unit: str, j: int) -> np.ndarray | None:
+        key = (rep, unit, j)
+        if key not in self._decoded:
+            values = self.action[:, j : j + ROTATION_SIZES[rep]]
+            big = unit == "rad" and np.max(np.abs(values)) > 4 * np.pi * (rep != "matrix")
+            self._decoded[key] = None if big else decode_rotation(values, rep, unit)
+        return self._decoded[key]
+
+    # --- joints ---------------------------------------------------------------------------------
+
+    def joint(self) -> list[Hypothesis]:
+        """Joint delta/velocity (``joint_motion``) and absolute hypotheses (empty without joints)."""
+        if self.joints is None:
+            return []
+        q = self.joints
+        n = q.shape[1]
+        a_idx, b_idx = self.timeline.transitions
+        dq = q[b_idx] - q[a_idx]
+        out: list[Hypothesis] = []
+        for start in (0, 1):
+            if start + n > self.action.shape[1]:
+                continue
+            for lag in LAGS:
+                rows, tr = self.timeline.delta(lag)
+                fit = affine_residual(self.action[rows, start : start + n], dq[tr],
+                                      min_variation=1e-9)  # fmt: skip
+                out.append(Hypothesis("joint_motion", lag, joints_index=start,
+                                      r_joints=fit.residual, joints_fit=fit))  # fmt: skip
+                rows, poses = self.timeline.absolute(lag)
+                fit = affine_residual(self.action[rows, start : start + n], q[poses],
+                                      min_variation=1e-9)  # fmt: skip
+                out.append(Hypothesis("joint_absolute", lag, joints_index=start,
+                                      r_joints=fit.residual, joints_fit=fit))  # fmt: skip
+        return out
+
+
+def _eye(n: int) -> np.ndarray:
+    return np.broadcast_to(np.eye(3), (n, 3, 3))
+
+
+def _with(h: Hypothesis, **changes: object) -> Hypothesis:
+    from dataclasses import replace
+
+    return replace(h, **changes)  # type: ignore[arg-type]
+
+
+__all__ = [
+    "AFFINE_ROTATIONS",
+    "ANGLE_UNITS",
+    "LAGS",
+    "Hypothesis",
+    "Search",
+    "StateCandidate",
+    "Timeline",
+    "rotation_distance",
+    "state_candidates",
+    "valid_representations",
+]

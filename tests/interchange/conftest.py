@@ -50,3 +50,13 @@ def z1(z1_registry: Path) -> RobotConfig:
     from xembody.robots.registry import load_registry
 
     return load_registry(z1_registry)[ROBOT]
+
+
+@pytest.fixture(scope="session")
+def audit_sim(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    """Scripted robosuite episodes of the audit corpus's arms, recorded once per session
+    (``audit.sim_recordings``): ``{arm: SimEpisode list}``, plus ``"panda-yaw"`` (rotations about
+    the vertical only). ``XEMBODY_AUDIT_SIM_CACHE=DIR`` keeps them between sessions."""
+    from audit.sim_recordings import cached_recordings
+
+    return cached_recordings(tmp_path_factory.mktemp("audit-sim"))

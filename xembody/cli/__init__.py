@@ -26,6 +26,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "validate",
     "diagnose",
     "ingest",
+    "audit",
     "export",
     "demo",
     "results",

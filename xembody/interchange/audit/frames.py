@@ -41,6 +41,16 @@ class FrameFit:
     rotation_deg: float
     rotation_relative: float
     excited: bool
+    #: RMS position error over the RMS variation of the positions
+    position_relative: float = float("nan")
+
+    @property
+    def relative(self) -> float:
+        """The larger of the two relative residuals (what the state's representation is tested
+        by: a wrong one can keep the rotations consistent by turning the frames, not the
+        positions)."""
+        parts = [r for r in (self.rotation_relative, self.position_relative) if np.isfinite(r)]
+        return max(parts) if parts else float("nan")
 
 
 def _relative_rotvecs(R: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -85,9 +95,12 @@ def fit_frames(
     rot_err = rotation_distance(pred[:, :3, :3], R_data)
     motion = float(np.sqrt(np.mean(np.sum(b * b, axis=1))))
     relative = float(np.sqrt(np.mean(rot_err**2)) / motion) if motion > 1e-5 else float("nan")
+    p_m = p_data * unit
+    spread = float(np.sqrt(np.mean(np.sum((p_m - p_m.mean(axis=0)) ** 2, axis=1))))
+    pos_rms = float(np.sqrt(np.mean(pos_err**2)))
     return FrameFit(
-        X, Y, unit, float(np.sqrt(np.mean(pos_err**2)) * 1e3),
-        float(np.degrees(np.sqrt(np.mean(rot_err**2)))), relative, excited,
+        X, Y, unit, pos_rms * 1e3, float(np.degrees(np.sqrt(np.mean(rot_err**2)))), relative,
+        excited, pos_rms / spread if spread > 1e-9 else float("nan"),
     )  # fmt: skip
 
 

@@ -9,10 +9,12 @@ For each candidate action column and mode, the implied commanded opening is rebu
 - ``delta``: its running sum;
 - ``toggle``: a level that flips at every non-zero entry.
 
-The residual of a hypothesis is ``(1 - c) / 2`` with ``c`` the correlation between each change of
-the rebuilt command and the change of the reference over the next :data:`RESPONSE_STEPS` steps
-(the fingers follow a command over a few steps). Polarity is the sign of ``c`` against a
-physical reference; against a state column only the relative polarity is known.
+The residual of a hypothesis is the share of the fingers' response that goes against it: every
+change of the rebuilt command is compared with the reference's change over the next
+:data:`FIRST_RESPONSE` steps (:func:`against`). With the right column, mode and polarity the
+fingers always move the commanded way; a wrong mode turns each command change into changes of both
+signs (a spike up and back down, a staircase that only rises), of which half go against. Polarity is judged against a physical
+reference; against a state column only the relative polarity is known.
 """
 
 from __future__ import annotations
@@ -24,24 +26,23 @@ import numpy as np
 
 from xembody.normalize.conventions import GRIPPER_MODES
 
-#: Steps over which the fingers answer a command (robosuite's grippers travel fully in 10).
-RESPONSE_STEPS = 10
+#: Steps within which the fingers start to answer a command (the polarity test looks no further).
+FIRST_RESPONSE = 3
 
 
 @dataclass(frozen=True)
 class GripperTest:
-    """One (column, mode) hypothesis: ``correlation`` (signed) and its residual for
-    each polarity (``open_high`` uses ``+c``)."""
+    """One (column, mode) hypothesis and its residual for each polarity (:func:`against`)."""
 
     column: int
     mode: str
-    correlation: float
+    against: dict[str, float]
 
-    def residual(self, polarity: str | None) -> float:
-        c = abs(self.correlation) if polarity is None else (
-            self.correlation if polarity == "open_high" else -self.correlation
-        )  # fmt: skip
-        return (1.0 - c) / 2.0
+    def residual(self, polarity: str | None = None) -> float:
+        """The residual with ``polarity``, or with the better one (None)."""
+        if polarity is None:
+            return min(self.against.values())
+        return self.against[polarity]
 
 
 def rebuild(values: np.ndarray, mode: str) -> np.ndarray:
@@ -58,35 +59,32 @@ def rebuild(values: np.ndarray, mode: str) -> np.ndarray:
     return (flips % 2).astype(np.float64)
 
 
-def correlate(
-    commands: Sequence[np.ndarray], reference: Sequence[np.ndarray], *, per_episode_sign: bool
-) -> float:
-    """The correlation of the commands' change over :data:`RESPONSE_STEPS` steps with the
-    reference's change over the same steps, a step or two later (best of 0-2).
-
-    Changes over a window, not levels: a running sum of levels would otherwise pass for a delayed
-    copy of them. ``per_episode_sign``: a toggle's level has no known sign per episode, so each
-    episode's product is taken in absolute value.
+def against(
+    commands: Sequence[np.ndarray], reference: Sequence[np.ndarray], *, per_episode: bool = False
+) -> dict[str, float]:
+    """``{polarity: residual}``: the share of the fingers' first response that goes against the
+    polarity. Each step's command change is multiplied by the reference's change over the next
+    :data:`FIRST_RESPONSE` steps (before a later command moves it); a physical reference rises
+    when the fingers open, so ``open_high`` is contradicted where the two have opposite signs.
+    ``per_episode``: each episode takes its better polarity (a toggle's level has no known sign).
     """
-    best = 0.0
-    W = RESPONSE_STEPS
-    for delay in range(3):
-        num = sx = sy = 0.0
-        for c, r in zip(commands, reference, strict=True):
-            n = len(c) - W - delay
-            if n < 1:
-                continue
-            x = c[W : W + n] - c[:n]
-            y = r[W + delay : W + delay + n] - r[delay : delay + n]
-            prod = float(np.dot(x, y))
-            num += abs(prod) if per_episode_sign else prod
-            sx += float(np.dot(x, x))
-            sy += float(np.dot(y, y))
-        if sx > 0 and sy > 0:
-            corr = num / float(np.sqrt(sx * sy))
-            if abs(corr) > abs(best):
-                best = corr
-    return best
+    R = FIRST_RESPONSE
+    out = {"open_high": 0.0, "closed_high": 0.0}
+    total = 0.0
+    for c, r in zip(commands, reference, strict=True):
+        n = len(c) - R
+        if n < 2:
+            continue
+        w = np.diff(c[:n], prepend=c[0]) * (r[R : R + n] - r[:n])
+        opposite, same = float(np.sum(np.maximum(-w, 0.0))), float(np.sum(np.maximum(w, 0.0)))
+        if per_episode:
+            opposite = same = min(opposite, same)
+        out["open_high"] += opposite
+        out["closed_high"] += same
+        total += float(np.sum(np.abs(w)))
+    if total <= 0:
+        return {k: float("nan") for k in out}
+    return {k: v / total for k, v in out.items()}
 
 
 def gripper_tests(
@@ -98,8 +96,8 @@ def gripper_tests(
     for column, series in action_columns.items():
         for mode in GRIPPER_MODES:
             commands = [rebuild(v, mode) for v in series]
-            corr = correlate(commands, reference, per_episode_sign=mode == "toggle")
-            out.append(GripperTest(column, mode, corr))
+            out.append(GripperTest(column, mode, against(commands, reference,
+                                                         per_episode=mode == "toggle")))  # fmt: skip
     return out
 
 
@@ -111,4 +109,11 @@ def named_range(lo: float, hi: float) -> str:
     return f"[{lo:.6g}, {hi:.6g}]"
 
 
-__all__ = ["RESPONSE_STEPS", "GripperTest", "correlate", "gripper_tests", "named_range", "rebuild"]
+__all__ = [
+    "FIRST_RESPONSE",
+    "GripperTest",
+    "against",
+    "gripper_tests",
+    "named_range",
+    "rebuild",
+]

@@ -27,15 +27,21 @@ import numpy as np
 
 from xembody.interchange.audit.data import AuditData, AuditEpisode
 from xembody.interchange.audit.findings import (
+    MEDIUM_RATIO,
+    RESIDUAL_FLOOR,
     Finding,
     decide,
-    fmt,
     stated,
     undetermined,
 )
 from xembody.interchange.audit.fit import affine_residual
 from xembody.interchange.audit.frames import FrameFit, fit_frames
-from xembody.interchange.audit.gripper import GripperTest, gripper_tests, named_range
+from xembody.interchange.audit.gripper import (
+    GripperTest,
+    gripper_tests,
+    named_range,
+    against,
+)
 from xembody.interchange.audit.motion import (
     SEARCH_ROWS,
     Hypothesis,
@@ -283,15 +289,16 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
 
     # state position unit and frames (FK), state rotation
     fk_fits = _fk_fits(sample, cands) if sample.fk is not None and sample.state is not None else {}
-    state_rot_f, state_unit_f, state_pool = _state_rotation(out, pool, cands, fk_fits, ee, data)
+    state_rot_f, state_unit_f, state_pool, rot_size = _state_rotation(
+        out, pool, cands, fk_fits, ee, data
+    )
     if state_pool is not None:
         pool = state_pool
         best = _best(pool)
     chosen_state = _chosen_state(cands, state_rot_f, state_unit_f)
-    pos_unit_f = out.add(_position_unit(sample, fk_fits.get(chosen_state) if chosen_state is not None
-                                        else None, data))  # fmt: skip
-    frames_f = _frames_findings(out, fk_fits.get(chosen_state) if chosen_state is not None else None,
-                                sample, data)  # fmt: skip
+    chosen_fit = fk_fits.get(chosen_state) if chosen_state is not None else None
+    pos_unit_f = out.add(_position_unit(sample, chosen_fit, data, bool(fk_fits)))
+    frames_f = _frames_findings(out, chosen_fit, sample, data, bool(fk_fits))
     quat_f = out.add(_quat_sign(sample, state_rot_f))
 
     # action encodings
@@ -305,7 +312,7 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
         rot_scale = out.add(_rotation_scale(pool, rot, best, sample))
     # gripper
     used_action = _used_action_columns(best, kind, sample)
-    used_state = set(range(min(S, 3 + _rotation_size(state_rot_f, S))))
+    used_state = set(range(min(S, 3 + rot_size))) if rot_size is not None else None
     grip = _gripper(out, sample, used_action, used_state, data)
 
     conventions = _conventions(
@@ -356,12 +363,6 @@ def _frame_tie(sample: _Sample, cands: Sequence[StateCandidate], best: Hypothesi
     return "base and tool frame predict the same motion"
 
 
-def _rotation_size(f: Finding | None, S: int) -> int:
-    if f is not None and f.determined and f.value in ROTATION_SIZES:
-        return ROTATION_SIZES[str(f.value)]
-    return max(0, min(S - 3, 4)) if S > 3 else 0
-
-
 def _state_rotation(
     out: _Findings,
     pool: list[Hypothesis],
@@ -369,26 +370,29 @@ def _state_rotation(
     fk_fits: dict[int, FrameFit],
     ee: bool,
     data: AuditData,
-) -> tuple[Finding | None, Finding | None, list[Hypothesis] | None]:
+) -> tuple[Finding | None, Finding | None, list[Hypothesis] | None, int | None]:
+    """The state's rotation and unit findings, the pool narrowed to the chosen reading, and the
+    number of rotation columns (None: the readings that fit differ in size)."""
     if not data.has_state:
-        return None, None, None
+        return None, None, None, 0
     if not cands:
         f = out.add(undetermined("state.rotation", "the state has no rotation columns (3 or fewer)"))
-        return f, None, None
+        return f, None, None, 0
     profile_by: dict[int, float] = {}
     if ee:
         for h in pool:
             if h.state is not None and math.isfinite(h.residual):
                 profile_by[h.state] = min(profile_by.get(h.state, math.inf), h.residual)
     for s, fit in fk_fits.items():
-        r = fit.rotation_relative
+        r = fit.relative
         if math.isfinite(r):
             profile_by[s] = max(profile_by.get(s, 0.0), r) if s in profile_by or not ee else r
     if not profile_by:
         why = ("the actions are joint commands and there are no joints with a robot (--robot) to "
                "test the state against") if not ee else "the orientation never changes"  # fmt: skip
         f = out.add(undetermined("state.rotation", why))
-        return f, None, None
+        sizes = {ROTATION_SIZES[c.rotation] for c in cands}
+        return f, None, None, sizes.pop() if len(sizes) == 1 else None
     rep_profile: dict[str, float] = {}
     for s, r in profile_by.items():
         rep = cands[s].rotation
@@ -396,6 +400,8 @@ def _state_rotation(
     f = out.add(decide("state.rotation", rep_profile, tie=_axis_tie(cands, profile_by)))
     unit_f = None
     new_pool = None
+    if not f.determined and any(c.unit == "deg" for c in cands):
+        unit_f = out.add(undetermined("state.rotation_unit", "the state's rotation is undetermined"))
     if f.determined:
         units = {cands[s].unit: r for s, r in profile_by.items() if cands[s].rotation == f.value}
         if str(f.value).startswith("euler_") or f.value == "rotvec":
@@ -403,7 +409,11 @@ def _state_rotation(
         chosen = _chosen_state(cands, f, unit_f)
         if chosen is not None:
             new_pool = [h for h in pool if h.state in (None, chosen)]
-    return f, unit_f, new_pool
+        return f, unit_f, new_pool, ROTATION_SIZES[str(f.value)]
+    best_r = min(profile_by.values())
+    close = {ROTATION_SIZES[cands[s].rotation] for s, r in profile_by.items()
+             if r <= MEDIUM_RATIO * max(best_r, RESIDUAL_FLOOR)}  # fmt: skip
+    return f, unit_f, new_pool, close.pop() if len(close) == 1 else None
 
 
 def _axis_tie(cands: Sequence[StateCandidate], profile_by: dict[int, float]) -> str | None:
@@ -440,9 +450,16 @@ def _fk_fits(sample: _Sample, cands: Sequence[StateCandidate]) -> dict[int, Fram
     }
 
 
-def _position_unit(sample: _Sample, fit: FrameFit | None, data: AuditData) -> Finding:
+def _position_unit(
+    sample: _Sample, fit: FrameFit | None, data: AuditData, fk: bool = False
+) -> Finding:
     if not data.has_state or sample.state is None or sample.state.shape[1] < 3:
         return undetermined("state.position_unit", "no end-effector state")
+    if fk and fit is None:
+        return undetermined(
+            "state.position_unit",
+            "the state's rotation is undetermined, so forward kinematics cannot be fitted to it",
+        )
     if fit is not None:
         for name, factor in LENGTH_UNITS.items():
             if abs(fit.unit / factor - 1) < 1e-2:
@@ -467,13 +484,15 @@ def _position_unit(sample: _Sample, fit: FrameFit | None, data: AuditData) -> Fi
 
 
 def _frames_findings(
-    out: _Findings, fit: FrameFit | None, sample: _Sample, data: AuditData
+    out: _Findings, fit: FrameFit | None, sample: _Sample, data: AuditData, fk: bool = False
 ) -> tuple[Finding, Finding]:
     if fit is None:
         why = (
             "no joints with a registered robot (--robot) to fit the data's frames against "
             "forward kinematics"
         )
+        if fk:
+            why = "the state's rotation is undetermined, so forward kinematics cannot be fitted"
         if not data.has_state:
             why = "no end-effector state"
         return out.add(undetermined("state.base", why)), out.add(undetermined("state.tcp", why))
@@ -677,12 +696,24 @@ class _Grip:
 
 
 def _gripper(
-    out: _Findings, sample: _Sample, used_action: set[int], used_state: set[int], data: AuditData
+    out: _Findings,
+    sample: _Sample,
+    used_action: set[int],
+    used_state: set[int] | None,
+    data: AuditData,
 ) -> _Grip:
     tl = sample.timeline
     A = sample.action
     free = [c for c in range(A.shape[1]) if c not in used_action and np.ptp(A[:, c]) > 0]
     S = sample.state.shape[1] if sample.state is not None else 0
+    if used_state is None:
+        why = "the state's rotation is undetermined, so which columns follow it is too"
+        for name in ("index", "range", "polarity"):
+            out.add(undetermined(f"state.gripper.{name}", why))
+        used_state = set(range(S))
+        state_undetermined = True
+    else:
+        state_undetermined = False
     state_free = [c for c in range(S) if c not in used_state and np.ptp(sample.state[:, c]) > 0]  # type: ignore[index]
     physical = sample.gripper_width / OPENING_SCALE_M if sample.gripper_width is not None else None
 
@@ -733,6 +764,8 @@ def _gripper(
                     "gripper joints tell which is the gripper",
                 ))  # fmt: skip
                 state_enc = GripperEncoding(Undetermined("several candidate columns"))
+    elif data.has_state and state_undetermined:
+        state_enc = GripperEncoding(Undetermined("the state's rotation is undetermined"))
     elif data.has_state:
         out.add(stated("state.gripper.index", None, "none",
                        "every state column is position or rotation (or constant)", "medium"))  # fmt: skip
@@ -773,7 +806,7 @@ def _gripper(
         mixed = np.min(v) < 0 < np.max(v)
         if (t.mode != "absolute" and not sparse) or (t.mode == "toggle" and mixed):
             tests.remove(t)
-    if not any(abs(t.correlation) > 0 for t in tests):
+    if not any(np.isfinite(t.residual()) for t in tests):
         why = "the gripper never opens or closes"
         out.add(undetermined("action.gripper.index", why))
         for name in ("mode", "polarity", "range"):
@@ -799,15 +832,12 @@ def _gripper(
         out.add(stated("action.gripper.polarity", polarity, "none (a toggle)",
                        "a toggle has no polarity", mode_f.confidence))  # fmt: skip
     elif mode is not None and polar:
-        t_mode = [t for t in mine if t.mode == mode]
-        pol_f = out.add(decide("action.gripper.polarity",
-                               {p: min(t.residual(p) for t in t_mode)
-                                for p in ("open_high", "closed_high")},
-                               name=_polarity_words))  # fmt: skip
+        t_mode = next(t for t in mine if t.mode == mode)
+        pol_f = out.add(decide("action.gripper.polarity", t_mode.against, name=_polarity_words))
         polarity = pol_f.value
     elif mode is not None:
-        t_mode = [t for t in mine if t.mode == mode][0]
-        same = t_mode.correlation > 0
+        t_mode = next(t for t in mine if t.mode == mode)
+        same = t_mode.against["open_high"] < t_mode.against["closed_high"]
         polarity = Undetermined(
             f"no physical reference for open and closed (no gripper joints of a registered "
             f"robot); the command moves {'with' if same else 'against'} state column "

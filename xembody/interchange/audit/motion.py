@@ -18,7 +18,8 @@ are also fitted per dimension, which finds degrees, fixed scales and normalizati
 The search runs on a sample of the episodes (:data:`SEARCH_ROWS` rows); combinations whose
 translation residual is :data:`PRUNE_RATIO` times the best one's are not given a rotation test
 (their translation residual stands for their residual: a lower bound, so a pruned value can only
-look closer to the winner than it is).
+look closer to the winner than it is), nor are those whose translation residual alone is above
+:data:`HOPELESS`.
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ AFFINE_ROTATIONS: tuple[str, ...] = ("rotvec",) + tuple(
 )
 SEARCH_ROWS = 3000
 PRUNE_RATIO = 100.0
+#: A translation residual above this cannot be part of an answer (the decision rule's medium
+#: limit): no rotation test is spent on it.
+HOPELESS = 0.3
 #: Smallest RMS rotation (rad) a rotation test needs.
 MIN_ROTATION = 1e-5
 #: Smallest RMS translation, relative to the positions' RMS magnitude, a translation test needs.
@@ -178,7 +182,7 @@ def valid_representations(block: np.ndarray) -> list[str]:
         M = block[:, :9].reshape(-1, 3, 3)
         if np.allclose(M @ np.swapaxes(M, -1, -2), np.eye(3), atol=1e-3):
             reps.append("matrix")
-    if n >= 6:
+    if n >= 6 and "matrix" not in reps:  # a matrix's first two rows are a valid 6-D rotation
         a, b = block[:, :3], block[:, 3:6]
         unit = np.abs(np.linalg.norm(a, axis=1) - 1) < 1e-3
         unit &= np.abs(np.linalg.norm(b, axis=1) - 1) < 1e-3
@@ -251,7 +255,8 @@ class Search:
         best = min(tested) if tested else float("nan")
         out: list[Hypothesis] = []
         for h in combos:
-            if np.isfinite(best) and h.r_translation > PRUNE_RATIO * max(best, 1e-9):
+            hopeless = h.r_translation > HOPELESS
+            if np.isfinite(best) and (hopeless or h.r_translation > PRUNE_RATIO * max(best, 1e-9)):
                 out.append(_with(h, pruned=True))
                 continue
             out += self._rotations(h)

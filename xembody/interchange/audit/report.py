@@ -37,6 +37,8 @@ class AuditResult:
     robot: str | None = None
     seconds: float = 0.0
     search: Mapping[str, Any] = field(default_factory=dict)
+    #: the source fields of each role (``state``, ``action``, ``joints``, ``timestamps``)
+    keys: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
     def finding(self, name: str) -> Finding:
         """The finding of a dotted field (``KeyError`` naming the known ones)."""
@@ -92,6 +94,27 @@ class AuditResult:
             "seconds": round(self.seconds, 3),
             "search": dict(self.search),
         }
+
+    def card(self, name: str | None = None, robot: Any = None) -> Any:
+        """The :class:`~xembody.normalize.card.EmbodimentCard` of these findings (``robot``: the
+        :class:`~xembody.robots.config.RobotConfig` audited against, if any)."""
+        from xembody.normalize.card import CardKeys, EmbodimentCard, robot_identity
+
+        k = self.keys
+        keys = CardKeys(
+            state=tuple(k.get("state", ())),
+            action=tuple(k.get("action", ())),
+            joints=(k.get("joints") or (None,))[0],
+            timestamps=(k.get("timestamps") or (None,))[0],
+        )
+        return EmbodimentCard(
+            name=name or Path(self.source).name,
+            conventions=self.conventions,
+            keys=keys,
+            robots=(robot_identity(robot),) if robot is not None else (),
+            description=f"written by xembody audit from {self.source} ({self.layout}); "
+            f"{len(self.undetermined)} conventions left undetermined",
+        )
 
     def write_json(self, path: str | os.PathLike[str]) -> Path:
         """Write :meth:`to_dict` to ``path`` atomically."""

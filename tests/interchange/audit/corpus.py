@@ -97,7 +97,13 @@ def _variants() -> list[Variant]:
                                                   size=8, gripper=GripperEncoding(7))),
                 items=("1",)))  # fmt: skip
     for kind in ("joint_delta", "joint_absolute", "joint_velocity"):
-        add(Variant(f"kind-{kind.replace('_', '-')}", _c(action=_a(kind=kind, **JOINT_ACTION)), items=("1",)))
+        add(
+            Variant(
+                f"kind-{kind.replace('_', '-')}",
+                _c(action=_a(kind=kind, **JOINT_ACTION)),
+                items=("1",),
+            )
+        )
     # 2. time alignment and rate
     add(Variant("lag-0", _c(action=_a(lag=0)), items=("2",)))
     add(Variant("lag-2", _c(action=_a(lag=2)), items=("2",)))
@@ -210,11 +216,13 @@ def _variants() -> list[Variant]:
     for name, conv, items in combos:
         v.append(Variant(name, conv, joints="ee-only" not in name, items=items,
                          normalize="mean_std" if "meanstd" in name else None))  # fmt: skip
-    # layouts and arms: rotate through them; the first few variants in every layout
+    # arms rotate; layouts alternate between recordings and LeRobot with every fifth variant in
+    # RLDS (TFDS writes are the corpus's slowest part), and four variants in all three layouts
     out: list[Variant] = []
     for i, variant in enumerate(v):
         arm = ARMS[i % len(ARMS)] if variant.motion == "wiggle" else "panda"
-        out.append(replace(variant, arm=arm, layout=("recordings", "lerobot", "rlds")[i % 3]))
+        layout = "rlds" if i % 5 == 4 else ("recordings", "lerobot")[i % 2]
+        out.append(replace(variant, arm=arm, layout=layout))
     for name in ("combo-foreign-e2e", "combo-libero", "kind-joint-delta", "ee-only"):
         base = next(x for x in out if x.name == name)
         for layout in ("rlds", "lerobot", "recordings"):

@@ -66,10 +66,8 @@ def record(
                 q.append(inner.joint_state())
                 grip.append(inner.gripper_qpos())
                 env.step(actions[t].astype(np.float32))
-            out.append(
-                SimEpisode(robot, np.stack(q), np.stack(grip), actions[:, 6].copy(),
-                           np.arange(steps) / hz)  # fmt: skip
-            )
+            times = np.arange(steps) / hz
+            out.append(SimEpisode(robot, np.stack(q), np.stack(grip), actions[:, 6].copy(), times))
     finally:
         env.close()
     return out
@@ -82,9 +80,6 @@ def clean_episode(config: object, episode: SimEpisode) -> CommonEpisode:
     poses = tcp_poses(config, episode.joints)  # type: ignore[arg-type]
     width = gripper_widths(config, episode.gripper_qpos, (len(poses),))  # type: ignore[arg-type]
     return CommonEpisode(poses, width, episode.command, episode.joints, episode.timestamps)
-
-
-
 
 
 #: Episodes and steps per arm of the corpus (tiny: the corpus is about conventions, not skill).
@@ -118,4 +113,15 @@ def cached_recordings(folder: Path) -> dict[str, list[SimEpisode]]:
                            f"t{i}": e.timestamps})  # fmt: skip
         np.savez(path, **arrays)
     return out
-__all__ = ["ARMS", "EPISODES", "STEPS", "SimEpisode", "cached_recordings", "clean_episode", "record", "script"]
+
+
+__all__ = [
+    "ARMS",
+    "EPISODES",
+    "STEPS",
+    "SimEpisode",
+    "cached_recordings",
+    "clean_episode",
+    "record",
+    "script",
+]

@@ -79,8 +79,7 @@ def _builder(name: str, features: Any, examples: list[dict[str, Any]]) -> Any:
         return {"train": self._generate_examples()}
 
     def _generate_examples(self: Any) -> Any:
-        for i, example in enumerate(examples):
-            yield i, example
+        yield from enumerate(examples)
 
     def code_path(cls: Any) -> Any:  # TFDS's default probes importlib_resources
         return epath.Path(__file__)
@@ -105,6 +104,7 @@ def write_rlds(path: Path, episodes: Sequence[Episode], *, name: str = "foreign"
     """A TFDS builder directory ``path/<name>/1.0.0`` (module docstring); returns ``path``."""
     import tensorflow_datasets as tfds
 
+    tfds.disable_progress_bar()
     step_features = _feature_tree(episodes[0])
     step_features.update(
         is_first=tfds.features.Tensor(shape=(), dtype=np.bool_),

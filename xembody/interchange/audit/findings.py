@@ -24,6 +24,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from xembody.normalize.conventions import Undetermined
 
 #: The decision rule's margins (module docstring).
@@ -60,23 +62,38 @@ class Finding:
         return self.confidence != "undetermined"
 
     def to_dict(self) -> dict[str, Any]:
-        value = self.value
-        if isinstance(value, Undetermined):
-            value = {"undetermined": value.reason}
-        elif hasattr(value, "to_dict"):
-            value = value.to_dict()
-        elif isinstance(value, tuple):
-            value = list(value)
         return {
             "field": self.field,
             "answer": self.answer,
-            "value": value,
+            "value": jsonable(self.value),
             "confidence": self.confidence,
             "evidence": self.evidence,
             "winner_residual": _num(self.winner_residual),
             "runner_up": self.runner_up,
             "runner_up_residual": _num(self.runner_up_residual),
         }
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` as plain JSON data (an undetermined value as ``{"undetermined": reason}``)."""
+    from xembody.normalize.conventions import Scaling
+    from xembody.robots.transforms import Transform
+
+    if isinstance(value, Undetermined):
+        return {"undetermined": value.reason}
+    if isinstance(value, Scaling):
+        return {"scale": list(value.scale), "offset": list(value.offset),
+                "normalization": value.normalization}  # fmt: skip
+    if isinstance(value, Transform):
+        return {"translation": list(value.translation),
+                "quaternion_xyzw": list(value.quaternion_xyzw)}  # fmt: skip
+    if isinstance(value, tuple | list):
+        return [jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def _num(value: float | None) -> float | None:

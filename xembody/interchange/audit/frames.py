@@ -19,6 +19,7 @@ rotation about it is left to the data (:attr:`FrameFit.excited` is False).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,7 +76,9 @@ def fit_frames(
     if moving.sum() >= 2:
         sv = np.linalg.svd(b[moving], compute_uv=False)
         excited = bool(sv[1] > 1e-2 * sv[0])
-        rot, _ = Rotation.align_vectors(a[moving], b[moving])
+        with warnings.catch_warnings():  # one axis of motion: reported as not excited
+            warnings.simplefilter("ignore", UserWarning)
+            rot, _ = Rotation.align_vectors(a[moving], b[moving])
         R_Y = rot.as_matrix().T
     R_X = Rotation.from_matrix(R_data @ R_Y.T @ np.swapaxes(R_F, -1, -2)).mean().as_matrix()
     n = len(p_data)

@@ -19,7 +19,7 @@ reference; against a state column only the relative polarity is known.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,7 +88,7 @@ def against(
 
 
 def gripper_tests(
-    action_columns: dict[int, Sequence[np.ndarray]], reference: Sequence[np.ndarray]
+    action_columns: Mapping[int, Sequence[np.ndarray]], reference: Sequence[np.ndarray]
 ) -> list[GripperTest]:
     """Every (column, mode) hypothesis of the candidate ``action_columns`` (per episode) against
     the ``reference`` opening (per episode)."""

@@ -40,7 +40,6 @@ from xembody.interchange.audit.gripper import (
     GripperTest,
     gripper_tests,
     named_range,
-    against,
 )
 from xembody.interchange.audit.motion import (
     SEARCH_ROWS,
@@ -60,7 +59,7 @@ from xembody.normalize.conventions import (
     Undetermined,
 )
 from xembody.normalize.gripper import OPENING_SCALE_M
-from xembody.normalize.rotations import ANGLE_UNITS, ROTATION_SIZES, Q_REF_XYZW
+from xembody.normalize.rotations import ANGLE_UNITS, Q_REF_XYZW, ROTATION_SIZES
 from xembody.robots.transforms import Transform
 
 #: Relative tolerance of a scale read as a unit (1, 0.01, 0.001 m; 1 rad, 1 deg).
@@ -148,7 +147,9 @@ def _rate(data: AuditData) -> Finding:
             "control_hz", f"time steps vary by {spread:.0%} around {median * 1e3:.4g} ms"
         )
     hz = _snap(hz, 1e-3)
-    note = f"; the source declares {data.fps:g} Hz" if data.fps and abs(data.fps - hz) > 1e-3 else ""
+    note = (
+        f"; the source declares {data.fps:g} Hz" if data.fps and abs(data.fps - hz) > 1e-3 else ""
+    )
     return stated("control_hz", hz, f"{hz:g} Hz",
                   f"timestamps: median step {median * 1e3:.4g} ms, spread {spread:.1%}{note}")  # fmt: skip
 
@@ -164,9 +165,7 @@ def _snap(value: float, tol: float) -> float:
 # --- profiles ------------------------------------------------------------------------------------
 
 
-def _profile(
-    hyps: Iterable[Hypothesis], key: Callable[[Hypothesis], Any]
-) -> dict[Any, float]:
+def _profile(hyps: Iterable[Hypothesis], key: Callable[[Hypothesis], Any]) -> dict[Any, float]:
     out: dict[Any, float] = {}
     for h in hyps:
         v = key(h)
@@ -217,6 +216,12 @@ def _classify_scale(
         kind, words = "fixed", "affine"
     scale = Scaling(tuple(float(v) for v in a), tuple(float(v) for v in b), kind)
     return base, scale, f"{words} (scale {_vec(a)} {base}, offset {_vec(b)} {base})"
+
+
+def _tidy_number(v: float) -> float:
+    """``v`` rounded to 6 decimals when that moves it by less than 1e-7 (float32 noise)."""
+    r = round(float(v), 6)
+    return r if abs(r - v) < 1e-7 else float(v)
 
 
 def _vec(v: np.ndarray) -> str:
@@ -376,7 +381,9 @@ def _state_rotation(
     if not data.has_state:
         return None, None, None, 0
     if not cands:
-        f = out.add(undetermined("state.rotation", "the state has no rotation columns (3 or fewer)"))
+        f = out.add(
+            undetermined("state.rotation", "the state has no rotation columns (3 or fewer)")
+        )
         return f, None, None, 0
     profile_by: dict[int, float] = {}
     if ee:
@@ -401,7 +408,9 @@ def _state_rotation(
     unit_f = None
     new_pool = None
     if not f.determined and any(c.unit == "deg" for c in cands):
-        unit_f = out.add(undetermined("state.rotation_unit", "the state's rotation is undetermined"))
+        unit_f = out.add(
+            undetermined("state.rotation_unit", "the state's rotation is undetermined")
+        )
     if f.determined:
         units = {cands[s].unit: r for s, r in profile_by.items() if cands[s].rotation == f.value}
         if str(f.value).startswith("euler_") or f.value == "rotvec":
@@ -437,7 +446,9 @@ def _chosen_state(
     if rot is None or not rot.determined:
         return None
     for s, c in enumerate(cands):
-        if c.rotation == rot.value and (unit is None or not unit.determined or c.unit == unit.value):
+        if c.rotation == rot.value and (
+            unit is None or not unit.determined or c.unit == unit.value
+        ):
             return s
     return None
 
@@ -445,9 +456,7 @@ def _chosen_state(
 def _fk_fits(sample: _Sample, cands: Sequence[StateCandidate]) -> dict[int, FrameFit]:
     assert sample.fk is not None and sample.state is not None
     start = _episode_start(sample.timeline)
-    return {
-        s: fit_frames(c.R, sample.state[:, :3], sample.fk, start) for s, c in enumerate(cands)
-    }
+    return {s: fit_frames(c.R, sample.state[:, :3], sample.fk, start) for s, c in enumerate(cands)}
 
 
 def _position_unit(
@@ -497,9 +506,7 @@ def _frames_findings(
             why = "no end-effector state"
         return out.add(undetermined("state.base", why)), out.add(undetermined("state.tcp", why))
     ok = fit.position_mm <= 1.0 and fit.rotation_deg <= 0.5 and fit.excited
-    evidence = (
-        f"forward kinematics: residual {fit.position_mm:.3g} mm, {fit.rotation_deg:.3g} deg"
-    )
+    evidence = f"forward kinematics: residual {fit.position_mm:.3g} mm, {fit.rotation_deg:.3g} deg"
     if not ok:
         reason = (
             "the orientation turns about one axis only, which leaves the frames' rotation "
@@ -682,7 +689,9 @@ def _used_action_columns(best: Hypothesis | None, kind: str | None, sample: _Sam
     if best.translation_index is not None and kind in ("ee_delta", "ee_absolute"):
         used |= set(range(best.translation_index, best.translation_index + 3))
         if best.rotation is not None and best.rotation_index is not None:
-            used |= set(range(best.rotation_index, best.rotation_index + ROTATION_SIZES[best.rotation]))
+            used |= set(
+                range(best.rotation_index, best.rotation_index + ROTATION_SIZES[best.rotation])
+            )
     if best.joints_index is not None and sample.joints is not None:
         n = best.joints_fit.alpha.shape[0] if best.joints_fit is not None else 0
         used |= set(range(best.joints_index, best.joints_index + n))
@@ -723,27 +732,18 @@ def _gripper(
     if state_free:
         assert sample.state is not None
         if physical is not None and np.ptp(physical) > 1e-4:
-            fits = {}
-            for c in state_free:
-                fit = affine_residual(physical[:, None], sample.state[:, c : c + 1],
-                                      min_variation=0.0)  # fmt: skip
-                slope = float(fit.alpha[0])
-                fits[c] = (min(fit.residual, affine_residual(
-                    physical[:, None], -sample.state[:, c : c + 1], min_variation=0.0).residual),
-                    fit)  # fmt: skip
-            col_f = out.add(decide("state.gripper.index", {c: r for c, (r, _) in fits.items()},
-                                   name=lambda c: f"column {c}"))  # fmt: skip
+            fits = {c: _line_residual(physical, sample.state[:, c]) for c in state_free}
+            col_f = out.add(decide("state.gripper.index", fits, name=lambda c: f"column {c}"))
             if col_f.determined:
                 c = int(col_f.value)
-                fit = fits[c][1]
                 v = sample.state[:, c]
                 slope, icpt = _line(physical, v)
-                lo, hi = sorted((icpt, icpt + slope))
-                polarity = "open_high" if slope > 0 else "closed_high"
+                lo, hi = (_tidy_number(x) for x in sorted((icpt, icpt + slope)))
+                sense = "open_high" if slope > 0 else "closed_high"
                 ev = f"against the finger gap by forward kinematics: {col_f.evidence}"
                 out.add(Finding("state.gripper.range", (lo, hi), named_range(lo, hi), "high", ev))
-                out.add(Finding("state.gripper.polarity", polarity, polarity, "high", ev))
-                state_enc = GripperEncoding(c, (_snap(lo, 1e-6), _snap(hi, 1e-6)), polarity)
+                out.add(Finding("state.gripper.polarity", sense, sense, "high", ev))
+                state_enc = GripperEncoding(c, (lo, hi), sense)
                 state_ref = v
         else:
             if len(state_free) == 1:
@@ -785,17 +785,16 @@ def _gripper(
         return _Grip(state_enc, GripperEncoding(None))
     if reference is None:
         why = "no gripper state or gripper joints to test the action's gripper against"
+        index: Any = Undetermined(why)
         if len(free) == 1:
-            c = free[0]
-            out.add(stated("action.gripper.index", c, f"column {c}",
+            index = free[0]
+            out.add(stated("action.gripper.index", index, f"column {index}",
                            "the one action column the motion does not explain", "medium"))  # fmt: skip
         else:
             out.add(undetermined("action.gripper.index", why))
-            c = None
         for name in ("mode", "polarity", "range"):
             out.add(undetermined(f"action.gripper.{name}", why))
-        return _Grip(state_enc, GripperEncoding(c if c is not None else Undetermined(why),
-                                                Undetermined(why), Undetermined(why),
+        return _Grip(state_enc, GripperEncoding(index, Undetermined(why), Undetermined(why),
                                                 Undetermined(why)))  # fmt: skip
     ref = _split(reference, tl)
     columns = {c: _split(A[:, c], tl) for c in free}
@@ -826,7 +825,7 @@ def _gripper(
     mode_f = out.add(decide("action.gripper.mode", _min_by(mine, lambda t: t.mode, None)))
     v = A[:, c]
     mode = mode_f.value if mode_f.determined else None
-    polarity: Any
+    polarity: Any = None
     if mode == "toggle":
         polarity = "open_high"
         out.add(stated("action.gripper.polarity", polarity, "none (a toggle)",
@@ -874,6 +873,13 @@ def _polarity_words(p: str) -> str:
     return "1 = open (open_high)" if p == "open_high" else "1 = closed (closed_high)"
 
 
+def _line_residual(x: np.ndarray, y: np.ndarray) -> float:
+    """RMS distance of ``y`` from its best line in ``x``, over ``y``'s spread."""
+    slope, icpt = _line(x, y)
+    spread = float(np.std(y))
+    return float(np.sqrt(np.mean((y - (icpt + slope * x)) ** 2)) / spread) if spread else math.inf
+
+
 def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     slope, icpt = np.polyfit(x, y, 1)
     return float(slope), float(icpt)
@@ -897,6 +903,15 @@ def _value(f: Finding | None, default: Any, missing: str | None = None) -> Any:
     return f.value
 
 
+def _pair(f: Finding | None, default: tuple[Any, Any]) -> tuple[Any, Any]:
+    """``(unit, scaling)`` of a scale finding (both undetermined when it is)."""
+    if f is None:
+        return default
+    if f.determined:
+        return f.value[0], f.value[1]
+    return f.value, f.value
+
+
 def _conventions(
     data: AuditData, sample: _Sample, rate: Finding, kind_f: Finding, lag_f: Finding,
     frame_f: Finding | None, best: Hypothesis | None, trans: Finding | None, rot: Finding | None,
@@ -905,53 +920,49 @@ def _conventions(
 ) -> Conventions:  # fmt: skip
     S = sample.state.shape[1] if sample.state is not None else 0
     A = sample.action.shape[1]
+    if S >= 3:
+        rep = _value(state_rot, "quat_xyzw", "no rotation")
+        is_quat = str(rep).startswith("quat_")
+        state = StateConventions(
+            size=S,
+            position_index=0,
+            position_unit=pos_unit.value,
+            rotation_index=3,
+            rotation=rep if S > 3 else Undetermined("the state has no rotation columns"),
+            rotation_unit=_value(state_unit, "rad"),
+            quat_sign=quat.value if is_quat else "hemisphere",
+            gripper=grip.state,
+            base=frames[0].value,
+            tcp=frames[1].value,
+        )
+    else:
+        state = StateConventions(size=0, gripper=GripperEncoding(None))
     kind = kind_f.value
-    rep = _value(state_rot, "quat_xyzw", "no rotation")
-    state = StateConventions(
-        size=S,
-        position_index=0,
-        position_unit=pos_unit.value,
-        rotation_index=3,
-        rotation=rep if S > 3 or isinstance(rep, Undetermined) else Undetermined("no rotation"),
-        rotation_unit=_value(state_unit, "rad"),
-        quat_sign=quat.value if quat.determined else "hemisphere" if not str(rep).startswith(
-            "quat_") else quat.value,  # fmt: skip
-        gripper=grip.state,
-        base=frames[0].value,
-        tcp=frames[1].value,
-    ) if S >= 3 else StateConventions(size=0, gripper=GripperEncoding(None))  # fmt: skip
-    t_unit: Any = "m"
-    t_scaling: Any = Scaling()
-    if trans is not None:
-        if trans.determined:
-            t_unit, t_scaling = trans.value[0], trans.value[1]
-        else:
-            t_unit = t_scaling = trans.value
-    r_unit: Any = "rad"
-    r_scaling: Any = Scaling()
-    if rot_scale is not None:
-        if rot_scale.determined:
-            r_unit, r_scaling = rot_scale.value[0], rot_scale.value[1]
-        else:
-            r_unit = r_scaling = rot_scale.value
-    ee = kind in ("ee_delta", "ee_absolute")
+    ee = kind in ("ee_delta", "ee_absolute") and best is not None
+    t_unit, t_scaling = _pair(trans, ("m", Scaling()))
+    r_unit, r_scaling = _pair(rot_scale, ("rad", Scaling()))
+    rotation: Any = "euler_xyz_extrinsic"
+    rotation_index = 3
+    if ee:
+        assert best is not None
+        rotation = rot.value if rot is not None else Undetermined("no rotation test")
+        if best.rotation_index is not None:
+            rotation_index = best.rotation_index
     g = grip.action
-    gripper_index = g.index
     action = ActionConventions(
         size=A,
         kind=kind,
         lag=lag_f.value,
-        frame=_value(frame_f, "base") if kind != "ee_absolute" else "base",
-        translation_index=(best.translation_index or 0) if ee and best is not None else 0,
-        translation_unit=t_unit,
-        translation_scaling=t_scaling,
-        rotation_index=(best.rotation_index or 3) if ee and best is not None and
-        best.rotation_index is not None and best.rotation_index + 3 <= A else 0,  # fmt: skip
-        rotation=rot.value if rot is not None else Undetermined("no rotation test"),
-        rotation_unit=r_unit,
-        rotation_scaling=r_scaling,
+        frame=_value(frame_f, "base") if kind == "ee_delta" else "base",
+        translation_index=best.translation_index or 0 if ee and best is not None else 0,
+        translation_unit=t_unit if ee else "m",
+        translation_scaling=t_scaling if ee else Scaling(),
+        rotation_index=rotation_index if ee else 0,
+        rotation=rotation,
+        rotation_unit=r_unit if ee else "rad",
+        rotation_scaling=r_scaling if ee else Scaling(),
         joints_index=(best.joints_index or 0) if best is not None else 0,
-        gripper=GripperEncoding(gripper_index, g.range, g.polarity, g.mode),
+        gripper=GripperEncoding(g.index, g.range, g.polarity, g.mode),
     )
     return Conventions(state=state, action=action, control_hz=rate.value)
 

@@ -41,12 +41,11 @@ from xembody.normalize.rotations import (
 
 LAGS: tuple[int, ...] = (0, 1, 2, 3)
 #: Representations whose small-rotation encoding is smooth (fitted per dimension for deltas).
-AFFINE_ROTATIONS: tuple[str, ...] = ("rotvec",) + tuple(
-    f"euler_{o}_{kind}"
-    for o in EULER_ORDERS
-    if len(set(o)) == 3
-    for kind in ("extrinsic", "intrinsic")
-)
+AFFINE_ROTATIONS: tuple[str, ...] = (
+    "rotvec",
+    *(f"euler_{o}_{kind}" for o in EULER_ORDERS if len(set(o)) == 3
+      for kind in ("extrinsic", "intrinsic")),
+)  # fmt: skip
 SEARCH_ROWS = 3000
 PRUNE_RATIO = 100.0
 #: A translation residual above this cannot be part of an answer (the decision rule's medium
@@ -140,11 +139,12 @@ class Hypothesis:
     rotation_fit: Fit | None = field(default=None, compare=False)
     joints_fit: Fit | None = field(default=None, compare=False)
     pruned: bool = False
+    #: the largest of the tested residuals (NaN: nothing tested); set on construction
+    residual: float = field(default=float("nan"), init=False, compare=False)
 
-    @property
-    def residual(self) -> float:
+    def __post_init__(self) -> None:
         parts = [r for r in (self.r_translation, self.r_rotation, self.r_joints) if np.isfinite(r)]
-        return max(parts) if parts else float("nan")
+        object.__setattr__(self, "residual", max(parts) if parts else float("nan"))
 
 
 def state_candidates(

@@ -77,7 +77,7 @@ class AuditResult:
             f"{self.search.get('search_episodes', '?')} episodes searched "
             f"({self.search.get('hypotheses', '?')} hypotheses) in {self.seconds:.1f} s",
         ]
-        return head + [""] + body + tail + foot
+        return [*head, "", *body, *tail, *foot]
 
     def to_dict(self) -> dict[str, Any]:
         return {

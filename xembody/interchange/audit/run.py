@@ -76,11 +76,14 @@ def load(raw: object, fmap: FieldMap, config: object = None) -> AuditData:
     robot = config if isinstance(config, RobotConfig) else None
     keys = fmap.keys
     if not keys["state"] and not (keys["joints"] and robot is not None):
+        joints = (
+            "; the joints need --robot NAME for forward kinematics"
+            if keys["joints"]
+            else ", and no joints with --robot for forward kinematics"
+        )
         raise DatasetError(
             f"{raw.path}, field 'state': no end-effector state found (looked for state, proprio, "
-            "eef_state or eef/tcp/cartesian pose fields; name it with --state-key)"
-            + (", and no joints with --robot for forward kinematics" if not keys["joints"]
-               else "; the joints need --robot NAME for forward kinematics")  # fmt: skip
+            f"eef_state or eef/tcp/cartesian pose fields; name it with --state-key){joints}"
         )
     out: list[AuditEpisode] = []
     for episode in episodes(raw, fmap):

@@ -107,7 +107,7 @@ def open_source(path: str | os.PathLike[str], layout: str | None = None) -> RawS
 def numeric(where: str, name: str, value: object) -> np.ndarray | None:
     """``value`` as a float64 array of one row per step, or None for text and images."""
     array = np.asarray(value)
-    if array.dtype.kind in "OSUb" or array.dtype == np.uint8 and array.ndim >= 3:
+    if array.dtype.kind in "OSUb" or (array.dtype == np.uint8 and array.ndim >= 3):
         return None
     if array.dtype.kind not in "fiu":
         return None
@@ -116,7 +116,9 @@ def numeric(where: str, name: str, value: object) -> np.ndarray | None:
         return out[:, None] if out.shape[0] else out.reshape(0, 1)
     if out.ndim == 2:
         return out
-    raise DatasetError(f"{where}, field {name!r}: expected one vector per step, found {array.shape}")
+    raise DatasetError(
+        f"{where}, field {name!r}: expected one vector per step, found {array.shape}"
+    )
 
 
 __all__ = ["LAYOUTS", "Episodes", "RawSource", "detect_layout", "find_builder_dir", "open_source"]

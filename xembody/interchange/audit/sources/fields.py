@@ -129,7 +129,9 @@ def resolve(
         if not action:
             parts = [k for k in vectors if k.replace(".", "/").split("/")[0] in _ACTION]
             trans = [k for k in parts if any(w in leaf(k) for w in _POSITION_WORDS)]
-            rot = [k for k in parts if k not in trans and any(w in leaf(k) for w in _ROTATION_WORDS)]
+            rot = [
+                k for k in parts if k not in trans and any(w in leaf(k) for w in _ROTATION_WORDS)
+            ]
             grip = [k for k in parts if k not in trans + rot and "gripper" in leaf(k)]
             keep = [k for k in trans + rot + grip
                     if not any(w in leaf(k) for w in _IGNORED_ACTION_WORDS)]  # fmt: skip

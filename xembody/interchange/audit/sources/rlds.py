@@ -81,8 +81,7 @@ def open_rlds(root: Path) -> RawSource:
                             pending[k].append(np.asarray(batch[k])[rows])
             except tf.errors.OpError as exc:
                 raise DatasetError(
-                    f"{version_dir}: reading split {split!r} failed: "
-                    f"{exc.message.splitlines()[0]}"
+                    f"{version_dir}: reading split {split!r} failed: {exc.message.splitlines()[0]}"
                 ) from None
             if current is not None:
                 yield _episode(version_dir, split, current, pending)
@@ -113,8 +112,8 @@ def _flatten(info: Any, prefix: str = "") -> dict[str, tuple[tuple[int, ...], st
     import numpy as np
 
     shape = tuple(int(d) if d is not None else -1 for d in info.shape)
-    out[prefix.rstrip("/")] = (shape, np.dtype(info.np_dtype).name if info.np_dtype != object
-                               else "string")  # fmt: skip
+    dtype = np.dtype(info.np_dtype)
+    out[prefix.rstrip("/")] = (shape, "string" if dtype.kind == "O" else dtype.name)
     return out
 
 

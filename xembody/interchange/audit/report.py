@@ -105,6 +105,7 @@ class AuditResult:
             state=tuple(k.get("state", ())),
             action=tuple(k.get("action", ())),
             joints=(k.get("joints") or (None,))[0],
+            gripper_joints=(k.get("gripper_joints") or (None,))[0],
             timestamps=(k.get("timestamps") or (None,))[0],
         )
         return EmbodimentCard(

@@ -152,3 +152,28 @@ def test_raw_validation_of_end_effector_only(raws: dict[str, Path]) -> None:
     for check in JOINT_CHECKS:
         assert "n/a" in _by(report, check, "ur5e"), check
     assert _by(report, "physics.integration", "ur5e") == ["error"]
+
+
+def test_lerobot_export_marks_them_and_plain_ingest_refuses_them(
+    built: dict[str, Path], tmp_path: Path
+) -> None:
+    """A LeRobot export carries the mark; plain ingest does not read zeros as joints."""
+    import pyarrow.parquet as pq
+
+    from xembody.interchange import export_lerobot
+    from xembody.interchange.ingest import ingest
+
+    out = tmp_path / "lerobot"
+    export_lerobot(NAME, out, data_dir=built["clean"])
+    table = pq.read_table(out / "meta" / "episodes" / "chunk-000" / "file-000.parquet")
+    marks = dict(
+        zip(
+            table.column("xembody/episode_id").to_pylist(),
+            table.column("xembody/has_joint_state").to_pylist(),
+            strict=True,
+        )
+    )
+    assert {k.split("/")[0]: v for k, v in marks.items()} == {"panda": True, "ur5e": False}
+    with pytest.raises(RecordingError, match=r"field 'xembody/has_joint_state': an end-effector"):
+        ingest("ur5e", "lerobot", out, tmp_path / "raw")
+    assert not (tmp_path / "raw").exists()

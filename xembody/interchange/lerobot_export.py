@@ -49,7 +49,7 @@ The LeRobot *task* is the language instruction. The episodes table carries LeRob
 per-episode ``stats/<feature>/<stat>`` (images included: per-channel statistics of up to
 :data:`IMAGE_STAT_FRAMES` frames of that episode) and ``xembody/...`` columns (embodiment, task,
 episode and session ids, success, terminated, split, dof, raw_action_dim, object_state_dim,
-has_image, has_wrist_image, file_path) so :mod:`xembody.interchange.ingest` can restore native
+has_image, has_wrist_image, has_joint_state, file_path) so :mod:`xembody.interchange.ingest` can restore native
 episodes; ``meta/xembody.json`` keeps the xdemo metadata (conventions, action bounds, source
 version), the split episode lists and ``export_format``.
 
@@ -506,6 +506,7 @@ def _episode_row(
         "xembody/start": _text(info.get("start", b"native")),
         "xembody/has_image": bool(info["has_image"]),
         "xembody/has_wrist_image": bool(info["has_wrist_image"]),
+        "xembody/has_joint_state": bool(info.get("has_joint_state", True)),
         "xembody/file_path": _text(info["file_path"]),
     }
     for name, values in columns.items():

@@ -140,6 +140,12 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
         if pooled and row.get("xembody/embodiment") != config.name:
             continue
         try:
+            if ours and row.get("xembody/has_joint_state") is False:
+                raise RecordingError(
+                    f"{where}, field 'xembody/has_joint_state': an end-effector-only episode (its "
+                    "observation.joint_state is zeros, not joints); ingest it with --card (the "
+                    "export's embodiment card) instead"
+                )
             lo, hi = np.searchsorted(sorted_ids, [index, index + 1])
             rows = order[lo:hi]
             if rows.size == 0:

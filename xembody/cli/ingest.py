@@ -86,7 +86,7 @@ def _ingest(args: argparse.Namespace) -> int:
         summary = ingest_card(
             args.card,
             args.input,
-            args.out,
+            args.raw,
             **picked(args, "robot", "layout", "task", "instruction", "session",
                      "episodes_per_session", "registry", "overwrite", "on_bad_recording"),
         )  # fmt: skip

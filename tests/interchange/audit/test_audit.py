@@ -116,6 +116,17 @@ def test_without_a_physical_gripper_reference_polarity_is_undetermined(tmp_path:
     assert result.finding("state.position_unit").confidence == "low"
 
 
+def test_euler_axes_relabelled_cyclically_need_forward_kinematics(tmp_path: Path) -> None:
+    truth = Conventions(state=replace(EULER_STATE, rotation="euler_xyz_extrinsic"))
+    without = audit(_dataset(tmp_path / "a", truth, joints=False))
+    for name in ("state.rotation", "action.rotation"):
+        finding = without.finding(name)
+        assert not finding.determined and "relabelled cyclically" in finding.value.reason
+    with_fk = audit(_dataset(tmp_path / "b", truth), robot="panda")
+    assert with_fk.finding("state.rotation").value == "euler_xyz_extrinsic"
+    assert with_fk.finding("action.rotation").value == "euler_xyz_extrinsic"
+
+
 def test_joint_velocity_needs_the_rate(tmp_path: Path) -> None:
     truth = Conventions(
         action=ActionConventions(kind="joint_velocity", size=8, gripper=GripperEncoding(7))
@@ -123,6 +134,19 @@ def test_joint_velocity_needs_the_rate(tmp_path: Path) -> None:
     result = audit(_dataset(tmp_path, truth, layout="lerobot"), robot="panda")
     assert result.finding("action.kind").value == "joint_velocity"
     assert result.finding("control_hz").value == 20.0
+
+
+def test_episodes_of_another_convention_are_named(tmp_path: Path) -> None:
+    common, other = Conventions.common(), Conventions(action=ActionConventions(lag=2))
+    episodes = []
+    for i, (episode, _) in enumerate(joint_episodes(8)):
+        f = to_foreign(other if i in (2, 5) else common, episode)
+        episodes.append({"state": f.state, "actions": f.action})
+    result = audit(write("recordings", tmp_path, episodes))  # type: ignore[arg-type]
+    assert not result.finding("action.lag").determined  # a quarter of the data says otherwise
+    found = result.finding("consistency")
+    assert found.answer == "2 of 8 episodes differ", found
+    assert [w.rsplit(", ", 1)[1] for w in found.value] == ["episode_2", "episode_5"]
 
 
 def test_fractal_style_action_dict_is_read_by_name() -> None:

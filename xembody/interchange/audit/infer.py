@@ -12,7 +12,8 @@ cannot tell). The order:
 3. with joints and a robot, the state against forward kinematics
    (:mod:`~xembody.interchange.audit.frames`): base and TCP frames, position unit;
 4. the gripper (:mod:`~xembody.interchange.audit.gripper`);
-5. the winning hypothesis re-scored on every episode (the residual the report gives).
+5. the winning hypothesis re-scored on every episode
+   (:mod:`~xembody.interchange.audit.consistency`): the episodes that follow another convention.
 """
 
 from __future__ import annotations
@@ -320,12 +321,32 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     used_state = set(range(min(S, 3 + rot_size))) if rot_size is not None else None
     grip = _gripper(out, sample, used_action, used_state, data)
 
+    out.add(_consistency(data, best, state_rot_f, state_unit_f))
     conventions = _conventions(
         data, sample, rate, kind_f, lag_f, frame_f, best, trans, rot, rot_scale, state_rot_f,
         state_unit_f, pos_unit_f, quat_f, frames_f, grip,
     )  # fmt: skip
     summary["seconds"] = time.perf_counter() - started
     return out.items, conventions, summary
+
+
+def _consistency(
+    data: AuditData, best: Hypothesis | None, rot: Finding | None, unit: Finding | None
+) -> Finding:
+    """The winner re-scored on every episode (:mod:`~xembody.interchange.audit.consistency`)."""
+    from xembody.interchange.audit.consistency import consistency, episode_residuals
+
+    if best is None:
+        return undetermined("consistency", "no hypothesis explains the data")
+    rep = str(rot.value) if rot is not None and rot.determined else None
+    angle = str(unit.value) if unit is not None and unit.determined else "rad"
+    fk = None
+    if not data.has_state and data.robot is not None and data.has_joints:
+        from xembody.normalize.state import tcp_poses
+
+        robot = data.robot
+        fk = [tcp_poses(robot, e.joints[:, : robot.dof]) for e in data.episodes]  # type: ignore[index]
+    return consistency(data.episodes, episode_residuals(data.episodes, best, rep, angle, fk))
 
 
 def _arm_joints(sample: _Sample, data: AuditData) -> np.ndarray | None:
@@ -404,7 +425,8 @@ def _state_rotation(
     for s, r in profile_by.items():
         rep = cands[s].rotation
         rep_profile[rep] = min(rep_profile.get(rep, math.inf), r)
-    f = out.add(decide("state.rotation", rep_profile, tie=_axis_tie(cands, profile_by)))
+    tie = _axis_tie(cands, profile_by) or _cyclic_tie(rep_profile)
+    f = out.add(decide("state.rotation", rep_profile, tie=tie))
     unit_f = None
     new_pool = None
     if not f.determined and any(c.unit == "deg" for c in cands):
@@ -437,6 +459,28 @@ def _axis_tie(cands: Sequence[StateCandidate], profile_by: dict[int, float]) -> 
     sv = np.linalg.svd(v, compute_uv=False)
     if sv[1] < 1e-2 * sv[0]:
         return "the rotations never leave one axis, where these representations agree"
+    return None
+
+
+def _cyclic_tie(profile: dict[Any, float]) -> str | None:
+    """The reason when the values that fit alike are Euler sequences whose axes are one cyclic
+    relabelling apart (``xyz``, ``yzx``, ``zxy``): base-frame motion alone cannot tell them."""
+    tested = {v: r for v, r in profile.items() if math.isfinite(r)}
+    if len(tested) < 2:
+        return None
+    best = min(tested.values())
+    close = [str(v) for v, r in tested.items() if r <= MEDIUM_RATIO * max(best, RESIDUAL_FLOOR)]
+    parts = [v.split("_") for v in close]
+    if len(close) < 2 or not all(len(p) == 3 and p[0] == "euler" for p in parts):
+        return None
+    orders = {p[1] for p in parts}
+    first = next(iter(orders))
+    cycles = {first[i:] + first[:i] for i in range(3)}
+    if orders <= cycles and len({p[2] for p in parts}) == 1:
+        return (
+            f"{', '.join(sorted(close))} are the same rotations with the axes relabelled "
+            "cyclically, which base-frame motion cannot tell apart (joints with --robot can)"
+        )
     return None
 
 
@@ -637,7 +681,8 @@ def _action_rotation(
     tie = None
     if best.state is not None and best.kind == "ee_delta":
         tie = _delta_axis_tie(cands[best.state].R, sample, best)
-    return decide("action.rotation", _profile(tested, lambda h: h.rotation), tie=tie)
+    profile = _profile(tested, lambda h: h.rotation)
+    return decide("action.rotation", profile, tie=tie or _cyclic_tie(profile))
 
 
 def _delta_axis_tie(R: np.ndarray, sample: _Sample, h: Hypothesis) -> str | None:

@@ -16,14 +16,18 @@ from xembody.collect.worker import PARTS_DIR, WorkerOptions
 OPTIONS = WorkerOptions(image_size=32, cameras=("image",), failure_fraction=0.0)
 
 
+def _config(out: Path, robots: tuple[str, ...] = ("panda", "ur5e")) -> CollectConfig:
+    """Lift, two episodes in two sessions per robot, one worker, seed 3."""
+    return CollectConfig(
+        tasks=("Lift",), robots=robots, episodes=2, sessions=2, workers=1, out=str(out),
+        options=OPTIONS, seed=3,
+    )  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def raw(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("raw")
-    config = CollectConfig(
-        tasks=("Lift",), robots=("panda", "ur5e"), episodes=2, sessions=2, workers=1,
-        out=str(out), options=OPTIONS, seed=3,
-    )  # fmt: skip
-    summary = collect(config, progress=False)
+    summary = collect(_config(out), progress=False)
     assert summary.recorded == 4 and summary.skipped == 0
     return out
 
@@ -47,21 +51,13 @@ def test_files_manifest_and_contents(raw: Path) -> None:
 
 
 def test_rerun_skips_everything(raw: Path) -> None:
-    config = CollectConfig(
-        tasks=("Lift",), robots=("panda", "ur5e"), episodes=2, sessions=2, workers=1,
-        out=str(raw), options=OPTIONS, seed=3,
-    )  # fmt: skip
-    summary = collect(config, progress=False)
+    summary = collect(_config(raw), progress=False)
     assert summary.recorded == 0 and summary.skipped == 4
 
 
 def test_same_seed_same_episode_regardless_of_order(raw: Path, tmp_path: Path) -> None:
     # Collect only ur5e (so the worker's env history differs) and compare with the module run.
-    config = CollectConfig(
-        tasks=("Lift",), robots=("ur5e",), episodes=2, sessions=2, workers=1,
-        out=str(tmp_path), options=OPTIONS, seed=3,
-    )  # fmt: skip
-    collect(config, progress=False)
+    collect(_config(tmp_path, robots=("ur5e",)), progress=False)
     a = next(read_recording(raw / "ur5e/Lift/session_1.h5", images=False))
     b = next(read_recording(tmp_path / "ur5e/Lift/session_1.h5", images=False))
     np.testing.assert_array_equal(a.joint_positions, b.joint_positions)

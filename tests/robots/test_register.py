@@ -25,6 +25,7 @@ from xembody._atomic import atomic_write_bytes, atomic_write_text, lock_path, lo
 from xembody.cli import main
 from xembody.errors import ConfigError, XEmbodyError
 from xembody.robots import registry
+from xembody.robots.config import RobotConfig
 from xembody.robots.register import (
     WORKSPACE_FRACTIONS,
     estimate_workspace,
@@ -113,28 +114,23 @@ def test_register_example_robots_then_fk(
 
 def test_gripper_and_mask_from_urdf(builtin: Path, tmp_path: Path) -> None:
     reg = tmp_path / "user.json"
-    so = register_robot(
-        "so101",
-        urdf=ERD / "so_arm_description/urdf/so101.urdf",
-        ee_link="gripper_frame_link",
-        gripper_width=(0.0, 0.04),
-        gripper_joints=["gripper"],
-        registry=reg,
-    ).config
+
+    def with_gripper(name: str, rel: str, ee: str, width: float, joint: str) -> RobotConfig:
+        return register_robot(
+            name, urdf=ERD / rel, ee_link=ee, gripper_width=(0.0, width),
+            gripper_joints=[joint], registry=reg,
+        ).config  # fmt: skip
+
+    so = with_gripper(
+        "so101", "so_arm_description/urdf/so101.urdf", "gripper_frame_link", 0.04, "gripper"
+    )
     assert (so.gripper.type, so.gripper.qpos_closed, so.gripper.qpos_open) == (
         "parallel",
         -0.174533,
         1.74533,
     )
     assert so.action_mask == (True, True, True, False, True, True, True)
-    z1 = register_robot(
-        "z1",
-        urdf=ERD / "z1_description/urdf/z1.urdf",
-        ee_link="gripperStator",
-        gripper_width=(0.0, 0.08),
-        gripper_joints=["jointGripper"],
-        registry=reg,
-    ).config
+    z1 = with_gripper("z1", "z1_description/urdf/z1.urdf", "gripperStator", 0.08, "jointGripper")
     assert (z1.gripper.qpos_closed, z1.gripper.qpos_open) == (0.0, -1.5707)  # nearer zero: closed
     bare = register_robot(
         "toy_bare", urdf=GOOD, ee_link="tool", gripper_width=(0, 0), registry=reg

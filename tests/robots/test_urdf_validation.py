@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-import sysconfig
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_register import BAD, ERD, GOOD
 
 from xembody.errors import URDFError, XEmbodyError
 from xembody.robots.transforms import Transform
@@ -19,10 +19,6 @@ from xembody.robots.urdf_validation import (
     resolve_mesh_uri,
     validate_urdf,
 )
-
-BAD = Path(__file__).parent / "bad_inputs"
-GOOD = BAD / "good_arm.urdf"
-ERD = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix/share/example-robot-data/robots"
 
 
 def _variant(tmp_path: Path, old: str, new: str, name: str = "variant.urdf") -> Path:

@@ -112,10 +112,12 @@ def test_tcp_orientation_follows_the_gripper(report: CheckReport) -> None:
     assert all(a < 20.0 for a in angles.values()), angles
 
 
-def test_check_detects_a_wrong_tcp_offset() -> None:
-    c = get_robot("panda")
+@pytest.mark.parametrize(("robot", "samples"), [("panda", 20), ("fetch", 10)])
+def test_check_detects_a_wrong_tcp_offset(robot: str, samples: int) -> None:
+    """A TCP 1 mm off along its z axis fails the check (robosuite and Fetch references)."""
+    c = get_robot(robot)
     shifted = Transform.from_matrix(c.T_ee_tcp.matrix @ Transform((0.0, 0.0, 0.001)).matrix)
-    result = check_robot(dataclasses.replace(c, T_ee_tcp=shifted), samples=20)
+    result = check_robot(dataclasses.replace(c, T_ee_tcp=shifted), samples=samples)
     assert not result.passed
     assert result.pos_err_max_mm == pytest.approx(1.0, abs=1e-3)
     assert any("position error" in f for f in result.failures)

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
 from xembody.cli import main
 from xembody.robots import get_robot
-from xembody.robots.transforms import Transform
 from xembody.sim.check import POS_TOL_MM, ROT_TOL_DEG, check_robot
 from xembody.sim.fetch_reference import (
     ARM_JOINTS,
@@ -69,15 +66,6 @@ def test_check_passes(sim: FetchSimReference) -> None:
     # gymnasium-robotics' start pose is gripper-down, fingers closing along canonical y
     assert result.home_angle_from_down_deg < 0.2
     assert result.approach_err_max_deg < 0.01 and result.closing_err_max_deg < 0.01
-
-
-def test_check_detects_a_wrong_tcp_offset() -> None:
-    c = get_robot("fetch")
-    shifted = Transform.from_matrix(c.T_ee_tcp.matrix @ Transform((0.0, 0.0, 0.001)).matrix)
-    result = check_robot(dataclasses.replace(c, T_ee_tcp=shifted), samples=10)
-    assert not result.passed
-    assert result.pos_err_max_mm == pytest.approx(1.0, abs=1e-3)
-    assert any("position error" in f for f in result.failures)
 
 
 def test_torso_stays_at_its_limit() -> None:

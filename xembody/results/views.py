@@ -5,7 +5,8 @@ Kinds (``KINDS``) and their views (the first of each kind is its default):
 - ``diagnose`` (a ``diagnose.json``): ``success`` (closed-loop success per training and robot,
   each seed's rate in parentheses; for a low-data run the target's single and pooled policies),
   ``verdicts`` (pooled vs single per robot, closed loop and offline), ``summary`` (one row per
-  robot: single, pooled, verdict, leave-one-out), ``failures`` (the phase
+  robot: single, pooled, verdict, leave-one-out), ``alignment`` (the sentence naming the
+  largest misalignment), ``failures`` (the phase
   each failed rollout failed in), ``config`` (the experiment's settings).
 - ``table`` (any JSON object with ``columns`` and ``rows``, e.g. a bench JSON): ``table``.
 
@@ -170,6 +171,12 @@ def diagnose_summary(output: Mapping[str, Any]) -> list[str]:
     return markdown_table(rows)
 
 
+def diagnose_alignment(output: Mapping[str, Any]) -> list[str]:
+    """The alignment report's sentence naming the largest misalignment of the training data."""
+    alignment = output.get("alignment")
+    return [alignment["largest"] if alignment else "(no alignment report in this run)"]
+
+
 def diagnose_failures(output: Mapping[str, Any]) -> list[str]:
     outcomes: list[str] = []
     for run in output["runs"]:
@@ -228,6 +235,7 @@ KINDS: dict[str, dict[str, View]] = {
         "success": diagnose_success,
         "verdicts": diagnose_verdicts,
         "summary": diagnose_summary,
+        "alignment": diagnose_alignment,
         "failures": diagnose_failures,
         "config": diagnose_config,
     },

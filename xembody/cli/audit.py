@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_registry
+from xembody.cli._common import add_command, add_no_progress, add_registry
 
 
 def register(subparsers: Any) -> None:
@@ -35,6 +35,7 @@ def register(subparsers: Any) -> None:
         "--card", metavar="FILE", help="also write an embodiment card (embodiment.json format)"
     )
     add_registry(parser)
+    add_no_progress(parser)
     parser.set_defaults(handler=_audit)
 
 
@@ -50,6 +51,7 @@ def _audit(args: argparse.Namespace) -> int:
         joints_key=args.joints_key,
         timestamp_key=args.timestamp_key,
         layout=args.layout,
+        progress=not args.no_progress,
     )
     for line in result.lines():
         print(line)

@@ -149,6 +149,19 @@ def test_episodes_of_another_convention_are_named(tmp_path: Path) -> None:
     assert [w.rsplit(", ", 1)[1] for w in found.value] == ["episode_2", "episode_5"]
 
 
+def test_a_state_inside_a_wider_field_is_named_by_columns(tmp_path: Path) -> None:
+    episodes = []
+    for episode, _ in joint_episodes(6):
+        f = to_foreign(Conventions.common(), episode)
+        assert episode.joints is not None and f.state is not None
+        packed = np.concatenate([episode.joints[:, :6], f.state], axis=1)  # Berkeley UR5 style
+        episodes.append({"robot_state": packed, "actions": f.action})
+    source = write("recordings", tmp_path, episodes)  # type: ignore[arg-type]
+    result = audit(source, state_key="robot_state[6:14]")
+    assert result.finding("state.rotation").value == "quat_xyzw"
+    assert result.columns["state"][0] == "robot_state[6]"
+
+
 def test_fractal_style_action_dict_is_read_by_name() -> None:
     fields = {
         "observation/base_pose_tool_reached": (7,),

@@ -32,9 +32,11 @@ def audit(
     joints_key: str | Sequence[str] | None = None,
     timestamp_key: str | None = None,
     layout: str | None = None,
+    progress: bool = False,
 ) -> AuditResult:
     """Audit ``source`` (module docstring). ``robot``: a registered robot whose forward
-    kinematics the joints are checked against (``registry``: a user registry file)."""
+    kinematics the joints are checked against (``registry``: a user registry file);
+    ``progress``: show the reading of the episodes (:mod:`xembody._progress`)."""
     started = time.perf_counter()
     config = None
     if robot is not None:
@@ -46,7 +48,7 @@ def audit(
         raw, state_key=state_key, action_key=action_key, joints_key=joints_key,
         timestamp_key=timestamp_key, robot=config,
     )  # fmt: skip
-    data = load(raw, fmap, config)
+    data = load(raw, fmap, config, progress=progress)
     from xembody.interchange.audit.infer import infer
 
     findings, conventions, summary = infer(data)
@@ -65,7 +67,9 @@ def audit(
     )
 
 
-def load(raw: object, fmap: FieldMap, config: object = None) -> AuditData:
+def load(
+    raw: object, fmap: FieldMap, config: object = None, *, progress: bool = False
+) -> AuditData:
     """Every episode of ``raw`` under ``fmap``, checked; the :class:`AuditData` the inference
     reads. No end-effector state and no joints of a robot for forward kinematics is an error
     naming the ``state`` field."""
@@ -85,12 +89,18 @@ def load(raw: object, fmap: FieldMap, config: object = None) -> AuditData:
             f"{raw.path}, field 'state': no end-effector state found (looked for state, proprio, "
             f"eef_state or eef/tcp/cartesian pose fields; name it with --state-key){joints}"
         )
+    from xembody._progress import progress_bar
+
     out: list[AuditEpisode] = []
+    total = raw.num_episodes or 0
+    bar = progress_bar(total, "audit: reading", "ep", enabled=progress and total > 0)
+    names = raw.names.get(keys["joints"][0], ()) if keys["joints"] else ()
     for episode in episodes(raw, fmap):
         if robot is not None and episode.joints is not None:
-            episode = _robot_joints(episode, robot, raw.names.get(keys["joints"][0], ())
-                                    if keys["joints"] else ())  # fmt: skip
+            episode = _robot_joints(episode, robot, names)
         out.append(episode)
+        bar.update(1)
+    bar.close()  # not on an error: its one line is the message
     if not out:
         raise DatasetError(f"{raw.path}: no episodes")
     return AuditData(str(raw.path), raw.layout, out, fmap.columns(raw), raw.fps, robot)

@@ -2,7 +2,8 @@
 
 Fields are found by name (the last part of the field's path, lower case) and shape; each role
 can be named instead (``--state-key``, ``--action-key``, ``--joints-key``, ``--timestamp-key``:
-one field, or several separated by commas, concatenated in that order):
+one field, or several separated by commas, concatenated in that order; ``KEY[a:b]`` takes
+columns ``a`` to ``b - 1`` of a field, as in ``robot_state[6:14]``):
 
 - **action**: ``action`` / ``actions``; a dict of tensors (``action/world_vector``,
   ``action/rotation_delta``, ``action/gripper_closedness_action``: fractal's layout) is read as
@@ -19,6 +20,7 @@ one field, or several separated by commas, concatenated in that order):
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -72,13 +74,14 @@ class FieldMap:
             if role == "timestamps" or not keys:
                 continue
             cols: list[str] = []
-            for key in keys:
+            for named in keys:
+                key, columns = split_key(named)
                 width = int(np.prod(source.fields.get(key, (1,)) or (1,)))
                 names = source.names.get(key, ())
                 cols += [
                     f"{key}.{names[i]}" if len(names) == width else f"{key}[{i}]"
                     for i in range(width)
-                ]
+                ][columns]
             out[role] = tuple(cols)
         return out
 
@@ -90,9 +93,22 @@ def _split(value: str | Sequence[str] | None) -> tuple[str, ...] | None:
     return tuple(p.strip() for p in parts if p.strip())
 
 
+_SLICE = re.compile(r"^(?P<key>.+)\[(?P<a>\d*):(?P<b>\d*)\]$")
+
+
+def split_key(key: str) -> tuple[str, slice]:
+    """``observation/robot_state[6:14]`` -> (``observation/robot_state``, ``slice(6, 14)``)."""
+    m = _SLICE.match(key)
+    if m is None:
+        return key, slice(None)
+    a, b = m.group("a"), m.group("b")
+    return m.group("key"), slice(int(a) if a else None, int(b) if b else None)
+
+
 def _named(source: RawSource, role: str, keys: tuple[str, ...]) -> tuple[str, ...]:
     fields = list(source.fields)
-    for key in keys:
+    for named in keys:
+        key, _ = split_key(named)
         if key not in source.fields:
             raise ConfigError(
                 f"{_FLAGS.get(role, role)} {key!r}: no field named {key!r} in {source.path} "
@@ -205,10 +221,11 @@ def _stack(where: str, arrays: Mapping[str, np.ndarray], keys: Sequence[str]) ->
     if not keys:
         return None
     parts = []
-    for key in keys:
+    for named in keys:
+        key, columns = split_key(named)
         if key not in arrays:
             raise RecordingError(f"{where}, field {key!r}: missing in this episode")
-        parts.append(arrays[key])
+        parts.append(arrays[key][:, columns])
     steps = {p.shape[0] for p in parts}
     if len(steps) > 1:
         raise RecordingError(
@@ -232,4 +249,4 @@ def episodes(source: RawSource, fields: FieldMap) -> Iterator[AuditEpisode]:
         )
 
 
-__all__ = ["ROLES", "FieldMap", "episodes", "leaf", "resolve"]
+__all__ = ["ROLES", "FieldMap", "episodes", "leaf", "resolve", "split_key"]

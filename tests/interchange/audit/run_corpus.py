@@ -1,6 +1,8 @@
 """Build every corpus variant and audit it: the tally and the problems (used by the test and by
 ``PYTHONPATH=tests/interchange python -m audit.run_corpus OUT [VARIANT ...]`` to reproduce the
-numbers; ``XEMBODY_AUDIT_SIM_CACHE=DIR`` keeps the simulated episodes between runs)."""
+numbers; ``XEMBODY_AUDIT_SIM_CACHE=DIR`` keeps the simulated episodes between runs;
+``python -m audit.run_corpus --table SUMMARY.json TABLE.json`` turns a run's summary into the
+results table of docs/audit.md)."""
 
 from __future__ import annotations
 
@@ -41,9 +43,38 @@ def run_corpus(
     return tally, problems, seconds
 
 
+def corpus_table(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """The tally of a corpus run (``summary``: :meth:`Tally.to_dict`) as a results table."""
+    from collections import Counter
+
+    from .sim_recordings import ARMS, EPISODES, STEPS
+
+    layouts = Counter(v.layout for v in VARIANTS)
+    distinct = [v for v in VARIANTS if "@" not in v.name]
+    rows = [
+        ["datasets written and audited", summary["variants"]],
+        ["distinct convention variants", len(distinct)],
+        ["of them combinations of three or more items", sum(len(v.items) >= 3 for v in distinct)],
+        ["arms", ", ".join(ARMS)],
+        ["episodes per arm x steps", f"{EPISODES} x {STEPS}"],
+        ["layouts (datasets)", ", ".join(f"{k} {n}" for k, n in sorted(layouts.items()))],
+        ["findings determined", summary["determined"]],
+        ["findings recovered (right)", summary["recovered"]],
+        ["findings undetermined (the data cannot tell)", summary["undetermined"]],
+        ["false answers", summary["false_answers"]],
+        ["undetermined where the data can tell", len(summary["not_recovered"])],
+    ]
+    return {"columns": ["measure", "value"], "rows": rows,
+            "tally": {k: v for k, v in summary.items() if k != "audit_seconds"}}  # fmt: skip
+
+
 if __name__ == "__main__":  # pragma: no cover - a reproduction script
     from .sim_recordings import cached_recordings
 
+    if sys.argv[1:2] == ["--table"]:  # convert a finished run's summary into the results table
+        table = corpus_table(json.loads(Path(sys.argv[2]).read_text()))
+        Path(sys.argv[3]).write_text(json.dumps(table, indent=2) + "\n")
+        raise SystemExit(0)
     target = Path(sys.argv[1] if len(sys.argv) > 1 else "out/audit-corpus")
     names = set(sys.argv[2:])
     chosen = [v for v in VARIANTS if not names or v.name in names]

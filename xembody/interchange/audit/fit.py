@@ -35,24 +35,93 @@ def wrap_angle(x: np.ndarray) -> np.ndarray:
     return (x + np.pi) % (2 * np.pi) - np.pi
 
 
+def relative_residuals(errors: np.ndarray, scales: np.ndarray) -> np.ndarray:
+    """Trimmed RMS of row errors ``(K, N)`` over ``scales  # (K,)``, one per row of ``errors``."""
+    e = np.sort(np.asarray(errors, dtype=np.float64), axis=-1)
+    keep = max(1, int(np.ceil(e.shape[-1] * (1 - TRIM))))
+    return np.sqrt(np.mean(e[..., :keep] ** 2, axis=-1)) / np.asarray(scales, np.float64)
+
+
 def relative_residual(errors: np.ndarray, scale: float) -> float:
     """Trimmed RMS of row errors ``(N,)`` over ``scale`` (the target's RMS variation)."""
-    e = np.sort(np.asarray(errors, dtype=np.float64))
-    keep = max(1, int(np.ceil(len(e) * (1 - TRIM))))
-    return float(np.sqrt(np.mean(e[:keep] ** 2)) / scale)
+    return float(relative_residuals(np.asarray(errors)[None], np.array([scale]))[0])
+
+
+def variations(targets: np.ndarray) -> np.ndarray:
+    """RMS distance of each ``(N, d)`` slice of ``targets  # (K, N, d)`` from its mean."""
+    centred = targets - targets.mean(axis=-2, keepdims=True)
+    return np.sqrt(np.mean(np.sum(centred**2, axis=-1), axis=-1))
 
 
 def variation(target: np.ndarray) -> float:
     """RMS distance of the rows ``(N, d)`` from their mean."""
-    return float(np.sqrt(np.mean(np.sum((target - target.mean(axis=0)) ** 2, axis=-1))))
+    return float(variations(np.asarray(target)[None])[0])
 
 
-def _solve(stored: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    xm, ym = stored.mean(axis=0), target.mean(axis=0)
-    xc, yc = stored - xm, target - ym
-    var = np.sum(xc * xc, axis=0)
-    alpha = np.where(var > 0, np.sum(xc * yc, axis=0) / np.where(var > 0, var, 1.0), 0.0)
+@dataclass(frozen=True)
+class Fits:
+    """``alpha``, ``beta`` ``(K, d)`` and ``residual`` ``(K,)`` of :func:`affine_residuals`."""
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    residual: np.ndarray
+
+    def __getitem__(self, k: int) -> Fit:
+        return Fit(self.alpha[k], self.beta[k], float(self.residual[k]))
+
+
+def _solve_weighted(
+    stored: np.ndarray, targets: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-dimension least squares of ``targets  # (K, N, d)`` on ``stored  # (N, d)`` with row
+    ``weights  # (K, N)`` (0 or 1)."""
+    w = weights[..., None]
+    n = np.maximum(w.sum(axis=1), 1.0)  # (K, 1)
+    xm = (w * stored).sum(axis=1) / n  # (K, d)
+    ym = (w * targets).sum(axis=1) / n
+    xc = stored - xm[:, None, :]
+    yc = targets - ym[:, None, :]
+    var = (w * xc * xc).sum(axis=1)
+    alpha = np.where(var > 0, (w * xc * yc).sum(axis=1) / np.where(var > 0, var, 1.0), 0.0)
     return alpha, ym - alpha * xm
+
+
+def affine_residuals(
+    stored: np.ndarray,
+    targets: np.ndarray,
+    *,
+    min_variation: float,
+    angles: bool = False,
+    scales: np.ndarray | None = None,
+) -> Fits:
+    """:func:`affine_residual` for ``K`` targets ``(K, N, d)`` of one ``stored  # (N, d)`` at
+    once (one hypothesis per state reading, say); ``scales  # (K,)`` replace the variations."""
+    X = np.asarray(stored, np.float64)
+    Y = np.asarray(targets, np.float64)
+    K, N, _ = Y.shape
+    scale = variations(Y) if scales is None else np.asarray(scales, np.float64)
+    untested = ~np.isfinite(scale) | (scale < min_variation) | (N < 2)
+    ones = np.ones((K, N))
+
+    def rows(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        err = Y - (alpha[:, None, :] * X + beta[:, None, :])
+        return np.linalg.norm(wrap_angle(err) if angles else err, axis=-1)
+
+    alpha, beta = _solve_weighted(X, Y, ones)
+    r = rows(alpha, beta)
+    cut = np.maximum(5.0 * np.median(r, axis=1), np.quantile(r, 0.9, axis=1))
+    keep = (r <= cut[:, None]).astype(np.float64)
+    refit = keep.sum(axis=1) >= 2
+    alpha2, beta2 = _solve_weighted(X, Y, np.where(refit[:, None], keep, ones))
+    alpha, beta = np.where(refit[:, None], alpha2, alpha), np.where(refit[:, None], beta2, beta)
+    residual = relative_residuals(rows(alpha, beta), np.where(untested, 1.0, scale))
+    spread = np.sqrt(np.mean((Y - Y.mean(axis=1, keepdims=True)) ** 2, axis=1))  # (K, d)
+    moving = spread > 1e-3 * spread.max(axis=1, keepdims=True)
+    residual = np.where(np.any((alpha <= 0) & moving, axis=1), BAD_SIGN + residual, residual)
+    residual = np.where(untested, np.nan, residual)
+    alpha = np.where(untested[:, None], 1.0, alpha)
+    beta = np.where(untested[:, None], 0.0, beta)
+    return Fits(alpha, beta, residual)
 
 
 def affine_residual(
@@ -81,23 +150,19 @@ def affine_residual(
         err = target - alpha * stored
         err = wrap_angle(err) if angles else err
         return Fit(alpha, np.zeros(d), relative_residual(np.linalg.norm(err, axis=1), scale))
-    alpha, beta = _solve(stored, target)
-    err = target - (alpha * stored + beta)
-    err = wrap_angle(err) if angles else err
-    rows = np.linalg.norm(err, axis=1)
-    cut = max(5.0 * float(np.median(rows)), float(np.quantile(rows, 0.9)))
-    keep = rows <= cut
-    if 2 <= keep.sum() < len(rows):
-        alpha, beta = _solve(stored[keep], target[keep])
-        err = target - (alpha * stored + beta)
-        err = wrap_angle(err) if angles else err
-        rows = np.linalg.norm(err, axis=1)
-    residual = relative_residual(rows, scale)
-    spread = np.sqrt(np.mean((target - target.mean(axis=0)) ** 2, axis=0))
-    moving = spread > 1e-3 * float(np.max(spread))
-    if np.any((alpha <= 0) & moving):
-        residual = BAD_SIGN + residual
-    return Fit(alpha, beta, residual)
+    return affine_residuals(stored, target[None], min_variation=min_variation, angles=angles,
+                            scales=np.array([scale]))[0]  # fmt: skip
 
 
-__all__ = ["BAD_SIGN", "TRIM", "Fit", "affine_residual", "relative_residual", "variation"]
+__all__ = [
+    "BAD_SIGN",
+    "TRIM",
+    "Fit",
+    "Fits",
+    "affine_residual",
+    "affine_residuals",
+    "relative_residual",
+    "relative_residuals",
+    "variation",
+    "variations",
+]

@@ -30,7 +30,7 @@ from functools import cached_property
 
 import numpy as np
 
-from xembody.interchange.audit.fit import Fit, affine_residual, relative_residual
+from xembody.interchange.audit.fit import Fit, affine_residual, affine_residuals, relative_residuals
 from xembody.normalize.rotations import (
     ANGLE_UNITS,
     EULER_ORDERS,
@@ -196,8 +196,10 @@ def valid_representations(block: np.ndarray) -> list[str]:
 
 
 def rotation_distance(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
-    """Angles (rad) between rotations ``(N, 3, 3)``: ``2 asin(||Ra - Rb||_F / sqrt(8))``."""
-    d = np.linalg.norm((Ra - Rb).reshape(len(Ra), 9), axis=1)
+    """Angles (rad) between rotations ``(..., 3, 3)`` (broadcast):
+    ``2 asin(||Ra - Rb||_F / sqrt(8))``."""
+    diff = np.asarray(Ra) - np.asarray(Rb)
+    d = np.sqrt(np.sum(diff * diff, axis=(-2, -1)))
     return 2 * np.arcsin(np.clip(d / np.sqrt(8.0), 0.0, 1.0))
 
 
@@ -218,8 +220,9 @@ class Search:
         self.states = list(states)
         self.joints = joints
         self._decoded: dict[tuple[str, str, int], np.ndarray | None] = {}
-        self._deltas: dict[tuple[int, str], np.ndarray] = {}
-        self._encoded: dict[tuple[int, str, str], np.ndarray] = {}
+        self._deltas: dict[str, np.ndarray] = {}
+        self._encoded: dict[tuple[str, str], np.ndarray] = {}
+        self._R = np.stack([c.R for c in self.states]) if self.states else np.zeros((0, 0, 3, 3))
 
     # --- end-effector -------------------------------------------------------------------------
 
@@ -240,12 +243,14 @@ class Search:
                 fit = affine_residual(X, dp[tr], min_variation=min_t)
                 combos.append(Hypothesis("ee_delta", lag, "base", None, i, r_translation=fit.residual,
                                          translation_fit=fit))  # fmt: skip
-                for s, cand in enumerate(self.states):
-                    Ra = cand.R[a_idx[tr]]
-                    local = np.einsum("nji,nj->ni", Ra, dp[tr])
-                    fit = affine_residual(X, local, min_variation=min_t)
-                    combos.append(Hypothesis("ee_delta", lag, "tool", s, i,
-                                             r_translation=fit.residual, translation_fit=fit))  # fmt: skip
+                if self.states:  # tool frame: one target per reading of the state's rotation
+                    local = np.einsum("knji,nj->kni", self._R[:, a_idx[tr]], dp[tr])
+                    fits = affine_residuals(X, local, min_variation=min_t)
+                    combos += [
+                        Hypothesis("ee_delta", lag, "tool", s, i,
+                                   r_translation=float(fits.residual[s]), translation_fit=fits[s])
+                        for s in range(len(self.states))
+                    ]  # fmt: skip
             rows, poses = self.timeline.absolute(lag)
             for i in starts:
                 fit = affine_residual(self.action[rows, i : i + 3], p[poses], min_variation=min_t)
@@ -263,61 +268,60 @@ class Search:
         return out
 
     def _rotations(self, h: Hypothesis) -> list[Hypothesis]:
+        """The rotation hypotheses of one surviving (kind, lag, frame, translation) combination,
+        for every reading of the state's rotation at once (only its own for a tool frame)."""
         j = int(h.translation_index or 0) + 3
         width = self.action.shape[1] - j
         if width < 3 or not self.states:
             return [h]
-        block = self.action[:, j:]
-        reps = valid_representations(block)
-        states = range(len(self.states)) if h.state is None else [h.state]
+        reps = valid_representations(self.action[:, j:])
+        states = np.arange(len(self.states)) if h.state is None else np.array([h.state])
+        if h.kind == "ee_delta":
+            rows, tr = self.timeline.delta(h.lag)
+            target = self._delta(str(h.frame))[states][:, tr]  # (K, N, 3, 3)
+            norm = np.sqrt(np.mean(rotation_distance(target, np.eye(3)) ** 2, axis=1))
+        else:
+            rows, poses = self.timeline.absolute(h.lag)
+            target = self._R[states][:, poses]
+            norm = np.ones(len(states))
+        tested = norm >= MIN_ROTATION
         out: list[Hypothesis] = []
-        for s in states:
-            if h.kind == "ee_delta":
-                rows, tr = self.timeline.delta(h.lag)
-                target = self._delta(s, str(h.frame))[tr]
-                norm = float(np.sqrt(np.mean(rotation_distance(target, _eye(len(target))) ** 2)))
-            else:
-                rows, poses = self.timeline.absolute(h.lag)
-                target = self.states[s].R[poses]
-                norm = 1.0
-            for rep in reps:
-                units = ("rad", "deg") if rep == "rotvec" or rep.startswith("euler_") else ("rad",)
-                for unit in units:
-                    decoded = self._decode(rep, unit, j)
-                    if decoded is None:
-                        continue
-                    if norm < MIN_ROTATION:
-                        r = float("nan")
-                    else:
-                        r = relative_residual(rotation_distance(decoded[rows], target), norm)
-                    out.append(_with(h, state=s, rotation_index=j, rotation=rep,
-                                     rotation_unit=unit, r_rotation=r))  # fmt: skip
-                if h.kind == "ee_delta" and rep in AFFINE_ROTATIONS:
-                    E = self._encode(s, str(h.frame), rep)[tr]
-                    fit = affine_residual(
-                        self.action[rows, j : j + 3], E, min_variation=MIN_ROTATION, angles=True,
-                        scale=norm if norm >= MIN_ROTATION else None,
-                    )  # fmt: skip
-                    out.append(_with(h, state=s, rotation_index=j, rotation=rep,
-                                     rotation_unit="affine", r_rotation=fit.residual,
-                                     rotation_fit=fit))  # fmt: skip
+        for rep in reps:
+            units = ("rad", "deg") if rep == "rotvec" or rep.startswith("euler_") else ("rad",)
+            for unit in units:
+                decoded = self._decode(rep, unit, j)
+                if decoded is None:
+                    continue
+                err = rotation_distance(target, decoded[rows][None])
+                r = np.where(tested, relative_residuals(err, np.where(tested, norm, 1.0)), np.nan)
+                out += [_with(h, state=int(s), rotation_index=j, rotation=rep, rotation_unit=unit,
+                              r_rotation=float(r[k])) for k, s in enumerate(states)]  # fmt: skip
+            if h.kind == "ee_delta" and rep in AFFINE_ROTATIONS:
+                E = self._encode(str(h.frame), rep)[states][:, tr]
+                fits = affine_residuals(self.action[rows, j : j + 3], E, min_variation=MIN_ROTATION,
+                                        angles=True, scales=norm)  # fmt: skip
+                out += [_with(h, state=int(s), rotation_index=j, rotation=rep,
+                              rotation_unit="affine", r_rotation=float(fits.residual[k]),
+                              rotation_fit=fits[k]) for k, s in enumerate(states)]  # fmt: skip
         return out
 
-    def _delta(self, s: int, frame: str) -> np.ndarray:
-        key = (s, frame)
-        if key not in self._deltas:
+    def _delta(self, frame: str) -> np.ndarray:
+        """Every reading's rotation of every transition ``(K, transitions, 3, 3)`` in ``frame``."""
+        if frame not in self._deltas:
             a, b = self.timeline.transitions
-            R = self.states[s].R
+            Ra, Rb = self._R[:, a], self._R[:, b]
             if frame == "base":
-                self._deltas[key] = R[b] @ np.swapaxes(R[a], -1, -2)
+                self._deltas[frame] = Rb @ np.swapaxes(Ra, -1, -2)
             else:
-                self._deltas[key] = np.swapaxes(R[a], -1, -2) @ R[b]
-        return self._deltas[key]
+                self._deltas[frame] = np.swapaxes(Ra, -1, -2) @ Rb
+        return self._deltas[frame]
 
-    def _encode(self, s: int, frame: str, rep: str) -> np.ndarray:
-        key = (s, frame, rep)
+    def _encode(self, frame: str, rep: str) -> np.ndarray:
+        key = (frame, rep)
         if key not in self._encoded:
-            self._encoded[key] = encode_rotation(self._delta(s, frame), rep, "rad")
+            D = self._delta(frame)
+            flat = encode_rotation(D.reshape(-1, 3, 3), rep, "rad")
+            self._encoded[key] = flat.reshape(*D.shape[:2], flat.shape[-1])
         return self._encoded[key]
 
     def _decode(self, rep: str, unit: str, j: int) -> np.ndarray | None:
@@ -354,10 +358,6 @@ class Search:
                 out.append(Hypothesis("joint_absolute", lag, joints_index=start,
                                       r_joints=fit.residual, joints_fit=fit))  # fmt: skip
         return out
-
-
-def _eye(n: int) -> np.ndarray:
-    return np.broadcast_to(np.eye(3), (n, 3, 3))
 
 
 def _with(h: Hypothesis, **changes: object) -> Hypothesis:

@@ -62,7 +62,7 @@ class AuditResult:
             f"{self.num_steps} steps" + (f", robot {self.robot}" if self.robot else ""),
         ]
         for role, cols in self.columns.items():
-            head.append(f"  {role:<8} {_columns(cols)}")
+            head.append(f"  {role:<14} {_columns(cols)}")
         rows = [(f.field, f.answer, f.confidence, f.evidence) for f in self.determined]
         body = _table(("convention", "answer", "confidence", "evidence"), rows)
         open_rows = [(f.field, _reason(f)) for f in self.undetermined]

@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 
 from xembody.cli import main
+from xembody.rlds.version import XDEMO_VERSION
 from xembody.robots import registry as registry_module
 from xembody.robots.register import register_robot
 from xembody.robots.registry import load_registry, read_registry_file
@@ -332,7 +333,7 @@ def test_quarantine_policy_still_builds_past_bad_recordings(
     code, stdout, err = run_in_process([*argv, "--on-bad-recording", "quarantine", "--no-progress"], capsys)  # fmt: skip
     assert code == 0, err
     assert "1 episode(s) quarantined" in stdout
-    report = json.loads((out / "xdemo" / "panda" / "2.0.0" / "quarantine.json").read_text())
+    report = json.loads((out / "xdemo" / "panda" / XDEMO_VERSION / "quarantine.json").read_text())
     (entry,) = report["episodes"]
     assert entry["episode_id"] == 1 and "field 'joint_positions'" in entry["reasons"][0]
     assert not [p for p in out.iterdir() if p.name.startswith(".xdemo-build-")]

@@ -48,6 +48,10 @@ def test_files_manifest_and_contents(raw: Path) -> None:
     assert np.all(episode.common_action[:, 6] >= 0) and np.all(episode.common_action[:, 6] <= 1)
     assert episode.meta.success  # no failure injection: the expert lifts the cube
     assert episode.meta.terminated
+    # the pose the last action reached (replay checks it is: test_replay_reproduces_...)
+    assert episode.has_final_pose and episode.final_joint_positions is not None
+    assert episode.final_joint_positions.shape == (7,)
+    assert np.abs(episode.final_joint_positions - episode.joint_positions[-1]).max() > 0
 
 
 def test_rerun_skips_everything(raw: Path) -> None:
@@ -66,7 +70,8 @@ def test_same_seed_same_episode_regardless_of_order(raw: Path, tmp_path: Path) -
 
 def test_replay_reproduces_joint_trajectory(raw: Path) -> None:
     # two robots collected in one process: each file must carry its own scene (robosuite's
-    # get_xml returns the model parsed last) and replay exactly from its seed
+    # get_xml returns the model parsed last) and replay exactly from its seed; the action replay
+    # runs every action, the last one to the recorded final pose
     for name in ("panda/Lift/session_0.h5", "panda/Lift/session_1.h5", "ur5e/Lift/session_0.h5"):
         for report in replay(raw / name):
             assert report.ok, report.summary()

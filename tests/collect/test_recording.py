@@ -13,6 +13,7 @@ from xembody.collect.recording import (
     Episode,
     EpisodeMeta,
     RecordingWriter,
+    executed_episode,
     list_recordings,
     read_episode,
     read_header,
@@ -62,6 +63,9 @@ def test_round_trip_is_exact(tmp_path: Path) -> None:
         np.testing.assert_array_equal(a.sim_qpos, b.sim_qpos)
         assert b.sim_model_xml == a.sim_model_xml
         assert b.source == str(path)
+        assert b.has_final_pose
+        np.testing.assert_array_equal(a.final_joint_positions, b.final_joint_positions)
+        np.testing.assert_array_equal(a.final_gripper_qpos, b.final_gripper_qpos)
     header = read_header(path)
     assert (header.robot, header.task, header.session) == ("arm6", "lift", 3)
     assert header.episode_ids == (0, 1, 2)
@@ -213,3 +217,39 @@ def test_list_recordings_sorted(tmp_path: Path) -> None:
     assert len(found) == 12 and found[-1] == "arm7b/stack/session_2.h5"
     with pytest.raises(RecordingError, match="raw recording directory not found"):
         list_recordings(tmp_path / "nope")
+
+
+def test_without_a_final_pose_the_last_observation_becomes_it(tmp_path: Path) -> None:
+    """The rule for a recording without ``final/`` (format 1, an ingested source): its first
+    ``T - 1`` steps, observation ``T - 1`` as the pose the last stored action reached, the
+    dropped step's reward added to the last stored one; with ``final/`` nothing changes."""
+    full = synthetic_episode(ARM, steps=9, success=True)
+    bare = dataclasses.replace(full, final_joint_positions=None, final_gripper_qpos=None)
+    path = recording_path(tmp_path, "arm6", "lift", 0)
+    _write(path, [bare])
+    back = read_episode(path, 0)
+    assert not back.has_final_pose
+    with h5py.File(path) as f:
+        assert "final" not in f["episode_0"]
+    stored = executed_episode(back)
+    assert stored.num_steps == 8 and stored.has_final_pose
+    np.testing.assert_array_equal(stored.joint_positions, full.joint_positions[:-1])
+    np.testing.assert_array_equal(stored.final_joint_positions, full.joint_positions[-1])
+    np.testing.assert_array_equal(stored.final_gripper_qpos, full.gripper_qpos[-1])
+    assert stored.images["agentview"].shape[0] == 8 and stored.sim_qpos.shape[0] == 8
+    assert stored.reward.sum() == pytest.approx(full.reward.sum()) and full.reward[-1] > 0
+    assert stored.meta == back.meta  # how it ended stays (success, terminated)
+    assert executed_episode(full) is full
+    one = dataclasses.replace(
+        synthetic_episode(ARM, steps=1), final_joint_positions=None, final_gripper_qpos=None
+    )
+    with pytest.raises(RecordingError, match=r"final/joint_positions.*one-step episode"):
+        executed_episode(one)
+
+
+def test_a_final_pose_needs_both_parts_and_the_right_width() -> None:
+    full = synthetic_episode(ARM, steps=4)
+    with pytest.raises(RecordingError, match=r"final/gripper_qpos.*missing"):
+        dataclasses.replace(full, final_gripper_qpos=None)
+    with pytest.raises(RecordingError, match=r"final/joint_positions.*expected shape \(1, 6\)"):
+        dataclasses.replace(full, final_joint_positions=np.zeros(5))

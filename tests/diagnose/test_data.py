@@ -43,11 +43,12 @@ def test_successful_only_keeps_exactly_the_successful_episodes(data_dir: Path) -
     assert 0 < len(good) < len(every)
 
 
-def test_the_last_steps_placeholder_action_is_never_a_training_target(data_dir: Path) -> None:
-    """Each episode gives T-1 rows: the last step's stored action is xdemo's zero-motion
-    placeholder (no next pose), and a policy trained on it learns to stop at the final state."""
+def test_the_last_step_is_never_a_training_target(data_dir: Path) -> None:
+    """Each episode gives T-1 rows: the training set of builds older than xdemo 3.0.0 (whose
+    last action is a zero-motion placeholder: a policy trained on it learns to stop at the final
+    state) and of 3.0.0 (whose last action is the executed motion) is the same."""
     episodes = load_episodes("xdemo/panda", "train", data_dir=data_dir)
-    assert all(not e.action[-1, :6].any() for e in episodes)  # the placeholder is there
+    assert all(e.action[-1, :6].any() for e in episodes)  # 3.0.0: an executed motion
     data = transitions_from_episodes(episodes, chunk=2)
     assert len(data) == sum(e.acted for e in episodes) == sum(len(e) - 1 for e in episodes)
     expected = np.concatenate([e.action[:-1] for e in episodes])

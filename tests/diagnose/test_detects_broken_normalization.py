@@ -9,6 +9,7 @@ within a few centimetres of the base's x axis, so ``dy`` is small and the effect
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +57,7 @@ def _flip_panda_dy() -> Any:
             return out
         action = out.action.copy()
         action[:, DY] *= -1
-        return ConvertedEpisode(out.state, action, out.clipped_count, out.outlier_count)
+        return dataclasses.replace(out, action=action)
 
     return patched
 

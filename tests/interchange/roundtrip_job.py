@@ -118,8 +118,10 @@ def main(work: Path) -> None:
     first, second = work / "tfds1", work / "tfds2"
     build(raw, data_dir=first, configs=[ROBOT, "all"], image_size=IMAGE)
     cli = ["export", "lerobot", f"xdemo/{ROBOT}", "--out", str(work / f"lerobot_{ROBOT}")]
+    cli += ["--split", "all"]
     exports: dict[str, Any] = {ROBOT: {"cli_status": main_cli([*cli, "--data-dir", str(first)])}}
-    summary = export_lerobot("xdemo/all", work / "lerobot_all", data_dir=first)
+    summary = export_lerobot("xdemo/all", work / "lerobot_all", data_dir=first, split="all")
+    export_format_2(first, work / f"lerobot_{ROBOT}_format2")
     exports["all"] = {"episodes": summary.num_episodes, "frames": summary.num_frames}
     ingest(ROBOT, "lerobot", work / f"lerobot_{ROBOT}", raw_lr)
     ingest(ROBOT, "lerobot", work / "lerobot_all", raw_all)
@@ -134,16 +136,42 @@ def main(work: Path) -> None:
     (work / "result.json").write_text(json.dumps(result, indent=2))
 
 
+def export_format_2(data_dir: Path, out: Path) -> None:
+    """The export of a build older than xdemo 3.0.0 (no ``episode_metadata/final_state``): its
+    frames ``0 .. T-2`` and the terminal sidecar (export format 2), from this build with the
+    final pose left out of what the exporter reads."""
+    from xembody.interchange import lerobot_export
+
+    real = lerobot_export._episodes
+
+    def without_final(*args: Any, **kwargs: Any) -> Any:
+        for ep in real(*args, **kwargs):
+            for key in ("final_state", "final_joint_state"):
+                ep.get("episode_metadata", {}).pop(key, None)
+            yield ep
+
+    lerobot_export._episodes = without_final
+    try:
+        lerobot_export.export_lerobot(f"xdemo/{ROBOT}", out, data_dir=data_dir, split="all")
+    finally:
+        lerobot_export._episodes = real
+
+
 def native_diffs(a: Path, b: Path) -> dict[str, Any]:
-    """Largest differences between two raw directories, episode by episode."""
-    from xembody.collect.recording import list_recordings, read_recording
+    """Largest differences between two raw directories, episode by episode: ``a``'s episodes as
+    a build stores them (:func:`~xembody.collect.recording.executed_episode`) against ``b``'s,
+    the final pose included."""
+    from xembody.collect.recording import executed_episode, list_recordings, read_recording
 
     out = {"files": [], "joint_positions": 0.0, "gripper_qpos": 0.0, "raw_action": 0.0,
-           "object_state": 0.0, "reward": 0.0, "flags_equal": True, "cameras": []}  # fmt: skip
+           "object_state": 0.0, "reward": 0.0, "final_joint_positions": 0.0,
+           "final_gripper_qpos": 0.0, "flags_equal": True, "cameras": []}  # fmt: skip
     for pa, pb in zip(list_recordings(a), list_recordings(b), strict=True):
         out["files"].append([pa.relative_to(a).as_posix(), pb.relative_to(b).as_posix()])
         for x, y in zip(read_recording(pa), read_recording(pb), strict=True):
-            for name in ("joint_positions", "gripper_qpos", "raw_action", "object_state", "reward"):
+            x = executed_episode(x)
+            for name in ("joint_positions", "gripper_qpos", "raw_action", "object_state", "reward",
+                         "final_joint_positions", "final_gripper_qpos"):  # fmt: skip
                 u, v = getattr(x, name), getattr(y, name)
                 if u.shape != v.shape:
                     out[name] = float("inf")

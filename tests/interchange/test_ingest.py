@@ -101,7 +101,9 @@ def test_common_action_is_what_the_builder_computes(ingested_hdf5, z1: RobotConf
     for episode in ingested_hdf5[1]:
         assert check_episode(z1, episode) == []
         built = convert_numeric(z1, episode)
-        np.testing.assert_allclose(episode.common_action, built.action, atol=1e-6)
+        # no pose after the last action: the build stores the first T-1 steps, each executed
+        assert not episode.has_final_pose and built.action.shape[0] == episode.num_steps - 1
+        np.testing.assert_allclose(episode.common_action[:-1], built.action, atol=1e-6)
         # without a commanded opening the gripper target is the opening reached one step later
         width = qpos_to_width(z1.gripper, episode.gripper_qpos)
         opening = width / z1.gripper.width_range[1]

@@ -15,9 +15,8 @@ What lerobot reads, from its source (``lerobot/datasets/utils.py`` ``dataset_to_
 - ``--dataset.episodes`` selects episodes by ``episode_index`` (the train split of
   ``meta/xembody.json``).
 - every frame's ``action`` is a training target (lerobot masks only ``action_is_pad``, the chunk
-  steps past ``dataset_to_index``; it cannot mask by a dataset column): so no frame may hold
-  xdemo's zero-motion placeholder of the terminal step, which stays in
-  ``meta/xembody_terminal.parquet``.
+  steps past ``dataset_to_index``; it cannot mask by a dataset column): every one is an executed
+  motion (xdemo 3.0.0, export format 3).
 
 The exports come from HDF5 recordings of the built-in panda and ur5e (``ingest`` -> ``build`` ->
 ``export``), so no simulator runs here.
@@ -88,7 +87,7 @@ def exports(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         build(raw, data_dir=data, configs=["panda", "all"], image_size=IMAGE if cameras else None)
         for config in ("panda", "all"):
             out[f"{kind}_{config}"] = export_lerobot(
-                f"xdemo/{config}", work / f"{kind}_{config}", data_dir=data
+                f"xdemo/{config}", work / f"{kind}_{config}", data_dir=data, split="all"
             ).root
     return out
 
@@ -162,9 +161,8 @@ def test_export_holds_what_lerobot_train_reads(exports: dict[str, Path], name: s
 def test_frames_are_the_xdemo_steps_that_have_an_action(
     exports: dict[str, Path], name: str
 ) -> None:
-    """Frame ``t`` holds xdemo step ``t`` (its observation and the action taken from it) for
-    ``t < T - 1``; step ``T - 1`` is the sidecar row."""
-    import pyarrow.parquet as pq
+    """Frame ``t`` holds xdemo step ``t`` (its observation and the action executed from it), for
+    every step; the pose the last action reached is in the episodes table."""
     import tensorflow_datasets as tfds
 
     from xembody.rlds.locate import locate
@@ -175,7 +173,7 @@ def test_frames_are_the_xdemo_steps_that_have_an_action(
         str(locate(f"xdemo/{config}", root.parent / f"tfds_{kind}").path)
     )
     _, _, data, episodes = _read(root)
-    side = pq.read_table(root / lr.TERMINAL_PATH)
+    assert not (root / lr.TERMINAL_PATH).exists()
     by_id = {e["xembody/episode_id"]: e for e in episodes}
     seen = 0
     for split in ("train", "val", "test"):
@@ -185,21 +183,13 @@ def test_frames_are_the_xdemo_steps_that_have_an_action(
             state = np.stack([s["observation"]["state"] for s in steps])
             e = by_id[ep["episode_metadata"]["episode_id"].decode()]
             rows = slice(e["dataset_from_index"], e["dataset_to_index"])
-            assert e["length"] == len(action) - 1
-            np.testing.assert_array_equal(lr.column_array(data, "action")[rows], action[:-1])
-            np.testing.assert_array_equal(
-                lr.column_array(data, "observation.state")[rows], state[:-1]
-            )
-            np.testing.assert_array_equal(action[-1, :6], 0.0)  # xdemo's placeholder ...
-            last = int(
-                np.flatnonzero(lr.column_array(side, "episode_index") == e["episode_index"])[0]
-            )
-            np.testing.assert_array_equal(lr.column_array(side, "action")[last], action[-1])
-            np.testing.assert_array_equal(
-                lr.column_array(side, "observation.state")[last], state[-1]
-            )  # ... and the terminal observation are in the sidecar
+            assert e["length"] == len(action)
+            np.testing.assert_array_equal(lr.column_array(data, "action")[rows], action)
+            np.testing.assert_array_equal(lr.column_array(data, "observation.state")[rows], state)
+            assert np.abs(action[-1, :6]).max() > 0  # an executed motion, no placeholder
+            np.testing.assert_array_equal(e[lr.FINAL_STATE], ep["episode_metadata"]["final_state"])
             seen += 1
-    assert seen == len(episodes) == side.num_rows
+    assert seen == len(episodes)
 
 
 def test_pooled_exports_hold_both_robots(exports: dict[str, Path]) -> None:

@@ -44,7 +44,9 @@ def test_export_then_ingest_reproduces_the_dataset(job: tuple[Path, dict[str, An
     for name in ("per_robot", "pooled_vs_robot"):
         r = result[name]
         assert r["episodes"] == [6, 6] and r["lengths_equal"], name
-        assert r["lengths"] == [17, 17, 17, 19, 19, 19]  # 41 and 46 samples at 50 Hz, name
+        # 41 and 46 samples at 50 Hz: 17 and 19 steps, of which the ingest (no pose after the
+        # last action) stores 16 and 18; the round trip keeps the final pose
+        assert r["lengths"] == [16, 16, 16, 18, 18, 18], name
         # the re-ingested joints are the float32 ones of xdemo 2.0.0: FK moves ~5e-8 m, which the
         # 0.05 m scale makes ~1e-6 in the stored action
         assert r["max_abs"]["state"] <= 1e-6 and r["max_abs"]["action"] <= 5e-6, name
@@ -60,7 +62,8 @@ def test_native_recordings_survive_the_round_trip(job: tuple[Path, dict[str, Any
         # xdemo 2.0.0 stores float32: the native float64 values come back rounded once
         assert 0.0 < native["joint_positions"] <= 1e-6
         assert native["raw_action"] <= 1e-6 and native["object_state"] <= 1e-6
-        assert native["reward"] == 0.0  # the last frame's folded reward is undone exactly
+        assert native["reward"] == 0.0  # the dropped step's reward, on the last stored one
+        assert native["final_joint_positions"] <= 1e-6 and native["final_gripper_qpos"] <= 1e-6
         assert native["gripper_qpos"] <= 1e-6  # via the float32 gripper_width of the state
         assert native["flags_equal"]
         wrist = [["agentview", "robot0_eye_in_hand"], ["image", "wrist_image"]]
@@ -75,7 +78,7 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     info = json.loads((root / lr.INFO_PATH).read_text())
     assert info["codebase_version"] == "v3.0" and info["fps"] == 20
     assert info["robot_type"] == ROBOT and info["total_episodes"] == 6
-    assert info["total_frames"] == 102 and info["total_tasks"] == 1  # 108 steps - 6 terminal
+    assert info["total_frames"] == 102 and info["total_tasks"] == 1  # every stored step a frame
     assert info["data_path"] == "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
     assert set(info["splits"]) == {"train", "val", "test"}
     features = info["features"]
@@ -117,7 +120,7 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     assert episodes[0]["stats/observation.images.image/count"] == [episodes[0]["length"]]
     assert not [k for k in episodes[0] if k.startswith("stats/next.done")]
     lengths = [e["length"] for e in episodes]
-    assert sorted(lengths) == [16, 16, 16, 18, 18, 18]  # 17 and 19 steps, one frame per action
+    assert sorted(lengths) == [16, 16, 16, 18, 18, 18]  # the stored steps, one frame per action
     done = data.column("next.done").to_numpy()
     np.testing.assert_array_equal(np.flatnonzero(done), np.asarray(ends) - 1)
     action = lr.column_array(data, "action")
@@ -128,22 +131,11 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
     np.testing.assert_array_equal(reward[done], np.asarray(lengths) == 18)
     assert not reward[~done].any()
 
-    side = pq.read_table(root / lr.TERMINAL_PATH)
-    assert side.num_rows == 6 and b"huggingface" in side.schema.metadata
-    assert side.column_names == [*(k for k in features if k != "index"), lr.LAST_FRAME_REWARD]
-    assert side.column("frame_index").to_pylist() == lengths
-    assert side.column("episode_index").to_pylist() == list(range(6))
-    side_action = lr.column_array(side, "action")
-    np.testing.assert_array_equal(side_action[:, :6], 0.0)  # the placeholder stays out of data/
-    np.testing.assert_allclose(
-        lr.column_array(side, "timestamp"), np.asarray(lengths) / 20.0, atol=1e-6
-    )
-    np.testing.assert_array_equal(lr.column_array(side, "next.reward"), reward[done])
-    assert lr.column_array(side, lr.LAST_FRAME_REWARD).tolist() == [0.0] * 6
-    assert lr.decode_image(side.column("observation.images.image")[0].as_py()["bytes"], "t").shape
+    assert not (root / lr.TERMINAL_PATH).exists()
+    assert all(len(e[lr.FINAL_STATE]) == 8 and len(e[lr.FINAL_JOINT_STATE]) == 6 for e in episodes)
     xmeta = json.loads((root / lr.XEMBODY_META_PATH).read_text())
-    assert xmeta["export_format"] == lr.EXPORT_FORMAT == 2
-    assert xmeta["terminal_steps"] == lr.TERMINAL_PATH
+    assert xmeta["export_format"] == lr.EXPORT_FORMAT == 3 and "terminal_steps" not in xmeta
+    assert xmeta["split"] == "all"
 
     tasks = pq.read_table(root / lr.TASKS_PATH)
     pandas_meta = json.loads(tasks.schema.metadata[b"pandas"])
@@ -155,7 +147,7 @@ def test_lerobot_v3_layout(job: tuple[Path, dict[str, Any]]) -> None:
         -1, 7
     )
     np.testing.assert_allclose(stats["action"]["mean"], action.mean(axis=0), atol=1e-6)
-    assert stats["action"]["count"] == [102]  # the exported frames only
+    assert stats["action"]["count"] == [102]  # every frame
     assert np.asarray(stats["observation.images.image"]["mean"]).shape == (3, 1, 1)
     for key in ("min", "max", "mean", "std", "q01", "q99"):
         assert key in stats["observation.state"]
@@ -281,16 +273,48 @@ def _episodes_of(root: Path, z1: Any) -> list[Any]:
     return list(read_source("lerobot", root, z1))
 
 
+def test_format_2_exports_keep_the_terminal_step_in_the_sidecar(
+    job: tuple[Path, dict[str, Any]], z1: Any
+) -> None:
+    """The export of a build older than xdemo 3.0.0 (no final pose): frames 0..T-2 in data/,
+    step T-1 in the sidecar, the last frame's reward plus the terminal step's; ingest puts the
+    terminal step back."""
+    import pyarrow.parquet as pq
+
+    root = job[0] / f"lerobot_{ROBOT}_format2"
+    xmeta = json.loads((root / lr.XEMBODY_META_PATH).read_text())
+    assert xmeta["export_format"] == 2 and xmeta["terminal_steps"] == lr.TERMINAL_PATH
+    info = json.loads((root / lr.INFO_PATH).read_text())
+    assert info["total_frames"] == 96  # 102 steps - 6 terminal
+    episodes = pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    lengths = [e["length"] for e in episodes]
+    assert sorted(lengths) == [15, 15, 15, 17, 17, 17]
+    side = pq.read_table(root / lr.TERMINAL_PATH)
+    assert side.num_rows == 6 and b"huggingface" in side.schema.metadata
+    assert side.column_names == [
+        *(k for k in info["features"] if k != "index"),
+        lr.LAST_FRAME_REWARD,
+    ]
+    assert side.column("frame_index").to_pylist() == lengths
+    assert side.column("episode_index").to_pylist() == list(range(6))
+    np.testing.assert_allclose(
+        lr.column_array(side, "timestamp"), np.asarray(lengths) / 20.0, atol=1e-6
+    )
+    assert lr.column_array(side, lr.LAST_FRAME_REWARD).tolist() == [0.0] * 6
+    assert lr.decode_image(side.column("observation.images.image")[0].as_py()["bytes"], "t").shape
+    assert [e.joint_positions.shape[0] for e in _episodes_of(root, z1)] == [16, 16, 16, 18, 18, 18]
+
+
 def test_format_1_exports_still_ingest(
     job: tuple[Path, dict[str, Any]], tmp_path: Path, z1: Any
 ) -> None:
-    """An export from before the terminal sidecar reads as the same episodes as today's."""
-    new = job[0] / f"lerobot_{ROBOT}"
+    """An export from before the terminal sidecar reads as the same episodes as a format 2 one."""
+    new = job[0] / f"lerobot_{ROBOT}_format2"
     _as_format_1(new, tmp_path / "old")
     now, before = _episodes_of(new, z1), _episodes_of(tmp_path / "old", z1)
     assert len(now) == len(before) == 6
     for a, b in zip(now, before, strict=True):
-        assert a.joint_positions.shape[0] in (17, 19)  # the steps of the xdemo episode
+        assert a.joint_positions.shape[0] in (16, 18)  # the steps of the xdemo episode
         for name in ("joint_positions", "timestamps", "gripper_width", "gripper_command",
                      "actions", "reward", "object_state"):  # fmt: skip
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
@@ -306,7 +330,7 @@ def test_terminal_sidecar_errors(job: tuple[Path, dict[str, Any]], tmp_path: Pat
     import pyarrow.parquet as pq
 
     bad = tmp_path / "bad"
-    shutil.copytree(job[0] / f"lerobot_{ROBOT}", bad)
+    shutil.copytree(job[0] / f"lerobot_{ROBOT}_format2", bad)
     side = pq.read_table(bad / lr.TERMINAL_PATH)
     pq.write_table(side.slice(0, 5), bad / lr.TERMINAL_PATH)
     with pytest.raises(

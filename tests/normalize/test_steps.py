@@ -52,3 +52,21 @@ def test_an_opening_outside_the_unit_interval_is_refused(panda: RobotConfig) -> 
     g_cmd[3] = 1.5
     with pytest.raises(RecordingError, match="gripper_open"):
         steps_from_joints(panda, q, grip, g_cmd)
+
+
+def test_the_last_action_is_the_motion_to_the_final_pose(panda: RobotConfig) -> None:
+    """With the pose the last action reached, every step's action is an executed motion: the
+    last row is the motion to it (no zero-motion placeholder), the states are unchanged."""
+    q, grip, g_cmd = _episode(panda, steps=13)
+    out = steps_from_joints(
+        panda, q[:-1], grip[:-1], g_cmd[:-1], final_q=q[-1], final_gripper_qpos=grip[-1]
+    )
+    moves = actions_from_joints(panda, q, grip, gripper_open=g_cmd)
+    np.testing.assert_array_equal(out.raw, moves)
+    assert np.abs(out.raw[-1, :6]).max() > 1e-4  # a real motion, not the placeholder
+    np.testing.assert_array_equal(out.state, state_from_joints(panda, q[:-1], grip[:-1]))
+    assert out.final_state is not None
+    np.testing.assert_array_equal(out.final_state, state_from_joints(panda, q, grip)[-1])
+    plain = steps_from_joints(panda, q[:-1], grip[:-1], g_cmd[:-1])
+    np.testing.assert_array_equal(plain.state, out.state)
+    assert plain.final_state is None

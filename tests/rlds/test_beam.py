@@ -11,6 +11,7 @@ import pytest
 
 from xembody.errors import DatasetError
 from xembody.rlds.synthetic import write_synthetic_recordings
+from xembody.rlds.version import XDEMO_VERSION
 from xembody.robots.registry import load_registry
 
 CONFIG, SESSIONS, EPISODES, STEPS, IMAGE = "panda", 3, 2, 5, 8
@@ -103,7 +104,7 @@ def test_beam_two_workers_builds_the_same_examples_quietly(
     assert_same_examples(beam_examples, plain_examples)
     num_steps = sum(len(e["action"]) for e in plain_examples["train"].values())
     assert num_steps == STEPS * len(plain_examples["train"]) > 0
-    version = Path("xdemo") / CONFIG / "2.0.0"
+    version = Path("xdemo") / CONFIG / XDEMO_VERSION
     for name in ("dataset_statistics.json", "xembody_statistics.json", "quarantine.json"):
         assert (data / version / name).read_text() == (plain / version / name).read_text()
     a = json.loads((data / version / "metadata.json").read_text())
@@ -121,7 +122,7 @@ def test_failed_beam_build_keeps_previous_version(
 
     data = tmp_path / "data"
     shutil.copytree(plain, data)
-    version_dir = data / "xdemo" / CONFIG / "2.0.0"
+    version_dir = data / "xdemo" / CONFIG / XDEMO_VERSION
     before = {p.name: p.read_bytes() for p in version_dir.iterdir()}
     real = xdemo.make_example
     calls = {"n": 0}

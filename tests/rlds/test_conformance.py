@@ -286,7 +286,7 @@ def test_lerobot_export_without_cameras(built: dict[str, Path], tmp_path: Path) 
     from xembody.interchange.lerobot_export import export_lerobot
 
     data_dir = built["lowdim/all"].parents[2]
-    summary = export_lerobot("xdemo/all", tmp_path / "lr", data_dir=data_dir)
+    summary = export_lerobot("xdemo/all", tmp_path / "lr", data_dir=data_dir, split="all")
     assert summary.cameras == () and summary.num_episodes == SESSIONS * len(ROBOTS)
     info = json.loads((tmp_path / "lr" / lr.INFO_PATH).read_text())
     features = info["features"]

@@ -11,6 +11,8 @@ from pathlib import Path
 import pytest
 from test_beam import CONFIG, IMAGE, assert_same_examples, plain_build, read_all, write_raw
 
+from xembody.rlds.version import XDEMO_VERSION
+
 FOLDER = Path(__file__).resolve().parents[2] / "xembody" / "rlds" / "datasets" / "xdemo"
 
 
@@ -51,7 +53,7 @@ def test_tfds_build_subprocess_matches_xembody_build(
         capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
-    version_dir = data / "xdemo" / CONFIG / "2.0.0"
+    version_dir = data / "xdemo" / CONFIG / XDEMO_VERSION
     assert (version_dir / "dataset_statistics.json").exists()
     assert (version_dir / "xembody_statistics.json").exists()
     assert (version_dir / "DATASET_CARD.md").exists()

@@ -21,6 +21,7 @@ from xembody.errors import DatasetError, RecordingError, UnknownEmbodimentError
 from xembody.rlds.features import RAW_ACTION_DIM
 from xembody.rlds.splits import assign_sessions
 from xembody.rlds.synthetic import synthetic_episode, write_synthetic_recordings
+from xembody.rlds.version import XDEMO_VERSION
 from xembody.robots.registry import load_registry
 
 ROBOTS = ("panda", "ur5e")  # 7-DoF and 6-DoF
@@ -299,17 +300,29 @@ def test_step_flags_state_action_and_images(loaded: dict[str, Any], raw_dir: Pat
     )
     np.testing.assert_allclose(stored[:, :3], refk[:, :3], atol=1e-5)
     np.testing.assert_allclose(np.abs(np.sum(stored[:, 3:7] * refk[:, 3:7], axis=1)), 1, atol=1e-5)
+    # every action is the executed motion: the last one's to the pose it reached (final/)
+    assert native.final_joint_positions is not None
     raw = actions_from_joints(
         config,
-        native.joint_positions,
-        native.gripper_qpos,
-        gripper_open=native.common_action[:, 6],
+        np.concatenate([native.joint_positions, native.final_joint_positions[None]]),
+        np.concatenate([native.gripper_qpos, native.final_gripper_qpos[None]]),
+        gripper_open=np.concatenate([native.common_action[:, 6], native.common_action[-1:, 6]]),
     )
     expected = ActionScaler().scale(raw).scaled
     action = np.asarray(e["action"])
-    np.testing.assert_allclose(action[:-1], expected, atol=1e-6)
-    np.testing.assert_array_equal(action[-1, :6], 0.0)  # last step: zero motion
+    assert action.shape == (native.num_steps, 7)
+    np.testing.assert_allclose(action, expected, atol=1e-6)
+    assert np.abs(action[-1, :6]).max() > 1e-3  # no zero-motion placeholder
     assert action[-1, 6] == pytest.approx(native.common_action[-1, 6])
+    final_state = state_from_joints(
+        config, native.final_joint_positions[None], native.final_gripper_qpos[None]
+    )[0]
+    np.testing.assert_allclose(e["final_state"], final_state, atol=1e-6)
+    np.testing.assert_array_equal(
+        np.asarray(e["final_joint_state"], np.float32)[: config.dof],
+        native.final_joint_positions.astype(np.float32),
+    )
+    assert len(e["final_joint_state"]) == joint_state.shape[1]  # padded like joint_state
     raw = np.asarray(e["raw_action"])
     width = native.raw_action.shape[1]
     assert raw.shape == (e["num_steps"], RAW_ACTION_DIM) and e["raw_action_dim"] == width
@@ -322,7 +335,7 @@ def test_step_flags_state_action_and_images(loaded: dict[str, Any], raw_dir: Pat
 def test_statistics_files(built: dict[str, Any], loaded: dict[str, Any]) -> None:
     from xembody.rlds.statistics import read_xembody_statistics
 
-    version_dir = built["data"] / "xdemo" / "all" / "2.0.0"
+    version_dir = built["data"] / "xdemo" / "all" / XDEMO_VERSION
     # the consumers' file: exactly Octo/OpenVLA's layout, over train
     consumer = json.loads((version_dir / "dataset_statistics.json").read_text())
     assert sorted(consumer) == ["action", "num_trajectories", "num_transitions", "proprio"]
@@ -361,7 +374,12 @@ def test_statistics_files(built: dict[str, Any], loaded: dict[str, Any]) -> None
         assert section in card
     assert "| panda | lift |" in card and "0.05, 0.05, 0.05, 0.5, 0.5, 0.5" in card
     assert '- `lift`: "lift"\n' in card
-    assert "Version 2.0.0" in card and "q . q_ref >= 0" in card and "| `train[:" in card
+    assert (
+        f"Version {XDEMO_VERSION}" in card
+        and "No placeholder action" in card
+        and "q . q_ref >= 0" in card
+        and "| `train[:" in card
+    )
     assert "| test_ur5e | `test` | `episode_metadata/embodiment == 'ur5e'` |" in card
     metadata = json.loads((version_dir / "metadata.json").read_text())
     assert metadata["instructions"] == {"lift": ["lift"]}
@@ -373,7 +391,7 @@ def test_statistics_files(built: dict[str, Any], loaded: dict[str, Any]) -> None
 
 
 def test_quarantine_report(built: dict[str, Any]) -> None:
-    version_dir = built["data"] / "xdemo" / "all" / "2.0.0"
+    version_dir = built["data"] / "xdemo" / "all" / XDEMO_VERSION
     report = json.loads((version_dir / "quarantine.json").read_text())
     assert report["num_quarantined"] == 3
     reasons = {
@@ -403,7 +421,7 @@ def test_failed_or_interrupted_build_keeps_previous_version(
     from xembody.rlds import xdemo
     from xembody.rlds.build import build
 
-    version_dir = built["data"] / "xdemo" / "ur5e" / "2.0.0"
+    version_dir = built["data"] / "xdemo" / "ur5e" / XDEMO_VERSION
     before = {p.name: p.read_bytes() for p in version_dir.iterdir()}
     real = xdemo.make_example
     calls = {"n": 0}
@@ -440,12 +458,12 @@ def test_rebuild_replaces_version_and_cli(built: dict[str, Any], raw_dir: Path, 
                  "--image-size", "6", "--no-progress", "--on-bad-recording", "quarantine"]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "config" in out and "ur5e" in out and "1 episode(s) quarantined" in out
-    features = data / "xdemo" / "ur5e" / "2.0.0" / "features.json"
+    features = data / "xdemo" / "ur5e" / XDEMO_VERSION / "features.json"
     assert _find_image_shape(json.loads(features.read_text())) == (6, 6)
     assert main(["build", "--raw", str(raw_dir), "--data-dir", str(data), "--configs", "ur5e",
                  "--image-size", "5", "--no-progress", "--on-bad-recording", "quarantine"]) == 0  # fmt: skip
     assert _find_image_shape(json.loads(features.read_text())) == (5, 5)
-    assert [p.name for p in (data / "xdemo" / "ur5e").iterdir()] == ["2.0.0"]
+    assert [p.name for p in (data / "xdemo" / "ur5e").iterdir()] == [XDEMO_VERSION]
     assert main(["build", "--raw", str(raw_dir), "--configs", "pandaa"]) == 2
     assert "unknown config 'pandaa' (did you mean 'panda'?)" in capsys.readouterr().err
 
@@ -548,3 +566,35 @@ def test_camera_roles_by_name() -> None:
     )
     assert (third_person_camera({"side": 0}), wrist_camera({"side": 0})) == ("side", None)
     assert third_person_camera({}) is None
+
+
+def test_a_recording_without_a_final_pose_stores_its_executed_steps(tmp_path: Path) -> None:
+    """The rule for a source with no pose after its last action (a format 1 recording, an
+    ingest): the first T-1 steps, every action executed; is_last / is_terminal on the new last
+    step, the dropped step's reward on it, observation T-1 as episode_metadata/final_state."""
+    import tensorflow_datasets as tfds
+
+    from xembody.normalize.state import state_from_joints
+    from xembody.rlds.build import build
+
+    panda = load_registry()["panda"]
+    write_synthetic_recordings(
+        tmp_path / "raw", [panda], sessions=2, episodes=1, steps=6, image_size=None, final=False
+    )
+    build(tmp_path / "raw", data_dir=tmp_path / "tfds", configs=["panda"], progress=False)
+    ds = tfds.load("xdemo/panda", data_dir=str(tmp_path / "tfds"), split="all")
+    seen = 0
+    for ep in tfds.as_numpy(ds):
+        meta = ep["episode_metadata"]
+        steps = list(ep["steps"])
+        native = read_episode(meta["file_path"].decode(), int(meta["episode_id"][-1:]))
+        assert not native.has_final_pose and native.num_steps == 6
+        assert len(steps) == 5
+        assert [bool(s["is_last"]) for s in steps] == [False] * 4 + [True]
+        assert [bool(s["is_terminal"]) for s in steps] == [False] * 4 + [bool(meta["terminated"])]
+        assert sum(float(s["reward"]) for s in steps) == pytest.approx(native.reward.sum())
+        final = state_from_joints(panda, native.joint_positions[-1:], native.gripper_qpos[-1:])
+        np.testing.assert_allclose(meta["final_state"], final[0], atol=1e-6)
+        assert all(np.abs(s["action"][:6]).max() > 0 for s in steps)  # no placeholder
+        seen += 1
+    assert seen == 2

@@ -29,7 +29,7 @@ def export(clean: tuple[Path, ValidationReport], tmp_path_factory: pytest.TempPa
     from xembody.interchange.lerobot_export import export_lerobot
 
     out = tmp_path_factory.mktemp("validate_lerobot") / "export"
-    export_lerobot(NAME, out, data_dir=clean[0])
+    export_lerobot(NAME, out, data_dir=clean[0], split="all")
     return out
 
 
@@ -85,7 +85,10 @@ def test_raw_recordings_pass_and_report_what_they_lack(raw: Path) -> None:
     assert report.ok, report.table(verbose=False)
     assert report.source == "raw"
     assert report.episodes == {"panda": 4, "ur5e": 4}
-    assert report.steps == {"panda": 120, "ur5e": 120}
+    assert report.steps == {
+        "panda": 116,
+        "ur5e": 116,
+    }  # 30-step recordings without final/: 29 stored
     na = {f.check for f in report.not_applicable}
     assert na == {
         "structure.features", "structure.statistics", "structure.oxe_stats", "structure.splits",

@@ -9,6 +9,7 @@ validator only reads the TFDS files, as a consumer would.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import shutil
@@ -35,8 +36,8 @@ def test_unmodified_dataset_passes_every_check(clean: tuple[Path, ValidationRepo
     assert report.ok, report.table(verbose=False)
     assert report.errors == () and report.warnings == ()
     assert report.episodes == {"panda": 4, "ur5e": 4} and report.steps == {
-        "panda": 120,
-        "ur5e": 120,
+        "panda": 116,  # 30-step recordings without final/: their first 29 steps are stored
+        "ur5e": 116,
     }
     from xembody.validate.run import check_ids
 
@@ -76,7 +77,7 @@ def _corrupt_numeric(robot: str, fn: Callable[[np.ndarray, np.ndarray], None]) -
             return out
         state, action = out.state.copy(), out.action.copy()
         fn(state, action)
-        return ConvertedEpisode(state, action, out.clipped_count, out.outlier_count)
+        return dataclasses.replace(out, state=state, action=action)
 
     return patched
 
@@ -259,7 +260,7 @@ def test_offset_base_frame_is_named(raw: Path, tmp_path: Path) -> None:
         ("cross.workspace", "panda"),
     }
     assert (
-        "TCP outside the declared workspace on 100% of 120 steps"
+        "TCP outside the declared workspace on 100% of 116 steps"
         in (errors[("physics.workspace", "ur5e")])
     )
     assert "offset base frame?" in errors[("cross.workspace", "ur5e")]

@@ -18,11 +18,19 @@ def register(subparsers: Any) -> None:
         """Write a built xdemo/<config> as a LeRobotDataset v3.0 directory (meta/info.json,
         meta/stats.json, meta/tasks.parquet, meta/episodes/, data/; camera frames as PNG inside
         the data parquet; object poses as observation.environment_state; split episode lists in
-        meta/xembody.json). The export is written beside --out and swapped in whole.""",
+        meta/xembody.json). One export holds one split (--split, default train: lerobot-train
+        trains on every episode of a directory). The export is written beside --out and
+        swapped in whole.""",
     )
     p.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
     p.add_argument("--out", required=True, help="output directory")
     add_data_dir(p)
+    p.add_argument(
+        "--split",
+        choices=("train", "val", "test", "all"),
+        default="train",
+        help="the episodes to write (default: train; info.json splits records it)",
+    )
     p.add_argument(
         "--overwrite",
         action="store_true",
@@ -37,7 +45,7 @@ def _lerobot(args: argparse.Namespace) -> int:
     from xembody.interchange.lerobot_export import export_lerobot
 
     summary = export_lerobot(
-        args.dataset, args.out, data_dir=args.data_dir, overwrite=args.overwrite
+        args.dataset, args.out, data_dir=args.data_dir, overwrite=args.overwrite, split=args.split
     )
     for line in summary.lines():
         print(line)

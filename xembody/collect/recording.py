@@ -20,6 +20,8 @@ Layout on disk::
             sim/qpos          (T, nq)   float64   MuJoCo state per step, for replay (optional)
             sim/qvel          (T, nv)   float64
             sim/model_xml     ()        string    MuJoCo model (a hard link when repeated in a file)
+            final/joint_positions (dof,) float64  the joints after the last action (optional)
+            final/gripper_qpos    (G,)   float64  the gripper joints after the last action
             attrs: robot, task, seed, session, episode_id, success, terminated, instruction,
                    expert, xembody_version, control_hz, joint_names, start
 
@@ -27,6 +29,10 @@ Step convention: step ``t`` holds the observation at time ``t`` (joints, images,
 timestamp) and the action taken at ``t`` after that observation (``raw_action[t]``,
 ``common_action[t]``), and the reward received for it. An episode of ``T`` steps therefore has
 ``T`` observations and ``T`` actions; the last action is the one sent at the final observation.
+``final/`` holds the pose that last action reached (the robot's joints after it, no camera frame):
+with it every step's executed motion is known. A recording without it (format 1, or an ingested
+source that has no pose after its last action) stores its first ``T - 1`` steps in a dataset
+(:func:`executed_episode`).
 
 ``terminated`` is true when the episode ended by success or failure, false when it ran out of time.
 
@@ -44,6 +50,7 @@ file, missing key, wrong shape, non-finite number, zero steps) raises
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -62,8 +69,8 @@ from xembody.tasks import START_MODES
 if TYPE_CHECKING:
     from xembody.robots.config import RobotConfig
 
-#: Version of this on-disk layout (file attribute ``format``).
-FORMAT_VERSION = 1
+#: Version of this on-disk layout (file attribute ``format``): 2 adds ``final/``.
+FORMAT_VERSION = 2
 SESSION_PATTERN = re.compile(r"^session_(\d+)\.h5$")
 EPISODE_PATTERN = re.compile(r"^episode_(\d+)$")
 
@@ -188,8 +195,10 @@ class Episode:
     Arrays: ``joint_positions``/``joint_velocities  # (T, dof)``, ``gripper_qpos  # (T, G)``,
     ``raw_action  # (T, A)``, ``common_action  # (T, 7)``, ``timestamps``/``reward  # (T,)``,
     ``object_state  # (T, K)``, ``images[camera]  # (T, H, W, 3) uint8``, optional
-    ``sim_qpos  # (T, nq)``, ``sim_qvel  # (T, nv)``, ``sim_model_xml``. ``source`` is the file an
-    episode was read from ("" for one built in memory). Validated on construction.
+    ``sim_qpos  # (T, nq)``, ``sim_qvel  # (T, nv)``, ``sim_model_xml``, and the pose the last
+    action reached, ``final_joint_positions  # (dof,)`` with ``final_gripper_qpos  # (G,)``
+    (both or neither). ``source`` is the file an episode was read from ("" for one built in
+    memory). Validated on construction.
     """
 
     meta: EpisodeMeta
@@ -205,6 +214,8 @@ class Episode:
     sim_qpos: np.ndarray | None = None
     sim_qvel: np.ndarray | None = None
     sim_model_xml: str | None = None
+    final_joint_positions: np.ndarray | None = None
+    final_gripper_qpos: np.ndarray | None = None
     source: str = ""
     #: ``(T, 8)``: the common state of an end-effector-only episode (None: from the joints)
     state: np.ndarray | None = None
@@ -249,6 +260,28 @@ class Episode:
                 array = float_field(value, 2, where, name.replace("_", "/", 1))
                 _expect_shape(where, name.replace("_", "/", 1), array, (steps, array.shape[1]))
                 object.__setattr__(self, name, array)
+        self._check_final(where, dof)
+
+    def _check_final(self, where: str, dof: int) -> None:
+        q, grip = self.final_joint_positions, self.final_gripper_qpos
+        if q is None and grip is None:
+            return
+        if q is None or grip is None:
+            missing = "final/joint_positions" if q is None else "final/gripper_qpos"
+            raise RecordingError(f"{where}, field {missing!r}: missing (final/ needs both)")
+        for name, value, width in (
+            ("final/joint_positions", q, dof),
+            ("final/gripper_qpos", grip, self.gripper_qpos.shape[1]),
+        ):
+            array = float_field(np.reshape(value, (1, -1)), 2, where, name)
+            _expect_shape(where, name, array, (1, width))
+            expect_finite(where, name, array)
+            object.__setattr__(self, name.replace("/", "_"), array[0])
+
+    @property
+    def has_final_pose(self) -> bool:
+        """Whether the pose after the last action is recorded (``final/``)."""
+        return self.final_joint_positions is not None
 
     @property
     def num_steps(self) -> int:
@@ -262,6 +295,39 @@ class Episode:
     def has_joints(self) -> bool:
         """False for an end-effector-only episode (its ``state`` stands in for the joints)."""
         return self.state is None
+
+
+def executed_episode(episode: Episode) -> Episode:
+    """``episode`` with the executed motion of every step known: the steps a dataset stores.
+
+    An episode with ``final/`` (the pose its last action reached) is returned as it is. One
+    without it (a format 1 recording, an ingested source with no pose after its last action)
+    keeps its first ``T - 1`` steps: observation ``T - 1`` becomes the final pose, so step
+    ``T - 2``'s action is the motion to it, and the dropped step's reward is added to step
+    ``T - 2``'s (the episode's return is kept; how it ended, ``meta``, stays). A one-step episode
+    without ``final/`` has no executed motion: :class:`RecordingError`.
+    """
+    if episode.has_final_pose:
+        return episode
+    where = f"{episode.source or '<memory>'}, episode_{episode.meta.episode_id}"
+    if episode.num_steps < 2:
+        raise RecordingError(
+            f"{where}, field 'final/joint_positions': missing, and a one-step episode has no "
+            "other pose to take its action's motion to"
+        )
+    reward = episode.reward[:-1].copy()
+    reward[-1] += episode.reward[-1]
+    cut = {name: getattr(episode, name)[:-1] for name in _STEP_ARRAYS if name != "reward"}
+    return dataclasses.replace(
+        episode,
+        reward=reward,
+        images={camera: frames[:-1] for camera, frames in episode.images.items()},
+        sim_qpos=None if episode.sim_qpos is None else episode.sim_qpos[:-1],
+        sim_qvel=None if episode.sim_qvel is None else episode.sim_qvel[:-1],
+        final_joint_positions=episode.joint_positions[-1],
+        final_gripper_qpos=episode.gripper_qpos[-1],
+        **cut,
+    )
 
 
 def float_field(
@@ -449,6 +515,10 @@ class RecordingWriter:
             else:
                 sim.create_dataset("model_xml", data=episode.sim_model_xml)
                 self._model_xml_link = (episode.sim_model_xml, f"{group.name}/sim/model_xml")
+        if episode.final_joint_positions is not None:
+            final = group.create_group("final")
+            final.create_dataset("joint_positions", data=episode.final_joint_positions)
+            final.create_dataset("gripper_qpos", data=episode.final_gripper_qpos)
         for key in _META_ATTRS:
             value = getattr(meta, key)
             group.attrs[key] = list(value) if key == "joint_names" else value
@@ -608,12 +678,21 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
             sim_qvel = sim_group["qvel"][()] if "qvel" in sim_group else None
             if "model_xml" in sim_group:
                 model_xml = _text(sim_group["model_xml"][()])
+        final_q = final_grip = None
+        if "final" in group:
+            final = group["final"]
+            for key in ("joint_positions", "gripper_qpos"):
+                if key not in final:
+                    raise RecordingError(f"{where}, field 'final/{key}': missing")
+            final_q, final_grip = final["joint_positions"][()], final["gripper_qpos"][()]
         return Episode(
             meta=meta,
             images=frames,
             sim_qpos=sim_qpos,
             sim_qvel=sim_qvel,
             sim_model_xml=model_xml,
+            final_joint_positions=final_q,
+            final_gripper_qpos=final_grip,
             source=str(path),
             state=state,
             **arrays,
@@ -656,6 +735,7 @@ __all__ = [
     "RecordingHeader",
     "RecordingWriter",
     "episode_key",
+    "executed_episode",
     "expect_finite",
     "float_field",
     "image_fields",

@@ -27,7 +27,7 @@ class ReplayReport:
     episode_id: int
     steps: int
     state_max_error: float  # rad, sim-state replay vs recorded joint_positions
-    action_max_error: float  # rad, action replay vs recorded joint_positions
+    action_max_error: float  # rad, action replay vs recorded joint_positions and final/
     state_tolerance: float = 1e-9
     action_tolerance: float = 1e-4
 
@@ -116,12 +116,17 @@ def _action_replay(episode: Episode) -> float:
         env.reset(seed=episode.meta.seed)
         inner = env.unwrapped
         q = [inner.joint_state().astype(np.float64)]
-        for action in episode.common_action[:-1]:
+        # every action; the last one reaches the recording's final pose (final/), if it has one
+        actions = episode.common_action if episode.has_final_pose else episode.common_action[:-1]
+        for action in actions:
             env.step(action.astype(np.float32))
             q.append(inner.joint_state().astype(np.float64))
     finally:
         env.close()
-    return float(np.max(np.abs(np.stack(q) - episode.joint_positions)))
+    recorded = episode.joint_positions
+    if episode.final_joint_positions is not None:
+        recorded = np.concatenate([recorded, episode.final_joint_positions[None]])
+    return float(np.max(np.abs(np.stack(q) - recorded)))
 
 
 def replay(path: str | Path, episode_id: int | None = None) -> list[ReplayReport]:

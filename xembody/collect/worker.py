@@ -98,6 +98,8 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
         if term or trunc:
             terminated = bool(term)
             break
+    # the pose the last action reached: its executed motion (no observation step of its own)
+    final_q, final_grip = inner.joint_state(), inner.gripper_qpos()
     T = len(q)
     meta = EpisodeMeta(
         robot=job.robot,
@@ -127,6 +129,8 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
         sim_qpos=np.stack(qpos) if options.record_sim_state else None,
         sim_qvel=np.stack(qvel) if options.record_sim_state else None,
         sim_model_xml=inner.model_xml() if options.record_sim_state else None,
+        final_joint_positions=np.asarray(final_q, dtype=np.float64),
+        final_gripper_qpos=np.asarray(final_grip, dtype=np.float64),
     )
     path = part_path(Path(out), job)
     writer = RecordingWriter(

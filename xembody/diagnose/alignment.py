@@ -4,7 +4,7 @@ Pure numpy (and :func:`scipy.stats.wasserstein_distance`) on per-episode arrays,
 training data before any policy is trained. Per robot, from ``observation/state`` ``(T, 8)``, the
 first object's position in ``observation/object_state`` and the scaled ``action`` ``(T, 7)``, or
 ``(T - 1, 7)``: the diagnostic passes the training targets (``EpisodeArrays.targets``), without the last
-step's zero-motion placeholder, so the action distribution is the one the policies are fit to:
+step, so the action distribution is the one the policies are fit to:
 
 - **start pose**: the mean start TCP position and the mean start orientation (the sign-free
   quaternion mean: the principal eigenvector of ``sum q q^T``);

@@ -3,7 +3,7 @@
 A policy sees ``observation/state`` (8) and ``observation/object_state`` (K) — and, for image
 policies, ``observation/image`` (+ ``wrist_image``) — and predicts the stored scaled ``action``
 (optionally a chunk of the next ``k`` actions, the last action repeated past the episode's end),
-on every step but the last, whose stored action is the zero-motion placeholder.
+on every step but the last (:attr:`EpisodeArrays.acted`).
 """
 
 from __future__ import annotations
@@ -90,8 +90,9 @@ class EpisodeArrays:
 
     @property
     def acted(self) -> int:
-        """Steps whose action is a training target: all but the last, whose stored action is
-        xdemo's zero-motion placeholder (there is no next pose)."""
+        """Steps whose action is a training target: all but the last. xdemo >= 3.0.0 stores the
+        executed motion there, older builds a zero-motion placeholder; leaving the last step out
+        gives both the same training set, the one the diagnostic's recorded results used."""
         return max(len(self.action) - 1, 0)
 
     @property
@@ -226,9 +227,8 @@ def transitions_from_episodes(
 
     if not episodes:
         raise DatasetError("expected at least one episode, found none")
-    # Every step but the last (EpisodeArrays.acted): the last step's stored action is a
-    # placeholder, not an action anyone took. Trained on, it teaches "stop" at the episode's
-    # final state: in Lift, the lifted cube, the lift being 2-3 steps long.
+    # Every step but the last (EpisodeArrays.acted). Trained on, a zero-motion placeholder there
+    # (xdemo < 3.0.0) teaches "stop" at the episode's final state: in Lift, the lifted cube.
     rows = [(e, e.acted) for e in episodes]
     obs = [
         with_history(policy_features(e.state, e.object_state), history, history_inputs)[:n]

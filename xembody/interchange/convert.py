@@ -23,7 +23,12 @@ Rules (also in ``docs/interchange.md``), for a registered robot ``config``:
   opening reached at ``t + 1`` (the last step keeps its own).
 - **Filled fields.** ``joint_velocities``: the source's, else ``np.gradient`` of the joints over
   time. ``common_action``: recomputed from the joints exactly as the builder does
-  (``[p[t+1]-p[t], rpy(R[t+1] R[t]^T), g[t]]``, last step zero motion, scaled by 0.05 m / 0.5 rad).
+  (``[p[t+1]-p[t], rpy(R[t+1] R[t]^T), g[t]]``, scaled by 0.05 m / 0.5 rad; the last step's
+  motion to the source's final pose, zero without one).
+- **Final pose.** A source with the pose its last action reached (``final_joint_positions``, an
+  xembody LeRobot export of format 3) keeps it when no resampling is needed (the recording's
+  ``final/``); without it a dataset stores the first ``T - 1`` steps
+  (:func:`xembody.collect.recording.executed_episode`).
   ``raw_action``: the source's ``actions`` if any, else the joint targets ``[q[t+1], g[t]]``
   (``q[T-1]`` on the last step). ``reward``: the source's, else zeros. ``object_state``: the
   source's, else ``(T, 0)``. No simulator state. ``success``: the source's flag, else any reward
@@ -95,14 +100,20 @@ def source_times(source: SourceEpisode, fps: float | None) -> np.ndarray:
     return np.arange(source.num_samples, dtype=np.float64) / float(rate)
 
 
-def _gripper_state(config: RobotConfig, source: SourceEpisode, q_cols: np.ndarray) -> np.ndarray:
-    """Native gripper positions ``(T, G)`` (see the module docstring)."""
+def _gripper_state(
+    config: RobotConfig,
+    source: SourceEpisode,
+    q_cols: np.ndarray,
+    final: tuple[np.ndarray | None, np.ndarray | None] | None = None,
+) -> np.ndarray:
+    """Native gripper positions ``(T, G)`` (see the module docstring) of ``q_cols  # (T, n)``;
+    ``final``: ``(gripper_qpos, gripper_width)`` of the final pose instead of the source's."""
     grip = config.gripper
     n = len(grip.joint_names)
-    steps = source.num_samples
+    steps = q_cols.shape[0]
     if n == 0 or grip.type == "none":
         return np.zeros((steps, 0))
-    g = source.gripper_qpos
+    g, width = (source.gripper_qpos, source.gripper_width) if final is None else final
     if g is None and source.joint_names is not None:
         hits = [i for i, name in enumerate(source.joint_names) if name in grip.joint_names]
         if hits:
@@ -111,7 +122,7 @@ def _gripper_state(config: RobotConfig, source: SourceEpisode, q_cols: np.ndarra
         if g.shape[1] == n:
             return g
         return np.repeat(g[:, :1], n, axis=1)
-    if source.gripper_width is not None:
+    if width is not None:
         lo, hi = grip.width_range
         if hi == lo:
             raise RecordingError(
@@ -119,7 +130,7 @@ def _gripper_state(config: RobotConfig, source: SourceEpisode, q_cols: np.ndarra
                 f"gripper.width_range [{lo}, {hi}]; give gripper_qpos instead"
             )
         # width_to_qpos's linear map without its clip: a width in millimetres must stay visible
-        frac = (source.gripper_width - lo) / (hi - lo)
+        frac = (width - lo) / (hi - lo)
         first = grip.qpos_closed + frac * (grip.qpos_open - grip.qpos_closed)
         return np.repeat(first[:, None], n, axis=1)
     raise RecordingError(
@@ -163,9 +174,11 @@ def to_native(
     steps = t.shape[0]
     sample = np.arange(steps)
     rate = config.control_hz
+    final_q = final_gq = None
     if on_grid(t, rate):
         t_new = np.arange(steps, dtype=np.float64) / rate
-    else:
+        final_q, final_gq = _final_pose(config, source, index)
+    else:  # resampled: the final pose (off the new grid) is dropped, executed_episode's rule
         from xembody.normalize.resample import resample
         from xembody.normalize.state import tcp_poses
         from xembody.robots.transforms import matrix_to_quat_xyzw
@@ -196,7 +209,9 @@ def to_native(
         reached = qpos_to_opening(config.gripper, gq) if gq.shape[1] else np.zeros(steps)
         g_cmd = np.concatenate([reached[1:], reached[-1:]])
     # the builder's own function: the common action is what xdemo will store
-    common = steps_from_joints(config, q, gq, g_cmd).scaled.scaled
+    common = steps_from_joints(
+        config, q, gq, g_cmd, final_q=final_q, final_gripper_qpos=final_gq
+    ).scaled.scaled
     common[:, 6] = g_cmd  # unclipped: the recording checks refuse an opening outside [0, 1]
     if source.actions is not None:
         raw_action = source.actions[sample]
@@ -227,8 +242,27 @@ def to_native(
         reward=reward,
         object_state=objects,
         images={cam: frames[sample] for cam, frames in source.images.items()},
+        final_joint_positions=final_q,
+        final_gripper_qpos=final_gq,
         source=where,
     )
+
+
+def _final_pose(
+    config: RobotConfig, source: SourceEpisode, index: list[int]
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(final_q  # (dof,), final_gripper_qpos  # (G,))`` of ``source``, or ``(None, None)``
+    when it does not have the pose its last action reached (or not its gripper)."""
+    if source.final_joint_positions is None:
+        return None, None
+    cols = source.final_joint_positions[None]
+    width = None if source.final_gripper_width is None else np.array([source.final_gripper_width])
+    grip_qpos = None if source.final_gripper_qpos is None else source.final_gripper_qpos[None]
+    try:
+        gq = _gripper_state(config, source, cols, (grip_qpos, width))
+    except RecordingError:
+        return None, None
+    return cols[0, index], gq[0]
 
 
 __all__ = ["GRID_TOLERANCE", "match_joints", "on_grid", "source_times", "to_native"]

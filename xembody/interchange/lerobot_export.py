@@ -1,9 +1,13 @@
 """``xembody export lerobot``: a built ``xdemo/<config>`` as a LeRobotDataset v3.0 directory.
 
 The prepared TFDS directory ``<data_dir>/xdemo/<config>/<version>`` is read with
-``tfds.builder_from_directory`` (no builder code, no registry needed). Episodes are written in split
-order train, val, test (``info.json`` ``splits`` gives the episode ranges; ``mini`` and
-``test_<robot>`` are subsets and are not repeated). Layout: :mod:`xembody.interchange.lerobot_format`.
+``tfds.builder_from_directory`` (no builder code, no registry needed). ``split`` picks what is
+written: ``train`` (the default), ``val``, ``test`` or ``all`` (train, val, test in that order).
+LeRobot 0.4.4 trains on every episode of a dataset directory (``lerobot-train`` reads no split;
+its own ``split_dataset`` writes one directory per split), so one export holds one split and
+``lerobot-train`` on the default export sees train only. ``info.json`` ``splits`` gives the
+episode ranges of what was written (``mini`` and ``test_<robot>`` are subsets and are not
+repeated). Layout: :mod:`xembody.interchange.lerobot_format`.
 Two passes over the TFDS files: the first keeps the numeric arrays (small), the second streams the
 PNG frames into ``data/chunk-CCC/file-FFF.parquet`` files that roll over at LeRobot's 100 MB, so
 memory does not grow with the pixels.
@@ -23,9 +27,9 @@ Frame features (``meta/info.json``):
 ``action``                         float32    (7,) scaled common action (docs/conventions.md)
 ``raw_action``                     float32    (A,) robot-native command, zero-padded to the
                                               longest; per-episode length in the episodes table
-``next.reward``                    float32    reward for the action taken at this frame;
-                                              the last frame adds the terminal step's
-                                              (the episode return is kept)
+``next.reward``                    float32    reward for the action taken at this frame
+                                              (format 2: the last frame adds the terminal
+                                              step's, so the episode return is kept)
 ``next.done``                      bool       true on the last frame of an episode
 ``is_terminal``                    bool       last frame: the episode ended by
                                               success/failure (not by the time limit)
@@ -36,14 +40,15 @@ Frame features (``meta/info.json``):
 plus LeRobot's ``timestamp`` (``frame_index / fps``), ``frame_index``, ``episode_index``,
 ``index`` and ``task_index``.
 
-**One frame per action.** An ``xdemo`` episode of ``T`` steps becomes ``T - 1`` frames: step
-``T - 1`` is an observation without an action (its stored action is the zero-motion placeholder:
-no next pose), and LeRobot's convention is that every frame's ``action`` is the action taken from
-that frame's observation, with ``next.done`` on the last frame. That terminal step goes to
-``meta/xembody_terminal.parquet`` (:data:`~xembody.interchange.lerobot_format.TERMINAL_PATH`,
-built by the same column code, with the same image features), so ``lerobot-train`` never sees
-the placeholder as a target and ``xembody ingest`` restores each episode exactly
-(:func:`~xembody.interchange.lerobot_format.restore_terminal_steps`).
+**One frame per action.** LeRobot's convention is that every frame's ``action`` is the action
+taken from that frame's observation, with ``next.done`` on the last frame. An ``xdemo`` 3.0.0
+episode of ``T`` steps is ``T`` such frames (every stored action was executed); the pose its last
+action reached goes to the episodes table (``xembody/final_state``,
+``xembody/final_joint_state``), so ``xembody ingest`` restores each episode exactly (export
+format 3). A build older than 3.0.0 ends each episode on a zero-motion placeholder: its ``T - 1``
+frames go to ``data/`` and step ``T - 1`` to ``meta/xembody_terminal.parquet``
+(:data:`~xembody.interchange.lerobot_format.TERMINAL_PATH`, export format 2), so
+``lerobot-train`` never sees the placeholder as a target.
 
 The LeRobot *task* is the language instruction. The episodes table carries LeRobot's columns,
 per-episode ``stats/<feature>/<stat>`` (images included: per-channel statistics of up to
@@ -60,7 +65,7 @@ that joint, ``raw_action`` and ``observation.environment_state`` columns only th
 fill them. Splits: LeRobot ignores ``info.json`` ``splits`` (kept as episode ranges); select them
 with ``LeRobotDataset(..., episodes=...)`` from ``meta/xembody.json`` ``splits``
 (docs/consumers.md).
-Values are the float32 ones of ``xdemo`` 2.0.0.
+Values are the float32 ones of ``xdemo``.
 """
 
 from __future__ import annotations
@@ -102,14 +107,20 @@ class ExportSummary:
     cameras: tuple[str, ...]
     num_bytes: int
     seconds: float
+    split: str = "train"
+    export_format: int = lr.EXPORT_FORMAT
 
     def lines(self) -> list[str]:
         return [
             f"wrote LeRobot v3.0 dataset {self.root} from xdemo/{self.config}",
             f"  {self.num_episodes} episodes, {self.num_frames} frames, {self.num_tasks} tasks, "
             f"{self.fps} fps, cameras: {', '.join(self.cameras) or 'none'}",
-            "  one frame per action: each episode's terminal observation (no action) is in "
-            f"{lr.TERMINAL_PATH}",
+            f"  split {self.split}; one frame per action"
+            + (
+                f" (each episode's terminal observation, no action, is in {lr.TERMINAL_PATH})"
+                if self.export_format == 2
+                else ", every one executed"
+            ),
             f"  {self.num_bytes / 1e6:.2f} MB in {self.seconds:.1f} s",
         ]
 
@@ -161,8 +172,10 @@ def export_lerobot(
     *,
     data_dir: str | os.PathLike[str] | None = None,
     overwrite: bool = False,
+    split: str = "train",
 ) -> ExportSummary:
-    """Write ``xdemo/<config>`` from ``data_dir`` as a LeRobot v3.0 dataset at ``out``.
+    """Write the ``split`` episodes (``train``, ``val``, ``test`` or ``all``) of
+    ``xdemo/<config>`` from ``data_dir`` as a LeRobot v3.0 dataset at ``out``.
 
     ``data_dir`` defaults to ``$TFDS_DATA_DIR`` or ``~/tensorflow_datasets``. The dataset is
     written to ``<out>.tmp-<pid>`` and renamed onto ``out``; an existing ``out`` is replaced only
@@ -170,6 +183,10 @@ def export_lerobot(
     """
     from xembody.rlds.locate import locate
 
+    if split not in (*SPLIT_ORDER, "all"):
+        raise DatasetError(
+            f"--split: expected one of {', '.join((*SPLIT_ORDER, 'all'))}, found {split!r}"
+        )
     start = time.perf_counter()
     location = locate(dataset, data_dir)
     config, source = location.config, location.path
@@ -180,9 +197,11 @@ def export_lerobot(
 
     builder = tfds.builder_from_directory(str(source))
     meta = dict(builder.info.metadata or {})
-    splits = [s for s in SPLIT_ORDER if s in builder.info.splits]
+    wanted = SPLIT_ORDER if split == "all" else (split,)
+    splits = [s for s in wanted if s in builder.info.splits]
     if not splits:
-        raise DatasetError(f"{source}: no train/val/test split to export")
+        found = ", ".join(sorted(builder.info.splits)) or "none"
+        raise DatasetError(f"{source}: no {'/'.join(wanted)} split to export (splits: {found})")
 
     episodes: list[dict[str, Any]] = []
     for split in splits:
@@ -192,6 +211,9 @@ def export_lerobot(
     if not episodes:
         raise DatasetError(f"{source}: the dataset has no episodes")
     pooled = "joint_state_mask" in episodes[0]["steps"]["observation"]
+    # xdemo >= 3.0.0: every step executed (format 3); older builds end on a placeholder (format 2)
+    with_final = "final_state" in episodes[0]["episode_metadata"]
+    fmt = lr.EXPORT_FORMAT if with_final else 2
     fps = _rate(episodes)
     joint_dim = int(episodes[0]["steps"]["observation"]["joint_state"].shape[1])
     for e in episodes:
@@ -273,8 +295,11 @@ def export_lerobot(
                     for i, b in enumerate(encoded[camera])
                 ]  # fmt: skip
             where = f"{source}, episode {episode_index} ({_text(info['episode_id'])})"
-            columns, last = _split_terminal(steps, where)
-            terminal.append(last)
+            if with_final:
+                columns = steps
+            else:
+                columns, last = _split_terminal(steps, where)
+                terminal.append(last)
             T = len(columns["frame_index"])
             real = _real_columns(ep, T, raw_dim, obj_dim)
             for name, values in columns.items():
@@ -291,6 +316,11 @@ def export_lerobot(
                 episode_images[f"observation.images.{camera}"] = sampled
             chunk, file = writer.write(columns)
             row = _episode_row(ep, episode_index, index, T, chunk, file, columns, features)
+            if with_final:
+                row["xembody/final_state"] = np.asarray(info["final_state"], np.float32).tolist()
+                row["xembody/final_joint_state"] = np.asarray(
+                    info["final_joint_state"], np.float32
+                ).tolist()
             for key, sampled in episode_images.items():
                 for stat, value in lr.image_stats(sampled, T).items():
                     row[f"stats/{key}/{stat}"] = value
@@ -332,9 +362,10 @@ def export_lerobot(
             "source": f"xdemo/{config}",
             "source_version": source.name,
             "source_dir": str(source),
-            "export_format": lr.EXPORT_FORMAT,
-            "terminal_steps": lr.TERMINAL_PATH,
+            "export_format": fmt,
+            **({} if with_final else {"terminal_steps": lr.TERMINAL_PATH}),
             "pooled": pooled,
+            "split": split,
             "splits": {
                 split: [i for i, e in enumerate(episodes) if e["split"] == split]
                 for split in splits
@@ -343,7 +374,8 @@ def export_lerobot(
             "xdemo_metadata": _jsonable(meta),
         }
         _write_episodes(tmp / lr.EPISODES_PATH.format(chunk_index=0, file_index=0), rows)
-        lr.write_table(tmp / lr.TERMINAL_PATH, _terminal_table(features, terminal))
+        if not with_final:
+            lr.write_table(tmp / lr.TERMINAL_PATH, _terminal_table(features, terminal))
         lr.write_tasks(tmp / lr.TASKS_PATH, tasks)
         lr.write_json(tmp / lr.STATS_PATH, stats_all)
         lr.write_json(tmp / lr.XEMBODY_META_PATH, xembody_meta)
@@ -364,6 +396,8 @@ def export_lerobot(
         cameras=tuple(f"observation.images.{c}" for c in cameras),
         num_bytes=size,
         seconds=time.perf_counter() - start,
+        split=split,
+        export_format=fmt,
     )
 
 
@@ -469,11 +503,13 @@ def _view_episodes(
             continue
         ds = builder.as_dataset(split=spec["split"], decoders=skip, shuffle_files=False)
         robot = spec.get("embodiment")
-        out[view] = sorted(
-            index[_text(m["episode_id"])]
+        found = [
+            index.get(_text(m["episode_id"]))
             for m in tfds.as_numpy(ds.map(lambda e: e["episode_metadata"]))
             if robot is None or _text(m["embodiment"]) == robot
-        )
+        ]
+        if any(i is not None for i in found) or not found:
+            out[view] = sorted(i for i in found if i is not None)  # the exported episodes only
     return out
 
 

@@ -24,11 +24,14 @@ path}``, which is how LeRobot v3 keeps ``image`` features (``videos/`` holds onl
 features). The parquet files carry the ``huggingface`` schema metadata so ``datasets`` restores
 the feature types. Only pyarrow and PIL are needed (no lerobot, no pandas).
 
-**Terminal steps.** An ``xdemo`` episode of ``T`` steps ends on an observation whose action is a
-zero-motion placeholder (there is no next pose to take a delta to). A LeRobot frame's ``action``
-is the action taken from that frame's observation, so ``xembody export lerobot`` (export format
-:data:`EXPORT_FORMAT`, ``meta/xembody.json`` ``export_format``) writes frames ``0 .. T-2`` only and
-keeps step ``T-1`` in :data:`TERMINAL_PATH`: one row per episode, the frame columns of that step
+**Final pose (format 3).** Every step of an ``xdemo`` 3.0.0 episode is a frame (each action was
+executed from its frame's observation); the pose the last action reached is in the episodes
+table (:data:`FINAL_STATE`, :data:`FINAL_JOINT_STATE`).
+
+**Terminal steps (format 2).** An ``xdemo`` episode older than 3.0.0 ends on an observation whose
+action is a zero-motion placeholder. A LeRobot frame's ``action`` is the action taken from that
+frame's observation, so the export of such a build (``meta/xembody.json`` ``export_format`` 2)
+writes frames ``0 .. T-2`` only and keeps step ``T-1`` in :data:`TERMINAL_PATH`: one row per episode, the frame columns of that step
 (``frame_index`` = the episode's length in ``data/``, no ``index``) plus
 :data:`LAST_FRAME_REWARD`. The last frame in ``data/`` carries the ending: ``next.done`` true,
 ``is_terminal`` of the terminal step, and ``next.reward`` = its own reward + the terminal step's
@@ -58,8 +61,13 @@ XEMBODY_META_PATH = "meta/xembody.json"
 #: Each episode's terminal (observation-only) step of an xembody export (module docstring).
 TERMINAL_PATH = "meta/xembody_terminal.parquet"
 #: ``meta/xembody.json`` ``export_format``: 1 (every step a frame; implied when absent), 2 (the
-#: terminal step in :data:`TERMINAL_PATH`).
-EXPORT_FORMAT = 2
+#: terminal step in :data:`TERMINAL_PATH`), 3 (every step a frame, every action executed; the
+#: pose the last action reached in the episodes table, :data:`FINAL_STATE` /
+#: :data:`FINAL_JOINT_STATE`).
+EXPORT_FORMAT = 3
+#: Episodes-table columns of format 3: ``episode_metadata/final_state`` / ``final_joint_state``.
+FINAL_STATE = "xembody/final_state"
+FINAL_JOINT_STATE = "xembody/final_joint_state"
 #: Sidecar column: the last exported frame's own reward (``data/`` holds it plus the terminal's).
 LAST_FRAME_REWARD = "xembody/last_frame_reward"
 CHUNK_FILE_PATTERN = "chunk-{chunk_index:03d}/file-{file_index:03d}"
@@ -385,7 +393,7 @@ def restore_terminal_steps(
 ) -> tuple[Any, bool]:
     """``(table, restored)``: the frames of ``data`` as the ``xdemo`` steps they came from.
 
-    For an export of format >= 2 (``meta`` is its ``meta/xembody.json``) each episode's terminal
+    For an export of format 2 (``meta`` is its ``meta/xembody.json``) each episode's terminal
     step is appended from :data:`TERMINAL_PATH` and the last frame's ending is moved back onto it
     (``next.reward`` of the frame = :data:`LAST_FRAME_REWARD`, ``next.done`` and ``is_terminal``
     false; see the module docstring); the table then has no ``index`` column and every episode
@@ -395,7 +403,7 @@ def restore_terminal_steps(
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    if export_format(root, meta) < 2:
+    if export_format(root, meta) != 2:
         return data, False
     path = root / TERMINAL_PATH
     if not path.is_file():
@@ -469,6 +477,8 @@ __all__ = [
     "DEFAULT_FEATURES",
     "EPISODES_PATH",
     "EXPORT_FORMAT",
+    "FINAL_JOINT_STATE",
+    "FINAL_STATE",
     "INFO_PATH",
     "LAST_FRAME_REWARD",
     "STATS_PATH",

@@ -31,6 +31,10 @@ class SourceEpisode:
     the source's own commands; ``reward  # (T,)``; ``object_state  # (T, K)``;
     ``images[camera]  # (T, H, W, 3) uint8`` upright. ``success``/``terminated``/``task``/
     ``instruction``/``session``: what the source says (``None``: it does not say).
+    ``final_joint_positions  # (n,)`` (same columns as ``joint_positions``) with
+    ``final_gripper_qpos  # (G,)`` or ``final_gripper_width``: the pose the last action reached,
+    where the source has it (``None``: the dataset stores the first ``T - 1`` steps,
+    :func:`xembody.collect.recording.executed_episode`).
     """
 
     where: str
@@ -52,6 +56,9 @@ class SourceEpisode:
     instruction: str | None = None
     session: int | None = None
     episode_id: int | None = None
+    final_joint_positions: np.ndarray | None = None
+    final_gripper_qpos: np.ndarray | None = None
+    final_gripper_width: float | None = None
 
     def __post_init__(self) -> None:
         q = _floats(self.where, "joint_positions", self.joint_positions, 2)
@@ -93,6 +100,17 @@ class SourceEpisode:
                 f"joint_positions), found {self.joint_velocities.shape}"
             )
         object.__setattr__(self, "images", image_fields(self.images, steps, self.where))
+        if self.final_joint_positions is not None:
+            final = _floats(self.where, "final_joint_positions", [self.final_joint_positions], 2)
+            if final.shape[1] != q.shape[1]:
+                raise RecordingError(
+                    f"{self.where}, field 'final_joint_positions': {final.shape[1]} columns, "
+                    f"joint_positions has {q.shape[1]}"
+                )
+            object.__setattr__(self, "final_joint_positions", final[0])
+        if self.final_gripper_qpos is not None:
+            grip = _floats(self.where, "final_gripper_qpos", [self.final_gripper_qpos], 2)
+            object.__setattr__(self, "final_gripper_qpos", grip[0])
 
     @property
     def num_samples(self) -> int:

@@ -15,6 +15,21 @@ delta action [dx, dy, dz, droll, dpitch, dyaw, gripper] in each robot's canonica
 beside the native joint state and command (float32). One config per embodiment and `all` (pooled).
 """
 
+MIGRATION_3_0_0 = """\
+Version 3.0.0 (from 2.0.0), breaking:
+
+- **No placeholder action.** Every step's `action` is the motion executed from its observation.
+  The last step's is the motion to the pose its action reached, stored as
+  `episode_metadata/final_state` (8-D state) and `episode_metadata/final_joint_state` (joints,
+  padded like `observation/joint_state`); 2.0.0 stored zero motion there (there was no next
+  pose), and Octo, OpenVLA and LeRobot read it as a training target. Recordings from `xembody
+  collect` keep the pose the last action reached (recording format 2, `final/`). A recording or
+  ingested source without it stores its first T-1 steps: observation T-1 becomes the final pose
+  and the dropped step's reward is added to step T-2's (the episode return is kept); `is_last`
+  and `is_terminal` move with it. Statistics change with it (no zero-motion rows).
+  Rebuild from the recordings; a 2.0.0 build keeps its version directory.
+"""
+
 MIGRATION_2_0_0 = """\
 Version 2.0.0 (from 1.0.0), breaking:
 
@@ -119,6 +134,7 @@ def dataset_card(
 Version {XDEMO_VERSION}, built by xembody {__version__}. Embodiments: {", ".join(plan.embodiments)}.
 Start modes: {", ".join(starts)} (`episode_metadata/start`).
 
+{MIGRATION_3_0_0}
 {MIGRATION_2_0_0}
 ## Motivation
 
@@ -165,11 +181,13 @@ experts. Step t holds the observation at t and the action taken at t.
   `width_t` the finger-pad gap (URDF FK of every gripper joint for grippers with registry
   `gripper.pads`, else the linear map of the first joint); quaternion sign `q . q_ref >= 0`,
   `q_ref = [1, 0, 0, 0]` xyzw (gripper down).
-- For t < T-1: `raw[t] = [p_(t+1) - p_t, rpy(R_(t+1) · R_t^T), g_t]` (rpy: extrinsic x-y-z), with
-  `g_t` the commanded gripper opening (1 = open, 0 = closed; opening = gap / 0.08 m on every
-  gripper) of the recording. Motion is recomputed
-  from the joints; the recorded common action is not copied.
-- Last step: `raw[T-1] = [0, 0, 0, 0, 0, 0, g_(T-1)]` (zero motion, last gripper target).
+- `raw[t] = [p_(t+1) - p_t, rpy(R_(t+1) · R_t^T), g_t]` (rpy: extrinsic x-y-z), with `g_t` the
+  commanded gripper opening (1 = open, 0 = closed; opening = gap / 0.08 m on every gripper) of
+  the recording, and pose T the one the last action reached (`episode_metadata/final_state`):
+  every action is the motion executed from its observation. Motion is recomputed from the
+  joints; the recorded common action is not copied. A recording without the pose after its last
+  action stores its first T-1 steps (observation T-1 is the final pose; the dropped step's
+  reward is added to the last stored step's).
 - `action = clip(raw / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`, gripper in [0, 1]. Entries
   clipped per dimension: {clipped}.
 - `joint_state`, `raw_action`, `object_state` and `timestamp` are the recorded values rounded
@@ -208,7 +226,7 @@ dataset config, `standardize_fn` and `unscale_action`.
 - Statistics cover the train split only.
 - In a build with cameras, a robot without an eye-in-hand camera has a zero `wrist_image`
   (`has_wrist_image` false), which Octo's pad mask cannot tell from a real frame.
-- The last step's action is zero motion (there is no next pose; `is_last`).
+- The final pose (`episode_metadata/final_state`) has no camera frame and no step of its own.
 
 ## Quarantined episodes
 
@@ -216,4 +234,7 @@ dataset config, `standardize_fn` and `unscale_action`.
 """
 
 
-__all__ = ["DESCRIPTION", "dataset_card"]
+#: Migration notes by version, newest first (the card prints them all).
+MIGRATION_NOTES: dict[str, str] = {"3.0.0": MIGRATION_3_0_0, "2.0.0": MIGRATION_2_0_0}
+
+__all__ = ["DESCRIPTION", "MIGRATION_NOTES", "dataset_card"]

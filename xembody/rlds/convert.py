@@ -7,12 +7,16 @@ Formulas (also in the dataset card), for an episode of ``T`` steps:
   numpy FK of ``xembody.robots.kinematics``) and ``width_t`` the finger gap from
   ``gripper_qpos[t]``; the quaternion's sign is chosen so that ``q . q_ref >= 0`` with ``q_ref =
   xembody.normalize.rotations.Q_REF_XYZW`` (gripper down).
-- for ``t < T - 1``: ``raw[t] = [p_{t+1} - p_t, rpy(R_{t+1} R_t^T), g_t]`` where ``g_t`` is the
-  *commanded* gripper opening ``common_action[t, 6]`` (1 = open) of the recording (the reached
-  opening under-states a close command on a grasped object); motion is recomputed from the
-  joints, never copied from the recorded ``common_action``.
-- the last step (``t = T - 1``) has no next pose: ``raw[T-1] = [0, 0, 0, 0, 0, 0, g_{T-1}]``
-  (zero motion, the last gripper target).
+- ``raw[t] = [p_{t+1} - p_t, rpy(R_{t+1} R_t^T), g_t]`` where ``g_t`` is the *commanded*
+  gripper opening ``common_action[t, 6]`` (1 = open) of the recording (the reached opening
+  under-states a close command on a grasped object); motion is recomputed from the joints, never
+  copied from the recorded ``common_action``. Pose ``T`` is the one the last action reached (the
+  recording's ``final/``, stored as ``episode_metadata/final_state`` and ``final_joint_state``):
+  every stored action is the motion executed from its observation.
+- an episode without ``final/`` (a format 1 recording, an ingested source with no pose after its
+  last action) stores its first ``T - 1`` steps, observation ``T - 1`` being the final pose
+  (:func:`xembody.collect.recording.executed_episode`; the dropped step's reward is added to the
+  last stored one).
 - ``action[t] = clip(raw[t] / [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1], -1, 1)`` (gripper in [0, 1]).
 
 End-effector-only episodes (a recording's ``state``, no joints; ingested through an embodiment
@@ -33,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from xembody.collect.checks import JOINT_LIMIT_TOLERANCE, MIN_STEPS, check_episode
-from xembody.collect.recording import Episode, read_episode
+from xembody.collect.recording import Episode, executed_episode, read_episode
 from xembody.errors import XEmbodyError
 from xembody.rlds.features import CAMERAS, OBJECT_STATE_DIM, RAW_ACTION_DIM
 from xembody.robots.config import RobotConfig
@@ -78,24 +82,28 @@ class ConvertedEpisode:
     """The numeric part of one example (no images).
 
     ``state  # (T, 8) f32``, ``action  # (T, 7) f32`` scaled, ``clipped_count``/``outlier_count
-    # (7,)`` from the scaler.
+    # (7,)`` from the scaler, ``final_state  # (8,) f32`` the state the last action reached
+    (``T``: the steps of :func:`~xembody.collect.recording.executed_episode`).
     """
 
     state: np.ndarray
     action: np.ndarray
     clipped_count: np.ndarray
     outlier_count: np.ndarray
+    final_state: np.ndarray
 
 
 def convert_numeric(
     config: RobotConfig, episode: Episode, rotation: str = "rpy"
 ) -> ConvertedEpisode:
-    """State and scaled action of ``episode`` by the module's formulas.
+    """State and scaled action of ``episode``'s stored steps (:func:`executed_episode`) by the
+    module's formulas.
 
     :func:`xembody.normalize.steps.steps_from_joints` (the one joints -> stored steps function).
     """
     from xembody.normalize.steps import steps_from_joints
 
+    episode = executed_episode(episode)
     if episode.state is not None:
         return _convert_recorded(episode, rotation)
     # the commanded opening (common_action[:, 6]), not the reached one
@@ -105,12 +113,16 @@ def convert_numeric(
         episode.gripper_qpos,
         episode.common_action[:, 6],
         rotation,
+        final_q=episode.final_joint_positions,
+        final_gripper_qpos=episode.final_gripper_qpos,
     )
+    assert steps.final_state is not None  # executed_episode: always a final pose
     return ConvertedEpisode(
         state=np.asarray(steps.state, dtype=np.float32),
         action=np.asarray(steps.scaled.scaled, dtype=np.float32),
         clipped_count=steps.scaled.clipped_count,
         outlier_count=steps.scaled.outlier_count,
+        final_state=np.asarray(steps.final_state, dtype=np.float32),
     )
 
 
@@ -199,6 +211,11 @@ def check_flags(is_first: np.ndarray, is_last: np.ndarray, is_terminal: np.ndarr
     return problems
 
 
+def meta_where(episode: Episode) -> str:
+    """``<file>, episode_<id>`` of ``episode`` for messages."""
+    return f"{episode.source or '<memory>'}, episode_{episode.meta.episode_id}"
+
+
 def _padded(values: np.ndarray, steps: int, width: int) -> np.ndarray:
     out = np.zeros((steps, width), dtype=np.float32)
     if values.ndim == 2 and values.shape[1]:
@@ -224,9 +241,15 @@ def episode_example(
     :data:`PNG_COMPRESSION`), also in worker processes, instead of leaving arrays for TFDS to
     encode (TensorFlow's ``encode_png``, level 6, about 3x slower); the decoded pixels are the same.
     A camera the episode lacks inside a build with cameras is zeros (``has_image`` /
-    ``has_wrist_image`` false), its frame encoded once.
+    ``has_wrist_image`` false), its frame encoded once. ``episode``: as recorded; its stored
+    steps are those of :func:`executed_episode`.
     """
+    episode = executed_episode(episode)
     T = episode.num_steps
+    if numeric.action.shape[0] != T:
+        raise XEmbodyError(
+            f"{meta_where(episode)}: {numeric.action.shape[0]} converted steps for {T} stored ones"
+        )
     meta = episode.meta
     main_cam, wrist_cam = third_person_camera(episode.images), wrist_camera(episode.images)
     sources = {"image": main_cam, "wrist_image": wrist_cam}
@@ -244,8 +267,11 @@ def episode_example(
         else:
             frames[camera] = np.zeros((T, *image_size, 3), dtype=np.uint8)
     joint_state = np.zeros((T, joint_dim), dtype=np.float32)
+    final_joint_state = np.zeros((joint_dim,), dtype=np.float32)
     if episode.has_joints:
         joint_state[:, : config.dof] = episode.joint_positions
+        assert episode.final_joint_positions is not None  # executed_episode: a final pose
+        final_joint_state[: config.dof] = episode.final_joint_positions
     raw_action = _padded(episode.raw_action, T, RAW_ACTION_DIM)
     object_state = _padded(episode.object_state, T, OBJECT_STATE_DIM)
     timestamps = np.asarray(episode.timestamps, dtype=np.float32)
@@ -302,6 +328,8 @@ def episode_example(
             "has_image": main_cam is not None,
             "has_wrist_image": wrist_cam is not None,
             "has_joint_state": episode.has_joints,
+            "final_state": numeric.final_state,
+            "final_joint_state": final_joint_state,
         },
     }
 

@@ -19,6 +19,8 @@ Cameras: ``observation/image`` and ``observation/wrist_image`` exist only when t
 camera frames (:attr:`FeatureLayout.cameras`); a dataset recorded without cameras has no image
 feature at all (docs/consumers.md, "Missing cameras"). ``episode_metadata/action_mask`` (7 bools,
 every config) is the embodiment's registry ``action_mask``: which action dimensions it commands.
+``episode_metadata/final_state`` / ``final_joint_state``: the pose the last step's action reached,
+so that every step's action is an executed motion (no step is a placeholder).
 """
 
 from __future__ import annotations
@@ -52,7 +54,8 @@ STEP_DOCS: dict[str, str] = {
     "reward": "reward for the action taken at this step",
     "discount": "1.0 everywhere",
     "is_first": "true on the first step only",
-    "is_last": "true on the last step only; its action is zero motion (no next pose)",
+    "is_last": "true on the last step only; its action is the executed motion to "
+    "episode_metadata/final_state",
     "is_terminal": "true on the last step when the episode ended by success or failure",
     "language_instruction": "one canonical instruction per task",
 }
@@ -65,6 +68,10 @@ METADATA_DOCS: dict[str, str] = {
     "episode_metadata/has_joint_state": "false: an end-effector-only episode (ingested through "
     "an embodiment card from data without joints); observation/joint_state is zeros, not a "
     "measurement",
+    "episode_metadata/final_state": "the 8-D state the last step's action reached (no step: "
+    "no camera frame was taken there); the last action is the motion to it",
+    "episode_metadata/final_joint_state": "the joints the last step's action reached (float32, "
+    "padded like observation/joint_state)",
     "episode_metadata/start": "how the robot was placed at reset: 'canonical' (IK to the task's "
     "start TCP pose) or 'native' (robosuite's initial joints)",
 }
@@ -183,6 +190,14 @@ def tfds_features(layout: FeatureLayout) -> Any:
         ),
         "has_joint_state": f.Scalar(
             dtype=np.bool_, doc=METADATA_DOCS["episode_metadata/has_joint_state"]
+        ),
+        "final_state": f.Tensor(
+            shape=(8,), dtype=np.float32, doc=METADATA_DOCS["episode_metadata/final_state"]
+        ),
+        "final_joint_state": f.Tensor(
+            shape=(layout.joint_dim,),
+            dtype=np.float32,
+            doc=METADATA_DOCS["episode_metadata/final_joint_state"],
         ),
     }
     return f.FeaturesDict({"steps": f.Dataset(steps), "episode_metadata": f.FeaturesDict(metadata)})

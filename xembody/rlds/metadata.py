@@ -41,8 +41,9 @@ CONVENTIONS: dict[str, Any] = {
     },
     "action": {
         "dims": ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"],
-        "step": "action[t] = motion from step t to t+1; the last step is zero motion with the "
-        "last gripper target",
+        "step": "action[t] = the motion executed from step t's observation: to step t+1, the last "
+        "step's to episode_metadata/final_state (the pose its action reached); a source "
+        "without that pose stores its first T-1 steps, observation T-1 being the final pose",
         "gripper": "commanded opening in [0, 1], 1 = open, 0 = closed, on one physical scale "
         "(opening = gap / 0.08 m); the xembody envs execute >= 0.5 as open to 80 mm (or the "
         "gripper's widest) and < 0.5 as fully closed",

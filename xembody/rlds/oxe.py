@@ -14,11 +14,13 @@ functions import TensorFlow only when called.
   open); OpenVLA: ``state_obs_keys`` and ``state_encoding`` instead of ``proprio_encoding``. The
   encodings are plain ints: Octo and OpenVLA compare with ``is`` against their own ``IntEnum``
   members, so wrap them (``ActionEncoding(cfg["action_encoding"])``) when adding the entry to
-  their registry. :func:`oxe_dataset_config` gives the entry for a build (camera keys ``None``
-  where the build has no such camera: Octo's padding). :data:`ACTION_SCALE` are the fixed bounds
-  of the stored action (also the build's metadata ``action_bounds.scale``).
+  their registry. :func:`oxe_dataset_config` gives the entry for a list of cameras,
+  :func:`oxe_registry_entry` the one for a built config (camera keys ``None`` where the build has
+  no such camera: Octo's padding). :data:`ACTION_SCALE` are the fixed bounds of the stored action
+  (also the build's metadata ``action_bounds.scale``).
 - :func:`octo_dataset_kwargs` / :func:`openvla_dataset_kwargs`: the keyword arguments of their
-  ``make_dataset_from_rlds`` (statistics from the build's ``dataset_statistics.json``, train split).
+  ``make_dataset_from_rlds`` (statistics from the build's ``dataset_statistics.json``, train split;
+  OpenVLA's with ``action_proprio_normalization_type`` BOUNDS_Q99 and its one camera, ``primary``).
 - :func:`standardize` (Octo: ``standardize_fn`` as the ModuleSpec :data:`OCTO_STANDARDIZE_SPEC`;
   OpenVLA: the function itself) casts the action and state to float32 and adds
   ``observation/proprio`` (= ``observation/state``).
@@ -64,6 +66,12 @@ OPENVLA_OXE_DATASET_CONFIG: dict[str, Any] = {
     "state_encoding": POS_QUAT,
     "action_encoding": EEF_POS,
 }
+#: OpenVLA's ``NormalizationType.BOUNDS_Q99`` (a ``str`` enum: the plain value compares equal):
+#: [q01, q99] -> [-1, 1], clipped; what OpenVLA trains with (its default, NORMAL, gives
+#: mean/std units that its ``ActionTokenizer`` clips to [-1, 1] without a word).
+OPENVLA_NORMALIZATION = "bounds_q99"
+#: Octo's default ``NormalizationType.NORMAL`` (mean 0, std 1; Octo has no BOUNDS_Q99).
+OCTO_NORMALIZATION = "normal"
 #: What the stored action is, beside the entry: the rotation encoding and its frame.
 ACTION_ROTATION = "extrinsic xyz euler of R[t+1] R[t]^T, canonical base frame"
 
@@ -98,6 +106,14 @@ def oxe_dataset_config(
         "wrist": "wrist_image" if "wrist_image" in cameras else None,
     }
     return config
+
+
+def oxe_registry_entry(
+    config: str, data_dir: str | os.PathLike[str], consumer: str = "octo"
+) -> dict[str, Any]:
+    """The ``OXE_DATASET_CONFIGS`` entry of ``consumer`` for the built ``xdemo/<config>`` in
+    ``data_dir``: :func:`oxe_dataset_config` with the build's cameras (its ``metadata.json``)."""
+    return oxe_dataset_config(build_cameras(_version_dir(config, data_dir)), consumer)
 
 
 def build_cameras(version_dir: str | os.PathLike[str]) -> tuple[str, ...]:
@@ -154,14 +170,20 @@ def octo_dataset_kwargs(config: str, data_dir: str | os.PathLike[str]) -> dict[s
 
 
 def openvla_dataset_kwargs(config: str, data_dir: str | os.PathLike[str]) -> dict[str, Any]:
-    """Keyword arguments of OpenVLA's ``make_dataset_from_rlds`` for ``xdemo/<config>``."""
+    """Keyword arguments of OpenVLA's ``make_dataset_from_rlds`` for ``xdemo/<config>``.
+
+    One camera, ``primary`` (OpenVLA's models read one view; ``None`` in a camera-less build:
+    OpenVLA's padding), and ``action_proprio_normalization_type`` :data:`OPENVLA_NORMALIZATION`.
+    """
     kwargs = _common_kwargs(config, data_dir, _version_dir(config, data_dir))
     kwargs.update(
         {
+            "image_obs_keys": {"primary": kwargs["image_obs_keys"]["primary"]},
             "standardize_fn": standardize,
             "state_obs_keys": ["state"],
             "absolute_action_mask": list(ABSOLUTE_ACTION_MASK),
             "action_normalization_mask": list(ACTION_NORMALIZATION_MASK),
+            "action_proprio_normalization_type": OPENVLA_NORMALIZATION,
         }
     )
     return kwargs
@@ -173,7 +195,7 @@ def standardize(trajectory: dict[str, Any]) -> dict[str, Any]:
     ``action`` and ``observation/state`` as float32 and ``observation/proprio = state``
     (8-D ``POS_QUAT``). Everything else is left as it is: the gripper is already an opening in
     [0, 1] with 1 = open (OXE's convention), images are PNG bytes for the consumer to decode.
-    The last step's action is zero motion (there is no next pose; ``is_last``), as stored.
+    Every step's action is the motion executed from its observation, the last one's too.
     """
     import tensorflow as tf
 
@@ -231,7 +253,9 @@ __all__ = [
     "ACTION_ROTATION",
     "ACTION_SCALE",
     "EEF_POS",
+    "OCTO_NORMALIZATION",
     "OCTO_STANDARDIZE_SPEC",
+    "OPENVLA_NORMALIZATION",
     "OPENVLA_OXE_DATASET_CONFIG",
     "OXE_DATASET_CONFIG",
     "POS_QUAT",
@@ -239,6 +263,7 @@ __all__ = [
     "octo_dataset_kwargs",
     "openvla_dataset_kwargs",
     "oxe_dataset_config",
+    "oxe_registry_entry",
     "scale_from_metadata",
     "standardize",
     "unscale_action",

@@ -12,8 +12,8 @@ is numpy's population ``std``, quantiles numpy's default ``linear`` method, exac
 consumers compute them; ``p01``/``p99`` are Octo's names, ``q01``/``q99`` OpenVLA's) and ``mask``
 in *their* meaning: true for a dimension to normalize. Action: the six motion dimensions, not the
 gripper (an absolute opening in [0, 1], which OXE leaves as it is). Proprio is
-``observation/state`` (8-D), every dimension normalized. ``n`` counts every step (the last step's
-zero-motion action included, as Octo counts it), ``m`` the train episodes.
+``observation/state`` (8-D), every dimension normalized. ``n`` counts every step (as Octo counts
+them; every one an executed motion), ``m`` the train episodes.
 
 ``xembody_statistics.json`` holds xembody's richer statistics (per embodiment and pooled,
 :class:`xembody.normalize.statistics.DatasetStatistics`); there the registry's commanded action

@@ -34,10 +34,13 @@ def synthetic_episode(
     instruction: str | None = None,
     success: bool = True,
     wrist: bool | None = None,
+    final: bool = True,
 ) -> Episode:
     """One episode of ``steps`` steps for ``config`` (see the module docstring).
 
-    ``wrist``: record the eye-in-hand camera (default: ``config.has_wrist_camera``).
+    ``wrist``: record the eye-in-hand camera (default: ``config.has_wrist_camera``). ``final``:
+    record the pose the last action reached (``final/``, the joints one step later on the same
+    curve); without it the recording is like a format 1 one or an ingested source.
     """
     rng = np.random.default_rng([seed, session, episode_id, steps])
     limits = np.asarray(config.joint_limits, dtype=np.float64)  # (dof, 2)
@@ -48,7 +51,11 @@ def synthetic_episode(
     phase = rng.uniform(0, 2 * np.pi, size=(2, config.dof))
     wave = 0.6 * np.sin(2 * np.pi * freq[0] * t[:, None] + phase[0])
     wave += 0.4 * np.sin(2 * np.pi * freq[1] * t[:, None] + phase[1])
+    t_final = steps / config.control_hz
+    wave_final = 0.6 * np.sin(2 * np.pi * freq[0] * t_final + phase[0])
+    wave_final += 0.4 * np.sin(2 * np.pi * freq[1] * t_final + phase[1])
     q = mid + half * wave  # (T, dof)
+    q_final = mid + half * wave_final  # (dof,)
     qd = np.gradient(q, t, axis=0) if steps > 1 else np.zeros_like(q)
     g = config.gripper
     n_grip = len(g.joint_names)
@@ -94,6 +101,8 @@ def synthetic_episode(
         sim_qpos=np.concatenate([q, gripper_qpos], axis=1),
         sim_qvel=np.concatenate([qd, np.zeros_like(gripper_qpos)], axis=1),
         sim_model_xml=f"<mujoco model='{config.name}'/>",
+        final_joint_positions=q_final if final else None,
+        final_gripper_qpos=gripper_qpos[-1] if final else None,
     )
 
 
@@ -108,8 +117,10 @@ def write_synthetic_recordings(
     image_size: int | None = 16,
     seed: int = 0,
     wrist: bool | None = None,
+    final: bool = True,
 ) -> list[Path]:
-    """Write ``sessions`` files of ``episodes`` episodes per (robot, task); return their paths."""
+    """Write ``sessions`` files of ``episodes`` episodes per (robot, task); return their paths
+    (``final``: see :func:`synthetic_episode`)."""
     paths: list[Path] = []
     for config in configs:
         for task in tasks:
@@ -130,6 +141,7 @@ def write_synthetic_recordings(
                                 seed=seed,
                                 success=episode_id % 2 == 0,
                                 wrist=wrist,
+                                final=final,
                             )
                         )
                 paths.append(path)

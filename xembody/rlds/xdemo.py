@@ -63,6 +63,13 @@ $XEMBODY_RAW_DIR to that directory.
 """
 
 
+RELEASE_NOTE_3 = (
+    "Breaking. Every stored action is the motion executed from its observation: the last step's "
+    "is the motion to the pose its action reached (episode_metadata/final_state, "
+    "final_joint_state), not zero motion. Recordings without that pose store their first T-1 "
+    "steps (observation T-1 is the final pose; its reward is added to step T-2's)."
+)
+
 RELEASE_NOTE_2 = (
     "Breaking. (a) State quaternion sign: q . q_ref >= 0 with q_ref = [1, 0, 0, 0] xyzw (gripper "
     "down, 180 deg about canonical x) instead of qw >= 0, so the stored quaternion no longer "
@@ -170,7 +177,8 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
     VERSION = tfds.core.Version(XDEMO_VERSION)
     RELEASE_NOTES: ClassVar[dict[str, str]] = {
         "1.0.0": "First release: 8-D TCP state, scaled 7-D SE(3) delta action.",
-        XDEMO_VERSION: RELEASE_NOTE_2,
+        "2.0.0": RELEASE_NOTE_2,
+        XDEMO_VERSION: RELEASE_NOTE_3,
     }
     BUILDER_CONFIGS = make_configs()
     DEFAULT_CONFIG_NAME = POOLED_CONFIG

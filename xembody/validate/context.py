@@ -4,10 +4,12 @@ Derived once per embodiment (one batched FK call): ``fk[episode_id]  # (T, 4, 4)
 TCP poses by URDF forward kinematics of the stored ``observation/joint_state`` (first ``dof``
 columns), and ``recomputed[episode_id]  # (T, 7)``, the raw (unscaled, unclipped) action implied by
 those poses (docs/conventions.md formulas; the gripper dimension is the stored commanded opening, which
-joint positions cannot reproduce; the last step is zero motion). Episodes of robots missing from
+joint positions cannot reproduce). The last step's motion is the one to ``final_fk[episode_id]``,
+the FK of ``episode_metadata/final_joint_state`` (xdemo >= 3.0.0); an episode without it (an
+older build) has zero motion there, what those builds stored. Episodes of robots missing from
 the registry, with non-finite joints, or without joint state (end-effector only:
-``episode_metadata/has_joint_state`` false), have neither; the checks that need the joints report
-those episodes as ``n/a`` (:func:`without_joints`), never as passed.
+``episode_metadata/has_joint_state`` false), have none of these; the checks that need the joints
+report those episodes as ``n/a`` (:func:`without_joints`), never as passed.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ class Context:
     episodes: Mapping[str, tuple[EpisodeData, ...]]
     fk: Mapping[str, np.ndarray] = field(default_factory=dict)
     recomputed: Mapping[str, np.ndarray] = field(default_factory=dict)
+    final_fk: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def embodiments(self) -> tuple[str, ...]:
@@ -99,17 +102,35 @@ def arm_joints(ep: EpisodeData, dof: int) -> np.ndarray | None:
     return np.asarray(ep.joint_state[:, :dof], dtype=np.float64)
 
 
-def recompute_raw(T_fk: np.ndarray, gripper: np.ndarray) -> np.ndarray:
-    """Raw actions ``(T, 7)`` from TCP poses ``(T, 4, 4)`` and stored openings ``(T,)``."""
+def recompute_raw(
+    T_fk: np.ndarray, gripper: np.ndarray, T_final: np.ndarray | None = None
+) -> np.ndarray:
+    """Raw actions ``(T, 7)`` from TCP poses ``(T, 4, 4)``, stored openings ``(T,)`` and the pose
+    the last action reached ``T_final  # (4, 4)`` (None: the last step's motion is zero)."""
     from xembody.normalize.actions import actions_from_poses
 
     steps = T_fk.shape[0]
     g = np.clip(np.nan_to_num(np.asarray(gripper, dtype=np.float64), nan=0.0), 0.0, 1.0)
     raw = np.zeros((steps, 7), dtype=np.float64)
-    if steps > 1:
+    if T_final is not None:
+        poses = np.concatenate([T_fk, np.asarray(T_final)[None]])
+        raw[:] = actions_from_poses(poses, np.concatenate([g, g[-1:]]), rotation="rpy")
+    elif steps > 1:
         raw[:-1] = actions_from_poses(T_fk, g, rotation="rpy")
     raw[-1, 6] = g[-1]
     return raw
+
+
+def final_joints(ep: EpisodeData, dof: int) -> np.ndarray | None:
+    """``(dof,)``: the joints the last action reached (``episode_metadata/final_joint_state``),
+    or None when the episode does not carry them (or they are not finite)."""
+    value = ep.metadata.get("final_joint_state")
+    if value is None:
+        return None
+    q = np.asarray(value, dtype=np.float64).reshape(-1)
+    if q.shape[0] < dof or not np.all(np.isfinite(q[:dof])):
+        return None
+    return q[:dof]
 
 
 def make_context(data: LoadedDataset, configs: Mapping[str, RobotConfig]) -> Context:
@@ -119,6 +140,7 @@ def make_context(data: LoadedDataset, configs: Mapping[str, RobotConfig]) -> Con
     grouped = {k: tuple(v) for k, v in data.by_embodiment().items()}
     fk: dict[str, np.ndarray] = {}
     recomputed: dict[str, np.ndarray] = {}
+    final_fk: dict[str, np.ndarray] = {}
     for name, episodes in grouped.items():
         config = configs.get(name)
         if config is None:
@@ -130,16 +152,31 @@ def make_context(data: LoadedDataset, configs: Mapping[str, RobotConfig]) -> Con
                 usable.append((ep, q))
         if not usable:
             continue
-        q_all = np.concatenate([q for _, q in usable])
-        T_all = kinematics_for(config).fk(q_all)  # (sum T, 4, 4)
+        finals = {ep.episode_id: final_joints(ep, config.dof) for ep, _ in usable}
+        rows = [q for _, q in usable] + [f[None] for f in finals.values() if f is not None]
+        T_all = kinematics_for(config).fk(np.concatenate(rows))  # (sum T + finals, 4, 4)
         start = 0
         for ep, q in usable:
             T_ep = T_all[start : start + q.shape[0]]
             start += q.shape[0]
             fk[ep.episode_id] = T_ep
+        for episode_id, final in finals.items():
+            if final is not None:
+                final_fk[episode_id] = T_all[start]
+                start += 1
+        for ep, q in usable:
             if ep.action is not None and ep.action.shape == (q.shape[0], 7):
-                recomputed[ep.episode_id] = recompute_raw(T_ep, ep.action[:, 6])
-    return Context(data=data, configs=dict(configs), episodes=grouped, fk=fk, recomputed=recomputed)
+                recomputed[ep.episode_id] = recompute_raw(
+                    fk[ep.episode_id], ep.action[:, 6], final_fk.get(ep.episode_id)
+                )
+    return Context(
+        data=data,
+        configs=dict(configs),
+        episodes=grouped,
+        fk=fk,
+        recomputed=recomputed,
+        final_fk=final_fk,
+    )
 
 
 __all__ = [
@@ -149,6 +186,7 @@ __all__ = [
     "Context",
     "arm_joints",
     "has_joint_state",
+    "final_joints",
     "make_context",
     "recompute_raw",
     "without_joints",

@@ -3,7 +3,9 @@
 Check ids: ``physics.joint_limits`` (``joint_state`` inside the registry's URDF limits),
 ``physics.workspace`` (TCP inside ``config.workspace``), ``physics.fk`` (stored ``state`` equals
 the URDF FK of stored ``joint_state``: 1e-5 m, 1e-4 rad), ``physics.actions`` (the stored action
-equals the one recomputed from the joints wherever that is not clipped; last step zero motion),
+equals the one recomputed from the joints wherever that is not clipped, the last step's motion to
+``episode_metadata/final_joint_state``: no step holds a motion that was not executed; a build
+without it, older than xdemo 3.0.0, ends on a zero-motion placeholder: a warning),
 and ``physics.integration`` (integrating the unscaled stored actions from each stored state
 reproduces the next stored state, where not clipped). ``physics.gripper`` and
 ``physics.timestamps`` (signals over time) are in :mod:`xembody.validate.gripper_timing`.
@@ -217,25 +219,30 @@ def check_fk(ctx: Context) -> list[Finding]:
 
 @check("physics.actions", "stored_action", "joint_state")
 def check_actions(ctx: Context) -> list[Finding]:
-    """``physics.actions``: stored action = recomputed from joints (unclipped steps); last = 0."""
+    """``physics.actions``: stored action = recomputed from joints (unclipped steps), the last
+    step's motion to the final pose (a build without one: zero motion, a warning)."""
     findings = []
     for name, episodes in ctx.episodes.items():
-        stored_all, ref_all, bad_eps, last_bad = [], [], [], []
+        stored_all, ref_all, bad_eps, last_bad, placeholders = [], [], [], [], []
         for ep in episodes:
             raw = ctx.recomputed.get(ep.episode_id)
             if raw is None or ep.action is None:
                 continue
             ref = raw / ACTION_BOUNDS
-            keep = np.all(np.abs(ref[:-1, :6]) <= 1.0, axis=1) & np.all(
-                np.isfinite(ep.action[:-1, :6]), axis=1
+            final = ep.episode_id in ctx.final_fk
+            n = ep.num_steps if final else ep.num_steps - 1  # rows with a recomputed motion
+            keep = np.all(np.abs(ref[:n, :6]) <= 1.0, axis=1) & np.all(
+                np.isfinite(ep.action[:n, :6]), axis=1
             )
-            stored, expected = ep.action[:-1, :6][keep].astype(np.float64), ref[:-1, :6][keep]
+            stored, expected = ep.action[:n, :6][keep].astype(np.float64), ref[:n, :6][keep]
             stored_all.append(stored)
             ref_all.append(expected)
             if stored.size and np.any(np.abs(stored - expected) > ACTION_TOL):
                 bad_eps.append(ep)
-            if np.any(ep.action[-1, :6] != 0):
+            if not final and np.any(ep.action[-1, :6] != 0):
                 last_bad.append(ep)
+            elif not final:
+                placeholders.append(ep)
         if not stored_all:
             continue
         stored, expected = np.concatenate(stored_all), np.concatenate(ref_all)
@@ -251,14 +258,24 @@ def check_actions(ctx: Context) -> list[Finding]:
             findings.append(Finding("physics.actions", name, "error", summary, value))
         if last_bad:
             summary = (
-                f"{len(last_bad)} episode(s) end with non-zero motion (last step must be "
-                f"zero motion), e.g. {last_bad[0].episode_id}"
+                f"{len(last_bad)} episode(s) end with a motion but have no "
+                "episode_metadata/final_joint_state to check it against, e.g. "
+                f"{last_bad[0].episode_id}"
             )
             findings.append(Finding("physics.actions", name, "error", summary, len(last_bad)))
+        if placeholders:
+            summary = (
+                f"{len(placeholders)} episode(s) end on a zero-motion placeholder that was never "
+                "executed (a build older than xdemo 3.0.0: no episode_metadata/final_state); "
+                "Octo, OpenVLA and LeRobot train on it as a target: rebuild, e.g. "
+                f"{placeholders[0].episode_id}"
+            )
+            findings.append(Finding("physics.actions", name, "warning", summary, len(placeholders)))
         if not bad_eps and not last_bad:
             summary = (
                 f"stored = recomputed from joints on {stored.shape[0]} unclipped steps "
-                f"(max error {err.max():.1g} scaled); last step zero motion"
+                f"(max error {err.max():.1g} scaled)"
+                + ("" if placeholders else ", the last step's to the final pose")
             )
             findings.append(Finding("physics.actions", name, "info", summary, value))
     return findings + without_joints(ctx, "physics.actions")

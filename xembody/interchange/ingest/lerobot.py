@@ -209,6 +209,12 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
                 first = int(lr.column_array(data, "task_index", rows[:1])[0])
                 task_list = [tasks.get(first, "")]
             session_id = str(row.get("xembody/session_id", ""))
+            final_q = final_width = None
+            if ours and row.get(lr.FINAL_JOINT_STATE) is not None:  # export format 3
+                final_q = np.asarray(row[lr.FINAL_JOINT_STATE], dtype=np.float64)
+                final_q = final_q[: config.dof] if pooled else final_q
+                if gripper_width is not None and row.get(lr.FINAL_STATE) is not None:
+                    final_width = float(np.asarray(row[lr.FINAL_STATE], dtype=np.float64)[7])
             episode = SourceEpisode(
                 where=where,
                 joint_positions=q,
@@ -217,6 +223,8 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
                 fps=fps,
                 gripper_width=gripper_width,
                 gripper_command=command,
+                final_joint_positions=final_q,
+                final_gripper_width=final_width,
                 actions=actions,
                 reward=reward,
                 object_state=objects,

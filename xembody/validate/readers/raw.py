@@ -58,7 +58,12 @@ class RawReader:
     source: str = "raw"
 
     def read(self) -> LoadedDataset:
-        from xembody.collect.recording import list_recordings, read_episode, read_header
+        from xembody.collect.recording import (
+            executed_episode,
+            list_recordings,
+            read_episode,
+            read_header,
+        )
         from xembody.rlds.convert import convert_numeric, third_person_camera, wrist_camera
         from xembody.robots.registry import load_registry
 
@@ -76,7 +81,8 @@ class RawReader:
                 continue
             for episode_id in header.episode_ids:
                 try:
-                    ep = read_episode(path, episode_id, images=True, sim=False)
+                    # the steps a build stores (the pose after the last action known)
+                    ep = executed_episode(read_episode(path, episode_id, images=True, sim=False))
                     meta = ep.meta
                     config = registry.get(meta.robot)
                     converted = convert_numeric(config, ep) if config is not None else None
@@ -111,6 +117,7 @@ class RawReader:
                             "has_image": named["image"] is not None,
                             "has_wrist_image": named["wrist_image"] is not None,
                             "has_joint_state": ep.has_joints,
+                            "final_joint_state": ep.final_joint_positions,
                         },
                         state=None if converted is None else converted.state,
                         joint_state=ep.joint_positions if ep.has_joints else None,

@@ -5,14 +5,14 @@ docs/consumers.md), called by ``tools/lerobot_train_check.sh``::
 
     HF_HUB_OFFLINE=1 LEROBOT_VENV/bin/python tools/lerobot_dataset_check.py EXPORTS NAME [NAME ...]
 
-``EXPORTS/<NAME>`` are export directories. For each: ``LeRobotDatasetMetadata`` and
-``LeRobotDataset`` on the train split of ``meta/xembody.json`` with ACT-style
-``delta_timestamps``; checks the item keys and shapes against ``meta/info.json``, that
-``action_is_pad`` is true exactly past the episode end, that the last frame is ``next.done``, that
-no frame's ``action`` is the zero-motion placeholder (each episode's terminal step is in
-``meta/xembody_terminal.parquet``, one row per episode, at ``frame_index`` = the episode's length),
-that ``meta/stats.json`` has every numeric and image feature and no bool one, and that no
-``observation.*`` feature is bool. Then one
+``EXPORTS/<NAME>`` are default exports (``--split train``). For each: ``LeRobotDatasetMetadata``
+and ``LeRobotDataset`` of the whole directory with ACT-style ``delta_timestamps``; checks that it
+holds exactly the train episodes of ``meta/xembody.json`` (``info.json`` ``splits`` = ``train``),
+the item keys and shapes against ``meta/info.json``, that ``action_is_pad`` is true exactly past
+the episode end, that the last frame is ``next.done``, counts the zero-motion targets over every
+item's action chunk where ``action_is_pad`` is false (must be 0: every frame an executed motion,
+export format 3, no terminal sidecar), that ``meta/stats.json`` has every numeric and image
+feature and no bool one, and that no ``observation.*`` feature is bool. Then one
 ``MultiLeRobotDataset`` over all NAMEs (lerobot keeps the keys common to all of them). Prints one
 line per dataset; exits 1 on the first failed check.
 """
@@ -30,7 +30,11 @@ def check(root: Path, name: str) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
     info = json.loads((root / "meta/info.json").read_text())
-    splits = json.loads((root / "meta/xembody.json").read_text())["splits"]
+    xmeta = json.loads((root / "meta/xembody.json").read_text())
+    splits = xmeta["splits"]
+    assert xmeta["split"] == "train" and list(splits) == ["train"], f"{name}: not a train export"
+    assert xmeta["export_format"] == 3, f"{name}: export format {xmeta['export_format']}"
+    assert info["splits"] == {"train": f"0:{len(splits['train'])}"}, f"{name}: {info['splits']}"
     meta = LeRobotDatasetMetadata(name, root=root)
     features = info["features"]
     for key, spec in features.items():
@@ -40,7 +44,7 @@ def check(root: Path, name: str) -> None:
             assert spec["dtype"] != "bool", f"{name}: bool policy input {key}"
     horizon = 10
     delta = {"action": [i / meta.fps for i in range(horizon)]}
-    train = LeRobotDataset(name, root=root, episodes=splits["train"], delta_timestamps=delta)
+    train = LeRobotDataset(name, root=root, delta_timestamps=delta)  # what lerobot-train reads
     assert train.num_episodes == len(splits["train"]), f"{name}: train episodes"
     # the last frame of the first train episode: its action chunk runs past the episode end
     episodes = meta.episodes
@@ -54,7 +58,9 @@ def check(root: Path, name: str) -> None:
     assert bool(item["next.done"]), f"{name}: the last frame is not next.done"
     assert bool((item["action"][0, :6] != 0).any()), f"{name}: zero-motion action on the last frame"
     assert "is_action_pad" not in features, f"{name}: is_action_pad (an export before format 2)"
-    terminal = _terminal_steps(root, name, meta)
+    assert not (root / "meta/xembody_terminal.parquet").exists(), f"{name}: terminal sidecar"
+    placeholders, targets = _zero_motion_targets(train)
+    assert placeholders == 0, f"{name}: {placeholders} zero-motion targets in the action chunks"
     for key, spec in features.items():
         if key == "action" or key not in item or spec["dtype"] in ("string",):
             continue
@@ -74,29 +80,23 @@ def check(root: Path, name: str) -> None:
     print(
         f"{name}: LeRobotDataset ok: {meta.total_episodes} episodes, {meta.total_frames} frames, "
         f"{meta.fps} fps, train {train.num_episodes} episodes / {train.num_frames} frames, "
-        f"cameras: {cameras}, {len(meta.stats)} stats features, {terminal} terminal steps in "
-        "meta/xembody_terminal.parquet (frames = steps - 1 per episode)"
+        f"cameras: {cameras}, {len(meta.stats)} stats features; action chunks of {horizon}: "
+        f"{targets} unpadded targets, {placeholders} zero-motion (placeholder) targets"
     )
     print(f"  policy features: {' '.join(f'{k}={v}' for k, v in sorted(kinds.items()))}")
 
 
-def _terminal_steps(root: Path, name: str, meta: Any) -> int:
-    """Checks the frames against the sidecar of terminal steps; returns its row count."""
-    import numpy as np
-    import pyarrow.parquet as pq
-
-    episodes = meta.episodes
-    side = pq.read_table(root / "meta/xembody_terminal.parquet")
-    lengths = {int(e["episode_index"]): int(e["length"]) for e in episodes}
-    frames = dict(zip(side.column("episode_index").to_pylist(),
-                      side.column("frame_index").to_pylist(), strict=True))  # fmt: skip
-    assert frames == lengths, f"{name}: sidecar frame_index != episode length"
-    for path in sorted((root / "data").glob("chunk-*/file-*.parquet")):
-        column = pq.read_table(path, columns=["action"]).column("action").combine_chunks()
-        action = column.flatten().to_numpy().reshape(len(column), -1)
-        zero = np.all(action[:, :6] == 0, axis=1)
-        assert not zero.any(), f"{name}: {int(zero.sum())} zero-motion action targets in {path}"
-    return side.num_rows
+def _zero_motion_targets(dataset: Any) -> tuple[int, int]:
+    """``(zero-motion, all)`` action-chunk entries of ``dataset`` that are training targets
+    (``action_is_pad`` false): what ACT's and Diffusion's losses see."""
+    zero = total = 0
+    for i in range(len(dataset)):
+        item = dataset[i]
+        keep = ~item["action_is_pad"]
+        motion = item["action"][keep][:, :6]
+        total += int(keep.sum())
+        zero += int((motion.abs().max(dim=1).values == 0).sum())
+    return zero, total
 
 
 def main(argv: list[str]) -> int:

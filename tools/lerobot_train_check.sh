@@ -47,7 +47,8 @@ fi
 "$LEROBOT_VENV/bin/python" tools/lerobot_dataset_check.py "$WORK/export" $EXPORTS
 
 # ACT small enough for a CPU: resnet18 from scratch (no weight download), a 64-wide transformer,
-# 10-step action chunks; the train split's episodes from meta/xembody.json.
+# 10-step action chunks. The default export holds the train split only: no --dataset.episodes,
+# and lerobot-train must report exactly the train episodes of meta/xembody.json.
 ACT="--policy.type=act --policy.device=cpu --policy.push_to_hub=false
      --policy.pretrained_backbone_weights=null --policy.dim_model=64 --policy.n_heads=2
      --policy.dim_feedforward=128 --policy.n_encoder_layers=1 --policy.n_vae_encoder_layers=1
@@ -57,21 +58,23 @@ LOG_FREQ=$(( STEPS / 4 > 0 ? STEPS / 4 : 1 ))
 rows=()
 for name in $EXPORTS; do
     root="$WORK/export/$name"
-    episodes=$("$LEROBOT_VENV/bin/python" -c \
-        "import json,sys; print(json.load(open(sys.argv[1]))['splits']['train'])" \
-        "$root/meta/xembody.json" | tr -d ' ')
+    train_episodes=$("$LEROBOT_VENV/bin/python" -c \
+        "import json,sys; m=json.load(open(sys.argv[1])); assert m['split']=='train'; print(len(m['splits']['train']))" \
+        "$root/meta/xembody.json")
     out="$WORK/train/$name"
     rm -rf "$out"
     begin=$(date +%s)
     # shellcheck disable=SC2086
     "$LEROBOT_VENV/bin/lerobot-train" --dataset.repo_id="xdemo_$name" --dataset.root="$root" \
-        --dataset.episodes="$episodes" $ACT --steps="$STEPS" --batch_size="$BATCH" \
+        $ACT --steps="$STEPS" --batch_size="$BATCH" \
         --log_freq="$LOG_FREQ" --output_dir="$out" >"$WORK/train_$name.log" 2>&1 \
         || { echo "error: lerobot-train on $name failed, see $WORK/train_$name.log" >&2
              tail -20 "$WORK/train_$name.log" >&2; exit 1; }
     wall=$(( $(date +%s) - begin ))
     frames=$(grep -o "dataset.num_frames=[0-9]*" "$WORK/train_$name.log" | head -1 | cut -d= -f2)
     n_eps=$(grep -o "dataset.num_episodes=[0-9]*" "$WORK/train_$name.log" | head -1 | cut -d= -f2)
+    [ "$n_eps" = "$train_episodes" ] || { echo "error: $name: lerobot-train saw $n_eps episodes, \
+the train split has $train_episodes" >&2; exit 1; }
     losses=$(grep -o "step:[0-9KM]* .* loss:[0-9.]*" "$WORK/train_$name.log" \
         | sed -E 's/step:([0-9KM]*) .* loss:([0-9.]*)/\1=\2/')
     first=$(echo "$losses" | head -1)

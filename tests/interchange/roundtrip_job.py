@@ -146,7 +146,7 @@ def export_format_2(data_dir: Path, out: Path) -> None:
 
     def without_final(*args: Any, **kwargs: Any) -> Any:
         for ep in real(*args, **kwargs):
-            for key in ("final_state", "final_joint_state"):
+            for key in ("final_state", "final_joint_state", "final_object_state"):
                 ep.get("episode_metadata", {}).pop(key, None)
             yield ep
 

@@ -38,7 +38,39 @@ def register(subparsers: Any) -> None:
     )
     add_registry(p)
     p.set_defaults(handler=_lerobot)
+    m = add_command(
+        sub,
+        "minari",
+        "write xdemo/<config> as a local Minari dataset",
+        """Write a built xdemo/<config> as a local Minari dataset (Farama's offline-RL standard)
+        under --out: T+1 lowdim observations (state, joint_state, object_state), T executed
+        actions, rewards, terminations, truncations per episode. A per-robot config records its
+        Gymnasium environment (xembody/<Task>-<Robot>-v0), so dataset.recover_environment()
+        builds it. Read it back with MINARI_DATASETS_PATH=<out> minari.load_dataset(<id>).""",
+    )
+    m.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
+    m.add_argument("--out", required=True, help="Minari datasets directory (MINARI_DATASETS_PATH)")
+    add_data_dir(m)
+    m.add_argument(
+        "--split",
+        choices=("train", "val", "test", "all"),
+        default="train",
+        help="the episodes to write (default: train; the dataset id names it)",
+    )
+    m.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    m.set_defaults(handler=_minari)
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)
+
+
+def _minari(args: argparse.Namespace) -> int:
+    from xembody.interchange.minari_export import export_minari
+
+    summary = export_minari(
+        args.dataset, args.out, data_dir=args.data_dir, split=args.split, overwrite=args.overwrite
+    )
+    for line in summary.lines():
+        print(line)
+    return 0
 
 
 def _lerobot(args: argparse.Namespace) -> int:

@@ -22,6 +22,7 @@ Layout on disk::
             sim/model_xml     ()        string    MuJoCo model (a hard link when repeated in a file)
             final/joint_positions (dof,) float64  the joints after the last action (optional)
             final/gripper_qpos    (G,)   float64  the gripper joints after the last action
+            final/object_state    (K,)   float64  the task objects after it (optional)
             attrs: robot, task, seed, session, episode_id, success, terminated, instruction,
                    expert, xembody_version, control_hz, joint_names, start
 
@@ -197,7 +198,7 @@ class Episode:
     ``object_state  # (T, K)``, ``images[camera]  # (T, H, W, 3) uint8``, optional
     ``sim_qpos  # (T, nq)``, ``sim_qvel  # (T, nv)``, ``sim_model_xml``, and the pose the last
     action reached, ``final_joint_positions  # (dof,)`` with ``final_gripper_qpos  # (G,)``
-    (both or neither). ``source`` is the file an episode was read from ("" for one built in
+    (both or neither) and optionally ``final_object_state  # (K,)``. ``source`` is the file an episode was read from ("" for one built in
     memory). Validated on construction.
     """
 
@@ -216,6 +217,7 @@ class Episode:
     sim_model_xml: str | None = None
     final_joint_positions: np.ndarray | None = None
     final_gripper_qpos: np.ndarray | None = None
+    final_object_state: np.ndarray | None = None
     source: str = ""
     #: ``(T, 8)``: the common state of an end-effector-only episode (None: from the joints)
     state: np.ndarray | None = None
@@ -277,6 +279,12 @@ class Episode:
             _expect_shape(where, name, array, (1, width))
             expect_finite(where, name, array)
             object.__setattr__(self, name.replace("/", "_"), array[0])
+        if self.final_object_state is not None:
+            name = "final/object_state"
+            array = float_field(np.reshape(self.final_object_state, (1, -1)), 2, where, name)
+            _expect_shape(where, name, array, (1, self.object_state.shape[1]))
+            expect_finite(where, name, array)
+            object.__setattr__(self, "final_object_state", array[0])
 
     @property
     def has_final_pose(self) -> bool:
@@ -326,6 +334,7 @@ def executed_episode(episode: Episode) -> Episode:
         sim_qvel=None if episode.sim_qvel is None else episode.sim_qvel[:-1],
         final_joint_positions=episode.joint_positions[-1],
         final_gripper_qpos=episode.gripper_qpos[-1],
+        final_object_state=episode.object_state[-1],
         **cut,
     )
 
@@ -519,6 +528,8 @@ class RecordingWriter:
             final = group.create_group("final")
             final.create_dataset("joint_positions", data=episode.final_joint_positions)
             final.create_dataset("gripper_qpos", data=episode.final_gripper_qpos)
+            if episode.final_object_state is not None:
+                final.create_dataset("object_state", data=episode.final_object_state)
         for key in _META_ATTRS:
             value = getattr(meta, key)
             group.attrs[key] = list(value) if key == "joint_names" else value
@@ -678,13 +689,15 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
             sim_qvel = sim_group["qvel"][()] if "qvel" in sim_group else None
             if "model_xml" in sim_group:
                 model_xml = _text(sim_group["model_xml"][()])
-        final_q = final_grip = None
+        final_q = final_grip = final_objects = None
         if "final" in group:
             final = group["final"]
             for key in ("joint_positions", "gripper_qpos"):
                 if key not in final:
                     raise RecordingError(f"{where}, field 'final/{key}': missing")
             final_q, final_grip = final["joint_positions"][()], final["gripper_qpos"][()]
+            if "object_state" in final:
+                final_objects = final["object_state"][()]
         return Episode(
             meta=meta,
             images=frames,
@@ -693,6 +706,7 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
             sim_model_xml=model_xml,
             final_joint_positions=final_q,
             final_gripper_qpos=final_grip,
+            final_object_state=final_objects,
             source=str(path),
             state=state,
             **arrays,

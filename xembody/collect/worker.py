@@ -100,6 +100,7 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
             break
     # the pose the last action reached: its executed motion (no observation step of its own)
     final_q, final_grip = inner.joint_state(), inner.gripper_qpos()
+    final_objects = np.asarray(obs["object_state"], dtype=np.float64)
     T = len(q)
     meta = EpisodeMeta(
         robot=job.robot,
@@ -131,6 +132,7 @@ def record_episode(job: EpisodeJob, out: str, options: WorkerOptions) -> JobResu
         sim_model_xml=inner.model_xml() if options.record_sim_state else None,
         final_joint_positions=np.asarray(final_q, dtype=np.float64),
         final_gripper_qpos=np.asarray(final_grip, dtype=np.float64),
+        final_object_state=final_objects,
     )
     path = part_path(Path(out), job)
     writer = RecordingWriter(

@@ -244,6 +244,13 @@ def to_native(
         images={cam: frames[sample] for cam, frames in source.images.items()},
         final_joint_positions=final_q,
         final_gripper_qpos=final_gq,
+        final_object_state=(
+            source.final_object_state
+            if final_q is not None
+            and source.final_object_state is not None
+            and source.final_object_state.shape[0] == objects.shape[1]
+            else None
+        ),
         source=where,
     )
 

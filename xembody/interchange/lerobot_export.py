@@ -317,10 +317,13 @@ def export_lerobot(
             chunk, file = writer.write(columns)
             row = _episode_row(ep, episode_index, index, T, chunk, file, columns, features)
             if with_final:
-                row["xembody/final_state"] = np.asarray(info["final_state"], np.float32).tolist()
-                row["xembody/final_joint_state"] = np.asarray(
+                row[lr.FINAL_STATE] = np.asarray(info["final_state"], np.float32).tolist()
+                row[lr.FINAL_JOINT_STATE] = np.asarray(
                     info["final_joint_state"], np.float32
                 ).tolist()
+                row[lr.FINAL_OBJECT_STATE] = np.asarray(info["final_object_state"], np.float32)[
+                    : ep["obj_dim"]
+                ].tolist()
             for key, sampled in episode_images.items():
                 for stat, value in lr.image_stats(sampled, T).items():
                     row[f"stats/{key}/{stat}"] = value

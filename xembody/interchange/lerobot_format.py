@@ -26,7 +26,7 @@ the feature types. Only pyarrow and PIL are needed (no lerobot, no pandas).
 
 **Final pose (format 3).** Every step of an ``xdemo`` 3.0.0 episode is a frame (each action was
 executed from its frame's observation); the pose the last action reached is in the episodes
-table (:data:`FINAL_STATE`, :data:`FINAL_JOINT_STATE`).
+table (:data:`FINAL_STATE`, :data:`FINAL_JOINT_STATE`, :data:`FINAL_OBJECT_STATE`).
 
 **Terminal steps (format 2).** An ``xdemo`` episode older than 3.0.0 ends on an observation whose
 action is a zero-motion placeholder. A LeRobot frame's ``action`` is the action taken from that
@@ -68,6 +68,7 @@ EXPORT_FORMAT = 3
 #: Episodes-table columns of format 3: ``episode_metadata/final_state`` / ``final_joint_state``.
 FINAL_STATE = "xembody/final_state"
 FINAL_JOINT_STATE = "xembody/final_joint_state"
+FINAL_OBJECT_STATE = "xembody/final_object_state"
 #: Sidecar column: the last exported frame's own reward (``data/`` holds it plus the terminal's).
 LAST_FRAME_REWARD = "xembody/last_frame_reward"
 CHUNK_FILE_PATTERN = "chunk-{chunk_index:03d}/file-{file_index:03d}"
@@ -478,6 +479,7 @@ __all__ = [
     "EPISODES_PATH",
     "EXPORT_FORMAT",
     "FINAL_JOINT_STATE",
+    "FINAL_OBJECT_STATE",
     "FINAL_STATE",
     "INFO_PATH",
     "LAST_FRAME_REWARD",

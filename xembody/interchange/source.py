@@ -33,6 +33,7 @@ class SourceEpisode:
     ``instruction``/``session``: what the source says (``None``: it does not say).
     ``final_joint_positions  # (n,)`` (same columns as ``joint_positions``) with
     ``final_gripper_qpos  # (G,)`` or ``final_gripper_width``: the pose the last action reached,
+    ``final_object_state  # (K,)`` the objects then,
     where the source has it (``None``: the dataset stores the first ``T - 1`` steps,
     :func:`xembody.collect.recording.executed_episode`).
     """
@@ -59,6 +60,7 @@ class SourceEpisode:
     final_joint_positions: np.ndarray | None = None
     final_gripper_qpos: np.ndarray | None = None
     final_gripper_width: float | None = None
+    final_object_state: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         q = _floats(self.where, "joint_positions", self.joint_positions, 2)
@@ -108,6 +110,9 @@ class SourceEpisode:
                     f"joint_positions has {q.shape[1]}"
                 )
             object.__setattr__(self, "final_joint_positions", final[0])
+        if self.final_object_state is not None:
+            objects = _floats(self.where, "final_object_state", [self.final_object_state], 2)
+            object.__setattr__(self, "final_object_state", objects[0])
         if self.final_gripper_qpos is not None:
             grip = _floats(self.where, "final_gripper_qpos", [self.final_gripper_qpos], 2)
             object.__setattr__(self, "final_gripper_qpos", grip[0])

@@ -20,8 +20,8 @@ Version 3.0.0 (from 2.0.0), breaking:
 
 - **No placeholder action.** Every step's `action` is the motion executed from its observation.
   The last step's is the motion to the pose its action reached, stored as
-  `episode_metadata/final_state` (8-D state) and `episode_metadata/final_joint_state` (joints,
-  padded like `observation/joint_state`); 2.0.0 stored zero motion there (there was no next
+  `episode_metadata/final_state` (8-D state), `episode_metadata/final_joint_state` (joints,
+  padded like `observation/joint_state`) and `episode_metadata/final_object_state`; 2.0.0 stored zero motion there (there was no next
   pose), and Octo, OpenVLA and LeRobot read it as a training target. Recordings from `xembody
   collect` keep the pose the last action reached (recording format 2, `final/`). A recording or
   ingested source without it stores its first T-1 steps: observation T-1 becomes the final pose

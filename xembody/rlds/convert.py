@@ -272,6 +272,13 @@ def episode_example(
         joint_state[:, : config.dof] = episode.joint_positions
         assert episode.final_joint_positions is not None  # executed_episode: a final pose
         final_joint_state[: config.dof] = episode.final_joint_positions
+    # the objects after the last action; a source without them holds the last recorded ones
+    objects_after = (
+        episode.final_object_state
+        if episode.final_object_state is not None
+        else episode.object_state[-1]
+    )
+    final_object_state = _padded(np.reshape(objects_after, (1, -1)), 1, OBJECT_STATE_DIM)[0]
     raw_action = _padded(episode.raw_action, T, RAW_ACTION_DIM)
     object_state = _padded(episode.object_state, T, OBJECT_STATE_DIM)
     timestamps = np.asarray(episode.timestamps, dtype=np.float32)
@@ -330,6 +337,7 @@ def episode_example(
             "has_joint_state": episode.has_joints,
             "final_state": numeric.final_state,
             "final_joint_state": final_joint_state,
+            "final_object_state": final_object_state,
         },
     }
 

@@ -72,6 +72,9 @@ METADATA_DOCS: dict[str, str] = {
     "no camera frame was taken there); the last action is the motion to it",
     "episode_metadata/final_joint_state": "the joints the last step's action reached (float32, "
     "padded like observation/joint_state)",
+    "episode_metadata/final_object_state": "the task objects after the last step's action "
+    "(float32, padded like observation/object_state; the last recorded ones where the source "
+    "has none after it)",
     "episode_metadata/start": "how the robot was placed at reset: 'canonical' (IK to the task's "
     "start TCP pose) or 'native' (robosuite's initial joints)",
 }
@@ -198,6 +201,11 @@ def tfds_features(layout: FeatureLayout) -> Any:
             shape=(layout.joint_dim,),
             dtype=np.float32,
             doc=METADATA_DOCS["episode_metadata/final_joint_state"],
+        ),
+        "final_object_state": f.Tensor(
+            shape=(OBJECT_STATE_DIM,),
+            dtype=np.float32,
+            doc=METADATA_DOCS["episode_metadata/final_object_state"],
         ),
     }
     return f.FeaturesDict({"steps": f.Dataset(steps), "episode_metadata": f.FeaturesDict(metadata)})

@@ -147,6 +147,15 @@ def _common_kwargs(
     }
 
 
+def dataset_statistics_path(config: str, data_dir: str | os.PathLike[str]) -> str:
+    """The build's ``dataset_statistics.json`` of ``xdemo/<config>`` (what Octo's and OpenVLA's
+    ``make_dataset_from_rlds(dataset_statistics=...)`` take)."""
+    path = _version_dir(config, data_dir) / "dataset_statistics.json"
+    if not path.exists():
+        raise DatasetError(f"{path}: missing; build xdemo/{config} first (xembody build)")
+    return str(path)
+
+
 def _version_dir(config: str, data_dir: str | os.PathLike[str]) -> Path:
     from xembody.rlds.version import XDEMO_VERSION
 
@@ -260,6 +269,7 @@ __all__ = [
     "OXE_DATASET_CONFIG",
     "POS_QUAT",
     "build_cameras",
+    "dataset_statistics_path",
     "octo_dataset_kwargs",
     "openvla_dataset_kwargs",
     "oxe_dataset_config",

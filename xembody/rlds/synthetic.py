@@ -103,6 +103,7 @@ def synthetic_episode(
         sim_model_xml=f"<mujoco model='{config.name}'/>",
         final_joint_positions=q_final if final else None,
         final_gripper_qpos=gripper_qpos[-1] if final else None,
+        final_object_state=np.concatenate([q_final[:3] * 0.1, [1.0]]) if final else None,
     )
 
 

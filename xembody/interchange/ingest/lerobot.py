@@ -209,12 +209,14 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
                 first = int(lr.column_array(data, "task_index", rows[:1])[0])
                 task_list = [tasks.get(first, "")]
             session_id = str(row.get("xembody/session_id", ""))
-            final_q = final_width = None
+            final_q = final_width = final_objects = None
             if ours and row.get(lr.FINAL_JOINT_STATE) is not None:  # export format 3
                 final_q = np.asarray(row[lr.FINAL_JOINT_STATE], dtype=np.float64)
                 final_q = final_q[: config.dof] if pooled else final_q
                 if gripper_width is not None and row.get(lr.FINAL_STATE) is not None:
                     final_width = float(np.asarray(row[lr.FINAL_STATE], dtype=np.float64)[7])
+                if objects is not None and row.get(lr.FINAL_OBJECT_STATE) is not None:
+                    final_objects = np.asarray(row[lr.FINAL_OBJECT_STATE], dtype=np.float64)
             episode = SourceEpisode(
                 where=where,
                 joint_positions=q,
@@ -225,6 +227,7 @@ def read_lerobot(root: Path, config: RobotConfig) -> Iterator[SourceEpisode | Re
                 gripper_command=command,
                 final_joint_positions=final_q,
                 final_gripper_width=final_width,
+                final_object_state=final_objects,
                 actions=actions,
                 reward=reward,
                 object_state=objects,

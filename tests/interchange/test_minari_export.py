@@ -100,7 +100,7 @@ def test_recover_environment_is_the_xembody_env_with_the_datasets_spaces(
         env.close()
 
 
-def test_a_pooled_config_has_no_environment_and_bad_splits_are_refused(tmp_path: Path) -> None:
+def test_a_bad_split_is_refused(tmp_path: Path) -> None:
     from xembody.errors import DatasetError
     from xembody.interchange.minari_export import export_minari
 

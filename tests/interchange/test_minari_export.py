@@ -26,7 +26,7 @@ def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     options = WorkerOptions(cameras=(), failure_fraction=0.0)
     collect(
         CollectConfig(
-            tasks=("Lift",), robots=("panda",), episodes=2, sessions=2, workers=1,
+            tasks=("Lift",), robots=("panda",), episodes=3, sessions=3, workers=1,
             out=str(work / "raw"), options=options, seed=5,
         ),
         progress=False,
@@ -49,7 +49,7 @@ def test_load_dataset_reads_what_tfds_load_reads(exported: dict[str, Any]) -> No
         sampled = dataset.sample_episodes(len(episodes))
     finally:
         os.environ.pop("MINARI_DATASETS_PATH")
-    assert dataset.total_episodes == 4 == len(episodes)
+    assert dataset.total_episodes == 3 == len(episodes)
     by_steps = {}
     for ep in tfds.as_numpy(tfds.load("xdemo/panda", split="all", data_dir=str(work / "tfds"))):
         steps = list(ep["steps"])
@@ -57,7 +57,7 @@ def test_load_dataset_reads_what_tfds_load_reads(exported: dict[str, Any]) -> No
         state = np.stack([s["observation"]["state"] for s in steps] + [meta["final_state"]])
         action = np.stack([s["action"] for s in steps])
         by_steps[state.tobytes()[:64]] = (state, action, steps, meta)
-    assert len(by_steps) == 4
+    assert len(by_steps) == 3
     for ep in [*episodes, *sampled]:
         state, action, steps, meta = by_steps[ep.observations["state"].tobytes()[:64]]
         np.testing.assert_allclose(ep.observations["state"], state, atol=1e-6)

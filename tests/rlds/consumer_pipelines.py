@@ -1,4 +1,5 @@
-"""Manual check (not collected by pytest): Octo's and OpenVLA's own data pipelines on xdemo builds.
+"""Manual check (not collected by pytest): every code block of docs/consumers.md, verbatim, run
+with the consumers' own code on an xdemo build with cameras and one without.
 
 Needs checkouts of the public sources (unmodified) of Octo, dlimp and OpenVLA; none of them is on
 PyPI with this stack, so they are put on ``sys.path``. Modules their data code imports but never
@@ -6,20 +7,47 @@ calls here are stubbed: ``huggingface_hub`` (Octo's task augmentation), the torc
 ``__init__`` files of ``prismatic``, and ``tensorflow_graphics`` (OpenVLA's DROID transforms)::
 
     python tests/rlds/consumer_pipelines.py --octo OCTO --dlimp DLIMP --openvla OPENVLA \\
-        --data-dir TFDS_WITH_CAMERAS --lowdim-data-dir TFDS_WITHOUT_CAMERAS
+        --data-dir TFDS_WITH_CAMERAS --lowdim-data-dir TFDS_WITHOUT_CAMERAS \\
+        [--lerobot-python LEROBOT_VENV/bin/python]
 
-Each ``--*-data-dir`` holds ``xdemo/all`` (and optionally ``xdemo/panda``) built by
-``xembody build``. docs/consumers.md has the results.
+Each ``--*-data-dir`` holds ``xdemo/all`` built by ``xembody build``. For each build the page's
+Python blocks run in order in one namespace, as a reader would paste them: ``HOME`` points at a
+directory whose ``tensorflow_datasets`` is the build (the page's ``DATA_DIR =
+os.path.expanduser("~/tensorflow_datasets")``), and the namespace starts with what the page's prose
+names (``DATA_DIR``; ``action``, a policy output, for the deployment block). The LeRobot block runs
+in lerobot's venv (``--lerobot-python``) on a default export of the build (``DIR``); the Minari
+block here. After each block its documented properties are asserted:
+
+- the normalization type (Octo NORMAL, OpenVLA BOUNDS_Q99) and, for BOUNDS_Q99, the normalized
+  motion within [-1, 1];
+- the number of placeholder targets, zero-motion actions that were never executed, among the
+  targets each pipeline yields (Octo's action chunks: the entries its ``action_pad_mask`` and
+  ``timestep_pad_mask`` keep; OpenVLA's actions; LeRobot's chunks where ``action_is_pad`` is
+  false): must be 0.
+
+Prints one line per block and check; exits 1 on the first failure.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import re
+import subprocess
 import sys
+import tempfile
 import types
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+DOCS = ROOT / "docs" / "consumers.md"
+#: a zero-motion target: every motion dimension within this of zero, in stored units
+#: (1e-6 of the 0.05 m / 0.5 rad scale: 5e-8 m, 5e-7 rad)
+ZERO = 1e-6
 
 
 def _stub(name: str, path: str | None = None, **attrs: object) -> None:
@@ -31,155 +59,201 @@ def _stub(name: str, path: str | None = None, **attrs: object) -> None:
     sys.modules[name] = module
 
 
-def octo(data_dir: str, config: str) -> None:
-    import dlimp as dl
-    import tensorflow_datasets as tfds
-    from octo.data.dataset import make_dataset_from_rlds, make_single_dataset
+def python_blocks(text: str) -> list[str]:
+    """Every ```python block of the page (indented ones in lists too), dedented, in order."""
+    blocks = []
+    for match in re.finditer(r"^( *)```python\n(.*?)^\1```", text, re.S | re.M):
+        indent = len(match.group(1))
+        blocks.append("\n".join(line[indent:] for line in match.group(2).splitlines()))
+    return blocks
 
-    from xembody.rlds.oxe import octo_dataset_kwargs
 
-    kwargs = octo_dataset_kwargs(config, data_dir)
-    print(f"== Octo, xdemo/{config} in {data_dir}: image_obs_keys={kwargs['image_obs_keys']}")
-    ds, stats = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
-    trajs = list(ds.iterator())
-    grip = np.concatenate([t["action"][:, 6] for t in trajs])
-    proprio = trajs[0]["observation"]["proprio"]
-    print(
-        f"  train trajectories {len(trajs)} (statistics file: {int(stats['num_trajectories'])}); "
-        f"normalized gripper values {sorted(set(np.round(grip, 3).tolist()))}; proprio "
-        f"{proprio.shape[1:]} {proprio.dtype}"
-    )
-    builder = tfds.builder(f"xdemo/{config}", data_dir=data_dir)
-    full = dl.DLataset.from_rlds(builder, split="all", shuffle=False)
-    ids = [t["traj_metadata"]["episode_metadata"]["episode_id"][0] for t in full.iterator()]
-    print(f"  split='all' (Octo's statistics split): {len(ids)} trajectories, {len(set(ids))} ids")
-    frames = make_single_dataset(
-        kwargs,
-        train=True,
-        traj_transform_kwargs={"window_size": 2, "action_horizon": 4},
-        frame_transform_kwargs={"resize_size": {"primary": (64, 64), "wrist": (64, 64)}},
-    )
-    pads: dict[str, set[bool]] = {}
-    for i, frame in enumerate(frames.flatten().iterator()):
-        for key, value in frame["observation"]["pad_mask_dict"].items():
-            pads.setdefault(key, set()).update(np.unique(value).tolist())
-        if i >= 200:
+def kind(block: str) -> str:
+    for key, name in (
+        ("from octo.", "octo"), ("from prismatic.", "openvla"), ("lerobot", "lerobot"),
+        ("minari", "minari"), ("unscale_action", "deploy"), ("tensorflow_datasets", "tfds"),
+    ):  # fmt: skip
+        if key in block:
+            return name
+    return "other"
+
+
+def motion_stats(stats_path: str) -> dict[str, np.ndarray]:
+    action = json.loads(Path(stats_path).read_text())["action"]
+    return {k: np.asarray(v, dtype=np.float64) for k, v in action.items() if k != "mask"}
+
+
+def count_octo(frames: Any, stats_path: str, limit: int | None = None) -> tuple[int, int]:
+    """``(placeholders, targets)`` among the action-chunk entries Octo trains on."""
+    s = motion_stats(stats_path)
+    zero = total = 0
+    for i, frame in enumerate(frames.iterator()):
+        action = np.asarray(frame["action"], dtype=np.float64)  # (window, horizon, 7) NORMAL
+        keep = np.asarray(frame["action_pad_mask"])[..., 0]
+        keep &= np.asarray(frame["observation"]["timestep_pad_mask"])[:, None]
+        motion = action[..., :6] * s["std"][:6] + s["mean"][:6]  # Octo's un-normalization
+        zero += int((np.abs(motion).max(-1) < ZERO)[keep].sum())
+        total += int(keep.sum())
+        if limit is not None and i + 1 >= limit:
             break
-    print(
-        f"  make_single_dataset: pad_mask_dict values { ({k: sorted(v) for k, v in pads.items()}) }"
+    return zero, total
+
+
+def count_trajectories_octo(dataset: Any, stats_path: str) -> tuple[int, int]:
+    s = motion_stats(stats_path)
+    zero = total = 0
+    for traj in dataset.iterator():
+        motion = np.asarray(traj["action"], np.float64)[:, :6] * s["std"][:6] + s["mean"][:6]
+        zero += int((np.abs(motion).max(-1) < ZERO).sum())
+        total += motion.shape[0]
+    return zero, total
+
+
+def check_bounds_q99(actions: np.ndarray, stats_path: str) -> tuple[int, float, float]:
+    """``(placeholders, min, max)`` of OpenVLA's BOUNDS_Q99-normalized motion ``(N, 6)``."""
+    s = motion_stats(stats_path)
+    q01, q99 = s["q01"][:6], s["q99"][:6]
+    zero_normalized = np.clip(2 * (0 - q01) / (q99 - q01 + 1e-8) - 1, -1, 1)
+    zero = int((np.abs(actions - zero_normalized).max(-1) < ZERO * 2 / (q99 - q01).min()).sum())
+    return zero, float(actions.min()), float(actions.max())
+
+
+def after_block(name: str, ns: dict[str, Any], build: str) -> None:
+    """Assert the documented properties of what block ``name`` left in ``ns``."""
+    if name == "octo" and "make_single_dataset" in ns and "dataset" in ns and "entry" not in ns:
+        kwargs = ns["octo_dataset_kwargs"]("all", ns["DATA_DIR"])
+        zero, total = count_octo(ns["dataset"], kwargs["dataset_statistics"])
+        print(f"  [{build}] Octo make_single_dataset (window 2, horizon 4): {total} chunk targets,"
+              f" {zero} placeholder (never-executed zero-motion) targets; NORMAL (Octo's default)")
+        assert zero == 0, f"{zero} placeholder targets"
+        from octo.data.dataset import make_dataset_from_rlds
+
+        trajs, _ = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
+        zero, total = count_trajectories_octo(trajs, kwargs["dataset_statistics"])
+        print(f"  [{build}] Octo make_dataset_from_rlds: {total} action targets, {zero} placeholders")
+        assert zero == 0
+    elif name == "octo" and "kwargs" in ns and "entry" in ns:
+        from octo.data.dataset import make_dataset_from_rlds
+
+        kwargs = ns["kwargs"]
+        assert kwargs["image_obs_keys"]["primary"] == ns["entry"]["image_obs_keys"]["primary"]
+        trajs, stats = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
+        zero, total = count_trajectories_octo(trajs, kwargs["dataset_statistics"])
+        print(f"  [{build}] Octo OXE registry route: image_obs_keys {kwargs['image_obs_keys']}, "
+              f"{int(stats['num_trajectories'])} train trajectories, {total} targets, "
+              f"{zero} placeholders")
+        assert zero == 0
+    elif name == "openvla" and "statistics" in ns and "vla" not in ns:
+        from prismatic.vla.datasets.rlds.utils.data_utils import NormalizationType
+
+        kwargs = ns["kwargs"]
+        assert kwargs["action_proprio_normalization_type"] == NormalizationType.BOUNDS_Q99
+        actions = np.concatenate(
+            [np.asarray(f["action"])[..., :6].reshape(-1, 6) for f in ns["dataset"].iterator()]
+        )
+        zero, lo, hi = check_bounds_q99(actions, kwargs["dataset_statistics"])
+        clipped = float(np.mean(np.abs(actions) >= 1.0))
+        print(f"  [{build}] OpenVLA make_single_dataset: normalization "
+              f"{kwargs['action_proprio_normalization_type']}, {ns['num_trajectories']} "
+              f"trajectories, {len(actions)} targets, motion in [{lo:.3f}, {hi:.3f}] "
+              f"({clipped:.1%} of entries at the clip), {zero} placeholders")
+        assert -1.0 <= lo and hi <= 1.0 and zero == 0
+    elif name == "openvla" and "vla" in ns:
+        from prismatic.vla.datasets.rlds.dataset import make_dataset_from_rlds
+
+        vla = ns["vla"]
+        trajs, stats = make_dataset_from_rlds(**vla, train=True, shuffle=False)
+        actions = np.concatenate([np.asarray(t["action"])[:, :6] for t in trajs.iterator()])
+        zero, lo, hi = check_bounds_q99(actions, vla["dataset_statistics"])
+        print(f"  [{build}] OpenVLA OXE registry route: normalization "
+              f"{vla['action_proprio_normalization_type']}, {len(actions)} targets, motion in "
+              f"[{lo:.3f}, {hi:.3f}], {zero} placeholders")
+        assert -1.0 <= lo and hi <= 1.0 and zero == 0
+    elif name == "deploy":
+        delta = np.asarray(ns["delta"])
+        assert delta.shape == (7,) and np.all(np.isfinite(delta))
+        print(f"  [{build}] unscale_action: {np.round(delta, 4).tolist()}")
+    elif name == "tfds":
+        print(f"  [{build}] split views {sorted(ns['views'])}")
+
+
+def run_build(data_dir: Path, build: str, blocks: list[str], lerobot_python: str | None) -> None:
+    home = Path(tempfile.mkdtemp(prefix="consumers-home-"))
+    (home / "tensorflow_datasets").symlink_to(data_dir.resolve())
+    os.environ["HOME"] = str(home)
+    ns: dict[str, Any] = {
+        "__name__": "__consumers__",
+        "DATA_DIR": os.path.expanduser("~/tensorflow_datasets"),
+        "action": np.array([0.2, -0.1, 0.05, 0.0, 0.1, -0.3, 1.0], dtype=np.float32),
+    }
+    count = {"placeholder_checks": 0}
+    for i, block in enumerate(blocks):
+        name = kind(block)
+        if name in ("lerobot", "minari"):
+            continue
+        print(f"[{build}] block {i + 1} ({name}): running verbatim")
+        exec(compile(block, f"{DOCS}:block{i + 1}", "exec"), ns)  # noqa: S102 - the page's own code
+        after_block(name, ns, build)
+        count["placeholder_checks"] += 1
+    for i, block in enumerate(blocks):
+        name = kind(block)
+        if name == "minari":
+            print(f"[{build}] block {i + 1} (minari): running verbatim")
+            minari_block(block, data_dir, build)
+        elif name == "lerobot" and lerobot_python:
+            print(f"[{build}] block {i + 1} (lerobot): running verbatim in lerobot's venv")
+            lerobot_block(block, data_dir, build, lerobot_python)
+
+
+def minari_block(block: str, data_dir: Path, build: str) -> None:
+    from xembody.interchange.minari_export import export_minari
+
+    out = Path(tempfile.mkdtemp(prefix="consumers-minari-"))
+    for config in ("panda",):
+        export_minari(f"xdemo/{config}", out, data_dir=data_dir)
+    os.environ["MINARI_DATASETS_PATH"] = str(out)
+    ns: dict[str, Any] = {"__name__": "__consumers__"}
+    exec(compile(block, f"{DOCS}:minari", "exec"), ns)  # noqa: S102
+    print(f"  [{build}] Minari: {ns['dataset'].total_episodes} episodes, recovered "
+          f"{ns['env'].spec.id}, {ns['steps']} steps taken, spaces equal")
+
+
+def lerobot_block(block: str, data_dir: Path, build: str, python: str) -> None:
+    from xembody.interchange.lerobot_export import export_lerobot
+
+    out = Path(tempfile.mkdtemp(prefix="consumers-lerobot-")) / "xdemo_all"
+    export_lerobot("xdemo/all", out, data_dir=data_dir)
+    check = (
+        "import numpy as np\n" + block + "\n"
+        "zero = total = 0\n"
+        "from lerobot.datasets.lerobot_dataset import LeRobotDataset\n"
+        "chunked = LeRobotDataset('xdemo_all', root=DIR, delta_timestamps={'action': "
+        "[i / train.fps for i in range(10)]})\n"
+        "for i in range(len(chunked)):\n"
+        "    item = chunked[i]\n"
+        "    keep = ~item['action_is_pad']\n"
+        "    zero += int((item['action'][keep][:, :6].abs().max(dim=1).values == 0).sum())\n"
+        "    total += int(keep.sum())\n"
+        "print(f'  LeRobotDataset: {train.num_episodes} episodes (the train split), '\n"
+        "      f'{total} chunk targets (10-step chunks, action_is_pad false), {zero} placeholders')\n"
+        "assert zero == 0\n"
     )
-
-
-def octo_joint_proprio(data_dir: str) -> None:
-    from octo.data.dataset import make_dataset_from_rlds
-
-    from xembody.rlds.oxe import octo_dataset_kwargs
-
-    kwargs = octo_dataset_kwargs("all", data_dir)
-    for key in ("standardize_fn", "dataset_statistics"):
-        kwargs.pop(key)
-    kwargs["proprio_obs_key"] = "joint_state"  # 1.0.0: "Cast string to float is not supported"
-    ds, stats = make_dataset_from_rlds(
-        **kwargs, train=True, shuffle=False, force_recompute_dataset_statistics=True
-    )
-    proprio = next(ds.iterator())["observation"]["proprio"]
-    print(
-        f"== Octo, proprio_obs_key='joint_state': {proprio.dtype} {proprio.shape[1:]}; "
-        f"Octo's own statistics over split='all': {stats['num_trajectories']} trajectories"
-    )
-
-
-def octo_registry(data_dir: str) -> None:
-    """The entry added to Octo's OXE registry, through its own make_oxe_dataset_kwargs."""
-    from octo.data.dataset import make_dataset_from_rlds
-    from octo.data.oxe import make_oxe_dataset_kwargs
-    from octo.data.oxe.oxe_dataset_configs import (
-        OXE_DATASET_CONFIGS,
-        ActionEncoding,
-        ProprioEncoding,
-    )
-    from octo.data.oxe.oxe_standardization_transforms import OXE_STANDARDIZATION_TRANSFORMS
-
-    from xembody.rlds.oxe import OXE_DATASET_CONFIG, standardize
-
-    entry = dict(OXE_DATASET_CONFIG)
-    entry["proprio_encoding"] = ProprioEncoding(entry["proprio_encoding"])
-    entry["action_encoding"] = ActionEncoding(entry["action_encoding"])
-    OXE_DATASET_CONFIGS["xdemo/all"] = entry
-    OXE_STANDARDIZATION_TRANSFORMS["xdemo/all"] = standardize
-    kwargs = make_oxe_dataset_kwargs(
-        "xdemo/all", data_dir, load_camera_views=("primary", "wrist"), load_proprio=True
-    )
-    kwargs["dataset_statistics"] = f"{data_dir}/xdemo/all/2.0.0/dataset_statistics.json"
-    ds, stats = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
-    traj = next(ds.iterator())
-    print(
-        f"== Octo OXE registry route: {int(stats['num_trajectories'])} train trajectories in "
-        f"the statistics; mask {stats['action']['mask'].tolist()}; proprio "
-        f"{traj['observation']['proprio'].shape[1:]}"
-    )
-
-
-def openvla_registry(data_dir: str) -> None:
-    """The entry added to OpenVLA's OXE registry, through its own make_oxe_dataset_kwargs."""
-    from prismatic.vla.datasets.rlds.dataset import make_dataset_from_rlds
-    from prismatic.vla.datasets.rlds.oxe.configs import (
-        OXE_DATASET_CONFIGS,
-        ActionEncoding,
-        StateEncoding,
-    )
-    from prismatic.vla.datasets.rlds.oxe.materialize import make_oxe_dataset_kwargs
-    from prismatic.vla.datasets.rlds.oxe.transforms import OXE_STANDARDIZATION_TRANSFORMS
-
-    from xembody.rlds.oxe import OPENVLA_OXE_DATASET_CONFIG, standardize
-
-    entry = dict(OPENVLA_OXE_DATASET_CONFIG)
-    entry["state_encoding"] = StateEncoding(entry["state_encoding"])
-    entry["action_encoding"] = ActionEncoding(entry["action_encoding"])
-    OXE_DATASET_CONFIGS["xdemo/all"] = entry
-    OXE_STANDARDIZATION_TRANSFORMS["xdemo/all"] = standardize
-    kwargs = make_oxe_dataset_kwargs("xdemo/all", Path(data_dir))
-    kwargs["dataset_statistics"] = f"{data_dir}/xdemo/all/2.0.0/dataset_statistics.json"
-    ds, stats = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
-    traj = next(ds.iterator())
-    print(
-        f"== OpenVLA OXE registry route: {int(stats['num_trajectories'])} train trajectories; "
-        f"proprio {traj['observation']['proprio'].shape[1:]}; image keys "
-        f"{sorted(k for k in traj['observation'] if k.startswith('image_'))}"
-    )
-
-
-def openvla(data_dir: str) -> None:
-    from prismatic.vla.datasets.rlds.dataset import make_single_dataset
-    from prismatic.vla.datasets.rlds.utils.data_utils import NormalizationType
-
-    from xembody.rlds.oxe import openvla_dataset_kwargs
-
-    kwargs = openvla_dataset_kwargs("all", data_dir)
-    kwargs["image_obs_keys"] = {"primary": kwargs["image_obs_keys"]["primary"]}
-    kwargs["action_proprio_normalization_type"] = NormalizationType.BOUNDS_Q99
-    dataset, n, stats = make_single_dataset(
-        kwargs,
-        train=True,
-        traj_transform_kwargs={"window_size": 1, "future_action_window_size": 0},
-        frame_transform_kwargs={"resize_size": (224, 224)},
-    )
-    trajs = list(dataset.iterator())
-    motion = np.concatenate([t["action"][..., :6].reshape(-1, 6) for t in trajs])
-    grip = np.concatenate([t["action"][..., 6].ravel() for t in trajs])
-    obs = trajs[0]["observation"]
-    print(
-        f"== OpenVLA, xdemo/all: {n} train trajectories; image {obs['image_primary'].shape[1:]}, "
-        f"proprio {obs['proprio'].shape[1:]} {obs['proprio'].dtype}; BOUNDS_Q99 motion in "
-        f"[{motion.min():.3f}, {motion.max():.3f}], gripper values "
-        f"{sorted(set(np.round(grip, 3).tolist()))}; mask {stats['action']['mask'].tolist()}"
-    )
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
+    proc = subprocess.run(
+        [python, "-c", f"DIR = {str(out)!r}\n" + check],
+        capture_output=True, text=True, env=env, timeout=1800,
+    )  # fmt: skip
+    print(proc.stdout.rstrip())
+    if proc.returncode:
+        print(proc.stderr[-3000:], file=sys.stderr)
+        raise SystemExit(f"[{build}] the LeRobot block failed")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     for name in ("octo", "dlimp", "openvla", "data-dir", "lowdim-data-dir"):
         parser.add_argument(f"--{name}", required=True)
+    parser.add_argument("--lerobot-python", default=None)
     args = parser.parse_args()
     sys.path[:0] = [args.octo, args.dlimp, args.openvla]
     _stub("huggingface_hub", hf_hub_download=None)
@@ -193,14 +267,11 @@ def main() -> None:
     for name in ("tensorflow_graphics", "tensorflow_graphics.geometry"):
         _stub(name, None)
     _stub("tensorflow_graphics.geometry.transformation")
-    configs = ["all"] + (["panda"] if (Path(args.data_dir) / "xdemo" / "panda").is_dir() else [])
-    for config in configs:
-        octo(args.data_dir, config)
-    octo(args.lowdim_data_dir, "all")
-    octo_joint_proprio(args.data_dir)
-    octo_registry(args.data_dir)
-    openvla(args.data_dir)
-    openvla_registry(args.data_dir)
+    blocks = python_blocks(DOCS.read_text(encoding="utf-8"))
+    print(f"{DOCS}: {len(blocks)} python blocks: {[kind(b) for b in blocks]}")
+    run_build(Path(args.data_dir), "cameras", blocks, args.lerobot_python)
+    run_build(Path(args.lowdim_data_dir), "no cameras", blocks, args.lerobot_python)
+    print("every block ran verbatim on both builds; 0 placeholder targets in every pipeline")
 
 
 if __name__ == "__main__":

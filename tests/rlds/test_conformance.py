@@ -302,3 +302,97 @@ def test_lerobot_export_without_cameras(built: dict[str, Path], tmp_path: Path) 
         stats["observation.environment_state"]["mean"], env.mean(0), atol=1e-6
     )  # float64, as the export computes them (a float32 mean is off by ~1e-6)
     assert stats["action"]["count"] == [data.num_rows] == [summary.num_frames]
+
+
+def test_openvla_kwargs_normalize_with_bounds_q99_and_the_registry_entry_has_the_builds_cameras(
+    built: dict[str, Path],
+) -> None:
+    """docs/consumers.md: OpenVLA's kwargs give BOUNDS_Q99 (its default, NORMAL, sends the motion
+    to about +-11 std, which its ActionTokenizer clips), one camera; the OXE entry of a build
+    without cameras maps every camera to None (verbatim, no KeyError: 'image')."""
+    from xembody.rlds.oxe import (
+        OPENVLA_NORMALIZATION,
+        dataset_statistics_path,
+        openvla_dataset_kwargs,
+        oxe_registry_entry,
+    )
+
+    for key, primary in (("all", "image"), ("lowdim/all", None)):
+        data_dir = built[key].parents[2]
+        kwargs = openvla_dataset_kwargs("all", data_dir)
+        assert kwargs["action_proprio_normalization_type"] == OPENVLA_NORMALIZATION == "bounds_q99"
+        assert kwargs["image_obs_keys"] == {"primary": primary}
+        for consumer in ("octo", "openvla"):
+            entry = oxe_registry_entry("all", data_dir, consumer=consumer)
+            assert entry["image_obs_keys"]["primary"] == primary
+            assert entry["image_obs_keys"]["wrist"] == (primary and "wrist_image")
+        assert Path(dataset_statistics_path("all", data_dir)).is_file()
+        # BOUNDS_Q99 as OpenVLA computes it, on the train actions: motion in [-1, 1]
+        stats = json.loads(Path(kwargs["dataset_statistics"]).read_text())["action"]
+        q01, q99 = np.asarray(stats["q01"]), np.asarray(stats["q99"])
+        actions = np.concatenate([e["action"] for e in _numeric_episodes(built[key], "train")])
+        normalized = np.clip(2 * (actions - q01) / (q99 - q01 + 1e-8) - 1, -1, 1)[:, :6]
+        assert normalized.min() >= -1 and normalized.max() <= 1
+        inside = np.mean(np.abs(2 * (actions - q01) / (q99 - q01 + 1e-8) - 1)[:, :6] <= 1)
+        assert inside >= 0.9  # q01..q99: the clip touches the tails only
+
+
+def _numeric_episodes(version_dir: Path, split: str) -> list[dict[str, np.ndarray]]:
+    import tensorflow_datasets as tfds
+
+    builder = tfds.builder_from_directory(str(version_dir))
+    out = []
+    for ep in tfds.as_numpy(builder.as_dataset(split=split)):
+        out.append({"action": np.stack([s["action"] for s in ep["steps"]])})
+    return out
+
+
+def test_every_build_has_its_embodiment_card_and_the_exports_carry_it(
+    built: dict[str, Path], tmp_path: Path
+) -> None:
+    """embodiment.json (xembody.normalize.card's format) in every config's version directory,
+    naming the config, its robots and the build's cameras; the LeRobot export carries it."""
+    from xembody.interchange import lerobot_format as lr
+    from xembody.interchange.lerobot_export import export_lerobot
+    from xembody.normalize.card import CARD_FILE, load_card
+    from xembody.rlds.oxe import build_cameras
+
+    for key, robots in (("all", ROBOTS), ("panda", ("panda",)), ("lowdim/all", ROBOTS)):
+        card = load_card(built[key] / CARD_FILE)
+        assert card.name == f"xdemo/{key.rsplit('/', 1)[-1]}"
+        assert tuple(r.name for r in card.robots) == robots
+        assert tuple(card.cameras) == build_cameras(built[key])
+        assert all(len(r.urdf_sha256) == 64 for r in card.robots)
+    export_lerobot("xdemo/panda", tmp_path / "lr", data_dir=built["panda"].parents[2])
+    carried = (tmp_path / "lr" / lr.EMBODIMENT_PATH).read_bytes()
+    assert carried == (built["panda"] / CARD_FILE).read_bytes()
+
+
+def test_lerobot_export_writes_one_split_train_by_default(
+    built: dict[str, Path], tmp_path: Path
+) -> None:
+    """lerobot-train 0.4.4 trains on every episode of the directory: the default export holds
+    the train split only, and info.json splits says so; --split val/test/all on request."""
+    from xembody.interchange import lerobot_format as lr
+    from xembody.interchange.lerobot_export import export_lerobot
+
+    data_dir = built["lowdim/all"].parents[2]
+    counts = {s: len(_numeric_episodes(built["lowdim/all"], s)) for s in ("train", "val", "test")}
+    for split in ("train", "val", "test", "all"):
+        out = tmp_path / split
+        kwargs = {} if split == "train" else {"split": split}
+        summary = export_lerobot("xdemo/all", out, data_dir=data_dir, **kwargs)
+        info = json.loads((out / lr.INFO_PATH).read_text())
+        xmeta = json.loads((out / lr.XEMBODY_META_PATH).read_text())
+        assert xmeta["split"] == split
+        if split == "all":
+            n = sum(counts.values())
+            assert list(info["splits"]) == [s for s in ("train", "val", "test") if counts[s]]
+        else:
+            n = counts[split]
+            assert info["splits"] == {split: f"0:{n}"} and list(xmeta["splits"]) == [split]
+        assert summary.num_episodes == info["total_episodes"] == n
+        episodes = lr.read_parquet_dir(out, lr.EPISODES_DIR).to_pylist()
+        assert {e["xembody/split"] for e in episodes} == (
+            {s for s in counts if counts[s]} if split == "all" else {split}
+        )

@@ -23,6 +23,7 @@ Layout on disk::
             final/joint_positions (dof,) float64  the joints after the last action (optional)
             final/gripper_qpos    (G,)   float64  the gripper joints after the last action
             final/object_state    (K,)   float64  the task objects after it (optional)
+            final/state           (8,)   float64  end-effector-only episodes: the state after it
             attrs: robot, task, seed, session, episode_id, success, terminated, instruction,
                    expert, xembody_version, control_hz, joint_names, start
 
@@ -218,6 +219,8 @@ class Episode:
     final_joint_positions: np.ndarray | None = None
     final_gripper_qpos: np.ndarray | None = None
     final_object_state: np.ndarray | None = None
+    #: ``(8,)``: the state the last action reached, of an end-effector-only episode
+    final_state: np.ndarray | None = None
     source: str = ""
     #: ``(T, 8)``: the common state of an end-effector-only episode (None: from the joints)
     state: np.ndarray | None = None
@@ -279,6 +282,11 @@ class Episode:
             _expect_shape(where, name, array, (1, width))
             expect_finite(where, name, array)
             object.__setattr__(self, name.replace("/", "_"), array[0])
+        if self.final_state is not None:
+            array = float_field(np.reshape(self.final_state, (1, -1)), 2, where, "final/state")
+            _expect_shape(where, "final/state", array, (1, 8))
+            expect_finite(where, "final/state", array)
+            object.__setattr__(self, "final_state", array[0])
         if self.final_object_state is not None:
             name = "final/object_state"
             array = float_field(np.reshape(self.final_object_state, (1, -1)), 2, where, name)
@@ -332,9 +340,11 @@ def executed_episode(episode: Episode) -> Episode:
         images={camera: frames[:-1] for camera, frames in episode.images.items()},
         sim_qpos=None if episode.sim_qpos is None else episode.sim_qpos[:-1],
         sim_qvel=None if episode.sim_qvel is None else episode.sim_qvel[:-1],
+        state=None if episode.state is None else episode.state[:-1],
         final_joint_positions=episode.joint_positions[-1],
         final_gripper_qpos=episode.gripper_qpos[-1],
         final_object_state=episode.object_state[-1],
+        final_state=None if episode.state is None else episode.state[-1],
         **cut,
     )
 
@@ -530,6 +540,8 @@ class RecordingWriter:
             final.create_dataset("gripper_qpos", data=episode.final_gripper_qpos)
             if episode.final_object_state is not None:
                 final.create_dataset("object_state", data=episode.final_object_state)
+            if episode.final_state is not None:
+                final.create_dataset("state", data=episode.final_state)
         for key in _META_ATTRS:
             value = getattr(meta, key)
             group.attrs[key] = list(value) if key == "joint_names" else value
@@ -689,7 +701,7 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
             sim_qvel = sim_group["qvel"][()] if "qvel" in sim_group else None
             if "model_xml" in sim_group:
                 model_xml = _text(sim_group["model_xml"][()])
-        final_q = final_grip = final_objects = None
+        final_q = final_grip = final_objects = final_state = None
         if "final" in group:
             final = group["final"]
             for key in ("joint_positions", "gripper_qpos"):
@@ -698,6 +710,8 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
             final_q, final_grip = final["joint_positions"][()], final["gripper_qpos"][()]
             if "object_state" in final:
                 final_objects = final["object_state"][()]
+            if "state" in final:
+                final_state = final["state"][()]
         return Episode(
             meta=meta,
             images=frames,
@@ -707,6 +721,7 @@ def _read_group(f: Any, path: Path, episode_id: int, *, images: bool, sim: bool)
             final_joint_positions=final_q,
             final_gripper_qpos=final_grip,
             final_object_state=final_objects,
+            final_state=final_state,
             source=str(path),
             state=state,
             **arrays,

@@ -56,7 +56,8 @@ per-episode ``stats/<feature>/<stat>`` (images included: per-channel statistics 
 episode and session ids, success, terminated, split, dof, raw_action_dim, object_state_dim,
 has_image, has_wrist_image, has_joint_state, file_path) so :mod:`xembody.interchange.ingest` can restore native
 episodes; ``meta/xembody.json`` keeps the xdemo metadata (conventions, action bounds, source
-version), the split episode lists and ``export_format``.
+version), the split episode lists and ``export_format``; ``meta/embodiment.json`` is the build's
+embodiment card (:mod:`xembody.normalize.card`).
 
 Statistics (``meta/stats.json``, and per episode): over the exported frames only; every non-bool
 feature (LeRobot normalizes by feature; a bool one cannot be normalized). Zero padding is left
@@ -83,6 +84,7 @@ import numpy as np
 from xembody._atomic import replace_directory
 from xembody.errors import DatasetError
 from xembody.interchange import lerobot_format as lr
+from xembody.normalize.card import CARD_FILE as EMBODIMENT_CARD
 
 SPLIT_ORDER: tuple[str, ...] = ("train", "val", "test")
 #: LeRobot's environment-state feature (``OBS_ENV_STATE``): where ACT / Diffusion read it.
@@ -383,6 +385,9 @@ def export_lerobot(
         lr.write_json(tmp / lr.STATS_PATH, stats_all)
         lr.write_json(tmp / lr.XEMBODY_META_PATH, xembody_meta)
         lr.write_json(tmp / lr.INFO_PATH, info_json)
+        card = source / EMBODIMENT_CARD
+        if card.exists():  # the build's embodiment card, as it is
+            shutil.copy2(card, tmp / lr.EMBODIMENT_PATH)
         target.parent.mkdir(parents=True, exist_ok=True)
         replace_directory(tmp, target)  # the old export stays whole until the swap
     finally:

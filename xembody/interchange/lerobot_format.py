@@ -58,6 +58,8 @@ STATS_PATH = "meta/stats.json"
 TASKS_PATH = "meta/tasks.parquet"
 EPISODES_DIR = "meta/episodes"
 XEMBODY_META_PATH = "meta/xembody.json"
+#: The build's embodiment card (``embodiment.json``), carried by the export as it is.
+EMBODIMENT_PATH = "meta/embodiment.json"
 #: Each episode's terminal (observation-only) step of an xembody export (module docstring).
 TERMINAL_PATH = "meta/xembody_terminal.parquet"
 #: ``meta/xembody.json`` ``export_format``: 1 (every step a frame; implied when absent), 2 (the
@@ -476,6 +478,7 @@ __all__ = [
     "CODEBASE_VERSION",
     "DATA_PATH",
     "DEFAULT_FEATURES",
+    "EMBODIMENT_PATH",
     "EPISODES_PATH",
     "EXPORT_FORMAT",
     "FINAL_JOINT_STATE",

@@ -195,7 +195,8 @@ def export_minari(
     dof = max(int(m["dof"]) for m in meta)
     objects = max(int(m["object_state_dim"]) for m in meta)
     env_spec = None
-    observation_space = action_space = None
+    observation_space: Any = None
+    action_space: Any = None
     if len(robots) == 1 and len(tasks) == 1 and len(starts) == 1:
         import gymnasium
 
@@ -236,7 +237,9 @@ def export_minari(
                 "the executed motion; conventions in embodiment.json",
                 data_format="hdf5",
             )
-        card = source / "embodiment.json"
+        from xembody.normalize.card import CARD_FILE
+
+        card = source / CARD_FILE
         if card.exists():
             shutil.copy2(card, staging / name / "embodiment.json")
         target.parent.mkdir(parents=True, exist_ok=True)

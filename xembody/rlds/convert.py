@@ -133,11 +133,17 @@ def _convert_recorded(episode: Episode, rotation: str) -> ConvertedEpisode:
     scaler = ActionScaler(rotation=rotation)
     scaled = scaler.scale(episode.common_action * scaler.bounds)
     assert episode.state is not None  # the caller's test
+    if episode.final_state is None:
+        raise XEmbodyError(
+            f"{meta_where(episode)}, field 'final/state': an end-effector-only episode with "
+            "final/ needs the state its last action reached"
+        )
     return ConvertedEpisode(
         state=np.asarray(episode.state, dtype=np.float32),
         action=np.asarray(scaled.scaled, dtype=np.float32),
         clipped_count=scaled.clipped_count,
         outlier_count=scaled.outlier_count,
+        final_state=np.asarray(episode.final_state, dtype=np.float32),
     )
 
 

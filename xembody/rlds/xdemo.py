@@ -20,7 +20,8 @@ train order, which is read back from the written files.
 Beside the TFDS files each version directory gets ``dataset_statistics.json`` (the Octo/OpenVLA
 layout) and ``xembody_statistics.json`` (per embodiment and pooled), both over the train split
 (:mod:`xembody.rlds.statistics`), ``quarantine.json`` (episodes left out, with reasons) and
-``DATASET_CARD.md``; the statistics, action bounds, conventions and quarantine summary are also
+``DATASET_CARD.md`` and ``embodiment.json`` (the machine-readable embodiment card,
+:mod:`xembody.normalize.card`); the statistics, action bounds, conventions and quarantine summary are also
 in ``DatasetInfo.metadata``.
 
 This module imports TensorFlow Datasets at import time; ``xembody.rlds`` does not import it eagerly.
@@ -420,6 +421,21 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         self.info.metadata["split_views"] = views  # TFDS writes metadata.json after this method
         self.views = views
         layout = self._resolve_layout()
+        from xembody.normalize.card import CARD_FILE as EMBODIMENT_FILE
+        from xembody.normalize.card import write_card, xdemo_card
+
+        config = self.xdemo_config
+        registry = load_registry()
+        present = {ep.embodiment for ep in plan.episodes.values()}
+        write_card(
+            xdemo_card(
+                [registry[name] for name in config.embodiments if name in present],
+                f"xdemo/{config.name}",
+                cameras=layout.cameras,
+                pooled=config.pooled,
+            ),
+            target / EMBODIMENT_FILE,
+        )
         atomic_write_text(
             target / CARD_FILE,
             dataset_card(

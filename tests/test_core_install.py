@@ -65,10 +65,8 @@ print(json.dumps({
 """
 
 
-@pytest.fixture(scope="module")
-def core_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A venv holding xembody's core dependencies only (no extras)."""
-    base = tmp_path_factory.mktemp("core")
+def make_venv(base: Path, *requirements: str) -> Path:
+    """A venv under ``base`` with xembody's core (a copy of this tree) and ``requirements``."""
     source = base / "source"
     shutil.copytree(ROOT / "xembody", source / "xembody",
                     ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
@@ -78,11 +76,17 @@ def core_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     pip = subprocess.run(
         [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet",
-         "-c", str(ROOT / "constraints.txt"), str(source)],
+         "-c", str(ROOT / "constraints.txt"), str(source), *requirements],
         capture_output=True, text=True, timeout=1200,
     )  # fmt: skip
     assert pip.returncode == 0, pip.stderr[-4000:]
     return venv
+
+
+@pytest.fixture(scope="module")
+def core_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A venv holding xembody's core dependencies only (no extras)."""
+    return make_venv(tmp_path_factory.mktemp("core"))
 
 
 def test_the_core_without_extras_registers_normalizes_ingests_validates(
@@ -119,3 +123,61 @@ def test_the_core_without_extras_registers_normalizes_ingests_validates(
     assert code == 0, text
     report = json.loads((tmp_path / "validate.json").read_text(encoding="utf-8"))
     assert report["ok"] is True, text
+
+
+#: Runs in a venv with the core and TensorFlow only (a training environment beside Octo or
+#: OpenVLA): the kwargs of a build's version directory and ``standardize`` on a trajectory.
+OXE_SCRIPT = """
+import importlib.util, json, sys
+from pathlib import Path
+
+import numpy as np
+import tensorflow as tf
+
+from xembody.rlds.oxe import (
+    octo_dataset_kwargs, openvla_dataset_kwargs, oxe_registry_entry, standardize, unscale_action,
+)
+
+data = Path(sys.argv[1])
+octo = octo_dataset_kwargs("all", data)
+vla = openvla_dataset_kwargs("all", data)
+traj = {"observation": {"state": tf.zeros((3, 8), tf.float64)}, "action": tf.ones((3, 7))}
+out = standardize(traj)
+print(json.dumps({
+    "octo_images": octo["image_obs_keys"], "vla_norm": vla["action_proprio_normalization_type"],
+    "entry": oxe_registry_entry("all", data)["image_obs_keys"],
+    "proprio": [str(out["observation"]["proprio"].dtype.name), out["observation"]["proprio"].shape[1]],
+    "unscaled": unscale_action(np.ones(7)).tolist(),
+    "installed": [m for m in sys.argv[2].split(",") if importlib.util.find_spec(m)],
+}))
+"""
+
+
+def test_the_oxe_config_needs_only_tensorflow_and_the_core(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> None:
+    """docs/consumers.md, "Light install": ``xembody.rlds.oxe`` in a venv with the core and
+    ``tensorflow-cpu`` (the pinned one) only, no TFDS, simulator, torch, h5py or pyarrow."""
+    from xembody.rlds.version import XDEMO_VERSION
+
+    base = tmp_path_factory.mktemp("oxe")
+    venv = make_venv(base, "tensorflow-cpu")
+    version_dir = base / "data" / "xdemo" / "all" / XDEMO_VERSION
+    version_dir.mkdir(parents=True)
+    (version_dir / "metadata.json").write_text(json.dumps({"cameras": []}), encoding="utf-8")
+    (version_dir / "dataset_statistics.json").write_text("{}", encoding="utf-8")
+    heavy = ("tensorflow_datasets", "mujoco", "robosuite", "gymnasium", "torch", "pyarrow",
+             "cv2", "matplotlib", "minari")  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    proc = subprocess.run(
+        [str(venv / "bin" / "python"), "-c", textwrap.dedent(OXE_SCRIPT), str(base / "data"),
+         ",".join(heavy)],
+        capture_output=True, text=True, cwd=base, env=env, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["installed"] == [], f"heavy packages in the training venv: {out['installed']}"
+    assert out["octo_images"] == {"primary": None, "secondary": None, "wrist": None}
+    assert out["entry"] == out["octo_images"] and out["vla_norm"] == "bounds_q99"
+    assert out["proprio"] == ["float32", 8]
+    assert out["unscaled"] == [0.05, 0.05, 0.05, 0.5, 0.5, 0.5, 1.0]

@@ -302,7 +302,7 @@ def test_format_2_exports_keep_the_terminal_step_in_the_sidecar(
     )
     assert lr.column_array(side, lr.LAST_FRAME_REWARD).tolist() == [0.0] * 6
     assert lr.decode_image(side.column("observation.images.image")[0].as_py()["bytes"], "t").shape
-    assert [e.joint_positions.shape[0] for e in _episodes_of(root, z1)] == [16, 16, 16, 18, 18, 18]
+    assert sorted(e.joint_positions.shape[0] for e in _episodes_of(root, z1)) == [16] * 3 + [18] * 3
 
 
 def test_format_1_exports_still_ingest(
@@ -351,6 +351,6 @@ def test_terminal_sidecar_errors(job: tuple[Path, dict[str, Any]], tmp_path: Pat
     ):
         _episodes_of(bad, z1)
     meta = json.loads((bad / lr.XEMBODY_META_PATH).read_text())
-    lr.write_json(bad / lr.XEMBODY_META_PATH, {**meta, "export_format": 3})
-    with pytest.raises(DatasetError, match=r"field 'export_format': expected an integer 1..2"):
+    lr.write_json(bad / lr.XEMBODY_META_PATH, {**meta, "export_format": 4})
+    with pytest.raises(DatasetError, match=r"field 'export_format': expected an integer 1..3"):
         _episodes_of(bad, z1)

@@ -45,9 +45,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs" / "consumers.md"
-#: a zero-motion target: every motion dimension within this of zero, in stored units
-#: (1e-6 of the 0.05 m / 0.5 rad scale: 5e-8 m, 5e-7 rad)
-ZERO = 1e-6
+#: A placeholder target is the stored zero motion (exactly 0.0 in all six motion dimensions, what
+#: xdemo 2.0.0 wrote on every last step) after the pipeline's own normalization: it is found by
+#: exact equality with zero normalized by the same TensorFlow float32 ops. The smallest real
+#: (executed) motion of a collected Lift build is about 4e-7 of the scale, which normalizes to
+#: values several float32 steps away from that, so no executed motion is counted.
 
 
 def _stub(name: str, path: str | None = None, **attrs: object) -> None:
@@ -83,16 +85,35 @@ def motion_stats(stats_path: str) -> dict[str, np.ndarray]:
     return {k: np.asarray(v, dtype=np.float64) for k, v in action.items() if k != "mask"}
 
 
+def normalized_zero(stats_path: str, kind: str) -> np.ndarray:
+    """Zero motion as Octo's NORMAL / OpenVLA's BOUNDS_Q99 normalization writes it (float32)."""
+    import tensorflow as tf
+
+    s = motion_stats(stats_path)
+    x = tf.zeros(7, tf.float32)
+    if kind == "normal":
+        z = (x - s["mean"].astype(np.float32)) / (s["std"].astype(np.float32) + 1e-8)
+    else:
+        low, high = s["q01"].astype(np.float32), s["q99"].astype(np.float32)
+        z = tf.clip_by_value(2 * (x - low) / (high - low + 1e-8) - 1, -1, 1)
+    return np.asarray(z)[:6]
+
+
+def is_placeholder(motion: np.ndarray, zero: np.ndarray) -> np.ndarray:
+    """``(...,)`` bool: the normalized motion ``(..., 6)`` is the stored zero motion, exactly."""
+    return np.all(motion.astype(np.float32) == zero, axis=-1)
+
+
 def count_octo(frames: Any, stats_path: str, limit: int | None = None) -> tuple[int, int]:
     """``(placeholders, targets)`` among the action-chunk entries Octo trains on."""
-    s = motion_stats(stats_path)
+    z0 = normalized_zero(stats_path, "normal")
     zero = total = 0
     for i, frame in enumerate(frames.iterator()):
-        action = np.asarray(frame["action"], dtype=np.float64)  # (window, horizon, 7) NORMAL
-        keep = np.asarray(frame["action_pad_mask"])[..., 0]
-        keep &= np.asarray(frame["observation"]["timestep_pad_mask"])[:, None]
-        motion = action[..., :6] * s["std"][:6] + s["mean"][:6]  # Octo's un-normalization
-        zero += int((np.abs(motion).max(-1) < ZERO)[keep].sum())
+        # a trajectory: action (T, window, horizon, 7), NORMAL-normalized
+        action = np.asarray(frame["action"], dtype=np.float64)
+        keep = np.array(frame["action_pad_mask"])[..., 0]
+        keep = keep & np.array(frame["observation"]["timestep_pad_mask"])[..., None]
+        zero += int(is_placeholder(action[..., :6], z0)[keep].sum())
         total += int(keep.sum())
         if limit is not None and i + 1 >= limit:
             break
@@ -100,22 +121,34 @@ def count_octo(frames: Any, stats_path: str, limit: int | None = None) -> tuple[
 
 
 def count_trajectories_octo(dataset: Any, stats_path: str) -> tuple[int, int]:
-    s = motion_stats(stats_path)
+    z0 = normalized_zero(stats_path, "normal")
     zero = total = 0
     for traj in dataset.iterator():
-        motion = np.asarray(traj["action"], np.float64)[:, :6] * s["std"][:6] + s["mean"][:6]
-        zero += int((np.abs(motion).max(-1) < ZERO).sum())
+        motion = np.asarray(traj["action"])[:, :6]
+        zero += int(is_placeholder(motion, z0).sum())
         total += motion.shape[0]
     return zero, total
 
 
 def check_bounds_q99(actions: np.ndarray, stats_path: str) -> tuple[int, float, float]:
     """``(placeholders, min, max)`` of OpenVLA's BOUNDS_Q99-normalized motion ``(N, 6)``."""
-    s = motion_stats(stats_path)
-    q01, q99 = s["q01"][:6], s["q99"][:6]
-    zero_normalized = np.clip(2 * (0 - q01) / (q99 - q01 + 1e-8) - 1, -1, 1)
-    zero = int((np.abs(actions - zero_normalized).max(-1) < ZERO * 2 / (q99 - q01).min()).sum())
+    zero = int(is_placeholder(actions, normalized_zero(stats_path, "bounds_q99")).sum())
     return zero, float(actions.min()), float(actions.max())
+
+
+def zero_last_motion(trajectory: dict[str, Any]) -> dict[str, Any]:
+    """xembody's ``standardize`` with the last step's motion set to zero, as xdemo 2.0.0 stored
+    it: the positive control of the placeholder count."""
+    import tensorflow as tf
+
+    from xembody.rlds.oxe import standardize
+
+    out = standardize(trajectory)
+    action = out["action"]
+    last = tf.one_hot(tf.shape(action)[0] - 1, tf.shape(action)[0], dtype=tf.bool)[:, None]
+    motion = tf.constant([True] * 6 + [False])[None, :]
+    out["action"] = tf.where(last & motion, tf.zeros_like(action), action)
+    return out
 
 
 def after_block(name: str, ns: dict[str, Any], build: str) -> None:
@@ -123,14 +156,31 @@ def after_block(name: str, ns: dict[str, Any], build: str) -> None:
     if name == "octo" and "make_single_dataset" in ns and "dataset" in ns and "entry" not in ns:
         kwargs = ns["octo_dataset_kwargs"]("all", ns["DATA_DIR"])
         zero, total = count_octo(ns["dataset"], kwargs["dataset_statistics"])
-        print(f"  [{build}] Octo make_single_dataset (window 2, horizon 4): {total} chunk targets,"
-              f" {zero} placeholder (never-executed zero-motion) targets; NORMAL (Octo's default)")
+        print(
+            f"  [{build}] Octo make_single_dataset (window 2, horizon 4): {total} chunk targets,"
+            f" {zero} placeholder (never-executed zero-motion) targets; NORMAL (Octo's default)"
+        )
         assert zero == 0, f"{zero} placeholder targets"
-        from octo.data.dataset import make_dataset_from_rlds
+        from octo.data.dataset import make_dataset_from_rlds, make_single_dataset
+
+        control = dict(kwargs, standardize_fn={"module": "__main__", "name": "zero_last_motion",
+                                               "args": (), "kwargs": {}})  # fmt: skip
+        frames = make_single_dataset(
+            control, train=True, traj_transform_kwargs={"window_size": 2, "action_horizon": 4},
+            frame_transform_kwargs={"resize_size": {"primary": (64, 64), "wrist": (64, 64)}},
+        )  # fmt: skip
+        seen, total = count_octo(frames, kwargs["dataset_statistics"])
+        print(
+            f"  [{build}] positive control, the last motion zeroed as 2.0.0 stored it: {seen} "
+            f"placeholder targets of {total} (the same count)"
+        )
+        assert seen > 0
 
         trajs, _ = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
         zero, total = count_trajectories_octo(trajs, kwargs["dataset_statistics"])
-        print(f"  [{build}] Octo make_dataset_from_rlds: {total} action targets, {zero} placeholders")
+        print(
+            f"  [{build}] Octo make_dataset_from_rlds: {total} action targets, {zero} placeholders"
+        )
         assert zero == 0
     elif name == "octo" and "kwargs" in ns and "entry" in ns:
         from octo.data.dataset import make_dataset_from_rlds
@@ -139,9 +189,11 @@ def after_block(name: str, ns: dict[str, Any], build: str) -> None:
         assert kwargs["image_obs_keys"]["primary"] == ns["entry"]["image_obs_keys"]["primary"]
         trajs, stats = make_dataset_from_rlds(**kwargs, train=True, shuffle=False)
         zero, total = count_trajectories_octo(trajs, kwargs["dataset_statistics"])
-        print(f"  [{build}] Octo OXE registry route: image_obs_keys {kwargs['image_obs_keys']}, "
-              f"{int(stats['num_trajectories'])} train trajectories, {total} targets, "
-              f"{zero} placeholders")
+        print(
+            f"  [{build}] Octo OXE registry route: image_obs_keys {kwargs['image_obs_keys']}, "
+            f"{int(stats['num_trajectories'])} train trajectories, {total} targets, "
+            f"{zero} placeholders"
+        )
         assert zero == 0
     elif name == "openvla" and "statistics" in ns and "vla" not in ns:
         from prismatic.vla.datasets.rlds.utils.data_utils import NormalizationType
@@ -153,11 +205,13 @@ def after_block(name: str, ns: dict[str, Any], build: str) -> None:
         )
         zero, lo, hi = check_bounds_q99(actions, kwargs["dataset_statistics"])
         clipped = float(np.mean(np.abs(actions) >= 1.0))
-        print(f"  [{build}] OpenVLA make_single_dataset: normalization "
-              f"{kwargs['action_proprio_normalization_type']}, {ns['num_trajectories']} "
-              f"trajectories, {len(actions)} targets, motion in [{lo:.3f}, {hi:.3f}] "
-              f"({clipped:.1%} of entries at the clip), {zero} placeholders")
-        assert -1.0 <= lo and hi <= 1.0 and zero == 0
+        print(
+            f"  [{build}] OpenVLA make_single_dataset: normalization "
+            f"{kwargs['action_proprio_normalization_type']}, {ns['num_trajectories']} "
+            f"trajectories, {len(actions)} targets, motion in [{lo:.3f}, {hi:.3f}] "
+            f"({clipped:.1%} of entries at the clip), {zero} placeholders"
+        )
+        assert lo >= -1.0 and hi <= 1.0 and zero == 0
     elif name == "openvla" and "vla" in ns:
         from prismatic.vla.datasets.rlds.dataset import make_dataset_from_rlds
 
@@ -165,10 +219,12 @@ def after_block(name: str, ns: dict[str, Any], build: str) -> None:
         trajs, stats = make_dataset_from_rlds(**vla, train=True, shuffle=False)
         actions = np.concatenate([np.asarray(t["action"])[:, :6] for t in trajs.iterator()])
         zero, lo, hi = check_bounds_q99(actions, vla["dataset_statistics"])
-        print(f"  [{build}] OpenVLA OXE registry route: normalization "
-              f"{vla['action_proprio_normalization_type']}, {len(actions)} targets, motion in "
-              f"[{lo:.3f}, {hi:.3f}], {zero} placeholders")
-        assert -1.0 <= lo and hi <= 1.0 and zero == 0
+        print(
+            f"  [{build}] OpenVLA OXE registry route: normalization "
+            f"{vla['action_proprio_normalization_type']}, {len(actions)} targets, motion in "
+            f"[{lo:.3f}, {hi:.3f}], {zero} placeholders"
+        )
+        assert lo >= -1.0 and hi <= 1.0 and zero == 0
     elif name == "deploy":
         delta = np.asarray(ns["delta"])
         assert delta.shape == (7,) and np.all(np.isfinite(delta))
@@ -192,7 +248,7 @@ def run_build(data_dir: Path, build: str, blocks: list[str], lerobot_python: str
         if name in ("lerobot", "minari"):
             continue
         print(f"[{build}] block {i + 1} ({name}): running verbatim")
-        exec(compile(block, f"{DOCS}:block{i + 1}", "exec"), ns)  # noqa: S102 - the page's own code
+        exec(compile(block, f"{DOCS}:block{i + 1}", "exec"), ns)
         after_block(name, ns, build)
         count["placeholder_checks"] += 1
     for i, block in enumerate(blocks):
@@ -206,16 +262,18 @@ def run_build(data_dir: Path, build: str, blocks: list[str], lerobot_python: str
 
 
 def minari_block(block: str, data_dir: Path, build: str) -> None:
-    from xembody.interchange.minari_export import export_minari
+    from xembody.rlds.minari_export import export_minari
 
     out = Path(tempfile.mkdtemp(prefix="consumers-minari-"))
     for config in ("panda",):
         export_minari(f"xdemo/{config}", out, data_dir=data_dir)
     os.environ["MINARI_DATASETS_PATH"] = str(out)
     ns: dict[str, Any] = {"__name__": "__consumers__"}
-    exec(compile(block, f"{DOCS}:minari", "exec"), ns)  # noqa: S102
-    print(f"  [{build}] Minari: {ns['dataset'].total_episodes} episodes, recovered "
-          f"{ns['env'].spec.id}, {ns['steps']} steps taken, spaces equal")
+    exec(compile(block, f"{DOCS}:minari", "exec"), ns)
+    print(
+        f"  [{build}] Minari: {ns['dataset'].total_episodes} episodes, recovered "
+        f"{ns['env'].spec.id}, {ns['steps']} steps taken, spaces equal"
+    )
 
 
 def lerobot_block(block: str, data_dir: Path, build: str, python: str) -> None:

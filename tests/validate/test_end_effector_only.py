@@ -123,7 +123,10 @@ def test_build_stores_the_recorded_state_and_marks_the_joints_absent(
                 int(key[3].split("_")[1]),
             )
             assert recorded.state is not None
-            np.testing.assert_allclose(state, recorded.state.astype(np.float32), atol=0)
+            # no pose after the last action: the first T-1 steps (executed_episode), the last
+            # recorded state as episode_metadata/final_state
+            np.testing.assert_allclose(state, recorded.state[:-1].astype(np.float32), atol=0)
+            np.testing.assert_allclose(meta["final_state"], recorded.state[-1].astype(np.float32))
         else:
             assert meta["has_joint_state"] and mask.any()
     assert seen == {"panda": 4, "ur5e": 4}

@@ -63,7 +63,7 @@ def register(subparsers: Any) -> None:
 
 
 def _minari(args: argparse.Namespace) -> int:
-    from xembody.interchange.minari_export import export_minari
+    from xembody.rlds.minari_export import export_minari
 
     summary = export_minari(
         args.dataset, args.out, data_dir=args.data_dir, split=args.split, overwrite=args.overwrite

@@ -206,9 +206,9 @@ def export_lerobot(
         raise DatasetError(f"{source}: no {'/'.join(wanted)} split to export (splits: {found})")
 
     episodes: list[dict[str, Any]] = []
-    for split in splits:
-        for ep in _episodes(builder, split, images=False):
-            ep["split"] = split
+    for name in splits:
+        for ep in _episodes(builder, name, images=False):
+            ep["split"] = name
             episodes.append(ep)
     if not episodes:
         raise DatasetError(f"{source}: the dataset has no episodes")
@@ -279,7 +279,7 @@ def export_lerobot(
     writer = lr.FrameFileWriter(tmp, features, lr.DATA_FILES_SIZE_IN_MB)
     try:
         index = 0
-        pixels = (p for split in splits for p in _episodes(builder, split, images=True))
+        pixels = (p for name in splits for p in _episodes(builder, name, images=True))
         for episode_index, (ep, frames) in enumerate(zip(episodes, pixels, strict=True)):
             info = ep["episode_metadata"]
             if frames["episode_id"] != info["episode_id"]:
@@ -343,10 +343,10 @@ def export_lerobot(
                 np.stack(image_samples[camera]), index
             )
         split_ranges: dict[str, str] = {}
-        for split in splits:
-            ids = [i for i, e in enumerate(episodes) if e["split"] == split]
+        for name in splits:
+            ids = [i for i, e in enumerate(episodes) if e["split"] == name]
             if ids:
-                split_ranges[split] = f"{ids[0]}:{ids[-1] + 1}"
+                split_ranges[name] = f"{ids[0]}:{ids[-1] + 1}"
         embodiments = sorted({r["xembody/embodiment"] for r in rows})
         info_json = {
             "codebase_version": lr.CODEBASE_VERSION,
@@ -372,8 +372,7 @@ def export_lerobot(
             "pooled": pooled,
             "split": split,
             "splits": {
-                split: [i for i, e in enumerate(episodes) if e["split"] == split]
-                for split in splits
+                name: [i for i, e in enumerate(episodes) if e["split"] == name] for name in splits
             },
             "split_views": _view_episodes(builder, meta, episodes),
             "xdemo_metadata": _jsonable(meta),

@@ -19,8 +19,8 @@ pytest.importorskip("minari")
 def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     from xembody.collect.collector import CollectConfig, collect
     from xembody.collect.worker import WorkerOptions
-    from xembody.interchange.minari_export import export_minari
     from xembody.rlds.build import build
+    from xembody.rlds.minari_export import export_minari
 
     work = tmp_path_factory.mktemp("minari")
     options = WorkerOptions(cameras=(), failure_fraction=0.0)
@@ -102,7 +102,7 @@ def test_recover_environment_is_the_xembody_env_with_the_datasets_spaces(
 
 def test_a_bad_split_is_refused(tmp_path: Path) -> None:
     from xembody.errors import DatasetError
-    from xembody.interchange.minari_export import export_minari
+    from xembody.rlds.minari_export import export_minari
 
     with pytest.raises(DatasetError, match="--split: expected one of train, val, test, all"):
         export_minari("xdemo/panda", tmp_path, data_dir=tmp_path, split="mini")

@@ -45,11 +45,10 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs" / "consumers.md"
-#: A placeholder target is the stored zero motion (exactly 0.0 in all six motion dimensions, what
-#: xdemo 2.0.0 wrote on every last step) after the pipeline's own normalization: it is found by
-#: exact equality with zero normalized by the same TensorFlow float32 ops. The smallest real
-#: (executed) motion of a collected Lift build is about 4e-7 of the scale, which normalizes to
-#: values several float32 steps away from that, so no executed motion is counted.
+#: A placeholder target is the stored zero motion (0.0 in all six motion dimensions, what xdemo
+#: 2.0.0 wrote on every last step) after the pipeline's own normalization: found by comparing
+#: with zero normalized by the same TensorFlow ops (PLACEHOLDER_TOL). The positive control
+#: (zero_last_motion) shows the count finds them.
 
 
 def _stub(name: str, path: str | None = None, **attrs: object) -> None:
@@ -86,22 +85,27 @@ def motion_stats(stats_path: str) -> dict[str, np.ndarray]:
 
 
 def normalized_zero(stats_path: str, kind: str) -> np.ndarray:
-    """Zero motion as Octo's NORMAL / OpenVLA's BOUNDS_Q99 normalization writes it (float32)."""
+    """Zero motion as Octo's NORMAL / OpenVLA's BOUNDS_Q99 normalization writes it: their
+    float64 statistics (``np.array`` of the JSON) against a float32 action, as their ops do."""
     import tensorflow as tf
 
     s = motion_stats(stats_path)
     x = tf.zeros(7, tf.float32)
     if kind == "normal":
-        z = (x - s["mean"].astype(np.float32)) / (s["std"].astype(np.float32) + 1e-8)
+        z = (x - s["mean"]) / (s["std"] + 1e-8)
     else:
-        low, high = s["q01"].astype(np.float32), s["q99"].astype(np.float32)
-        z = tf.clip_by_value(2 * (x - low) / (high - low + 1e-8) - 1, -1, 1)
-    return np.asarray(z)[:6]
+        z = tf.clip_by_value(2 * (x - s["q01"]) / (s["q99"] - s["q01"] + 1e-8) - 1, -1, 1)
+    return np.asarray(z, dtype=np.float64)[:6]
+
+
+#: normalized units: a few float32 steps at |z| <= 2; the smallest executed motion of a collected
+#: Lift build (about 4e-7 of the scale) normalizes to at least 3e-7 away from zero's value
+PLACEHOLDER_TOL = 1e-7
 
 
 def is_placeholder(motion: np.ndarray, zero: np.ndarray) -> np.ndarray:
-    """``(...,)`` bool: the normalized motion ``(..., 6)`` is the stored zero motion, exactly."""
-    return np.all(motion.astype(np.float32) == zero, axis=-1)
+    """``(...,)`` bool: the normalized motion ``(..., 6)`` is the stored zero motion."""
+    return np.all(np.abs(motion.astype(np.float64) - zero) <= PLACEHOLDER_TOL, axis=-1)
 
 
 def count_octo(frames: Any, stats_path: str, limit: int | None = None) -> tuple[int, int]:
@@ -145,7 +149,8 @@ def zero_last_motion(trajectory: dict[str, Any]) -> dict[str, Any]:
 
     out = standardize(trajectory)
     action = out["action"]
-    last = tf.one_hot(tf.shape(action)[0] - 1, tf.shape(action)[0], dtype=tf.bool)[:, None]
+    steps = tf.shape(action)[0]
+    last = (tf.range(steps) == steps - 1)[:, None]
     motion = tf.constant([True] * 6 + [False])[None, :]
     out["action"] = tf.where(last & motion, tf.zeros_like(action), action)
     return out

@@ -65,18 +65,18 @@ def register(subparsers: Any) -> None:
 def _minari(args: argparse.Namespace) -> int:
     from xembody.rlds.minari_export import export_minari
 
-    summary = export_minari(
-        args.dataset, args.out, data_dir=args.data_dir, split=args.split, overwrite=args.overwrite
-    )
-    for line in summary.lines():
-        print(line)
-    return 0
+    return _report(export_minari, args)
 
 
 def _lerobot(args: argparse.Namespace) -> int:
     from xembody.interchange.lerobot_export import export_lerobot
 
-    summary = export_lerobot(
+    return _report(export_lerobot, args)
+
+
+def _report(export: Any, args: argparse.Namespace) -> int:
+    """Run ``export`` with the shared arguments and print its summary."""
+    summary = export(
         args.dataset, args.out, data_dir=args.data_dir, overwrite=args.overwrite, split=args.split
     )
     for line in summary.lines():

@@ -210,8 +210,9 @@ def card_to_native(
             f"{card_where}, field 'conventions.action.gripper.index': the action has no "
             "gripper column (null); xdemo stores the commanded opening"
         )
+    t = _times(card, card_where, foreign, where)
     if foreign.joints is not None:
-        return _with_joints(card, config, record, foreign, common, task=task, session=session,
+        return _with_joints(card, config, record, foreign, common, t, task=task, session=session,
                             episode_id=episode_id, instruction=instruction, expert=expert)  # fmt: skip
     if common.gripper_width is None:
         raise CardConventionError(
@@ -219,7 +220,6 @@ def card_to_native(
             "column (null) and the card names no joints; an end-effector-only episode needs the "
             "finger gap"
         )
-    t = _times(card, card_where, foreign, where)
     motion = _converted(card_where, lambda: action_motion(card.conventions, foreign, common.poses))
     assert isinstance(motion, tuple)
     dp, R_delta, valid = motion
@@ -243,6 +243,7 @@ def _with_joints(
     record: CardRecord,
     foreign: ForeignEpisode,
     common: CommonEpisode,
+    t: np.ndarray,
     **fields: object,
 ) -> Episode:
     from xembody.interchange.convert import to_native
@@ -260,9 +261,7 @@ def _with_joints(
         where=record.where,
         joint_positions=foreign.joints,
         joint_names=names,
-        timestamps=foreign.timestamps,
-        fps=None if foreign.timestamps is not None or not is_determined(card.conventions.control_hz)
-        else float(card.conventions.control_hz),  # type: ignore[arg-type]
+        timestamps=t,
         gripper_qpos=gripper_joints,
         gripper_width=None if gripper_joints is not None else common.gripper_width,
         gripper_command=common.gripper_open,

@@ -1,0 +1,158 @@
+"""``audit --card`` + ``ingest --card`` + the build reproduce the clean build (issue 32, item 6).
+
+Every variant of the audit corpus (robosuite recordings of three arms in foreign conventions, in
+all three layouts) is audited, its card written and read back, and the dataset ingested with that
+card (:func:`xembody.interchange.ingest.ingest_card`, the real files). Where the card determines
+everything the conversion needs, the builder's own conversion of the ingested recordings
+(:func:`xembody.rlds.convert.convert_numeric`) equals the clean build's state and action to 1e-6
+(a variant at another rate than the robot's is resampled: its states agree at the foreign samples).
+Where it does not (the data cannot tell), ingest refuses, naming a field the card leaves
+undetermined, and writes nothing; stating those fields' truth in the card (as a person would,
+``tools/card_set.py``) then reproduces the clean build too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xembody.normalize.card import load_card, write_card
+from xembody.normalize.conventions import Conventions
+
+from .corpus import VARIANTS, Variant, build_variant
+from .sim_recordings import SimEpisode, clean_episode
+
+TOLERANCE = 1e-6
+
+
+def _clean_build(config: Any, sim: SimEpisode) -> tuple[np.ndarray, np.ndarray]:
+    """State and action the builder stores for the clean recording."""
+    from xembody.collect.recording import Episode, EpisodeMeta
+    from xembody.rlds.convert import convert_numeric
+
+    T = sim.joints.shape[0]
+    common = np.zeros((T, 7))
+    common[:, 6] = sim.command
+    episode = Episode(
+        meta=EpisodeMeta.for_robot(config, task="Lift", session=0, episode_id=0),
+        joint_positions=sim.joints, joint_velocities=np.zeros_like(sim.joints),
+        gripper_qpos=sim.gripper_qpos, raw_action=np.zeros((T, 1)), common_action=common,
+        timestamps=sim.timestamps, reward=np.zeros(T), object_state=np.zeros((T, 0)),
+    )  # fmt: skip
+    numeric = convert_numeric(config, episode)
+    return numeric.state, numeric.action
+
+
+def _ingested(raw: Path, config: Any) -> list[tuple[np.ndarray, np.ndarray]]:
+    from xembody.collect.recording import list_recordings, read_recording
+    from xembody.rlds.convert import convert_numeric
+
+    out = []
+    for path in list_recordings(raw):
+        for episode in read_recording(path, images=False, sim=False):
+            numeric = convert_numeric(config, episode)
+            out.append((numeric.state, numeric.action))
+    return out
+
+
+def _truth_of(conventions: Conventions, truth: Conventions, fields: Sequence[str]) -> Conventions:
+    """``conventions`` with each dotted field of ``fields`` set to its value in ``truth``."""
+
+    def put(obj: Any, ref: Any, path: list[str]) -> Any:
+        head, *rest = path
+        value = (
+            getattr(ref, head) if not rest else put(getattr(obj, head), getattr(ref, head), rest)
+        )
+        return replace(obj, **{head: value})
+
+    out = conventions
+    for name in fields:
+        out = put(out, truth, name.split("."))
+    return out
+
+
+def _compare(
+    variant: Variant, config: Any, truth: Conventions, sims: Sequence[SimEpisode], raw: Path
+) -> float:
+    """The largest state/action difference between the ingested and the clean build."""
+    ingested = _ingested(raw, config)
+    assert len(ingested) == len(sims), variant.name
+    worst = 0.0
+    resampled = abs(float(truth.control_hz) - config.control_hz) > 1e-9  # type: ignore[arg-type]
+    for sim, (state, action) in zip(sims, ingested, strict=True):
+        clean_state, clean_action = _clean_build(config, sim)
+        if resampled:
+            every = round(config.control_hz / float(truth.control_hz))  # type: ignore[arg-type]
+            # the foreign samples are the clean steps, now `every` robot steps apart
+            assert state.shape[0] == every * (clean_state.shape[0] - 1) + 1, variant.name
+            worst = max(worst, float(np.abs(state[::every] - clean_state).max()))
+            continue
+        assert state.shape == clean_state.shape, variant.name
+        worst = max(worst, float(np.abs(state - clean_state).max()))
+        worst = max(worst, float(np.abs(action - clean_action).max()))
+    return worst
+
+
+def _ingest(card_path: Path, variant_path: Path, raw: Path, config: Any) -> Any:
+    from xembody.interchange.ingest import ingest_card
+
+    return ingest_card(card_path, variant_path, raw, robot=config.name, task="Lift", session=0)
+
+
+def test_audit_card_ingest_build_reproduce_the_clean_build(
+    audit_sim: Mapping[str, Sequence[SimEpisode]], tmp_path: Path
+) -> None:
+    from xembody.interchange.audit import audit
+    from xembody.interchange.ingest.card import CardConventionError
+    from xembody.robots.registry import load_registry
+
+    registry = load_registry()
+    reproduced: list[str] = []
+    refused: dict[str, str] = {}
+    failures: list[str] = []
+    for variant in VARIANTS:
+        key = "panda-yaw" if variant.motion == "yaw" else variant.arm
+        sims = audit_sim[key]
+        config = registry[variant.arm]
+        clean = [clean_episode(config, e) for e in sims]
+        truth, path = build_variant(variant, clean, [e.gripper_qpos for e in sims], tmp_path / "v")
+        result = audit(path, robot=variant.arm if variant.joints else None)
+        card_path = write_card(
+            result.card(robot=config if variant.joints else None),
+            tmp_path / f"{variant.name}.card.json",
+        )
+        raw = tmp_path / "raw" / variant.name
+        card = load_card(card_path)
+        try:
+            _ingest(card_path, path, raw, config)
+        except CardConventionError as exc:
+            named = [f for f in card.undetermined() if f"'{f}'" in str(exc)]
+            if not named:
+                failures.append(
+                    f"{variant.name}: refused without naming an undetermined field: {exc}"
+                )
+                continue
+            assert not raw.exists(), f"{variant.name}: a refused ingest wrote {raw}"
+            refused[variant.name] = named[0]
+            # what a person who knows the data states by hand: the truth of what was open
+            open_fields = [f.removeprefix("conventions.") for f in card.undetermined()]
+            stated = replace(card, conventions=_truth_of(card.conventions, truth, open_fields))
+            card_path = write_card(stated, card_path)
+            _ingest(card_path, path, raw, config)
+        worst = _compare(variant, config, truth, sims, raw)
+        if worst > TOLERANCE:
+            failures.append(
+                f"{variant.name}: ingested build differs from the clean one by {worst:.3g}"
+            )
+        else:
+            reproduced.append(variant.name)
+    assert failures == [], "\n".join(failures)
+    assert len(reproduced) == len(VARIANTS)
+    # the variants without joints hold too little: ingest refused each one, naming a field
+    for variant in VARIANTS:
+        if not variant.joints:
+            assert variant.name in refused, variant.name

@@ -63,6 +63,14 @@ def register(subparsers: Any) -> None:
         "stored bottom-up; no otherwise)",
     )
     parser.add_argument("--overwrite", action="store_true", help="replace existing session files")
+    parser.add_argument(
+        "--start",
+        choices=("native", "canonical"),
+        default="native",
+        help="how the robot was placed at reset, recorded in every episode (the source does not "
+        "say): native (its own initial joints; default) or canonical (IK to the task's start "
+        "TCP pose, as `xembody collect --start canonical`); `xembody diagnose --start` must match",
+    )
     add_on_bad_recording(
         parser,
         "what to do with an episode that fails the recording checks of `xembody build` "
@@ -88,7 +96,8 @@ def _ingest(args: argparse.Namespace) -> int:
             args.input,
             args.raw,
             **picked(args, "robot", "layout", "task", "instruction", "session",
-                     "episodes_per_session", "registry", "overwrite", "on_bad_recording"),
+                     "episodes_per_session", "registry", "overwrite", "on_bad_recording",
+                     "start"),
         )  # fmt: skip
         for line in summary.lines():
             print(line)
@@ -104,7 +113,7 @@ def _ingest(args: argparse.Namespace) -> int:
         args.input,
         args.raw,
         **picked(args, "task", "instruction", "fps", "session", "episodes_per_session",
-                 "registry", "flip_images", "overwrite", "on_bad_recording"),
+                 "registry", "flip_images", "overwrite", "on_bad_recording", "start"),
     )  # fmt: skip
     for line in summary.lines():
         print(line)

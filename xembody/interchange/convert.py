@@ -150,6 +150,7 @@ def to_native(
     instruction: str = "",
     fps: float | None = None,
     expert: str = "ingest",
+    start: str = "native",
 ) -> Episode:
     """The native episode of ``source`` for robot ``config`` (see the module docstring)."""
     from xembody.normalize.gripper import qpos_to_opening
@@ -230,6 +231,7 @@ def to_native(
         success=success,
         terminated=terminated,
         expert=expert,
+        start=start,
     )
     return Episode(
         meta=meta,

@@ -3,7 +3,10 @@
 Positions (and joint positions) are interpolated linearly, orientations by slerp along the shorter
 arc, and the gripper by zero-order hold (the latest sample at or before each new time; default) or
 by the nearest sample. New times are ``t0 + k / rate_hz`` for every ``k`` with the time not past
-the last sample (a 1e-9 s tolerance, :data:`TIME_TOLERANCE`, absorbs rounding). Vectorized: one ``searchsorted`` for all new
+the last sample. Two times count as equal within :data:`TIME_TOLERANCE` (1e-9 s: the rounding of
+``k / rate_hz``) or :data:`SAMPLE_TOLERANCE` of the median sample period, whichever is larger:
+timestamps stored as float32 (LeRobot, RLDS) are off by up to 1e-7 of their value, and a new time
+on a sample must still hold that sample, not the one before. Vectorized: one ``searchsorted`` for all new
 times, no per-step loop.
 """
 
@@ -21,6 +24,8 @@ from xembody.normalize.rotations import canonical_quat_xyzw, quat_slerp
 GRIPPER_MODES: tuple[str, ...] = ("hold", "nearest")
 #: Seconds within which two times count as equal (absorbs rounding of ``k / rate_hz``).
 TIME_TOLERANCE = 1e-9
+#: ... or this fraction of the median sample period, if larger (float32 timestamps).
+SAMPLE_TOLERANCE = 1e-3
 
 
 def check_timestamps(timestamps: np.ndarray) -> np.ndarray:
@@ -106,7 +111,10 @@ def resample_trajectory(
         )
     t = trajectory.timestamps
     t0, t_end = float(t[0]), float(t[-1])
-    count = math.floor((t_end - t0 + TIME_TOLERANCE) * rate) + 1
+    tol = TIME_TOLERANCE
+    if t.shape[0] > 1:
+        tol = max(tol, SAMPLE_TOLERANCE * float(np.median(np.diff(t))))
+    count = math.floor((t_end - t0 + tol) * rate) + 1
     t_new = t0 + np.arange(count, dtype=np.float64) / rate
     if t.shape[0] == 1:
         idx = np.zeros(count, dtype=np.int64)
@@ -122,9 +130,9 @@ def resample_trajectory(
         return x[idx] + f * (x[nxt] - x[idx])
 
     if gripper_mode == "hold":
-        # a sample within TIME_TOLERANCE after a new time counts as at it: k / rate and the
+        # a sample within the tolerance after a new time counts as at it: k / rate and the
         # recorded k * dt differ by rounding, and resampling at the native rate must be identity
-        g_idx = np.searchsorted(t, t_new + TIME_TOLERANCE, side="right") - 1
+        g_idx = np.searchsorted(t, t_new + tol, side="right") - 1
     else:
         g_idx = np.where(frac > 0.5, nxt, idx)
     q = trajectory.joint_positions
@@ -154,6 +162,7 @@ def resample(
 
 __all__ = [
     "GRIPPER_MODES",
+    "SAMPLE_TOLERANCE",
     "TIME_TOLERANCE",
     "Trajectory",
     "check_timestamps",

@@ -397,8 +397,12 @@ def ingest(
     flip_images: bool | None = None,
     overwrite: bool = False,
     on_bad_recording: str = "error",
+    start: str = "native",
 ) -> IngestSummary:
     """Convert the recordings at ``input_path`` into native recordings under ``out``.
+
+    ``start``: how the robot was placed at reset (``native`` or ``canonical``; docs/conventions.md,
+    "Task geometry"), recorded in every episode: the source does not say.
 
     See the module docstring for the checks, ``on_bad_recording`` and sessions, and
     :mod:`xembody.interchange.convert` for the field rules. Raises
@@ -409,10 +413,11 @@ def ingest(
     from xembody.robots.registry import load_registry
 
     config = load_registry(registry)[robot]
+    _check_start(start)
     expert = f"ingest:{fmt}"
 
     def convert(config: RobotConfig, item: SourceEpisode, **fields: Any) -> Episode:
-        return to_native(config, item, fps=fps, expert=expert, **fields)
+        return to_native(config, item, fps=fps, expert=expert, start=start, **fields)
 
     def resampled(config: RobotConfig, item: SourceEpisode) -> bool:
         return not on_grid(source_times(item, fps), config.control_hz)
@@ -553,6 +558,13 @@ def _write_quarantine(
     return path
 
 
+def _check_start(start: str) -> None:
+    from xembody.collect.recording import START_MODES
+    from xembody.errors import check_choice
+
+    check_choice("--start", start, START_MODES)
+
+
 def _check_identity(card: Any, where: str, config: RobotConfig) -> None:
     """A card that names the robot's URDF by hash must name the registry's file."""
     from xembody.normalize.card import urdf_sha256
@@ -614,6 +626,7 @@ def ingest_card(
     registry: str | os.PathLike[str] | None = None,
     overwrite: bool = False,
     on_bad_recording: str = "error",
+    start: str = "native",
 ) -> IngestSummary:
     """``xembody ingest --card``: convert the dataset at ``input_path`` in the conventions of the
     card at ``card_path`` into native recordings of its robot under ``out``.
@@ -640,11 +653,14 @@ def ingest_card(
             )
         robot = names[0]
     config = load_registry(registry)[robot]
+    _check_start(start)
     _check_identity(card, where, config)
     rate = card.conventions.control_hz
 
     def convert(config: RobotConfig, item: Any, **fields: Any) -> Episode:
-        return card_to_native(card, where, config, item, expert="ingest:card", **fields)
+        return card_to_native(
+            card, where, config, item, expert="ingest:card", start=start, **fields
+        )
 
     def resampled(config: RobotConfig, item: Any) -> bool:
         from xembody.interchange.ingest.card import foreign_episode

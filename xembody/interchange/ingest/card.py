@@ -201,8 +201,10 @@ def card_to_native(
     episode_id: int,
     instruction: str = "",
     expert: str = "ingest:card",
+    start: str = "native",
 ) -> Episode:
-    """The native episode of ``record`` (see the module docstring)."""
+    """The native episode of ``record`` (see the module docstring); ``start``: how the robot was
+    placed at reset (docs/conventions.md, "Task geometry"), which the data does not say."""
     foreign, common = common_of(card, card_where, config, record)
     where = record.where
     if common.gripper_open is None:
@@ -213,7 +215,8 @@ def card_to_native(
     t = _times(card, card_where, foreign, where)
     if foreign.joints is not None:
         return _with_joints(card, config, record, foreign, common, t, task=task, session=session,
-                            episode_id=episode_id, instruction=instruction, expert=expert)  # fmt: skip
+                            episode_id=episode_id, instruction=instruction, expert=expert,
+                            start=start)  # fmt: skip
     if common.gripper_width is None:
         raise CardConventionError(
             f"{card_where}, field 'conventions.state.gripper.index': the state has no gripper "
@@ -226,6 +229,7 @@ def card_to_native(
     return _end_effector_only(
         card, config, record, foreign, common, t, dp, R_delta, valid,
         task=task, session=session, episode_id=episode_id, instruction=instruction, expert=expert,
+        start=start,
     )  # fmt: skip
 
 

@@ -41,30 +41,27 @@ def write(
     return write_recordings(path, episodes, fps=fps)
 
 
-def _nest(flat: Mapping[str, np.ndarray], t: int) -> dict[str, Any]:
+def _tree(flat: Mapping[str, np.ndarray], leaf: Any) -> dict[str, Any]:
+    """``{"observation/state": v}`` -> ``{"observation": {"state": leaf(v)}}``."""
     out: dict[str, Any] = {}
     for key, value in flat.items():
         node = out
         parts = key.split("/")
         for part in parts[:-1]:
             node = node.setdefault(part, {})
-        row = np.asarray(value[t])
-        node[parts[-1]] = row.astype(np.float32) if row.dtype.kind == "f" else row
+        node[parts[-1]] = leaf(np.asarray(value))
     return out
+
+
+def _nest(flat: Mapping[str, np.ndarray], t: int) -> dict[str, Any]:
+    """One step ``t`` of the episode's fields, nested (floats as float32)."""
+    return _tree(flat, lambda v: v[t].astype(np.float32) if v.dtype.kind == "f" else v[t])
 
 
 def _feature_tree(flat: Mapping[str, np.ndarray]) -> dict[str, Any]:
     import tensorflow_datasets as tfds
 
-    out: dict[str, Any] = {}
-    for key, value in flat.items():
-        node = out
-        parts = key.split("/")
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        shape = tuple(np.asarray(value).shape[1:])
-        node[parts[-1]] = tfds.features.Tensor(shape=shape, dtype=np.float32)
-    return out
+    return _tree(flat, lambda v: tfds.features.Tensor(shape=v.shape[1:], dtype=np.float32))
 
 
 def _builder(name: str, features: Any, examples: list[dict[str, Any]]) -> Any:

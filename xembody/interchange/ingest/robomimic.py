@@ -43,7 +43,8 @@ def _names(*holders: Any) -> tuple[str, ...] | None:
     return None
 
 
-def _control_freq(data: Any) -> float | None:
+def control_freq(data: Any) -> float | None:
+    """The rate of a robomimic ``data`` group: its ``env_args`` JSON's ``control_freq`` (or None)."""
     raw = data.attrs.get("env_args")
     if raw is None:
         return None
@@ -71,7 +72,7 @@ def read_robomimic(path: Path, *, flip_images: bool = True) -> Iterator[SourceEp
         demos = sorted((int(m.group(1)), name) for name in data if (m := DEMO_PATTERN.match(name)))
         if not demos:
             raise RecordingError(f"{path}, group 'data': no demo_<N> groups (found {sorted(data)})")
-        fps = _control_freq(data)
+        fps = control_freq(data)
         for number, name in demos:
             try:
                 episode = _demo(f, path, name, number, fps, flip_images)
@@ -121,4 +122,4 @@ def _demo(
     )
 
 
-__all__ = ["read_robomimic"]
+__all__ = ["control_freq", "read_robomimic"]

@@ -13,7 +13,6 @@ three or more dimensions) and text are skipped.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +21,7 @@ import numpy as np
 from xembody.errors import ConfigError, DatasetError, RecordingError
 from xembody.interchange.audit.sources import Episodes, RawSource, numeric
 from xembody.interchange.ingest.plain import natural_key
+from xembody.interchange.ingest.robomimic import control_freq
 
 
 def _files(root: Path) -> list[Path]:
@@ -43,17 +43,6 @@ def _datasets(group: Any, prefix: str = "") -> dict[str, Any]:
         elif isinstance(item, h5py.Dataset):
             out[f"{prefix}{name}"] = item
     return out
-
-
-def _control_freq(data: Any) -> float | None:
-    raw = data.attrs.get("env_args")
-    if raw is None:
-        return None
-    try:
-        env_args = json.loads(raw.decode() if isinstance(raw, bytes) else str(raw))
-        return float(env_args["env_kwargs"]["control_freq"])
-    except (ValueError, KeyError, TypeError):
-        return None
 
 
 def _read_hdf5(path: Path) -> Episodes:
@@ -93,7 +82,7 @@ def _fps(path: Path) -> float | None:
 
     with h5py.File(path, "r") as f:
         if "data" in f:
-            hz = _control_freq(f["data"])
+            hz = control_freq(f["data"])
             if hz is not None:
                 return hz
         for holder in (f, *(f[n] for n in list(f)[:1] if isinstance(f[n], h5py.Group))):

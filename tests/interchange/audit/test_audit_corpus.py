@@ -39,3 +39,33 @@ def test_audit_recovers_every_variant(audit_sim: dict[str, object], tmp_path: Pa
     assert tally.false == [], "\n".join(tally.false)
     assert problems == [], "\n".join(problems)
     assert tally.recovered == tally.determined >= 15 * len(VARIANTS)
+
+
+def test_commanded_actions_are_never_answered_wrongly(
+    audit_sim: dict[str, object], tmp_path: Path
+) -> None:
+    """The same episodes stored with the commands the controller received (xdemo's scaled
+    action, reached over several steps): what the audit answers is right, the rest undetermined."""
+    from xembody.interchange.audit import audit
+    from xembody.normalize.conventions import Conventions, to_foreign
+    from xembody.robots.registry import load_registry
+
+    from .sim_recordings import clean_episode, script
+    from .writers import write
+
+    arm = ARMS[0]
+    sim = audit_sim[arm]
+    config = load_registry()[arm]
+    episodes = []
+    for i, e in enumerate(sim):  # type: ignore[attr-defined]
+        state = to_foreign(Conventions.xdemo(), clean_episode(config, e)).state
+        episodes.append({"state": state, "actions": script(len(e.command), i),
+                         "joint_positions": e.joints, "gripper_qpos": e.gripper_qpos})  # fmt: skip
+    result = audit(write("recordings", tmp_path, episodes), robot=arm)
+    truth = {"action.kind": "ee_delta", "action.lag": 1, "action.frame": "base",
+             "action.rotation": "euler_xyz_extrinsic", "action.gripper.index": 6,
+             "action.gripper.polarity": "open_high", "action.gripper.mode": "absolute"}  # fmt: skip
+    for name, value in truth.items():
+        finding = result.finding(name) if any(f.field == name for f in result.findings) else None
+        assert finding is None or not finding.determined or finding.value == value, finding
+    assert result.finding("action.gripper.index").value == 6

@@ -38,6 +38,8 @@ NOT_RESULTS: tuple[tuple[str, str], ...] = (
     ("docs/pipeline.md", r"within 10% of the command"),
     # collect's motor-load limit for the reach check
     ("docs/simulate.md", r"at most 80% of every arm\s+motor's limit"),
+    # the audit's tolerance of a tracked command's gain read as a round scale
+    ("docs/audit.md", r"within 5 % on every\s+dimension"),
 )
 
 _CITE = re.compile(

@@ -69,3 +69,7 @@ def test_commanded_actions_are_never_answered_wrongly(
         finding = result.finding(name) if any(f.field == name for f in result.findings) else None
         assert finding is None or not finding.determined or finding.value == value, finding
     assert result.finding("action.gripper.index").value == 6
+    assert result.finding("action.kind").confidence != "high"  # a filter fit, not an exact one
+    translation = result.finding("action.translation")
+    if translation.determined:
+        assert translation.value[0] == "m" and translation.value[1].scale == (0.05,) * 3

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -29,9 +29,11 @@ import numpy as np
 from xembody.interchange.audit.data import AuditData, AuditEpisode
 from xembody.interchange.audit.findings import (
     MEDIUM_RATIO,
+    MEDIUM_RESIDUAL,
     RESIDUAL_FLOOR,
     Finding,
     decide,
+    fmt,
     stated,
     undetermined,
 )
@@ -65,6 +67,8 @@ from xembody.robots.transforms import Transform
 
 #: Relative tolerance of a scale read as a unit (1, 0.01, 0.001 m; 1 rad, 1 deg).
 UNIT_TOLERANCE = 1e-3
+#: Relative tolerance of those readings for commands reached with a delay (a filter's gain).
+TRACKED_TOLERANCE = 0.05
 #: A delta or toggle gripper column is zero but on at most this fraction of the steps (its
 #: entries are the changes of a command that holds its level).
 SPARSE_FRACTION = 0.2
@@ -190,21 +194,34 @@ def _kind_name(kind: str) -> str:
 
 
 def _classify_scale(
-    alpha: np.ndarray, beta: np.ndarray, spread: float, stored: np.ndarray, units: dict[str, float]
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    spread: float,
+    stored: np.ndarray,
+    units: dict[str, float],
+    tolerance: float = UNIT_TOLERANCE,
 ) -> tuple[str, Scaling, str]:
     """``(unit, scaling, words)`` of a fitted ``physical = alpha * stored + beta`` (``alpha`` in
-    the base unit of ``units``; ``spread``: the physical values' RMS variation)."""
+    the base unit of ``units``; ``spread``: the physical values' RMS variation; ``tolerance``:
+    relative, of a scale read as a unit or as one scale for every dimension)."""
     a = np.asarray(alpha, np.float64)
     b = np.asarray(beta, np.float64)
     n = len(a)
-    no_offset = bool(np.all(np.abs(b) <= 1e-4 * max(spread, 1e-12)))
-    uniform = bool(np.ptp(a) <= UNIT_TOLERANCE * np.max(np.abs(a)))
+    loose = tolerance > UNIT_TOLERANCE
+    no_offset = bool(np.all(np.abs(b) <= (tolerance if loose else 1e-4) * max(spread, 1e-12)))
+    uniform = bool(np.ptp(a) <= 2 * tolerance * np.max(np.abs(a)))
     if no_offset and uniform:
         mean_a = float(np.mean(a))
         for name, factor in units.items():
-            if abs(mean_a - factor) <= UNIT_TOLERANCE * factor:
+            if abs(mean_a - factor) <= tolerance * factor:
                 return name, Scaling.fixed(1.0, n), name
         base = next(iter(units))
+        if loose:  # a tracked gain: read as the round scale it is near, or not at all
+            rounded = _round_scale(mean_a, tolerance)
+            if rounded is None:
+                return base, Scaling(tuple(a), tuple(b), "fixed"), f"gain {mean_a:.4g} {base}"
+            words = f"fixed scale: {rounded:.6g} {base} = 1.0 (a tracked gain of {mean_a:.4g})"
+            return base, Scaling.fixed(rounded, n), words
         s = _snap(mean_a, 1e-5)
         return base, Scaling.fixed(s, n), f"fixed scale: {s:.6g} {base} = 1.0"
     base = next(iter(units))
@@ -223,6 +240,18 @@ def _tidy_number(v: float) -> float:
     """``v`` rounded to 6 decimals when that moves it by less than 1e-7 (float32 noise)."""
     r = round(float(v), 6)
     return r if abs(r - v) < 1e-7 else float(v)
+
+
+def _round_scale(value: float, tolerance: float) -> float | None:
+    """The round scale (1, 2, 2.5 or 5 times a power of ten) within ``tolerance`` of ``value``."""
+    if value <= 0:
+        return None
+    exponent = math.floor(math.log10(value))
+    for mantissa in (1.0, 2.0, 2.5, 5.0, 10.0):
+        candidate = mantissa * 10.0**exponent
+        if abs(candidate - value) <= tolerance * value:
+            return float(f"{candidate:.6g}")
+    return None
 
 
 def _vec(v: np.ndarray) -> str:
@@ -269,6 +298,17 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
         "search_rows": int(sample.timeline.lengths.sum()),
     }
 
+    exact = _best(hyps)
+    tracking = False
+    if exact is None or exact.residual > MEDIUM_RESIDUAL:
+        # nothing explains the motion step by step: commands reached with a delay?
+        tracked = search.tracking()
+        best_tracked = _best(tracked)
+        if best_tracked is not None and best_tracked.residual <= MEDIUM_RESIDUAL:
+            hyps = tracked + [h for h in hyps if h.kind.startswith("joint")]
+            tracking = True
+    summary["tracking"] = tracking
+    first = len(out.items)
     kind_f = out.add(
         decide("action.kind", _profile(hyps, lambda h: h.kind), name=_kind_name,
                unexcited="neither the end-effector state nor the joints move")
@@ -279,8 +319,11 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     if kind == "joint_motion" and best is not None and best.joints_fit is not None:
         kind_f = out.items[-1] = _joint_motion_kind(kind_f, best, hz)
 
-    lag_f = out.add(decide("action.lag", _profile(pool, lambda h: h.lag),
-                           name=lambda k: f"{k} (action t reached at state t+{k})"))  # fmt: skip
+    if tracking:
+        lag_f = out.add(undetermined("action.lag", TRACKED_LAG))
+    else:
+        lag_f = out.add(decide("action.lag", _profile(pool, lambda h: h.lag),
+                               name=lambda k: f"{k} (action t reached at state t+{k})"))  # fmt: skip
     if lag_f.determined:
         pool = [h for h in pool if h.lag == lag_f.value]
         best = _best(pool)
@@ -296,7 +339,7 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     # state position unit and frames (FK), state rotation
     fk_fits = _fk_fits(sample, cands) if sample.fk is not None and sample.state is not None else {}
     state_rot_f, state_unit_f, state_pool, rot_size = _state_rotation(
-        out, pool, cands, fk_fits, ee, data
+        out, pool, cands, fk_fits, ee and not tracking, data
     )
     if state_pool is not None:
         pool = state_pool
@@ -311,7 +354,11 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     trans = rot = rot_scale = None
     if ee and best is not None:
         trans = out.add(_translation(pool, best, sample, pos_unit_f))
-        rot = out.add(_action_rotation(pool, sample, cands, best))
+        rot = out.add(
+            undetermined("action.rotation", TRACKED_ROTATION)
+            if tracking
+            else _action_rotation(pool, sample, cands, best)
+        )
         if rot.determined:
             pool = [h for h in pool if h.rotation == rot.value]
             best = _best(pool) or best
@@ -321,13 +368,43 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     used_state = set(range(min(S, 3 + rot_size))) if rot_size is not None else None
     grip = _gripper(out, sample, used_action, used_state, data)
 
-    out.add(_consistency(data, best, state_rot_f, state_unit_f))
+    if tracking:
+        _cap_tracking(out, first)
+        out.add(undetermined("consistency", "the commands are reached with a delay (see "
+                             "action.kind); episodes are not re-scored"))  # fmt: skip
+    else:
+        out.add(_consistency(data, best, state_rot_f, state_unit_f))
     conventions = _conventions(
         data, sample, rate, kind_f, lag_f, frame_f, best, trans, rot, rot_scale, state_rot_f,
         state_unit_f, pos_unit_f, quat_f, frames_f, grip,
     )  # fmt: skip
     summary["seconds"] = time.perf_counter() - started
     return out.items, conventions, summary
+
+
+#: Why the lag is not decided for commands reached with a delay.
+TRACKED_LAG = (
+    "the motion follows the action with a delay, which an offset of the recorded action by a "
+    "step cannot be told from (smooth commands predict their neighbours)"
+)
+#: Why the action's rotation is not decided for commands reached with a delay.
+TRACKED_ROTATION = (
+    "the motion follows the action with a delay, and rotation representations differ only in "
+    "what a step-by-step motion shows"
+)
+
+
+def _cap_tracking(out: _Findings, first: int) -> None:
+    """Findings about the action's motion decided on tracked commands: at most medium."""
+    for k in range(first, len(out.items)):
+        f = out.items[k]
+        if f.field.startswith("action.") and not f.field.startswith("action.gripper") and (
+            f.confidence == "high"
+        ):  # fmt: skip
+            out.items[k] = replace(
+                f, confidence="medium",
+                evidence=f"{f.evidence}; commands reached with a delay (filter fit)",
+            )  # fmt: skip
 
 
 def _consistency(
@@ -641,9 +718,24 @@ def _translation(
         )
     labels: dict[Any, float] = {}
     base_unit, scaling, words = _classify_scale(
-        fit.alpha * factor, fit.beta * factor, spread * factor, stored, LENGTH_UNITS
-    )
+        fit.alpha * factor, fit.beta * factor, spread * factor, stored, LENGTH_UNITS,
+        tolerance=TRACKED_TOLERANCE if best.tracking else UNIT_TOLERANCE,
+    )  # fmt: skip
     labels[(base_unit, scaling, words)] = fit.residual
+    if best.tracking:  # single-step alternatives say nothing about a tracked command
+        if (
+            words.startswith("gain")
+            or scaling.normalization not in ("none", "fixed")
+            or (len(set(scaling.scale)) > 1)
+        ):
+            return undetermined(
+                "action.translation",
+                f"the tracked commands' gains differ per dimension ({_vec(fit.alpha * factor)} "
+                "m per action unit)",
+            )
+        return Finding("action.translation", (base_unit, scaling, words), words, "medium",
+                       f"steady-state gain of a filter fit, residual {fmt(fit.residual)}",
+                       fit.residual)  # fmt: skip
     for name, f in LENGTH_UNITS.items():
         alt = affine_residual(stored, target * factor, min_variation=0.0, affine=False,
                               alpha0=np.full(3, f))  # fmt: skip

@@ -30,7 +30,13 @@ from functools import cached_property
 
 import numpy as np
 
-from xembody.interchange.audit.fit import Fit, affine_residual, affine_residuals, relative_residuals
+from xembody.interchange.audit.fit import (
+    BAD_SIGN,
+    Fit,
+    affine_residual,
+    affine_residuals,
+    relative_residuals,
+)
 from xembody.normalize.rotations import (
     ANGLE_UNITS,
     EULER_ORDERS,
@@ -51,6 +57,11 @@ PRUNE_RATIO = 100.0
 #: A translation residual above this cannot be part of an answer (the decision rule's medium
 #: limit): no rotation test is spent on it.
 HOPELESS = 0.3
+#: Taps of :meth:`Search.tracking`: transition ``m`` answers action rows ``m + 1 - d``, i.e.
+#: the action of lag ``d``.
+TRACKING_TAPS: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
+#: A tap carries the response when its weight is at least this share of the largest one.
+TRACKING_ONSET = 0.2
 #: Smallest RMS rotation (rad) a rotation test needs.
 MIN_ROTATION = 1e-5
 #: Smallest RMS translation, relative to the positions' RMS magnitude, a translation test needs.
@@ -139,6 +150,8 @@ class Hypothesis:
     rotation_fit: Fit | None = field(default=None, compare=False)
     joints_fit: Fit | None = field(default=None, compare=False)
     pruned: bool = False
+    #: the motion follows the action through a delay (:meth:`Search.tracking`)
+    tracking: bool = False
     #: the largest of the tested residuals (NaN: nothing tested); set on construction
     residual: float = field(default=float("nan"), init=False, compare=False)
 
@@ -332,6 +345,52 @@ class Search:
             self._decoded[key] = None if big else decode_rotation(values, rep, unit)
         return self._decoded[key]
 
+    # --- commands reached with a delay -----------------------------------------------------
+
+    def tracking(self) -> list[Hypothesis]:
+        """End-effector delta hypotheses for commands a controller reaches over several steps.
+
+        The position change of transition ``m`` is fitted as a short causal filter of the
+        actions (taps :data:`TRACKING_TAPS`: action rows ``m + 1 - d``), per dimension with an
+        offset: a tracked command spreads over a few transitions. The fit's steady-state gain
+        (the taps' sum) is the translation scale, the first tap that carries the response (at
+        least :data:`TRACKING_ONSET` of the largest) is the lag. Rotations are not tested this way.
+        """
+        if self.positions is None or self.action.shape[1] < 3:
+            return []
+        p = self.positions
+        a_idx, b_idx = self.timeline.transitions
+        dp = p[b_idx] - p[a_idx]
+        min_t = MIN_TRANSLATION * float(np.sqrt(np.mean(np.sum(p * p, axis=1)))) + 1e-12
+        out: list[Hypothesis] = []
+        for i in (0, 1):
+            if i + 3 > self.action.shape[1]:
+                continue
+            Z = self._taps(self.action[:, i : i + 3])  # (M, 3, taps)
+            targets = [("base", None, dp)] + [
+                ("tool", s, np.einsum("nji,nj->ni", self._R[s, a_idx], dp))
+                for s in range(len(self.states))
+            ]
+            for frame, state, target in targets:
+                fit, lag = _filter_fit(Z, target, min_t)
+                out.append(Hypothesis("ee_delta", lag, frame, state, i, r_translation=fit.residual,
+                                      translation_fit=fit, tracking=True))  # fmt: skip
+        return out
+
+    def _taps(self, X: np.ndarray) -> np.ndarray:
+        """For every transition ``m``, the action rows ``m + 1 - d`` (d in TRACKING_TAPS) of
+        ``X  # (rows, 3)``, zero outside the episode: ``(transitions, 3, taps)``."""
+        tl = self.timeline
+        a_idx, _ = tl.transitions
+        episode = tl.row_episode[a_idx]
+        local = a_idx - tl.pose_offset[episode]
+        out = np.zeros((len(a_idx), X.shape[1], len(TRACKING_TAPS)))
+        for j, d in enumerate(TRACKING_TAPS):
+            t = local + 1 - d
+            ok = (t >= 0) & (t < tl.lengths[episode])
+            out[ok, :, j] = X[tl.pose_offset[episode[ok]] + t[ok]]
+        return out
+
     # --- joints ---------------------------------------------------------------------------------
 
     def joint(self) -> list[Hypothesis]:
@@ -358,6 +417,33 @@ class Search:
                 out.append(Hypothesis("joint_absolute", lag, joints_index=start,
                                       r_joints=fit.residual, joints_fit=fit))  # fmt: skip
         return out
+
+
+def _filter_fit(Z: np.ndarray, target: np.ndarray, min_variation: float) -> tuple[Fit, int]:
+    """Per-dimension least squares of ``target  # (M, 3)`` on the taps ``Z  # (M, 3, taps)`` and
+    an offset; returns the fit (``alpha``: the steady-state gain per dimension) and the lag."""
+    from xembody.interchange.audit.fit import variation
+
+    scale = variation(target)
+    if len(target) < 2 * Z.shape[2] or scale < min_variation:
+        return Fit(np.ones(3), np.zeros(3), float("nan")), 1
+    weights = np.zeros((3, Z.shape[2]))
+    beta = np.zeros(3)
+    pred = np.zeros_like(target)
+    for c in range(3):
+        A = np.concatenate([Z[:, c, :], np.ones((len(Z), 1))], axis=1)
+        sol, *_ = np.linalg.lstsq(A, target[:, c], rcond=None)
+        weights[c], beta[c] = sol[:-1], sol[-1]
+        pred[:, c] = A @ sol
+    gain = weights.sum(axis=1)
+    residual = relative_residuals(np.linalg.norm(target - pred, axis=1)[None], np.array([scale]))
+    r = float(residual[0])
+    spread = target.std(axis=0)
+    if np.any((gain <= 0) & (spread > 1e-3 * spread.max())):
+        r += BAD_SIGN
+    share = np.abs(weights).sum(axis=0)
+    onset = int(np.argmax(share >= TRACKING_ONSET * share.max()))
+    return Fit(gain, beta, r), TRACKING_TAPS[onset]
 
 
 def _with(h: Hypothesis, **changes: object) -> Hypothesis:

@@ -176,18 +176,21 @@ def test_audit_card_ingest_build_reproduce_the_clean_build(
         else:
             reproduced.append(variant.name)
             worst_all = max(worst_all, worst)
+    direct = [v for v in reproduced if v not in refused]
+    rows = [
+        ["datasets audited, carded and ingested", len(VARIANTS)],
+        ["reproduced from the audit's card as written", len(direct)],
+        ["reproduced after stating what the data cannot tell", len(reproduced) - len(direct)],
+        ["refused, naming the field (no finger gap to ingest)", len(impossible)],
+        ["largest difference, state and action (m, rad, opening)", f"{worst_all:.1e}"],
+        ["largest difference, stored (scaled) action", f"{worst_scaled:.1e}"],
+        ["tolerance", f"{TOLERANCE:g}"],
+    ]
     summary = {
-        "variants": len(VARIANTS),
-        "reproduced": len(reproduced),
-        "reproduced_from_the_audit_card": len([v for v in reproduced if v not in refused]),
-        "reproduced_after_stating_what_the_data_cannot_tell": len(
-            [v for v in reproduced if v in refused]
-        ),
+        "columns": ["measure", "value"],
+        "rows": rows,
         "refused_fields": refused,
         "cannot_be_ingested": impossible,
-        "max_difference_m_rad": worst_all,
-        "max_difference_stored_action": worst_scaled,
-        "tolerance": TOLERANCE,
     }
     target = os.environ.get("XEMBODY_CARD_ROUNDTRIP_JSON")
     if target:

@@ -30,7 +30,8 @@ class _Silent:
 
 
 class _TenthLines:
-    """Progress as lines: ``desc: 30% (45/150 ep) 12 s, steps=980``, at each tenth and at the end."""
+    """Progress as lines: ``desc: 30% (45/150 ep) 12 s, 3.75 ep/s, steps=980``, at each tenth
+    and at the end."""
 
     enabled = True
 
@@ -48,9 +49,11 @@ class _TenthLines:
     def _line(self) -> None:
         pct = 100 * self.n // self.total if self.total > 0 else 100
         elapsed = time.monotonic() - self.start
+        rate = self.n / elapsed if elapsed > 0 else 0.0
         extra = f", {self.postfix}" if self.postfix else ""
         self.stream.write(
-            f"{self.desc}: {pct}% ({self.n}/{self.total} {self.unit}) {elapsed:.0f} s{extra}\n"
+            f"{self.desc}: {pct}% ({self.n}/{self.total} {self.unit}) {elapsed:.0f} s, "
+            f"{rate:.2f} {self.unit}/s{extra}\n"
         )
         self.stream.flush()
 

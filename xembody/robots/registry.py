@@ -220,6 +220,10 @@ class Registry(Mapping[str, RobotConfig]):
     def __iter__(self) -> Iterator[str]:
         return iter(self.entries)
 
+    def __contains__(self, name: object) -> bool:
+        # Mapping's own test catches only KeyError; an unknown name raises UnknownEmbodimentError
+        return name in self.entries
+
     def __len__(self) -> int:
         return len(self.entries)
 

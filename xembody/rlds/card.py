@@ -28,6 +28,10 @@ Version 3.0.0 (from 2.0.0), breaking:
   and the dropped step's reward is added to step T-2's (the episode return is kept); `is_last`
   and `is_terminal` move with it. Statistics change with it (no zero-motion rows).
   Rebuild from the recordings; a 2.0.0 build keeps its version directory.
+- **End-effector-only episodes.** `episode_metadata/has_joint_state` (new): false for an episode
+  ingested through an embodiment card from data without joints (`xembody ingest --card`); its
+  `observation/joint_state` is zeros, not a measurement (in `xdemo/all` its `joint_state_mask`
+  is all false), and its state is the card-converted pose. True for every other episode.
 """
 
 MIGRATION_2_0_0 = """\

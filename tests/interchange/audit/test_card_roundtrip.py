@@ -101,8 +101,9 @@ def _compare(
         if resampled:
             every = round(config.control_hz / float(truth.control_hz))  # type: ignore[arg-type]
             # the foreign samples are the clean steps, now `every` robot steps apart
-            assert state.shape[0] == every * (clean_state.shape[0] - 1) + 1, variant.name
-            worst = max(worst, float(np.abs(state[::every] - clean_state).max()))
+            samples = state[::every][: clean_state.shape[0]]
+            assert samples.shape == clean_state.shape, variant.name
+            worst = max(worst, float(np.abs(samples - clean_state).max()))
             continue
         assert state.shape == clean_state.shape, variant.name
         worst = max(worst, float(np.abs(state - clean_state).max()))

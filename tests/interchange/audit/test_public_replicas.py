@@ -20,7 +20,7 @@ Sources (read with the ``fetch`` tool; CI reads none of them):
   L827-842), ``experiments/robot/libero/regenerate_libero_dataset.py`` (state L164-171),
   ``experiments/robot/libero/libero_utils.py`` (the open action L28-30),
   ``prismatic/vla/datasets/rlds/oxe/utils/droid_utils.py`` (``droid_baseact_transform`` L66-95);
-- DROID 1548722: ``docs/the-droid-dataset.md`` (the RLDS schema L48-81),
+- DROID 1548722: ``the-droid-dataset.md`` in its docs (the RLDS schema L48-81),
   ``droid/misc/transformations.py`` (``quat_to_euler`` L6-7), ``droid/franka/robot.py``
   (``get_gripper_position`` L150-151, ``cartesian_position`` L158-162);
 - CALVIN fa03f01 (TACO play's format): ``dataset/README.md`` (actions L69-84), ``README.md``
@@ -197,8 +197,8 @@ REPLICAS: tuple[Replica, ...] = (
              "(scipy 'xyz')"),
             ("state.rotation_unit", "rad", "DROID droid/misc/transformations.py L6 (degrees=False)"),
             ("action.kind", "ee_absolute",
-             "DROID docs/the-droid-dataset.md L72 (commanded Cartesian position)"),
-            ("action.rotation", "euler_xyz_extrinsic", "DROID docs/the-droid-dataset.md L63, L72"),
+             "DROID the-droid-dataset.md L72 (commanded Cartesian position)"),
+            ("action.rotation", "euler_xyz_extrinsic", "DROID the-droid-dataset.md L63, L72"),
             ("action.gripper.range", (0.0, 1.0), "DROID droid/franka/robot.py L150-151"),
         ),
         unknowable=(

@@ -140,6 +140,13 @@ def _gripper_state(
     )
 
 
+def outcome(reward: np.ndarray, success: bool | None, terminated: bool | None) -> tuple[bool, bool]:
+    """``(success, terminated)`` of an episode: the source's flags, else any reward > 0 and
+    ``terminated = success``."""
+    won = bool(np.any(reward > 0)) if success is None else bool(success)
+    return won, won if terminated is None else bool(terminated)
+
+
 def to_native(
     config: RobotConfig,
     source: SourceEpisode,
@@ -220,8 +227,7 @@ def to_native(
         raw_action = np.concatenate([np.concatenate([q[1:], q[-1:]]), g_cmd[:, None]], axis=1)
     reward = np.zeros(steps) if source.reward is None else source.reward[sample]
     objects = np.zeros((steps, 0)) if source.object_state is None else source.object_state[sample]
-    success = bool(np.any(reward > 0)) if source.success is None else bool(source.success)
-    terminated = success if source.terminated is None else bool(source.terminated)
+    success, terminated = outcome(reward, source.success, source.terminated)
     meta = EpisodeMeta.for_robot(
         config,
         task=task,
@@ -274,4 +280,4 @@ def _final_pose(
     return cols[0, index], gq[0]
 
 
-__all__ = ["GRID_TOLERANCE", "match_joints", "on_grid", "source_times", "to_native"]
+__all__ = ["GRID_TOLERANCE", "match_joints", "on_grid", "outcome", "source_times", "to_native"]

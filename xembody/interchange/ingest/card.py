@@ -236,8 +236,9 @@ def card_to_native(
 def _meta(
     config: RobotConfig, record: CardRecord, reward: np.ndarray, **fields: object
 ) -> EpisodeMeta:
-    success = bool(np.any(reward > 0)) if record.success is None else bool(record.success)
-    terminated = success if record.terminated is None else bool(record.terminated)
+    from xembody.interchange.convert import outcome
+
+    success, terminated = outcome(reward, record.success, record.terminated)
     return EpisodeMeta.for_robot(config, success=success, terminated=terminated, **fields)  # type: ignore[arg-type]
 
 

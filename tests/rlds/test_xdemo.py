@@ -480,6 +480,39 @@ def test_configs_come_from_the_registry() -> None:
     assert by_name["all"].embodiments == tuple(registry)
 
 
+def test_configs_follow_the_registry_in_force(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A user registry in force when xdemo is first seen (as in tests/test_bad_inputs.py), then
+    the built-ins alone: the configs and the ``all`` build follow the registry of the moment."""
+    import tensorflow_datasets as tfds
+
+    from xembody.rlds.build import build
+    from xembody.robots.registry import REGISTRY_ENV, registry_to_json
+
+    builtins = load_registry()
+    toy = dataclasses.replace(builtins["ur5e"], name="toy_arm")
+    user = tmp_path / "user.json"
+    user.write_text(registry_to_json({"toy_arm": toy}), encoding="utf-8")
+    monkeypatch.setenv(REGISTRY_ENV, str(user))
+    from xembody.rlds.xdemo import Xdemo
+
+    assert Xdemo.builder_configs["toy_arm"].embodiments == ("toy_arm",)
+    assert Xdemo.builder_configs["all"].embodiments == (*builtins, "toy_arm")
+    assert Xdemo.builder_configs["all"] is Xdemo.builder_configs["all"]  # one object per registry
+    raw = tmp_path / "raw"
+    write_synthetic_recordings(raw, [builtins["ur5e"]], sessions=2, episodes=1, steps=6,
+                               image_size=None)  # fmt: skip
+    monkeypatch.delenv(REGISTRY_ENV)
+    assert "toy_arm" not in Xdemo.builder_configs
+    assert Xdemo.builder_configs["all"].embodiments == tuple(builtins)
+    tfds.disable_progress_bar()
+    summary = build(raw, data_dir=tmp_path / "tfds", configs=["all"])
+    assert summary.results[0].num_episodes == 2
+    loaded = tfds.builder_from_directory(str(summary.results[0].version_dir))
+    assert loaded.info.splits.total_num_examples == 2
+
+
 def test_beam_without_apache_beam_is_a_clear_error(raw_dir: Path, tmp_path: Path) -> None:
     from xembody.rlds.build import build
 

@@ -67,8 +67,6 @@ def _build(args: argparse.Namespace) -> int:
 
     from xembody.errors import UsageError
 
-    if args.registry:
-        os.environ["XEMBODY_REGISTRY"] = args.registry
     if args.image_size is not None and args.image_size < 1:
         raise UsageError(f"--image-size: expected a positive integer, found {args.image_size}")
     if args.workers < 1:

@@ -1,7 +1,9 @@
 """The TFDS builder ``xdemo``: one config per registered embodiment, plus the pooled ``all``.
 
-Configs are generated from the registry (:func:`xembody.robots.load_registry`, built-ins plus
-``$XEMBODY_REGISTRY``); every config's features come from :func:`xembody.rlds.features.feature_spec`.
+Configs are generated from the registry in force whenever TFDS asks for them
+(:func:`xembody.robots.load_registry`, built-ins plus ``$XEMBODY_REGISTRY``), not once at import:
+a robot registered later in the same process has its config; every config's features come from
+:func:`xembody.rlds.features.feature_spec`.
 The raw recordings are read from, in order: the ``raw_dir`` argument, ``$XEMBODY_RAW_DIR``, or the
 TFDS manual dir (``tfds build xembody/rlds/datasets/xdemo --config panda --manual_dir
 data/raw``, see :mod:`xembody.rlds.datasets.xdemo.xdemo_dataset_builder`). Image size: the
@@ -29,6 +31,7 @@ This module imports TensorFlow Datasets at import time; ``xembody.rlds`` does no
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import os
@@ -46,7 +49,7 @@ from xembody.rlds.plan import BuildPlan, make_plan, no_episodes_error
 from xembody.rlds.splits import split_views
 from xembody.rlds.statistics import CONSUMER_FILE, XEMBODY_FILE
 from xembody.rlds.version import XDEMO_VERSION
-from xembody.robots.registry import load_registry
+from xembody.robots.registry import Registry, load_registry
 
 POOLED_CONFIG = "all"
 RAW_DIR_ENV = "XEMBODY_RAW_DIR"
@@ -99,21 +102,30 @@ class XdemoConfig(tfds.core.BuilderConfig):
         self.pooled = pooled
 
 
-def make_configs() -> list[XdemoConfig]:
-    """One config per registered embodiment (named after its key) and ``all``."""
-    registry = load_registry()
-    max_dof = max((c.dof for c in registry.values()), default=1)
+def make_configs(registry: Registry | None = None) -> list[XdemoConfig]:
+    """One config per embodiment of ``registry`` (default: the registry in force) and ``all``.
+
+    The same robots (names and DoF) give the same config objects, as TFDS requires of a
+    builder's configs.
+    """
+    registry = load_registry() if registry is None else registry
+    return list(_configs_for(tuple((name, config.dof) for name, config in registry.items())))
+
+
+@functools.cache
+def _configs_for(robots: tuple[tuple[str, int], ...]) -> tuple[XdemoConfig, ...]:
+    """The configs of ``robots`` ((name, dof) in registry order)."""
+    max_dof = max((dof for _, dof in robots), default=1)
     configs = [
         XdemoConfig(
             name=name,
             version=XDEMO_VERSION,
-            description=f"{name} demonstrations ({registry[name].dof}-DoF), common 8-D state and "
-            "7-D action",
+            description=f"{name} demonstrations ({dof}-DoF), common 8-D state and 7-D action",
             embodiments=(name,),
-            joint_dim=registry[name].dof,
+            joint_dim=dof,
             pooled=False,
         )
-        for name in registry
+        for name, dof in robots
     ]
     configs.append(
         XdemoConfig(
@@ -121,12 +133,12 @@ def make_configs() -> list[XdemoConfig]:
             version=XDEMO_VERSION,
             description="all embodiments pooled in one schema (joint_state padded to "
             f"{max_dof} with joint_state_mask)",
-            embodiments=tuple(registry),
+            embodiments=tuple(name for name, _ in robots),
             joint_dim=max_dof,
             pooled=True,
         )
     )
-    return configs
+    return tuple(configs)
 
 
 def _probe_cameras(raw_dir: str | None, embodiments: tuple[str, ...]) -> CameraProbe | None:
@@ -181,9 +193,20 @@ class Xdemo(tfds.core.GeneratorBasedBuilder):
         "2.0.0": RELEASE_NOTE_2,
         XDEMO_VERSION: RELEASE_NOTE_3,
     }
-    BUILDER_CONFIGS = make_configs()
     DEFAULT_CONFIG_NAME = POOLED_CONFIG
     MANUAL_DOWNLOAD_INSTRUCTIONS = MANUAL_INSTRUCTIONS
+
+    @tfds.core.utils.classproperty
+    @classmethod
+    def BUILDER_CONFIGS(cls) -> list[XdemoConfig]:
+        """The configs of the registry in force when TFDS asks (:func:`make_configs`)."""
+        return make_configs()
+
+    @tfds.core.utils.classproperty
+    @classmethod
+    def builder_configs(cls) -> dict[str, XdemoConfig]:
+        # TFDS memoizes its own per class, which would freeze the registry of the first call.
+        return {config.name: config for config in cls.BUILDER_CONFIGS}
 
     @tfds.core.utils.classproperty
     @classmethod

@@ -246,3 +246,47 @@ def test_face_value_card_keeps_the_foreign_numbers(arms) -> None:
     assert native.state is not None
     np.testing.assert_allclose(native.state, state, atol=1e-6)  # the state was common already
     assert np.abs(native.common_action[:-1, :6] - action[:-1, :6]).max() > 0.1  # the action not
+
+
+def test_xdemo_builds_own_card_ingests_the_build_back(tmp_path: Path) -> None:
+    """One format for the three uses: the embodiment.json every build carries is an ingest card
+    for that build (RLDS read by the audit's reader), and the ingested joints are the build's."""
+    from validate_recordings import write_task_recordings
+
+    from xembody.collect.recording import list_recordings, read_recording
+    from xembody.interchange.ingest import ingest_card
+    from xembody.normalize.card import CARD_FILE, load_card
+    from xembody.rlds.build import build
+    from xembody.rlds.version import XDEMO_VERSION
+
+    config = load_registry()["panda"]
+    raw = tmp_path / "raw"
+    write_task_recordings(raw, [config], sessions=1, episodes=2, steps=30)
+    build(raw, data_dir=tmp_path / "tfds", configs=["panda"], image_size=None)
+    version = tmp_path / "tfds" / "xdemo" / "panda" / XDEMO_VERSION
+    card = load_card(version / CARD_FILE)
+    assert card.keys.joints == "observation/joint_state" and card.robots[0].name == "panda"
+    back = tmp_path / "back"
+    summary = ingest_card(version / CARD_FILE, version, back, task="pick", session=0)
+    assert summary.num_episodes == 2
+    originals = [e for p in list_recordings(raw) for e in read_recording(p, images=False)]
+    again = [e for p in list_recordings(back) for e in read_recording(p, images=False)]
+    assert len(again) == len(originals)
+    paired = []
+    for after in again:  # TFDS keeps its own episode order: pair each with its original
+        steps = after.num_steps  # the build keeps the executed steps (xdemo 3.0.0)
+        before = min(
+            originals,
+            key=lambda e: (
+                float(np.abs(e.joint_positions[:steps] - after.joint_positions).max())
+                if e.num_steps >= steps
+                else np.inf
+            ),
+        )
+        paired.append(before.meta.episode_id)
+        assert after.has_joints
+        np.testing.assert_allclose(after.joint_positions, before.joint_positions[:steps], atol=1e-6)
+        np.testing.assert_allclose(
+            after.common_action[: steps - 1, 6], before.common_action[: steps - 1, 6], atol=1e-6
+        )
+    assert sorted(paired) == sorted(e.meta.episode_id for e in originals)

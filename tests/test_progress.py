@@ -34,3 +34,20 @@ def test_a_resumed_or_unfinished_run_and_no_progress() -> None:
     quiet.update(10)
     quiet.close()
     assert silent.getvalue() == "" and not quiet.enabled
+
+
+def test_an_unknown_total_prints_at_each_power_of_two_and_the_end() -> None:
+    out = io.StringIO()
+    bar = progress_bar(None, "ingest: checking", "ep", stream=out)
+    for _ in range(20):
+        bar.update(1)
+    bar.close()
+    lines = out.getvalue().splitlines()
+    counts = [line.removeprefix("ingest: checking: ").split(" ep")[0] for line in lines]
+    assert counts == ["1", "2", "4", "8", "16", "20"]
+    assert lines[-1].startswith("ingest: checking: 20 ep ") and lines[-1].endswith(" ep/s")
+    exact = io.StringIO()
+    bar = progress_bar(None, "x", stream=exact)
+    bar.update(4)
+    bar.close()  # the count of the last line is the final one: not repeated
+    assert len(exact.getvalue().splitlines()) == 1

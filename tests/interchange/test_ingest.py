@@ -231,7 +231,12 @@ def test_cli(tmp_path: Path, z1_registry: Path, z1, capsys: pytest.CaptureFixtur
     args = ["ingest", "--robot", ROBOT, "--format", "npz", "--input", str(tmp_path / "ep.npz"),
             "--raw", str(tmp_path / "raw"), "--task", "poke", "--registry", str(z1_registry)]  # fmt: skip
     assert main([*args, "--fps", "40"]) == 0
-    assert "ingested 1 episodes (4 steps) of 'z1arm', 1 resampled" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "ingested 1 episodes (4 steps) of 'z1arm', 1 resampled" in captured.out
+    progress = [line.split(" ep")[0] for line in captured.err.splitlines()]  # not a terminal
+    assert progress == ["ingest: checking: 1", "ingest: writing: 100% (1/1"], captured.err
+    assert main([*args, "--fps", "40", "--session", "1", "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
     assert main([*args, "--session", "0"]) == 2
     assert "error: " in capsys.readouterr().err
     # a bad value met in library code (ConfigError) is still one error line and exit 2

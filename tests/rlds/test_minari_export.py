@@ -4,6 +4,8 @@ its recovered environment the xembody one, with the dataset's spaces."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 from pathlib import Path
@@ -32,8 +34,20 @@ def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         progress=False,
     )  # fmt: skip
     build(work / "raw", data_dir=work / "tfds", configs=["panda"], progress=False)
-    summary = export_minari("xdemo/panda", work / "minari", data_dir=work / "tfds", split="all")
-    return {"work": work, "summary": summary}
+    err = io.StringIO()  # not a terminal: the progress lines
+    with contextlib.redirect_stderr(err):
+        summary = export_minari(
+            "xdemo/panda", work / "minari", data_dir=work / "tfds", split="all", progress=True
+        )
+    return {"work": work, "summary": summary, "err": err.getvalue()}
+
+
+def test_progress_is_one_line_per_tenth(exported: dict[str, Any]) -> None:
+    lines = exported["err"].splitlines()
+    assert [line.split(" ep)")[0] for line in lines] == [
+        "export minari: reading: 33% (1/3", "export minari: reading: 66% (2/3",
+        "export minari: reading: 100% (3/3",
+    ], lines  # fmt: skip
 
 
 def test_load_dataset_reads_what_tfds_load_reads(exported: dict[str, Any]) -> None:

@@ -123,12 +123,37 @@ def test_raw_faults_are_named(raw: Path, tmp_path: Path) -> None:
     assert report.episodes == {"panda": 4, "ur5e": 3}  # the others are still checked
 
 
-def test_cli_sources(raw: Path, export: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_sources(
+    raw: Path,
+    export: Path,
+    clean: tuple[Path, ValidationReport],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     from xembody.cli import main
 
+    total = sum(clean[1].episodes.values())
+    lerobot = ["export", "lerobot", NAME, "--out", str(tmp_path / "lr"), "--data-dir",
+               str(clean[0]), "--split", "all"]  # fmt: skip
+    assert main(lerobot) == 0
+    lines = capsys.readouterr().err.splitlines()  # not a terminal: one line per tenth
+    for stage in ("reading", "writing"):
+        shown = [line for line in lines if line.startswith(f"export lerobot: {stage}: ")]
+        assert shown[-1].startswith(f"export lerobot: {stage}: 100% ({total}/{total} ep) ")
+        assert len(shown) == min(total, 10), lines
+
     assert main(["validate", "--raw", str(raw), "--problems-only"]) == 0
-    assert "-> OK" in capsys.readouterr().out
-    assert main(["validate", "--lerobot", str(export), "--problems-only"]) == 0
+    captured = capsys.readouterr()
+    assert "-> OK" in captured.out
+    lines = captured.err.splitlines()  # not a terminal: one line per tenth
+    reading = [line for line in lines if line.startswith("validate: reading: ")]
+    checking = [line for line in lines if line.startswith("validate: checking: ")]
+    n = len(check_ids())
+    assert len(reading) == 8 and reading[-1].startswith("validate: reading: 100% (8/8 ep) ")
+    assert len(checking) == 10 and checking[-1].startswith(f"validate: checking: 100% ({n}/{n} ")
+    assert len(lines) == 18, captured.err
+    assert main(["validate", "--lerobot", str(export), "--problems-only", "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
     assert main(["validate"]) == 2
     assert "expected exactly one of NAME" in capsys.readouterr().err
     assert main(["validate", "xdemo/all", "--raw", str(raw)]) == 2

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_data_dir, add_registry
+from xembody.cli._common import add_command, add_data_dir, add_no_progress, add_registry
 
 
 def register(subparsers: Any) -> None:
@@ -37,6 +37,7 @@ def register(subparsers: Any) -> None:
         help="replace an existing --out (atomically: readers see the old or the new export)",
     )
     add_registry(p)
+    add_no_progress(p)
     p.set_defaults(handler=_lerobot)
     m = add_command(
         sub,
@@ -58,6 +59,7 @@ def register(subparsers: Any) -> None:
         help="the episodes to write (default: train; the dataset id names it)",
     )
     m.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    add_no_progress(m)
     m.set_defaults(handler=_minari)
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 
@@ -77,8 +79,9 @@ def _lerobot(args: argparse.Namespace) -> int:
 def _report(export: Any, args: argparse.Namespace) -> int:
     """Run ``export`` with the shared arguments and print its summary."""
     summary = export(
-        args.dataset, args.out, data_dir=args.data_dir, overwrite=args.overwrite, split=args.split
-    )
+        args.dataset, args.out, data_dir=args.data_dir, overwrite=args.overwrite, split=args.split,
+        progress=not args.no_progress,
+    )  # fmt: skip
     for line in summary.lines():
         print(line)
     return 0

@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_on_bad_recording, add_raw, add_registry, picked
+from xembody.cli._common import (
+    add_command,
+    add_no_progress,
+    add_on_bad_recording,
+    add_raw,
+    add_registry,
+    picked,
+)
 
 FORMAT_HELP = (
     "robomimic: data/demo_N/{obs/robot0_joint_pos, obs/robot0_gripper_qpos, obs/*_image, actions}; "
@@ -79,6 +86,7 @@ def register(subparsers: Any) -> None:
         "lists the bad ones in <raw>/quarantine.json",
     )
     add_registry(parser)
+    add_no_progress(parser)
     parser.set_defaults(handler=_ingest)
 
 
@@ -98,6 +106,7 @@ def _ingest(args: argparse.Namespace) -> int:
             **picked(args, "robot", "layout", "task", "instruction", "session",
                      "episodes_per_session", "registry", "overwrite", "on_bad_recording",
                      "start"),
+            progress=not args.no_progress,
         )  # fmt: skip
         for line in summary.lines():
             print(line)
@@ -114,6 +123,7 @@ def _ingest(args: argparse.Namespace) -> int:
         args.raw,
         **picked(args, "task", "instruction", "fps", "session", "episodes_per_session",
                  "registry", "flip_images", "overwrite", "on_bad_recording", "start"),
+        progress=not args.no_progress,
     )  # fmt: skip
     for line in summary.lines():
         print(line)

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_data_dir, add_registry, write_text_report
+from xembody.cli._common import (
+    add_command,
+    add_data_dir,
+    add_no_progress,
+    add_registry,
+    write_text_report,
+)
 
 
 def register(subparsers: Any) -> None:
@@ -40,6 +46,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--problems-only", action="store_true", help="table: show warnings and errors only"
     )
+    add_no_progress(parser)
     parser.set_defaults(handler=_validate)
 
 
@@ -64,7 +71,11 @@ def _validate(args: argparse.Namespace) -> int:
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
     from xembody.validate import validate_dataset, validate_lerobot, validate_raw
 
-    options: dict[str, Any] = {"registry": args.registry, "plots_dir": args.plots}
+    options: dict[str, Any] = {
+        "registry": args.registry,
+        "plots_dir": args.plots,
+        "progress": not args.no_progress,
+    }
     if args.lerobot:
         report = validate_lerobot(args.lerobot, **options)
     elif args.raw:

@@ -175,14 +175,17 @@ def export_lerobot(
     data_dir: str | os.PathLike[str] | None = None,
     overwrite: bool = False,
     split: str = "train",
+    progress: bool = False,
 ) -> ExportSummary:
     """Write the ``split`` episodes (``train``, ``val``, ``test`` or ``all``) of
     ``xdemo/<config>`` from ``data_dir`` as a LeRobot v3.0 dataset at ``out``.
 
     ``data_dir`` defaults to ``$TFDS_DATA_DIR`` or ``~/tensorflow_datasets``. The dataset is
     written to ``<out>.tmp-<pid>`` and renamed onto ``out``; an existing ``out`` is replaced only
-    with ``overwrite``.
+    with ``overwrite``. ``progress``: show the reading and the writing of the episodes
+    (:mod:`xembody._progress`).
     """
+    from xembody._progress import tracked
     from xembody.rlds.locate import locate
 
     if split not in (*SPLIT_ORDER, "all"):
@@ -205,11 +208,12 @@ def export_lerobot(
         found = ", ".join(sorted(builder.info.splits)) or "none"
         raise DatasetError(f"{source}: no {'/'.join(wanted)} split to export (splits: {found})")
 
+    total = sum(int(builder.info.splits[name].num_examples) for name in splits)
     episodes: list[dict[str, Any]] = []
-    for name in splits:
-        for ep in _episodes(builder, name, images=False):
-            ep["split"] = name
-            episodes.append(ep)
+    read = ((name, ep) for name in splits for ep in _episodes(builder, name, images=False))
+    for name, ep in tracked(read, total, "export lerobot: reading", "ep", enabled=progress):
+        ep["split"] = name
+        episodes.append(ep)
     if not episodes:
         raise DatasetError(f"{source}: the dataset has no episodes")
     pooled = "joint_state_mask" in episodes[0]["steps"]["observation"]
@@ -280,7 +284,9 @@ def export_lerobot(
     try:
         index = 0
         pixels = (p for name in splits for p in _episodes(builder, name, images=True))
-        for episode_index, (ep, frames) in enumerate(zip(episodes, pixels, strict=True)):
+        paired = tracked(zip(episodes, pixels, strict=True), len(episodes),
+                         "export lerobot: writing", "ep", enabled=progress)  # fmt: skip
+        for episode_index, (ep, frames) in enumerate(paired):
             info = ep["episode_metadata"]
             if frames["episode_id"] != info["episode_id"]:
                 raise DatasetError(  # pragma: no cover - TFDS reads files in a fixed order

@@ -158,11 +158,13 @@ def export_minari(
     data_dir: str | os.PathLike[str] | None = None,
     split: str = "train",
     overwrite: bool = False,
+    progress: bool = False,
 ) -> MinariExportSummary:
     """Write the ``split`` episodes of ``xdemo/<config>`` as a Minari dataset under ``out``.
 
     The dataset is written under ``<out>/.tmp-<pid>`` and moved into place; an existing one is
-    replaced only with ``overwrite``.
+    replaced only with ``overwrite``. ``progress``: show the reading of the episodes
+    (:mod:`xembody._progress`).
     """
     if split not in SPLITS:
         raise DatasetError(f"--split: expected one of {', '.join(SPLITS)}, found {split!r}")
@@ -174,6 +176,7 @@ def export_minari(
         ) from None
     import tensorflow_datasets as tfds
 
+    from xembody._progress import tracked
     from xembody.rlds.locate import locate
 
     start_time = time.perf_counter()
@@ -184,7 +187,10 @@ def export_minari(
     splits = [s for s in wanted if s in builder.info.splits]
     if not splits:
         raise DatasetError(f"{source}: no {split} split to export")
-    episodes = list(_episodes(builder, splits))
+    total = sum(int(builder.info.splits[name].num_examples) for name in splits)
+    episodes = list(
+        tracked(_episodes(builder, splits), total, "export minari: reading", "ep", enabled=progress)
+    )
     if not episodes:
         raise DatasetError(f"{source}: split {split} has no episodes")
     meta = [e["episode_metadata"] for e in episodes]

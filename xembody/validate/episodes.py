@@ -165,8 +165,9 @@ class EpisodeReader(Protocol):
         """``tfds``, ``lerobot`` or ``raw``."""
         ...
 
-    def read(self) -> LoadedDataset:
-        """Every episode of the source, with its side information."""
+    def read(self, progress: bool = False) -> LoadedDataset:
+        """Every episode of the source, with its side information (``progress``: show the
+        reading, :mod:`xembody._progress`)."""
         ...
 
 

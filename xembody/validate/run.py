@@ -77,15 +77,18 @@ def validate(
     registry: str | os.PathLike[str] | None = None,
     plots_dir: str | os.PathLike[str] | None = None,
     checks: Sequence[Check] | None = None,
+    progress: bool = False,
 ) -> ValidationReport:
     """Read ``reader``'s source and run ``checks`` (default: all) on it.
 
     Robot configs come from :func:`xembody.robots.load_registry` (``registry``: a user registry
     file beside the built-ins). ``plots_dir``: also write PNG histograms and TCP trajectories.
+    ``progress``: show the reading and the checks (:mod:`xembody._progress`).
     """
+    from xembody._progress import tracked
     from xembody.robots.registry import load_registry
 
-    data = reader.read()
+    data = reader.read(progress=progress)
     reg = load_registry(registry)
     names = {ep.embodiment for ep in data.episodes}
     configs = {n: reg[n] for n in names if n in reg}
@@ -93,7 +96,8 @@ def validate(
     findings: list[Finding] = []
     if not data.episodes:
         findings.append(Finding("structure.features", ALL, "error", f"{data.name}: no episodes"))
-    for fn in checks if checks is not None else all_checks():
+    chosen = tuple(checks) if checks is not None else all_checks()
+    for fn in tracked(chosen, len(chosen), "validate: checking", "check", enabled=progress):
         skipped = _not_applicable(fn, data)
         findings.extend([skipped] if skipped is not None else fn(ctx))
     tasks = {ep.task for ep in data.episodes}

@@ -268,8 +268,10 @@ def _plan(
     instruction: str | None,
     session: int | None,
     episodes_per_session: int | None,
+    progress: bool = False,
 ) -> _Plan:
     """The first pass: read, convert and check every episode; assign sessions to the good ones."""
+    from xembody._progress import tracked
     from xembody.collect.checks import check_episode
     from xembody.rlds.plan import QuarantinedEpisode
 
@@ -286,7 +288,8 @@ def _plan(
         entry = QuarantinedEpisode(str(file), k, config.name, tuple(_one_line(r) for r in reasons))
         plan.bad.append(_Bad(entry, name, _one_line(message), kind))
 
-    for index, (file, item) in enumerate(source.items()):
+    items = tracked(source.items(), None, "ingest: checking", "ep", enabled=progress)
+    for index, (file, item) in enumerate(items):
         k = position.get(file, 0)
         position[file] = k + 1
         if isinstance(item, Rejected):
@@ -398,11 +401,13 @@ def ingest(
     overwrite: bool = False,
     on_bad_recording: str = "error",
     start: str = "native",
+    progress: bool = False,
 ) -> IngestSummary:
     """Convert the recordings at ``input_path`` into native recordings under ``out``.
 
     ``start``: how the robot was placed at reset (``native`` or ``canonical``; docs/conventions.md,
-    "Task geometry"), recorded in every episode: the source does not say.
+    "Task geometry"), recorded in every episode: the source does not say. ``progress``: show
+    the checking and the writing of the episodes (:mod:`xembody._progress`).
 
     See the module docstring for the checks, ``on_bad_recording`` and sessions, and
     :mod:`xembody.interchange.convert` for the field rules. Raises
@@ -431,7 +436,7 @@ def ingest(
     return _ingest(
         config, source, input_path, out, task=task, instruction=instruction, session=session,
         episodes_per_session=episodes_per_session, overwrite=overwrite,
-        on_bad_recording=on_bad_recording,
+        on_bad_recording=on_bad_recording, progress=progress,
     )  # fmt: skip
 
 
@@ -447,8 +452,11 @@ def _ingest(
     episodes_per_session: int | None,
     overwrite: bool,
     on_bad_recording: str,
+    progress: bool,
 ) -> IngestSummary:
     """Both passes of one input (see :func:`ingest`)."""
+    from xembody._progress import progress_bar
+
     if on_bad_recording not in BAD_RECORDING_POLICIES:
         raise ConfigError(
             f"--on-bad-recording: expected one of {', '.join(BAD_RECORDING_POLICIES)}, found "
@@ -469,7 +477,7 @@ def _ingest(
         raise ConfigError(f"--out: {out_dir} is not a directory")
     plan = _plan(
         config, source, out_dir, task=task, instruction=instruction, session=session,
-        episodes_per_session=episodes_per_session,
+        episodes_per_session=episodes_per_session, progress=progress,
     )  # fmt: skip
     if on_bad_recording == "error":
         _refuse_bad(plan)
@@ -487,6 +495,7 @@ def _ingest(
     todo = {a.index: a for a in plan.accepted}
     writers: dict[tuple[str, int], RecordingWriter] = {}
     counts: dict[tuple[str, int], list[int]] = {}
+    bar = progress_bar(len(todo), "ingest: writing", "ep", enabled=progress)
     try:
         for index, (_, item) in enumerate(source.items()):
             accepted = todo.get(index)
@@ -518,6 +527,7 @@ def _ingest(
             writers[key].append(native)
             counts[key][0] += 1
             counts[key][1] += native.num_steps
+            bar.update(1)
         if sum(c[0] for c in counts.values()) != len(todo):  # pragma: no cover - input changed
             raise RecordingError(f"{input_path}: the input changed while it was ingested")
     except BaseException:
@@ -526,6 +536,7 @@ def _ingest(
         raise
     for writer in writers.values():
         writer.close()
+    bar.close()
     files = tuple((writers[key].path, counts[key][0], counts[key][1]) for key in sorted(writers))
     quarantine_file = None
     if on_bad_recording == "quarantine":
@@ -627,15 +638,16 @@ def ingest_card(
     overwrite: bool = False,
     on_bad_recording: str = "error",
     start: str = "native",
+    progress: bool = False,
 ) -> IngestSummary:
     """``xembody ingest --card``: convert the dataset at ``input_path`` in the conventions of the
     card at ``card_path`` into native recordings of its robot under ``out``.
 
     The robot is ``robot`` (a registered name), else the card's only robot. Conversion rules:
-    :mod:`xembody.interchange.ingest.card`; checks, two passes, quarantine and sessions as for
-    :func:`ingest`. A convention the conversion needs that the card leaves undetermined is
-    refused naming the card field (:class:`~xembody.interchange.ingest.card.CardConventionError`),
-    before anything is written.
+    :mod:`xembody.interchange.ingest.card`; checks, two passes, quarantine, sessions and
+    progress as for :func:`ingest`. A convention the conversion needs that the card leaves
+    undetermined is refused naming the card field
+    (:class:`~xembody.interchange.ingest.card.CardConventionError`), before anything is written.
     """
     from xembody.interchange.convert import on_grid
     from xembody.interchange.ingest.card import card_to_native
@@ -679,7 +691,7 @@ def ingest_card(
     return _ingest(
         config, source, input_path, out, task=task, instruction=instruction, session=session,
         episodes_per_session=episodes_per_session, overwrite=overwrite,
-        on_bad_recording=on_bad_recording,
+        on_bad_recording=on_bad_recording, progress=progress,
     )  # fmt: skip
 
 

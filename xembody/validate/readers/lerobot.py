@@ -49,7 +49,8 @@ class LeRobotReader:
     root: Path
     source: str = "lerobot"
 
-    def read(self) -> LoadedDataset:
+    def read(self, progress: bool = False) -> LoadedDataset:
+        from xembody._progress import tracked
         from xembody.interchange import lerobot_format as lr
 
         root = Path(self.root)
@@ -91,7 +92,7 @@ class LeRobotReader:
         episodes: list[EpisodeData] = []
         unreadable: list[str] = []
         ids: dict[int, str] = {}
-        for row in rows:
+        for row in tracked(rows, len(rows), "validate: reading", "ep", enabled=progress):
             index = int(row["episode_index"])
             where = f"{root}, episode {index}"
             lo, hi = np.searchsorted(sorted_ids, [index, index + 1])

@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,6 +33,9 @@ from xembody.validate.episodes import (
     image_summary,
     padded_summary,
 )
+
+if TYPE_CHECKING:
+    from xembody.collect.recording import RecordingHeader
 
 #: Data kinds a recording does not hold (see the module docstring).
 LACKS = frozenset(
@@ -57,7 +61,8 @@ class RawReader:
     registry: str | os.PathLike[str] | None = None
     source: str = "raw"
 
-    def read(self) -> LoadedDataset:
+    def read(self, progress: bool = False) -> LoadedDataset:
+        from xembody._progress import progress_bar
         from xembody.collect.recording import (
             executed_episode,
             list_recordings,
@@ -73,13 +78,22 @@ class RawReader:
         unreadable: list[str] = []
         cameras_seen = False
         stored = False
+        headers: list[
+            tuple[Path, RecordingHeader | str]
+        ] = []  # (file, its header or why it is unreadable)
         for path in list_recordings(root):
             try:
-                header = read_header(path)
+                headers.append((path, read_header(path)))
             except XEmbodyError as exc:
-                unreadable.append(str(exc))
+                headers.append((path, str(exc)))
+        total = sum(len(h.episode_ids) for _, h in headers if not isinstance(h, str))
+        bar = progress_bar(total, "validate: reading", "ep", enabled=progress)
+        for path, header in headers:
+            if isinstance(header, str):
+                unreadable.append(header)
                 continue
             for episode_id in header.episode_ids:
+                bar.update(1)
                 try:
                     # the steps a build stores (the pose after the last action known)
                     ep = executed_episode(read_episode(path, episode_id, images=True, sim=False))
@@ -133,6 +147,7 @@ class RawReader:
                         steps=steps,
                     )
                 )
+        bar.close()
         lacks = LACKS | (frozenset() if cameras_seen else {"images"})
         if stored:
             lacks -= {"stored_state", "stored_action"}

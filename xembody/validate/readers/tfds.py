@@ -40,8 +40,8 @@ class TfdsReader:
     split: str = "all"
     source: str = "tfds"
 
-    def read(self) -> LoadedDataset:
-        return load_dataset(self.name, self.data_dir, self.split)
+    def read(self, progress: bool = False) -> LoadedDataset:
+        return load_dataset(self.name, self.data_dir, self.split, progress=progress)
 
 
 def flatten_tensor_info(
@@ -121,9 +121,14 @@ def _text(value: Any) -> Any:
 
 
 def load_dataset(
-    name: str, data_dir: str | os.PathLike[str] | None = None, split: str = "all"
+    name: str,
+    data_dir: str | os.PathLike[str] | None = None,
+    split: str = "all",
+    *,
+    progress: bool = False,
 ) -> LoadedDataset:
-    """Read ``name`` (``xdemo/<config>``) from ``data_dir``; ``split``: ``all`` or a split name.
+    """Read ``name`` (``xdemo/<config>``) from ``data_dir``; ``split``: ``all`` or a split name;
+    ``progress``: show the reading of the episodes (:mod:`xembody._progress`).
 
     ``all`` is the union of train, val and test (``mini`` and ``test_<robot>`` are views or, in
     1.0.0 builds, copied subsets, and are only read for their episode ids).
@@ -165,6 +170,10 @@ def load_dataset(
         steps = ep["steps"].map(summary).batch(_STEP_BATCH)
         return {"steps": steps, "episode_metadata": ep.get("episode_metadata", {})}
 
+    from xembody._progress import progress_bar
+
+    total = sum(int(builder.info.splits[s].num_examples) for s in wanted)
+    bar = progress_bar(total, "validate: reading", "ep", enabled=progress)
     episodes: list[EpisodeData] = []
     split_ids: dict[str, tuple[str, ...]] = {}
     for split_name in declared:
@@ -178,6 +187,7 @@ def load_dataset(
                     episode = _episode(split_name, ep)
                     episodes.append(episode)
                     ids.append(episode.episode_id)
+                    bar.update(1)
             except tf.errors.OpError as exc:
                 raise DatasetError(
                     f"{name}: reading split {split_name!r} failed: {exc.message.splitlines()[0]}"
@@ -189,6 +199,7 @@ def load_dataset(
             )
             meta = ds.map(lambda ep: ep["episode_metadata"]["episode_id"])
             split_ids[split_name] = tuple(_text(v) for v in tfds.as_numpy(meta))
+    bar.close()
     metadata = _read_json(version_dir / "metadata.json") or {}
     views = metadata.get("split_views") if isinstance(metadata, Mapping) else None
     for view, spec in dict(views or {}).items():

@@ -59,6 +59,7 @@ def register(subparsers: Any) -> None:
         help="the episodes to write (default: train; the dataset id names it)",
     )
     m.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    add_registry(m)  # the environment of a per-robot config is made for its robot
     add_no_progress(m)
     m.set_defaults(handler=_minari)
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)

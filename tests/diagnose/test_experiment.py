@@ -23,39 +23,8 @@ from xembody.diagnose.experiment import (
 )
 from xembody.diagnose.failures import OUTCOMES
 from xembody.errors import ConfigError, DatasetError
-from xembody.robots import load_registry
 
 ROBOTS = ("panda", "ur5e")
-
-
-@pytest.fixture(scope="module")
-def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """8 sessions of 4 synthetic episodes per robot (even episode ids succeed; 20 steps, closing
-    at 10), with one 7-number object pose per step as Lift's environment observes it."""
-    from dataclasses import replace
-
-    from xembody.collect.recording import RecordingWriter, recording_path
-    from xembody.rlds.build import build
-    from xembody.rlds.synthetic import synthetic_episode
-
-    root = tmp_path_factory.mktemp("exp_data")
-    reg = load_registry()
-    for robot in ROBOTS:
-        for session in range(8):
-            path = recording_path(root / "raw", robot, "Lift", session)
-            with RecordingWriter(path, robot=robot, task="Lift", session=session) as writer:
-                for k in range(4):
-                    ep = synthetic_episode(reg[robot], session=session, episode_id=k, steps=20,
-                                           image_size=None, success=k % 2 == 0,
-                                           task="Lift")  # fmt: skip
-                    pose = np.zeros((20, 7))
-                    pose[:, :3], pose[:, 6] = ep.object_state[:, :3], 1.0
-                    # rolled out in the default (canonical-start) envs: recorded as such
-                    meta = replace(ep.meta, start="canonical")
-                    writer.append(replace(ep, object_state=pose, meta=meta))
-    build(root / "raw", data_dir=root / "tfds", configs=["all", *ROBOTS], image_size=8,
-          progress=False)  # fmt: skip
-    return root / "tfds"
 
 
 def _config(data_dir: Path, out: Path, **kw: Any) -> DiagnoseConfig:

@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "build",
     "validate",
     "diagnose",
+    "trace",
     "ingest",
     "audit",
     "export",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_no_progress, add_registry
+from xembody.cli._common import add_command, add_no_progress, add_registry, picked
 
 
 def register(subparsers: Any) -> None:
@@ -44,15 +44,9 @@ def _audit(args: argparse.Namespace) -> int:
 
     result = audit(
         args.source,
-        robot=args.robot,
-        registry=args.registry,
-        state_key=args.state_key,
-        action_key=args.action_key,
-        joints_key=args.joints_key,
-        timestamp_key=args.timestamp_key,
-        layout=args.layout,
-        progress=not args.no_progress,
-    )
+        **picked(args, "robot", "registry", "state_key", "action_key", "joints_key",
+                 "timestamp_key", "layout", progress=not args.no_progress),
+    )  # fmt: skip
     for line in result.lines():
         print(line)
     if args.json:

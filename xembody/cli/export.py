@@ -22,22 +22,12 @@ def register(subparsers: Any) -> None:
         trains on every episode of a directory). The export is written beside --out and
         swapped in whole.""",
     )
-    p.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
-    p.add_argument("--out", required=True, help="output directory")
-    add_data_dir(p)
-    p.add_argument(
-        "--split",
-        choices=("train", "val", "test", "all"),
-        default="train",
-        help="the episodes to write (default: train; info.json splits records it)",
+    _add_options(
+        p,
+        out="output directory",
+        split="the episodes to write (default: train; info.json splits records it)",
+        overwrite="replace an existing --out (atomically: readers see the old or the new export)",
     )
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace an existing --out (atomically: readers see the old or the new export)",
-    )
-    add_registry(p)
-    add_no_progress(p)
     p.set_defaults(handler=_lerobot)
     m = add_command(
         sub,
@@ -49,20 +39,25 @@ def register(subparsers: Any) -> None:
         Gymnasium environment (xembody/<Task>-<Robot>-v0), so dataset.recover_environment()
         builds it. Read it back with MINARI_DATASETS_PATH=<out> minari.load_dataset(<id>).""",
     )
-    m.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
-    m.add_argument("--out", required=True, help="Minari datasets directory (MINARI_DATASETS_PATH)")
-    add_data_dir(m)
-    m.add_argument(
-        "--split",
-        choices=("train", "val", "test", "all"),
-        default="train",
-        help="the episodes to write (default: train; the dataset id names it)",
-    )
-    m.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
-    add_registry(m)  # the environment of a per-robot config is made for its robot
-    add_no_progress(m)
+    _add_options(
+        m,
+        out="Minari datasets directory (MINARI_DATASETS_PATH)",
+        split="the episodes to write (default: train; the dataset id names it)",
+        overwrite="replace an existing dataset",
+    )  # --registry: the environment of a per-robot config is made for its robot
     m.set_defaults(handler=_minari)
     parser.set_defaults(handler=lambda args: parser.print_help() or 2)
+
+
+def _add_options(p: argparse.ArgumentParser, *, out: str, split: str, overwrite: str) -> None:
+    """The options every export takes (their help: what each means for that format)."""
+    p.add_argument("dataset", help="xdemo/<config>, e.g. xdemo/panda or xdemo/all")
+    p.add_argument("--out", required=True, help=out)
+    add_data_dir(p)
+    p.add_argument("--split", choices=("train", "val", "test", "all"), default="train", help=split)
+    p.add_argument("--overwrite", action="store_true", help=overwrite)
+    add_registry(p)
+    add_no_progress(p)
 
 
 def _minari(args: argparse.Namespace) -> int:

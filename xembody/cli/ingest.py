@@ -11,6 +11,7 @@ from xembody.cli._common import (
     add_on_bad_recording,
     add_raw,
     add_registry,
+    add_start,
     picked,
 )
 
@@ -70,13 +71,12 @@ def register(subparsers: Any) -> None:
         "stored bottom-up; no otherwise)",
     )
     parser.add_argument("--overwrite", action="store_true", help="replace existing session files")
-    parser.add_argument(
-        "--start",
-        choices=("native", "canonical"),
-        default="native",
-        help="how the robot was placed at reset, recorded in every episode (the source does not "
+    add_start(
+        parser,
+        "how the robot was placed at reset, recorded in every episode (the source does not "
         "say): native (its own initial joints; default) or canonical (IK to the task's start "
         "TCP pose, as `xembody collect --start canonical`); `xembody diagnose --start` must match",
+        default="native",
     )
     add_on_bad_recording(
         parser,

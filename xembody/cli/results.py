@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from xembody.cli._common import add_command
+from xembody.cli._common import add_command, picked
 
 
 def register(subparsers: Any) -> None:
@@ -74,17 +74,9 @@ def _record(args: argparse.Namespace) -> int:
 
     record = make_record(
         args.name,
-        command="\n".join(args.command),
-        source=args.source,
-        title=args.title,
-        kind=args.kind,
-        revision=args.revision,
-        repo=args.repo,
-        machine_note=args.machine_note,
-        under_load=args.under_load,
-        wall_s=args.wall_s,
-        notes=args.notes,
-    )
+        **picked(args, "source", "title", "kind", "revision", "repo", "machine_note",
+                 "under_load", "wall_s", "notes", command="\n".join(args.command)),
+    )  # fmt: skip
     path = write_record(record, args.results, overwrite=args.overwrite)
     dirty = " (tracked files differed from it: dirty)" if record.revision_dirty else ""
     print(f"wrote {path}: {record.kind}, revision {record.revision[:7]}{dirty}")

@@ -130,6 +130,10 @@ def tfds_features(layout: FeatureLayout) -> Any:
     import tensorflow_datasets as tfds
 
     f = tfds.features
+
+    def vector(size: int, doc: str, dtype: Any = np.float32) -> Any:
+        return f.Tensor(shape=(size,), dtype=dtype, doc=doc)
+
     observation: dict[str, Any] = {
         camera: f.Image(
             shape=layout.image_shape,
@@ -141,30 +145,20 @@ def tfds_features(layout: FeatureLayout) -> Any:
     }
     observation.update(
         {
-            "state": f.Tensor(shape=(8,), dtype=np.float32, doc=STEP_DOCS["observation/state"]),
-            "joint_state": f.Tensor(
-                shape=(layout.joint_dim,),
-                dtype=np.float32,
-                doc=STEP_DOCS["observation/joint_state"],
-            ),
-            "object_state": f.Tensor(
-                shape=(OBJECT_STATE_DIM,),
-                dtype=np.float32,
-                doc=STEP_DOCS["observation/object_state"],
-            ),
+            "state": vector(8, STEP_DOCS["observation/state"]),
+            "joint_state": vector(layout.joint_dim, STEP_DOCS["observation/joint_state"]),
+            "object_state": vector(OBJECT_STATE_DIM, STEP_DOCS["observation/object_state"]),
             "timestamp": f.Scalar(dtype=np.float32, doc=STEP_DOCS["observation/timestamp"]),
         }
     )
     if layout.pooled:
-        observation["joint_state_mask"] = f.Tensor(
-            shape=(layout.joint_dim,), dtype=np.bool_, doc=STEP_DOCS["observation/joint_state_mask"]
+        observation["joint_state_mask"] = vector(
+            layout.joint_dim, STEP_DOCS["observation/joint_state_mask"], np.bool_
         )
     steps = {
         "observation": f.FeaturesDict(observation),
-        "action": f.Tensor(shape=(7,), dtype=np.float32, doc=STEP_DOCS["action"]),
-        "raw_action": f.Tensor(
-            shape=(RAW_ACTION_DIM,), dtype=np.float32, doc=STEP_DOCS["raw_action"]
-        ),
+        "action": vector(7, STEP_DOCS["action"]),
+        "raw_action": vector(RAW_ACTION_DIM, STEP_DOCS["raw_action"]),
         "reward": f.Scalar(dtype=np.float32, doc=STEP_DOCS["reward"]),
         "discount": f.Scalar(dtype=np.float32, doc=STEP_DOCS["discount"]),
         "is_first": f.Scalar(dtype=np.bool_, doc=STEP_DOCS["is_first"]),
@@ -184,9 +178,7 @@ def tfds_features(layout: FeatureLayout) -> Any:
         "dof": f.Scalar(dtype=np.int32, doc="number of arm joints of the embodiment"),
         "raw_action_dim": f.Scalar(dtype=np.int32, doc="real columns of raw_action"),
         "object_state_dim": f.Scalar(dtype=np.int32, doc="real columns of object_state"),
-        "action_mask": f.Tensor(
-            shape=(7,), dtype=np.bool_, doc=METADATA_DOCS["episode_metadata/action_mask"]
-        ),
+        "action_mask": vector(7, METADATA_DOCS["episode_metadata/action_mask"], np.bool_),
         "has_image": f.Scalar(dtype=np.bool_, doc="false: observation/image is all zeros"),
         "has_wrist_image": f.Scalar(
             dtype=np.bool_, doc="false: observation/wrist_image is all zeros (no wrist camera)"
@@ -194,18 +186,12 @@ def tfds_features(layout: FeatureLayout) -> Any:
         "has_joint_state": f.Scalar(
             dtype=np.bool_, doc=METADATA_DOCS["episode_metadata/has_joint_state"]
         ),
-        "final_state": f.Tensor(
-            shape=(8,), dtype=np.float32, doc=METADATA_DOCS["episode_metadata/final_state"]
+        "final_state": vector(8, METADATA_DOCS["episode_metadata/final_state"]),
+        "final_joint_state": vector(
+            layout.joint_dim, METADATA_DOCS["episode_metadata/final_joint_state"]
         ),
-        "final_joint_state": f.Tensor(
-            shape=(layout.joint_dim,),
-            dtype=np.float32,
-            doc=METADATA_DOCS["episode_metadata/final_joint_state"],
-        ),
-        "final_object_state": f.Tensor(
-            shape=(OBJECT_STATE_DIM,),
-            dtype=np.float32,
-            doc=METADATA_DOCS["episode_metadata/final_object_state"],
+        "final_object_state": vector(
+            OBJECT_STATE_DIM, METADATA_DOCS["episode_metadata/final_object_state"]
         ),
     }
     return f.FeaturesDict({"steps": f.Dataset(steps), "episode_metadata": f.FeaturesDict(metadata)})

@@ -25,17 +25,8 @@ from xembody.interchange.ingest.card import (
     CardRecord,
     card_to_native,
 )
+from xembody.normalize import conventions as cv
 from xembody.normalize.card import CardKeys, EmbodimentCard, with_robot, xdemo_card
-from xembody.normalize.conventions import (
-    ActionConventions,
-    CommonEpisode,
-    Conventions,
-    GripperEncoding,
-    Scaling,
-    StateConventions,
-    Undetermined,
-    to_foreign,
-)
 from xembody.normalize.state import gripper_widths, tcp_poses
 from xembody.normalize.steps import steps_from_joints
 from xembody.robots.registry import load_registry
@@ -44,28 +35,28 @@ from xembody.robots.transforms import Transform
 KEYS = CardKeys(state=("obs/pose", "obs/grip"), action=("act",), object_state="obs/objects")
 
 #: Every item a card states, away from the common convention at once.
-FOREIGN = Conventions(
-    state=StateConventions(
+FOREIGN = cv.Conventions(
+    state=cv.StateConventions(
         size=8,
         position_index=1,
         position_unit="mm",
         rotation_index=4,
         rotation="quat_wxyz",
         quat_sign="w_nonneg",
-        gripper=GripperEncoding(0, (-1.0, 1.0), "closed_high"),
+        gripper=cv.GripperEncoding(0, (-1.0, 1.0), "closed_high"),
         base=Transform((0.1, -0.2, 0.05), (0.0, 0.0, 0.38268343236, 0.92387953251)),
         tcp=Transform((0.0, 0.0, 0.02), (0.0, 0.0, 0.70710678118, 0.70710678118)),
     ),
-    action=ActionConventions(
+    action=cv.ActionConventions(
         size=7,
         frame="tool",
         translation_index=1,
         translation_unit="cm",
-        translation_scaling=Scaling.fixed(2.0),
+        translation_scaling=cv.Scaling.fixed(2.0),
         rotation_index=4,
         rotation="euler_zyx_intrinsic",
         rotation_unit="deg",
-        gripper=GripperEncoding(0, (-1.0, 1.0), "closed_high"),
+        gripper=cv.GripperEncoding(0, (-1.0, 1.0), "closed_high"),
     ),
     control_hz=20.0,
 )
@@ -85,17 +76,17 @@ def arms() -> dict[str, tuple]:
     return out
 
 
-def _common(config, episode, every: int = 1) -> tuple[CommonEpisode, np.ndarray]:
+def _common(config, episode, every: int = 1) -> tuple[cv.CommonEpisode, np.ndarray]:
     keep = np.arange(0, episode.num_steps, every)
     poses = tcp_poses(config, episode.joint_positions)[keep]
     width = gripper_widths(config, episode.gripper_qpos, (episode.num_steps,))[keep]
     opening = episode.common_action[keep, 6]
-    return CommonEpisode(poses, width, opening, None, episode.timestamps[keep]), keep
+    return cv.CommonEpisode(poses, width, opening, None, episode.timestamps[keep]), keep
 
 
-def _record(conventions: Conventions, config, episode, *, joints: bool, every: int = 1):
+def _record(conventions: cv.Conventions, config, episode, *, joints: bool, every: int = 1):
     common, keep = _common(config, episode, every)
-    foreign = to_foreign(conventions, common)
+    foreign = cv.to_foreign(conventions, common)
     arrays = {
         "act": foreign.action,
         "obs/objects": episode.object_state[keep],
@@ -107,7 +98,7 @@ def _record(conventions: Conventions, config, episode, *, joints: bool, every: i
     return CardRecord(where=f"mem, episode_{episode.meta.episode_id}", arrays=arrays)
 
 
-def _card(config, conventions: Conventions, *, joints: bool) -> EmbodimentCard:
+def _card(config, conventions: cv.Conventions, *, joints: bool) -> EmbodimentCard:
     keys = dataclasses.replace(
         KEYS, joints="obs/q" if joints else None, gripper_joints="obs/gq" if joints else None
     )
@@ -178,12 +169,12 @@ def test_other_rate_is_resampled_and_the_motion_is_the_poses(arms) -> None:
 @pytest.mark.parametrize(
     ("change", "field"),
     [
-        ({"action": {"rotation": Undetermined("rotations about one axis only")}}, "action.rotation"),
-        ({"action": {"frame": Undetermined("no rotation")}}, "action.frame"),
-        ({"state": {"position_unit": Undetermined("?")}}, "state.position_unit"),
-        ({"action": {"gripper": GripperEncoding(0, (-1.0, 1.0), Undetermined("never closes"))}},
+        ({"action": {"rotation": cv.Undetermined("rotations about one axis only")}}, "action.rotation"),
+        ({"action": {"frame": cv.Undetermined("no rotation")}}, "action.frame"),
+        ({"state": {"position_unit": cv.Undetermined("?")}}, "state.position_unit"),
+        ({"action": {"gripper": cv.GripperEncoding(0, (-1.0, 1.0), cv.Undetermined("never closes"))}},
          "action.gripper.polarity"),
-        ({"action": {"lag": Undetermined("no motion")}}, "action.lag"),
+        ({"action": {"lag": cv.Undetermined("no motion")}}, "action.lag"),
     ],
 )  # fmt: skip
 def test_undetermined_field_is_refused_by_name(arms, change: dict, field: str) -> None:
@@ -204,7 +195,9 @@ def test_undetermined_field_is_refused_by_name(arms, change: dict, field: str) -
 def test_undetermined_rate_without_timestamps_is_refused(arms) -> None:
     config, episodes = arms["panda"]
     card = _card(
-        config, dataclasses.replace(FOREIGN, control_hz=Undetermined("no timestamps")), joints=False
+        config,
+        dataclasses.replace(FOREIGN, control_hz=cv.Undetermined("no timestamps")),
+        joints=False,
     )
     record = _record(FOREIGN, config, episodes[0], joints=False)
     with pytest.raises(CardConventionError, match=r"field 'conventions.control_hz': undetermined"):
@@ -228,7 +221,7 @@ def test_face_value_card_keeps_the_foreign_numbers(arms) -> None:
     """xdemo's own card on foreign data: the foreign action is taken as xdemo's stored action
     (the naive pooling of the end-to-end experiment), the inverted gripper as an opening."""
     config, episodes = arms["panda"]
-    foreign = dataclasses.replace(FOREIGN, state=Conventions.common().state)
+    foreign = dataclasses.replace(FOREIGN, state=cv.Conventions.common().state)
     record = _record(foreign, config, episodes[0], joints=False)
     arrays = dict(record.arrays)
     arrays["obs/state"] = np.concatenate([arrays.pop("obs/pose"), arrays.pop("obs/grip")], axis=1)

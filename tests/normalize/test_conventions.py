@@ -9,18 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from xembody.errors import ConfigError
-from xembody.normalize.conventions import (
-    ActionConventions,
-    CommonEpisode,
-    Conventions,
-    GripperEncoding,
-    Scaling,
-    StateConventions,
-    Undetermined,
-    action_motion,
-    to_common,
-    to_foreign,
-)
+from xembody.normalize import conventions as cv
 from xembody.normalize.rotations import (
     ROTATION_REPRESENTATIONS,
     ROTATION_SIZES,
@@ -30,7 +19,7 @@ from xembody.normalize.rotations import (
 from xembody.robots.transforms import Transform
 
 
-def _episode(steps: int = 40, seed: int = 0) -> CommonEpisode:
+def _episode(steps: int = 40, seed: int = 0) -> cv.CommonEpisode:
     rng = np.random.default_rng(seed)
     rot = Rotation.from_rotvec([np.pi, 0, 0]) * Rotation.from_rotvec(
         np.cumsum(rng.normal(0, 0.03, (steps, 3)), axis=0)
@@ -43,7 +32,7 @@ def _episode(steps: int = 40, seed: int = 0) -> CommonEpisode:
     poses[:, 3, 3] = 1
     command = (np.arange(steps) < steps // 2).astype(float)
     width = 0.08 * np.clip(np.convolve(command, np.ones(5) / 5, mode="same"), 0, 1)
-    return CommonEpisode(poses, width, command, timestamps=np.arange(steps) / 20.0)
+    return cv.CommonEpisode(poses, width, command, timestamps=np.arange(steps) / 20.0)
 
 
 @pytest.mark.parametrize("rep", ROTATION_REPRESENTATIONS)
@@ -70,56 +59,58 @@ def test_euler_names_follow_scipy_sequences() -> None:
 
 
 VARIANTS = {
-    "common": Conventions.common(),
-    "xdemo": Conventions.xdemo(),
-    "wxyz_cm_tool_lag0": Conventions(
-        state=StateConventions(
+    "common": cv.Conventions.common(),
+    "xdemo": cv.Conventions.xdemo(),
+    "wxyz_cm_tool_lag0": cv.Conventions(
+        state=cv.StateConventions(
             size=9,
             position_index=1,
             position_unit="cm",
             rotation_index=4,
             rotation="quat_wxyz",
             quat_sign="w_nonneg",
-            gripper=GripperEncoding(0, (0.0, 1.0), "closed_high"),
+            gripper=cv.GripperEncoding(0, (0.0, 1.0), "closed_high"),
         ),
-        action=ActionConventions(
+        action=cv.ActionConventions(
             size=8,
             lag=0,
             frame="tool",
             translation_unit="mm",
             rotation="euler_zyx_intrinsic",
             rotation_unit="deg",
-            gripper=GripperEncoding(7, (-1.0, 1.0), "closed_high"),
+            gripper=cv.GripperEncoding(7, (-1.0, 1.0), "closed_high"),
         ),
     ),
-    "euler_state_rot6d_action_frames": Conventions(
-        state=StateConventions(
+    "euler_state_rot6d_action_frames": cv.Conventions(
+        state=cv.StateConventions(
             size=7,
             rotation="euler_zxz_extrinsic",
             rotation_unit="deg",
-            gripper=GripperEncoding(6, (0.0, 0.08), "open_high"),
+            gripper=cv.GripperEncoding(6, (0.0, 0.08), "open_high"),
             base=Transform((0.1, -0.2, 0.3), tuple(Rotation.from_euler("z", 0.4).as_quat())),
             tcp=Transform((0.0, 0.0, 0.05), tuple(Rotation.from_euler("z", np.pi / 2).as_quat())),
         ),
-        action=ActionConventions(
+        action=cv.ActionConventions(
             size=10,
             rotation="rot6d",
-            translation_scaling=Scaling((0.02, 0.03, 0.04), (0.001, -0.002, 0.0), "mean_std"),
-            gripper=GripperEncoding(9, mode="toggle"),
+            translation_scaling=cv.Scaling((0.02, 0.03, 0.04), (0.001, -0.002, 0.0), "mean_std"),
+            gripper=cv.GripperEncoding(9, mode="toggle"),
         ),
     ),
-    "no_state_gripper": Conventions(
-        state=StateConventions(size=7, gripper=GripperEncoding(None)),
-        action=ActionConventions(rotation="rotvec", rotation_unit="deg"),
+    "no_state_gripper": cv.Conventions(
+        state=cv.StateConventions(size=7, gripper=cv.GripperEncoding(None)),
+        action=cv.ActionConventions(rotation="rotvec", rotation_unit="deg"),
     ),
-    "absolute_matrix_lag2_delta_gripper": Conventions(
-        state=StateConventions(size=13, rotation="matrix", gripper=GripperEncoding(12, (0, 1))),
-        action=ActionConventions(
+    "absolute_matrix_lag2_delta_gripper": cv.Conventions(
+        state=cv.StateConventions(
+            size=13, rotation="matrix", gripper=cv.GripperEncoding(12, (0, 1))
+        ),
+        action=cv.ActionConventions(
             size=8,
             kind="ee_absolute",
             lag=2,
             rotation="quat_xyzw",
-            gripper=GripperEncoding(7, (0.0, 2.0), "open_high", "delta"),
+            gripper=cv.GripperEncoding(7, (0.0, 2.0), "open_high", "delta"),
         ),
     ),
 }
@@ -129,10 +120,10 @@ VARIANTS = {
 def test_to_common_inverts_to_foreign(name: str) -> None:
     conventions = VARIANTS[name]
     episode = _episode()
-    foreign = to_foreign(conventions, episode)
+    foreign = cv.to_foreign(conventions, episode)
     assert foreign.state is not None and foreign.state.shape[1] == conventions.state.size
     assert foreign.action.shape == (episode.num_steps, conventions.action.size)
-    back = to_common(conventions, foreign)
+    back = cv.to_common(conventions, foreign)
     np.testing.assert_allclose(back.poses, episode.poses, atol=1e-9)
     if conventions.state.gripper.index is not None:
         assert back.gripper_width is not None
@@ -149,9 +140,9 @@ def test_action_motion_recovers_the_common_motion(name: str) -> None:
 
     conventions = VARIANTS[name]
     episode = _episode()
-    foreign = to_foreign(conventions, episode)
-    poses = to_common(conventions, foreign).poses
-    dp, R_delta, valid = action_motion(conventions, foreign, poses)
+    foreign = cv.to_foreign(conventions, episode)
+    poses = cv.to_common(conventions, foreign).poses
+    dp, R_delta, valid = cv.action_motion(conventions, foreign, poses)
     lag = conventions.action.lag
     assert isinstance(lag, int)
     expect_valid = np.zeros(episode.num_steps, bool)
@@ -168,11 +159,11 @@ def test_common_ee_delta_is_the_xembody_action() -> None:
     from xembody.normalize.actions import actions_from_poses
 
     episode = _episode()
-    foreign = to_foreign(Conventions.common(), episode)
+    foreign = cv.to_foreign(cv.Conventions.common(), episode)
     raw = actions_from_poses(episode.poses, episode.gripper_open)
     np.testing.assert_allclose(foreign.action[:-1], raw, atol=1e-12)
     np.testing.assert_allclose(foreign.action[-1, :6], 0.0)
-    xdemo = to_foreign(Conventions.xdemo(), episode)
+    xdemo = cv.to_foreign(cv.Conventions.xdemo(), episode)
     np.testing.assert_allclose(xdemo.action[:-1, :3], raw[:, :3] / 0.05, atol=1e-12)
     np.testing.assert_allclose(xdemo.action[:-1, 3:6], raw[:, 3:6] / 0.5, atol=1e-12)
 
@@ -180,52 +171,56 @@ def test_common_ee_delta_is_the_xembody_action() -> None:
 def test_joint_kinds_write_joint_motion() -> None:
     episode = _episode()
     q = np.cumsum(np.full((episode.num_steps, 3), 0.01), axis=0)
-    with_joints = CommonEpisode(episode.poses, episode.gripper_width, episode.gripper_open, q)
+    with_joints = cv.CommonEpisode(episode.poses, episode.gripper_width, episode.gripper_open, q)
     for kind, expect in (
         ("joint_absolute", q[1:]),
         ("joint_delta", np.diff(q, axis=0)),
         ("joint_velocity", np.diff(q, axis=0) * 20.0),
     ):
-        c = Conventions(action=ActionConventions(size=4, kind=kind, gripper=GripperEncoding(3)))
-        out = to_foreign(c, with_joints).action
+        c = cv.Conventions(
+            action=cv.ActionConventions(size=4, kind=kind, gripper=cv.GripperEncoding(3))
+        )
+        out = cv.to_foreign(c, with_joints).action
         np.testing.assert_allclose(out[:-1, :3], expect, atol=1e-12)
     with pytest.raises(ConfigError, match="needs the episode's joints"):
-        to_foreign(Conventions(action=ActionConventions(kind="joint_delta")), episode)
+        cv.to_foreign(cv.Conventions(action=cv.ActionConventions(kind="joint_delta")), episode)
 
 
 @pytest.mark.parametrize("name", sorted(VARIANTS))
 def test_dict_round_trip_through_json(name: str) -> None:
     conventions = VARIANTS[name]
     data = json.loads(json.dumps(conventions.to_dict()))
-    assert Conventions.from_dict(data) == conventions
+    assert cv.Conventions.from_dict(data) == conventions
 
 
 def test_undetermined_fields_are_named_and_refused() -> None:
-    c = Conventions(
-        state=StateConventions(rotation=Undetermined("rotations never leave one axis")),
-        action=ActionConventions(gripper=GripperEncoding(6, polarity=Undetermined("no state"))),
+    c = cv.Conventions(
+        state=cv.StateConventions(rotation=cv.Undetermined("rotations never leave one axis")),
+        action=cv.ActionConventions(
+            gripper=cv.GripperEncoding(6, polarity=cv.Undetermined("no state"))
+        ),
     )
     assert c.undetermined() == {
         "state.rotation": "rotations never leave one axis",
         "action.gripper.polarity": "no state",
     }
-    back = Conventions.from_dict(json.loads(json.dumps(c.to_dict())))
+    back = cv.Conventions.from_dict(json.loads(json.dumps(c.to_dict())))
     assert back == c
-    foreign = to_foreign(Conventions.common(), _episode())
+    foreign = cv.to_foreign(cv.Conventions.common(), _episode())
     with pytest.raises(ConfigError, match=r"^state.rotation: undetermined \(rotations never"):
-        to_common(c, foreign)
+        cv.to_common(c, foreign)
 
 
 def test_bad_cards_name_the_field() -> None:
-    data = Conventions.common().to_dict()
+    data = cv.Conventions.common().to_dict()
     data["action"]["rotation"] = "euler_xyz"
     with pytest.raises(ConfigError, match=r"action.rotation: expected one of .*did you mean"):
-        Conventions.from_dict(data)
-    data = Conventions.common().to_dict()
+        cv.Conventions.from_dict(data)
+    data = cv.Conventions.common().to_dict()
     data["state"]["colour"] = 1
     with pytest.raises(ConfigError, match=r"^state.colour: unknown field"):
-        Conventions.from_dict(data)
+        cv.Conventions.from_dict(data)
     with pytest.raises(ConfigError, match=r"state.rotation_index: columns 3..6 do not fit"):
-        StateConventions(size=6)
+        cv.StateConventions(size=6)
     with pytest.raises(ConfigError, match=r"gripper.range: expected finite lo < hi"):
-        GripperEncoding(0, (1.0, 0.0))
+        cv.GripperEncoding(0, (1.0, 0.0))

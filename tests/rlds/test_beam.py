@@ -4,83 +4,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 import pytest
+from small_build import CONFIG, IMAGE, STEPS, assert_same_examples, fail_make_example, read_all
 
 from xembody.errors import DatasetError
-from xembody.rlds.synthetic import write_synthetic_recordings
 from xembody.rlds.version import XDEMO_VERSION
-from xembody.robots.registry import load_registry
-
-CONFIG, SESSIONS, EPISODES, STEPS, IMAGE = "panda", 3, 2, 5, 8
-
-
-def write_raw(raw: Path) -> Path:
-    """The tiny synthetic recordings both builds read."""
-    write_synthetic_recordings(
-        raw, [load_registry()[CONFIG]], sessions=SESSIONS, episodes=EPISODES, steps=STEPS,
-        image_size=12,
-    )  # fmt: skip
-    return raw
-
-
-def plain_build(raw: Path, data: Path) -> Path:
-    """The non-Beam build of ``raw`` into ``data``."""
-    from xembody.rlds.build import build
-
-    build(raw, data_dir=data, configs=[CONFIG], image_size=IMAGE)
-    return data
-
-
-@pytest.fixture(scope="module")
-def raw_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return write_raw(tmp_path_factory.mktemp("raw"))
-
-
-@pytest.fixture(scope="module")
-def plain(raw_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return plain_build(raw_dir, tmp_path_factory.mktemp("plain"))
-
-
-def read_all(data_dir: Path) -> dict[str, dict[str, Any]]:
-    """``{split: {episode_id: {feature path: array (T, ...) or scalar}}}`` via ``tfds.load``."""
-    import tensorflow_datasets as tfds
-
-    builder = tfds.builder(f"xdemo/{CONFIG}", data_dir=str(data_dir))
-    out: dict[str, dict[str, Any]] = {}
-    for split in builder.info.splits:
-        episodes: dict[str, Any] = {}
-        for ep in tfds.load(f"xdemo/{CONFIG}", data_dir=str(data_dir), split=split):
-            flat = {f"md/{k}": v.numpy() for k, v in ep["episode_metadata"].items()}
-            steps = list(ep["steps"].as_numpy_iterator())
-            for key in _flatten(steps[0]):
-                flat[key] = np.stack([_flatten(s)[key] for s in steps])
-            episodes[flat["md/episode_id"].decode()] = flat
-        out[split] = episodes
-    return out
-
-
-def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}/"))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
-
-
-def assert_same_examples(a: dict[str, Any], b: dict[str, Any]) -> None:
-    assert sorted(a) == sorted(b)
-    for split in a:
-        assert sorted(a[split]) == sorted(b[split]), split  # same episodes, any order
-        for episode_id, features in a[split].items():
-            other = b[split][episode_id]
-            assert sorted(features) == sorted(other)
-            for key, value in features.items():
-                np.testing.assert_array_equal(value, other[key], err_msg=f"{episode_id} {key}")
 
 
 def test_beam_two_workers_builds_the_same_examples_quietly(
@@ -117,24 +46,14 @@ def test_failed_beam_build_keeps_previous_version(
 ) -> None:
     import shutil
 
-    from xembody.rlds import xdemo
     from xembody.rlds.build import build
 
     data = tmp_path / "data"
     shutil.copytree(plain, data)
     version_dir = data / "xdemo" / CONFIG / XDEMO_VERSION
     before = {p.name: p.read_bytes() for p in version_dir.iterdir()}
-    real = xdemo.make_example
-    calls = {"n": 0}
-
-    def failing(job: Any, options: Any) -> Any:
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise OSError("disk full (injected)")
-        return real(job, options)
-
     # one in-memory DirectRunner worker runs in this process, so it calls the patched function
-    monkeypatch.setattr(xdemo, "make_example", failing)
+    calls = fail_make_example(monkeypatch, OSError("disk full (injected)"))
     with pytest.raises(Exception, match=r"disk full \(injected\)"):
         build(raw_dir, data_dir=data, configs=[CONFIG], image_size=IMAGE, beam=True, workers=1)
     assert calls["n"] >= 3

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from small_build import leaves
 
 from xembody.collect.recording import RecordingWriter, list_recordings, read_episode, read_header
 from xembody.rlds.statistics import CONSUMER_FIELDS
@@ -98,16 +99,6 @@ def _dlimp_read(version_dir: Path, split: str) -> list[dict[str, Any]]:
     return list(tfds.as_numpy(ds))
 
 
-def _leaves(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_leaves(value, f"{prefix}{key}/"))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 CONFIGS = ("all", "panda", "lowdim/all")
 
 
@@ -118,7 +109,7 @@ def test_every_step_feature_is_numeric_or_an_image(built: dict[str, Path], confi
     episodes = _dlimp_read(built[config], "all")
     assert episodes
     for episode in episodes:
-        steps = _leaves(episode["steps"])
+        steps = leaves(episode["steps"])
         lengths = {np.asarray(v).shape[0] for v in steps.values()}
         assert len(lengths) == 1, lengths  # every step feature has the trajectory's length
         for name, value in steps.items():

@@ -8,22 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-from test_beam import CONFIG, IMAGE, assert_same_examples, plain_build, read_all, write_raw
+from small_build import CONFIG, IMAGE, assert_same_examples, read_all
 
 from xembody.rlds.version import XDEMO_VERSION
 
 FOLDER = Path(__file__).resolve().parents[2] / "xembody" / "rlds" / "datasets" / "xdemo"
-
-
-@pytest.fixture(scope="module")
-def raw_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return write_raw(tmp_path_factory.mktemp("raw"))
-
-
-@pytest.fixture(scope="module")
-def plain(raw_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return plain_build(raw_dir, tmp_path_factory.mktemp("plain"))
 
 
 def test_tfds_names_the_module_xdemo_and_leaves_rlds_alone() -> None:

@@ -15,6 +15,7 @@ from typing import Any
 import h5py
 import numpy as np
 import pytest
+from small_build import fail_make_example
 
 from xembody.collect.recording import RecordingWriter, read_episode
 from xembody.errors import DatasetError, RecordingError, UnknownEmbodimentError
@@ -418,21 +419,11 @@ def test_failed_or_interrupted_build_keeps_previous_version(
 ) -> None:
     import tensorflow_datasets as tfds
 
-    from xembody.rlds import xdemo
     from xembody.rlds.build import build
 
     version_dir = built["data"] / "xdemo" / "ur5e" / XDEMO_VERSION
     before = {p.name: p.read_bytes() for p in version_dir.iterdir()}
-    real = xdemo.make_example
-    calls = {"n": 0}
-
-    def failing(job: Any, options: Any) -> Any:
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise failure
-        return real(job, options)
-
-    monkeypatch.setattr(xdemo, "make_example", failing)
+    calls = fail_make_example(monkeypatch, failure)
     with pytest.raises(type(failure), match="injected"):
         build(
             raw_dir, data_dir=built["data"], configs=["ur5e"], image_size=IMAGE,

@@ -17,8 +17,20 @@ from xembody.collect.recording import expect_finite, float_field, image_fields
 from xembody.errors import RecordingError
 
 
+@dataclass(frozen=True, eq=False, kw_only=True)
+class EpisodeFacts:
+    """What a source says about one episode (``None``: it does not say)."""
+
+    success: bool | None = None
+    terminated: bool | None = None
+    task: str | None = None
+    instruction: str | None = None
+    session: int | None = None
+    episode_id: int | None = None
+
+
 @dataclass(frozen=True, eq=False)
-class SourceEpisode:
+class SourceEpisode(EpisodeFacts):
     """One episode of ``T`` samples as a source recording holds it.
 
     ``where``: a human-readable location (``<file>, demo_3``) used in every error message.
@@ -30,7 +42,7 @@ class SourceEpisode:
     ``gripper_command  # (T,)`` commanded opening in [0, 1] (1 = open). ``actions  # (T, A)``
     the source's own commands; ``reward  # (T,)``; ``object_state  # (T, K)``;
     ``images[camera]  # (T, H, W, 3) uint8`` upright. ``success``/``terminated``/``task``/
-    ``instruction``/``session``: what the source says (``None``: it does not say).
+    ``instruction``/``session``/``episode_id``: :class:`EpisodeFacts`.
     ``final_joint_positions  # (n,)`` (same columns as ``joint_positions``) with
     ``final_gripper_qpos  # (G,)`` or ``final_gripper_width``: the pose the last action reached,
     ``final_object_state  # (K,)`` the objects then,
@@ -51,12 +63,6 @@ class SourceEpisode:
     reward: np.ndarray | None = None
     object_state: np.ndarray | None = None
     images: Mapping[str, np.ndarray] = field(default_factory=dict)
-    success: bool | None = None
-    terminated: bool | None = None
-    task: str | None = None
-    instruction: str | None = None
-    session: int | None = None
-    episode_id: int | None = None
     final_joint_positions: np.ndarray | None = None
     final_gripper_qpos: np.ndarray | None = None
     final_gripper_width: float | None = None
@@ -128,4 +134,4 @@ def _floats(where: str, name: str, value: object, ndim: int) -> np.ndarray:
     return array
 
 
-__all__ = ["SourceEpisode"]
+__all__ = ["EpisodeFacts", "SourceEpisode"]

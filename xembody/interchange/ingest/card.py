@@ -36,6 +36,7 @@ import numpy as np
 
 from xembody.collect.recording import Episode, EpisodeMeta
 from xembody.errors import ConfigError, RecordingError
+from xembody.interchange.source import EpisodeFacts
 from xembody.normalize.card import EmbodimentCard
 from xembody.normalize.conventions import (
     CommonEpisode,
@@ -51,20 +52,14 @@ _BOUNDS = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5])
 
 
 @dataclass(frozen=True, eq=False)
-class CardRecord:
+class CardRecord(EpisodeFacts):
     """One episode as a source holds it: ``arrays[key]  # (T, d)`` float64 by feature key, and
-    what the source says about the episode (``None``: it does not say)."""
+    what the source says about the episode (:class:`EpisodeFacts`)."""
 
     where: str
     arrays: Mapping[str, np.ndarray]
     images: Mapping[str, np.ndarray] = field(default_factory=dict)
     reward: np.ndarray | None = None
-    success: bool | None = None
-    terminated: bool | None = None
-    task: str | None = None
-    instruction: str | None = None
-    session: int | None = None
-    episode_id: int | None = None
 
 
 class CardConventionError(ConfigError):
@@ -213,10 +208,11 @@ def card_to_native(
             "gripper column (null); xdemo stores the commanded opening"
         )
     t = _times(card, card_where, foreign, where)
+    read = _Read(card, config, record, foreign, common, t)
+    fields = dict(task=task, session=session, episode_id=episode_id, instruction=instruction,
+                  expert=expert, start=start)  # fmt: skip
     if foreign.joints is not None:
-        return _with_joints(card, config, record, foreign, common, t, task=task, session=session,
-                            episode_id=episode_id, instruction=instruction, expert=expert,
-                            start=start)  # fmt: skip
+        return _with_joints(read, **fields)
     if common.gripper_width is None:
         raise CardConventionError(
             f"{card_where}, field 'conventions.state.gripper.index': the state has no gripper "
@@ -226,11 +222,7 @@ def card_to_native(
     motion = _converted(card_where, lambda: action_motion(card.conventions, foreign, common.poses))
     assert isinstance(motion, tuple)
     dp, R_delta, valid = motion
-    return _end_effector_only(
-        card, config, record, foreign, common, t, dp, R_delta, valid,
-        task=task, session=session, episode_id=episode_id, instruction=instruction, expert=expert,
-        start=start,
-    )  # fmt: skip
+    return _end_effector_only(read, dp, R_delta, valid, **fields)
 
 
 def _meta(
@@ -242,18 +234,25 @@ def _meta(
     return EpisodeMeta.for_robot(config, success=success, terminated=terminated, **fields)  # type: ignore[arg-type]
 
 
-def _with_joints(
-    card: EmbodimentCard,
-    config: RobotConfig,
-    record: CardRecord,
-    foreign: ForeignEpisode,
-    common: CommonEpisode,
-    t: np.ndarray,
-    **fields: object,
-) -> Episode:
+@dataclass(frozen=True, eq=False)
+class _Read:
+    """One record as read through its card: ``foreign`` and ``common`` (:func:`common_of`),
+    ``t  # (T,)`` its sample times (s)."""
+
+    card: EmbodimentCard
+    config: RobotConfig
+    record: CardRecord
+    foreign: ForeignEpisode
+    common: CommonEpisode
+    t: np.ndarray
+
+
+def _with_joints(read: _Read, **fields: object) -> Episode:
     from xembody.interchange.convert import to_native
     from xembody.interchange.source import SourceEpisode
 
+    card, config, record, foreign, common, t = (read.card, read.config, read.record,
+                                                read.foreign, read.common, read.t)  # fmt: skip
     names = None
     for robot in card.robots:
         if robot.name == config.name and robot.joint_names:
@@ -281,22 +280,15 @@ def _with_joints(
 
 
 def _end_effector_only(
-    card: EmbodimentCard,
-    config: RobotConfig,
-    record: CardRecord,
-    foreign: ForeignEpisode,
-    common: CommonEpisode,
-    t: np.ndarray,
-    dp: np.ndarray,
-    R_delta: np.ndarray,
-    valid: np.ndarray,
-    **fields: object,
+    read: _Read, dp: np.ndarray, R_delta: np.ndarray, valid: np.ndarray, **fields: object
 ) -> Episode:
     from xembody.interchange.convert import on_grid
     from xembody.normalize.actions import actions_from_poses, encode_rotation_delta
     from xembody.normalize.state import state_quat_xyzw
     from xembody.robots.transforms import matrix_to_quat_xyzw
 
+    card, config, record, foreign, common, t = (read.card, read.config, read.record,
+                                                read.foreign, read.common, read.t)  # fmt: skip
     poses = np.asarray(common.poses, dtype=np.float64)
     width = np.asarray(common.gripper_width, dtype=np.float64)
     opening = np.asarray(common.gripper_open, dtype=np.float64)

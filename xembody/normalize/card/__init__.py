@@ -19,53 +19,9 @@ validates every field and raises :class:`CardError` naming the file and the fiel
 This package is simulator-free and imports neither TensorFlow nor h5py.
 """
 
-from xembody.normalize.card.model import (
-    CARD_FILE,
-    NO_OXE_ENCODING,
-    OXE_ACTION_ENCODINGS,
-    OXE_STATE_ENCODINGS,
-    SCHEMA,
-    SCHEMA_VERSION,
-    CardError,
-    CardKeys,
-    EmbodimentCard,
-    RobotIdentity,
-    layout,
-    oxe_action_encoding,
-    oxe_state_encoding,
-)
-from xembody.normalize.card.parse import card_from_dict, load_card, read_card, write_card
-from xembody.normalize.card.xdemo import (
-    XDEMO_CAMERAS,
-    XDEMO_KEYS,
-    robot_identity,
-    urdf_sha256,
-    with_robot,
-    xdemo_card,
-)
+from xembody.normalize.card import model, parse, xdemo
+from xembody.normalize.card.model import *  # noqa: F403
+from xembody.normalize.card.parse import *  # noqa: F403
+from xembody.normalize.card.xdemo import *  # noqa: F403
 
-__all__ = [
-    "CARD_FILE",
-    "NO_OXE_ENCODING",
-    "OXE_ACTION_ENCODINGS",
-    "OXE_STATE_ENCODINGS",
-    "SCHEMA",
-    "SCHEMA_VERSION",
-    "XDEMO_CAMERAS",
-    "XDEMO_KEYS",
-    "CardError",
-    "CardKeys",
-    "EmbodimentCard",
-    "RobotIdentity",
-    "card_from_dict",
-    "layout",
-    "load_card",
-    "oxe_action_encoding",
-    "oxe_state_encoding",
-    "read_card",
-    "robot_identity",
-    "urdf_sha256",
-    "with_robot",
-    "write_card",
-    "xdemo_card",
-]
+__all__ = [*model.__all__, *parse.__all__, *xdemo.__all__]

@@ -4,7 +4,8 @@ and actions, ingests recordings and validates them, and has no simulator, Tensor
 The venv is real (``python -m venv``, ``pip install`` of a copy of this source tree with
 ``constraints.txt``, the package registries reached as ``make install`` reaches them). What it
 cannot do without extras (build, collect, diagnose, ``validate NAME``, LeRobot files) is listed in
-docs/architecture.md.
+docs/architecture.md. The core venv is built once per run (pytest-xdist workers share it); the
+core + TensorFlow venv sees it through a ``.pth`` file and installs TensorFlow only.
 """
 
 from __future__ import annotations
@@ -65,28 +66,59 @@ print(json.dumps({
 """
 
 
-def make_venv(base: Path, *requirements: str) -> Path:
-    """A venv under ``base`` with xembody's core (a copy of this tree) and ``requirements``."""
-    source = base / "source"
-    shutil.copytree(ROOT / "xembody", source / "xembody",
-                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
-    for name in ("pyproject.toml", "README.md"):
-        shutil.copy(ROOT / name, source / name)
+def make_venv(base: Path, *requirements: str, over: Path | None = None) -> Path:
+    """A venv under ``base`` with xembody's core and ``requirements``.
+
+    The core is a copy of this tree installed there, or, with ``over``, the core venv ``over``
+    seen through a ``.pth`` file: pip counts its packages as installed and adds only what
+    ``requirements`` bring beyond the core (``over`` itself is left as it was).
+    """
     venv = base / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    if over is None:
+        source = base / "source"
+        shutil.copytree(ROOT / "xembody", source / "xembody",
+                        ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+        for name in ("pyproject.toml", "README.md"):
+            shutil.copy(ROOT / name, source / name)
+        requirements = (str(source), *requirements)
+    else:
+        (site_packages(venv) / "xembody_core.pth").write_text(f"{site_packages(over)}\n")
+        before = sorted(p.name for p in site_packages(over).iterdir())
+    # --no-compile: modules compile when first imported, as they would without a .pyc
     pip = subprocess.run(
-        [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet",
-         "-c", str(ROOT / "constraints.txt"), str(source), *requirements],
+        [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--no-compile",
+         "-c", str(ROOT / "constraints.txt"), *requirements],
         capture_output=True, text=True, timeout=1200,
     )  # fmt: skip
     assert pip.returncode == 0, pip.stderr[-4000:]
+    if over is not None:
+        assert sorted(p.name for p in site_packages(over).iterdir()) == before, (
+            "pip changed the core venv"
+        )
     return venv
 
 
-@pytest.fixture(scope="module")
-def core_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A venv holding xembody's core dependencies only (no extras)."""
-    return make_venv(tmp_path_factory.mktemp("core"))
+def site_packages(venv: Path) -> Path:
+    (path,) = (venv / "lib").glob("python3*/site-packages")
+    return path
+
+
+@pytest.fixture(scope="session")
+def core_venv(tmp_path_factory: pytest.TempPathFactory, worker_id: str) -> Path:
+    """A venv holding xembody's core dependencies only (no extras), built once per test run:
+    pytest-xdist workers share it (the first builds it under a lock, the others wait)."""
+    from filelock import FileLock
+
+    root = tmp_path_factory.getbasetemp()
+    root = root if worker_id == "master" else root.parent  # the run's folder, above the workers'
+    base, done = root / "core-venv", root / "core-venv.done"
+    with FileLock(str(root / "core-venv.lock")):
+        if not done.exists():
+            shutil.rmtree(base, ignore_errors=True)
+            make_venv(base)
+            done.touch()
+    return base / "venv"
 
 
 def test_the_core_without_extras_registers_normalizes_ingests_validates(
@@ -154,14 +186,14 @@ print(json.dumps({
 
 
 def test_the_oxe_config_needs_only_tensorflow_and_the_core(
-    tmp_path_factory: pytest.TempPathFactory,
+    core_venv: Path, tmp_path_factory: pytest.TempPathFactory
 ) -> None:
     """docs/consumers.md, "Light install": ``xembody.rlds.oxe`` in a venv with the core and
     ``tensorflow-cpu`` (the pinned one) only, no TFDS, simulator, torch, h5py or pyarrow."""
     from xembody.rlds.version import XDEMO_VERSION
 
     base = tmp_path_factory.mktemp("oxe")
-    venv = make_venv(base, "tensorflow-cpu")
+    venv = make_venv(base, "tensorflow-cpu", over=core_venv)
     version_dir = base / "data" / "xdemo" / "all" / XDEMO_VERSION
     version_dir.mkdir(parents=True)
     (version_dir / "metadata.json").write_text(json.dumps({"cameras": []}), encoding="utf-8")

@@ -2,7 +2,7 @@
 
     .venv/bin/python tools/expert_success.py [--seeds 50] [--tasks Lift Stack] [--robots panda ...]
         [--failure-fraction 0.0] [--jobs 2]
-        [--lift-after K] [--lift-speed S] [--settled-mm M] [--yaw-offset DEG]
+        [--lift-after K] [--lift-speed S] [--settled-mm M] [--yaw-offset DEG] [--aim-offset MM]
 
 Prints one row per robot and one column per task (percent of episodes that reached success within
 the task's horizon, lowdim observations). Seeds are ``0 .. seeds-1`` for both env and expert.
@@ -11,7 +11,10 @@ The perturbations test how tolerant each gripper is of the expert's grasp (READM
 ``--lift-after K`` lifts exactly K closing steps after the close command instead of when the
 fingers settle, ``--lift-speed S`` lifts at S scaled units per step (0.3 = 15 mm, the default),
 ``--settled-mm M`` counts the fingers as settled at a width change under M mm per step (0.5),
-``--yaw-offset DEG`` grasps DEG degrees off the object's face.
+``--yaw-offset DEG`` grasps DEG degrees off the object's face, ``--aim-offset MM`` with the TCP
+MM millimetres off the object's centre along the closing axis (the TCP's y: from the left jaw
+towards the right one; a one-jaw gripper's fixed jaw is its left one), the tolerance of a grasp to
+a policy's aim.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ class Perturbation:
     lift_speed: float | None = None
     settled_mm: float | None = None
     yaw_offset_deg: float = 0.0
+    aim_offset_mm: float = 0.0
 
     def apply(self, expert: Any) -> Any:
         import numpy as np
@@ -56,6 +60,20 @@ class Perturbation:
                     return down_rotation(self.ep.closing_angle)
 
             expert.__class__ = Offset
+        aim = self.aim_offset_mm / 1000.0
+        if aim:
+            from xembody.robots.transforms import quat_xyzw_to_matrix
+
+            base = type(expert)
+
+            class Aimed(base):  # type: ignore[misc, valid-type]
+                def _pick(self, p: Any, R: Any, width: Any, obj: Any, grasp_dz: Any) -> Any:
+                    R_goal = self._grasp_rotation(R, np.asarray(quat_xyzw_to_matrix(obj[3:7])))
+                    shifted = np.array(obj, dtype=np.float64)
+                    shifted[:3] += aim * R_goal[:, 1]
+                    return super()._pick(p, R, width, shifted, grasp_dz)
+
+            expert.__class__ = Aimed
         return expert
 
 
@@ -63,19 +81,12 @@ def run_cell(
     task: str, robot: str, seeds: int, failure_fraction: float, perturbation: Perturbation
 ) -> tuple[str, str, float, float]:
     import xembody.envs as xe
+    from xembody.envs.experts import expert_wins
 
     env = xe.make(task, robot, obs_mode="lowdim")
     expert = perturbation.apply(xe.make_expert(task, seed=0, failure_fraction=failure_fraction))
     t0 = time.time()
-    wins = 0
-    for seed in range(seeds):
-        obs, info = env.reset(seed=seed)
-        expert.reset()
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(expert.act(obs))
-            done = terminated or truncated
-        wins += bool(info["success"])
+    wins = expert_wins(env, seeds, expert)
     env.close()
     return task, robot, 100.0 * wins / seeds, time.time() - t0
 
@@ -94,8 +105,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lift-speed", type=float, default=None)
     p.add_argument("--settled-mm", type=float, default=None)
     p.add_argument("--yaw-offset", type=float, default=0.0)
+    p.add_argument("--aim-offset", type=float, default=0.0)
     args = p.parse_args(argv)
-    perturbation = Perturbation(args.lift_after, args.lift_speed, args.settled_mm, args.yaw_offset)
+    perturbation = Perturbation(
+        args.lift_after, args.lift_speed, args.settled_mm, args.yaw_offset, args.aim_offset
+    )
     cells = [(t, r) for r in args.robots for t in args.tasks]
     results: dict[tuple[str, str], float] = {}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:

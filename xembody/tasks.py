@@ -84,6 +84,9 @@ class TaskSpec:
     diagnose_chunk: int = 1
     #: the gymnasium-robotics scene of the task on Fetch; ``None``: not on Fetch
     fetch_scene: str | None = None
+    #: edge length (m) of the object the experts grasp, smallest and largest (robosuite's Lift
+    #: cube: 40-44 mm); ``xembody robots check`` closes the gripper on a cube of the middle one
+    grasp_size: tuple[float, float] = (0.040, 0.044)
 
     @property
     def object_state_dim(self) -> int:
@@ -153,6 +156,7 @@ TASKS: dict[str, TaskSpec] = {
         success="the red cube rests on the green cube, not held by the gripper (robosuite Stack)",
         # single-step policies fail Stack's stages; chunked ones do not (docs/diagnostic.md)
         diagnose_chunk=8,
+        grasp_size=(0.040, 0.040),  # robosuite's cube A
     ),
     "PickPlaceCan": TaskSpec(
         name="PickPlaceCan",
@@ -163,6 +167,7 @@ TASKS: dict[str, TaskSpec] = {
         placement=("Can", (0.04, 0.16), (-0.23, -0.13)),
         expert="PickPlaceCanExpert",
         success="the can lies in its bin compartment (robosuite PickPlaceCan)",
+        grasp_size=(0.050, 0.050),  # the can's diameter (its mesh)
     ),
     "Reach": TaskSpec(
         name="Reach",

@@ -171,6 +171,13 @@ def test_calibration_within_tolerance(fixture: str, request: pytest.FixtureReque
         assert abs(row.error_pct) <= 10.0 and row.commanded > 0
     assert rep.hold_rot_drift_deg < 1.0
     assert f"{env.robot.name}: PASS" in table
+    # the gripper in free space: the common open gap (80 mm, or the widest), closed, how long
+    g = rep.gripper
+    assert g is not None and g.robot == env.robot.name
+    assert 0.075 < g.opened < 0.083 and g.closed < 0.005
+    assert g.table[0] == max(g.table) and g.table[-1] == min(g.table)  # open -> closed
+    assert 3 <= g.close_steps <= 15 and 3 <= g.open_steps <= 15
+    assert "command 0 / .25 / .5 / .75 / 1 -> gap mm" in table
 
 
 @pytest.mark.parametrize("fixture", ["panda", "ur5e"])

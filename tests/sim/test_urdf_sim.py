@@ -148,7 +148,9 @@ Z1_JAW = dict(
 )  # fmt: skip
 
 
-def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
+def test_own_gripper_drives_the_urdf_jaw(
+    user_registry: Path, expert_wins: Callable[..., int]
+) -> None:
     """z1 with its own jaw (``--gripper urdf``): the jaw becomes a robosuite gripper model, the
     check passes, the servo spans the registered closed-open range and squeezes with 20 N at the
     TCP, and the common gripper command opens it to 80 mm and closes it."""
@@ -163,8 +165,11 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
     assert cfg.simulator is not None and cfg.simulator.gripper == "urdf"
     assert cfg.gripper.joint_names == ("jointGripper",)
     assert np.allclose(cfg.T_ee_tcp.translation, [0.185, 0.0, 0.018])
-    # measured at the TCP: 0 closed, 81.6 mm at 1 rad (the line through 0-0.75 rad, within 2.7 mm)
-    assert cfg.gripper.width_range == pytest.approx((0.0, 0.0816), abs=1e-3)
+    # measured at the TCP: 0 closed, 63.6 mm at 0.75 rad, where the jaw swings past the TCP
+    # line, then along the line through the last 5 measured gaps: 88.5 mm at 1 rad
+    g = cfg.gripper
+    assert g.width_range == pytest.approx((0.0, 0.0885), abs=1e-3)
+    assert len(g.gap_curve) == 21 and g.gap_curve[15] == pytest.approx(0.0636, abs=1e-3)
     assert check_robot(cfg, samples=20).passed
     env = envs.make("Lift", "jaw_arm", obs_mode="lowdim")
     m0 = env.rs_env.sim.model._model
@@ -183,38 +188,38 @@ def test_own_gripper_drives_the_urdf_jaw(user_registry: Path) -> None:
     obs, _ = env.reset(seed=0)
     assert obs["state"][7] == pytest.approx(0.08, abs=2e-3)  # opening 1: 80 mm
     hold = np.zeros(7, np.float32)
-    for _ in range(15):
+    for _ in range(20):
         obs, *_ = env.step(hold)  # opening 0: closed
     assert obs["state"][7] < 2e-3 and env.gripper_qpos()[0] == pytest.approx(0.0, abs=1e-2)
 
-    # z1's 30 N m motors under robosuite's full default armature saturated and oscillated: 138 mm
-    # short of the calibration pose, 74 mm drift while holding it
-    from xembody.envs.calibration import _move_to
-    from xembody.envs.experts import down_rotation
-
-    pose = np.array(env.task.calibration_position)
-
-    m, d = env.rs_env.sim.model._model, env.rs_env.sim.data._data
-    limits = m.actuator_ctrlrange[:6, 1]
-    T = env.fk_T_canonical_tcp()
-    _move_to(env, pose, down_rotation(float(np.arctan2(T[1, 1], T[0, 1]))))
-    T0 = env.fk_T_canonical_tcp()
-    assert np.linalg.norm(T0[:3, 3] - pose) < 5e-3
-    peak = 0.0
-    for _ in range(30):
-        env.step(np.array([0, 0, 0, 0, 0, 0, 1], np.float32))
-        peak = max(peak, float(np.max(np.abs(d.ctrl[:6]) / limits)))
-    assert np.linalg.norm(env.fk_T_canonical_tcp()[:3, 3] - T0[:3, 3]) < 2e-3
-    assert peak < 0.9  # the motors hold it with torque to spare
     env.close()
 
-    # at LiftNear's calibration pose +28.6 deg of pitch takes joint4 to its upper limit (after
-    # +24 deg): that is the range, not the tracking, so the pitch is measured the other way
-    from xembody.envs.calibration import calibrate
+    # z1's 30 N m motors under robosuite's full default armature saturated and oscillated; at
+    # LiftNear's calibration pose (z1's workspace: at Lift's, joint2 is at its upper limit) they
+    # reach it and hold it with torque to spare
+    from xembody.envs.calibration import _move_to, calibrate
+    from xembody.envs.experts import down_rotation
 
     near = envs.make("LiftNear", "jaw_arm", obs_mode="lowdim")
     try:
+        near.reset(seed=0)
+        pose = np.array(near.task.calibration_position)
+        m, d = near.model, near.data
+        limits = m.actuator_ctrlrange[:6, 1]
+        T = near.fk_T_canonical_tcp()
+        _move_to(near, pose, down_rotation(float(np.arctan2(T[1, 1], T[0, 1]))))
+        T0 = near.fk_T_canonical_tcp()
+        assert np.linalg.norm(T0[:3, 3] - pose) < 5e-3
+        peak = 0.0
+        for _ in range(30):
+            near.step(np.array([0, 0, 0, 0, 0, 0, 1], np.float32))
+            peak = max(peak, float(np.max(np.abs(d.ctrl[:6]) / limits)))
+        assert np.linalg.norm(near.fk_T_canonical_tcp()[:3, 3] - T0[:3, 3]) < 2e-3
+        assert peak < 0.9
+        # +28.6 deg of pitch there takes joint4 to its upper limit (after +24 deg): that is the
+        # range, not the tracking, so the pitch is measured the other way
         report = calibrate("jaw_arm", axes=("pitch",), hold_steps=5, env=near)
+        assert expert_wins(near) >= 9  # the one-jaw kind lifts LiftNear's cube
     finally:
         near.close()
     [row] = report.rows
@@ -243,11 +248,11 @@ def test_attached_gripper_overlapping_the_wrist_is_excluded(user_registry: Path)
 
 def test_a_width_that_is_not_the_measured_gap_is_refused(user_registry: Path) -> None:
     """z1's swinging jaw given as 0-150 mm over 0-1 rad (a guess): the jaws measure
-    0-82 mm at the TCP over 0-1 rad; refused with the measurement, nothing written."""
+    0-88.5 mm at the TCP over 0-1 rad; refused with the measurement, nothing written."""
     with pytest.raises(ConfigError) as err:
         _register("jaw_guess", Z1, "link06", **{**Z1_JAW, "gripper_width": (0.0, 0.15)})
     msg = _one_line(err.value)
-    assert re.search(r"the jaws measure 0\.0-8[12]\.\d mm apart at the TCP from 0 to -1", msg)
+    assert re.search(r"the jaws measure 0\.0-88\.\d mm apart at the TCP from 0 to -1", msg)
     assert "leave --gripper-width out" in msg and "nothing written" in msg
     assert not user_registry.exists()
 
@@ -269,7 +274,7 @@ def test_jaw_gap_of_prismatic_fingers_is_twice_the_finger_travel() -> None:
         joint_names=tuple(f"panda_joint{i}" for i in range(1, 8)), own_gripper=joints,
         T_ee_tcp=T, gripper_qpos=(0.0, 0.04),
     )  # fmt: skip
-    gap = measure_jaw_gap(str(arm.gripper_xml), joints[0], 0.0, 0.04)
+    gap = measure_jaw_gap(str(arm.gripper_xml), joints, ((0.0, 0.04), (0.0, 0.04)))
     assert gap.width_closed == pytest.approx(0.0, abs=1e-4)
     assert gap.width_open == pytest.approx(0.08, abs=1e-4)
     assert gap.residual < 1e-4 and len(gap.gap) >= 15
@@ -325,22 +330,20 @@ def compile_arm_so101() -> Any:
     )  # fmt: skip
 
 
-def test_own_jaw_without_sound_axes_refused(user_registry: Path) -> None:
-    """SO-101's own jaw swings 110 deg open: the jaw centres are 38.5 deg from the TCP axes of
-    gripper_frame_link; refused naming the jaws and the option to use, nothing written."""
+def test_own_jaw_that_does_not_hold_refused(user_registry: Path) -> None:
+    """SO-101's own jaw with the TCP at ``gripper_frame_link`` (no ``--tcp-offset``) and opened its
+    full 110 deg: the check's drive finds that it does not hold the 42 mm cube; refused with the
+    numbers, nothing written."""
     with pytest.raises(ConfigError) as err:
         _register(
             "so_jaw", SO101, "gripper_frame_link", gripper="urdf", gripper_joints=("gripper",),
             gripper_width=None,
         )  # fmt: skip
     msg = _one_line(err.value)
-    assert "fixed jaw: link 'gripper_link' <collision> 2 (convex piece " in msg
     assert re.search(
-        r"moving jaw: link 'moving_jaw_so101_v1_link' <collision> 1 \(convex pieces [\d, ]+\) "
-        r"\(joint 'gripper'\)",
-        msg,
+        r"gripper: does not hold the 42 mm cube: lifted 50 mm, the cube rose [\d.]+ mm", msg
     )
-    assert "--gripper parallel" in msg and "nothing written" in msg
+    assert "nothing written" in msg
     assert not user_registry.exists()
 
 
@@ -359,7 +362,7 @@ def test_an_arm_overlapping_the_mount_is_released_from_it(user_registry: Path) -
     import xembody.envs as envs
 
     cfg = _register("so_jaw_arm", SO101, "gripper_frame_link", **SO101_JAW).config
-    assert cfg.gripper.width_range == pytest.approx((0.0053, 0.0677), abs=1e-3)
+    assert cfg.gripper.width_range == pytest.approx((0.0029, 0.068), abs=1e-3)
     env = envs.make("LiftLow", "so_jaw_arm", obs_mode="lowdim")
     try:
         [overlap] = env.overlaps

@@ -344,5 +344,15 @@ def _calibrate(args: argparse.Namespace) -> int:
         calibrate(n, tolerance_pct=args.tolerance, registry=args.registry, task=args.task)
         for n in names
     ]
-    print(format_reports(reports))
+    reference = []
+    if not args.all and names[0] not in BUILTIN_SIM_ROBOTS:  # the built-in Panda's gripper beside
+        from xembody.envs.calibration import calibrate_gripper_row
+        from xembody.envs.env import XEmbodyEnv
+
+        env = XEmbodyEnv(args.task, "panda", obs_mode="lowdim")
+        try:
+            reference.append(calibrate_gripper_row(env))
+        finally:
+            env.close()
+    print(format_reports(reports, reference))
     return 0 if all(r.passed for r in reports) else 1

@@ -21,6 +21,11 @@ which joint stopped the first one (``limits``). z1 with its own jaw pitches +24 
 commanded +28.6 at the LiftNear calibration pose before ``joint4`` reaches its upper limit. An
 axis stopped both ways fails.
 
+The gripper is measured too (:class:`GripperRow`, :func:`calibrate_gripper_row`), in free space at
+the start pose: the command -> gap table the servo uses (:mod:`xembody.envs.gripper_control`), the
+gap the common "open" (opening 1.0) and "closed" commands reach, and how many control steps
+closing and opening take until the width stays within :data:`SETTLED_M` of where it ends.
+
 An axis the robot's registry entry masks (``action_mask``: a motion the arm cannot make, SO-101's
 ``droll``) is not commanded and has no row. A final row holds zero command for ``hold_steps``
 steps and reports the drift. A robot passes when
@@ -79,6 +84,29 @@ class CalibrationRow:
         )
 
 
+#: The width has settled when it changes by less than this (m) in one control step.
+SETTLED_M = 0.0005
+#: Command fractions (0 = open, 1 = closed) whose free-space gap :class:`GripperRow` shows.
+GRIPPER_FRACTIONS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+@dataclass(frozen=True)
+class GripperRow:
+    """The gripper of one robot in free space (widths in m, times in control steps).
+
+    ``table``: the free-space gap at :data:`GRIPPER_FRACTIONS` of the command from open to closed;
+    ``opened`` / ``closed``: the gap the common opening 1.0 / 0.0 holds it at; ``close_steps`` /
+    ``open_steps``: control steps from the command to the settled width."""
+
+    robot: str
+    gripper: str
+    table: tuple[float, ...]
+    opened: float
+    closed: float
+    close_steps: int
+    open_steps: int
+
+
 @dataclass(frozen=True)
 class CalibrationReport:
     """All rows of one robot and the pass/fail verdict."""
@@ -90,6 +118,7 @@ class CalibrationReport:
     hold_steps: int
     tolerance_pct: float
     max_rot_drift_deg: float
+    gripper: GripperRow | None = None
 
     @property
     def failures(self) -> list[str]:
@@ -206,6 +235,44 @@ def _row(
     )  # fmt: skip
 
 
+def calibrate_gripper_row(env: Any, max_steps: int = 30) -> GripperRow:
+    """The :class:`GripperRow` of ``env``'s gripper, measured at its task's calibration pose with
+    the objects aside (the arm holds still)."""
+    from xembody.envs.experts import down_rotation
+
+    T = env.fk_T_canonical_tcp()
+    _start(
+        env,
+        np.array(env.task.calibration_position),
+        down_rotation(float(np.arctan2(T[1, 1], T[0, 1]))),
+    )
+    cal = env.servo.calibration
+
+    def settle(opening: float) -> tuple[float, int]:
+        """The width ``max_steps`` steps after commanding ``opening``, and the steps it took to
+        come within :data:`SETTLED_M` of it for good."""
+        a = np.array([0, 0, 0, 0, 0, 0, opening], dtype=np.float32)
+        widths = []
+        for _ in range(max_steps):
+            env.step(a)
+            widths.append(env.gripper_width())
+        away = np.flatnonzero(np.abs(np.array(widths) - widths[-1]) >= SETTLED_M)
+        return widths[-1], int(away[-1]) + 2 if len(away) else 1
+
+    opened, _ = settle(1.0)
+    closed, close_steps = settle(0.0)
+    _, open_steps = settle(1.0)
+    return GripperRow(
+        robot=env.robot.name,
+        gripper=str(env.robot.robosuite_gripper),
+        table=tuple(float(np.interp(f, cal.t, cal.gap)) for f in GRIPPER_FRACTIONS),
+        opened=opened,
+        closed=closed,
+        close_steps=close_steps,
+        open_steps=open_steps,
+    )
+
+
 def calibrate(
     robot: str,
     *,
@@ -262,6 +329,11 @@ def calibrate(
         for _ in range(hold_steps):
             env.step(hold)
         T1 = env.fk_T_canonical_tcp()
+        gripper = (
+            calibrate_gripper_row(env)
+            if env.robot.config is None or (env.robot.config.gripper.type != "none")
+            else None
+        )
         return CalibrationReport(
             robot=env.robot.name,
             rows=tuple(rows),
@@ -270,14 +342,18 @@ def calibrate(
             hold_steps=hold_steps,
             tolerance_pct=tolerance_pct,
             max_rot_drift_deg=max_rot_drift_deg,
+            gripper=gripper,
         )
     finally:
         if own:
             env.close()
 
 
-def format_reports(reports: Sequence[CalibrationReport]) -> str:
-    """The calibration table: one line per robot and axis, then one verdict line per robot."""
+def format_reports(
+    reports: Sequence[CalibrationReport], reference: Sequence[GripperRow] = ()
+) -> str:
+    """The calibration table: one line per robot and axis, then one verdict line per robot; then
+    the grippers' table, with the ``reference`` grippers' rows (the built-ins') beside them."""
     head = (
         "robot",
         "axis",
@@ -327,4 +403,42 @@ def format_reports(reports: Sequence[CalibrationReport]) -> str:
                 )
         verdict = "PASS" if rep.passed else "FAIL: " + "; ".join(rep.failures)
         out.append(f"{rep.robot}: {verdict}")
+    rows = [r.gripper for r in reports if r.gripper is not None]
+    rows += [r for r in reference if r.robot not in {row.robot for row in rows}]
+    if rows:
+        out += ["", *format_gripper_rows(rows)]
     return "\n".join(out)
+
+
+def format_gripper_rows(rows: Sequence[GripperRow]) -> list[str]:
+    """The gripper table: the free-space command -> gap table, the common open and closed gaps and
+    how long closing and opening take, one line per robot."""
+    head = (
+        "robot",
+        "gripper",
+        "command 0 / .25 / .5 / .75 / 1 -> gap mm",
+        "open mm",
+        "closed mm",
+        "close steps",
+        "open steps",
+    )
+    lines = [head]
+    for r in rows:
+        lines.append(
+            (
+                r.robot,
+                r.gripper,
+                " / ".join(f"{g * 1e3:.1f}" for g in r.table),
+                f"{r.opened * 1e3:.1f}",
+                f"{r.closed * 1e3:.1f}",
+                str(r.close_steps),
+                str(r.open_steps),
+            )
+        )
+    out = format_table(lines)
+    out.append(
+        "gripper: free space at the calibration pose; command 0 = fully open, 1 = fully closed; "
+        "opening 1.0 asks for 80 mm (or the widest); steps: control steps until the width stays "
+        f"within {SETTLED_M * 1e3:g} mm of where it ends"
+    )
+    return out

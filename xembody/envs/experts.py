@@ -14,6 +14,7 @@ translation of every action.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -387,6 +388,24 @@ def make_expert(
     )
 
 
+def expert_wins(env: Any, seeds: int, expert: ScriptedExpert | None = None) -> int:
+    """In how many of the episodes seeded ``0 .. seeds - 1`` the scripted ``expert`` (default: the
+    task's, seed 0) succeeds on ``env`` (an :class:`~xembody.envs.env.XEmbodyEnv`) within the
+    task's horizon."""
+    expert = expert or make_expert(env.task.name, seed=0)
+    wins = 0
+    for seed in range(seeds):
+        obs, _ = env.reset(seed=seed)
+        expert.reset()
+        info: dict[str, Any] = {}
+        for _ in range(env.task.horizon):
+            obs, _, done, truncated, info = env.step(expert.act(obs))
+            if done or truncated:
+                break
+        wins += bool(info.get("success", False))
+    return wins
+
+
 __all__ = [
     "EXPERTS",
     "EXPERT_CLASSES",
@@ -395,5 +414,6 @@ __all__ = [
     "ScriptedExpert",
     "StackExpert",
     "down_rotation",
+    "expert_wins",
     "make_expert",
 ]

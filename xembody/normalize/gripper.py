@@ -18,8 +18,11 @@ Values outside are clipped to the range. A gripper of type ``"none"`` (or with n
 
 Native gripper positions are ``(..., G)`` with one column per ``joint_names`` entry, or
 ``(..., 1)`` / ``(T,)`` holding the first gripper joint only; only the first column is used (the
-others mirror it). A batched first-joint-only input must carry the trailing ``1``. A robot
-without a gripper may pass ``(..., 0)``.
+others mirror it), unless the config gives every joint's closed and open position
+(``joint_qpos``: jaws on joints of their own), where all ``G`` columns give the width: the range
+at the mean of the joints' fractions. With a measured ``gap_curve`` the width is interpolated in
+it at that fraction instead of on the line. A batched first-joint-only input must carry the
+trailing ``1``. A robot without a gripper may pass ``(..., 0)``.
 """
 
 from __future__ import annotations
@@ -53,25 +56,55 @@ def _first_joint(gripper: GripperConfig, gripper_qpos: np.ndarray) -> np.ndarray
 
 def qpos_to_width(gripper: GripperConfig, gripper_qpos: np.ndarray) -> np.ndarray:
     """Finger gap in metres ``(...)`` from native gripper joint positions (clipped to range)."""
-    q = _first_joint(gripper, gripper_qpos)
+    full = np.asarray(gripper_qpos, dtype=np.float64)
+    q = _first_joint(gripper, full)
     if not np.all(np.isfinite(q)):
         raise RecordingError("gripper_qpos: expected finite numbers, found NaN or inf")
     if not _has_gripper(gripper):
         return np.zeros(q.shape, dtype=np.float64)
     lo, hi = gripper.width_range
-    frac = (q - gripper.qpos_closed) / (gripper.qpos_open - gripper.qpos_closed)
+    if gripper.joint_qpos and full.ndim >= 2 and full.shape[-1] == len(gripper.joint_names) > 1:
+        if not np.all(np.isfinite(full)):
+            raise RecordingError("gripper_qpos: expected finite numbers, found NaN or inf")
+        closed, opened = (np.array(v) for v in zip(*gripper.joint_qpos, strict=True))
+        frac = np.mean((full - closed) / (opened - closed), axis=-1)
+    else:
+        frac = (q - gripper.qpos_closed) / (gripper.qpos_open - gripper.qpos_closed)
+    if gripper.gap_curve:
+        curve = np.asarray(gripper.gap_curve)
+        return np.interp(frac, np.linspace(0.0, 1.0, len(curve)), curve)
     return np.clip(lo + frac * (hi - lo), lo, hi)
 
 
-def width_to_qpos(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
-    """Native position of the first gripper joint ``(...)`` for finger gaps in metres."""
+def _width_fraction(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
+    """How far ``(...)`` from closed (0) to open (1) the gripper is at finger gaps ``width``."""
     if not _has_gripper(gripper):
         raise ConfigError("gripper.type: 'none' has no joint position to map a width to")
     lo, hi = gripper.width_range
     if hi == lo:
         raise ConfigError(f"gripper.width_range: expected min < max, found [{lo}, {hi}]")
     w = np.clip(np.asarray(width, dtype=np.float64), lo, hi)
-    return gripper.qpos_closed + (w - lo) / (hi - lo) * (gripper.qpos_open - gripper.qpos_closed)
+    if not gripper.gap_curve:
+        return (w - lo) / (hi - lo)
+    curve = np.asarray(
+        gripper.gap_curve
+    )  # its inverse (it does not shrink; a flat stretch: its start)
+    fracs = np.linspace(0.0, 1.0, len(curve))
+    keep = np.concatenate([[True], np.diff(curve) > 0])
+    return np.interp(w, curve[keep], fracs[keep])
+
+
+def width_to_qpos(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
+    """Native position of the first gripper joint ``(...)`` for finger gaps in metres."""
+    frac = _width_fraction(gripper, width)
+    return gripper.qpos_closed + frac * (gripper.qpos_open - gripper.qpos_closed)
+
+
+def width_to_joint_qpos(gripper: GripperConfig, width: float) -> np.ndarray:
+    """Every gripper joint's position ``(G,)`` (``joint_names`` order) at finger gap ``width``:
+    each at the same fraction of its way from closed to open (``qpos_pairs``)."""
+    frac = float(_width_fraction(gripper, np.asarray(width)))
+    return np.array([c + frac * (o - c) for c, o in gripper.qpos_pairs])
 
 
 def width_to_opening(gripper: GripperConfig, width: np.ndarray) -> np.ndarray:
@@ -121,6 +154,7 @@ __all__ = [
     "qpos_to_opening",
     "qpos_to_width",
     "robosuite_command_to_opening",
+    "width_to_joint_qpos",
     "width_to_opening",
     "width_to_qpos",
 ]

@@ -10,6 +10,7 @@ robots how to build it in robosuite.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
@@ -35,6 +36,19 @@ def _finite_pair(value: Any, what: str) -> tuple[float, float]:
     if lo > hi:
         raise ConfigError(f"{what}: min {lo} is greater than max {hi} (inverted range)")
     return lo, hi
+
+
+def _qpos_pair(value: Any) -> tuple[float, float]:
+    """One ``gripper.joint_qpos`` entry: two finite numbers (closed, open), in either order."""
+    try:
+        closed, opened = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"gripper.joint_qpos: expected [closed, open] numbers, found {value!r}"
+        ) from None
+    if not (math.isfinite(closed) and math.isfinite(opened)):
+        raise ConfigError(f"gripper.joint_qpos: expected finite numbers, found {value!r}")
+    return closed, opened
 
 
 def resolve_urdf(urdf: str, root: Path = Path(".")) -> Path:
@@ -101,7 +115,13 @@ class GripperConfig:
     prismatic fingers). With ``pads`` (linkage grippers) the gap is the distance between the left
     and right pad links along the TCP's y axis by URDF forward kinematics of the gripper joints
     (:func:`xembody.robots.pads.pad_gap`); the linear map then only converts a commanded opening
-    into a joint target.
+    into a joint target. With ``joint_qpos`` (a URDF's own gripper: jaws on their own joints, or
+    following one by ``<mimic>``) each joint has its own closed and open position, and the gap is
+    ``width_range`` interpolated at the mean of the joints' fractions from closed to open (exact
+    for prismatic fingers, each moving one jaw; two fingers that stop off-centre on an object
+    still read their gap). With ``gap_curve`` (a URDF's own gripper, its gap measured in the
+    simulator at evenly spaced fractions from closed to open: a jaw that swings open is not
+    linear in its angle) the gap is interpolated in that curve instead of on a line.
     """
 
     type: str = "parallel"
@@ -110,6 +130,12 @@ class GripperConfig:
     qpos_open: float = 0.0
     width_range: tuple[float, float] = (0.0, 0.08)
     pads: tuple[PadLink, ...] = ()
+    #: ``(closed, open)`` position of every ``joint_names`` entry (the first is ``(qpos_closed,
+    #: qpos_open)``); empty: the first joint's linear map alone
+    joint_qpos: tuple[tuple[float, float], ...] = ()
+    #: the gap (m) at fractions ``0, 1/(n-1), ..., 1`` of the way from closed to open,
+    #: non-decreasing, from ``width_range[0]`` to ``width_range[1]``; empty: the straight line
+    gap_curve: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.type not in GRIPPER_TYPES:
@@ -144,6 +170,45 @@ class GripperConfig:
                     f"{list(self.joint_names)}"
                 )
         object.__setattr__(self, "pads", pads)
+        pairs = tuple(_qpos_pair(p) for p in self.joint_qpos)
+        if pairs:
+            if len(pairs) != len(self.joint_names):
+                raise ConfigError(
+                    f"gripper.joint_qpos: expected one (closed, open) pair per joint of "
+                    f"{list(self.joint_names)}, found {len(pairs)}"
+                )
+            if pairs[0] != (self.qpos_closed, self.qpos_open):
+                raise ConfigError(
+                    f"gripper.joint_qpos: the first pair {list(pairs[0])} must be (qpos_closed, "
+                    f"qpos_open) = {[self.qpos_closed, self.qpos_open]}"
+                )
+            same = [n for n, (c, o) in zip(self.joint_names, pairs, strict=True) if c == o]
+            if same:
+                raise ConfigError(f"gripper.joint_qpos: closed equals open for joint(s) {same}")
+        object.__setattr__(self, "joint_qpos", pairs)
+        curve = tuple(float(v) for v in self.gap_curve)
+        if curve:
+            if len(curve) < 2 or not all(math.isfinite(v) and v >= 0 for v in curve):
+                raise ConfigError(
+                    f"gripper.gap_curve: expected at least 2 finite gaps >= 0 m, found {list(curve)}"
+                )
+            if any(b < a for a, b in itertools.pairwise(curve)):
+                raise ConfigError(
+                    f"gripper.gap_curve: expected gaps that do not shrink from closed to open, "
+                    f"found {list(curve)}"
+                )
+            if max(abs(curve[0] - lo), abs(curve[-1] - hi)) > 1e-9:
+                raise ConfigError(
+                    f"gripper.gap_curve: must run from width_range[0] {lo} to width_range[1] {hi}, "
+                    f"found {curve[0]} .. {curve[-1]}"
+                )
+        object.__setattr__(self, "gap_curve", curve)
+
+    @property
+    def qpos_pairs(self) -> tuple[tuple[float, float], ...]:
+        """``(closed, open)`` of every gripper joint: ``joint_qpos``, else the first joint's pair
+        for each (the joints mirror it)."""
+        return self.joint_qpos or ((self.qpos_closed, self.qpos_open),) * len(self.joint_names)
 
 
 #: Simulator backends: robosuite's built-in arms, gymnasium-robotics' Fetch, and a registered URDF
@@ -328,6 +393,12 @@ class RobotConfig:
                     if self.gripper.pads
                     else {}
                 ),
+                **(
+                    {"joint_qpos": [list(p) for p in self.gripper.joint_qpos]}
+                    if self.gripper.joint_qpos
+                    else {}
+                ),
+                **({"gap_curve": list(self.gripper.gap_curve)} if self.gripper.gap_curve else {}),
             },
             "control_hz": self.control_hz,
             "workspace": [list(r) for r in self.workspace],

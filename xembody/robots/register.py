@@ -213,35 +213,23 @@ def _gripper(
             raise URDFError(
                 f"{where}: gripper joint {name!r} is {j.type}, expected a movable joint"
             )
-    first = report.joint(joints[0])
-    if qpos is None:
-        where = f"{report.path}:{first.line}" if first.line else str(report.path)
-        bounds = (first.lower, first.upper)
-        if first.type == "continuous" or not all(math.isfinite(b) for b in bounds):
-            raise URDFError(
-                f"{where}: gripper joint {first.name!r} has no finite <limit lower upper>; "
-                "give gripper_qpos CLOSED OPEN"
-            )
-        if first.lower >= first.upper:
-            raise URDFError(
-                f"{where}: gripper joint {first.name!r} has limits lower {first.lower:g} >= "
-                f"upper {first.upper:g}"
-            )
-        closed, opened = sorted(bounds, key=abs)
-        if abs(closed) == abs(opened):
-            closed, opened = first.lower, first.upper
-    else:
+    if qpos is not None:
         closed, opened = (float(v) for v in qpos)
         if not (math.isfinite(closed) and math.isfinite(opened)) or closed == opened:
             raise ConfigError(
                 f"gripper_qpos: expected two different finite numbers, found {closed!r} {opened!r}"
             )
+        qpos = (closed, opened)
+    from xembody.robots.gripper_joints import gripper_joints
+
+    found = gripper_joints(report.path, {j.name: j for j in report.joints}, joints, qpos)
     return GripperConfig(
         type="parallel",
-        joint_names=tuple(joints),
-        qpos_closed=closed,
-        qpos_open=opened,
+        joint_names=tuple(j.name for j in found),
+        qpos_closed=found[0].closed,
+        qpos_open=found[0].open,
         width_range=(lo, hi),
+        joint_qpos=tuple((j.closed, j.open) for j in found) if len(found) > 1 else (),
     )
 
 

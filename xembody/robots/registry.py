@@ -144,6 +144,8 @@ def _parse_entry(name: str, data: Any, root: Path, problems: list[str]) -> Robot
                     **data["gripper"],
                     "joint_names": tuple(data["gripper"].get("joint_names", ())),
                     "width_range": tuple(data["gripper"].get("width_range", (0.0, 0.08))),
+                    "joint_qpos": tuple(tuple(p) for p in data["gripper"].get("joint_qpos", ())),
+                    "gap_curve": tuple(data["gripper"].get("gap_curve", ())),
                 }
             ),
         )

@@ -65,7 +65,11 @@ class JointInfo:
     lower: float = math.nan
     upper: float = math.nan
     has_limit: bool = False
+    #: the joint this one mimics (``<mimic joint>``): its position is ``mimic_multiplier`` times
+    #: that joint's plus ``mimic_offset`` (URDF defaults 1 and 0)
     mimic: str | None = None
+    mimic_multiplier: float = 1.0
+    mimic_offset: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -397,6 +401,14 @@ def _parse_structure(
             lower = _limit_value(path, limit_els[0], "lower", f"{what} <limit>")
             upper = _limit_value(path, limit_els[0], "upper", f"{what} <limit>")
         mimic_els = _children(el, "mimic")
+        multiplier, offset = (
+            (
+                float(_numbers(path, mimic_els[0], attr, default, 1, f"{what} <mimic>")[0])
+                for attr, default in (("multiplier", "1"), ("offset", "0"))
+            )
+            if mimic_els
+            else (1.0, 0.0)
+        )
         joints[name] = JointInfo(
             name=name,
             type=str(kind),
@@ -407,6 +419,8 @@ def _parse_structure(
             upper=upper,
             has_limit=bool(limit_els),
             mimic=(mimic_els[0].get("joint") or "?") if mimic_els else None,
+            mimic_multiplier=multiplier,
+            mimic_offset=offset,
         )
         parent_joint[ends["child"]] = name
     return links, joints, parent_joint

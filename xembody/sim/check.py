@@ -11,7 +11,11 @@ uniformly within the config's joint limits:
   a pass means the URDF, both config transforms and the joint mapping agree with the sim.
 - **TCP axes**: TCP z against the approach direction and TCP y against the finger closing
   direction, both measured from the finger pads in the sim (``SimReference.gripper_geometry``,
-  gripper fully open), as angles in deg (closing is sign-free).
+  gripper fully open; a URDF's own gripper at the opening that holds the Lift cube, since a jaw
+  that swings open carries its centre sideways), as angles in deg (closing is sign-free).
+- **gripper** (a registered URDF arm, ``mujoco_urdf``): driven open, closed and on the task's
+  cube, then lifted (:func:`xembody.sim.gripper_drive.drive_gripper`): it must move, reach its
+  registered width range and hold the cube.
 - **base frame**: the sim base body's z axis is world up and canonical x points at the table
   (within ``TABLE_TOL_DEG``).
 - **default pose**: the TCP orientation at robosuite's ``init_qpos``, reported as a quaternion and
@@ -33,6 +37,7 @@ from xembody._text import format_table
 from xembody.errors import ConfigError
 from xembody.robots.config import RobotConfig
 from xembody.robots.transforms import matrix_to_quat_xyzw
+from xembody.sim.gripper_drive import GripperDrive, format_drives
 
 __all__ = [
     "AXIS_TOL_DEG",
@@ -78,6 +83,8 @@ class RobotCheck:
     home_quat_xyzw: tuple[float, float, float, float]
     home_angle_from_down_deg: float
     failures: tuple[str, ...]
+    #: the gripper driven in the simulator (a registered URDF arm), else ``None``
+    gripper: GripperDrive | None = None
 
     @property
     def passed(self) -> bool:
@@ -132,6 +139,9 @@ class CheckReport:
             f"pass: position <= {POS_TOL_MM} mm, rotation <= {ROT_TOL_DEG} deg, TCP axes within "
             f"{AXIS_TOL_DEG} deg of the finger-pad geometry, base z up and table in front"
         )
+        drives = [r.gripper for r in self.results if r.gripper is not None]
+        if drives:
+            lines += ["", *format_drives(drives)]
         for r in self.results:
             for f in r.failures:
                 lines.append(f"FAIL {r.name}: {f}")
@@ -188,7 +198,13 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
     # the fixed site -> TCP rotation, derived from the finger pads at the home pose (independent
     # of the config); the TCP origin is the grip site itself
     q_home = sim.init_qpos
-    axes = tcp_axes_from_geometry(sim.gripper_geometry(q_home))
+    grasp = None
+    if config.simulator.backend == "mujoco_urdf" and config.simulator.gripper == "urdf":
+        from xembody.normalize.gripper import width_to_joint_qpos
+        from xembody.tasks import get_task
+
+        grasp = width_to_joint_qpos(config.gripper, float(np.mean(get_task("Lift").grasp_size)))
+    axes = tcp_axes_from_geometry(sim.gripper_geometry(q_home, gripper_qpos=grasp))
     T_site_tcp = np.eye(4)
     T_site_tcp[:3, :3] = axes.R_site_tcp
     T_home = kin.fk(q_home)  # (4, 4)
@@ -202,7 +218,7 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
     if rot_err.max() > ROT_TOL_DEG:
         failures.append(f"rotation error {rot_err.max():.4f} deg > {ROT_TOL_DEG} deg")
 
-    geom = sim.gripper_geometry(q)
+    geom = sim.gripper_geometry(q, gripper_qpos=grasp)
     approach_err = _vec_angle_deg(T_fk[:, :3, 2], geom.approach, signed=True)
     closing_err = _vec_angle_deg(T_fk[:, :3, 1], geom.closing, signed=False)
     if approach_err.max() > AXIS_TOL_DEG:
@@ -221,6 +237,13 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
     if not (bf.table_found and bf.table_direction[0] > 0 and lateral_deg < TABLE_TOL_DEG):
         failures.append(f"table is not straight ahead of the base (direction {bf.table_direction})")
 
+    drive = None
+    if config.simulator.backend == "mujoco_urdf" and config.gripper.type != "none":
+        from xembody.sim.gripper_drive import drive_gripper
+
+        drive = drive_gripper(config)
+        failures.extend(f"gripper: {f}" for f in drive.failures)
+
     q_xyzw = matrix_to_quat_xyzw(T_home[:3, :3])
     return RobotCheck(
         name=config.name,
@@ -238,6 +261,7 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
         home_quat_xyzw=tuple(float(v) for v in q_xyzw),  # type: ignore[arg-type]
         home_angle_from_down_deg=float(_angle_deg(T_home[:3, :3], R_TCP_DOWN)),
         failures=tuple(failures),
+        gripper=drive,
     )
 
 

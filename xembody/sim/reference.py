@@ -228,14 +228,20 @@ class SimReference(MujocoArmReadings):
                     break
                 last = now
 
-    def gripper_geometry(self, q: np.ndarray, *, open_gripper: bool = True) -> GripperGeometry:
+    def gripper_geometry(
+        self, q: np.ndarray, *, open_gripper: bool = True, gripper_qpos: np.ndarray | None = None
+    ) -> GripperGeometry:
         """Approach and closing directions from the finger pads (canonical frame) at ``q``.
 
-        The fingers are posed fully open (:meth:`open_gripper_qpos`) unless ``open_gripper`` is
-        false (then they keep their current positions).
+        The fingers are posed at ``gripper_qpos`` (the first gripper joints, in order) when
+        given, else fully open (:meth:`open_gripper_qpos`) unless ``open_gripper`` is false
+        (then they keep their current positions).
         """
         qb = self._check_q(q)
-        if open_gripper:
+        if gripper_qpos is not None:
+            g = np.asarray(gripper_qpos, dtype=np.float64)
+            self.data.qpos[self._gripper_qadr[: len(g)]] = g
+        elif open_gripper:
             self.data.qpos[self._gripper_qadr] = self.open_gripper_qpos()
         return self._geometry(qb)
 

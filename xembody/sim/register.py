@@ -101,9 +101,10 @@ def _simulated(
             f"robot {name!r}: the TCP axes at --ee-link {ee_link!r} are "
             f"{check.approach_err_max_deg:.1f} deg (z) and {check.closing_err_max_deg:.1f} deg "
             f"(y) from the axes of its own gripper's jaws ({own_gripper_jaws(config)}; "
-            f"approach: gripper root -> jaw centres, closing: fixed -> moving jaw, jaws open), "
-            f"more than {AXIS_TOL_DEG:g}: these jaws give no TCP axes the check can verify (a "
-            "jaw that swings open carries its centre sideways); register the arm with "
+            "approach: gripper root -> jaw centres, closing: fixed -> moving jaw, jaws closed as "
+            f"far as the Lift cube), more than {AXIS_TOL_DEG:g}: these jaws give no TCP axes the "
+            "check can verify (a jaw that swings open carries its centre sideways); register the "
+            "arm with "
             "--gripper parallel instead; nothing written"
         )
     if not check.passed:

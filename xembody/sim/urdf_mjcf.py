@@ -59,6 +59,7 @@ from pathlib import Path
 from typing import Any
 
 from xembody.errors import URDFError
+from xembody.robots.gripper_joints import GripperJoint
 
 __all__ = [
     "ARMATURE_REFERENCE_EFFORT",
@@ -131,6 +132,9 @@ class ArmMJCF:
     gripper_xml: str | None = None
     #: the own gripper's (left, right) finger-pad geoms
     gripper_pads: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())
+    #: the own gripper's (left, right) jaws: every geom of each side (the pads are their pieces
+    #: nearest the TCP)
+    gripper_jaws: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())
 
 
 #: ``right_hand`` rotation (wxyz) that points the attached gripper's z along an ee_link axis.
@@ -314,6 +318,17 @@ def compile_arm(
     tail = set(_subtree(children, hand_link)) - {hand_link}
     own = tuple(own_gripper)
     if own:
+        from xembody.robots.gripper_joints import gripper_joints
+
+        listed = [g for g in own if g in model.joints and model.joints[g].mimic not in own]
+        found = gripper_joints(path, model.joints, listed, gripper_qpos)
+        extra = sorted(set(own) - {g.name for g in found})
+        if extra:
+            raise URDFError(
+                f"{path}: gripper joint(s) {extra} mimic no gripper joint and are not driven: list "
+                "them with the gripper joints"
+            )
+        own = tuple(g.name for g in found)
         bad = [
             g for g in own if g not in movable or movable[g].find("child").get("link") not in tail
         ]
@@ -407,20 +422,20 @@ def compile_arm(
     _name_geoms(base)
     gripper_xml: str | None = None
     pads: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())
+    jaws: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())
     if own:
         import numpy as np
 
         T_hand_ee = np.eye(4)
         for j in chain.joints[last + 1 :]:
             T_hand_ee = T_hand_ee @ np.asarray(j.origin)
-        gripper_xml, pads = _own_gripper(
+        gripper_xml, pads, jaws = _own_gripper(
             mjcf,
             ee_body,
-            own,
+            found,
             T_hand_ee @ (np.eye(4) if T_ee_tcp is None else np.asarray(T_ee_tcp)),
             movable,
             model.robot_name,
-            gripper_qpos,
         )
     w, x, y, z = MOUNT_QUATS[approach_axis(model, base_link, ee_link)]
     half = math.radians(gripper_roll_deg) / 2  # then about the approach axis (mount z)
@@ -490,6 +505,7 @@ def compile_arm(
         mount_quat_wxyz=mount,
         gripper_xml=gripper_xml,
         gripper_pads=pads,
+        gripper_jaws=jaws,
     )
 
 
@@ -502,27 +518,44 @@ GRIPPER_KP_RANGE = 0.25
 GRIP_FORCE = 20.0
 #: Armature of an own gripper joint (kg m^2 or kg): keeps the servo stable at MuJoCo's 2 ms step.
 GRIPPER_ARMATURE = 0.05
+#: The jaws' contact: robosuite's PandaGripper finger pads (panda_gripper.xml), the contact of the
+#: built-in arms' fingers. MuJoCo's default (solref 0.02 s) let SO-101's jaw sink 6.4 mm into the
+#: 42 mm cube; robosuite's Robotiq fingers use the same 0.01 s time constant.
+JAW_CONTACT = {"solref": "0.01 0.5", "friction": "2 0.05 0.0001", "condim": "4"}
+#: The equality that couples a ``<mimic>`` follower to its leader: MuJoCo's stiffest time constant
+#: at robosuite's 2 ms step (twice the step); at its 0.02 s default Panda's mimicking finger
+#: stopped 12.3 mm from its leader on the cube.
+MIMIC_SOLREF = "0.004 1"
+#: Damping of the own gripper's position servos, as a ratio of critical (MuJoCo's ``dampratio``):
+#: a URDF rarely damps its gripper joints (SO-101's jaw: not at all), and an undamped servo
+#: swung SO-101's jaw 1 rad past a step of its command.
+GRIPPER_DAMPRATIO = 1.0
 
 
 def _own_gripper(
     mjcf: Any,
     hand: Any,
-    joints: tuple[str, ...],
+    joints: tuple[GripperJoint, ...],
     T_hand_tcp: Any,
     movable: dict[str, Any],
     name: str,
-    qpos: tuple[float, float] | None = None,
-) -> tuple[str, tuple[tuple[str, ...], tuple[str, ...]]]:
+) -> tuple[str, tuple[tuple[str, ...], tuple[str, ...]], tuple[tuple[str, ...], tuple[str, ...]]]:
     """Move the gripper below ``hand`` (its geoms and child bodies) into a robosuite gripper MJCF.
 
     The root body ``gripper_root`` sits at ``hand``'s frame; ``eef`` (``grip_site``) at
-    ``T_hand_tcp``; one position actuator per gripper joint over its URDF range, or over ``qpos``
-    (the registry's closed and open positions) where that lies within it (all driven by the
-    one command), stiffness :data:`GRIPPER_KP_RANGE`, force limited by :func:`_limit_grip`. The pads
-    (``important_geoms``) are the geoms moved by the first gripper joint ("right") and the rest
-    ("left": the second joint's, or the fixed jaw: the geoms of the other links below the hand,
-    else the hand link's own nearest the TCP, :func:`_fixed_jaw`); returns the MJCF and
-    ``(left, right)`` pads.
+    ``T_hand_tcp``. Each joint that drives a jaw (:class:`~xembody.robots.gripper_joints.GripperJoint`)
+    gets one position servo over its closed-open range where that lies within its URDF range
+    (all driven by the one command), stiffness :data:`GRIPPER_KP_RANGE`, force limited by
+    :func:`_limit_grip`; each ``<mimic>`` follower an equality constraint to its leader (MuJoCo's
+    ``<joint polycoef>``: ``follower = offset + multiplier * leader``) and no servo. The gripper's
+    bodies do not collide with each other: a URDF's fingers overlap when closed (Panda's by up to
+    4 mm), and their contact pushed them through each other to 11 mm past their joint limits,
+    where they stayed; the joint limits bound their travel instead. The pads
+    (``important_geoms``) are the geoms moved by the first gripper joint ("right") and by the
+    other jaws ("left": the subtrees of the joints outside the first one's, or the fixed jaw: the
+    geoms of the other links below the hand, else the hand link's own nearest the TCP,
+    :func:`_fixed_jaw`); returns the MJCF, the ``(left, right)`` pads and the ``(left, right)``
+    jaws (every geom of each side).
     """
     import xml.etree.ElementTree as ET
 
@@ -559,43 +592,60 @@ def _own_gripper(
             asset.append(copy.deepcopy(mesh))
     _split_meshes(root, asset)
     actuator = ET.SubElement(out, "actuator")
-    sides: list[list[str]] = []
-    for jname in joints:
-        body = next(
+    equality = ET.SubElement(out, "equality")
+
+    def body_of(jname: str) -> Any:
+        return next(
             b for b in root.iter("body") if any(j.get("name") == jname for j in b.findall("joint"))
         )
-        sides.append([str(g.get("name")) for g in body.iter("geom")])
-        joint = next(j for j in body.findall("joint") if j.get("name") == jname)
+
+    for gj in joints:
+        joint = next(j for j in body_of(gj.name).findall("joint") if j.get("name") == gj.name)
+        joint.set("armature", f"{GRIPPER_ARMATURE:g}")
+        if not gj.driven:
+            ET.SubElement(
+                equality, "joint",
+                {"name": f"mimic_{gj.name}", "joint1": gj.name, "joint2": str(gj.leader),
+                 "polycoef": f"{gj.offset:.9g} {gj.multiplier:.9g} 0 0 0", "solref": MIMIC_SOLREF},
+            )  # fmt: skip
+            continue
         lo, hi = (float(v) for v in str(joint.get("range")).split())
         ctrl = (lo, hi)
-        if qpos is not None and lo <= min(qpos) and max(qpos) <= hi:
-            ctrl = (min(qpos), max(qpos))
-        limit = movable[jname].find("limit")
+        if lo <= min(gj.closed, gj.open) and max(gj.closed, gj.open) <= hi:
+            ctrl = (min(gj.closed, gj.open), max(gj.closed, gj.open))
+        limit = movable[gj.name].find("limit")
         effort = (
             float(str(limit.get("effort")))
             if limit is not None and _positive(limit.get("effort"))
             else DEFAULT_EFFORT
         )
-        joint.set("armature", f"{GRIPPER_ARMATURE:g}")
         ET.SubElement(
             actuator, "position",
-            {"name": f"gripper_{jname}", "joint": jname, "ctrllimited": "true",
+            {"name": f"gripper_{gj.name}", "joint": gj.name, "ctrllimited": "true",
              "ctrlrange": f"{ctrl[0]:g} {ctrl[1]:g}", "kp": f"{effort / (GRIPPER_KP_RANGE * (hi - lo)):g}",
+             "dampratio": f"{GRIPPER_DAMPRATIO:g}",
              "forcelimited": "true", "forcerange": f"{-effort:g} {effort:g}"},
         )  # fmt: skip
-    moving = {g for side in sides for g in side}
+    # the jaws: the first joint's subtree, and the subtrees of the joints outside it
+    first = body_of(joints[0].name)
+    right = [str(g.get("name")) for g in first.iter("geom")]
+    others = [body_of(gj.name) for gj in joints[1:]]
+    inside = {id(b) for b in first.iter("body")}
+    tops = [b for b in others if id(b) not in inside]
+    tops = [b for b in tops if not any(b is not o and b in set(o.iter("body")) for o in tops)]
+    sides = [right] + ([[str(g.get("name")) for b in tops for g in b.iter("geom")]] if tops else [])
     contact = ET.SubElement(out, "contact")
-    for parent in root.iter("body"):
-        for child in parent.findall("body"):
-            if child.find("joint") is not None:
-                ET.SubElement(contact, "exclude", {"body1": str(parent.get("name")),
-                                                   "body2": str(child.get("name"))})  # fmt: skip
+    bodies = [str(b.get("name")) for b in root.iter("body")]
+    for i, b1 in enumerate(bodies):  # the gripper's own parts never touch each other
+        for b2 in bodies[i + 1 :]:
+            ET.SubElement(contact, "exclude", {"body1": b1, "body2": b2})
     sensor = ET.SubElement(out, "sensor")
     ET.SubElement(sensor, "force", {"name": "force_ee", "site": "ft_frame"})
     ET.SubElement(sensor, "torque", {"name": "torque_ee", "site": "ft_frame"})
-    _limit_grip(out)
+    _limit_grip(out, joints)
     ET.indent(out)
     xml = ET.tostring(out, encoding="unicode")
+    moving = {g for side in sides for g in side}
     if len(sides) == 1:  # the fixed jaw: the other links' geoms below the hand, else the hand's
         fixed = [str(g.get("name")) for b in root.findall("body") for g in b.iter("geom")]
         fixed = [g for g in fixed if g not in moving] or _fixed_jaw(
@@ -604,15 +654,21 @@ def _own_gripper(
         sides.append(fixed)
     split = [g for side in sides for g in side if _piece_of(g)[1] is not None]
     dist = tcp_distances(xml, split) if split else {}
-    left, right = (_jaw_pieces(side, dist) for side in (sides[1], sides[0]))
-    return xml, (left, right)
+    left, right_pads = (_jaw_pieces(side, dist) for side in (sides[1], sides[0]))
+    jaw_geoms = {g for side in sides for g in side}
+    for geom in root.iter("geom"):  # the jaws touch objects as robosuite's finger pads do
+        if geom.get("name") in jaw_geoms:
+            geom.attrib.update(JAW_CONTACT)
+    xml = ET.tostring(out, encoding="unicode")
+    return xml, (left, right_pads), (tuple(sides[1]), tuple(sides[0]))
 
 
-def _limit_grip(out: Any) -> None:
-    """Cap each gripper servo of the gripper MJCF ``out`` so that, stalled on an object, its jaw
-    presses with :data:`GRIP_FORCE` at the grip site (a hinge: that times its distance from the
-    joint axis), plus the joint's dry friction (``frictionloss``, the URDF's ``<dynamics
-    friction>``), or at the URDF effort where that is lower."""
+def _limit_grip(out: Any, joints: Sequence[GripperJoint]) -> None:
+    """Cap each gripper servo of the gripper MJCF ``out`` so that, stalled on an object, each jaw
+    it moves presses with :data:`GRIP_FORCE` at the grip site (a hinge: that times its distance
+    from the joint axis), plus the joints' dry friction (``frictionloss``, the URDF's ``<dynamics
+    friction>``), or at the URDF effort where that is lower. A servo moves its own jaw and those
+    of its ``<mimic>`` followers (each through its multiplier): it presses for all of them."""
     import xml.etree.ElementTree as ET
 
     import mujoco
@@ -622,13 +678,29 @@ def _limit_grip(out: Any) -> None:
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     site = data.site_xpos[model.site("grip_site").id]
-    for el in out.find("actuator").findall("position"):
-        j = model.joint(el.get("joint")).id
+
+    def press(name: str) -> float:
+        """The torque (force) joint ``name`` needs for GRIP_FORCE at the TCP, with its friction."""
+        j = model.joint(name).id
         lever = 1.0
         if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
             lever = float(np.linalg.norm(np.cross(site - data.xanchor[j], data.xaxis[j])))
+        return GRIP_FORCE * lever + float(model.dof_frictionloss[model.jnt_dofadr[j]])
+
+    def gain(name: str) -> float:
+        """How far joint ``name`` moves per unit of its driving joint (the mimic chain's product)."""
+        gj = next(g for g in joints if g.name == name)
+        return 1.0 if gj.leader is None else gj.multiplier * gain(gj.leader)
+
+    def driver(name: str) -> str:
+        gj = next(g for g in joints if g.name == name)
+        return name if gj.leader is None else driver(gj.leader)
+
+    for el in out.find("actuator").findall("position"):
+        jname = str(el.get("joint"))
+        need = sum(abs(gain(g.name)) * press(g.name) for g in joints if driver(g.name) == jname)
         effort = float(str(el.get("forcerange")).split()[1])
-        cap = min(effort, GRIP_FORCE * lever + float(model.dof_frictionloss[model.jnt_dofadr[j]]))
+        cap = min(effort, need)
         el.set("forcerange", f"{-cap:.6g} {cap:.6g}")
 
 

@@ -32,7 +32,7 @@ from xembody._atomic import atomic_write_text
 from xembody.errors import ConfigError
 from xembody.robots.config import RobotConfig
 
-__all__ = ["orientation_gain", "own_gripper_jaws", "register_urdf_robot"]
+__all__ = ["orientation_gain", "own_gripper_jaws", "register_urdf_robot", "tcp_from_pads"]
 
 _LOCK = threading.Lock()
 #: robosuite robot name -> (the config it was registered from, its robosuite (robot, gripper), its
@@ -175,10 +175,15 @@ def _register_own_gripper(config: RobotConfig, arm: Any) -> str:
     atomic_write_text(path, str(arm.gripper_xml))
     fname = str(path)
     g = config.gripper
-    n = len(g.joint_names)
-    # robosuite maps -1 / +1 onto the low / high end of each actuator's ctrlrange
-    flip = 1.0 if g.qpos_open < g.qpos_closed else -1.0
+    pairs = dict(zip(g.joint_names, g.qpos_pairs, strict=True))
+    import xml.etree.ElementTree as ET
+
+    servos = [str(a.get("joint")) for a in ET.fromstring(str(arm.gripper_xml)).iter("position")]
+    # robosuite maps -1 / +1 onto the low / high end of each actuator's ctrlrange: -1 opens the
+    # servos whose open end is their low end
+    flip = np.array([1.0 if pairs[j][1] < pairs[j][0] else -1.0 for j in servos])
     left, right = arm.gripper_pads
+    left_jaw, right_jaw = arm.gripper_jaws
 
     def __init__(self: Any, idn: int | str = 0) -> None:
         GripperModel.__init__(self, fname, idn=idn)
@@ -187,7 +192,7 @@ def _register_own_gripper(config: RobotConfig, arm: Any) -> str:
         self.current_action = np.clip(
             self.current_action + self.speed * np.sign(np.asarray(action)), -1.0, 1.0
         )
-        return np.full(n, float(self.current_action[0]) * flip)
+        return float(self.current_action[0]) * flip
 
     namespace: dict[str, Any] = {
         "__init__": __init__,
@@ -196,11 +201,11 @@ def _register_own_gripper(config: RobotConfig, arm: Any) -> str:
         "format_action": format_action,
         "speed": property(lambda _self: 0.2),
         "dof": property(lambda _self: 1),
-        "init_qpos": property(lambda _self: np.full(n, g.qpos_open)),
+        "init_qpos": property(lambda _self: np.array([o for _, o in g.qpos_pairs])),
         "_important_geoms": property(
             lambda _self: {
-                "left_finger": list(left),
-                "right_finger": list(right),
+                "left_finger": list(left_jaw),
+                "right_finger": list(right_jaw),
                 "left_fingerpad": list(left),
                 "right_fingerpad": list(right),
             }
@@ -271,10 +276,10 @@ def gripper_tcp(gripper: str) -> np.ndarray:
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     pads = gm.important_geoms
-    return _tcp_from_pads(model, data, pads["left_fingerpad"], pads["right_fingerpad"])
+    return tcp_from_pads(model, data, pads["left_fingerpad"], pads["right_fingerpad"])
 
 
-def _tcp_from_pads(model: Any, data: Any, left_pads: Any, right_pads: Any) -> np.ndarray:
+def tcp_from_pads(model: Any, data: Any, left_pads: Any, right_pads: Any) -> np.ndarray:
     """``T_mount_tcp  # (4, 4)`` of a posed gripper model (see :func:`gripper_tcp`)."""
     sid = next(i for i in range(model.nsite) if model.site(i).name.endswith("grip_site"))
     R_site = data.site_xmat[sid].reshape(3, 3)
@@ -301,16 +306,16 @@ def _tcp_from_pads(model: Any, data: Any, left_pads: Any, right_pads: Any) -> np
 
 def _own_tcp(config: RobotConfig, arm: Any) -> np.ndarray:
     """``T_ee_tcp  # (4, 4)`` of the URDF's own gripper: ``config.T_ee_tcp``'s origin, the axes
-    from its pads with the jaws open (:func:`_tcp_from_pads`, in the grip-site frame)."""
+    from its pads with the jaws open (:func:`tcp_from_pads`, in the grip-site frame)."""
     import mujoco
 
     model = mujoco.MjModel.from_xml_string(str(arm.gripper_xml))
     data = mujoco.MjData(model)
     g = config.gripper
-    for name in g.joint_names:
-        data.qpos[model.jnt_qposadr[model.joint(name).id]] = g.qpos_open
+    for name, (_, opened) in zip(g.joint_names, g.qpos_pairs, strict=True):
+        data.qpos[model.jnt_qposadr[model.joint(name).id]] = opened
     mujoco.mj_kinematics(model, data)
-    T_hand_tcp = _tcp_from_pads(model, data, *arm.gripper_pads)
+    T_hand_tcp = tcp_from_pads(model, data, *arm.gripper_pads)
     sid = model.site("grip_site").id
     T_hand_site = np.eye(4)
     T_hand_site[:3, :3] = data.site_xmat[sid].reshape(3, 3)
@@ -384,18 +389,17 @@ WIDTH_TOL = 0.003
 
 
 def _measured_width(config: RobotConfig, given: tuple[float, float] | None) -> RobotConfig:
-    """``config`` with its own gripper's ``width_range`` measured at the TCP
-    (:func:`xembody.sim.jaw_gap.measure_jaw_gap`); a ``given`` range more than
-    :data:`WIDTH_TOL` off it is a :class:`ConfigError` that gives the measurement."""
+    """``config`` with its own gripper's gap curve and ``width_range`` (the curve's ends)
+    measured at the TCP (:func:`xembody.sim.jaw_gap.measure_jaw_gap`); a ``given`` range more
+    than :data:`WIDTH_TOL` off it is a :class:`ConfigError` that gives the measurement."""
     import dataclasses
 
     from xembody.sim.jaw_gap import measure_jaw_gap
 
     g = config.gripper
-    gap = measure_jaw_gap(
-        str(arm_mjcf(config, own=True).gripper_xml), g.joint_names[0], g.qpos_closed, g.qpos_open
-    )
-    measured = (round(gap.width_closed, 6), round(gap.width_open, 6))
+    gap = measure_jaw_gap(str(arm_mjcf(config, own=True).gripper_xml), g.joint_names, g.qpos_pairs)
+    curve = tuple(round(v, 6) for v in gap.curve)
+    measured = (curve[0], curve[-1])
     if (
         given is not None
         and max(abs(a - b) for a, b in zip(given, measured, strict=True)) > WIDTH_TOL
@@ -403,11 +407,13 @@ def _measured_width(config: RobotConfig, given: tuple[float, float] | None) -> R
         raise ConfigError(
             f"--gripper-width {given[0]:g} {given[1]:g}: the jaws measure "
             f"{measured[0] * 1e3:.1f}-{measured[1] * 1e3:.1f} mm apart at the TCP from "
-            f"{g.qpos_closed:g} to {g.qpos_open:g} (linear within {gap.residual * 1e3:.1f} mm); "
+            f"{g.qpos_closed:g} to {g.qpos_open:g}; "
             "the width is the physical gap (docs/conventions.md, 'Gripper'): give that range, or "
             "leave --gripper-width out to take it; nothing written"
         )
-    return dataclasses.replace(config, gripper=dataclasses.replace(g, width_range=measured))
+    return dataclasses.replace(
+        config, gripper=dataclasses.replace(g, width_range=measured, gap_curve=curve)
+    )
 
 
 def simulated_config(

@@ -194,9 +194,8 @@ def test_own_gripper_drives_the_urdf_jaw(
 
     env.close()
 
-    # z1's 30 N m motors under robosuite's full default armature saturated and oscillated; at
-    # LiftNear's calibration pose (z1's workspace: at Lift's, joint2 is at its upper limit) they
-    # reach it and hold it with torque to spare
+    # at LiftNear's calibration pose (z1's workspace: at Lift's, joint2 is at its upper limit)
+    # z1's motors reach it and hold it with torque to spare
     from xembody.envs.calibration import _move_to, calibrate
     from xembody.envs.experts import down_rotation
 

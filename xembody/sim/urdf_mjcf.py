@@ -519,16 +519,16 @@ GRIP_FORCE = 20.0
 #: Armature of an own gripper joint (kg m^2 or kg): keeps the servo stable at MuJoCo's 2 ms step.
 GRIPPER_ARMATURE = 0.05
 #: The jaws' contact: robosuite's PandaGripper finger pads (panda_gripper.xml), the contact of the
-#: built-in arms' fingers. MuJoCo's default (solref 0.02 s) let SO-101's jaw sink 6.4 mm into the
-#: 42 mm cube; robosuite's Robotiq fingers use the same 0.01 s time constant.
+#: built-in arms' fingers (robosuite's Robotiq fingers use the same time constant). MuJoCo's
+#: softer default lets a jaw sink millimetres into the cube it holds.
 JAW_CONTACT = {"solref": "0.01 0.5", "friction": "2 0.05 0.0001", "condim": "4"}
 #: The equality that couples a ``<mimic>`` follower to its leader: MuJoCo's stiffest time constant
-#: at robosuite's 2 ms step (twice the step); at its 0.02 s default Panda's mimicking finger
-#: stopped 12.3 mm from its leader on the cube.
+#: at robosuite's 2 ms step (twice the step); at MuJoCo's softer default a follower pressed by the
+#: cube lags its leader by millimetres.
 MIMIC_SOLREF = "0.004 1"
 #: Damping of the own gripper's position servos, as a ratio of critical (MuJoCo's ``dampratio``):
 #: a URDF rarely damps its gripper joints (SO-101's jaw: not at all), and an undamped servo
-#: swung SO-101's jaw 1 rad past a step of its command.
+#: swings the jaw far past a step of its command.
 GRIPPER_DAMPRATIO = 1.0
 
 
@@ -548,9 +548,9 @@ def _own_gripper(
     (all driven by the one command), stiffness :data:`GRIPPER_KP_RANGE`, force limited by
     :func:`_limit_grip`; each ``<mimic>`` follower an equality constraint to its leader (MuJoCo's
     ``<joint polycoef>``: ``follower = offset + multiplier * leader``) and no servo. The gripper's
-    bodies do not collide with each other: a URDF's fingers overlap when closed (Panda's by up to
-    4 mm), and their contact pushed them through each other to 11 mm past their joint limits,
-    where they stayed; the joint limits bound their travel instead. The pads
+    bodies do not collide with each other: a URDF's fingers often overlap when closed (Panda's do),
+    and their contact would push them through each other past their joint limits, where they
+    stay; the joint limits bound their travel instead. The pads
     (``important_geoms``) are the geoms moved by the first gripper joint ("right") and by the
     other jaws ("left": the subtrees of the joints outside the first one's, or the fixed jaw: the
     geoms of the other links below the hand, else the hand link's own nearest the TCP,

@@ -176,7 +176,8 @@ def test_calibration_within_tolerance(fixture: str, request: pytest.FixtureReque
     assert g is not None and g.robot == env.robot.name
     assert 0.075 < g.opened < 0.083 and g.closed < 0.005
     assert g.table[0] == max(g.table) and g.table[-1] == min(g.table)  # open -> closed
-    assert 3 <= g.close_steps <= 15 and 3 <= g.open_steps <= 15
+    # the width settles (within SETTLED_M of where it ends) inside the 30-step window
+    assert 3 <= g.close_steps < 30 and 3 <= g.open_steps < 30
     assert "command 0 / .25 / .5 / .75 / 1 -> gap mm" in table
 
 

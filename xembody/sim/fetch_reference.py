@@ -243,15 +243,21 @@ class FetchSimReference(MujocoArmReadings):
             d.xpos[self._wrist].copy(),
         )
 
-    def gripper_geometry(self, q: np.ndarray, *, open_gripper: bool = True) -> GripperGeometry:
+    def gripper_geometry(
+        self, q: np.ndarray, *, open_gripper: bool = True, gripper_qpos: np.ndarray | None = None
+    ) -> GripperGeometry:
         """Approach (wrist -> finger-pad midpoint) and closing (left -> right pad) directions.
 
         Fetch's gripper body origin *is* the finger-pad midpoint, so the approach is measured from
-        the wrist roll body instead. Fingers are posed fully open (0.05 m each) unless
-        ``open_gripper`` is false.
+        the wrist roll body instead. Fingers are posed at ``gripper_qpos`` (the first finger
+        joints, in order) when given, else fully open (0.05 m each) unless ``open_gripper`` is
+        false.
         """
         qb = self._check_q(q)
-        if open_gripper:
+        if gripper_qpos is not None:
+            g = np.asarray(gripper_qpos, dtype=np.float64)
+            self.data.qpos[self._gripper_qadr[: len(g)]] = g
+        elif open_gripper:
             self.data.qpos[self._gripper_qadr] = 0.05
         return self._geometry(qb)
 

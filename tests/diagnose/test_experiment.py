@@ -213,3 +213,20 @@ def test_several_training_seeds_per_policy(data_dir: Path, tmp_path: Path) -> No
         # the mean of two policies' MSE differs from the first one's alone
         assert run.mse != single_seed.mse
     assert "2 training seeds per policy (3-4)" in res.table()
+
+
+def test_two_workers_give_the_serial_results(
+    result: DiagnoseResult, data_dir: Path, tmp_path: Path
+) -> None:
+    """Training and rollouts over 2 worker processes: diagnose.json equal to the serial run's in
+    every number (the MSE, every rollout's phases), only ``workers`` and ``out`` differ."""
+    parallel = run_diagnostic(_config(data_dir, tmp_path, budget="epochs", workers=2))
+    a, b = json.loads(result.to_json()), json.loads(parallel.to_json())
+    for doc in (a, b):
+        doc["config"].pop("workers")
+        doc["config"].pop("out")
+    assert a == b
+    assert (tmp_path / "diagnose.txt").read_text() == (
+        Path(result.config.out) / "diagnose.txt"
+    ).read_text()
+    assert not list(tmp_path.glob(".xembody-policies-*"))  # the workers' data files are gone

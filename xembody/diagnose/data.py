@@ -50,6 +50,34 @@ class Transitions:
         )
 
 
+#: the :class:`Transitions` fields :func:`save_transitions` writes, one ``.npy`` file each
+_FIELDS = ("obs", "actions", "embodiment", "episode", "images", "mask")
+
+
+def save_transitions(data: Transitions, directory: str | Path) -> Path:
+    """Write ``data`` into ``directory`` (created), one ``<field>.npy`` per array that is set;
+    :func:`open_transitions` reads it back. Temporary hand-over files between processes."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in _FIELDS:
+        array = getattr(data, name)
+        if array is not None:
+            np.save(out / f"{name}.npy", array, allow_pickle=False)
+    return out
+
+
+def open_transitions(directory: str | Path) -> Transitions:
+    """The :class:`Transitions` :func:`save_transitions` wrote: images memory-mapped (read-only,
+    read as they are indexed), the other arrays loaded."""
+    root = Path(directory)
+    arrays = {}
+    for name in _FIELDS:
+        path = root / f"{name}.npy"
+        if path.exists():
+            arrays[name] = np.load(path, mmap_mode="r" if name == "images" else None)
+    return Transitions(**arrays)
+
+
 _STEP_BATCH = 512
 
 
@@ -270,5 +298,7 @@ __all__ = [
     "episode_order",
     "load_episodes",
     "load_transitions",
+    "open_transitions",
+    "save_transitions",
     "transitions_from_episodes",
 ]

@@ -33,7 +33,12 @@ def squared_errors(model: torch.nn.Module, data: Transitions, batch: int = 4096)
     errs = []
     for start in range(0, len(data), batch):
         obs = torch.from_numpy(data.obs[start : start + batch])
-        imgs = None if data.images is None else torch.from_numpy(data.images[start : start + batch])
+        # a copy: the images may be a read-only memory map (open_transitions)
+        imgs = (
+            None
+            if data.images is None
+            else torch.from_numpy(np.array(data.images[start : start + batch]))
+        )
         pred = clip_action(model(obs, imgs)[:, :ACTION_DIM].numpy())
         errs.append((pred - data.actions[start : start + batch, :ACTION_DIM]) ** 2)
     return np.concatenate(errs)

@@ -29,6 +29,7 @@ target robot.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Sequence
@@ -98,7 +99,8 @@ class DiagnoseConfig:
     budget: str = "steps"
     #: also train the pooled policy with a one-hot embodiment input (reported beside the verdict)
     onehot: bool = True
-    #: processes for the closed-loop rollouts (1: in this process); results do not depend on it
+    #: processes that train the policies and run their rollouts (1: this process), each on one
+    #: thread (:mod:`xembody.diagnose.policies`); the results do not depend on it
     workers: int = 1
     #: low-data transfer: the target robot keeps only its first K training episodes
     target_episodes: int | None = None
@@ -343,38 +345,6 @@ def target_selection(episodes: Sequence[EpisodeArrays], k: int, where: str) -> l
     return list(episodes[:k])
 
 
-def _train_and_evaluate(
-    config: DiagnoseConfig, item: PlanItem, data: Transitions, spec: Any, steps: int, seed: int,
-    test: dict[str, Transitions], robots: Sequence[str], image_size: int | None, pool: Any,
-    bar: Any,
-) -> tuple[dict[str, np.ndarray], dict[str, list[RolloutPhases]]]:  # fmt: skip
-    """Train ``item``'s policy with ``seed``: its per-episode MSE on each robot's ``test``
-    transitions and its rollouts on each of ``item.eval_robots`` (none without closed loop)."""
-    from xembody.diagnose.evaluate import RolloutJob, episode_mse
-    from xembody.diagnose.train import TrainConfig, train_bc
-
-    train_cfg = TrainConfig(
-        steps=steps, batch_size=config.batch_size, seed=seed, obs_noise=config.obs_noise
-    )
-    label = f"train {item.name}" + (f" seed {seed}" if config.seeds > 1 else "")
-    model = train_bc(data, spec, train_cfg, progress=label if bar.enabled else None)
-    per_episode = {
-        r: episode_mse(model, with_onehot(t, robots) if item.onehot else t) for r, t in test.items()
-    }
-    if not config.closed_loop:
-        return per_episode, {}
-    jobs = [
-        RolloutJob(
-            config.task, r, config.eval_rollouts, config.seed,
-            tuple(map(float, onehot_vector(r, robots))) if item.onehot else None,
-            image_size, start=config.start,
-        )
-        for r in item.eval_robots
-    ]  # fmt: skip
-    results = pool.run(model, jobs, image=spec.image, progress=lambda: bar.update(1))
-    return per_episode, dict(zip(item.eval_robots, results, strict=True))
-
-
 def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> DiagnoseResult:
     """Run the whole experiment and write JSON, the table and a bar chart into ``config.out``.
 
@@ -382,8 +352,10 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
     from xembody._progress import progress_bar
     from xembody.diagnose.alignment import alignment_report
     from xembody.diagnose.data import load_episodes, transitions_from_episodes
-    from xembody.diagnose.evaluate import RolloutPool
+    from xembody.diagnose.evaluate import RolloutJob
     from xembody.diagnose.models import PolicySpec
+    from xembody.diagnose.policies import PolicyTask, Source, run_policies
+    from xembody.diagnose.train import TrainConfig
 
     if config.budget not in BUDGETS:
         raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
@@ -432,73 +404,124 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
     image_size = None if first.images is None else int(first.images.shape[-1])
     cameras = 1 if first.images is None else int(first.images.shape[1])
     plan = training_plan(robots, onehot=config.onehot, target_episodes=K)
-    runs: list[TrainingRun] = []
+    seeds = range(config.seed, config.seed + config.seeds)
+
+    def item_episodes(item: PlanItem) -> list[EpisodeArrays]:
+        if item.kind == "single":
+            r = item.train_robots[0]
+            return single_train[r] if K is None else single_train[r][:K]
+        return [
+            e
+            for r in item.train_robots
+            for e in (pooled_all[r][:K] if r == item.target else pooled_all[r])
+        ]
+
+    def item_data(item: PlanItem) -> Transitions:
+        data = transitions_from_episodes(
+            item_episodes(item), chunk, config.history, config.history_inputs
+        )
+        return with_onehot(data, robots) if item.onehot else data
+
+    def test_data(robot: str, hot: bool) -> Transitions:
+        return with_onehot(test[robot], robots) if hot else test[robot]
+
+    # the data sets: each plan item's training data, then each robot's test set (plain, one-hot)
+    sources: list[Source] = [functools.partial(item_data, item) for item in plan]
+    test_index = {}
+    for r in robots:
+        for hot in (False, True):
+            test_index[r, hot] = len(sources)
+            sources.append(functools.partial(test_data, r, hot))
+    tasks: list[PolicyTask] = []
+    sizes: list[tuple[int, int]] = []  # per item: transitions, gradient steps
+    for k, item in enumerate(plan):
+        eps = item_episodes(item)
+        n = sum(e.acted for e in eps)
+        steps = budget_steps(config.budget, config.steps, n, reference)
+        sizes.append((n, steps))
+        one = transitions_from_episodes(eps[:1], chunk, config.history, config.history_inputs)
+        spec = PolicySpec(
+            obs_dim=one.obs.shape[1] + (len(robots) if item.onehot else 0), chunk=chunk, history=config.history,
+            history_inputs=config.history_inputs, image=image, cameras=cameras,
+            **({} if image_size is None else {"image_size": image_size}),
+        )  # fmt: skip
+        jobs = tuple(
+            RolloutJob(
+                config.task, r, config.eval_rollouts, config.seed,
+                tuple(map(float, onehot_vector(r, robots))) if item.onehot else None,
+                image_size, start=config.start,
+            )
+            for r in (item.eval_robots if config.closed_loop else ())
+        )  # fmt: skip
+        for seed in seeds:
+            tasks.append(
+                PolicyTask(
+                    label=f"train {item.name}" + (f" seed {seed}" if config.seeds > 1 else ""),
+                    data=k,
+                    spec=spec,
+                    config=TrainConfig(
+                        steps=steps,
+                        batch_size=config.batch_size,
+                        seed=seed,
+                        obs_noise=config.obs_noise,
+                    ),
+                    test={r: test_index[r, item.onehot] for r in robots},
+                    rollouts=jobs,
+                )
+            )
     total = sum(len(item.eval_robots) for item in plan) * config.eval_rollouts * config.seeds
     bar = progress_bar(
         total if config.closed_loop else 0, "rollouts", "ep", enabled=progress, leave=False
     )
-    with RolloutPool(config.workers if config.closed_loop else 1) as pool:
-        for item in plan:
-            if item.kind == "single":
-                r = item.train_robots[0]
-                eps = single_train[r] if K is None else single_train[r][:K]
-            else:
-                eps = [
-                    e
-                    for r in item.train_robots
-                    for e in (pooled_all[r][:K] if r == item.target else pooled_all[r])
-                ]
-            data = transitions_from_episodes(eps, chunk, config.history, config.history_inputs)
-            if item.onehot:
-                data = with_onehot(data, robots)
-            spec = PolicySpec(
-                obs_dim=data.obs.shape[1], chunk=chunk, history=config.history,
-                history_inputs=config.history_inputs,
-                image=image, cameras=cameras,
-                **({} if image_size is None else {"image_size": image_size}),
-            )  # fmt: skip
-            steps = budget_steps(config.budget, config.steps, len(data), reference)
-            seeded = [
-                _train_and_evaluate(
-                    config, item, data, spec, steps, seed, test, robots, image_size, pool, bar
-                )
-                for seed in range(config.seed, config.seed + config.seeds)
-            ]
-            per_episode = {r: np.mean([s[0][r] for s in seeded], axis=0) for r in test}
-            success: dict[str, Proportion] = {}
-            failures: dict[str, dict[str, int]] = {}
-            phases: dict[str, list[RolloutPhases]] = {}
-            seed_success: dict[str, list[float]] = {}
-            for r in seeded[0][1]:
-                rs = [p for s in seeded for p in s[1][r]]
-                counts = count_outcomes(p.outcome for p in rs)
-                success[r] = wilson_interval(counts["success"], len(rs))
-                failures[r], phases[r] = counts, rs
-                seed_success[r] = [
-                    float(np.mean([p.outcome == "success" for p in s[1][r]])) for s in seeded
-                ]
-            runs.append(
-                TrainingRun(
-                    name=item.name,
-                    train_robots=item.train_robots,
-                    kind=item.kind,
-                    num_transitions=len(data),
-                    mse={r: e.mean(axis=0).tolist() for r, e in per_episode.items()},
-                    episode_mse={r: e.mean(axis=1).tolist() for r, e in per_episode.items()},
-                    success=success,
-                    steps=steps,
-                    epochs=steps * config.batch_size / len(data),
-                    train_episodes={
-                        r: sum(1 for e in eps if e.embodiment == r) for r in item.train_robots
-                    },
-                    onehot=item.onehot,
-                    target=item.target,
-                    failures=failures,
-                    rollouts=phases,
-                    seed_success=seed_success,
-                )
-            )
+    trained = progress_bar(
+        len(tasks), "policies", "policy", enabled=progress and config.workers > 1, leave=False
+    )
+    results = run_policies(
+        sources, tasks, config.workers, image=image,
+        show_training=progress and config.workers == 1,
+        on_trained=lambda: trained.update(1), on_rollout=lambda: bar.update(1), scratch=out,
+    )  # fmt: skip
+    trained.close()
     bar.close()
+    runs: list[TrainingRun] = []
+    for k, item in enumerate(plan):
+        n, steps = sizes[k]
+        seeded = results[k * config.seeds : (k + 1) * config.seeds]
+        per_episode = {r: np.mean([s.episode_mse[r] for s in seeded], axis=0) for r in test}
+        success: dict[str, Proportion] = {}
+        failures: dict[str, dict[str, int]] = {}
+        phases: dict[str, list[RolloutPhases]] = {}
+        seed_success: dict[str, list[float]] = {}
+        for r in seeded[0].rollouts:
+            rs = [p for s in seeded for p in s.rollouts[r]]
+            counts = count_outcomes(p.outcome for p in rs)
+            success[r] = wilson_interval(counts["success"], len(rs))
+            failures[r], phases[r] = counts, rs
+            seed_success[r] = [
+                float(np.mean([p.outcome == "success" for p in s.rollouts[r]])) for s in seeded
+            ]
+        eps = item_episodes(item)
+        runs.append(
+            TrainingRun(
+                name=item.name,
+                train_robots=item.train_robots,
+                kind=item.kind,
+                num_transitions=n,
+                mse={r: e.mean(axis=0).tolist() for r, e in per_episode.items()},
+                episode_mse={r: e.mean(axis=1).tolist() for r, e in per_episode.items()},
+                success=success,
+                steps=steps,
+                epochs=steps * config.batch_size / n,
+                train_episodes={
+                    r: sum(1 for e in eps if e.embodiment == r) for r in item.train_robots
+                },
+                onehot=item.onehot,
+                target=item.target,
+                failures=failures,
+                rollouts=phases,
+                seed_success=seed_success,
+            )
+        )
     verdicts, offline, onehot = _verdicts(runs, robots)
     result = DiagnoseResult(config, tuple(runs), verdicts, offline, report, onehot)
     write_outputs(result, out)
@@ -520,6 +543,15 @@ def _find(runs: Sequence[TrainingRun], kind: str, robot: str) -> TrainingRun | N
     return None
 
 
+def _seed_counts(run: TrainingRun, robot: str) -> list[tuple[int, int]]:
+    """``(successes, rollouts)`` of each training seed's policy on ``robot`` (its rollouts are
+    stored seed after seed, the same number each)."""
+    rollouts = run.rollouts[robot]
+    per = len(rollouts) // max(1, len(run.seed_success.get(robot, ())))
+    chunks = [rollouts[i : i + per] for i in range(0, len(rollouts), per)] if per else []
+    return [(sum(p.outcome == "success" for p in c), len(c)) for c in chunks]
+
+
 def _verdicts(
     runs: Sequence[TrainingRun], robots: Sequence[str]
 ) -> tuple[tuple[Verdict, ...], tuple[OfflineVerdict, ...], tuple[Verdict, ...]]:
@@ -531,10 +563,12 @@ def _verdicts(
         if single is None or pooled is None:
             continue
         if r in single.success and r in pooled.success:
-            verdicts.append(verdict(r, single.success[r], pooled.success[r]))
+            counts = (_seed_counts(single, r), _seed_counts(pooled, r))
+            verdicts.append(verdict(r, single.success[r], pooled.success[r], seed_counts=counts))
         offline.append(offline_verdict(r, single.episode_mse[r], pooled.episode_mse[r]))
         if hot is not None and r in single.success and r in hot.success:
-            onehot.append(verdict(r, single.success[r], hot.success[r]))
+            counts = (_seed_counts(single, r), _seed_counts(hot, r))
+            onehot.append(verdict(r, single.success[r], hot.success[r], seed_counts=counts))
     return tuple(verdicts), tuple(offline), tuple(onehot)
 
 

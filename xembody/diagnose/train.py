@@ -10,6 +10,9 @@ import torch
 from xembody.diagnose.data import Transitions
 from xembody.diagnose.models import PolicySpec, make_policy
 
+#: progress-bar updates per training run (the loss is read only at these steps)
+PROGRESS_UPDATES = 100
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -33,16 +36,21 @@ def train_bc(
     *,
     progress: str | None = None,
 ) -> torch.nn.Module:
-    """Train a policy for exactly ``config.steps`` gradient steps; same seed -> same weights."""
+    """Train a policy for exactly ``config.steps`` gradient steps; same seed -> same weights.
+
+    ``data``'s arrays may be read-only (memory-mapped): the images are gathered batch by batch,
+    never copied whole. ``progress``: a bar with that label, updated :data:`PROGRESS_UPDATES`
+    times (reading the loss only then).
+    """
     from xembody._progress import progress_bar
 
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     model = make_policy(spec)
-    obs = torch.from_numpy(data.obs)
-    target = torch.from_numpy(data.actions)
-    images = None if data.images is None else torch.from_numpy(data.images)
+    obs = torch.from_numpy(np.array(data.obs))
+    target = torch.from_numpy(np.array(data.actions))
+    images = data.images
     model.norm.fit(obs)  # type: ignore[operator,union-attr]
     mask = torch.tensor(config.action_mask * spec.chunk, dtype=torch.float32)  # (7 * chunk,)
     if data.mask is not None:  # per sample: the dataset's episode_metadata/action_mask
@@ -53,27 +61,32 @@ def train_bc(
     optim = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=config.steps)
     model.train()
+    every = max(1, config.steps // PROGRESS_UPDATES)
     bar = progress_bar(
         config.steps, progress or "train", "step", enabled=progress is not None, leave=False
     )
-    for _ in range(config.steps):
-        idx = torch.from_numpy(rng.integers(0, len(obs), size=config.batch_size))
+    shown = 0
+    for step in range(1, config.steps + 1):
+        rows = rng.integers(0, len(obs), size=config.batch_size)
+        idx = torch.from_numpy(rows)
         x = obs[idx]
         if config.obs_noise > 0:
             noise = torch.from_numpy(rng.standard_normal(x.shape).astype(np.float32))
             x = x + noise * config.obs_noise * model.norm.std  # type: ignore[union-attr,operator]
-        pred = model(x, None if images is None else images[idx])
+        pred = model(x, None if images is None else torch.from_numpy(images[rows]))
         m = sample_mask[idx]
         loss = (((pred - target[idx]) ** 2) * m).sum() / m.sum().clamp(min=1.0)
         optim.zero_grad(set_to_none=True)
         loss.backward()
         optim.step()
         sched.step()
-        bar.set_postfix(loss=f"{loss.item():.4f}", refresh=False)
-        bar.update(1)
+        if bar.enabled and (step % every == 0 or step == config.steps):
+            bar.set_postfix(loss=f"{loss.item():.4f}", refresh=False)
+            bar.update(step - shown)
+            shown = step
     bar.close()
     model.eval()
     return model
 
 
-__all__ = ["TrainConfig", "train_bc"]
+__all__ = ["PROGRESS_UPDATES", "TrainConfig", "train_bc"]

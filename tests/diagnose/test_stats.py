@@ -52,3 +52,33 @@ def test_verdict_labels() -> None:
     same = verdict("ur5e", single, wilson_interval(17, 20))
     assert same.label == "no significant difference"
     assert "by -5 points" in same.sentence()
+
+
+def test_seed_bootstrap_treats_seeds_as_the_unit() -> None:
+    """A drop that one training seed of three makes alone: significant counted over rollouts,
+    not over seeds; the same drop in every seed is significant both ways."""
+    from xembody.diagnose.stats import seed_bootstrap_p_value
+
+    single = [(20, 20), (20, 20), (19, 20)]
+    one_bad_seed = [(20, 20), (20, 20), (5, 20)]
+    every_seed = [(12, 20), (11, 20), (13, 20)]
+    assert two_proportion_p_value(wilson_interval(59, 60), wilson_interval(45, 60)) < 0.001
+    assert seed_bootstrap_p_value(single, one_bad_seed) > 0.05
+    assert seed_bootstrap_p_value(single, every_seed) < 0.01
+    assert seed_bootstrap_p_value(single, single) == 1.0
+    again = seed_bootstrap_p_value(single, one_bad_seed)
+    assert seed_bootstrap_p_value(single, one_bad_seed) == again  # deterministic
+    with pytest.raises(ConfigError, match="successes <= rollouts"):
+        seed_bootstrap_p_value([(3, 2)], single)
+
+
+def test_with_seeds_the_verdict_follows_the_seed_level_test() -> None:
+    single, pooled = wilson_interval(59, 60), wilson_interval(45, 60)
+    counts = ([(20, 20), (20, 20), (19, 20)], [(20, 20), (20, 20), (5, 20)])
+    assert verdict("panda", single, pooled).label == "pooling hurts"  # one seed: rollouts
+    v = verdict("panda", single, pooled, seed_counts=counts)
+    assert v.label == "no significant difference" and v.seeds == 3
+    assert v.p_value < 0.001 < 0.05 < (v.seed_p_value or 0.0)
+    assert "over 3 training seeds" in v.sentence() and "over rollouts" in v.sentence()
+    one = verdict("panda", single, pooled, seed_counts=([(59, 60)], [(45, 60)]))
+    assert one.seed_p_value is None and one.label == "pooling hurts"

@@ -82,8 +82,8 @@ def register(subparsers: Any) -> None:
         "--workers",
         type=int,
         default=DEFAULTS.workers,
-        help="processes for the closed-loop rollouts (each builds its own env, torch on one "
-        "thread); the results are the same for any number",
+        help="processes that train the policies and run their rollouts, torch on one thread "
+        "each (default 1: this process); the results are the same for any number",
     )
     p.add_argument(
         "--budget",

@@ -32,22 +32,29 @@ def _num(x: float) -> str:
     return f"{x:,.0f}" if abs(x) >= 100 else f"{x:.3g}"
 
 
-def format_table(rows: Sequence[BenchRow]) -> str:
-    """A plain-text table: figure | xembody | baseline (name) | ratio."""
-    header = ("figure", "xembody", "baseline", "ratio")
-    body = [
+HEADER = ("figure", "xembody", "baseline", "ratio")
+
+
+def table_cells(rows: Sequence[BenchRow]) -> list[tuple[str, str, str, str]]:
+    """Each row's cells as :func:`format_table` prints them."""
+    return [
         (
             r.figure,
             f"{_num(r.xembody)} {r.unit}",
             f"{_num(r.baseline)} {r.unit} ({r.baseline_name})",
-            f"{r.ratio:.1f}x",
+            f"{r.ratio:.2f}x",
         )
         for r in rows
     ]
+
+
+def format_table(rows: Sequence[BenchRow]) -> str:
+    """A plain-text table: figure | xembody | baseline (name) | ratio."""
+    header, body = HEADER, table_cells(rows)
     widths = [max(len(line[i]) for line in [header, *body]) for i in range(4)]
     fmt = " | ".join(f"{{:<{w}}}" for w in widths)
     sep = "-+-".join("-" * w for w in widths)
     return "\n".join([fmt.format(*header), sep, *(fmt.format(*line) for line in body)])
 
 
-__all__ = ["BenchRow", "format_table"]
+__all__ = ["HEADER", "BenchRow", "format_table", "table_cells"]

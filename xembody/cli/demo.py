@@ -2,16 +2,22 @@
 
 collect (scripted experts, three robots, Lift) -> build ``xdemo`` (each embodiment and ``all``) ->
 validate -> the low-dimensional pooled-vs-single diagnostic. Each stage skips work already done.
+Each stage's wall time and the cores it used are printed and written to ``demo-timings.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import time
 from pathlib import Path
 from typing import Any
 
 from xembody.cli._common import add_image_size, add_no_progress, add_registry, add_start
+
+#: each stage's wall seconds, CPU seconds (this process and its workers) and cores used
+TIMINGS_FILE = "demo-timings.json"
 
 
 def register(subparsers: Any) -> None:
@@ -83,16 +89,35 @@ def _run(args: argparse.Namespace) -> int:
     ]  # fmt: skip
     from xembody.cli import COMMAND_MODULES
 
+    timings: dict[str, dict[str, float]] = {}
     for name, argv in steps:
         if name not in COMMAND_MODULES:
             print(f"\n== {name}: not available in this version, skipped ==")
             continue
         _stage(f"{name}: xembody {' '.join(argv)}")
+        wall, cpu = time.perf_counter(), _cpu_seconds()
         code = cli(argv)
+        wall, cpu = time.perf_counter() - wall, _cpu_seconds() - cpu
+        timings[name] = {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
+                         "cores": round(cpu / wall, 2) if wall > 0 else 0.0}  # fmt: skip
+        print(f"== {name}: {wall:.0f} s, {cpu / wall if wall > 0 else 0:.1f} cores used ==")
         if code not in (0, None):
             print(f"stage {name} failed with exit status {code}")
             return int(code)
+    from xembody.cli._common import write_text_report
+
+    write_text_report(work / TIMINGS_FILE, json.dumps(timings, indent=2) + "\n")
     print(
         f"\nEverything is under {work}/: raw recordings {raw}, datasets {data_dir}, results {results}"
+        f"; stage timings {work / TIMINGS_FILE}"
     )
     return 0
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds of this process and of its finished child processes (the workers)."""
+    import resource
+
+    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF,
+                                                          resource.RUSAGE_CHILDREN))  # fmt: skip
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime

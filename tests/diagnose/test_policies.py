@@ -34,9 +34,12 @@ def test_workers_train_the_same_weights_and_mse(image: bool) -> None:
     every weight and every per-episode MSE equal, exactly."""
     sources = [functools.partial(_data, 80, k, image) for k in range(3)]  # 2: the test set
     spec = PolicySpec(obs_dim=6, hidden=16, image=image, image_size=16, cameras=2)
+
+    def config(seed: int) -> TrainConfig:
+        return TrainConfig(steps=6, batch_size=8, seed=seed, obs_noise=0.02)
+
     tasks = [
-        PolicyTask(f"p{k}", data, spec, TrainConfig(steps=6, batch_size=8, seed=seed,
-                                                    obs_noise=0.02), {"a": 2})  # fmt: skip
+        PolicyTask(f"p{k}", data, spec, config(seed), {"a": 2})
         for k, (data, seed) in enumerate([(0, 0), (0, 1), (1, 0)])
     ]
     trained: list[int] = []

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -248,3 +249,36 @@ def test_errors_name_field_and_suggest(panda: xe.XEmbodyEnv) -> None:
         ConfigError, match=r"failure_fraction: expected a number in \[0, 1\], found 1.5"
     ):
         xe.make_expert("Lift", 0, failure_fraction=1.5)
+
+
+def test_gripper_calibration_renders_no_frames(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A camera env's gripper calibration (hundreds of robosuite steps at creation) renders no
+    camera frame, and measures exactly what a camera-less env measures."""
+    import mujoco
+
+    import xembody.envs.env as env_module
+
+    measured = []
+    for image_size in (None, 16):
+        monkeypatch.setattr(env_module, "_GRIPPER_CALIBRATIONS", {})
+        frames: list[int] = []
+        render = mujoco.mjr_render
+
+        def counted(
+            *args: object, _render: Any = render, _frames: list = frames, **kw: Any
+        ) -> None:
+            _frames.append(1)
+            _render(*args, **kw)
+
+        monkeypatch.setattr(mujoco, "mjr_render", counted)
+        kw: dict = {"obs_mode": "lowdim"} if image_size is None else {"image_size": image_size}
+        env = xe.make("Lift", "panda", **kw)
+        monkeypatch.setattr(mujoco, "mjr_render", render)
+        ((calibration, q_open),) = env_module._GRIPPER_CALIBRATIONS.values()
+        measured.append((calibration, q_open, len(frames)))
+        env.close()
+    (a, qa, none), (b, qb, frames_with_cameras) = measured
+    assert none == 0 and 0 < frames_with_cameras <= 8  # the resets' frames, 2 cameras
+    for field in ("c_open", "c_closed", "t", "gap"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    np.testing.assert_array_equal(qa, qb)

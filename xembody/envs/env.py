@@ -45,7 +45,7 @@ import numpy as np
 
 from xembody.envs.base import EnvOptions, SimArmEnv, pose_matrix, rigid_inverse
 from xembody.envs.gripper_control import GripperCalibration, GripperServo, calibrate_gripper
-from xembody.envs.rendering import apply_fast_rendering
+from xembody.envs.rendering import apply_fast_rendering, cameras_off
 from xembody.envs.robots import SimRobot, resolve_robot
 from xembody.errors import ConfigError, EnvError, check_choice
 from xembody.normalize.rotations import matrix_to_rotvec, rotvec_to_matrix
@@ -358,10 +358,11 @@ class XEmbodyEnv(SimArmEnv):
             step(0.0, 1)
             return self.gripper_width()
 
-        calibration = calibrate_gripper(set_command, drive, gap_after_step)
-        # the start: the fingers settled where opening 1.0 (the experts' "open") holds them
-        set_command(calibration.command(GripperServo(calibration).target(1.0)))
-        step(0.0, 30)
+        with cameras_off(env):  # nothing is observed: no frame to render on these steps
+            calibration = calibrate_gripper(set_command, drive, gap_after_step)
+            # the start: the fingers settled where opening 1.0 (the experts' "open") holds them
+            set_command(calibration.command(GripperServo(calibration).target(1.0)))
+            step(0.0, 30)
         q_open = np.array(d.qpos[self._gripper_qpos_idx], dtype=np.float64)
         _GRIPPER_CALIBRATIONS[key] = (calibration, q_open)
         return calibration, q_open

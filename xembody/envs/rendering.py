@@ -7,6 +7,8 @@ takes effect. ``"full"`` keeps robosuite's default look.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from typing import Any
 
 from xembody.errors import check_choice
@@ -16,6 +18,22 @@ RENDER_QUALITIES: tuple[str, ...] = ("fast", "full")
 
 def check_render_quality(value: str) -> str:
     return check_choice("render_quality", value, RENDER_QUALITIES)
+
+
+@contextlib.contextmanager
+def cameras_off(rs_env: Any) -> Iterator[None]:
+    """Within the block, ``rs_env.step`` renders no camera images (its image observables are
+    disabled, then enabled again; the physics is untouched). For steps no observation is read
+    from, such as the gripper calibration's; the next reset renders them afresh."""
+    names = [n for n, o in rs_env._observables.items() if n.endswith(("_image", "_depth"))]
+    enabled = {n: rs_env._observables[n].is_enabled() for n in names}
+    for name in names:
+        rs_env.modify_observable(name, "enabled", False)
+    try:
+        yield
+    finally:
+        for name in names:
+            rs_env.modify_observable(name, "enabled", enabled[name])
 
 
 def apply_fast_rendering(rs_env: Any) -> None:

@@ -57,12 +57,44 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--task", default="Lift")
     p.add_argument("--robots", default="panda,ur5e", help="comma-separated registry names")
-    p.add_argument("--obs", choices=("lowdim", "image"), default="lowdim")
+    p.add_argument(
+        "--obs",
+        choices=("lowdim", "image"),
+        default="lowdim",
+        help="lowdim: the arm's state and the objects' poses; image: the cameras and the arm's "
+        "state, no object poses (the policy finds the objects in the pixels)",
+    )
     p.add_argument("--episodes-per-robot", type=int, default=None)
     p.add_argument(
         "--steps", type=int, default=DEFAULTS.steps, help="gradient steps per configuration"
     )
-    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument(
+        "--batch-size",
+        type=int,
+        default=None,
+        help="samples per gradient step (default: 256; 64 for --obs image with the conv encoder)",
+    )
+    p.add_argument(
+        "--encoder",
+        choices=("auto", "conv", "resnet"),  # models.ENCODERS (torch-free here)
+        default=DEFAULTS.encoder,
+        help="--obs image: conv (four strided convolutions, sized for a CPU) or resnet "
+        "(ResNet-18-style, for a GPU); auto (default): resnet when training on a GPU, else conv",
+    )
+    p.add_argument(
+        "--crop",
+        type=int,
+        default=None,
+        metavar="PIXELS",
+        help="--obs image: train on random (size - PIXELS)^2 crops, evaluate the centre crop "
+        "(default: 8 with the conv encoder, 0 with resnet)",
+    )
+    p.add_argument(
+        "--device",
+        default=DEFAULTS.device,
+        help="torch device to train on: auto (default: CUDA when torch sees a GPU, else the "
+        "CPU), cpu, cuda, cuda:N; rollouts run on the CPU",
+    )
     p.add_argument(
         "--obs-noise",
         type=float,
@@ -153,7 +185,8 @@ def _run(args: argparse.Namespace) -> int:
     for flag, value, low in (
         ("--steps", args.steps, 1),
         ("--eval-rollouts", args.eval_rollouts, 1),
-        ("--batch-size", args.batch_size, 1),
+        ("--batch-size", 1 if args.batch_size is None else args.batch_size, 1),
+        ("--crop", 0 if args.crop is None else args.crop, 0),
         ("--chunk", 1 if args.chunk is None else args.chunk, 1),
         ("--history", args.history, 1),
         ("--workers", args.workers, 1),

@@ -247,9 +247,11 @@ def transitions_from_episodes(
     chunk: int = 1,
     history: int = 1,
     history_inputs: str = "all",
+    objects: bool = True,
 ) -> Transitions:
     """Flatten ``episodes`` into :class:`Transitions` (episode index = position in the list);
-    ``history`` frames of policy features per step (:func:`~xembody.diagnose.models.with_history`)."""
+    ``history`` frames of policy features per step (:func:`~xembody.diagnose.models.with_history`);
+    ``objects=False``: features of the arm alone, no object poses (an image policy's)."""
     # torch: only when training data is made
     from xembody.diagnose.models import policy_features, with_history
 
@@ -259,7 +261,11 @@ def transitions_from_episodes(
     # (xdemo < 3.0.0) teaches "stop" at the episode's final state: in Lift, the lifted cube.
     rows = [(e, e.acted) for e in episodes]
     obs = [
-        with_history(policy_features(e.state, e.object_state), history, history_inputs)[:n]
+        with_history(
+            policy_features(e.state, e.object_state if objects else e.object_state[:, :0]),
+            history,
+            history_inputs,
+        )[:n]
         for e, n in rows
     ]
     image = episodes[0].images is not None

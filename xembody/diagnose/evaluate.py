@@ -89,13 +89,15 @@ def policy_fn(
     chunk = int(getattr(spec, "chunk", 1))
     history = int(getattr(spec, "history", 1))
     history_inputs = str(getattr(spec, "history_inputs", "all"))
+    objects = bool(getattr(spec, "objects", True))
     ensemble = ChunkEnsemble(chunk) if chunk > 1 else None
     tail = None if extra is None else np.asarray(extra, dtype=np.float32).reshape(1, -1)
     past: list[np.ndarray] = []  # this episode's policy features, the last ``history`` frames
 
     @torch.no_grad()
     def act(obs: dict) -> np.ndarray:
-        x = policy_features(obs["state"][None], obs["object_state"][None])
+        seen = obs["object_state"][None] if objects else obs["object_state"][None, :0]
+        x = policy_features(obs["state"][None], seen)
         if history > 1:
             past[:] = [*past, x][-history:]
             frames = np.concatenate([past[0]] * (history - len(past)) + past)

@@ -71,7 +71,9 @@ class DiagnoseConfig:
     robots: tuple[str, ...] = ("panda", "ur5e")
     obs: str = "lowdim"  # "lowdim" | "image"
     steps: int = 10000
-    batch_size: int = 256
+    #: samples per gradient step; None: 256, or 64 for an image policy with the CPU encoder
+    #: (recorded resolved in the results)
+    batch_size: int | None = None
     #: action chunk (steps) the policies predict, temporally ensembled; None: the task's default
     #: (``default_chunk``), recorded resolved in the results
     chunk: int | None = None
@@ -106,9 +108,39 @@ class DiagnoseConfig:
     target_episodes: int | None = None
     #: how the rollout envs place the arm at reset; must match the data's episode_metadata/start
     start: str = "canonical"
+    #: image policies' encoder (``models.ENCODERS``); "auto": "resnet" when training on a GPU,
+    #: "conv" (CPU-sized) otherwise; recorded resolved
+    encoder: str = "auto"
+    #: image policies' random-crop augmentation, pixels (``PolicySpec.crop``); None: 8 with the
+    #: conv encoder, 0 with resnet; recorded resolved
+    crop: int | None = None
+    #: torch device the policies train on: "auto" (CUDA when torch sees a GPU, else the CPU),
+    #: "cpu", "cuda", "cuda:1", ...; recorded resolved. Rollouts run on the CPU
+    device: str = "auto"
     #: native recordings the dataset was built from: the alignment report's tracking (commanded
     #: vs achieved motion) needs them, as xdemo stores only the achieved motion
     raw: str | None = None
+
+    def resolved(self) -> DiagnoseConfig:
+        """This config with every default that depends on the task or machine filled in: the
+        chunk, the device, and for image policies the encoder, the crop and the batch size."""
+        device = self.device
+        if device == "auto":
+            import torch
+
+            device = "cuda" if torch.cuda.is_available() else "cpu"
+        if self.obs != "image":
+            return replace(self, chunk=self.policy_chunk, device=device,
+                           batch_size=self.batch_size or 256)  # fmt: skip
+        encoder = self.encoder
+        if encoder == "auto":
+            encoder = "resnet" if device.startswith("cuda") else "conv"
+        conv = encoder == "conv"
+        return replace(
+            self, chunk=self.policy_chunk, device=device, encoder=encoder,
+            crop=(8 if conv else 0) if self.crop is None else self.crop,
+            batch_size=self.batch_size or (64 if conv else 256),
+        )  # fmt: skip
 
     @property
     def policy_chunk(self) -> int:
@@ -359,7 +391,8 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
 
     if config.budget not in BUDGETS:
         raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
-    config = replace(config, chunk=config.policy_chunk)  # the results record the chunk used
+    config = config.resolved()  # the results record what was used
+    assert config.batch_size is not None
     chunk = config.policy_chunk
     image = config.obs == "image"
     robots = config.robots
@@ -378,6 +411,7 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
             chunk,
             config.history,
             config.history_inputs,
+            objects=not image,
         )
         for r in robots
     }
@@ -418,7 +452,7 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
 
     def item_data(item: PlanItem) -> Transitions:
         data = transitions_from_episodes(
-            item_episodes(item), chunk, config.history, config.history_inputs
+            item_episodes(item), chunk, config.history, config.history_inputs, objects=not image
         )
         return with_onehot(data, robots) if item.onehot else data
 
@@ -439,11 +473,14 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
         n = sum(e.acted for e in eps)
         steps = budget_steps(config.budget, config.steps, n, reference)
         sizes.append((n, steps))
-        one = transitions_from_episodes(eps[:1], chunk, config.history, config.history_inputs)
+        one = transitions_from_episodes(
+            eps[:1], chunk, config.history, config.history_inputs, objects=not image
+        )
         spec = PolicySpec(
-            obs_dim=one.obs.shape[1] + (len(robots) if item.onehot else 0), chunk=chunk, history=config.history,
-            history_inputs=config.history_inputs, image=image, cameras=cameras,
-            **({} if image_size is None else {"image_size": image_size}),
+            obs_dim=one.obs.shape[1] + (len(robots) if item.onehot else 0), chunk=chunk,
+            history=config.history, history_inputs=config.history_inputs, image=image,
+            cameras=cameras, objects=not image, image_size=image_size or 64,
+            crop=config.crop or 0, encoder=config.encoder if image else "conv",
         )  # fmt: skip
         jobs = tuple(
             RolloutJob(
@@ -462,6 +499,7 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
                     config=TrainConfig(
                         steps=steps,
                         batch_size=config.batch_size,
+                        device=config.device,
                         seed=seed,
                         obs_noise=config.obs_noise,
                     ),

@@ -1,8 +1,14 @@
-"""Behaviour-cloning policies (torch): a low-dimensional MLP and a small image policy.
+"""Behaviour-cloning policies (torch): a low-dimensional MLP and an image policy.
 
 Both predict the scaled 7-D common action (optionally a chunk of ``k`` future actions, flattened
 to ``7 * k``). Inputs are standardized with statistics stored in the model's buffers, so a saved
 policy is self-contained.
+
+The image policy sees the cameras and the arm's own state (TCP pose, gripper), not the objects'
+poses: it has to find the objects in the pixels. Its encoder (one, shared by the cameras) is
+``"conv"``, sized for a CPU (:class:`ConvEncoder`), or ``"resnet"``, a ResNet-18-style encoder
+for a GPU (:class:`ImageEncoder`). With ``crop``, training sees random crops and evaluation the
+centre crop (:func:`random_crops`).
 """
 
 from __future__ import annotations
@@ -71,10 +77,14 @@ def with_history(features: np.ndarray, history: int, inputs: str = "all") -> np.
     return np.concatenate(parts, axis=1)
 
 
+#: image encoders: CPU-sized strided convolutions, or the ResNet-18-style one (a GPU's)
+ENCODERS = ("conv", "resnet")
+
+
 @dataclass(frozen=True)
 class PolicySpec:
     """What a policy sees and predicts (``history``: frames of policy features, see
-    :func:`with_history`)."""
+    :func:`with_history`; ``objects``: whether the features include the objects' poses)."""
 
     obs_dim: int
     chunk: int = 1
@@ -84,6 +94,19 @@ class PolicySpec:
     image: bool = False
     image_size: int = 64
     cameras: int = 1
+    encoder: str = "conv"  # ENCODERS
+    #: pixels cut off each side's total: training sees random (size - crop)^2 windows, evaluation
+    #: the centre one (0: the whole image)
+    crop: int = 0
+    objects: bool = True
+
+    def __post_init__(self) -> None:
+        if self.encoder not in ENCODERS:
+            raise ConfigError(f"encoder: expected one of {ENCODERS}, found {self.encoder!r}")
+        if not 0 <= self.crop < self.image_size:
+            raise ConfigError(
+                f"crop: expected 0 <= crop < the image size {self.image_size}, found {self.crop}"
+            )
 
 
 class _Standardize(nn.Module):
@@ -160,13 +183,65 @@ class ImageEncoder(nn.Module):
         return self.body(x).mean(dim=(2, 3))
 
 
+class SpatialSoftmax(nn.Module):
+    """Each channel's expected image position under its softmax: ``(B, C, H, W) -> (B, 2 C)``
+    (x then y, in [-1, 1]): where a feature is, not how strong it is."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, c, h, w = x.shape
+        p = torch.softmax(x.flatten(2), dim=-1).view(b, c, h, w)
+        xs = torch.linspace(-1.0, 1.0, w, device=x.device)
+        ys = torch.linspace(-1.0, 1.0, h, device=x.device)
+        return torch.cat([(p.sum(2) * xs).sum(-1), (p.sum(3) * ys).sum(-1)], dim=1)
+
+
+class ConvEncoder(nn.Module):
+    """A CPU-sized encoder: ``(B, 3, H, W) uint8 -> (B, 64)``. Four convolutions (16-32-32-32
+    channels; 5x5 then 3x3, the first three of stride 2), ReLU between, then a spatial softmax:
+    32 feature positions (x, y)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.body = nn.Sequential(
+            nn.Conv2d(3, 16, 5, 2, 2),
+            nn.ReLU(),
+            nn.Conv2d(16, 32, 3, 2, 1),
+            nn.ReLU(),
+            nn.Conv2d(32, 32, 3, 2, 1),
+            nn.ReLU(),
+            nn.Conv2d(32, 32, 3, 1, 1),
+            SpatialSoftmax(),
+        )
+        self.out_dim = 64
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.body(images.float() / 255.0 - 0.5)
+
+
+def random_crops(images: np.ndarray, crop: int, rng: np.random.Generator) -> np.ndarray:
+    """``(B, C, 3, S, S) -> (B, C, 3, S - crop, S - crop)``: each image its own random window
+    (offsets drawn from ``rng``, rows then columns)."""
+    b, c = images.shape[:2]
+    size = images.shape[-1] - crop
+    offsets = rng.integers(0, crop + 1, size=(b, c, 2))
+    out = np.empty((*images.shape[:3], size, size), dtype=images.dtype)
+    for i in range(b):
+        for k in range(c):
+            y, x = offsets[i, k]
+            out[i, k] = images[i, k, :, y : y + size, x : x + size]
+    return out
+
+
 class ImagePolicy(nn.Module):
-    """Image encoder per camera (shared weights) + state MLP -> scaled action chunk."""
+    """One image encoder for every camera (shared weights, one batched pass) + an MLP on the
+    features and the state -> scaled action chunk."""
 
     def __init__(self, spec: PolicySpec) -> None:
         super().__init__()
         self.spec = spec
-        self.encoder = ImageEncoder()
+        self.encoder: ConvEncoder | ImageEncoder = (
+            ConvEncoder() if spec.encoder == "conv" else ImageEncoder()
+        )
         self.norm = _Standardize(spec.obs_dim)
         feat = self.encoder.out_dim * spec.cameras + spec.obs_dim
         self.head = nn.Sequential(
@@ -181,6 +256,11 @@ class ImagePolicy(nn.Module):
         if images is None:
             raise ConfigError("ImagePolicy needs images of shape (B, cameras, 3, H, W)")
         b, c = images.shape[:2]
+        size = self.spec.image_size - self.spec.crop
+        if images.shape[-1] > size:  # evaluation: the centre window of the training crops
+            y = (images.shape[-2] - size) // 2
+            x = (images.shape[-1] - size) // 2
+            images = images[..., y : y + size, x : x + size]
         feats = self.encoder(images.flatten(0, 1)).view(b, c * self.encoder.out_dim)
         return self.head(torch.cat([feats, self.norm(obs)], dim=-1))
 
@@ -191,12 +271,15 @@ def make_policy(spec: PolicySpec) -> nn.Module:
 
 __all__ = [
     "ACTION_DIM",
+    "ENCODERS",
     "HISTORY_INPUTS",
+    "ConvEncoder",
     "ImageEncoder",
     "ImagePolicy",
     "LowDimPolicy",
     "PolicySpec",
     "make_policy",
     "policy_features",
+    "random_crops",
     "with_history",
 ]

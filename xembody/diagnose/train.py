@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from xembody.diagnose.data import Transitions
-from xembody.diagnose.models import PolicySpec, make_policy
+from xembody.diagnose.models import PolicySpec, make_policy, random_crops
 
 #: progress-bar updates per training run (the loss is read only at these steps)
 PROGRESS_UPDATES = 100
@@ -27,6 +27,8 @@ class TrainConfig:
     #: Gaussian noise (in standardized units) added to the inputs of each batch: a cheap guard
     #: against the compounding errors of behaviour cloning in closed loop.
     obs_noise: float = 0.0
+    #: torch device to train on ("cpu", "cuda", ...); the trained policy is returned on the CPU
+    device: str = "cpu"
 
 
 def train_bc(
@@ -39,8 +41,9 @@ def train_bc(
     """Train a policy for exactly ``config.steps`` gradient steps; same seed -> same weights.
 
     ``data``'s arrays may be read-only (memory-mapped): the images are gathered batch by batch,
-    never copied whole. ``progress``: a bar with that label, updated :data:`PROGRESS_UPDATES`
-    times (reading the loss only then).
+    never copied whole; an image policy with ``spec.crop`` trains on random crops of them
+    (:func:`~xembody.diagnose.models.random_crops`). ``progress``: a bar with that label, updated
+    :data:`PROGRESS_UPDATES` times (reading the loss only then).
     """
     from xembody._progress import progress_bar
 
@@ -48,6 +51,7 @@ def train_bc(
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     model = make_policy(spec)
+    device = torch.device(config.device)
     obs = torch.from_numpy(np.array(data.obs))
     target = torch.from_numpy(np.array(data.actions))
     images = data.images
@@ -58,6 +62,9 @@ def train_bc(
         sample_mask = torch.from_numpy(per) * mask
     else:
         sample_mask = mask.expand(len(obs), -1)
+    if device.type != "cpu":
+        model, obs, target = model.to(device), obs.to(device), target.to(device)
+        sample_mask = sample_mask.to(device)
     optim = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=config.steps)
     model.train()
@@ -68,12 +75,18 @@ def train_bc(
     shown = 0
     for step in range(1, config.steps + 1):
         rows = rng.integers(0, len(obs), size=config.batch_size)
-        idx = torch.from_numpy(rows)
+        idx = torch.from_numpy(rows).to(device)
         x = obs[idx]
         if config.obs_noise > 0:
-            noise = torch.from_numpy(rng.standard_normal(x.shape).astype(np.float32))
+            noise = torch.from_numpy(rng.standard_normal(x.shape).astype(np.float32)).to(device)
             x = x + noise * config.obs_noise * model.norm.std  # type: ignore[union-attr,operator]
-        pred = model(x, None if images is None else torch.from_numpy(images[rows]))
+        batch = None
+        if images is not None:
+            pixels = images[rows]
+            if spec.crop:
+                pixels = random_crops(pixels, spec.crop, rng)
+            batch = torch.from_numpy(pixels).to(device)
+        pred = model(x, batch)
         m = sample_mask[idx]
         loss = (((pred - target[idx]) ** 2) * m).sum() / m.sum().clamp(min=1.0)
         optim.zero_grad(set_to_none=True)
@@ -86,7 +99,7 @@ def train_bc(
             shown = step
     bar.close()
     model.eval()
-    return model
+    return model.cpu()
 
 
 __all__ = ["PROGRESS_UPDATES", "TrainConfig", "train_bc"]

@@ -1,7 +1,8 @@
 """``xembody demo``: the main job end to end, reusing whatever is already there.
 
 collect (scripted experts, three robots, Lift) -> build ``xdemo`` (each embodiment and ``all``) ->
-validate -> the low-dimensional pooled-vs-single diagnostic. Each stage skips work already done.
+validate -> the pooled-vs-single diagnostic, low-dimensional or (``--obs image``) from two
+cameras' pixels. Each stage skips work already done.
 Each stage's wall time and the cores it used are printed and written to ``demo-timings.json``.
 """
 
@@ -18,32 +19,60 @@ from xembody.cli._common import add_image_size, add_no_progress, add_registry, a
 
 #: each stage's wall seconds, CPU seconds (this process and its workers) and cores used
 TIMINGS_FILE = "demo-timings.json"
+#: the defaults of --episodes, --image-size, --steps, --eval-rollouts per --obs
+LOWDIM_DEFAULTS = {"episodes": 150, "image_size": 0, "steps": 10000, "eval_rollouts": 20}
+IMAGE_DEFAULTS = {"episodes": 100, "image_size": 64, "steps": 3000, "eval_rollouts": 10}
 
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "demo", help="run the main job end to end (collect, build, validate, diagnose)"
     )
-    p.add_argument("--workdir", default="out/demo", help="where everything is written")
+    p.add_argument(
+        "--obs",
+        choices=("lowdim", "image"),
+        default="lowdim",
+        help="lowdim (default): no cameras, the policies see the objects' poses; image: record "
+        "two cameras and diagnose from pixels (the CPU-sized image policy unless on a GPU), with "
+        "the image defaults of --episodes, --image-size, --steps and --eval-rollouts",
+    )
+    p.add_argument(
+        "--workdir",
+        default=None,
+        help="where everything is written (default: out/demo, with --obs image out/demo-image)",
+    )
     p.add_argument("--robots", default="panda,ur5e,kinova3")
     p.add_argument("--task", default="Lift")
     p.add_argument(
         "--episodes",
         type=int,
-        default=150,
-        help="episodes per robot (about 100 reach the train split; the diagnostic's single-robot "
-        "policies need that many to succeed reliably)",
+        default=None,
+        help="episodes per robot (default 150, about 100 reach the train split: the diagnostic's "
+        f"single-robot policies need that many to succeed reliably; --obs image: "
+        f"{IMAGE_DEFAULTS['episodes']})",
     )
     add_image_size(
         p,
         0,
-        "record two N x N cameras (0, the default: no cameras, low-dimensional only, as the lowdim "
-        "diagnostic needs; cameras make collection several times slower on CPU rendering)",
+        "record two N x N cameras (default: 0, no cameras, as the lowdim diagnostic needs; --obs "
+        f"image: N, or {IMAGE_DEFAULTS['image_size']} when 0; cameras make collection several "
+        "times slower on CPU rendering)",
     )
     p.add_argument("--sessions", type=int, default=10)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--steps", type=int, default=10000, help="BC gradient steps per configuration")
-    p.add_argument("--eval-rollouts", type=int, default=20)
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="BC gradient steps per configuration (default: 10000; --obs image: "
+        f"{IMAGE_DEFAULTS['steps']})",
+    )
+    p.add_argument(
+        "--eval-rollouts",
+        type=int,
+        default=None,
+        help=f"rollouts per cell (default: 20; --obs image: {IMAGE_DEFAULTS['eval_rollouts']})",
+    )
     p.add_argument("--seed", type=int, default=0)
     add_start(
         p,
@@ -62,12 +91,15 @@ def _run(args: argparse.Namespace) -> int:
     from xembody.cli import main as cli
     from xembody.errors import UsageError
 
+    defaults = IMAGE_DEFAULTS if args.obs == "image" else LOWDIM_DEFAULTS
+    for name, value in defaults.items():
+        if getattr(args, name) is None or (name == "image_size" and args.image_size == 0):
+            setattr(args, name, value)
     if args.image_size < 0:
         raise UsageError(
             f"--image-size: expected 0 (no cameras) or N >= 1, found {args.image_size}"
         )
-
-    work = Path(args.workdir)
+    work = Path(args.workdir or ("out/demo-image" if args.obs == "image" else "out/demo"))
     raw, data_dir, results = work / "raw", work / "tensorflow_datasets", work / "results"
     os.environ.setdefault("TFDS_DATA_DIR", str(data_dir))
     quiet = ["--no-progress"] if args.no_progress else []
@@ -85,7 +117,7 @@ def _run(args: argparse.Namespace) -> int:
                       "--steps", str(args.steps), "--eval-rollouts", str(args.eval_rollouts),
                       "--seed", str(args.seed), "--data-dir", str(data_dir), "--out", str(results),
                       "--start", args.start, "--workers", str(args.workers), "--raw", str(raw),
-                      *quiet]),
+                      "--obs", args.obs, *quiet]),
     ]  # fmt: skip
     from xembody.cli import COMMAND_MODULES
 

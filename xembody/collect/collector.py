@@ -187,10 +187,13 @@ def _run_jobs(
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
+    from xembody._threads import worker_threads
+
     ctx = mp.get_context("spawn")  # each worker: its own simulator and GL context
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=ctx, initializer=_quiet_worker
-    ) as pool:
+    with (
+        worker_threads(workers),  # each worker's share of the cores, in every library
+        ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_quiet_worker) as pool,
+    ):
         pending: set[Future[JobResult]] = set()
         queue = list(jobs)
         while queue or pending:
@@ -204,12 +207,6 @@ def _run_jobs(
 def _quiet_worker() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover
-        pass
 
 
 __all__ = ["CollectConfig", "CollectSummary", "collect"]

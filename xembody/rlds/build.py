@@ -149,6 +149,7 @@ def build_config(
     import tensorflow_datasets as tfds
 
     from xembody._atomic import locked
+    from xembody._threads import worker_threads
     from xembody.rlds.xdemo import XDEMO_VERSION, Xdemo, import_beam
 
     if beam:
@@ -171,8 +172,12 @@ def build_config(
         download_config = tfds.download.DownloadConfig(
             manual_dir=str(raw_dir), beam_options=options
         )
-        quiet_workers = beam and not verbose and _is_local(options)
-        with _tfds_output(verbose), _workers_stderr_to_log(quiet_workers, tmp_root):
+        local = beam and _is_local(options)
+        with (
+            _tfds_output(verbose),
+            _workers_stderr_to_log(local and not verbose, tmp_root),
+            worker_threads(workers) if local and workers > 1 else contextlib.nullcontext(),
+        ):  # the local runner's worker processes: each its share of the cores
             builder.download_and_prepare(download_config=download_config)
         built = Path(str(builder.data_path))
         splits = {name: int(s.num_examples) for name, s in builder.info.splits.items()}

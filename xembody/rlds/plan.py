@@ -195,8 +195,13 @@ def make_plan(
             todo.append((path, robot))
     bar = _progress(len(todo), "reading recordings", progress)
     if workers > 1 and len(todo) > 1:
+        from xembody._threads import worker_threads
+
         context = multiprocessing.get_context("spawn")  # never fork a process running TF
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        with (
+            worker_threads(workers),
+            ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
+        ):
             futures = [
                 (p, r, pool.submit(_process_file, str(p), configs[r], rotation)) for p, r in todo
             ]

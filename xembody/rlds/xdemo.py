@@ -480,8 +480,13 @@ def _parallel_examples(
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    from xembody._threads import worker_threads
+
     context = multiprocessing.get_context("spawn")  # never fork a process that runs TensorFlow
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with (
+        worker_threads(workers),
+        ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
+    ):
         yield from pool.map(functools.partial(make_example, options=options), jobs)
 
 

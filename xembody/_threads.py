@@ -10,14 +10,18 @@ The rule: each of N workers on a machine with C cores gets ``max(1, C // N)`` th
 library (:func:`thread_budget`). With one thread, llvmpipe rasterizes in the rendering thread
 itself (``LP_NUM_THREADS=0``). The libraries read their variables when they load, so
 :func:`worker_threads` sets them while the worker processes start and puts the parent's back
-afterwards; a variable the user set is left as it is.
+afterwards; a variable the user set is left as it is. :func:`worker_pool` is the process pool
+every parallel stage uses: spawned processes (never forked: the parent may run TensorFlow or
+torch), all started at once with their budget.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 #: the libraries' thread-count variables (llvmpipe's is set apart: 0 means "no extra threads")
 THREAD_VARIABLES = (
@@ -65,10 +69,35 @@ def worker_threads(workers: int, cores: int | None = None) -> Iterator[dict[str,
             os.environ.pop(key, None)
 
 
+def _started() -> None:
+    """A no-op task: submitting one makes the pool start another process."""
+
+
+def worker_pool(
+    workers: int, initializer: Callable[..., Any] | None = None, initargs: tuple[Any, ...] = ()
+) -> ProcessPoolExecutor:
+    """A pool of ``workers`` spawned processes, all started now, each with its share of the
+    cores (:func:`thread_budget`); ``initializer(*initargs)`` runs in each as it starts. Use it
+    as a context manager (``with worker_pool(2) as pool``), which shuts it down."""
+    import multiprocessing as mp
+
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=initializer,
+        initargs=initargs,
+    )
+    with worker_threads(workers):  # each submit starts a process while none is idle
+        for _ in range(workers):
+            pool.submit(_started)
+    return pool
+
+
 __all__ = [
     "THREAD_VARIABLES",
     "available_cores",
     "thread_budget",
     "threads_per_worker",
+    "worker_pool",
     "worker_threads",
 ]

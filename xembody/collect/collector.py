@@ -184,16 +184,12 @@ def _run_jobs(
         for job in jobs:
             on_result(record_episode(job, out, options))
         return
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, Future, wait
 
-    from xembody._threads import worker_threads
+    from xembody._threads import worker_pool
 
-    ctx = mp.get_context("spawn")  # each worker: its own simulator and GL context
-    with (
-        worker_threads(workers),  # each worker's share of the cores, in every library
-        ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_quiet_worker) as pool,
-    ):
+    # each worker: its own simulator and GL context, and its share of the cores
+    with worker_pool(workers, initializer=_quiet_worker) as pool:
         pending: set[Future[JobResult]] = set()
         queue = list(jobs)
         while queue or pending:

@@ -237,23 +237,13 @@ class RolloutPool:
             raise ConfigError(f"workers: expected an integer >= 1, found {workers}")
         self.workers = workers
         self._pool: Any = None
-        self._threads: Any = None
         self._envs: dict[tuple, Any] = {}  # workers == 1: this process's environments
 
     def __enter__(self) -> RolloutPool:
         if self.workers > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
+            from xembody._threads import worker_pool
 
-            from xembody._threads import worker_threads
-
-            self._threads = worker_threads(self.workers)  # while the workers start
-            self._threads.__enter__()
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.workers,
-                mp_context=mp.get_context("spawn"),  # never fork a process running TF or torch
-                initializer=_worker_init,
-            )
+            self._pool = worker_pool(self.workers, initializer=_worker_init)
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -263,9 +253,6 @@ class RolloutPool:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
-        if self._threads is not None:
-            self._threads.__exit__(None, None, None)
-            self._threads = None
 
     def run(
         self,

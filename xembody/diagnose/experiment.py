@@ -380,7 +380,27 @@ def target_selection(episodes: Sequence[EpisodeArrays], k: int, where: str) -> l
 def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> DiagnoseResult:
     """Run the whole experiment and write JSON, the table and a bar chart into ``config.out``.
 
-    ``progress``: progress bars of the training and the rollouts (:mod:`xembody._progress`)."""
+    ``progress``: progress bars of the training and the rollouts (:mod:`xembody._progress`).
+    With ``config.workers > 1`` the workers start first and build the rollout environments
+    while this process reads the data."""
+    from xembody.diagnose.policies import policy_workers
+    from xembody.rlds.locate import locate
+
+    if config.budget not in BUDGETS:
+        raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
+    for name in ("xdemo/all", *(f"xdemo/{r}" for r in config.robots)):
+        locate(name, config.data_dir)  # a missing dataset: an error before any worker starts
+    config = config.resolved()  # the results record what was used
+    warm = [
+        (config.task, r, None, None, config.start)  # RolloutJob.env_key of a lowdim rollout
+        for r in config.robots
+        if config.closed_loop and config.obs != "image"
+    ]
+    with policy_workers(config.workers, warm) as pool:
+        return _run_diagnostic(config, progress, pool)
+
+
+def _run_diagnostic(config: DiagnoseConfig, progress: bool, pool: Any) -> DiagnoseResult:
     from xembody._progress import progress_bar
     from xembody.diagnose.alignment import alignment_report
     from xembody.diagnose.data import load_episodes, transitions_from_episodes
@@ -389,10 +409,7 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
     from xembody.diagnose.policies import PolicyTask, Source, run_policies
     from xembody.diagnose.train import TrainConfig
 
-    if config.budget not in BUDGETS:
-        raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
-    config = config.resolved()  # the results record what was used
-    assert config.batch_size is not None
+    assert config.batch_size is not None  # resolved
     chunk = config.policy_chunk
     image = config.obs == "image"
     robots = config.robots
@@ -518,6 +535,7 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
         sources, tasks, config.workers, image=image,
         show_training=progress and config.workers == 1,
         on_trained=lambda: trained.update(1), on_rollout=lambda: bar.update(1), scratch=out,
+        pool=pool,
     )  # fmt: skip
     trained.close()
     bar.close()

@@ -23,11 +23,13 @@ the page cache holds one copy for all of them.
 
 from __future__ import annotations
 
+import contextlib
 import pickle
 import shutil
 import tempfile
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -126,6 +128,40 @@ class _Sources:
                     shutil.rmtree(made, ignore_errors=True)
 
 
+def _worker_start(warm: tuple[tuple[Any, ...], ...]) -> None:
+    """A worker's start: one torch thread, then the environments ``warm`` names (built here so
+    that a later rollout finds them; a failure resurfaces, with its message, in that rollout)."""
+    from xembody.diagnose import evaluate
+
+    evaluate._worker_init()
+    for key in warm:
+        try:
+            evaluate._WORKER_ENVS[key] = evaluate.make_eval_env(*key)
+        except Exception:  # the rollout that needs the env raises it again
+            continue
+
+
+@contextlib.contextmanager
+def policy_workers(
+    workers: int, warm: Sequence[tuple[Any, ...]] = ()
+) -> Iterator[ProcessPoolExecutor | None]:
+    """The worker processes for :func:`run_policies` (None when ``workers == 1``), started now:
+    each imports torch and builds the environments of ``warm`` (:attr:`RolloutJob.env_key`
+    tuples) while the caller goes on, e.g. reading the data. Shut down at the end of the block."""
+    if workers < 1:
+        raise ConfigError(f"workers: expected an integer >= 1, found {workers}")
+    if workers == 1:
+        yield None
+        return
+    from xembody._threads import worker_pool
+
+    pool = worker_pool(workers, initializer=_worker_start, initargs=(tuple(warm),))
+    try:
+        yield pool
+    finally:  # tasks not started yet are dropped (an error or an interrupt ends the run)
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def run_policies(
     sources: Sequence[Source],
     tasks: Sequence[PolicyTask],
@@ -137,13 +173,15 @@ def run_policies(
     on_rollout: Callable[[], None] | None = None,
     scratch: str | Path | None = None,
     keep_models: bool = False,
+    pool: ProcessPoolExecutor | None = None,
 ) -> list[PolicyResult]:
     """Train, measure and roll out every task (see the module docstring); results in task order.
 
     ``show_training``: a progress bar per training (in this process only); ``on_trained`` /
     ``on_rollout``: called after each finished training / rollout. ``scratch``: where the
     workers' data files go (a temporary directory inside it; default: the system's).
-    ``keep_models``: return each trained policy too (:attr:`PolicyResult.model`).
+    ``keep_models``: return each trained policy too (:attr:`PolicyResult.model`). ``pool``: the
+    :func:`policy_workers` of ``workers`` processes to use (default: started here).
     """
     if workers < 1:
         raise ConfigError(f"workers: expected an integer >= 1, found {workers}")
@@ -151,9 +189,15 @@ def run_policies(
         return _run_here(sources, tasks, image, show_training, on_trained, on_rollout, keep_models)
     if scratch is not None:
         Path(scratch).mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".xembody-policies-", dir=scratch) as root:
+    with contextlib.ExitStack() as stack:
+        if pool is None:
+            pool = stack.enter_context(policy_workers(workers))
+        assert pool is not None
+        root = stack.enter_context(
+            tempfile.TemporaryDirectory(prefix=".xembody-policies-", dir=scratch)
+        )
         return _run_workers(
-            sources, tasks, workers, image, Path(root), on_trained, on_rollout, keep_models
+            sources, tasks, workers, image, Path(root), on_trained, on_rollout, keep_models, pool
         )
 
 
@@ -196,12 +240,11 @@ def _run_workers(
     on_trained: Callable[[], None] | None,
     on_rollout: Callable[[], None] | None,
     keep_models: bool,
+    pool: ProcessPoolExecutor,
 ) -> list[PolicyResult]:
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, Future, wait
 
-    from xembody._threads import worker_threads
-    from xembody.diagnose.evaluate import _worker_init, _worker_rollout
+    from xembody.diagnose.evaluate import _worker_rollout
 
     made = _Sources(sources, tasks, root)
     mse: dict[int, dict[str, np.ndarray]] = {}
@@ -212,46 +255,38 @@ def _run_workers(
     trainings = deque(range(len(tasks)))
     rollouts: deque[tuple[int, int, int, bytes]] = deque()  # task, job, rollout index, model
     running: dict[Future[Any], tuple[int, int, int] | int] = {}
-    with (
-        worker_threads(workers),
-        ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=mp.get_context("spawn"),  # never fork a process running TF or torch
-            initializer=_worker_init,
-        ) as pool,
-    ):
-        while trainings or rollouts or running:
-            while len(running) < workers and (rollouts or trainings):
-                if rollouts:
-                    k, j, i, blob = rollouts.popleft()
-                    job = tasks[k].rollouts[j]
-                    running[pool.submit(_worker_rollout, blob, image, job, i)] = (k, j, i)
-                else:
-                    k = trainings.popleft()
-                    task = tasks[k]
-                    test = {r: made.get(i) for r, i in task.test.items()}
-                    future = pool.submit(
-                        _worker_train, made.get(task.data), task.spec, task.config, test
-                    )
-                    running[future] = k
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for finished in done:
-                what = running.pop(finished)
-                if isinstance(what, int):
-                    blob, mse[what] = finished.result()
-                    made.done(tasks[what])
-                    if keep_models:
-                        models[what] = pickle.loads(blob)
-                    for j, job in enumerate(tasks[what].rollouts):
-                        rollouts.extend((what, j, i, blob) for i in range(job.rollouts))
-                    if on_trained is not None:
-                        on_trained()
-                else:
-                    k, j, i = what
-                    rolled_out: tuple[int, RolloutPhases] = finished.result()
-                    slots[k][j][rolled_out[0]] = rolled_out[1]
-                    if on_rollout is not None:
-                        on_rollout()
+    while trainings or rollouts or running:
+        while len(running) < workers and (rollouts or trainings):
+            if rollouts:
+                k, j, i, blob = rollouts.popleft()
+                job = tasks[k].rollouts[j]
+                running[pool.submit(_worker_rollout, blob, image, job, i)] = (k, j, i)
+            else:
+                k = trainings.popleft()
+                task = tasks[k]
+                test = {r: made.get(i) for r, i in task.test.items()}
+                future = pool.submit(
+                    _worker_train, made.get(task.data), task.spec, task.config, test
+                )
+                running[future] = k
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for finished in done:
+            what = running.pop(finished)
+            if isinstance(what, int):
+                blob, mse[what] = finished.result()
+                made.done(tasks[what])
+                if keep_models:
+                    models[what] = pickle.loads(blob)
+                for j, job in enumerate(tasks[what].rollouts):
+                    rollouts.extend((what, j, i, blob) for i in range(job.rollouts))
+                if on_trained is not None:
+                    on_trained()
+            else:
+                k, j, i = what
+                rolled_out: tuple[int, RolloutPhases] = finished.result()
+                slots[k][j][rolled_out[0]] = rolled_out[1]
+                if on_rollout is not None:
+                    on_rollout()
     results = []
     for k, task in enumerate(tasks):
         robots = [job.robot for job in task.rollouts]
@@ -261,4 +296,11 @@ def _run_workers(
     return results
 
 
-__all__ = ["PolicyResult", "PolicyTask", "Source", "run_policies", "train_and_measure"]
+__all__ = [
+    "PolicyResult",
+    "PolicyTask",
+    "Source",
+    "policy_workers",
+    "run_policies",
+    "train_and_measure",
+]

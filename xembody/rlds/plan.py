@@ -9,11 +9,9 @@ runs forward kinematics once per episode.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 from collections import Counter, defaultdict
 from collections.abc import Mapping
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -195,13 +193,9 @@ def make_plan(
             todo.append((path, robot))
     bar = _progress(len(todo), "reading recordings", progress)
     if workers > 1 and len(todo) > 1:
-        from xembody._threads import worker_threads
+        from xembody._threads import worker_pool
 
-        context = multiprocessing.get_context("spawn")  # never fork a process running TF
-        with (
-            worker_threads(workers),
-            ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
-        ):
+        with worker_pool(workers) as pool:  # spawned: never fork a process running TF
             futures = [
                 (p, r, pool.submit(_process_file, str(p), configs[r], rotation)) for p, r in todo
             ]

@@ -477,16 +477,10 @@ def _parallel_examples(
 ) -> Iterator[tuple[str, dict[str, Any]]]:
     """Examples made (pixels read, resized, PNG-encoded) by ``workers`` spawned processes."""
     import functools
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
 
-    from xembody._threads import worker_threads
+    from xembody._threads import worker_pool
 
-    context = multiprocessing.get_context("spawn")  # never fork a process that runs TensorFlow
-    with (
-        worker_threads(workers),
-        ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
-    ):
+    with worker_pool(workers) as pool:  # spawned: never fork a process that runs TensorFlow
         yield from pool.map(functools.partial(make_example, options=options), jobs)
 
 

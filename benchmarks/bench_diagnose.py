@@ -11,6 +11,10 @@ against a bare torch loop of the same model and batch.
   width, batch 256, input noise 0.02, the action mask) vs a bare loop of the same model, optimizer
   and batch (random rows, forward, MSE, backward, AdamW step); steps per second of this thread's
   CPU time, so that other processes on the machine move it little; best of 3 interleaved runs.
+- "image policy train step": seconds of thread CPU time per training step of the CPU-sized image
+  policy (conv encoder, batch 64, two 64x64 cameras cropped to 56) vs the ResNet-style encoder at
+  batch 256 (its batch on a GPU), one thread. A step includes building the model once, so the
+  fastest of a few one-step runs is taken.
 """
 
 from __future__ import annotations
@@ -126,9 +130,40 @@ def train_loop_row() -> BenchRow:
                     "bare torch loop", "steps/s (CPU time)")  # fmt: skip
 
 
+def _image_step_seconds(encoder: str, batch: int, steps: int) -> float:
+    """Thread CPU seconds per training step of the image policy (2 cameras, 64x64, one thread),
+    the fastest of ``steps`` after a first one."""
+    from xembody.diagnose.data import Transitions
+    from xembody.diagnose.models import PolicySpec
+    from xembody.diagnose.train import TrainConfig, train_bc
+
+    rng = np.random.default_rng(0)
+    n = 512
+    data = Transitions(
+        rng.standard_normal((n, 11)).astype(np.float32), rng.uniform(-1, 1, (n, 7)).astype(np.float32),
+        np.full(n, "panda"), np.arange(n) // 50,
+        rng.integers(0, 256, (n, 2, 3, 64, 64), dtype=np.uint8), np.ones((n, 7), dtype=bool),
+    )  # fmt: skip
+    spec = PolicySpec(obs_dim=11, image=True, image_size=64, cameras=2, encoder=encoder,
+                      crop=8 if encoder == "conv" else 0, objects=False)  # fmt: skip
+    times = []
+    for k in range(steps + 1):
+        start = time.thread_time()
+        train_bc(data, spec, TrainConfig(steps=1, batch_size=batch, seed=k))
+        times.append(time.thread_time() - start)
+    return min(times[1:])
+
+
+def image_step_row() -> BenchRow:
+    conv = _image_step_seconds("conv", 64, 5)
+    resnet = _image_step_seconds("resnet", 256, 1)
+    return BenchRow("image policy train step, 1 thread (conv batch 64)", conv, resnet,
+                    "resnet encoder, batch 256", "s/step (CPU time, lower is better)")  # fmt: skip
+
+
 def run() -> list[BenchRow]:
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
-    return [train_loop_row(), diagnose_row()]
+    return [train_loop_row(), image_step_row(), diagnose_row()]
 
 
 if __name__ == "__main__":

@@ -135,15 +135,15 @@ def _trace_job(job: tuple[dict[str, Any], Any, TraceConfig, list[int]]) -> list[
 
 
 def _rollouts(jobs: list[Any], workers: int) -> Iterator[list[dict[str, Any]]]:
-    """Each job's traces as it finishes (spawned workers: never fork a process running torch)."""
+    """Each job's traces as it finishes (:func:`~xembody._threads.worker_pool`)."""
     if workers <= 1:
         yield from map(_trace_job, jobs)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    from xembody._threads import worker_pool
+
+    with worker_pool(workers) as pool:
         for future in as_completed([pool.submit(_trace_job, job) for job in jobs]):
             yield future.result()
 

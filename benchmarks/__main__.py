@@ -16,21 +16,33 @@ from pathlib import Path
 from benchmarks._table import HEADER, BenchRow, format_table, table_cells
 
 
+def _names() -> dict[str, Path]:
+    """Every benchmark's name (``bench_<NAME>.py``) and file, sorted by name."""
+    files = sorted(Path(__file__).resolve().parent.glob("bench_*.py"))
+    return {path.stem[len("bench_") :]: path for path in files}
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    json_path = None
-    if "--json" in args:
-        at = args.index("--json")
-        if at + 1 >= len(args):
-            print("--json: expected a file name", file=sys.stderr)
-            return 2
-        json_path = args[at + 1]
-        del args[at : at + 2]
-    wanted = set(args)
+    import argparse
+
+    available = _names()
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks", description="Run the benchmarks and print one table."
+    )
+    parser.add_argument(
+        "names", nargs="*", metavar="NAME",
+        help=f"benchmarks to run (default: all): {', '.join(available)}",
+    )  # fmt: skip
+    parser.add_argument("--json", metavar="FILE", help="also write the table as JSON to FILE")
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.names) - set(available))
+    if unknown:
+        parser.error(f"unknown benchmark {', '.join(unknown)}; expected {', '.join(available)}")
+    json_path = args.json
+    wanted = set(args.names)
     rows: list[BenchRow] = []
     failed: list[str] = []
-    for path in sorted(Path(__file__).resolve().parent.glob("bench_*.py")):
-        name = path.stem[len("bench_") :]
+    for name, path in available.items():
         if wanted and name not in wanted:
             continue
         start = time.perf_counter()

@@ -17,7 +17,8 @@ For each of the seven robosuite arms (``panda, ur5e, kinova3, iiwa, jaco, sawyer
    finger-pad opening measured with the gripper driven fully open and fully closed;
 7. workspace: the largest axis-aligned box over the table, from the table top up
    ``WORKSPACE_HEIGHT``, in which URDF IK (joint limits respected, collisions not checked)
-   reaches every point of a grid with the TCP pointing straight down (180 deg about x).
+   reaches every point of a grid with the TCP pointing straight down (180 deg about x):
+   :func:`xembody.robots.workspace.reachable_box`.
 
 Then the entries are written into ``xembody/embodiment_registry.json`` with ``registry_to_json``
 (other entries in the file are kept). Run ``xembody robots check --all`` afterwards.
@@ -28,7 +29,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import itertools
 import json
 import math
 import sys
@@ -47,14 +47,11 @@ from xembody.robots.registry import (  # noqa: E402
     registry_to_json,
 )
 from xembody.robots.transforms import Transform  # noqa: E402
+from xembody.robots.workspace import reachable_box  # noqa: E402
 
 URDF_DIR = ROOT / "xembody" / "robots" / "urdf"
 #: Range written for joints that MuJoCo leaves unlimited (continuous joints): two full turns.
 UNLIMITED_RANGE = (-2.0 * math.pi, 2.0 * math.pi)
-#: Height of the workspace box above the table top, metres.
-WORKSPACE_HEIGHT = 0.4
-#: Grid points per axis searched for the workspace box.
-WORKSPACE_GRID = (9, 9, 5)
 CONTROL_HZ = 20.0
 
 #: Built-ins whose URDF comes from a public package: (urdf, base_link, ee_link, sim body of the
@@ -84,38 +81,6 @@ def _chain_joint_names(urdf: Path, base_link: str, ee_link: str) -> tuple[str, .
     with contextlib.redirect_stderr(io.StringIO()):
         chain = pk.build_serial_chain_from_urdf(urdf.read_bytes(), ee_link, base_link)
     return tuple(chain.get_joint_parameter_names())
-
-
-def _workspace(kin, table: dict, q_home: np.ndarray, rng: np.random.Generator):  # type: ignore[no-untyped-def]
-    """Largest all-reachable grid box above the table (canonical frame); see module doc."""
-    (x0, x1), (y0, y1), z0 = table["x"], table["y"], table["z_top"]
-    nx, ny, nz = WORKSPACE_GRID
-    xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
-    zs = np.linspace(z0, z0 + WORKSPACE_HEIGHT, nz)
-    pts = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
-    T = np.tile(np.diag([1.0, -1.0, -1.0, 1.0]), (len(pts), 1, 1))  # 180 deg about x
-    T[:, :3, 3] = pts
-    reach = np.zeros(len(pts), dtype=bool)
-    seeds = [q_home] + [rng.uniform(kin.lower, kin.upper) for _ in range(5)]
-    for seed in seeds:
-        todo = np.flatnonzero(~reach)
-        if todo.size == 0:
-            break
-        res = kin.ik(T[todo], seed, max_iters=200, tol_pos=1e-4, tol_rot=1e-3)
-        reach[todo[res.converged]] = True
-    ok = reach.reshape(nx, ny, nz)
-    column = ok.all(axis=2)  # (nx, ny): reachable from the table top up to WORKSPACE_HEIGHT
-    best, best_box = -1.0, None
-    for i0, i1 in itertools.combinations_with_replacement(range(nx), 2):
-        for j0, j1 in itertools.combinations_with_replacement(range(ny), 2):
-            area = (xs[i1] - xs[i0]) * (ys[j1] - ys[j0])
-            if area > best and column[i0 : i1 + 1, j0 : j1 + 1].all():
-                best, best_box = area, (i0, i1, j0, j1)
-    if best_box is None or best <= 0:
-        raise RuntimeError(f"no reachable box above the table ({int(reach.sum())} grid points)")
-    i0, i1, j0, j1 = best_box
-    box = ((xs[i0], xs[i1]), (ys[j0], ys[j1]), (zs[0], zs[-1]))
-    return tuple((round(float(a), 4), round(float(b), 4)) for a, b in box), float(reach.mean())
 
 
 def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig, dict]:
@@ -207,17 +172,17 @@ def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig
     Tc = sim.T_world_canonical
     centre = Tc[:3, :3].T @ (np.asarray(env.table_offset, dtype=float) - Tc[:3, 3])
     half = np.asarray(env.table_full_size, dtype=float) / 2
-    table = {
-        "x": (centre[0] - half[0], centre[0] + half[0]),
-        "y": (centre[1] - half[1], centre[1] + half[1]),
-        "z_top": float(centre[2]),
-    }
+    table_x = (centre[0] - half[0], centre[0] + half[0])
+    table_y = (centre[1] - half[1], centre[1] + half[1])
+    table = {"x": table_x, "y": table_y, "z_top": float(centre[2])}
     cfg_ws = RobotConfig(
         name=name, urdf=str(urdf_path), base_link=base_link, ee_link=ee_link,
         joint_names=joint_names, joint_limits=limits, T_canonical_urdfbase=T_canonical_urdfbase,
         T_ee_tcp=T_ee_tcp,
     )  # fmt: skip
-    workspace, frac = _workspace(Kinematics(cfg_ws), table, q_home, np.random.default_rng(0))
+    workspace, frac = reachable_box(
+        Kinematics(cfg_ws), table_x, table_y, float(centre[2]), q_home, seed=0
+    )
     info["table"] = table
     info["reachable_fraction"] = frac
 

@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from export_builtin_urdfs import UNLIMITED_RANGE, _workspace  # noqa: E402
+from export_builtin_urdfs import UNLIMITED_RANGE  # noqa: E402
 
 from xembody.robots.config import GripperConfig, RobotConfig, SimulatorSpec  # noqa: E402
 from xembody.robots.registry import (  # noqa: E402
@@ -46,6 +46,7 @@ from xembody.robots.registry import (  # noqa: E402
     registry_to_json,
 )
 from xembody.robots.transforms import Transform  # noqa: E402
+from xembody.robots.workspace import reachable_box  # noqa: E402
 
 NAME = "fetch"
 URDF_PATH = ROOT / "xembody" / "robots" / "urdf" / "fetch.urdf"
@@ -120,17 +121,16 @@ def build_entry(*, write_urdf: bool) -> tuple[RobotConfig, dict]:
     Tc = sim.T_world_canonical
     centre = Tc[:3, :3].T @ (d.xpos[table] - Tc[:3, 3])
     half = m.geom_size[geom]
-    table_box = {
-        "x": (centre[0] - half[0], centre[0] + half[0]),
-        "y": (centre[1] - half[1], centre[1] + half[1]),
-        "z_top": float(centre[2] + half[2]),
-    }
+    table_x = (centre[0] - half[0], centre[0] + half[0])
+    table_y = (centre[1] - half[1], centre[1] + half[1])
+    table_top = float(centre[2] + half[2])
+    table_box = {"x": table_x, "y": table_y, "z_top": table_top}
     cfg_ws = RobotConfig(
         name=NAME, urdf=str(urdf_path), base_link=exported.base_link, ee_link=exported.ee_link,
         joint_names=exported.joint_names, joint_limits=limits,
         T_canonical_urdfbase=T_canonical_urdfbase, T_ee_tcp=T_ee_tcp,
     )  # fmt: skip
-    workspace, frac = _workspace(Kinematics(cfg_ws), table_box, q_home, np.random.default_rng(0))
+    workspace, frac = reachable_box(Kinematics(cfg_ws), table_x, table_y, table_top, q_home, seed=0)
     config = RobotConfig(
         name=NAME,
         urdf="package:xembody/robots/urdf/fetch.urdf",

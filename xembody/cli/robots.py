@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from functools import partial
 from typing import Any
 
-from xembody.cli._common import add_command, add_registry, picked
+from xembody.cli._common import add_command, add_no_progress, add_registry, picked
 
 
 def register(subparsers: Any) -> None:
@@ -24,6 +24,7 @@ def register(subparsers: Any) -> None:
     _add_register_parser(sub)
     _add_check_parser(sub)
     _add_calibrate_parser(sub)
+    _add_expert_parser(sub)
     parser.set_defaults(handler=lambda args: parser.print_help() or 0)
 
 
@@ -356,3 +357,93 @@ def _calibrate(args: argparse.Namespace) -> int:
             env.close()
     print(format_reports(reports, reference))
     return 0 if all(r.passed for r in reports) else 1
+
+
+def _add_expert_parser(sub: Any) -> None:
+    p = add_command(
+        sub,
+        "expert",
+        "success rate of the scripted experts, robot x task, over seeded episodes",
+        """Run each task's scripted expert on each robot over the episodes seeded 0..SEEDS-1
+        (lowdim observations) and print the percent that reach success within the task's
+        horizon, one row per robot and one column per task. The perturbation options change the
+        expert's grasp to show how tolerant a gripper is of it (docs/add-task.md).""",
+    )
+    p.add_argument("--seeds", type=int, default=50, help="episodes per cell, seeds 0..N-1 (50)")
+    p.add_argument(
+        "--task", default=None, help="task, or comma-separated tasks (default: every task)"
+    )
+    p.add_argument(
+        "--robots", default=None, help="comma-separated robots (default: the built-in simulated)"
+    )
+    p.add_argument(
+        "--failure-fraction", type=float, default=0.0, help="expert failure fraction (0)"
+    )
+    p.add_argument("--workers", type=int, default=1, help="processes, one simulator each (1)")
+    p.add_argument(
+        "--lift-after",
+        type=int,
+        metavar="K",
+        help="lift exactly K closing steps after the close command (default: when the fingers "
+        "settle)",
+    )
+    p.add_argument(
+        "--lift-speed", type=float, metavar="S", help="lift speed, scaled units per step"
+    )
+    p.add_argument(
+        "--settled-mm",
+        type=float,
+        metavar="M",
+        help="the fingers count as settled at a width change under M mm per step",
+    )
+    p.add_argument(
+        "--yaw-offset", type=float, default=0.0, metavar="DEG", help="grasp DEG off the face"
+    )
+    p.add_argument(
+        "--aim-offset",
+        type=float,
+        default=0.0,
+        metavar="MM",
+        help="aim the TCP MM off the object's centre along the closing axis (the TCP's y)",
+    )
+    add_registry(p)
+    add_no_progress(p)
+    p.set_defaults(handler=_expert)
+
+
+def _expert(args: argparse.Namespace) -> int:
+    from xembody.errors import UsageError
+
+    for flag, value in (("--seeds", args.seeds), ("--workers", args.workers)):
+        if value < 1:
+            raise UsageError(f"{flag}: expected an integer >= 1, found {value}")
+    if not 0.0 <= args.failure_fraction <= 1.0:
+        raise UsageError(
+            f"--failure-fraction: expected a value in [0, 1], found {args.failure_fraction:g}"
+        )
+    from xembody.envs import BUILTIN_SIM_ROBOTS, get_task
+    from xembody.envs.expert_success import Perturbation, expert_success, format_table
+    from xembody.envs.experts import EXPERTS
+    from xembody.robots import load_registry
+
+    tasks = [t.strip() for t in (args.task or ",".join(EXPERTS)).split(",") if t.strip()]
+    robots = [
+        r.strip() for r in (args.robots or ",".join(BUILTIN_SIM_ROBOTS)).split(",") if r.strip()
+    ]
+    registry = load_registry(args.registry)
+    for r in robots:
+        registry[r]  # unknown robot: one line naming the close ones
+    for t in tasks:
+        if get_task(t).name not in EXPERTS:
+            raise UsageError(
+                f"--task: {t!r} has no scripted expert (tasks with one: {', '.join(EXPERTS)})"
+            )
+    perturbation = Perturbation(
+        args.lift_after, args.lift_speed, args.settled_mm, args.yaw_offset, args.aim_offset
+    )
+    cells = expert_success(
+        tasks, robots, seeds=args.seeds, failure_fraction=args.failure_fraction,
+        perturbation=perturbation, workers=args.workers, progress=not args.no_progress,
+    )  # fmt: skip
+    print(format_table(cells, args.failure_fraction, perturbation))
+    return 0

@@ -14,7 +14,7 @@
 
    - ``urdf`` is stored as ``package:example-robot-data/...`` or ``package:xembody/...`` when the
      file lies in those packages, else as an absolute path, so the entry loads from anywhere.
-   - workspace, when not given, is estimated from the reach ``R`` (:func:`estimate_workspace`):
+   - workspace, when not given, is estimated from the reach ``R`` (:func:`~xembody.robots.workspace.estimate_workspace`):
      ``x in [0.2 R, 0.7 R]``, ``y in [-0.4 R, 0.4 R]``, ``z in [0, 0.58 R]`` (canonical frame,
      rounded inward to the centimetre): a box in front of the base whose farthest corner lies
      inside the reach sphere (a simulated registration, :mod:`xembody.sim.register`, extends it
@@ -56,9 +56,7 @@ from xembody.robots.registry import (
 )
 from xembody.robots.transforms import IDENTITY, Transform
 from xembody.robots.urdf_validation import MOVABLE_TYPES, UrdfReport, validate_urdf
-
-#: Workspace box as fractions of the reach: (x, y, z) ranges.
-WORKSPACE_FRACTIONS: tuple[tuple[float, float], ...] = ((0.2, 0.7), (-0.4, 0.4), (0.0, 0.58))
+from xembody.robots.workspace import WORKSPACE_FRACTIONS, estimate_workspace
 
 
 @dataclass(frozen=True)
@@ -155,18 +153,6 @@ def check_name(name: str, *, builtins: set[str], user: set[str], registry_path: 
         )
     if name in user:
         raise ConfigError(f"name: {name!r} is already registered in {registry_path}")
-
-
-def estimate_workspace(reach: float) -> tuple[tuple[float, float], ...]:
-    """Workspace box from the reach (metres; see :data:`WORKSPACE_FRACTIONS`), rounded inward."""
-    if not (math.isfinite(reach) and reach > 0):
-        raise ConfigError(f"reach: expected a positive distance, found {reach!r}")
-    out = []
-    for lo_f, hi_f in WORKSPACE_FRACTIONS:
-        lo = math.ceil(round(lo_f * reach * 100, 6)) / 100
-        hi = math.floor(round(hi_f * reach * 100, 6)) / 100
-        out.append((lo, max(lo, hi)))
-    return tuple(out)
 
 
 def urdf_entry(urdf: Path) -> str:

@@ -1,5 +1,10 @@
 """An arm's workspace box (canonical frame, metres): where the environments place and clip targets.
 
+Two estimates, one per source of knowledge:
+
+- :func:`estimate_workspace`: from the reach alone (a URDF registered without a simulator, where
+  the table is not known; ``xembody robots register``): fractions of the reach
+  (:data:`WORKSPACE_FRACTIONS`), rounded inward;
 - :func:`reachable_box`: over a known table, the largest axis-aligned box from the table top up
   ``height`` in which IK (joint limits respected, collisions not checked) reaches every point of a
   grid with the TCP pointing straight down (180 deg about x); the built-in robots' boxes
@@ -11,6 +16,7 @@ Simulator-free: plain kinematics (:class:`~xembody.robots.kinematics.Kinematics`
 from __future__ import annotations
 
 import itertools
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,12 +26,26 @@ from xembody.errors import ConfigError
 if TYPE_CHECKING:
     from xembody.robots.kinematics import Kinematics
 
+#: Workspace box as fractions of the reach: (x, y, z) ranges.
+WORKSPACE_FRACTIONS: tuple[tuple[float, float], ...] = ((0.2, 0.7), (-0.4, 0.4), (0.0, 0.58))
 #: Height of :func:`reachable_box`'s box above the table top, metres.
 WORKSPACE_HEIGHT = 0.4
 #: Grid points per axis that :func:`reachable_box` searches.
 WORKSPACE_GRID = (9, 9, 5)
 
 Box = tuple[tuple[float, float], ...]
+
+
+def estimate_workspace(reach: float) -> Box:
+    """Workspace box from the reach (metres; see :data:`WORKSPACE_FRACTIONS`), rounded inward."""
+    if not (math.isfinite(reach) and reach > 0):
+        raise ConfigError(f"reach: expected a positive distance, found {reach!r}")
+    out = []
+    for lo_f, hi_f in WORKSPACE_FRACTIONS:
+        lo = math.ceil(round(lo_f * reach * 100, 6)) / 100
+        hi = math.floor(round(hi_f * reach * 100, 6)) / 100
+        out.append((lo, max(lo, hi)))
+    return tuple(out)
 
 
 def reachable_box(
@@ -75,4 +95,10 @@ def reachable_box(
     return tuple((round(float(a), 4), round(float(b), 4)) for a, b in box), float(reach.mean())
 
 
-__all__ = ["WORKSPACE_GRID", "WORKSPACE_HEIGHT", "reachable_box"]
+__all__ = [
+    "WORKSPACE_FRACTIONS",
+    "WORKSPACE_GRID",
+    "WORKSPACE_HEIGHT",
+    "estimate_workspace",
+    "reachable_box",
+]

@@ -6,7 +6,7 @@
 #   naive  the foreign data taken at face value, as if it were in the common convention
 #          (its naive_card.json: xdemo's conventions, keys pointed at its fields, no timestamps);
 #   card   xembody audit --card, the five conventions the data cannot tell stated by hand
-#          (tools/card_set.py), then xembody ingest --card.
+#          (xembody card set), then xembody ingest --card.
 # Every long step runs under nice -n 10, one at a time. Usage: tools/audit_e2e.sh [WORKDIR]
 set -euo pipefail
 W=${1:-out/e2e}
@@ -25,7 +25,7 @@ cp "$W/audit_card.json" "$W/card.json"
 # what the data cannot tell (no joints): the frames are the robot's own, state column 7 is the
 # finger gap in metres (0 = closed), so the action's gripper, which the audit finds "moves
 # against state column 7", is 1 = closed; and the object state to copy
-$PY tools/card_set.py "$W/card.json" conventions.state.base=identity \
+$X card set "$W/card.json" conventions.state.base=identity \
   conventions.state.tcp=identity 'conventions.state.gripper.range=[0, 0.08]' \
   'conventions.state.gripper.polarity="open_high"' \
   'conventions.action.gripper.polarity="closed_high"' keys.object_state=object_state

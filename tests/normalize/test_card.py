@@ -240,3 +240,31 @@ def test_a_foreign_card_libero_like() -> None:
     assert again == card
     grip = again.to_dict()["layout"]["action"][2]
     assert (grip["range"], grip["polarity"]) == ([-1.0, 1.0], "closed_high")
+
+
+def test_card_set_writes_the_fields_and_refuses_a_bad_one_untouched(
+    tmp_path: Path, panda_card, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from xembody.cli import main
+    from xembody.robots.transforms import IDENTITY
+
+    path = write_card(panda_card, tmp_path / CARD_FILE)
+    argv = ["card", "set", str(path), "conventions.action.rotation_unit=deg",
+            "conventions.state.base=identity", 'keys.object_state="obs/objects"']  # fmt: skip
+    assert main(argv) == 0
+    assert capsys.readouterr().out == f"wrote {path}\n"
+    card = load_card(path)  # the derived blocks written again from the new conventions
+    assert card.conventions.action.rotation_unit == "deg"
+    assert card.conventions.state.base == IDENTITY
+    assert card.keys.object_state == "obs/objects"
+    before = path.read_bytes()
+    for assignment, words in (
+        ("conventions.nothing.x=1", f"{path}, field 'conventions.nothing.x': no 'nothing'"),
+        ("conventions.action.rotation_unit=furlong", "rotation_unit"),
+        ("no_equals_sign", "expected FIELD=VALUE"),
+    ):
+        assert main(["card", "set", str(path), assignment]) == 2
+        assert words in capsys.readouterr().err, assignment
+        assert path.read_bytes() == before
+    assert main(["card", "set", str(tmp_path / "missing.json"), "keys.object_state=x"]) == 2
+    assert "missing.json: card not found" in capsys.readouterr().err

@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "trace",
     "ingest",
     "audit",
+    "card",
     "export",
     "demo",
     "results",

@@ -9,7 +9,7 @@ in metres, radians and the opening (a variant at another rate than the robot's i
 states agree at the foreign samples).
 Where it does not (the data cannot tell), ingest refuses, naming a field the card leaves
 undetermined, and writes nothing; stating those fields' truth in the card (as a person would,
-``tools/card_set.py``) then reproduces the clean build too. ``$XEMBODY_CARD_ROUNDTRIP_JSON``
+``xembody card set``) then reproduces the clean build too. ``$XEMBODY_CARD_ROUNDTRIP_JSON``
 receives the counts (the numbers of the closing note).
 """
 

@@ -19,9 +19,10 @@ validates every field and raises :class:`CardError` naming the file and the fiel
 This package is simulator-free and imports neither TensorFlow nor h5py.
 """
 
-from xembody.normalize.card import model, parse, xdemo
+from xembody.normalize.card import edit, model, parse, xdemo
+from xembody.normalize.card.edit import *  # noqa: F403
 from xembody.normalize.card.model import *  # noqa: F403
 from xembody.normalize.card.parse import *  # noqa: F403
 from xembody.normalize.card.xdemo import *  # noqa: F403
 
-__all__ = [*model.__all__, *parse.__all__, *xdemo.__all__]
+__all__ = [*edit.__all__, *model.__all__, *parse.__all__, *xdemo.__all__]

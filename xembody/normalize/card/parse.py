@@ -276,17 +276,21 @@ def card_from_dict(document: Any, where: str = "<card>") -> EmbodimentCard:
 
 def read_card(text: str, where: str = "<card>") -> EmbodimentCard:
     """The card in JSON ``text``; ``where`` names it in errors."""
+    return card_from_dict(_json(text, where), where)
+
+
+def _json(text: str, where: str) -> Any:
     try:
-        document = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise CardError(
             f"{where}: not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
         ) from None
-    return card_from_dict(document, where)
 
 
-def load_card(path: str | os.PathLike[str]) -> EmbodimentCard:
-    """The card in the file ``path`` (validated; :class:`CardError` naming the file and field)."""
+def read_document(path: str | os.PathLike[str]) -> Any:
+    """The JSON document in the card file ``path``, not yet validated (:class:`CardError` naming
+    the file when it cannot be read or is not JSON)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -296,7 +300,12 @@ def load_card(path: str | os.PathLike[str]) -> EmbodimentCard:
         raise CardError(f"{path}: is a directory, expected an embodiment card (.json)") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CardError(f"{path}: cannot read the card ({exc})") from None
-    return read_card(text, str(path))
+    return _json(text, str(path))
+
+
+def load_card(path: str | os.PathLike[str]) -> EmbodimentCard:
+    """The card in the file ``path`` (validated; :class:`CardError` naming the file and field)."""
+    return card_from_dict(read_document(path), str(path))
 
 
 def write_card(card: EmbodimentCard, path: str | os.PathLike[str]) -> Path:
@@ -313,4 +322,4 @@ def write_card(card: EmbodimentCard, path: str | os.PathLike[str]) -> Path:
     return Path(path)
 
 
-__all__ = ["card_from_dict", "load_card", "read_card", "write_card"]
+__all__ = ["card_from_dict", "load_card", "read_card", "read_document", "write_card"]

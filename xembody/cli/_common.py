@@ -26,6 +26,17 @@ def add_command(subparsers: Any, name: str, summary: str, details: str) -> argpa
     return parser
 
 
+def add_group(
+    subparsers: Any, name: str, summary: str, metavar: str = "ACTION", bare_exit: int = 2
+) -> Any:
+    """The command ``name`` whose actions are subcommands; returns their ``subparsers`` (add each
+    with :func:`add_command`). ``xembody NAME`` alone prints its help and exits ``bare_exit``."""
+    parser = subparsers.add_parser(name, help=summary)
+    actions = parser.add_subparsers(dest=f"{name}_command", metavar=metavar)
+    parser.set_defaults(handler=lambda args: parser.print_help() or bare_exit)
+    return actions
+
+
 def add_registry(parser: argparse.ArgumentParser) -> None:
     """``--registry FILE``: a user registry beside the built-ins (for the whole command, its
     worker processes included: :func:`registry_for`)."""
@@ -146,6 +157,7 @@ __all__ = [
     "REGISTRY_HELP",
     "add_command",
     "add_data_dir",
+    "add_group",
     "add_on_bad_recording",
     "add_registry",
     "config_from_args",

@@ -5,12 +5,11 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command
+from xembody.cli._common import add_command, add_group
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser("card", help="edit an embodiment card (embodiment.json)")
-    sub = parser.add_subparsers(dest="card_command", metavar="ACTION")
+    sub = add_group(subparsers, "card", "edit an embodiment card (embodiment.json)")
     p = add_command(
         sub,
         "set",
@@ -24,7 +23,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("card", help="embodiment card (embodiment.json)")
     p.add_argument("assignments", nargs="+", metavar="FIELD=VALUE")
     p.set_defaults(handler=_set)
-    parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 
 
 def _set(args: argparse.Namespace) -> int:

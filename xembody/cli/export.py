@@ -5,12 +5,11 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_data_dir, add_no_progress, add_registry
+from xembody.cli._common import add_command, add_data_dir, add_group, add_no_progress, add_registry
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser("export", help="export a built dataset to another format")
-    sub = parser.add_subparsers(dest="export_format", metavar="FORMAT")
+    sub = add_group(subparsers, "export", "export a built dataset to another format", "FORMAT")
     p = add_command(
         sub,
         "lerobot",
@@ -46,7 +45,6 @@ def register(subparsers: Any) -> None:
         overwrite="replace an existing dataset",
     )  # --registry: the environment of a per-robot config is made for its robot
     m.set_defaults(handler=_minari)
-    parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 
 
 def _add_options(p: argparse.ArgumentParser, *, out: str, split: str, overwrite: str) -> None:

@@ -6,14 +6,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from xembody.cli._common import add_command, picked
+from xembody.cli._common import add_command, add_group, picked
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser(
-        "results", help="record an experiment; render docs/results.md from the records"
+    sub = add_group(
+        subparsers, "results", "record an experiment; render docs/results.md from the records"
     )
-    sub = parser.add_subparsers(dest="results_command", metavar="ACTION")
     p = add_command(
         sub,
         "record",
@@ -66,7 +65,6 @@ def register(subparsers: Any) -> None:
     r.add_argument("--root", default=".", help="repository root (default: .)")
     r.add_argument("--check", action="store_true", help="only check; exit 1 on any difference")
     r.set_defaults(handler=_render)
-    parser.set_defaults(handler=lambda args: parser.print_help() or 2)
 
 
 def _record(args: argparse.Namespace) -> int:

@@ -8,12 +8,11 @@ from collections.abc import Sequence
 from functools import partial
 from typing import Any
 
-from xembody.cli._common import add_command, add_no_progress, add_registry, picked
+from xembody.cli._common import add_command, add_group, add_no_progress, add_registry, picked
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser("robots", help="list, inspect, check and register robots")
-    sub = parser.add_subparsers(dest="robots_command", metavar="ACTION")
+    sub = add_group(subparsers, "robots", "list, inspect, check and register robots", bare_exit=0)
     p_list = sub.add_parser("list", help="list registered embodiments")
     add_registry(p_list)
     p_list.set_defaults(handler=_list)
@@ -25,7 +24,6 @@ def register(subparsers: Any) -> None:
     _add_check_parser(sub)
     _add_calibrate_parser(sub)
     _add_expert_parser(sub)
-    parser.set_defaults(handler=lambda args: parser.print_help() or 0)
 
 
 def _list(args: argparse.Namespace) -> int:

@@ -76,19 +76,35 @@ def _runs(output: Mapping[str, Any], kind: str, robot: str) -> list[Mapping[str,
     return found
 
 
+def success_cells(output: Mapping[str, Any]) -> dict[str, dict[str, str]]:
+    """``{training label: {robot: success cell}}`` of a full-data diagnose run: the trainings
+    that were run (single, pooled, pooled + one-hot, leave-one-out), ``-`` where a training is
+    not evaluated on a robot."""
+    robots = list(output["config"]["robots"])
+    cells: dict[str, dict[str, str]] = {}
+    for kind, label in _KIND_LABELS:
+        row = {}
+        for r in robots:
+            runs = _runs(output, kind, r)
+            row[r] = _cell(runs[0], r) if runs else "-"
+        if any(c != "-" for c in row.values()):
+            cells[label] = row
+    return cells
+
+
+def verdict_cell(verdict: Mapping[str, Any]) -> str:
+    """A pooled-vs-single verdict in one cell: ``'no significant difference (+5, p=0.548)'``."""
+    return f"{verdict['label']} ({verdict['difference_points']:+.0f}, p={verdict['p_value']:.3f})"
+
+
 def diagnose_success(output: Mapping[str, Any]) -> list[str]:
     config = output["config"]
     robots = list(config["robots"])
     if config.get("target_episodes") is not None:
         return _lowdata_success(output)
     rows: list[list[str]] = [["training", *robots]]
-    for kind, label in _KIND_LABELS:
-        cells = []
-        for r in robots:
-            runs = _runs(output, kind, r)
-            cells.append(_cell(runs[0], r) if runs else "-")
-        if any(c != "-" for c in cells):
-            rows.append([label, *cells])
+    for label, row in success_cells(output).items():
+        rows.append([label, *(row[r] for r in robots)])
     return markdown_table(rows)
 
 
@@ -274,4 +290,12 @@ def render_view(kind: str, view: str | None, output: Mapping[str, Any]) -> list[
         ) from None
 
 
-__all__ = ["KINDS", "detect_kind", "markdown_table", "pct", "render_view"]
+__all__ = [
+    "KINDS",
+    "detect_kind",
+    "markdown_table",
+    "pct",
+    "render_view",
+    "success_cells",
+    "verdict_cell",
+]

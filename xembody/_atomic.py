@@ -182,6 +182,21 @@ def _fsync_directory(directory: Path) -> None:
 
 
 @contextlib.contextmanager
+def scratch_directory(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """``path`` as the name of a scratch directory for the block: whatever stands there is removed
+    first, and what the block leaves there is removed when it ends (on an error too). The block
+    creates the directory (or moves it away, e.g. with :func:`replace_directory`)."""
+    import shutil
+
+    scratch = Path(path)
+    shutil.rmtree(scratch, ignore_errors=True)
+    try:
+        yield scratch
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+@contextlib.contextmanager
 def locked(
     path: str | os.PathLike[str], *, timeout: float = DEFAULT_LOCK_TIMEOUT
 ) -> Iterator[Path]:
@@ -217,4 +232,5 @@ __all__ = [
     "locked",
     "remove_stale_temp_files",
     "replace_directory",
+    "scratch_directory",
 ]

@@ -418,3 +418,18 @@ def test_locked_excludes_other_holders(tmp_path: Path) -> None:
     assert holder.returncode == 0
     with locked(target, timeout=5) as lock_file:
         assert lock_file.exists()
+
+
+def test_scratch_directory_is_removed_before_and_after_the_block(tmp_path: Path) -> None:
+    from xembody._atomic import scratch_directory
+
+    left = tmp_path / ".scratch"
+    (left / "old").mkdir(parents=True)  # what an interrupted run left
+    with scratch_directory(left) as scratch:
+        assert scratch == left and not scratch.exists()
+        (scratch / "part").mkdir(parents=True)
+    assert not left.exists()
+    with pytest.raises(OSError, match="injected"), scratch_directory(left) as scratch:
+        scratch.mkdir()
+        raise OSError("injected")
+    assert not left.exists()

@@ -148,7 +148,7 @@ def build_config(
     """
     import tensorflow_datasets as tfds
 
-    from xembody._atomic import locked
+    from xembody._atomic import locked, scratch_directory
     from xembody._threads import worker_threads
     from xembody.rlds.xdemo import XDEMO_VERSION, Xdemo, import_beam
 
@@ -157,7 +157,7 @@ def build_config(
     start = time.perf_counter()
     data_dir.mkdir(parents=True, exist_ok=True)
     tmp_root = data_dir / f"{TMP_PREFIX}{config}-{os.getpid()}-{secrets.token_hex(4)}"
-    try:
+    with scratch_directory(tmp_root):
         builder = Xdemo(
             config=config,
             data_dir=str(tmp_root),
@@ -193,8 +193,6 @@ def build_config(
         with locked(data_dir / f".{DATASET_NAME}-{config}"):
             _repair(final.parent, XDEMO_VERSION)
             swap_in(built, final)
-    finally:
-        shutil.rmtree(tmp_root, ignore_errors=True)
     return ConfigBuildResult(
         config=config,
         version_dir=final,

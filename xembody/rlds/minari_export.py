@@ -228,9 +228,9 @@ def export_minari(
     target = root / name
     if target.exists() and not overwrite:
         raise DatasetError(f"--out: {target} already exists (pass --overwrite to replace it)")
-    staging = root / f".tmp-{os.getpid()}"
-    shutil.rmtree(staging, ignore_errors=True)
-    try:
+    from xembody._atomic import replace_directory, scratch_directory
+
+    with scratch_directory(root / f".tmp-{os.getpid()}") as staging:
         with _datasets_path(staging):
             minari.create_dataset_from_buffers(
                 dataset_id=name,
@@ -249,11 +249,7 @@ def export_minari(
         if card.exists():
             shutil.copy2(card, staging / name / "embodiment.json")
         target.parent.mkdir(parents=True, exist_ok=True)
-        from xembody._atomic import replace_directory
-
         replace_directory(staging / name, target)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     return MinariExportSummary(
         dataset_id=name,
         root=root,

@@ -275,10 +275,6 @@ REPLICAS: tuple[Replica, ...] = (
              "Octo transforms L250-252 (rel2abs_gripper_actions); data_utils.py L363-368"),
         ),
         unknowable=(("action.gripper.polarity", "closed_high", "Octo data_utils.py L365"),),
-        known_false=(
-            "robot_state holds the joints before the pose: the audit takes the position at "
-            "column 0 and the rotation at 3 (reported to audit-infer)"
-        ),
     ),
 )  # fmt: skip
 

@@ -35,10 +35,12 @@ def episode_residuals(
     state_rotation: str | None,
     state_unit: str,
     fk: Sequence[np.ndarray] | None = None,
+    rotation_index: int | None = None,
 ) -> np.ndarray:
     """The residual of ``best`` on each episode (NaN: the episode does not test it).
 
-    ``fk``: per episode, the canonical TCP poses ``(T, 4, 4)`` (used when there is no state).
+    ``fk``: per episode, the canonical TCP poses ``(T, 4, 4)`` (used when there is no state);
+    the state's position starts at ``best.position_index``, its rotation at ``rotation_index``.
     """
     out = np.full(len(episodes), np.nan)
     for i, e in enumerate(episodes):
@@ -56,11 +58,13 @@ def episode_residuals(
         if best.translation_fit is None:
             continue
         if e.state is not None:
-            p = e.state[:, :3]
+            at = best.position_index or 0
+            p = e.state[:, at : at + 3]
             R = None
-            if state_rotation is not None:
+            if state_rotation is not None and rotation_index is not None:
                 size = ROTATION_SIZES[state_rotation]
-                R = decode_rotation(e.state[:, 3 : 3 + size], state_rotation, state_unit)
+                values = e.state[:, rotation_index : rotation_index + size]
+                R = decode_rotation(values, state_rotation, state_unit)
         elif fk is not None:
             p, R = fk[i][:, :3, 3], fk[i][:, :3, :3]
         else:

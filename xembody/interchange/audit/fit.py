@@ -5,7 +5,8 @@ unit, a fixed scale or a statistics normalization; a negative scale is a differe
 and returns the fit with its *relative residual*: the root-mean-square error of the rows, the
 largest :data:`TRIM` fraction left out (a few rows where an angle wraps or a representation is
 singular), over the root-mean-square variation of the target. One refit without the rows whose
-error is far above the rest keeps those rows from pulling the fit.
+error is far above the rest keeps those rows from pulling the fit. Fewer than
+:data:`MIN_FIT_ROWS` rows test nothing (the residual is NaN).
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ import numpy as np
 
 #: Fraction of rows with the largest errors left out of a residual.
 TRIM = 0.02
+#: Fewest rows a fit with free parameters tests anything on: with fewer, a scale and an offset
+#: per dimension fit almost any pair of smooth signals.
+MIN_FIT_ROWS = 10
 #: Returned for a fit that needs a negative scale: worse than anything the decision rule accepts.
 BAD_SIGN = 2.0
 
@@ -98,9 +102,11 @@ def affine_residuals(
     once (one hypothesis per state reading, say); ``scales  # (K,)`` replace the variations."""
     X = np.asarray(stored, np.float64)
     Y = np.asarray(targets, np.float64)
-    K, N, _ = Y.shape
+    K, N, d = Y.shape
+    if N < MIN_FIT_ROWS:  # too few rows to test a fit (episodes too short for the lag)
+        return Fits(np.ones((K, d)), np.zeros((K, d)), np.full(K, np.nan))
     scale = variations(Y) if scales is None else np.asarray(scales, np.float64)
-    untested = ~np.isfinite(scale) | (scale < min_variation) | (N < 2)
+    untested = ~np.isfinite(scale) | (scale < min_variation)
     ones = np.ones((K, N))
 
     def rows(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -143,7 +149,8 @@ def affine_residual(
     """
     scale = variation(target) if scale is None else float(scale)
     d = target.shape[1]
-    if len(target) < 2 or not np.isfinite(scale) or scale < min_variation:
+    rows = MIN_FIT_ROWS if affine else 2
+    if len(target) < rows or not np.isfinite(scale) or scale < min_variation:
         return Fit(np.ones(d), np.zeros(d), float("nan"))
     if not affine:
         alpha = np.ones(d) if alpha0 is None else np.asarray(alpha0, np.float64)
@@ -156,6 +163,7 @@ def affine_residual(
 
 __all__ = [
     "BAD_SIGN",
+    "MIN_FIT_ROWS",
     "TRIM",
     "Fit",
     "Fits",

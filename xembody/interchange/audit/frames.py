@@ -14,7 +14,8 @@ unit. :func:`fit_frames` solves it by least squares:
 
 The residuals are the distances between ``D[t]`` and ``X F[t] Y`` in millimetres and degrees.
 The fit needs the orientation to turn about two different axes; with a single axis of motion the
-rotation about it is left to the data (:attr:`FrameFit.excited` is False).
+rotation about it is left to the data (:attr:`FrameFit.excited` is False); with fewer than
+:data:`~xembody.interchange.audit.fit.MIN_FIT_ROWS` poses it tests nothing.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from xembody.interchange.audit.fit import MIN_FIT_ROWS
 from xembody.interchange.audit.motion import rotation_distance
 from xembody.normalize.rotations import matrix_to_rotvec
 
@@ -101,9 +103,13 @@ def fit_frames(
     p_m = p_data * unit
     spread = float(np.sqrt(np.mean(np.sum((p_m - p_m.mean(axis=0)) ** 2, axis=1))))
     pos_rms = float(np.sqrt(np.mean(pos_err**2)))
+    position_relative = pos_rms / spread if spread > 1e-9 else float("nan")
+    if n < MIN_FIT_ROWS:  # seven position unknowns and two rotations fit almost any few poses
+        relative = position_relative = float("nan")
+        excited = False
     return FrameFit(
         X, Y, unit, pos_rms * 1e3, float(np.degrees(np.sqrt(np.mean(rot_err**2)))), relative,
-        excited, pos_rms / spread if spread > 1e-9 else float("nan"),
+        excited, position_relative,
     )  # fmt: skip
 
 

@@ -13,8 +13,10 @@ The residual of a hypothesis is the share of the fingers' response that goes aga
 change of the rebuilt command is compared with the reference's change over the next
 :data:`FIRST_RESPONSE` steps (:func:`against`). With the right column, mode and polarity the
 fingers always move the commanded way; a wrong mode turns each command change into changes of both
-signs (a spike up and back down, a staircase that only rises), of which half go against. Polarity is judged against a physical
-reference; against a state column only the relative polarity is known.
+signs (a spike up and back down, a staircase that only rises), of which half go against.
+Polarity is judged against a physical reference; against a state column only the relative
+polarity is known. Which state column is the gripper, without a physical reference, is judged
+by :func:`follows`: the gripper's whole motion answers the command.
 """
 
 from __future__ import annotations
@@ -87,17 +89,57 @@ def against(
     return {k: v / total for k, v in out.items()}
 
 
+def follows(
+    commands: Sequence[np.ndarray], reference: Sequence[np.ndarray], *, per_episode: bool = False
+) -> dict[str, float]:
+    """``{polarity: residual}``: the share of the reference's whole motion that the commands do
+    not explain. After each change of the command the reference may move only the commanded way
+    until the next change (a gripper closes or opens, then rests); every step it moves the other
+    way, and every step it moves before the episode's first change, counts against. A column of
+    the state that is not the gripper (a joint, a velocity) moves all the time, whatever the
+    command, so this tells the gripper state among such columns even from a few commands, where
+    :func:`against`, which looks at the first response only, cannot."""
+    out = {"open_high": 0.0, "closed_high": 0.0}
+    total = 0.0
+    for c, r in zip(commands, reference, strict=True):
+        if len(c) < 2:
+            continue
+        change = np.diff(c, prepend=c[0])
+        direction = np.zeros(len(c))
+        steps = np.flatnonzero(change != 0)
+        for k, t in enumerate(steps):
+            stop = steps[k + 1] if k + 1 < len(steps) else len(c)
+            direction[t:stop] = np.sign(change[t])
+        dr = np.diff(r, append=r[-1])  # the motion from step t to t + 1
+        before = float(np.sum(np.abs(dr[direction == 0])))
+        opposite = float(np.sum(np.maximum(-direction * dr, 0.0))) + before
+        same = float(np.sum(np.maximum(direction * dr, 0.0))) + before
+        if per_episode:
+            opposite = same = min(opposite, same)
+        out["open_high"] += opposite
+        out["closed_high"] += same
+        total += float(np.sum(np.abs(dr)))
+    if total <= 0:
+        return {k: float("nan") for k in out}
+    return {k: v / total for k, v in out.items()}
+
+
 def gripper_tests(
-    action_columns: Mapping[int, Sequence[np.ndarray]], reference: Sequence[np.ndarray]
+    action_columns: Mapping[int, Sequence[np.ndarray]],
+    reference: Sequence[np.ndarray],
+    *,
+    whole: bool = False,
 ) -> list[GripperTest]:
     """Every (column, mode) hypothesis of the candidate ``action_columns`` (per episode) against
-    the ``reference`` opening (per episode)."""
+    the ``reference`` opening (per episode): by the first response (:func:`against`), or by the
+    whole motion of the reference (``whole``: :func:`follows`)."""
+    test = follows if whole else against
     out = []
     for column, series in action_columns.items():
         for mode in GRIPPER_MODES:
             commands = [rebuild(v, mode) for v in series]
-            out.append(GripperTest(column, mode, against(commands, reference,
-                                                         per_episode=mode == "toggle")))  # fmt: skip
+            out.append(GripperTest(column, mode, test(commands, reference,
+                                                      per_episode=mode == "toggle")))  # fmt: skip
     return out
 
 
@@ -113,6 +155,7 @@ __all__ = [
     "FIRST_RESPONSE",
     "GripperTest",
     "against",
+    "follows",
     "gripper_tests",
     "named_range",
     "rebuild",

@@ -44,7 +44,9 @@ from xembody.interchange.audit.gripper import (
     gripper_tests,
     named_range,
 )
+from xembody.interchange.audit.layout import search_state
 from xembody.interchange.audit.motion import (
+    PLAIN,
     SEARCH_ROWS,
     Hypothesis,
     Search,
@@ -60,6 +62,7 @@ from xembody.normalize.conventions import (
     Scaling,
     StateConventions,
     Undetermined,
+    is_determined,
 )
 from xembody.normalize.gripper import OPENING_SCALE_M
 from xembody.normalize.rotations import ANGLE_UNITS, Q_REF_XYZW, ROTATION_SIZES
@@ -187,7 +190,78 @@ def _best(hyps: Iterable[Hypothesis]) -> Hypothesis | None:
 
 
 def _kind_name(kind: str) -> str:
-    return {"joint_motion": "joint delta or velocity"}.get(kind, kind)
+    return {
+        "joint_motion": "joint delta or velocity",
+        PLAIN: "the state columns' own change or values",
+    }.get(kind, kind)
+
+
+#: Why an action that a block of state columns explains as plain coordinates tells no kind.
+PLAIN_REASON = (
+    "the action follows state columns {cols} column by column, as it would follow joint "
+    "positions held in the state ({words}), and no test shows those columns are an end-effector "
+    "pose: their rotation columns change as plain coordinates, and there are no joints with a "
+    "robot (--robot) to check them against forward kinematics; if they are joints, name them "
+    "with --joints-key KEY[a:b]"
+)
+
+
+def _plain_competitors(
+    hyps: list[Hypothesis],
+    cands: Sequence[StateCandidate],
+    fk_fits: dict[int, FrameFit],
+    joints: bool,
+) -> list[Hypothesis]:
+    """``hyps`` without the :data:`PLAIN` competitors that are moot: all of them when the
+    dataset names its joints (joint hypotheses then test that reading), and those of a block
+    whose poses forward kinematics confirms."""
+    if joints:
+        return [h for h in hyps if h.kind != PLAIN]
+    posed = {
+        int(cands[s].index or 3) - 3
+        for s, fit in fk_fits.items()
+        if math.isfinite(fit.relative) and fit.relative <= MEDIUM_RESIDUAL
+    }
+    return [h for h in hyps if h.kind != PLAIN or h.position_index not in posed]
+
+
+def _kind(hyps: list[Hypothesis]) -> Finding:
+    """The ``action.kind`` finding; the state's columns as plain coordinates (:data:`PLAIN`)
+    compete, and when they win the kind is undetermined (they may be joints or a pose)."""
+    f = decide("action.kind", _profile(hyps, lambda h: h.kind), name=_kind_name,
+               unexcited="neither the end-effector state nor the joints move")  # fmt: skip
+    best = _best([h for h in hyps if h.kind == PLAIN])
+    if best is None or not best.residual <= MEDIUM_RESIDUAL:
+        return f
+    won = f.value == PLAIN
+    tied = not f.determined and f.runner_up == _kind_name(PLAIN)
+    if not (won or tied):
+        return f
+    p = int(best.position_index or 0)
+    words = "their per-step change" if best.frame == "delta" else "their values"
+    reason = PLAIN_REASON.format(cols=f"{p}-{p + 5}", words=f"{words}, lag {best.lag}")
+    evidence = f"residual {fmt(best.residual)} ({_kind_name(PLAIN)})"
+    ee = _best([h for h in hyps if h.kind in ("ee_delta", "ee_absolute")])
+    if ee is not None:
+        evidence += f", {fmt(ee.residual)} ({ee.kind})"
+    return undetermined("action.kind", reason, f"{evidence}: {reason}")
+
+
+def _plain_competes(kind: Finding, hyps: list[Hypothesis]) -> str | None:
+    """Why the state's layout is undetermined when the kind is for want of a pose test: the
+    :data:`PLAIN` reading won, or fits about as well as the best end-effector one."""
+    if kind.determined:
+        return None
+    plain = _best([h for h in hyps if h.kind == PLAIN])
+    ee = _best([h for h in hyps if h.kind in ("ee_delta", "ee_absolute")])
+    if plain is None or ee is None or not plain.residual <= MEDIUM_RESIDUAL:
+        return None
+    if plain.residual > MEDIUM_RATIO * max(ee.residual, RESIDUAL_FLOOR):
+        return None
+    return (
+        "the state's columns may be joint positions rather than an end-effector pose "
+        "(see action.kind)"
+    )
 
 
 # --- scalings ------------------------------------------------------------------------------------
@@ -278,20 +352,19 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     hz = rate.value if rate.determined else None
     sample = _sample(data)
     S = sample.state.shape[1] if sample.state is not None else 0
-    positions = rot_block = None
-    if sample.state is not None and S >= 3:
-        positions = sample.state[:, :3]
-        rot_block = sample.state[:, 3:] if S > 3 else None
-    cands: list[StateCandidate]
+    cands: list[StateCandidate] = []
+    screen: dict[int, float] = {}
+    ee_hyps: list[Hypothesis] = []
+    fk_search = None
     if sample.state is not None:
-        cands = state_candidates(rot_block)
+        found = search_state(sample.timeline, sample.action, sample.state, sample.fk)
+        cands, ee_hyps, screen = found.candidates, found.hypotheses, found.screen
     elif sample.fk is not None:
-        positions = sample.fk[:, :3, 3]
         cands = state_candidates(None, forward=sample.fk[:, :3, :3])
-    else:
-        cands = []
-    search = Search(sample.timeline, sample.action, positions, cands, _arm_joints(sample, data))
-    hyps = search.end_effector() + search.joint()
+        fk_search = Search(sample.timeline, sample.action, sample.fk[:, :3, 3], cands, None)
+        ee_hyps = fk_search.end_effector()
+    joint_hyps = Search(sample.timeline, sample.action, None, [], _arm_joints(sample, data)).joint()
+    hyps = ee_hyps + joint_hyps
     summary: dict[str, Any] = {
         "hypotheses": len(hyps),
         "search_episodes": len(sample.episodes),
@@ -302,19 +375,26 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     tracking = False
     if exact is None or exact.residual > MEDIUM_RESIDUAL:
         # nothing explains the motion step by step: commands reached with a delay?
-        tracked = search.tracking()
+        tracked_cands = cands
+        if sample.state is not None:
+            found = search_state(sample.timeline, sample.action, sample.state, sample.fk,
+                                 tracking=True)  # fmt: skip
+            tracked, tracked_cands = found.hypotheses, found.candidates
+        else:
+            tracked = fk_search.tracking() if fk_search is not None else []
         best_tracked = _best(tracked)
         if best_tracked is not None and best_tracked.residual <= MEDIUM_RESIDUAL:
-            hyps = tracked + [h for h in hyps if h.kind.startswith("joint")]
+            hyps = tracked + joint_hyps
+            cands = tracked_cands
             tracking = True
     summary["tracking"] = tracking
+    fk_fits = _fk_fits(sample, cands) if sample.fk is not None and sample.state is not None else {}
+    hyps = _plain_competitors(hyps, cands, fk_fits, bool(joint_hyps))
     first = len(out.items)
-    kind_f = out.add(
-        decide("action.kind", _profile(hyps, lambda h: h.kind), name=_kind_name,
-               unexcited="neither the end-effector state nor the joints move")
-    )  # fmt: skip
+    kind_f = out.add(_kind(hyps))
     kind = kind_f.value if kind_f.determined else None
-    pool = [h for h in hyps if kind is None or h.kind == kind]
+    plain = _plain_competes(kind_f, hyps)
+    pool = [h for h in hyps if (kind is None or h.kind == kind) and h.kind != PLAIN]
     best = _best(pool)
     if kind == "joint_motion" and best is not None and best.joints_fit is not None:
         kind_f = out.items[-1] = _joint_motion_kind(kind_f, best, hz)
@@ -336,19 +416,29 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
             pool = [h for h in pool if h.frame == frame_f.value]
             best = _best(pool)
 
-    # state position unit and frames (FK), state rotation
-    fk_fits = _fk_fits(sample, cands) if sample.fk is not None and sample.state is not None else {}
+    # the state's layout, position unit and frames (FK), rotation
+    motion = ee and not tracking
+    joint_kind = kind is not None and not ee
+    position_f = _state_layout(out, pool, cands, fk_fits, screen, motion, not joint_kind, data, S,
+                               plain)  # fmt: skip
+    position = position_f.value if position_f is not None and position_f.determined else None
+    if position is not None:
+        pool = [h for h in pool if h.position_index in (None, position)]
+        best = _best(pool)
+        at = position + 3
+        fk_fits = {k: v for k, v in fk_fits.items() if cands[k].index == at}
     state_rot_f, state_unit_f, state_pool, rot_size = _state_rotation(
-        out, pool, cands, fk_fits, ee and not tracking, data
+        out, pool, cands, fk_fits, motion, data, position_f
     )
     if state_pool is not None:
         pool = state_pool
         best = _best(pool)
-    chosen_state = _chosen_state(cands, state_rot_f, state_unit_f)
+    rotation_at = _rotation_index(out, position_f, state_rot_f, rot_size, S) if S else None
+    chosen_state = _chosen_state(cands, state_rot_f, state_unit_f, rotation_at)
     chosen_fit = fk_fits.get(chosen_state) if chosen_state is not None else None
-    pos_unit_f = out.add(_position_unit(sample, chosen_fit, data, bool(fk_fits)))
+    pos_unit_f = out.add(_position_unit(sample, chosen_fit, data, bool(fk_fits), position))
     frames_f = _frames_findings(out, chosen_fit, sample, data, bool(fk_fits))
-    quat_f = out.add(_quat_sign(sample, state_rot_f))
+    quat_f = out.add(_quat_sign(sample, state_rot_f, rotation_at))
 
     # action encodings
     trans = rot = rot_scale = None
@@ -365,7 +455,11 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
         rot_scale = out.add(_rotation_scale(pool, rot, best, sample))
     # gripper
     used_action = _used_action_columns(best, kind, sample)
-    used_state = set(range(min(S, 3 + rot_size))) if rot_size is not None else None
+    used_state = None
+    if position is not None and (rot_size == 0 or (rotation_at is not None and rot_size)):
+        used_state = set(range(position, position + 3))
+        if rotation_at is not None and rot_size:
+            used_state |= set(range(rotation_at, rotation_at + rot_size))
     grip = _gripper(out, sample, used_action, used_state, data)
 
     if tracking:
@@ -373,10 +467,10 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
         out.add(undetermined("consistency", "the commands are reached with a delay (see "
                              "action.kind); episodes are not re-scored"))  # fmt: skip
     else:
-        out.add(_consistency(data, best, state_rot_f, state_unit_f))
+        out.add(_consistency(data, best, state_rot_f, state_unit_f, rotation_at))
     conventions = _conventions(
         data, sample, rate, kind_f, lag_f, frame_f, best, trans, rot, rot_scale, state_rot_f,
-        state_unit_f, pos_unit_f, quat_f, frames_f, grip,
+        state_unit_f, pos_unit_f, quat_f, frames_f, grip, position_f, rotation_at,
     )  # fmt: skip
     summary["seconds"] = time.perf_counter() - started
     return out.items, conventions, summary
@@ -408,7 +502,11 @@ def _cap_tracking(out: _Findings, first: int) -> None:
 
 
 def _consistency(
-    data: AuditData, best: Hypothesis | None, rot: Finding | None, unit: Finding | None
+    data: AuditData,
+    best: Hypothesis | None,
+    rot: Finding | None,
+    unit: Finding | None,
+    rotation_at: int | None,
 ) -> Finding:
     """The winner re-scored on every episode (:mod:`~xembody.interchange.audit.consistency`)."""
     from xembody.interchange.audit.consistency import consistency, episode_residuals
@@ -423,7 +521,8 @@ def _consistency(
 
         robot = data.robot
         fk = [tcp_poses(robot, e.joints[:, : robot.dof]) for e in data.episodes]  # type: ignore[index]
-    return consistency(data.episodes, episode_residuals(data.episodes, best, rep, angle, fk))
+    residuals = episode_residuals(data.episodes, best, rep, angle, fk, rotation_at)
+    return consistency(data.episodes, residuals)
 
 
 def _arm_joints(sample: _Sample, data: AuditData) -> np.ndarray | None:
@@ -466,6 +565,77 @@ def _frame_tie(sample: _Sample, cands: Sequence[StateCandidate], best: Hypothesi
     return "base and tool frame predict the same motion"
 
 
+def _state_profile(
+    pool: list[Hypothesis], fk_fits: dict[int, FrameFit], motion: bool
+) -> dict[int, float]:
+    """``{state reading: residual}``: the best motion hypothesis of each reading (``motion``:
+    the pool's end-effector hypotheses test it), the larger with its forward kinematics fit."""
+    profile: dict[int, float] = {}
+    if motion:
+        for h in pool:
+            if h.state is not None and math.isfinite(h.residual):
+                profile[h.state] = min(profile.get(h.state, math.inf), h.residual)
+    for s, fit in fk_fits.items():
+        r = fit.relative
+        if math.isfinite(r):
+            profile[s] = max(profile[s], r) if s in profile else r
+    return profile
+
+
+def _block_words(p: int) -> str:
+    return f"columns {p}-{p + 2}"
+
+
+def _state_layout(
+    out: _Findings,
+    pool: list[Hypothesis],
+    cands: Sequence[StateCandidate],
+    fk_fits: dict[int, FrameFit],
+    screen: dict[int, float],
+    motion: bool,
+    ee: bool,
+    data: AuditData,
+    S: int,
+    plain: str | None = None,
+) -> Finding | None:
+    """The ``state.position_index`` finding (:mod:`~xembody.interchange.audit.layout`): each
+    position block is scored by its best reading's residual (motion and forward kinematics, as
+    the state's rotation is), or, without a reading, by its translation and forward kinematics
+    screen alone (a lower bound, so such a block can only look closer to the winner). ``plain``:
+    why the state's columns may be no pose at all (:func:`_plain_competes`)."""
+    if not data.has_state:
+        return None
+    if S < 3:
+        return out.add(undetermined("state.position_index", "the state has fewer than 3 columns"))
+    if plain is not None:
+        return out.add(undetermined("state.position_index", plain))
+    profile: dict[int, float] = {}
+    for s, r in _state_profile(pool, fk_fits, motion).items():
+        p = int(cands[s].index or 3) - 3
+        profile[p] = min(profile.get(p, math.inf), r)
+    bounds: dict[int, list[float]] = {}
+    if ee:
+        for h in pool:
+            at = h.position_index
+            if at is not None and at not in profile and math.isfinite(h.r_translation):
+                parts = bounds.setdefault(at, [math.inf])
+                parts[0] = min(parts[0], h.residual if math.isfinite(h.residual) else math.inf)
+    for at, r in screen.items():
+        if at not in profile and math.isfinite(r):
+            bounds.setdefault(at, [math.inf] if ee else []).append(r)
+    for at, parts in bounds.items():
+        finite = [r for r in parts if math.isfinite(r)]
+        if finite and len(finite) == len(parts):
+            profile[at] = max(finite)
+    unexcited = (
+        "the actions are joint commands and there are no joints with a robot (--robot) to test "
+        "the state against"
+        if not ee
+        else "no block of state columns moves"
+    )
+    return out.add(decide("state.position_index", profile, name=_block_words, unexcited=unexcited))
+
+
 def _state_rotation(
     out: _Findings,
     pool: list[Hypothesis],
@@ -473,30 +643,34 @@ def _state_rotation(
     fk_fits: dict[int, FrameFit],
     ee: bool,
     data: AuditData,
+    position: Finding | None,
 ) -> tuple[Finding | None, Finding | None, list[Hypothesis] | None, int | None]:
-    """The state's rotation and unit findings, the pool narrowed to the chosen reading, and the
-    number of rotation columns (None: the readings that fit differ in size)."""
+    """The state's rotation and unit findings (readings of the columns after the decided
+    ``position`` block), the pool narrowed to the chosen reading, and the number of rotation
+    columns (0: none; None: the readings that fit differ in size)."""
     if not data.has_state:
         return None, None, None, 0
-    if not cands:
-        f = out.add(
-            undetermined("state.rotation", "the state has no rotation columns (3 or fewer)")
+    if position is None or not position.determined:
+        why = (
+            "the state's position block is undetermined, so which columns hold its rotation is too"
         )
+        f = out.add(undetermined("state.rotation", why))
+        if any(c.unit == "deg" for c in cands):
+            out.add(undetermined("state.rotation_unit", why))
+        return f, None, None, None
+    at = int(position.value) + 3
+    mine = {s for s, c in enumerate(cands) if c.index == at}
+    if not mine:
+        f = out.add(undetermined(
+            "state.rotation", f"no rotation columns after the position ({_block_words(at - 3)})"
+        ))  # fmt: skip
         return f, None, None, 0
-    profile_by: dict[int, float] = {}
-    if ee:
-        for h in pool:
-            if h.state is not None and math.isfinite(h.residual):
-                profile_by[h.state] = min(profile_by.get(h.state, math.inf), h.residual)
-    for s, fit in fk_fits.items():
-        r = fit.relative
-        if math.isfinite(r):
-            profile_by[s] = max(profile_by.get(s, 0.0), r) if s in profile_by or not ee else r
+    profile_by = {s: r for s, r in _state_profile(pool, fk_fits, ee).items() if s in mine}
     if not profile_by:
         why = ("the actions are joint commands and there are no joints with a robot (--robot) to "
                "test the state against") if not ee else "the orientation never changes"  # fmt: skip
         f = out.add(undetermined("state.rotation", why))
-        sizes = {ROTATION_SIZES[c.rotation] for c in cands}
+        sizes = {ROTATION_SIZES[cands[s].rotation] for s in mine}
         return f, None, None, sizes.pop() if len(sizes) == 1 else None
     rep_profile: dict[str, float] = {}
     for s, r in profile_by.items():
@@ -506,7 +680,7 @@ def _state_rotation(
     f = out.add(decide("state.rotation", rep_profile, tie=tie))
     unit_f = None
     new_pool = None
-    if not f.determined and any(c.unit == "deg" for c in cands):
+    if not f.determined and any(cands[s].unit == "deg" for s in mine):
         unit_f = out.add(
             undetermined("state.rotation_unit", "the state's rotation is undetermined")
         )
@@ -514,7 +688,7 @@ def _state_rotation(
         units = {cands[s].unit: r for s, r in profile_by.items() if cands[s].rotation == f.value}
         if str(f.value).startswith("euler_") or f.value == "rotvec":
             unit_f = out.add(decide("state.rotation_unit", units))
-        chosen = _chosen_state(cands, f, unit_f)
+        chosen = _chosen_state(cands, f, unit_f, at)
         if chosen is not None:
             new_pool = [h for h in pool if h.state in (None, chosen)]
         return f, unit_f, new_pool, ROTATION_SIZES[str(f.value)]
@@ -522,6 +696,42 @@ def _state_rotation(
     close = {ROTATION_SIZES[cands[s].rotation] for s, r in profile_by.items()
              if r <= MEDIUM_RATIO * max(best_r, RESIDUAL_FLOOR)}  # fmt: skip
     return f, unit_f, new_pool, close.pop() if len(close) == 1 else None
+
+
+def _rotation_index(
+    out: _Findings, position: Finding | None, rotation: Finding | None, size: int | None, S: int
+) -> int | None:
+    """The ``state.rotation_index`` finding: the column after the position block, when a
+    reading of the columns there explains the data (its representation may still be open)."""
+    if position is None:
+        return None
+    if not position.determined:
+        out.add(undetermined("state.rotation_index", "the state's position block is undetermined"))
+        return None
+    at = int(position.value) + 3
+    if size == 0 or rotation is None:
+        out.add(stated("state.rotation_index", None, "none",
+                       f"no rotation columns after the position ({_block_words(at - 3)})",
+                       position.confidence))  # fmt: skip
+        return None
+    fits = rotation.determined or (
+        rotation.winner_residual is not None and rotation.winner_residual <= MEDIUM_RESIDUAL
+    )
+    if not fits:
+        out.add(undetermined("state.rotation_index",
+                             f"no reading of the columns after the position block fits "
+                             f"({rotation.value.reason})"))  # fmt: skip
+        return None
+    confidence = _weaker(position.confidence, rotation.confidence if rotation.determined else
+                         "medium")  # fmt: skip
+    out.add(stated("state.rotation_index", at, f"column {at}",
+                   "the rotation follows the position block", confidence))  # fmt: skip
+    return at
+
+
+def _weaker(a: str, b: str) -> str:
+    order = ("high", "medium", "low")
+    return a if order.index(a) >= order.index(b) else b
 
 
 def _axis_tie(cands: Sequence[StateCandidate], profile_by: dict[int, float]) -> str | None:
@@ -533,10 +743,16 @@ def _axis_tie(cands: Sequence[StateCandidate], profile_by: dict[int, float]) -> 
     v = matrix_to_rotvec(rel)
     if np.max(np.linalg.norm(v, axis=1)) < 1e-6:
         return "the orientation never changes, so every representation reads it alike"
-    sv = np.linalg.svd(v, compute_uv=False)
+    sv = _spread(v)
     if sv[1] < 1e-2 * sv[0]:
         return "the rotations never leave one axis, where these representations agree"
     return None
+
+
+def _spread(v: np.ndarray) -> np.ndarray:
+    """The three singular values of rotation vectors ``v  # (N, 3)`` (zeros past ``N``)."""
+    sv = np.linalg.svd(v, compute_uv=False) if len(v) else np.zeros(0)
+    return np.pad(sv, (0, 3 - len(sv)))
 
 
 def _cyclic_tie(profile: dict[Any, float]) -> str | None:
@@ -562,13 +778,16 @@ def _cyclic_tie(profile: dict[Any, float]) -> str | None:
 
 
 def _chosen_state(
-    cands: Sequence[StateCandidate], rot: Finding | None, unit: Finding | None
+    cands: Sequence[StateCandidate], rot: Finding | None, unit: Finding | None, at: int | None
 ) -> int | None:
-    if rot is None or not rot.determined:
+    """The reading of the decided representation (and unit) at state column ``at``."""
+    if rot is None or not rot.determined or at is None:
         return None
     for s, c in enumerate(cands):
-        if c.rotation == rot.value and (
-            unit is None or not unit.determined or c.unit == unit.value
+        if (
+            c.index == at
+            and c.rotation == rot.value
+            and (unit is None or not unit.determined or c.unit == unit.value)
         ):
             return s
     return None
@@ -577,14 +796,19 @@ def _chosen_state(
 def _fk_fits(sample: _Sample, cands: Sequence[StateCandidate]) -> dict[int, FrameFit]:
     assert sample.fk is not None and sample.state is not None
     start = _episode_start(sample.timeline)
-    return {s: fit_frames(c.R, sample.state[:, :3], sample.fk, start) for s, c in enumerate(cands)}
+    return {
+        s: fit_frames(c.R, sample.state[:, int(c.index or 3) - 3 :][:, :3], sample.fk, start)
+        for s, c in enumerate(cands)
+    }
 
 
 def _position_unit(
-    sample: _Sample, fit: FrameFit | None, data: AuditData, fk: bool = False
+    sample: _Sample, fit: FrameFit | None, data: AuditData, fk: bool, position: int | None
 ) -> Finding:
     if not data.has_state or sample.state is None or sample.state.shape[1] < 3:
         return undetermined("state.position_unit", "no end-effector state")
+    if position is None:
+        return undetermined("state.position_unit", "the state's position block is undetermined")
     if fk and fit is None:
         return undetermined(
             "state.position_unit",
@@ -598,7 +822,7 @@ def _position_unit(
         return undetermined(
             "state.position_unit", f"forward kinematics gives 1 data unit = {fit.unit:.6g} m"
         )
-    radius = float(np.median(np.linalg.norm(sample.state[:, :3], axis=1)))
+    radius = float(np.median(np.linalg.norm(sample.state[:, position : position + 3], axis=1)))
     ranges = {"m": (0.1, 2.0), "cm": (10.0, 200.0), "mm": (100.0, 2000.0)}
     fits = [u for u, (lo, hi) in ranges.items() if lo <= radius <= hi]
     if len(fits) == 1:
@@ -667,11 +891,11 @@ def _pose_words(t: Transform) -> str:
     return f"({xyz}) mm, rotated {angle:.1f} deg"
 
 
-def _quat_sign(sample: _Sample, rot: Finding | None) -> Finding:
-    if rot is None or not rot.determined or not str(rot.value).startswith("quat_"):
+def _quat_sign(sample: _Sample, rot: Finding | None, at: int | None) -> Finding:
+    if rot is None or not rot.determined or not str(rot.value).startswith("quat_") or at is None:
         return undetermined("state.quat_sign", "the state's rotation is not a quaternion")
     assert sample.state is not None
-    q = sample.state[:, 3:7]
+    q = sample.state[:, at : at + 4]
     if rot.value == "quat_wxyz":
         q = np.roll(q, -1, axis=1)
     holds = {
@@ -747,7 +971,11 @@ def _translation(
 
 def _translation_target(h: Hypothesis, sample: _Sample) -> tuple[np.ndarray, np.ndarray]:
     assert sample.state is not None or sample.fk is not None
-    p = sample.state[:, :3] if sample.state is not None else sample.fk[:, :3, 3]  # type: ignore[index]
+    if sample.state is not None:
+        at = int(h.position_index or 0)
+        p = sample.state[:, at : at + 3]
+    else:
+        p = sample.fk[:, :3, 3]  # type: ignore[index]
     if h.kind == "ee_absolute":
         rows, poses = sample.timeline.absolute(h.lag)
         return rows, p[poses]
@@ -781,8 +1009,7 @@ def _delta_axis_tie(R: np.ndarray, sample: _Sample, h: Hypothesis) -> str | None
     from xembody.normalize.rotations import matrix_to_rotvec
 
     a, b = sample.timeline.transitions
-    v = matrix_to_rotvec(R[b] @ np.swapaxes(R[a], -1, -2))
-    sv = np.linalg.svd(v, compute_uv=False)
+    sv = _spread(matrix_to_rotvec(R[b] @ np.swapaxes(R[a], -1, -2)))
     if sv[0] < 1e-6:
         return "the rotation never moves"
     if sv[1] < 1e-2 * sv[0]:
@@ -820,7 +1047,9 @@ def _rotation_scale(
 
 
 def _used_action_columns(best: Hypothesis | None, kind: str | None, sample: _Sample) -> set[int]:
-    if best is None:
+    """The action columns the decided motion explains (none while the kind is undetermined:
+    every column is then a gripper candidate, judged by the fingers)."""
+    if best is None or kind is None:
         return set()
     used: set[int] = set()
     if best.translation_index is not None and kind in ("ee_delta", "ee_absolute"):
@@ -853,7 +1082,7 @@ def _gripper(
     free = [c for c in range(A.shape[1]) if c not in used_action and np.ptp(A[:, c]) > 0]
     S = sample.state.shape[1] if sample.state is not None else 0
     if used_state is None:
-        why = "the state's rotation is undetermined, so which columns follow it is too"
+        why = "the state's layout is undetermined, so which columns are neither position nor rotation is too"
         for name in ("index", "range", "polarity"):
             out.add(undetermined(f"state.gripper.{name}", why))
         used_state = set(range(S))
@@ -883,11 +1112,9 @@ def _gripper(
                 state_enc = GripperEncoding(c, (lo, hi), sense)
                 state_ref = v
         else:
-            if len(state_free) == 1:
-                c = state_free[0]
-                out.add(stated("state.gripper.index", c, f"column {c}",
-                               "the one state column that is not position or rotation",
-                               "medium"))  # fmt: skip
+            col_f = out.add(_state_gripper_by_command(sample, state_free, free))
+            if col_f.determined:
+                c = int(col_f.value)
                 why = ("no gripper joints of a registered robot to tell open from closed, or "
                        "the gripper's scale")  # fmt: skip
                 out.add(undetermined("state.gripper.range", why))
@@ -895,17 +1122,19 @@ def _gripper(
                 state_enc = GripperEncoding(c, Undetermined(why), Undetermined(why))
                 state_ref = sample.state[:, c]
             else:
-                out.add(undetermined(
-                    "state.gripper.index",
-                    f"state columns {state_free} are neither position nor rotation, and no "
-                    "gripper joints tell which is the gripper",
-                ))  # fmt: skip
-                state_enc = GripperEncoding(Undetermined("several candidate columns"))
+                state_enc = _undetermined_gripper(col_f.value.reason)
     elif data.has_state and state_undetermined:
-        state_enc = GripperEncoding(Undetermined("the state's rotation is undetermined"))
+        state_enc = _undetermined_gripper("the state's layout is undetermined")
     elif data.has_state:
-        out.add(stated("state.gripper.index", None, "none",
-                       "every state column is position or rotation (or constant)", "medium"))  # fmt: skip
+        constant = [c for c in range(S) if c not in used_state]
+        if constant:
+            why = (f"state column(s) {constant} never change: a gripper that never moves cannot "
+                   "be told from a constant column")  # fmt: skip
+            out.add(undetermined("state.gripper.index", why))
+            state_enc = _undetermined_gripper(why)
+        else:
+            out.add(stated("state.gripper.index", None, "none",
+                           "every state column is position or rotation", "medium"))  # fmt: skip
 
     # the action's gripper column
     reference = physical if physical is not None and np.ptp(physical) > 1e-4 else state_ref
@@ -917,16 +1146,27 @@ def _gripper(
         if state_enc.polarity == "closed_high":
             reference = -state_ref
     if not free:
+        constant = [c for c in range(A.shape[1]) if c not in used_action]
+        if constant:
+            why = (f"action column(s) {constant} never change: a gripper command that never "
+                   "changes cannot be told from a constant column")  # fmt: skip
+            index: Any = Undetermined(why)
+            out.add(undetermined("action.gripper.index", why))
+            for name in ("mode", "polarity", "range"):
+                out.add(undetermined(f"action.gripper.{name}", why))
+            return _Grip(state_enc, GripperEncoding(index, Undetermined(why), Undetermined(why),
+                                                    Undetermined(why)))  # fmt: skip
         out.add(stated("action.gripper.index", None, "none",
-                       "every action column is claimed by the motion (or constant)", "medium"))  # fmt: skip
+                       "every action column is claimed by the motion", "medium"))  # fmt: skip
         return _Grip(state_enc, GripperEncoding(None))
     if reference is None:
         why = "no gripper state or gripper joints to test the action's gripper against"
-        index: Any = Undetermined(why)
-        if len(free) == 1:
+        index = Undetermined(why)
+        if len(free) == 1 and used_action:
             index = free[0]
             out.add(stated("action.gripper.index", index, f"column {index}",
-                           "the one action column the motion does not explain", "medium"))  # fmt: skip
+                           "the one action column the motion does not explain (not tested: no "
+                           "gripper state)", "low"))  # fmt: skip
         else:
             out.add(undetermined("action.gripper.index", why))
         for name in ("mode", "polarity", "range"):
@@ -935,13 +1175,7 @@ def _gripper(
                                                 Undetermined(why)))  # fmt: skip
     ref = _split(reference, tl)
     columns = {c: _split(A[:, c], tl) for c in free}
-    tests = gripper_tests(columns, ref)
-    for t in list(tests):
-        v = A[:, t.column]
-        sparse = np.mean(np.abs(v) > 1e-6 * np.max(np.abs(v))) <= SPARSE_FRACTION
-        mixed = np.min(v) < 0 < np.max(v)
-        if (t.mode != "absolute" and not sparse) or (t.mode == "toggle" and mixed):
-            tests.remove(t)
+    tests = _usable(gripper_tests(columns, ref), A)
     if not any(np.isfinite(t.residual()) for t in tests):
         why = "the gripper never opens or closes"
         out.add(undetermined("action.gripper.index", why))
@@ -1002,6 +1236,51 @@ def _gripper(
     )
 
 
+def _state_gripper_by_command(sample: _Sample, candidates: list[int], free: list[int]) -> Finding:
+    """The ``state.gripper.index`` finding without a physical reference: among the state
+    ``candidates`` (neither position nor rotation), the column whose whole motion answers a
+    gripper command in one of the action columns ``free``
+    (:func:`~xembody.interchange.audit.gripper.follows`, either polarity)."""
+    assert sample.state is not None
+    tl = sample.timeline
+    if not free:
+        return undetermined(
+            "state.gripper.index",
+            f"state columns {candidates} are neither position nor rotation, and no action column "
+            "is left to command a gripper they could answer",
+        )
+    columns = {a: _split(sample.action[:, a], tl) for a in free}
+    profile = {}
+    for c in candidates:
+        reference = _split(sample.state[:, c], tl)
+        tests = _usable(gripper_tests(columns, reference, whole=True), sample.action)
+        finite = [t.residual() for t in tests if np.isfinite(t.residual())]
+        profile[c] = min(finite) if finite else float("nan")
+    f = decide("state.gripper.index", profile, name=lambda c: f"column {c}",
+               unexcited=f"no state column among {candidates} answers a change of an action "
+                         "column (the gripper never opens or closes)")  # fmt: skip
+    if not f.determined:
+        return f
+    return replace(f, evidence=f"the column whose motion answers the gripper command, {f.evidence}")
+
+
+def _usable(tests: list[GripperTest], A: np.ndarray) -> list[GripperTest]:
+    """The tests whose mode the column's values allow: a delta or toggle column is zero but on
+    a few steps (:data:`SPARSE_FRACTION`), a toggle never negative and positive both."""
+    out = []
+    for t in tests:
+        v = A[:, t.column]
+        sparse = np.mean(np.abs(v) > 1e-6 * np.max(np.abs(v))) <= SPARSE_FRACTION
+        mixed = np.min(v) < 0 < np.max(v)
+        if not ((t.mode != "absolute" and not sparse) or (t.mode == "toggle" and mixed)):
+            out.append(t)
+    return out
+
+
+def _undetermined_gripper(why: str) -> GripperEncoding:
+    return GripperEncoding(Undetermined(why), Undetermined(why), Undetermined(why))
+
+
 def _state_col(enc: GripperEncoding) -> str:
     return str(enc.index)
 
@@ -1054,20 +1333,31 @@ def _conventions(
     frame_f: Finding | None, best: Hypothesis | None, trans: Finding | None, rot: Finding | None,
     rot_scale: Finding | None, state_rot: Finding | None, state_unit: Finding | None,
     pos_unit: Finding, quat: Finding, frames: tuple[Finding, Finding], grip: _Grip,
+    position: Finding | None, rotation_at: int | None,
 ) -> Conventions:  # fmt: skip
     S = sample.state.shape[1] if sample.state is not None else 0
     A = sample.action.shape[1]
     if S >= 3:
         rep = _value(state_rot, "quat_xyzw", "no rotation")
         is_quat = str(rep).startswith("quat_")
+        where = _value(position, 0, "no position block")
+        no_rotation = Undetermined(
+            "no rotation columns after the position"
+            if isinstance(rep, Undetermined) and rotation_at is None
+            else "the state's rotation is undetermined"
+        )
         state = StateConventions(
             size=S,
-            position_index=0,
+            position_index=where,
             position_unit=pos_unit.value,
-            rotation_index=3,
-            rotation=rep if S > 3 else Undetermined("the state has no rotation columns"),
-            rotation_unit=_value(state_unit, "rad"),
-            quat_sign=quat.value if is_quat else "hemisphere",
+            rotation_index=rotation_at if rotation_at is not None else no_rotation,
+            rotation=rep,
+            rotation_unit=_value(state_unit, "rad")
+            if is_determined(rep)
+            else _value(state_unit, no_rotation),
+            quat_sign=quat.value
+            if is_quat
+            else ("hemisphere" if is_determined(rep) else no_rotation),
             gripper=grip.state,
             base=frames[0].value,
             tcp=frames[1].value,

@@ -16,10 +16,11 @@ representation whose encoding is smooth near the identity (rotation vectors, Tai
 are also fitted per dimension, which finds degrees, fixed scales and normalizations.
 
 The search runs on a sample of the episodes (:data:`SEARCH_ROWS` rows); combinations whose
-translation residual is :data:`PRUNE_RATIO` times the best one's are not given a rotation test
-(their translation residual stands for their residual: a lower bound, so a pruned value can only
-look closer to the winner than it is), nor are those whose translation residual alone is above
-:data:`HOPELESS`.
+translation residual is :data:`PRUNE_RATIO` times the best residual are not given a rotation
+test (their translation residual stands for their residual: a lower bound, so a pruned value can
+only look closer to the winner than it is), nor are those whose translation residual alone is
+above :data:`HOPELESS`. The best residual is first the best translation's, then, when the best
+tested residual with its rotation is larger, that one's (:meth:`Search.end_effector`).
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ from xembody.normalize.rotations import (
 )
 
 LAGS: tuple[int, ...] = (0, 1, 2, 3)
+#: The kind of :meth:`Search.translations`' competitors that read the state's columns as plain
+#: coordinates (joint positions inside the state), not as a pose.
+PLAIN = "state_columns"
 #: Representations whose small-rotation encoding is smooth (fitted per dimension for deltas).
 AFFINE_ROTATIONS: tuple[str, ...] = (
     "rotvec",
@@ -117,11 +121,13 @@ class Timeline:
 @dataclass(frozen=True, eq=False)
 class StateCandidate:
     """One reading of the state's rotation columns: ``rotation`` (a representation, or ``fk``),
-    its ``unit`` and the rotations ``R  # (P, 3, 3)`` it gives."""
+    its ``unit``, the rotations ``R  # (P, 3, 3)`` it gives and ``index``, the state column the
+    rotation starts at (None for ``fk``)."""
 
     rotation: str
     unit: str
     R: np.ndarray
+    index: int | None = 3
 
     @property
     def label(self) -> str:
@@ -137,6 +143,8 @@ class Hypothesis:
     lag: int
     frame: str | None = None
     state: int | None = None
+    #: the state column the position block starts at (None: no state, or a joint kind)
+    position_index: int | None = None
     translation_index: int | None = None
     rotation_index: int | None = None
     rotation: str | None = None
@@ -161,9 +169,10 @@ class Hypothesis:
 
 
 def state_candidates(
-    rotation_values: np.ndarray | None, forward: np.ndarray | None = None
+    rotation_values: np.ndarray | None, forward: np.ndarray | None = None, index: int = 3
 ) -> list[StateCandidate]:
-    """Every reading of the state's rotation block ``(P, n)`` that its values allow.
+    """Every reading of the state's rotation block ``(P, n)`` (its first columns, the state's
+    columns from ``index``) that its values allow.
 
     A block of 4 is read as quaternions only when every row has unit norm, 6 as a 6-D rotation
     only when its two rows are unit and orthogonal, 9 as a matrix only when orthonormal; 3 values
@@ -171,7 +180,7 @@ def state_candidates(
     degrees. ``forward``: rotations from forward kinematics, the only candidate when given.
     """
     if forward is not None:
-        return [StateCandidate("fk", "rad", forward)]
+        return [StateCandidate("fk", "rad", forward, None)]
     if rotation_values is None:
         return []
     v = np.asarray(rotation_values, np.float64)
@@ -182,7 +191,7 @@ def state_candidates(
             if unit == "rad" and np.max(np.abs(v[:, : ROTATION_SIZES[rep]])) > 4 * np.pi:
                 continue
             R = decode_rotation(v[:, : ROTATION_SIZES[rep]], rep, unit)
-            out.append(StateCandidate(rep, unit, R))
+            out.append(StateCandidate(rep, unit, R, index))
     return out
 
 
@@ -226,21 +235,40 @@ class Search:
         positions: np.ndarray | None,
         states: Sequence[StateCandidate],
         joints: np.ndarray | None,
+        position_index: int | None = None,
+        coordinates: np.ndarray | None = None,
     ) -> None:
         self.timeline = timeline
         self.action = np.asarray(action, np.float64)
         self.positions = positions
+        self.coordinates = coordinates
         self.states = list(states)
         self.joints = joints
+        self.position_index = position_index
         self._decoded: dict[tuple[str, str, int], np.ndarray | None] = {}
         self._deltas: dict[str, np.ndarray] = {}
-        self._encoded: dict[tuple[str, str], np.ndarray] = {}
+        self._encoded: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
         self._R = np.stack([c.R for c in self.states]) if self.states else np.zeros((0, 0, 3, 3))
 
     # --- end-effector -------------------------------------------------------------------------
 
     def end_effector(self) -> list[Hypothesis]:
-        """Every end-effector hypothesis (empty without positions)."""
+        """Every end-effector hypothesis (empty without positions): the rotation tests of the
+        combinations near the best translation, then again near the best tested residual when
+        that is larger (a pruned combination's translation residual is a lower bound of its
+        residual, which must not beat a tested one)."""
+        combos = self.translations()
+        tested = [h.r_translation for h in combos if np.isfinite(h.r_translation)]
+        best = min(tested) if tested else float("nan")
+        out = self.rotations(combos, best)
+        full = best_full(out)
+        if any(prunable(h.r_translation, best) != prunable(h.r_translation, full) for h in combos):
+            out = self.rotations(combos, full)
+        return out
+
+    def translations(self) -> list[Hypothesis]:
+        """The translation fits of every (kind, lag, frame, action column) combination, before
+        any rotation test (tool-frame ones: one per reading of the state's rotation)."""
         if self.positions is None or self.action.shape[1] < 3:
             return []
         p = self.positions
@@ -248,53 +276,104 @@ class Search:
         dp = p[b_idx] - p[a_idx]
         min_t = MIN_TRANSLATION * float(np.sqrt(np.mean(np.sum(p * p, axis=1)))) + 1e-12
         starts = [i for i in (0, 1) if i + 3 <= self.action.shape[1]]
+        at = self.position_index
         combos: list[Hypothesis] = []
         for lag in LAGS:
             rows, tr = self.timeline.delta(lag)
             for i in starts:
                 X = self.action[rows, i : i + 3]
                 fit = affine_residual(X, dp[tr], min_variation=min_t)
-                combos.append(Hypothesis("ee_delta", lag, "base", None, i, r_translation=fit.residual,
-                                         translation_fit=fit))  # fmt: skip
+                combos.append(Hypothesis("ee_delta", lag, "base", None, at, i,
+                                         r_translation=fit.residual, translation_fit=fit))  # fmt: skip
                 if self.states:  # tool frame: one target per reading of the state's rotation
                     local = np.einsum("knji,nj->kni", self._R[:, a_idx[tr]], dp[tr])
                     fits = affine_residuals(X, local, min_variation=min_t)
                     combos += [
-                        Hypothesis("ee_delta", lag, "tool", s, i,
+                        Hypothesis("ee_delta", lag, "tool", s, at, i,
                                    r_translation=float(fits.residual[s]), translation_fit=fits[s])
                         for s in range(len(self.states))
                     ]  # fmt: skip
             rows, poses = self.timeline.absolute(lag)
             for i in starts:
                 fit = affine_residual(self.action[rows, i : i + 3], p[poses], min_variation=min_t)
-                combos.append(Hypothesis("ee_absolute", lag, None, None, i,
+                combos.append(Hypothesis("ee_absolute", lag, None, None, at, i,
                                          r_translation=fit.residual, translation_fit=fit))  # fmt: skip
-        tested = [h.r_translation for h in combos if np.isfinite(h.r_translation)]
-        best = min(tested) if tested else float("nan")
+        return combos + self._plain_columns(dp, min_t)
+
+    def _plain_columns(self, dp: np.ndarray, min_t: float) -> list[Hypothesis]:
+        """:data:`PLAIN` hypotheses: the action is the per-step change (frame ``delta``) or the
+        values (``absolute``) of the position block and of the :attr:`coordinates` after it,
+        column by column, as joint positions held in the state would be. Their translation is
+        the base-frame (absolute) fit; their "rotation" fits the three action columns after the
+        translation to the three state columns after the position, affinely per column."""
+        assert self.positions is not None
         out: list[Hypothesis] = []
-        for h in combos:
-            hopeless = h.r_translation > HOPELESS
-            if np.isfinite(best) and (hopeless or h.r_translation > PRUNE_RATIO * max(best, 1e-9)):
-                out.append(_with(h, pruned=True))
-                continue
-            out += self._rotations(h)
+        C = self.coordinates
+        a_idx, b_idx = self.timeline.transitions
+        for lag in LAGS:
+            for i in (i for i in (0, 1) if i + 3 <= self.action.shape[1]):
+                j = i + 3
+                for frame in ("delta", "absolute"):
+                    if frame == "delta":
+                        rows, tr = self.timeline.delta(lag)
+                        target = dp[tr]
+                        other = None if C is None else (C[b_idx] - C[a_idx])[tr]
+                    else:
+                        rows, poses = self.timeline.absolute(lag)
+                        target = self.positions[poses]
+                        other = None if C is None else C[poses]
+                    t = affine_residual(self.action[rows, i:j], target, min_variation=min_t)
+                    r = float("nan")
+                    if other is not None and j + 3 <= self.action.shape[1]:
+                        r = affine_residual(self.action[rows, j : j + 3], other,
+                                            min_variation=1e-12).residual  # fmt: skip
+                    out.append(Hypothesis(PLAIN, lag, frame, None, self.position_index, i,
+                                          r_translation=t.residual, r_rotation=r))  # fmt: skip
         return out
 
-    def _rotations(self, h: Hypothesis) -> list[Hypothesis]:
-        """The rotation hypotheses of one surviving (kind, lag, frame, translation) combination,
-        for every reading of the state's rotation at once (only its own for a tool frame)."""
-        j = int(h.translation_index or 0) + 3
+    def rotations(self, combos: list[Hypothesis], best: float | None = None) -> list[Hypothesis]:
+        """The rotation hypotheses of the translation ``combos`` (:meth:`translations`) that
+        survive the pruning against ``best``, the smallest translation residual of the search
+        (default: of ``combos``); the pruned ones are kept, marked."""
+        if best is None:
+            tested = [h.r_translation for h in combos if np.isfinite(h.r_translation)]
+            best = min(tested) if tested else float("nan")
+        out: list[Hypothesis] = []
+        groups: dict[tuple[object, ...], list[Hypothesis]] = {}
+        for h in combos:
+            if h.kind == PLAIN:
+                out.append(h)
+                continue
+            if prunable(h.r_translation, best):
+                out.append(amend(h, pruned=True))
+                continue
+            groups.setdefault((h.kind, h.lag, h.frame, h.translation_index), []).append(h)
+        for group in groups.values():
+            out += self._rotations(group)
+        return out
+
+    def _rotations(self, group: list[Hypothesis]) -> list[Hypothesis]:
+        """The rotation hypotheses of surviving combinations that differ only in the reading of
+        the state's rotation (a tool frame's: one each), or of one combination for every reading
+        at once, tested together."""
+        h0 = group[0]
+        j = int(h0.translation_index or 0) + 3
         width = self.action.shape[1] - j
         if width < 3 or not self.states:
-            return [h]
+            return list(group)
         reps = valid_representations(self.action[:, j:])
-        states = np.arange(len(self.states)) if h.state is None else np.array([h.state])
-        if h.kind == "ee_delta":
-            rows, tr = self.timeline.delta(h.lag)
-            target = self._delta(str(h.frame))[states][:, tr]  # (K, N, 3, 3)
+        if h0.state is None:
+            states = np.arange(len(self.states))
+            owners = [h0] * len(states)
+        else:
+            states = np.array([int(h.state) for h in group])  # type: ignore[arg-type]
+            owners = group
+        if h0.kind == "ee_delta":
+            rows, tr = self.timeline.delta(h0.lag)
+            target = self._delta(str(h0.frame))[states][:, tr]  # (K, N, 3, 3)
             norm = np.sqrt(np.mean(rotation_distance(target, np.eye(3)) ** 2, axis=1))
         else:
-            rows, poses = self.timeline.absolute(h.lag)
+            rows, poses = self.timeline.absolute(h0.lag)
             target = self._R[states][:, poses]
             norm = np.ones(len(states))
         tested = norm >= MIN_ROTATION
@@ -307,13 +386,14 @@ class Search:
                     continue
                 err = rotation_distance(target, decoded[rows][None])
                 r = np.where(tested, relative_residuals(err, np.where(tested, norm, 1.0)), np.nan)
-                out += [_with(h, state=int(s), rotation_index=j, rotation=rep, rotation_unit=unit,
-                              r_rotation=float(r[k])) for k, s in enumerate(states)]  # fmt: skip
-            if h.kind == "ee_delta" and rep in AFFINE_ROTATIONS:
-                E = self._encode(str(h.frame), rep)[states][:, tr]
+                out += [amend(owners[k], state=int(s), rotation_index=j, rotation=rep,
+                              rotation_unit=unit, r_rotation=float(r[k]))
+                        for k, s in enumerate(states)]  # fmt: skip
+            if h0.kind == "ee_delta" and rep in AFFINE_ROTATIONS:
+                E = self._encode(str(h0.frame), rep, states)[:, tr]
                 fits = affine_residuals(self.action[rows, j : j + 3], E, min_variation=MIN_ROTATION,
                                         angles=True, scales=norm)  # fmt: skip
-                out += [_with(h, state=int(s), rotation_index=j, rotation=rep,
+                out += [amend(owners[k], state=int(s), rotation_index=j, rotation=rep,
                               rotation_unit="affine", r_rotation=float(fits.residual[k]),
                               rotation_fit=fits[k]) for k, s in enumerate(states)]  # fmt: skip
         return out
@@ -329,13 +409,21 @@ class Search:
                 self._deltas[frame] = np.swapaxes(Ra, -1, -2) @ Rb
         return self._deltas[frame]
 
-    def _encode(self, frame: str, rep: str) -> np.ndarray:
+    def _encode(self, frame: str, rep: str, states: np.ndarray) -> np.ndarray:
+        """The ``states`` readings' rotation of every transition in ``frame``, encoded in
+        ``rep`` (radians): ``(len(states), transitions, 3)``; computed once per reading."""
         key = (frame, rep)
         if key not in self._encoded:
-            D = self._delta(frame)
+            shape = (len(self.states), int((self.timeline.lengths - 1).sum()), 3)
+            self._encoded[key] = (np.zeros(shape), np.zeros(len(self.states), dtype=bool))
+        cache, done = self._encoded[key]
+        todo = np.unique(states[~done[states]])
+        if todo.size:
+            D = self._delta(frame)[todo]
             flat = encode_rotation(D.reshape(-1, 3, 3), rep, "rad")
-            self._encoded[key] = flat.reshape(*D.shape[:2], flat.shape[-1])
-        return self._encoded[key]
+            cache[todo] = flat.reshape(*D.shape[:2], flat.shape[-1])
+            done[todo] = True
+        return cache[states]
 
     def _decode(self, rep: str, unit: str, j: int) -> np.ndarray | None:
         key = (rep, unit, j)
@@ -373,8 +461,9 @@ class Search:
             ]
             for frame, state, target in targets:
                 fit, lag = _filter_fit(Z, target, min_t)
-                out.append(Hypothesis("ee_delta", lag, frame, state, i, r_translation=fit.residual,
-                                      translation_fit=fit, tracking=True))  # fmt: skip
+                out.append(Hypothesis("ee_delta", lag, frame, state, self.position_index, i,
+                                      r_translation=fit.residual, translation_fit=fit,
+                                      tracking=True))  # fmt: skip
         return out
 
     def _taps(self, X: np.ndarray) -> np.ndarray:
@@ -446,20 +535,46 @@ def _filter_fit(Z: np.ndarray, target: np.ndarray, min_variation: float) -> tupl
     return Fit(gain, beta, r), TRACKING_TAPS[onset]
 
 
-def _with(h: Hypothesis, **changes: object) -> Hypothesis:
-    from dataclasses import replace
+def best_full(hypotheses: Sequence[Hypothesis]) -> float:
+    """The smallest residual of the tested (not pruned) end-effector hypotheses (NaN: none)."""
+    tested = [
+        h.residual
+        for h in hypotheses
+        if not h.pruned and h.kind in ("ee_delta", "ee_absolute") and np.isfinite(h.residual)
+    ]
+    return min(tested) if tested else float("nan")
 
-    return replace(h, **changes)  # type: ignore[arg-type]
+
+def prunable(r_translation: float, best: float) -> bool:
+    """A combination whose translation residual is no part of an answer next to ``best`` (the
+    search's smallest): above :data:`HOPELESS`, or :data:`PRUNE_RATIO` times ``best``."""
+    if not np.isfinite(best):
+        return False
+    return bool(r_translation > HOPELESS or r_translation > PRUNE_RATIO * max(best, 1e-9))
+
+
+def amend(h: Hypothesis, **changes: object) -> Hypothesis:
+    """``dataclasses.replace`` for the many hypotheses of a search (no re-validation: the
+    changes are fields of the same types), the residual recomputed."""
+    new = object.__new__(Hypothesis)
+    new.__dict__.update(h.__dict__)
+    new.__dict__.update(changes)
+    new.__post_init__()
+    return new
 
 
 __all__ = [
     "AFFINE_ROTATIONS",
     "ANGLE_UNITS",
     "LAGS",
+    "PLAIN",
     "Hypothesis",
     "Search",
     "StateCandidate",
     "Timeline",
+    "amend",
+    "best_full",
+    "prunable",
     "rotation_distance",
     "state_candidates",
     "valid_representations",

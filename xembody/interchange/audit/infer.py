@@ -356,14 +356,16 @@ def infer(data: AuditData) -> tuple[list[Finding], Conventions, dict[str, Any]]:
     screen: dict[int, float] = {}
     ee_hyps: list[Hypothesis] = []
     fk_search = None
+    joint_hyps = Search(sample.timeline, sample.action, None, [], _arm_joints(sample, data)).joint()
+    joint_best = _best(joint_hyps)
     if sample.state is not None:
-        found = search_state(sample.timeline, sample.action, sample.state, sample.fk)
+        found = search_state(sample.timeline, sample.action, sample.state, sample.fk,
+                             bound=joint_best.residual if joint_best is not None else None)  # fmt: skip
         cands, ee_hyps, screen = found.candidates, found.hypotheses, found.screen
     elif sample.fk is not None:
         cands = state_candidates(None, forward=sample.fk[:, :3, :3])
         fk_search = Search(sample.timeline, sample.action, sample.fk[:, :3, 3], cands, None)
         ee_hyps = fk_search.end_effector()
-    joint_hyps = Search(sample.timeline, sample.action, None, [], _arm_joints(sample, data)).joint()
     hyps = ee_hyps + joint_hyps
     summary: dict[str, Any] = {
         "hypotheses": len(hyps),
@@ -511,7 +513,8 @@ def _consistency(
     """The winner re-scored on every episode (:mod:`~xembody.interchange.audit.consistency`)."""
     from xembody.interchange.audit.consistency import consistency, episode_residuals
 
-    if best is None:
+    if best is None or not best.residual <= MEDIUM_RESIDUAL:
+        # an episode can only be said to follow, or not, a hypothesis that explains the data
         return undetermined("consistency", "no hypothesis explains the data")
     rep = str(rot.value) if rot is not None and rot.determined else None
     angle = str(unit.value) if unit is not None and unit.determined else "rad"

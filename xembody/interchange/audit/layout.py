@@ -74,11 +74,14 @@ def search_state(
     fk: np.ndarray | None = None,
     *,
     tracking: bool = False,
+    bound: float | None = None,
 ) -> StateSearch:
     """The end-effector search over every layout of ``state`` (module docstring). ``fk``: the
     canonical TCP poses ``(P, 4, 4)`` (blocks matching them survive the first pass);
     ``tracking``: the filter fits of commands reached with a delay
-    (:meth:`~xembody.interchange.audit.motion.Search.tracking`) instead of step-by-step ones."""
+    (:meth:`~xembody.interchange.audit.motion.Search.tracking`) instead of step-by-step ones;
+    ``bound``: the residual another hypothesis reaches (the best joint one): combinations far
+    above it are pruned as they are against the best end-effector residual."""
     blocks = position_blocks(state)
     screen = fk_screen(state, fk, blocks) if fk is not None else {}
     first: dict[int, list[Hypothesis]] = {}
@@ -86,7 +89,7 @@ def search_state(
         search = _search(timeline, action, state, p, block_candidates(state, p))
         first[p] = search.tracking() if tracking else search.translations()
     tested = [h.r_translation for hs in first.values() for h in hs if np.isfinite(h.r_translation)]
-    best = min(tested) if tested else float("nan")
+    best = _lowest(min(tested) if tested else float("nan"), bound)
 
     def rotation_pass(threshold: float) -> tuple[list[Hypothesis], list[StateCandidate]]:
         fk_best = min(screen.values()) if screen else float("nan")
@@ -116,11 +119,17 @@ def search_state(
 
     hypotheses, candidates = rotation_pass(best)
     if not tracking:
-        full = best_full(hypotheses)
+        full = _lowest(best_full(hypotheses), bound)
         combos = [h.r_translation for hs in first.values() for h in hs]
         if any(prunable(r, best) != prunable(r, full) for r in combos):
             hypotheses, candidates = rotation_pass(full)
     return StateSearch(hypotheses, candidates, tuple(blocks), screen)
+
+
+def _lowest(residual: float, bound: float | None) -> float:
+    """The smaller of a residual and ``bound`` (NaN: neither is finite)."""
+    finite = [r for r in (residual, bound) if r is not None and np.isfinite(r)]
+    return min(finite) if finite else float("nan")
 
 
 def _search(

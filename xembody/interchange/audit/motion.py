@@ -305,7 +305,8 @@ class Search:
         values (``absolute``) of the position block and of the :attr:`coordinates` after it,
         column by column, as joint positions held in the state would be. Their translation is
         the base-frame (absolute) fit; their "rotation" fits the three action columns after the
-        translation to the three state columns after the position, affinely per column."""
+        translation to the three state columns after the position, affinely per column (with
+        fewer than three there, moving action columns are left unexplained: :data:`BAD_SIGN`)."""
         assert self.positions is not None
         out: list[Hypothesis] = []
         C = self.coordinates
@@ -324,9 +325,12 @@ class Search:
                         other = None if C is None else C[poses]
                     t = affine_residual(self.action[rows, i:j], target, min_variation=min_t)
                     r = float("nan")
-                    if other is not None and j + 3 <= self.action.shape[1]:
-                        r = affine_residual(self.action[rows, j : j + 3], other,
-                                            min_variation=1e-12).residual  # fmt: skip
+                    if j + 3 <= self.action.shape[1]:
+                        rest = self.action[rows, j : j + 3]
+                        if other is not None:
+                            r = affine_residual(rest, other, min_variation=1e-12).residual
+                        elif bool(np.any(np.ptp(rest, axis=0) > 0)):
+                            r = BAD_SIGN  # moving action columns with no state columns to follow
                     out.append(Hypothesis(PLAIN, lag, frame, None, self.position_index, i,
                                           r_translation=t.residual, r_rotation=r))  # fmt: skip
         return out

@@ -21,7 +21,7 @@ by :func:`follows`: the gripper's whole motion answers the command.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,22 +71,20 @@ def against(
     ``per_episode``: each episode takes its better polarity (a toggle's level has no known sign).
     """
     R = FIRST_RESPONSE
-    out = {"open_high": 0.0, "closed_high": 0.0}
-    total = 0.0
-    for c, r in zip(commands, reference, strict=True):
-        n = len(c) - R
-        if n < 2:
-            continue
-        w = np.diff(c[:n], prepend=c[0]) * (r[R : R + n] - r[:n])
-        opposite, same = float(np.sum(np.maximum(-w, 0.0))), float(np.sum(np.maximum(w, 0.0)))
-        if per_episode:
-            opposite = same = min(opposite, same)
-        out["open_high"] += opposite
-        out["closed_high"] += same
-        total += float(np.sum(np.abs(w)))
-    if total <= 0:
-        return {k: float("nan") for k in out}
-    return {k: v / total for k, v in out.items()}
+
+    def episodes() -> Iterator[tuple[float, float, float]]:
+        for c, r in zip(commands, reference, strict=True):
+            n = len(c) - R
+            if n < 2:
+                continue
+            w = np.diff(c[:n], prepend=c[0]) * (r[R : R + n] - r[:n])
+            yield (
+                float(np.sum(np.maximum(-w, 0.0))),
+                float(np.sum(np.maximum(w, 0.0))),
+                float(np.sum(np.abs(w))),
+            )
+
+    return _shares(episodes(), per_episode)
 
 
 def follows(
@@ -99,26 +97,37 @@ def follows(
     the state that is not the gripper (a joint, a velocity) moves all the time, whatever the
     command, so this tells the gripper state among such columns even from a few commands, where
     :func:`against`, which looks at the first response only, cannot."""
+
+    def episodes() -> Iterator[tuple[float, float, float]]:
+        for c, r in zip(commands, reference, strict=True):
+            if len(c) < 2:
+                continue
+            change = np.diff(c, prepend=c[0])
+            direction = np.zeros(len(c))
+            steps = np.flatnonzero(change != 0)
+            for k, t in enumerate(steps):
+                stop = steps[k + 1] if k + 1 < len(steps) else len(c)
+                direction[t:stop] = np.sign(change[t])
+            dr = np.diff(r, append=r[-1])  # the motion from step t to t + 1
+            before = float(np.sum(np.abs(dr[direction == 0])))
+            opposite = float(np.sum(np.maximum(-direction * dr, 0.0))) + before
+            same = float(np.sum(np.maximum(direction * dr, 0.0))) + before
+            yield opposite, same, float(np.sum(np.abs(dr)))
+
+    return _shares(episodes(), per_episode)
+
+
+def _shares(episodes: Iterable[tuple[float, float, float]], per_episode: bool) -> dict[str, float]:
+    """``{polarity: residual}`` from each episode's ``(against open_high, against closed_high,
+    total)``; ``per_episode``: each episode takes its better polarity."""
     out = {"open_high": 0.0, "closed_high": 0.0}
     total = 0.0
-    for c, r in zip(commands, reference, strict=True):
-        if len(c) < 2:
-            continue
-        change = np.diff(c, prepend=c[0])
-        direction = np.zeros(len(c))
-        steps = np.flatnonzero(change != 0)
-        for k, t in enumerate(steps):
-            stop = steps[k + 1] if k + 1 < len(steps) else len(c)
-            direction[t:stop] = np.sign(change[t])
-        dr = np.diff(r, append=r[-1])  # the motion from step t to t + 1
-        before = float(np.sum(np.abs(dr[direction == 0])))
-        opposite = float(np.sum(np.maximum(-direction * dr, 0.0))) + before
-        same = float(np.sum(np.maximum(direction * dr, 0.0))) + before
+    for opposite, same, weight in episodes:
         if per_episode:
             opposite = same = min(opposite, same)
         out["open_high"] += opposite
         out["closed_high"] += same
-        total += float(np.sum(np.abs(dr)))
+        total += weight
     if total <= 0:
         return {k: float("nan") for k in out}
     return {k: v / total for k, v in out.items()}

@@ -260,3 +260,20 @@ def test_mixed_conventions_are_named_or_left_open(
     assert consistency.determined and consistency.value != "all episodes", (
         f"{field} = {f.answer!r} for every episode; {consistency.answer}: {consistency.evidence}"
     )
+
+
+# --- too few steps to test anything --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("steps", [2, 3])
+def test_an_episode_too_short_to_test_is_undetermined(
+    commons: list[CommonEpisode], steps: int
+) -> None:
+    """Shorter than the lags the search tries: every motion test has no rows (no crash)."""
+    c = commons[0]
+    short = CommonEpisode(c.poses[5 : 5 + steps], c.gripper_width[5 : 5 + steps],
+                          c.gripper_open[5 : 5 + steps], c.joints[5 : 5 + steps],  # type: ignore[index]
+                          c.timestamps[5 : 5 + steps])  # fmt: skip
+    found = _audit(_episodes(COMMON, [short]))
+    assert _false(found, COMMON, False) == []
+    assert _undetermined(found, "action.kind", "action.lag", "state.position_index") == []

@@ -329,7 +329,7 @@ class Search:
                         rest = self.action[rows, j : j + 3]
                         if other is not None:
                             r = affine_residual(rest, other, min_variation=1e-12).residual
-                        elif bool(np.any(np.ptp(rest, axis=0) > 0)):
+                        elif len(rest) and bool(np.any(np.ptp(rest, axis=0) > 0)):
                             r = BAD_SIGN  # moving action columns with no state columns to follow
                     out.append(Hypothesis(PLAIN, lag, frame, None, self.position_index, i,
                                           r_translation=t.residual, r_rotation=r))  # fmt: skip

@@ -16,15 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from xembody.errors import ConfigError
-from xembody.normalize.conventions import (
-    ActionConventions,
-    Conventions,
-    GripperEncoding,
-    Scaling,
-    StateConventions,
-    Undetermined,
-    is_determined,
-)
+from xembody.normalize import conventions as cv
 from xembody.normalize.rotations import ROTATION_SIZES, has_angles
 from xembody.robots.transforms import Transform
 
@@ -128,7 +120,7 @@ class EmbodimentCard:
     """One card (module docstring); :meth:`to_dict` is the JSON document."""
 
     name: str
-    conventions: Conventions
+    conventions: cv.Conventions
     keys: CardKeys = field(default_factory=CardKeys)
     robots: tuple[RobotIdentity, ...] = ()
     cameras: Mapping[str, str] = field(default_factory=dict)
@@ -176,17 +168,17 @@ class EmbodimentCard:
         return _dump(self.to_dict(), 0) + "\n"
 
 
-def oxe_action_encoding(action: ActionConventions) -> str:
+def oxe_action_encoding(action: cv.ActionConventions) -> str:
     """``EEF_POS`` (end-effector delta, 3-value rotation), ``EEF_R6`` (6-D rotation delta),
     ``JOINT_POS`` (joint delta), else :data:`NO_OXE_ENCODING`."""
-    if action.kind == "ee_delta" and is_determined(action.rotation):
+    if action.kind == "ee_delta" and cv.is_determined(action.rotation):
         return "EEF_R6" if action.rotation == "rot6d" else "EEF_POS"
     if action.kind == "joint_delta":
         return "JOINT_POS"
     return NO_OXE_ENCODING
 
 
-def oxe_state_encoding(state: StateConventions, keys: CardKeys) -> str:
+def oxe_state_encoding(state: cv.StateConventions, keys: CardKeys) -> str:
     """``POS_QUAT`` / ``POS_EULER`` (an end-effector state), ``JOINT`` (joints only), ``NONE``
     (no proprio), else :data:`NO_OXE_ENCODING`."""
     if state.size and keys.state:
@@ -201,7 +193,7 @@ def oxe_state_encoding(state: StateConventions, keys: CardKeys) -> str:
 
 # ------------------------------------------------------------------------------------ layout
 def _value(value: Any) -> Any:
-    if isinstance(value, Undetermined):
+    if isinstance(value, cv.Undetermined):
         return {"undetermined": value.reason}
     if isinstance(value, tuple):
         return list(value)
@@ -209,14 +201,14 @@ def _value(value: Any) -> Any:
 
 
 def _span(start: Any, width: int) -> Any:
-    return _value(start) if not is_determined(start) else [int(start), int(start) + width]
+    return _value(start) if not cv.is_determined(start) else [int(start), int(start) + width]
 
 
 def _scaling(scaling: Any) -> dict[str, Any]:
-    if not is_determined(scaling):
+    if not cv.is_determined(scaling):
         return {"scaling": _value(scaling)}
-    assert isinstance(scaling, Scaling)
-    if scaling == Scaling():
+    assert isinstance(scaling, cv.Scaling)
+    if scaling == cv.Scaling():
         return {}
     if len(set(scaling.scale)) == 1 and not any(scaling.offset):
         return {"scale": scaling.scale[0], "normalization": scaling.normalization}
@@ -232,12 +224,12 @@ def _rotation(rep: Any, unit: Any) -> dict[str, Any]:
     if isinstance(rep, str) and rep.startswith("euler_"):
         _, order, axes = rep.split("_")
         out.update({"order": order, "axes": axes})
-    if not is_determined(rep) or has_angles(str(rep)):
+    if not cv.is_determined(rep) or has_angles(str(rep)):
         out["units"] = _value(unit)
     return out
 
 
-def _gripper(g: GripperEncoding, quantity: str) -> dict[str, Any] | None:
+def _gripper(g: cv.GripperEncoding, quantity: str) -> dict[str, Any] | None:
     if g.index is None:
         return None
     entry: dict[str, Any] = {"field": "gripper", "index": _span(g.index, 1), "quantity": quantity}
@@ -245,7 +237,7 @@ def _gripper(g: GripperEncoding, quantity: str) -> dict[str, Any] | None:
     return entry
 
 
-def layout(conventions: Conventions, keys: CardKeys) -> dict[str, list[dict[str, Any]]]:
+def layout(conventions: cv.Conventions, keys: CardKeys) -> dict[str, list[dict[str, Any]]]:
     """The field-by-field description of ``conventions``: per vector, each field's ``index``
     ``[start, stop)``, absolute or delta, rotation representation and order, units, scale,
     frame, gripper range and polarity. Derived: a loaded card's ``layout`` must equal it."""
@@ -268,20 +260,20 @@ def layout(conventions: Conventions, keys: CardKeys) -> dict[str, list[dict[str,
         out["state"] = state
     action: list[dict[str, Any]] = []
     delta = a.kind in ("ee_delta", "joint_delta")
-    if a.kind in ("ee_delta", "ee_absolute") or not is_determined(a.kind):
+    if a.kind in ("ee_delta", "ee_absolute") or not cv.is_determined(a.kind):
         mode = {"ee_delta": "delta", "ee_absolute": "absolute"}.get(str(a.kind), _value(a.kind))
         translation: dict[str, Any] = {
             "field": "translation", "index": _span(a.translation_index, 3), "mode": mode,
             "units": _value(a.translation_unit),
         }  # fmt: skip
-        if delta or not is_determined(a.kind):
+        if delta or not cv.is_determined(a.kind):
             translation["frame"] = _value(a.frame)
         translation.update(_scaling(a.translation_scaling))
         action.append(translation)
         size = ROTATION_SIZES.get(str(a.rotation), 0)
         rotation = {"field": "rotation", "index": _span(a.rotation_index, size), "mode": mode}
         rotation.update(_rotation(a.rotation, a.rotation_unit))
-        if delta or not is_determined(a.kind):
+        if delta or not cv.is_determined(a.kind):
             rotation["frame"] = _value(a.frame)
         if size == 3:
             rotation.update(_scaling(a.rotation_scaling))

@@ -266,15 +266,25 @@ class Search:
             out = self.rotations(combos, full)
         return out
 
+    def _moved(self) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """``(positions, dp, min_t)``: the state's positions, their change over every transition
+        and the smallest translation variation a fit accepts (:data:`MIN_TRANSLATION` of the
+        positions' RMS); None without positions or with fewer than 3 action columns."""
+        if self.positions is None or self.action.shape[1] < 3:
+            return None
+        p = self.positions
+        a_idx, b_idx = self.timeline.transitions
+        min_t = MIN_TRANSLATION * float(np.sqrt(np.mean(np.sum(p * p, axis=1)))) + 1e-12
+        return p, p[b_idx] - p[a_idx], min_t
+
     def translations(self) -> list[Hypothesis]:
         """The translation fits of every (kind, lag, frame, action column) combination, before
         any rotation test (tool-frame ones: one per reading of the state's rotation)."""
-        if self.positions is None or self.action.shape[1] < 3:
+        moved = self._moved()
+        if moved is None:
             return []
-        p = self.positions
-        a_idx, b_idx = self.timeline.transitions
-        dp = p[b_idx] - p[a_idx]
-        min_t = MIN_TRANSLATION * float(np.sqrt(np.mean(np.sum(p * p, axis=1)))) + 1e-12
+        p, dp, min_t = moved
+        a_idx = self.timeline.transitions[0]
         starts = [i for i in (0, 1) if i + 3 <= self.action.shape[1]]
         at = self.position_index
         combos: list[Hypothesis] = []
@@ -448,12 +458,11 @@ class Search:
         (the taps' sum) is the translation scale, the first tap that carries the response (at
         least :data:`TRACKING_ONSET` of the largest) is the lag. Rotations are not tested this way.
         """
-        if self.positions is None or self.action.shape[1] < 3:
+        moved = self._moved()
+        if moved is None:
             return []
-        p = self.positions
-        a_idx, b_idx = self.timeline.transitions
-        dp = p[b_idx] - p[a_idx]
-        min_t = MIN_TRANSLATION * float(np.sqrt(np.mean(np.sum(p * p, axis=1)))) + 1e-12
+        _, dp, min_t = moved
+        a_idx = self.timeline.transitions[0]
         out: list[Hypothesis] = []
         for i in (0, 1):
             if i + 3 > self.action.shape[1]:

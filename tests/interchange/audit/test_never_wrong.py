@@ -9,7 +9,7 @@ data cannot tell must be undetermined, with a reason.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -28,6 +28,7 @@ from xembody.normalize.conventions import (
 )
 
 from .corpus import Variant, _matches, expected
+from .sim_recordings import SimEpisode, clean_episode
 from .synthetic import joint_episodes
 
 COMMON = Conventions.common()
@@ -204,14 +205,36 @@ def test_a_permuted_state_has_no_layout(commons: list[CommonEpisode]) -> None:
 def test_heavy_state_noise_is_never_answered_wrongly(
     commons: list[CommonEpisode], sigma: tuple[float, float]
 ) -> None:
-    from scipy.spatial.transform import Rotation
-
-    rng = np.random.default_rng(7)
     truth = Conventions(
         state=StateConventions(size=7, rotation="euler_xzy_extrinsic",
                                gripper=GripperEncoding(6, (0.0, 0.08))),
         action=replace(A, frame="tool", rotation="rotvec"),
     )  # fmt: skip
+    found = _audit(_episodes(truth, commons, state=_noisy(truth, sigma)))
+    assert _false(found, truth, False) == []
+
+
+def test_frames_fitted_to_noisy_poses_are_not_overstated(
+    audit_sim: Mapping[str, Sequence[SimEpisode]],
+) -> None:
+    """The scripted robosuite episodes turn the hand little: with state noise below the
+    residual the frames accept, the base's and the TCP's offsets trade off by millimetres, and
+    the frames must not be stated more precisely than the data locate them."""
+    from xembody.robots.registry import load_registry
+
+    commons = [clean_episode(load_registry()["panda"], e) for e in audit_sim["panda"]]
+    found = _audit(_episodes(COMMON, commons, state=_noisy(COMMON, (0.0005, 0.2), 0), joints=True),
+                   robot=True)  # fmt: skip
+    assert _false(found, COMMON, True) == []
+
+
+def _noisy(
+    truth: Conventions, sigma: tuple[float, float], seed: int = 7
+) -> Callable[[np.ndarray, CommonEpisode], np.ndarray]:
+    """The state of poses with Gaussian noise (position in m, rotation in degrees)."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
 
     def noisy(s: np.ndarray, c: CommonEpisode) -> np.ndarray:
         P = c.poses.copy()
@@ -223,8 +246,7 @@ def test_heavy_state_noise_is_never_answered_wrongly(
         assert state is not None
         return state
 
-    found = _audit(_episodes(truth, commons, state=noisy))
-    assert _false(found, truth, False) == []
+    return noisy
 
 
 # --- conventions mixed across episodes -----------------------------------------------------------

@@ -46,6 +46,9 @@ class FrameFit:
     excited: bool
     #: RMS position error over the RMS variation of the positions
     position_relative: float = float("nan")
+    #: how closely the data locate the frames' offsets: three standard errors of the fitted
+    #: translations of ``X`` and ``Y`` (the larger, mm; with little turning the two trade off)
+    offset_mm: float = float("nan")
 
     @property
     def relative(self) -> float:
@@ -91,6 +94,7 @@ def fit_frames(
     sol, *_ = np.linalg.lstsq(A, p_data.reshape(3 * n), rcond=None)
     c = float(sol[3]) if abs(sol[3]) > 1e-12 else 1.0
     unit = 1.0 / c
+    offset_mm = _offset_uncertainty(A, sol, p_data.reshape(3 * n)) * abs(unit) * 1e3
     X = np.eye(4)
     X[:3, :3], X[:3, 3] = R_X, sol[4:] * unit
     Y = np.eye(4)
@@ -109,8 +113,20 @@ def fit_frames(
         excited = False
     return FrameFit(
         X, Y, unit, pos_rms * 1e3, float(np.degrees(np.sqrt(np.mean(rot_err**2)))), relative,
-        excited, position_relative,
+        excited, position_relative, offset_mm,
     )  # fmt: skip
+
+
+def _offset_uncertainty(A: np.ndarray, sol: np.ndarray, b: np.ndarray) -> float:
+    """Three standard errors of the least-squares translations ``sol[:3]`` and ``sol[4:]`` of
+    ``A sol = b`` (data units; NaN: too few rows), from the residual variance."""
+    dof = A.shape[0] - A.shape[1]
+    if dof <= 0:
+        return float("nan")
+    variance = float(np.sum((A @ sol - b) ** 2)) / dof
+    cov = variance * np.linalg.pinv(A.T @ A)
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return 3.0 * float(max(se[:3].max(), se[4:].max()))
 
 
 __all__ = ["FrameFit", "fit_frames"]

@@ -840,6 +840,11 @@ def _position_unit(
     )
 
 
+#: The largest position residual, and uncertainty of the fitted offsets, of frames the audit
+#: states (mm).
+FRAME_MM = 1.0
+
+
 def _frames_findings(
     out: _Findings, fit: FrameFit | None, sample: _Sample, data: AuditData, fk: bool = False
 ) -> tuple[Finding, Finding]:
@@ -853,15 +858,18 @@ def _frames_findings(
         if not data.has_state:
             why = "no end-effector state"
         return out.add(undetermined("state.base", why)), out.add(undetermined("state.tcp", why))
-    ok = fit.position_mm <= 1.0 and fit.rotation_deg <= 0.5 and fit.excited
+    located = not fit.offset_mm > FRAME_MM
+    ok = fit.position_mm <= FRAME_MM and fit.rotation_deg <= 0.5 and fit.excited and located
     evidence = f"forward kinematics: residual {fit.position_mm:.3g} mm, {fit.rotation_deg:.3g} deg"
     if not ok:
-        reason = (
-            "the orientation turns about one axis only, which leaves the frames' rotation "
-            "about it open"
-            if not fit.excited
-            else f"the fit leaves {fit.position_mm:.3g} mm and {fit.rotation_deg:.3g} deg"
-        )
+        reason = f"the fit leaves {fit.position_mm:.3g} mm and {fit.rotation_deg:.3g} deg"
+        if not fit.excited:
+            reason = ("the orientation turns about one axis only, which leaves the frames' "
+                      "rotation about it open")  # fmt: skip
+        elif not located and fit.position_mm <= FRAME_MM and fit.rotation_deg <= 0.5:
+            reason = (f"the data locate the frames' offsets only to {fit.offset_mm:.3g} mm (three "
+                      "standard errors): the orientation turns too little for the residual "
+                      f"{fit.position_mm:.3g} mm to separate the base's offset from the TCP's")  # fmt: skip
         return (
             out.add(undetermined("state.base", reason, evidence)),
             out.add(undetermined("state.tcp", reason, evidence)),

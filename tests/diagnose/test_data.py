@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -43,17 +44,25 @@ def test_successful_only_keeps_exactly_the_successful_episodes(data_dir: Path) -
     assert 0 < len(good) < len(every)
 
 
-def test_the_last_step_is_never_a_training_target(data_dir: Path) -> None:
-    """Each episode gives T-1 rows: the training set of builds older than xdemo 3.0.0 (whose
-    last action is a zero-motion placeholder: a policy trained on it learns to stop at the final
-    state) and of 3.0.0 (whose last action is the executed motion) is the same."""
+def test_every_executed_step_is_a_training_target(data_dir: Path) -> None:
+    """An xdemo 3.0.0 build stores the executed motion on every step, the last one too (in Lift
+    the lift that ends the episode): every step is trained on. An older build's last action is a
+    zero-motion placeholder (trained on, it teaches "stop" at the final state): left out."""
     episodes = load_episodes("xdemo/panda", "train", data_dir=data_dir)
-    assert all(e.action[-1, :6].any() for e in episodes)  # 3.0.0: an executed motion
+    assert all(e.last_executed and e.action[-1, :6].any() for e in episodes)
     data = transitions_from_episodes(episodes, chunk=2)
-    assert len(data) == sum(e.acted for e in episodes) == sum(len(e) - 1 for e in episodes)
-    expected = np.concatenate([e.action[:-1] for e in episodes])
-    np.testing.assert_array_equal(data.actions[:, :7], expected)
-    # a chunk ends on the last real action, repeated, never on the placeholder
+    assert len(data) == sum(e.acted for e in episodes) == sum(len(e) for e in episodes)
+    np.testing.assert_array_equal(data.actions[:, :7], np.concatenate([e.action for e in episodes]))
+    # a chunk ends on the episode's last action, repeated
+    last = np.cumsum([len(e) for e in episodes]) - 1
+    np.testing.assert_array_equal(data.actions[last, 7:], data.actions[last, :7])
+
+    old = [replace(e, last_executed=False) for e in episodes]  # as a 2.0.0 build reads
+    data = transitions_from_episodes(old, chunk=2)
+    assert len(data) == sum(len(e) - 1 for e in episodes)
+    np.testing.assert_array_equal(
+        data.actions[:, :7], np.concatenate([e.action[:-1] for e in episodes])
+    )
     last = np.cumsum([len(e) - 1 for e in episodes]) - 1
     np.testing.assert_array_equal(data.actions[last, 7:], data.actions[last, :7])
 
@@ -66,11 +75,19 @@ def test_the_alignment_report_measures_the_training_targets_not_the_placeholder(
 
     episodes = load_episodes("xdemo/panda", "train", data_dir=data_dir)
     inputs = alignment_inputs({"panda": episodes})
-    assert [len(a) for a in inputs["panda"][2]] == [len(e) - 1 for e in episodes]
+    assert [len(a) for a in inputs["panda"][2]] == [len(e) for e in episodes]
     report = alignment_report(inputs)
     targets = transitions_from_episodes(episodes).actions
     np.testing.assert_allclose(report.robots[0].action_mean, targets.mean(0), atol=1e-6)
-    with_placeholder = np.concatenate([e.action for e in episodes]).mean(0)
+
+    old = [replace(e, last_executed=False) for e in episodes]  # as a 2.0.0 build reads
+    inputs = alignment_inputs({"panda": old})
+    assert [len(a) for a in inputs["panda"][2]] == [len(e) - 1 for e in episodes]
+    report = alignment_report(inputs)
+    np.testing.assert_allclose(
+        report.robots[0].action_mean, transitions_from_episodes(old).actions.mean(0), atol=1e-6
+    )
+    with_placeholder = np.concatenate([e.action for e in old]).mean(0)
     assert not np.allclose(report.robots[0].action_mean[:3], with_placeholder[:3], atol=1e-6)
 
 

@@ -55,7 +55,6 @@ def test_rollout_features_equal_training_features_step_by_step() -> None:
         seen.clear()
         for t in range(len(ep)):
             act({"state": ep.state[t].astype(np.float32), "object_state": ep.object_state[t]})
-        # training rows stop before the last step (its action is the zero-motion placeholder)
-        np.testing.assert_allclose(np.stack(seen)[:-1], data.obs, atol=1e-5)
+        np.testing.assert_allclose(np.stack(seen), data.obs, atol=1e-5)
     memoryless = transitions_from_episodes([ep])
-    np.testing.assert_allclose(memoryless.obs, policy_features(ep.state, ep.object_state)[:-1])
+    np.testing.assert_allclose(memoryless.obs, policy_features(ep.state, ep.object_state))

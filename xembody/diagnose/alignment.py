@@ -3,8 +3,8 @@
 Pure numpy (and :func:`scipy.stats.wasserstein_distance`) on per-episode arrays, computed from the
 training data before any policy is trained. Per robot, from ``observation/state`` ``(T, 8)``, the
 first object's position in ``observation/object_state`` and the scaled ``action`` ``(T, 7)``, or
-``(T - 1, 7)``: the diagnostic passes the training targets (``EpisodeArrays.targets``), without the last
-step, so the action distribution is the one the policies are fit to:
+fewer rows: the diagnostic passes the training targets (``EpisodeArrays.targets``, the executed steps),
+so the action distribution is the one the policies are fit to:
 
 - **start pose**: the mean start TCP position and the mean start orientation (the sign-free
   quaternion mean: the principal eigenvector of ``sum q q^T``);

@@ -3,7 +3,7 @@
 A policy sees ``observation/state`` (8) and ``observation/object_state`` (K) — and, for image
 policies, ``observation/image`` (+ ``wrist_image``) — and predicts the stored scaled ``action``
 (optionally a chunk of the next ``k`` actions, the last action repeated past the episode's end),
-on every step but the last (:attr:`EpisodeArrays.acted`).
+on every step whose action was executed (:attr:`EpisodeArrays.acted`).
 """
 
 from __future__ import annotations
@@ -112,20 +112,23 @@ class EpisodeArrays:
     images: np.ndarray | None = None  # (T, C, 3, H, W) uint8
     #: episode_metadata/start (canonical | native); None in datasets older than 2.0.0
     start: str | None = None
+    #: the last step's action is the executed motion (xdemo >= 3.0.0, which stores
+    #: episode_metadata/final_state); older builds store a zero-motion placeholder there
+    last_executed: bool = True
 
     def __len__(self) -> int:
         return len(self.action)
 
     @property
     def acted(self) -> int:
-        """Steps whose action is a training target: all but the last. xdemo >= 3.0.0 stores the
-        executed motion there, older builds a zero-motion placeholder; leaving the last step out
-        gives both the same training set, the one the diagnostic's recorded results used."""
-        return max(len(self.action) - 1, 0)
+        """Steps whose action is a training target: every executed one. That is every step of an
+        xdemo >= 3.0.0 build, and all but the last of an older build, whose last action is a
+        zero-motion placeholder (trained on, it teaches "stop" at the episode's final state)."""
+        return len(self.action) if self.last_executed else max(len(self.action) - 1, 0)
 
     @property
     def targets(self) -> np.ndarray:
-        """``(acted, 7)``: the actions a policy is fit to (every step's but the last)."""
+        """``(acted, 7)``: the actions a policy is fit to (the executed ones)."""
         return self.action[: self.acted]
 
 
@@ -230,6 +233,7 @@ def load_episodes(
                 mask=dims,
                 images=imgs,
                 start=meta["start"].numpy().decode() if "start" in meta else None,
+                last_executed="final_state" in meta,
             )
         )
     if not out:
@@ -257,8 +261,7 @@ def transitions_from_episodes(
 
     if not episodes:
         raise DatasetError("expected at least one episode, found none")
-    # Every step but the last (EpisodeArrays.acted). Trained on, a zero-motion placeholder there
-    # (xdemo < 3.0.0) teaches "stop" at the episode's final state: in Lift, the lifted cube.
+    # The executed steps (EpisodeArrays.acted): an xdemo < 3.0.0 placeholder is left out.
     rows = [(e, e.acted) for e in episodes]
     obs = [
         with_history(

@@ -360,7 +360,7 @@ def alignment_inputs(
 ) -> dict[str, tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]]:
     """``{robot: (states, first-object positions, actions)}`` for :func:`alignment_report`; the
     actions are the training targets (:attr:`EpisodeArrays.targets`), so the report's action
-    distribution is the one the policies are fit to (every step but the last)."""
+    distribution is the one the policies are fit to (the executed steps)."""
     return {
         r: ([e.state for e in eps], [e.object_state[:, :3] for e in eps], [e.targets for e in eps])
         for r, eps in episodes.items()

@@ -273,6 +273,20 @@ def test_numpy_fk_is_deterministic_and_bounded() -> None:
     assert np.isfinite(a.reach)
 
 
+def test_an_axis_of_finite_numbers_whose_length_overflows_is_a_direction(tmp_path: Path) -> None:
+    """``xyz="1e308 1e308 1e308"``: finite numbers, a length past float64; the axis is their
+    direction, as ``1 1 1`` would give."""
+    big = validate_urdf(
+        _variant(tmp_path, '<axis xyz="1 0 0"/>', '<axis xyz="1e308 1e308 1e308"/>', "big.urdf"),
+        ee_link="tool",
+    )
+    unit = validate_urdf(
+        _variant(tmp_path, '<axis xyz="1 0 0"/>', '<axis xyz="1 1 1"/>', "unit.urdf"),
+        ee_link="tool",
+    )
+    assert np.isfinite(big.reach) and big.reach == pytest.approx(unit.reach, abs=1e-12)
+
+
 def test_one_model_serves_validation_and_kinematics(tmp_path: Path) -> None:
     """validate_urdf and Kinematics read the same chain: reach = max |FK| over the same samples."""
     from xembody.robots.config import RobotConfig

@@ -190,7 +190,11 @@ class UrdfModel:
             origin = np.eye(4) if value.origin is None else np.asarray(value.origin, np.float64)
             axis = np.asarray(value.axis, dtype=np.float64)
             if info.type in MOVABLE_TYPES:
-                axis = axis / np.linalg.norm(axis)
+                length = np.linalg.norm(axis)
+                if not np.isfinite(length):  # finite numbers whose length overflows
+                    axis = axis / np.abs(axis).max()
+                    length = np.linalg.norm(axis)
+                axis = axis / length
             if origin.shape != (4, 4) or not np.isfinite(origin).all():
                 raise _fail(path, info.line, f"joint {name!r} <origin>: not a finite transform")
             chain.append(ChainJoint(info, origin, axis))

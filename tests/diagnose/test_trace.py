@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from xembody.diagnose.failures import OUTCOMES
 from xembody.diagnose.trace import grasp_summary
 
 
@@ -31,6 +32,14 @@ def test_grasp_summary_measures_the_first_close() -> None:
     }  # fmt: skip
     never = {**trace, "action": np.ones((T, 7))}
     assert grasp_summary(never) is None
+    # pointing down (180 deg about x: the TCP's y is canonical -y), the TCP 2 mm off the object
+    # towards canonical -y is 2 mm towards the right jaw: aim y = +2 in the TCP's frame
+    obj_y = obj.copy()
+    obj_y[:, 1] = 0.002
+    down = np.tile([1.0, 0.0, 0.0, 0.0], (T + 1, 1))
+    aimed = grasp_summary({**trace, "object": obj_y, "quat": down})
+    assert aimed is not None and aimed["aim_mm"] == [-3.0, 2.0, -30.0]
+    assert aimed["offset_mm"] == [3.0, 2.0, -30.0]
 
 
 def test_trace_cli_writes_every_step(
@@ -49,6 +58,8 @@ def test_trace_cli_writes_every_step(
     for t in traces:
         steps = len(t["action"])
         assert steps > 0 and len(t["tcp"]) == len(t["object"]) == len(t["width"]) == steps + 1
+        assert len(t["quat"]) == steps + 1 and t["outcome"] in OUTCOMES
+        assert t["success"] == (t["outcome"] == "success")
     assert "trace panda: 100% (2/2 rollout)" in captured.err  # not a terminal: tenths
     assert main([*args[:2], "pandaa", *args[3:]]) == 2
     assert "unknown embodiment 'pandaa'" in capsys.readouterr().err

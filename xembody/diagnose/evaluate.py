@@ -148,6 +148,7 @@ class RolloutTrace:
     """What one closed-loop episode observed and did: ``T + 1`` observations, ``T`` actions."""
 
     tcp: np.ndarray  # (T + 1, 3) state TCP position, canonical frame (m)
+    quat: np.ndarray  # (T + 1, 4) state TCP orientation, canonical frame (xyzw)
     obj: np.ndarray  # (T + 1, 3) first object's position (m)
     width: np.ndarray  # (T + 1,) state gripper width (m)
     actions: np.ndarray  # (T, 7) the scaled common actions sent
@@ -159,18 +160,21 @@ def trace_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) ->
     obs, info = env.reset(seed=env_seed)
     getattr(act, "reset", lambda: None)()
     tcp, obj, actions = [obs["state"][:3]], [obs["object_state"][:3]], []
-    width = [obs["state"][7]]
+    quat, width = [obs["state"][3:7]], [obs["state"][7]]
     done = success = False
     while not done:
         a = act(obs)
         obs, _, terminated, truncated, info = env.step(a)
         actions.append(a)
         tcp.append(obs["state"][:3])
+        quat.append(obs["state"][3:7])
         obj.append(obs["object_state"][:3])
         width.append(obs["state"][7])
         success = success or bool(info.get("success", False))
         done = terminated or truncated
-    return RolloutTrace(np.stack(tcp), np.stack(obj), np.array(width), np.stack(actions), success)
+    return RolloutTrace(
+        np.stack(tcp), np.stack(quat), np.stack(obj), np.array(width), np.stack(actions), success
+    )
 
 
 def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> RolloutPhases:

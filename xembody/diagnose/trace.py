@@ -2,17 +2,21 @@
 
 :func:`run_trace` trains one policy as the diagnostic trains its policies (``single`` on
 ``xdemo/<robot>``, or ``pooled`` on every robot of ``xdemo/all``), rolls it out on the robot and
-keeps every step (TCP, object, finger width, action). :func:`grasp_summary` says what one rollout
-did around its first close command: the TCP-object offset then, how many steps later the policy
-first commands "up" (dz > 0.1) and the finger width then, whether it re-opened, the deepest TCP
-dive below the close height, and how far the TCP rose over the object and the object itself while
-the fingers stayed closed. docs/diagnostic.md says when to use it (a failure phase, then a trace).
+keeps every step (TCP position and orientation, object, finger width, action) and the diagnostic's
+outcome of each rollout. :func:`grasp_summary` says what one rollout did around its first close
+command: the TCP-object offset then, in the canonical frame and in the TCP's own frame (its y is
+the closing axis, the left jaw towards the right one: a one-jaw gripper's fixed jaw is its left),
+how many steps later the policy first commands "up" (dz > 0.1) and the finger width then, whether
+it re-opened, the deepest TCP dive below the close height, and how far the TCP rose over the object
+and the object itself while the fingers stayed closed. docs/diagnostic.md says when to use it (a
+failure phase, then a trace).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +25,8 @@ from typing import Any
 import numpy as np
 
 from xembody.diagnose.experiment import DiagnoseConfig
+from xembody.diagnose.failures import OUTCOMES, SHORT, classify_rollout
+from xembody.normalize.rotations import quat_xyzw_to_matrix
 
 POLICIES = ("single", "pooled")
 TRACES_FILE = "traces.json"
@@ -61,6 +67,10 @@ class TraceResult:
             f"{c.policy} policy on {c.robot}: {wins}/{len(self.traces)} successful; traces in "
             f"{self.path}"
         ]
+        outcomes = Counter(str(t["outcome"]) for t in self.traces if "outcome" in t)
+        if outcomes:
+            out.append("  outcomes: " + ", ".join(
+                f"{SHORT[o]} {outcomes[o]}" for o in OUTCOMES if outcomes[o]))  # fmt: skip
         for ok in (True, False):
             rows = [s for t in self.traces if t["success"] == ok and (s := grasp_summary(t))]
             if rows:
@@ -72,8 +82,15 @@ class TraceResult:
 def _describe(rows: list[dict[str, Any]]) -> str:
     lift = [r["lift_after"] for r in rows if r["lift_after"] is not None]
     width = [r["width_at_lift_mm"] for r in rows if r["width_at_lift_mm"] is not None]
+    aim = [r["aim_mm"][1] for r in rows if "aim_mm" in r]
+    aimed = (
+        f"TCP off the object along the closing axis (TCP y) median {np.median(aim):+.1f} mm "
+        f"(range {min(aim):+.1f} to {max(aim):+.1f}); "
+        if aim
+        else ""
+    )
     return (
-        f"first 'up' {np.median(lift) if lift else '-'} steps after closing "
+        aimed + f"first 'up' {np.median(lift) if lift else '-'} steps after closing "
         f"(range {min(lift) if lift else '-'}-{max(lift) if lift else '-'}), width then "
         f"{np.median(width) if width else '-'} mm; re-opened {sum(r['reopened'] for r in rows)}; "
         f"dive below the close height: median {np.median([r['dive_mm'] for r in rows]):.1f} mm, "
@@ -96,7 +113,7 @@ def grasp_summary(trace: dict[str, Any]) -> dict[str, Any] | None:
     opened = np.flatnonzero(a[t0:, 6] >= 0.5)
     held = slice(t0, t0 + int(opened[0]) + 1 if len(opened) else None)
     over = tcp[held, 2] - obj[held, 2]  # the TCP's height over the object while closed
-    return {
+    summary: dict[str, Any] = {
         "offset_mm": (1000.0 * (obj[t0] - tcp[t0])).round(1).tolist(),
         "lift_after": None if lift is None else lift - t0,
         "width_at_lift_mm": None if lift is None else round(float(width[lift]), 1),
@@ -106,6 +123,12 @@ def grasp_summary(trace: dict[str, Any]) -> dict[str, Any] | None:
         "slide_mm": round(float(1000.0 * (over.max() - over[0])), 1),
         "object_rise_mm": round(float(1000.0 * (obj[held, 2].max() - obj[t0, 2])), 1),
     }
+    if "quat" in trace:
+        # the TCP's position relative to the object, in the TCP's frame (the sign of
+        # ``xembody robots expert --aim-offset``: y > 0 is towards the right jaw)
+        R = quat_xyzw_to_matrix(np.asarray(trace["quat"][t0], dtype=np.float64))
+        summary["aim_mm"] = (1000.0 * (R.T @ (tcp[t0] - obj[t0]))).round(1).tolist()
+    return summary
 
 
 def _trace_job(job: tuple[dict[str, Any], Any, TraceConfig, list[int]]) -> list[dict[str, Any]]:
@@ -126,9 +149,11 @@ def _trace_job(job: tuple[dict[str, Any], Any, TraceConfig, list[int]]) -> list[
     try:
         for i in indices:
             t = trace_rollout(env, act, rollout_seed(config.seed, i))
-            traces.append({"rollout": i, "tcp": t.tcp.tolist(), "object": t.obj.tolist(),
-                           "width": t.width.tolist(), "action": t.actions.tolist(),
-                           "success": t.success})  # fmt: skip
+            phases = classify_rollout(t.tcp, t.obj, t.actions, t.success, width=t.width)
+            traces.append({"rollout": i, "tcp": t.tcp.tolist(), "quat": t.quat.tolist(),
+                           "object": t.obj.tolist(), "width": t.width.tolist(),
+                           "action": t.actions.tolist(), "success": t.success,
+                           "outcome": phases.outcome})  # fmt: skip
     finally:
         env.close()
     return traces

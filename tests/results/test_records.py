@@ -153,6 +153,16 @@ def test_table_kind(tmp_path: Path) -> None:
     ]
 
 
+def test_table_brief_view_keeps_the_first_four_columns() -> None:
+    output = {"columns": list("abcdef"), "rows": [list(range(6)), list(range(6, 12))]}
+    assert render_view("table", "brief", output) == [
+        "| a | b | c | d |",
+        "|---|---|---|---|",
+        "| 0 | 1 | 2 | 3 |",
+        "| 6 | 7 | 8 | 9 |",
+    ]
+
+
 def _site(tmp_path: Path, page: str) -> Path:
     _record(tmp_path)
     (tmp_path / "docs").mkdir(exist_ok=True)

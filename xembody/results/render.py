@@ -107,7 +107,7 @@ def render_results_page(records: Sequence[Record]) -> str:
         "  on a page that differs from its rendering or a cited number that is in no record.",
         "- Embed one table in another page between `<!-- results NAME VIEW -->` and",
         "  `<!-- /results -->` (views of a diagnose record: `success`, `verdicts`, `summary`,",
-        "  `alignment`, `failures`, `config`; of a table record: `table`). Cite numbers in prose by linking the record",
+        "  `alignment`, `failures`, `config`; of a table record: `table`, `brief` (its first four columns)). Cite numbers in prose by linking the record",
         "  (`results.md#NAME`) in the same paragraph or list item.",
         "",
     ]

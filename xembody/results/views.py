@@ -8,7 +8,8 @@ Kinds (``KINDS``) and their views (the first of each kind is its default):
   robot: single, pooled, verdict, leave-one-out), ``alignment`` (the sentence naming the
   largest misalignment), ``failures`` (the phase
   each failed rollout failed in), ``config`` (the experiment's settings).
-- ``table`` (any JSON object with ``columns`` and ``rows``, e.g. a bench JSON): ``table``.
+- ``table`` (any JSON object with ``columns`` and ``rows``, e.g. a bench JSON): ``table``,
+  ``brief`` (its first :data:`BRIEF_COLUMNS` columns, for a page that shows the rest elsewhere).
 
 A view is a function of the output mapping that returns the table's lines. Percentages are
 rounded to whole points, p-values to 3 decimals, MSE ratios to 2: the same formats the
@@ -246,6 +247,15 @@ def table_table(output: Mapping[str, Any]) -> list[str]:
     return markdown_table([list(output["columns"]), *(list(r) for r in output["rows"])])
 
 
+#: the columns of a table record's ``brief`` view
+BRIEF_COLUMNS = 4
+
+
+def table_brief(output: Mapping[str, Any]) -> list[str]:
+    n = BRIEF_COLUMNS
+    return markdown_table([list(output["columns"])[:n], *(list(r)[:n] for r in output["rows"])])
+
+
 KINDS: dict[str, dict[str, View]] = {
     "diagnose": {
         "success": diagnose_success,
@@ -255,7 +265,7 @@ KINDS: dict[str, dict[str, View]] = {
         "failures": diagnose_failures,
         "config": diagnose_config,
     },
-    "table": {"table": table_table},
+    "table": {"table": table_table, "brief": table_brief},
 }
 
 

@@ -39,7 +39,11 @@ def test_grasp_summary_measures_the_first_close() -> None:
     down = np.tile([1.0, 0.0, 0.0, 0.0], (T + 1, 1))
     aimed = grasp_summary({**trace, "object": obj_y, "quat": down})
     assert aimed is not None and aimed["aim_mm"] == [-3.0, 2.0, -30.0]
-    assert aimed["offset_mm"] == [3.0, 2.0, -30.0]
+    assert aimed["offset_mm"] == [3.0, 2.0, -30.0] and "yaw_deg" not in aimed
+    # the cube turned 10 deg about z: the closing axis is 10 deg off its face, the other way
+    turned = np.tile([0.0, 0.0, np.sin(np.radians(5.0)), np.cos(np.radians(5.0))], (T + 1, 1))
+    yawed = grasp_summary({**trace, "quat": down, "object_quat": turned})
+    assert yawed is not None and yawed["yaw_deg"] == -10.0
 
 
 def test_trace_cli_writes_every_step(
@@ -58,7 +62,7 @@ def test_trace_cli_writes_every_step(
     for t in traces:
         steps = len(t["action"])
         assert steps > 0 and len(t["tcp"]) == len(t["object"]) == len(t["width"]) == steps + 1
-        assert len(t["quat"]) == steps + 1 and t["outcome"] in OUTCOMES
+        assert len(t["quat"]) == len(t["object_quat"]) == steps + 1 and t["outcome"] in OUTCOMES
         assert t["success"] == (t["outcome"] == "success")
     assert "trace panda: 100% (2/2 rollout)" in captured.err  # not a terminal: tenths
     assert main([*args[:2], "pandaa", *args[3:]]) == 2

@@ -150,6 +150,7 @@ class RolloutTrace:
     tcp: np.ndarray  # (T + 1, 3) state TCP position, canonical frame (m)
     quat: np.ndarray  # (T + 1, 4) state TCP orientation, canonical frame (xyzw)
     obj: np.ndarray  # (T + 1, 3) first object's position (m)
+    obj_quat: np.ndarray  # (T + 1, 4) first object's orientation (xyzw)
     width: np.ndarray  # (T + 1,) state gripper width (m)
     actions: np.ndarray  # (T, 7) the scaled common actions sent
     success: bool  # the env reported success at some step
@@ -161,6 +162,7 @@ def trace_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) ->
     getattr(act, "reset", lambda: None)()
     tcp, obj, actions = [obs["state"][:3]], [obs["object_state"][:3]], []
     quat, width = [obs["state"][3:7]], [obs["state"][7]]
+    obj_quat = [obs["object_state"][3:7]]
     done = success = False
     while not done:
         a = act(obs)
@@ -169,12 +171,14 @@ def trace_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) ->
         tcp.append(obs["state"][:3])
         quat.append(obs["state"][3:7])
         obj.append(obs["object_state"][:3])
+        obj_quat.append(obs["object_state"][3:7])
         width.append(obs["state"][7])
         success = success or bool(info.get("success", False))
         done = terminated or truncated
     return RolloutTrace(
-        np.stack(tcp), np.stack(quat), np.stack(obj), np.array(width), np.stack(actions), success
-    )
+        np.stack(tcp), np.stack(quat), np.stack(obj), np.stack(obj_quat), np.array(width),
+        np.stack(actions), success,
+    )  # fmt: skip
 
 
 def run_rollout(env: Any, act: Callable[[dict], np.ndarray], env_seed: int) -> RolloutPhases:

@@ -6,6 +6,7 @@ keeps every step (TCP position and orientation, object, finger width, action) an
 outcome of each rollout. :func:`grasp_summary` says what one rollout did around its first close
 command: the TCP-object offset then, in the canonical frame and in the TCP's own frame (its y is
 the closing axis, the left jaw towards the right one: a one-jaw gripper's fixed jaw is its left),
+the yaw of the closing axis off the object's nearest face (a box's: its x or y axis),
 how many steps later the policy first commands "up" (dz > 0.1) and the finger width then, whether
 it re-opened, the deepest TCP dive below the close height, and how far the TCP rose over the object
 and the object itself while the fingers stayed closed. docs/diagnostic.md says when to use it (a
@@ -89,6 +90,10 @@ def _describe(rows: list[dict[str, Any]]) -> str:
         if aim
         else ""
     )
+    yaw = [abs(r["yaw_deg"]) for r in rows if "yaw_deg" in r]
+    if yaw:
+        aimed += f"closing axis off the object's face by median {np.median(yaw):.1f} deg "
+        aimed += f"(max {max(yaw):.1f}); "
     return (
         aimed + f"first 'up' {np.median(lift) if lift else '-'} steps after closing "
         f"(range {min(lift) if lift else '-'}-{max(lift) if lift else '-'}), width then "
@@ -128,6 +133,10 @@ def grasp_summary(trace: dict[str, Any]) -> dict[str, Any] | None:
         # ``xembody robots expert --aim-offset``: y > 0 is towards the right jaw)
         R = quat_xyzw_to_matrix(np.asarray(trace["quat"][t0], dtype=np.float64))
         summary["aim_mm"] = (1000.0 * (R.T @ (tcp[t0] - obj[t0]))).round(1).tolist()
+        if "object_quat" in trace:
+            R_obj = quat_xyzw_to_matrix(np.asarray(trace["object_quat"][t0], dtype=np.float64))
+            yaw = math.degrees(math.atan2(R[1, 1], R[0, 1]) - math.atan2(R_obj[1, 0], R_obj[0, 0]))
+            summary["yaw_deg"] = round((yaw + 45.0) % 90.0 - 45.0, 1)
     return summary
 
 
@@ -151,7 +160,8 @@ def _trace_job(job: tuple[dict[str, Any], Any, TraceConfig, list[int]]) -> list[
             t = trace_rollout(env, act, rollout_seed(config.seed, i))
             phases = classify_rollout(t.tcp, t.obj, t.actions, t.success, width=t.width)
             traces.append({"rollout": i, "tcp": t.tcp.tolist(), "quat": t.quat.tolist(),
-                           "object": t.obj.tolist(), "width": t.width.tolist(),
+                           "object": t.obj.tolist(), "object_quat": t.obj_quat.tolist(),
+                           "width": t.width.tolist(),
                            "action": t.actions.tolist(), "success": t.success,
                            "outcome": phases.outcome})  # fmt: skip
     finally:

@@ -39,7 +39,7 @@ import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, TypedDict, Unpack
 
 import numpy as np
 
@@ -238,9 +238,11 @@ class _Item(Protocol):
 
 @dataclass(frozen=True)
 class _Input:
-    """One input to ingest: its ``(file, episode or Rejected)`` stream (read twice: planning,
-    then writing), how one episode becomes a native one, and whether that resamples it."""
+    """One input to ingest: its ``path``, its ``(file, episode or Rejected)`` stream (read twice:
+    planning, then writing), how one episode becomes a native one, and whether that resamples
+    it."""
 
+    path: str | os.PathLike[str]
     items: Callable[[], Iterator[tuple[Path, Any]]]
     convert: Callable[..., Episode]
     resampled: Callable[[RobotConfig, Any], bool]
@@ -385,29 +387,41 @@ def _check_targets(plan: _Plan, config: RobotConfig, out_dir: Path, overwrite: b
             )
 
 
+class IngestFields(TypedDict, total=False):
+    """The options :func:`ingest` and :func:`ingest_card` share (defaults: ``None``, except
+    ``overwrite=False``, ``on_bad_recording="error"``, ``progress=False``): the ``task`` and
+    ``instruction`` given to every episode (default: what the source says, else the defaults),
+    the first ``session`` number and ``episodes_per_session``, ``overwrite`` existing recordings,
+    ``on_bad_recording`` and ``progress`` (see :func:`ingest`)."""
+
+    task: str | None
+    instruction: str | None
+    session: int | None
+    episodes_per_session: int | None
+    overwrite: bool
+    on_bad_recording: str
+    progress: bool
+
+
 def ingest(
     robot: str,
     fmt: str,
     input_path: str | os.PathLike[str],
     out: str | os.PathLike[str],
     *,
-    task: str | None = None,
-    instruction: str | None = None,
     fps: float | None = None,
-    session: int | None = None,
-    episodes_per_session: int | None = None,
     registry: str | os.PathLike[str] | None = None,
     flip_images: bool | None = None,
-    overwrite: bool = False,
-    on_bad_recording: str = "error",
     start: str = "native",
-    progress: bool = False,
+    **options: Unpack[IngestFields],
 ) -> IngestSummary:
     """Convert the recordings at ``input_path`` into native recordings under ``out``.
 
     ``start``: how the robot was placed at reset (``native`` or ``canonical``; docs/conventions.md,
-    "Task geometry"), recorded in every episode: the source does not say. ``progress``: show
-    the checking and the writing of the episodes (:mod:`xembody._progress`).
+    "Task geometry"), recorded in every episode: the source does not say. ``options``
+    (:class:`IngestFields`): the task, instruction and sessions of the episodes, ``overwrite``,
+    ``on_bad_recording``, and ``progress``: show the checking and the writing of the episodes
+    (:mod:`xembody._progress`).
 
     See the module docstring for the checks, ``on_bad_recording`` and sessions, and
     :mod:`xembody.interchange.convert` for the field rules. Raises
@@ -428,33 +442,29 @@ def ingest(
         return not on_grid(source_times(item, fps), config.control_hz)
 
     source = _Input(
+        path=input_path,
         items=lambda: read_items(fmt, input_path, config, flip_images=flip_images),
         convert=convert,
         resampled=resampled,
         label=fmt,
     )
-    return _ingest(
-        config, source, input_path, out, task=task, instruction=instruction, session=session,
-        episodes_per_session=episodes_per_session, overwrite=overwrite,
-        on_bad_recording=on_bad_recording, progress=progress,
-    )  # fmt: skip
+    return _ingest(config, source, out, **options)
 
 
 def _ingest(
     config: RobotConfig,
     source: _Input,
-    input_path: str | os.PathLike[str],
     out: str | os.PathLike[str],
     *,
-    task: str | None,
-    instruction: str | None,
-    session: int | None,
-    episodes_per_session: int | None,
-    overwrite: bool,
-    on_bad_recording: str,
-    progress: bool,
+    task: str | None = None,
+    instruction: str | None = None,
+    session: int | None = None,
+    episodes_per_session: int | None = None,
+    overwrite: bool = False,
+    on_bad_recording: str = "error",
+    progress: bool = False,
 ) -> IngestSummary:
-    """Both passes of one input (see :func:`ingest`)."""
+    """Both passes of one input (see :func:`ingest`); the defaults of :class:`IngestFields`."""
     from xembody._progress import progress_bar
 
     if on_bad_recording not in BAD_RECORDING_POLICIES:
@@ -485,10 +495,10 @@ def _ingest(
         if plan.bad:
             first = plan.bad[0]
             raise first.kind(
-                f"{input_path}: no good episodes, all {len(plan.bad)} bad episode(s) or file(s) "
+                f"{source.path}: no good episodes, all {len(plan.bad)} bad episode(s) or file(s) "
                 f"quarantined (first: {first.message}); nothing was written"
             )
-        raise RecordingError(f"{input_path}: no episodes of robot {config.name!r} found")
+        raise RecordingError(f"{source.path}: no episodes of robot {config.name!r} found")
     _check_targets(plan, config, out_dir, overwrite)
 
     # second pass: read again, write the accepted episodes
@@ -529,7 +539,7 @@ def _ingest(
             counts[key][1] += native.num_steps
             bar.update(1)
         if sum(c[0] for c in counts.values()) != len(todo):  # pragma: no cover - input changed
-            raise RecordingError(f"{input_path}: the input changed while it was ingested")
+            raise RecordingError(f"{source.path}: the input changed while it was ingested")
     except BaseException:
         for writer in writers.values():
             writer.abort()
@@ -540,7 +550,7 @@ def _ingest(
     files = tuple((writers[key].path, counts[key][0], counts[key][1]) for key in sorted(writers))
     quarantine_file = None
     if on_bad_recording == "quarantine":
-        quarantine_file = _write_quarantine(out_dir, config, source.label, input_path, plan)
+        quarantine_file = _write_quarantine(out_dir, config, source.label, source.path, plan)
     return IngestSummary(
         robot=config.name,
         files=files,
@@ -630,15 +640,9 @@ def ingest_card(
     *,
     robot: str | None = None,
     layout: str | None = None,
-    task: str | None = None,
-    instruction: str | None = None,
-    session: int | None = None,
-    episodes_per_session: int | None = None,
     registry: str | os.PathLike[str] | None = None,
-    overwrite: bool = False,
-    on_bad_recording: str = "error",
     start: str = "native",
-    progress: bool = False,
+    **options: Unpack[IngestFields],
 ) -> IngestSummary:
     """``xembody ingest --card``: convert the dataset at ``input_path`` in the conventions of the
     card at ``card_path`` into native recordings of its robot under ``out``.
@@ -683,22 +687,20 @@ def ingest_card(
         return not on_grid(np.asarray(stamps), config.control_hz)
 
     source = _Input(
+        path=input_path,
         items=lambda: card_items(card, input_path, layout),
         convert=convert,
         resampled=resampled,
         label="card",
     )
-    return _ingest(
-        config, source, input_path, out, task=task, instruction=instruction, session=session,
-        episodes_per_session=episodes_per_session, overwrite=overwrite,
-        on_bad_recording=on_bad_recording, progress=progress,
-    )  # fmt: skip
+    return _ingest(config, source, out, **options)
 
 
 __all__ = [
     "BAD_RECORDING_POLICIES",
     "FORMATS",
     "QUARANTINE_FILE",
+    "IngestFields",
     "IngestSummary",
     "card_items",
     "default_instruction",

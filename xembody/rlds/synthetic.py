@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -107,6 +108,17 @@ def synthetic_episode(
     )
 
 
+class EpisodeOptions(TypedDict, total=False):
+    """The options of :func:`synthetic_episode` that :func:`write_synthetic_recordings` passes to
+    every episode (the defaults of :func:`synthetic_episode`)."""
+
+    steps: int
+    image_size: int | None
+    seed: int
+    wrist: bool | None
+    final: bool
+
+
 def write_synthetic_recordings(
     raw_dir: str | os.PathLike[str],
     configs: Sequence[RobotConfig],
@@ -114,14 +126,12 @@ def write_synthetic_recordings(
     tasks: Sequence[str] = ("lift",),
     sessions: int = 2,
     episodes: int = 2,
-    steps: int = 20,
-    image_size: int | None = 16,
-    seed: int = 0,
-    wrist: bool | None = None,
-    final: bool = True,
+    **options: Unpack[EpisodeOptions],
 ) -> list[Path]:
-    """Write ``sessions`` files of ``episodes`` episodes per (robot, task); return their paths
-    (``final``: see :func:`synthetic_episode`)."""
+    """Write ``sessions`` files of ``episodes`` episodes per (robot, task); return their paths.
+
+    ``options`` (:class:`EpisodeOptions`) go to every :func:`synthetic_episode`; the even
+    episodes succeed."""
     paths: list[Path] = []
     for config in configs:
         for task in tasks:
@@ -137,12 +147,8 @@ def write_synthetic_recordings(
                                 task=task,
                                 session=session,
                                 episode_id=episode_id,
-                                steps=steps,
-                                image_size=image_size,
-                                seed=seed,
                                 success=episode_id % 2 == 0,
-                                wrist=wrist,
-                                final=final,
+                                **options,
                             )
                         )
                 paths.append(path)
@@ -152,6 +158,7 @@ def write_synthetic_recordings(
 __all__ = [
     "THIRD_PERSON_CAMERA",
     "WRIST_CAMERA",
+    "EpisodeOptions",
     "synthetic_episode",
     "write_synthetic_recordings",
 ]

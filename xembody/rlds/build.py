@@ -22,7 +22,7 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict, Unpack
 
 from xembody.errors import DatasetError, UnknownEmbodimentError, closest
 from xembody.rlds.locate import default_data_dir
@@ -128,30 +128,59 @@ def swap_in(new_version_dir: Path, final: Path) -> None:
         shutil.rmtree(aside, ignore_errors=True)
 
 
-def build_config(
-    config: str,
-    raw_dir: Path,
-    data_dir: Path,
-    *,
-    image_size: int | None = None,
-    beam: bool = False,
-    workers: int = 1,
-    progress: bool = False,
-    beam_options: str | Sequence[str] | None = None,
-    verbose: bool = False,
-) -> ConfigBuildResult:
-    """Build one config atomically (see the module docstring).
+class BuildFields(TypedDict, total=False):
+    """The keyword arguments of :func:`build` that make :class:`BuildOptions`."""
 
-    ``beam``: make the examples in an Apache Beam pipeline (``beam_options``: extra pipeline
-    flags, see :func:`beam_pipeline_options`). ``progress``: one xembody bar for the config.
-    ``verbose``: keep TFDS's own messages and progress bars (silenced otherwise).
+    image_size: int | None
+    beam: bool
+    workers: int
+    progress: bool
+    beam_options: str | Sequence[str] | None
+    verbose: bool
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """How every config of one build is built (checked on construction).
+
+    ``image_size``: frames resized to N x N (``None``: as recorded). ``beam``: make the examples
+    in an Apache Beam pipeline (``beam_options``: extra pipeline flags, see
+    :func:`beam_pipeline_options`; an error without ``beam``). ``workers``: processes.
+    ``progress``: one xembody bar per config. ``verbose``: keep TFDS's own messages and progress
+    bars (silenced otherwise).
     """
+
+    image_size: int | None = None
+    beam: bool = False
+    workers: int = 1
+    progress: bool = False
+    beam_options: str | Sequence[str] | None = None
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        if self.image_size is not None and int(self.image_size) < 1:
+            raise DatasetError(
+                f"--image-size: expected a positive integer, found {self.image_size}"
+            )
+        if int(self.workers) < 1:
+            raise DatasetError(f"--workers: expected a positive integer, found {self.workers}")
+        if self.beam_options and not self.beam:
+            raise DatasetError("--beam-options: only used with --beam")
+
+
+def build_config(
+    config: str, raw_dir: Path, data_dir: Path, options: BuildOptions | None = None
+) -> ConfigBuildResult:
+    """Build one config atomically (see the module docstring); ``options`` default:
+    ``BuildOptions()``."""
     import tensorflow_datasets as tfds
 
     from xembody._atomic import locked, scratch_directory
     from xembody._threads import worker_threads
     from xembody.rlds.xdemo import XDEMO_VERSION, Xdemo, import_beam
 
+    options = BuildOptions() if options is None else options
+    beam, workers, verbose = options.beam, options.workers, options.verbose
     if beam:
         import_beam(quiet=not verbose)
     start = time.perf_counter()
@@ -162,17 +191,21 @@ def build_config(
             config=config,
             data_dir=str(tmp_root),
             raw_dir=raw_dir,
-            image_size=image_size,
+            image_size=options.image_size,
             beam=beam,
             workers=workers,
-            progress=progress,
+            progress=options.progress,
             quiet=not verbose,
         )
-        options = beam_pipeline_options(workers, beam_options, quiet=not verbose) if beam else None
-        download_config = tfds.download.DownloadConfig(
-            manual_dir=str(raw_dir), beam_options=options
+        pipeline = (
+            beam_pipeline_options(workers, options.beam_options, quiet=not verbose)
+            if beam
+            else None
         )
-        local = beam and _is_local(options)
+        download_config = tfds.download.DownloadConfig(
+            manual_dir=str(raw_dir), beam_options=pipeline
+        )
+        local = beam and _is_local(pipeline)
         with (
             _tfds_output(verbose),
             _workers_stderr_to_log(local and not verbose, tmp_root),
@@ -302,17 +335,12 @@ def build(
     *,
     data_dir: str | os.PathLike[str] | None = None,
     configs: Sequence[str] | None = None,
-    image_size: int | None = None,
-    beam: bool = False,
-    workers: int = 1,
-    progress: bool = False,
-    beam_options: str | Sequence[str] | None = None,
-    verbose: bool = False,
     on_bad_recording: str = "error",
+    **fields: Unpack[BuildFields],
 ) -> BuildSummary:
     """Build ``configs`` (default ``["all"]``) from ``raw_dir`` into ``data_dir``.
 
-    Arguments as for :func:`build_config`; ``beam_options`` without ``beam`` is an error.
+    ``fields``: those of :class:`BuildOptions` (its defaults), checked before anything is read.
     Every recording is read and checked before anything is written (:func:`check_recordings`).
     ``on_bad_recording``: ``"error"`` (default) raises :class:`~xembody.errors.RecordingError`
     naming the first bad file, episode and field, and writes nothing; ``"quarantine"`` leaves bad
@@ -328,12 +356,7 @@ def build(
     raw = Path(raw_dir)
     if not raw.is_dir():
         raise DatasetError(f"--raw: recording directory {raw} not found")
-    if image_size is not None and int(image_size) < 1:
-        raise DatasetError(f"--image-size: expected a positive integer, found {image_size}")
-    if int(workers) < 1:
-        raise DatasetError(f"--workers: expected a positive integer, found {workers}")
-    if beam_options and not beam:
-        raise DatasetError("--beam-options: only used with --beam")
+    options = BuildOptions(**fields)
     target = Path(data_dir).expanduser() if data_dir else default_data_dir()
     for parent in (target, *target.parents):
         if parent.exists():
@@ -342,22 +365,13 @@ def build(
             break
     names = resolve_configs(configs)
     check_recordings(
-        raw, names, on_bad_recording=on_bad_recording, workers=workers, progress=progress
+        raw,
+        names,
+        on_bad_recording=on_bad_recording,
+        workers=options.workers,
+        progress=options.progress,
     )
-    results = [
-        build_config(
-            name,
-            raw,
-            target,
-            image_size=image_size,
-            beam=beam,
-            workers=workers,
-            progress=progress,
-            beam_options=beam_options,
-            verbose=verbose,
-        )
-        for name in names
-    ]
+    results = [build_config(name, raw, target, options) for name in names]
     return BuildSummary(target, tuple(results))
 
 
@@ -394,6 +408,8 @@ def check_recordings(
 
 __all__ = [
     "DATASET_NAME",
+    "BuildFields",
+    "BuildOptions",
     "BuildSummary",
     "ConfigBuildResult",
     "beam_pipeline_options",

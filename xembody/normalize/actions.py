@@ -20,6 +20,8 @@ to the stored ``[-1, 1]`` action.
 
 from __future__ import annotations
 
+from typing import TypedDict, Unpack
+
 import numpy as np
 
 from xembody.errors import RecordingError
@@ -180,26 +182,31 @@ def integrate_actions(T0: np.ndarray, actions: np.ndarray, rotation: str = "rpy"
     return out
 
 
+class JointActionOptions(TypedDict, total=False):
+    """The keyword options of :func:`states_and_actions_from_joints` (its defaults apply), also
+    taken by :func:`actions_from_joints`."""
+
+    gripper_open: np.ndarray | None
+    rotation: str
+
+
 def actions_from_joints(
     config: RobotConfig,
     q: np.ndarray,
     gripper_qpos: np.ndarray,
-    *,
-    gripper_open: np.ndarray | None = None,
-    rotation: str = "rpy",
+    **options: Unpack[JointActionOptions],
 ) -> np.ndarray:
     """Raw 7-D actions ``(..., T-1, 7)`` float64 from native joint positions (FK first).
 
-    ``q  # (..., T, dof)`` in ``config.joint_names`` order. The gripper target of action ``t`` is
+    ``q  # (..., T, dof)`` in ``config.joint_names`` order. ``rotation``: the rotation encoding
+    of the action (default ``"rpy"``). The gripper target of action ``t`` is
     ``gripper_open`` when given (``(..., T)`` or ``(..., T-1)``, the commanded opening, e.g.
     :func:`~xembody.normalize.gripper.robosuite_command_to_opening` of the native command), else
     the opening *reached* at step ``t + 1`` from ``gripper_qpos  # (..., T)`` or ``(..., T, G)``.
     Prefer the commanded opening: fingers blocked by a grasped object never reach 0, so the
     reached opening under-states a close command.
     """
-    _, actions = states_and_actions_from_joints(
-        config, q, gripper_qpos, gripper_open=gripper_open, rotation=rotation
-    )
+    _, actions = states_and_actions_from_joints(config, q, gripper_qpos, **options)
     return actions
 
 
@@ -224,6 +231,7 @@ def states_and_actions_from_joints(
 
 
 __all__ = [
+    "JointActionOptions",
     "actions_from_joints",
     "actions_from_poses",
     "decode_rotation_delta",

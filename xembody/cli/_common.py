@@ -123,6 +123,14 @@ def add_on_bad_recording(parser: argparse.ArgumentParser, help: str) -> None:
     )
 
 
+def add_layout(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--layout {rlds,lerobot,recordings}``: the layout of a dataset xembody did not write
+    (:data:`xembody.interchange.audit.sources.LAYOUTS`; default: detected)."""
+    from xembody.interchange.audit.sources import LAYOUTS
+
+    parser.add_argument("--layout", choices=LAYOUTS, help=help)
+
+
 def add_start(parser: argparse.ArgumentParser, help: str, default: str = "canonical") -> None:
     """``--start``: how the arms are placed at reset (:data:`xembody.tasks.START_MODES`)."""
     from xembody.tasks import START_MODES

@@ -5,12 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from xembody.cli._common import add_command, add_no_progress, add_registry, picked
+from xembody.cli._common import add_command, add_layout, add_no_progress, add_registry, picked
 
 
 def register(subparsers: Any) -> None:
-    from xembody.interchange.audit.sources import LAYOUTS
-
     parser = add_command(
         subparsers,
         "audit",
@@ -29,7 +27,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--action-key", help="action field(s), comma-separated")
     parser.add_argument("--joints-key", help="joint position field")
     parser.add_argument("--timestamp-key", help="timestamp field (seconds)")
-    parser.add_argument("--layout", choices=LAYOUTS, help="source layout (default: detected)")
+    add_layout(parser, "source layout (default: detected)")
     parser.add_argument("--json", metavar="FILE", help="also write the findings as JSON")
     parser.add_argument(
         "--card", metavar="FILE", help="also write an embodiment card (embodiment.json format)"

@@ -7,6 +7,7 @@ from typing import Any
 
 from xembody.cli._common import (
     add_command,
+    add_layout,
     add_no_progress,
     add_on_bad_recording,
     add_raw,
@@ -46,11 +47,7 @@ def register(subparsers: Any) -> None:
         help="embodiment card (embodiment.json) stating the dataset's conventions "
         "(docs/conventions.md, 'The embodiment card')",
     )
-    parser.add_argument(
-        "--layout",
-        choices=("rlds", "lerobot", "recordings"),
-        help="with --card: the dataset's layout (default: detected)",
-    )
+    add_layout(parser, "with --card: the dataset's layout (default: detected)")
     parser.add_argument("--input", required=True, help="file or directory to read")
     add_raw(
         parser, "where the native recordings are written (default: data/raw)", default="data/raw",

@@ -12,23 +12,31 @@ For each of the seven robosuite arms (``panda, ur5e, kinova3, iiwa, jaco, sawyer
    canonical frame measured by ``SimReference``;
 4. ``T_ee_tcp``: URDF FK at the robosuite default pose, composed with the grip site pose there and
    the TCP axes derived from the finger pads (``tcp_axes_from_geometry``);
-5. joint limits from ``jnt_range`` (``UNLIMITED_RANGE`` where MuJoCo leaves a joint unlimited);
-6. gripper: joints (MuJoCo names minus ``gripper0_right_``), the first joint's position and the
-   finger-pad opening measured with the gripper driven fully open and fully closed;
+5. the chain read as a registration reads it (:func:`xembody.robots.register.build_config`: URDF
+   validated, joints walked base -> ee, action mask), with the joint limits from ``jnt_range``
+   (``UNLIMITED_RANGE`` where MuJoCo leaves a joint unlimited);
+6. gripper: joints (MuJoCo names minus ``gripper0_right_``) and the first joint's position with
+   the gripper driven fully open and fully closed (:meth:`SimReference.measure_gripper_range`);
+   the width range is the finger-pad opening there (panda), or, for the linkage grippers of the
+   other arms, the finger-pad chains are appended to the URDF and the registry's ``pads`` and
+   ``width_range`` come from their gap (``pad_gripper`` of tools/export_gripper_pads.py);
 7. workspace: the largest axis-aligned box over the table, from the table top up
    ``WORKSPACE_HEIGHT``, in which URDF IK (joint limits respected, collisions not checked)
    reaches every point of a grid with the TCP pointing straight down (180 deg about x):
    :func:`xembody.robots.workspace.reachable_box`.
 
 Then the entries are written into ``xembody/embodiment_registry.json`` with ``registry_to_json``
-(other entries in the file are kept). Run ``xembody robots check --all`` afterwards.
+(other entries in the file are kept); ``--dry-run`` prints that file instead and writes the URDFs
+to a temporary folder. Run ``xembody robots check --all`` afterwards. The closed position of the
+Robotiq 2F-85 (ur5e, kinova3) settles where the fingers press on each other and depends on the
+linear-algebra kernel the controller's arithmetic runs on, so that one number can differ between
+machines; everything else regenerates as committed.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
+import dataclasses
 import json
 import math
 import sys
@@ -40,7 +48,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from xembody.robots.config import GripperConfig, RobotConfig, SimulatorSpec  # noqa: E402
+from xembody._atomic import atomic_write_text  # noqa: E402
+from xembody.robots.config import (  # noqa: E402
+    GripperConfig,
+    RobotConfig,
+    SimulatorSpec,
+    resolve_urdf,
+)
 from xembody.robots.registry import (  # noqa: E402
     BUILTIN_REGISTRY,
     parse_registry_text,
@@ -75,16 +89,14 @@ DESCRIPTIONS = {
 }
 
 
-def _chain_joint_names(urdf: Path, base_link: str, ee_link: str) -> tuple[str, ...]:
-    import pytorch_kinematics as pk
+def build_entry(name: str, robot: str, *, urdf_dir: Path) -> tuple[RobotConfig, dict]:
+    """The registry entry of built-in ``name`` (robosuite ``robot``) and what was measured; an
+    exported URDF is written to ``urdf_dir`` (its entry names ``package:xembody/robots/urdf/``)."""
+    from export_gripper_pads import ROBOTS as PAD_ROBOTS
+    from export_gripper_pads import pad_gripper
 
-    with contextlib.redirect_stderr(io.StringIO()):
-        chain = pk.build_serial_chain_from_urdf(urdf.read_bytes(), ee_link, base_link)
-    return tuple(chain.get_joint_parameter_names())
-
-
-def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig, dict]:
     from xembody.robots.kinematics import Kinematics
+    from xembody.robots.register import build_config
     from xembody.sim.mjcf_export import export_serial_urdf
     from xembody.sim.reference import (
         BASE_BODY,
@@ -96,15 +108,9 @@ def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig
 
     sim = SimReference(robot)
     info: dict = {"robot": robot, "gripper": sim.gripper, "base_frame": sim.base_frame_check}
-    sim_ranges = sim.joint_ranges()
     if name in PUBLIC_URDFS:
         urdf_ref, base_link, ee_link, sim_base_body = PUBLIC_URDFS[name]
-        cfg0 = RobotConfig(
-            name=name, urdf=urdf_ref, base_link=base_link, ee_link=ee_link,
-            joint_names=("_",), joint_limits=((0.0, 0.0),),
-        )  # fmt: skip
-        joint_names = _chain_joint_names(cfg0.urdf_path, base_link, ee_link)
-        urdf_path = cfg0.urdf_path
+        urdf_path = resolve_urdf(urdf_ref)
     else:
         import mujoco
 
@@ -124,39 +130,44 @@ def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig
             raise RuntimeError(f"{name}: exported joints {exported.mj_joint_names} != sim arm")
         urdf_ref = f"package:xembody/robots/urdf/{name}.urdf"
         base_link, ee_link, sim_base_body = exported.base_link, exported.ee_link, BASE_BODY
-        joint_names = exported.joint_names
-        if write_urdf:
-            URDF_DIR.mkdir(parents=True, exist_ok=True)
-            urdf_path = URDF_DIR / f"{name}.urdf"
-            urdf_path.write_text(exported.urdf, encoding="utf-8")
-        else:
-            urdf_path = Path(tempfile.mkdtemp()) / f"{name}.urdf"
-            urdf_path.write_text(exported.urdf, encoding="utf-8")
-    if len(joint_names) != len(sim.arm_joints):
-        raise RuntimeError(f"{name}: URDF has {len(joint_names)} joints, sim {len(sim.arm_joints)}")
-    limits = tuple(r if r is not None else UNLIMITED_RANGE for r in sim_ranges)
-    q_home = sim.init_qpos
+        urdf_dir.mkdir(parents=True, exist_ok=True)
+        urdf_path = urdf_dir / f"{name}.urdf"
+        atomic_write_text(urdf_path, exported.urdf)
 
     # base: the URDF base link's body, posed in the canonical frame (constant: before any joint)
+    q_home = sim.init_qpos
     T_cu_all = sim.body_poses(np.stack([q_home, np.zeros_like(q_home)]), sim_base_body)
     if not np.allclose(T_cu_all[0], T_cu_all[1], atol=1e-12):
         raise RuntimeError(f"{name}: body {sim_base_body} moves with the arm joints")
     T_canonical_urdfbase = Transform.from_matrix(T_cu_all[0])
 
+    # the arm chain as a registration reads it (URDF validated, joints walked base -> ee), with
+    # the simulator's joint limits
+    config, _, _ = build_config(
+        name,
+        urdf=urdf_path,
+        ee_link=ee_link,
+        base_link=base_link,
+        gripper_width=(0.0, 1.0),  # a gripper (its action dim unmasked); measured below
+        base_transform=T_canonical_urdfbase,
+        description=DESCRIPTIONS[name],
+    )
+    if len(config.joint_names) != len(sim.arm_joints):
+        raise RuntimeError(
+            f"{name}: URDF has {len(config.joint_names)} joints, sim {len(sim.arm_joints)}"
+        )
+    limits = tuple(r if r is not None else UNLIMITED_RANGE for r in sim.joint_ranges())
+    config = dataclasses.replace(config, joint_limits=limits)
+
     # TCP: grip site + axes from the finger pads, at the default pose
     geometry = sim.gripper_geometry(q_home)
     axes = tcp_axes_from_geometry(geometry)
-    T_site_tcp = np.eye(4)
-    T_site_tcp[:3, :3] = axes.R_site_tcp
-    probe = RobotConfig(
-        name=name, urdf=str(urdf_path), base_link=base_link, ee_link=ee_link,
-        joint_names=joint_names, joint_limits=limits, T_canonical_urdfbase=T_canonical_urdfbase,
-    )  # fmt: skip
-    T_c_ee = Kinematics(probe).fk(q_home)
-    T_ee_tcp = Transform.from_matrix(np.linalg.inv(T_c_ee) @ geometry.site[0] @ T_site_tcp)
+    T_c_ee = Kinematics(config).fk(q_home)
+    T_ee_tcp = Transform.from_matrix(np.linalg.inv(T_c_ee) @ geometry.site[0] @ axes.T_site_tcp)
+    config = dataclasses.replace(config, T_ee_tcp=T_ee_tcp)
     info["tcp_axes"] = axes
 
-    # gripper: driven open and closed in the sim
+    # gripper: driven open and closed in the sim; linkage grippers: the finger-pad gap
     rng_ = sim.measure_gripper_range(axes.closing_site)
     info["gripper_range"] = rng_
     gripper = GripperConfig(
@@ -166,6 +177,7 @@ def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig
         qpos_open=round(rng_.qpos_open, 6),
         width_range=(round(rng_.width_closed, 6), round(rng_.width_open, 6)),
     )
+    config = dataclasses.replace(config, gripper=gripper)
 
     # workspace over the table
     env = sim.env
@@ -174,35 +186,20 @@ def build_entry(name: str, robot: str, *, write_urdf: bool) -> tuple[RobotConfig
     half = np.asarray(env.table_full_size, dtype=float) / 2
     table_x = (centre[0] - half[0], centre[0] + half[0])
     table_y = (centre[1] - half[1], centre[1] + half[1])
-    table = {"x": table_x, "y": table_y, "z_top": float(centre[2])}
-    cfg_ws = RobotConfig(
-        name=name, urdf=str(urdf_path), base_link=base_link, ee_link=ee_link,
-        joint_names=joint_names, joint_limits=limits, T_canonical_urdfbase=T_canonical_urdfbase,
-        T_ee_tcp=T_ee_tcp,
-    )  # fmt: skip
-    workspace, frac = reachable_box(
-        Kinematics(cfg_ws), table_x, table_y, float(centre[2]), q_home, seed=0
-    )
-    info["table"] = table
-    info["reachable_fraction"] = frac
-
-    config = RobotConfig(
-        name=name,
-        urdf=urdf_ref,
-        base_link=base_link,
-        ee_link=ee_link,
-        joint_names=joint_names,
-        joint_limits=tuple((float(lo), float(hi)) for lo, hi in limits),
-        gripper=gripper,
-        T_canonical_urdfbase=T_canonical_urdfbase,
-        T_ee_tcp=T_ee_tcp,
-        control_hz=CONTROL_HZ,
-        workspace=workspace,
-        action_mask=(True,) * 7,
-        simulator=SimulatorSpec(backend="robosuite", robot=robot, gripper=sim.gripper),
-        description=DESCRIPTIONS[name],
+    info["table"] = {"x": table_x, "y": table_y, "z_top": float(centre[2])}
+    workspace, info["reachable_fraction"] = reachable_box(
+        Kinematics(config), table_x, table_y, float(centre[2]), q_home, seed=0
     )
     sim.close()
+    if name in PAD_ROBOTS:
+        config = pad_gripper(config, PAD_ROBOTS[name])
+    config = dataclasses.replace(
+        config,
+        urdf=urdf_ref,
+        control_hz=CONTROL_HZ,
+        workspace=workspace,
+        simulator=SimulatorSpec(backend="robosuite", robot=robot, gripper=info["gripper"]),
+    )
     return config, info
 
 
@@ -210,6 +207,22 @@ def _robosuite_version() -> str:
     from xembody.sim.runtime import import_robosuite
 
     return str(import_robosuite().__version__)
+
+
+def _report(name: str, config: RobotConfig, info: dict) -> RobotConfig:
+    """Print one line of what was measured for ``name``; return ``config``."""
+    ax, gr, bf = info["tcp_axes"], info["gripper_range"], info["base_frame"]
+    print(
+        f"{name:8s} {info['robot']}+{info['gripper']}: base x/z vs canonical "
+        f"{bf.base_x_angle_deg:.3f}/{bf.base_z_angle_deg:.3f} deg, table dir "
+        f"{np.round(bf.table_direction, 3)}; TCP axes residual approach "
+        f"{ax.approach_residual_deg:.2f} deg closing {ax.closing_residual_deg:.2f} deg; "
+        f"gripper {gr.joint} open {gr.qpos_open:.4f} ({gr.width_open * 1e3:.1f} mm) closed "
+        f"{gr.qpos_closed:.4f} ({gr.width_closed * 1e3:.1f} mm), width_range "
+        f"{np.round(np.array(config.gripper.width_range) * 1e3, 1)} mm; workspace "
+        f"{config.workspace} (grid reachable {info['reachable_fraction']:.0%})"
+    )
+    return config
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -226,24 +239,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     if set(existing.get("embodiments", {})) != set(configs):
         raise RuntimeError("registry did not parse completely")
-    for name in names:
-        config, info = build_entry(name, ROBOSUITE_ROBOTS[name], write_urdf=not args.dry_run)
-        configs[name] = config
-        ax, gr, bf = info["tcp_axes"], info["gripper_range"], info["base_frame"]
-        print(
-            f"{name:8s} {info['robot']}+{info['gripper']}: base x/z vs canonical "
-            f"{bf.base_x_angle_deg:.3f}/{bf.base_z_angle_deg:.3f} deg, table dir "
-            f"{np.round(bf.table_direction, 3)}; TCP axes residual approach "
-            f"{ax.approach_residual_deg:.2f} deg closing {ax.closing_residual_deg:.2f} deg; "
-            f"gripper {gr.joint} open {gr.qpos_open:.4f} ({gr.width_open * 1e3:.1f} mm) closed "
-            f"{gr.qpos_closed:.4f} ({gr.width_closed * 1e3:.1f} mm); workspace "
-            f"{config.workspace} (grid reachable {info['reachable_fraction']:.0%})"
-        )
+    with tempfile.TemporaryDirectory() as scratch:
+        urdf_dir = Path(scratch) if args.dry_run else URDF_DIR
+        for name in names:
+            entry = build_entry(name, ROBOSUITE_ROBOTS[name], urdf_dir=urdf_dir)
+            configs[name] = _report(name, *entry)
     text = registry_to_json(configs)
     if args.dry_run:
-        print(text)
+        sys.stdout.write(text)
         return 0
-    BUILTIN_REGISTRY.write_text(text, encoding="utf-8")
+    atomic_write_text(BUILTIN_REGISTRY, text)
     print(f"wrote {BUILTIN_REGISTRY} ({len(configs)} entries) and {URDF_DIR}")
     return 0
 

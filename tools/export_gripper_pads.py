@@ -10,7 +10,11 @@ geometry, and the registry entry names them (``gripper.pads``).
 :func:`xembody.robots.pads.pad_gap` then computes the gap by URDF forward kinematics of the
 recorded gripper joints.
 
-Run after tools/export_builtin_urdfs.py (which rewrites the arm URDFs)::
+The registry's ``width_range`` of such a gripper is the pad gap's range over that sweep, from
+fully closed up to the wider of fully open by the actuator and robosuite's reset pose of the
+fingers (:func:`pad_gripper`). tools/export_builtin_urdfs.py calls :func:`pad_gripper` for every
+arm it exports, so regenerating the built-ins is that one command; this tool re-grafts the pads
+onto arm URDFs it wrote, or checks them::
 
     python tools/export_gripper_pads.py            # all robosuite built-ins except panda
     python tools/export_gripper_pads.py ur5e --check-only
@@ -22,23 +26,27 @@ geometry (:meth:`SimReference.pad_width`) over a slow free closing sweep.
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from xembody.sim.reference import ROBOSUITE_ROBOTS
-
 ROOT = Path(__file__).resolve().parents[1]
-REGISTRY = ROOT / "xembody" / "embodiment_registry.json"
-URDF_DIR = ROOT / "xembody" / "robots" / "urdf"
+sys.path.insert(0, str(ROOT))
+
+from xembody._atomic import atomic_write_text  # noqa: E402
+from xembody.robots.config import PadLink, RobotConfig  # noqa: E402
+from xembody.sim.reference import ROBOSUITE_ROBOTS  # noqa: E402
+
 #: the robosuite built-ins whose URDF xembody exports (panda keeps example-robot-data's URDF: its
 #: fingers are prismatic, so its linear qpos -> width map is exact)
 ROBOTS = {k: v for k, v in ROBOSUITE_ROBOTS.items() if k != "panda"}
 LINK_PREFIX = "gripper_"
 MARK = "finger-pad chains"
+#: Largest |URDF pad gap - simulator pad width| (m) over the closing sweep that passes.
+PAD_TOL = 1e-3
 
 
 def _geom_frame(sim, geom: int) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
@@ -49,14 +57,15 @@ def _geom_frame(sim, geom: int) -> tuple[np.ndarray, np.ndarray]:  # type: ignor
     return R_body.T @ (d.geom_xpos[geom] - d.xpos[body]), R_body.T @ d.geom_xmat[geom].reshape(3, 3)
 
 
-def graft(name: str, robot: str) -> tuple[str, list[dict]]:
+def graft(config: RobotConfig, robot: str) -> tuple[str, list[dict]]:
+    """The text of ``config``'s arm URDF with the pad chains of robosuite ``robot`` appended, and
+    the pads (``side``, ``link``, ``joints``) in robosuite's left/right naming."""
     import mujoco
 
-    from xembody.robots.registry import load_registry
     from xembody.sim.mjcf_export import export_serial_urdf, matrix_to_rpy
     from xembody.sim.reference import GRIPPER_PREFIX, sim_reference
 
-    config = load_registry()[name]
+    name = config.name
     sim = sim_reference(robot)
     sim.gripper_geometry(sim.init_qpos)  # poses the fingers open at the home pose
     mujoco.mj_kinematics(sim.model, sim.data)
@@ -132,55 +141,51 @@ def graft(name: str, robot: str) -> tuple[str, list[dict]]:
     ], pads
 
 
-def _oriented(name: str, entry: dict, pads: list[dict]) -> list[dict]:
+def _with_pads(config: RobotConfig, pads: list[dict]) -> RobotConfig:
+    links = tuple(PadLink(p["side"], p["link"], tuple(p["joints"])) for p in pads)
+    return dataclasses.replace(config, gripper=dataclasses.replace(config.gripper, pads=links))
+
+
+def _oriented(config: RobotConfig, robot: str, pads: list[dict]) -> list[dict]:
     """``pads`` with ``left`` = the pads on the TCP's -y side (open gap positive), as pad_gap needs.
 
     robosuite's left/right finger names do not follow the TCP's y axis on every robot (Jaco,
-    Sawyer): swap the sides when the open gap comes out non-positive.
+    Sawyer): swap the sides when the open gap comes out non-positive. ``config.urdf_path`` is
+    the URDF with the pad chains.
     """
-    from xembody.robots.config import RobotConfig
     from xembody.robots.pads import pad_gap
-    from xembody.robots.registry import format_registry_json, parse_registry_text
     from xembody.sim.reference import sim_reference
 
-    sim = sim_reference(ROBOTS[name])
+    sim = sim_reference(robot)
     open_q = sim.open_gripper_qpos()
     for candidate in (
         pads,
         [{**p, "side": {"left": "right", "right": "left"}[p["side"]]} for p in pads],
     ):
-        body = {
-            "schema": 1,
-            "embodiments": {name: {**entry, "gripper": {**entry["gripper"], "pads": candidate}}},
-        }
-        text = format_registry_json(body)
-        config: RobotConfig = parse_registry_text(text, REGISTRY)[name]
-        if float(pad_gap(config, open_q[None])[0]) > 0:
+        if float(pad_gap(_with_pads(config, candidate), open_q[None])[0]) > 0:
             return candidate
-    raise SystemExit(f"{name}: the pads give no open gap with either side assignment")
+    raise SystemExit(f"{config.name}: the pads give no open gap with either side assignment")
 
 
-def _reset_gap(name: str) -> float:
+def _reset_gap(config: RobotConfig, robot: str) -> float:
     """The pad gap (m) at robosuite's reset positions of the gripper joints."""
     from xembody.robots.pads import pad_gap
-    from xembody.robots.registry import load_registry
     from xembody.sim.reference import sim_reference
 
-    sim = sim_reference(ROBOTS[name])
+    sim = sim_reference(robot)
     q0 = np.asarray(sim.gripper_model.init_qpos, dtype=np.float64)
-    return float(pad_gap(load_registry()[name], q0[None])[0])
+    return float(pad_gap(config, q0[None])[0])
 
 
-def check(name: str, robot: str) -> tuple[float, tuple[float, float]]:
+def check(config: RobotConfig, robot: str) -> tuple[float, tuple[float, float]]:
     """(largest |URDF pad gap - simulator pad width| (m) over a slow free closing sweep, the
-    (min, max) gap of the sweep)."""
+    (min, max) gap of the sweep) for ``config`` (an entry with pads) on robosuite ``robot``."""
     import mujoco
 
     from xembody.robots.pads import pad_gap
-    from xembody.robots.registry import load_registry
     from xembody.sim.reference import sim_reference, tcp_axes_from_geometry
 
-    config = load_registry()[name]
+    name = config.name
     sim = sim_reference(robot)
     axes = tcp_axes_from_geometry(sim.gripper_geometry(sim.init_qpos))
     g = sim.gripper_model
@@ -212,41 +217,45 @@ def check(name: str, robot: str) -> tuple[float, tuple[float, float]]:
     return float(err.max()), (float(gap.min()), float(gap.max()))
 
 
+def pad_gripper(config: RobotConfig, robot: str) -> RobotConfig:
+    """``config`` (an arm entry whose URDF ``config.urdf_path`` holds the arm chain only) with the
+    finger pads of robosuite ``robot``: the pad chains are appended to that URDF file, and the
+    gripper gets its ``pads`` and the ``width_range`` of the pad gap (fully closed .. the wider of
+    fully open by the actuator and robosuite's reset pose of the fingers: sawyer's reset is wider
+    than its open). Raises ``SystemExit`` when the URDF already has pads or the pad gap disagrees
+    with the simulator by more than :data:`PAD_TOL`."""
+    path = config.urdf_path
+    if MARK in path.read_text(encoding="utf-8"):
+        raise SystemExit(f"{config.name}: {path} already has {MARK}; re-export the arm first")
+    text, pads = graft(config, robot)
+    atomic_write_text(path, text)
+    config = _with_pads(config, _oriented(config, robot, pads))
+    err, (lo, hi) = check(config, robot)
+    if err >= PAD_TOL:
+        raise SystemExit(
+            f"{config.name}: URDF pad gap differs from the simulator's pads by {err * 1e3:.3f} mm"
+        )
+    hi = max(hi, _reset_gap(config, robot))
+    gripper = dataclasses.replace(config.gripper, width_range=(round(lo, 6), round(hi, 6)))
+    return dataclasses.replace(config, gripper=gripper)
+
+
 def main(argv: list[str] | None = None) -> int:
+    from xembody.robots.registry import BUILTIN_REGISTRY, read_registry_file, registry_to_json
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("robots", nargs="*", default=list(ROBOTS))
     p.add_argument("--check-only", action="store_true")
     args = p.parse_args(argv)
-    if not args.check_only:
-        from xembody.robots.registry import format_registry_json
-
-        registry = json.loads(REGISTRY.read_text(encoding="utf-8"))
-        for name in args.robots:
-            path = URDF_DIR / f"{name}.urdf"
-            if MARK in path.read_text(encoding="utf-8"):
-                print(f"{name}: {path.name} already has {MARK}; re-export the arm first")
-                return 1
-            text, pads = graft(name, ROBOTS[name])
-            path.write_text(text, encoding="utf-8")
-            entry = registry["embodiments"][name]
-            entry["gripper"]["pads"] = _oriented(name, entry, pads)
-            REGISTRY.write_text(format_registry_json(registry), encoding="utf-8")
-            print(f"{name}: {len(pads)} pad links -> {path.name}")
-    from xembody.robots.registry import format_registry_json
-
-    registry = json.loads(REGISTRY.read_text(encoding="utf-8"))
-    worst = 0.0
+    configs = read_registry_file(BUILTIN_REGISTRY)
+    if args.check_only:
+        worst = max(check(configs[name], ROBOTS[name])[0] for name in args.robots)
+        return 0 if worst < PAD_TOL else 1
     for name in args.robots:
-        err, (lo, hi) = check(name, ROBOTS[name])
-        worst = max(worst, err)
-        if not args.check_only:
-            # the gap range: fully closed .. the wider of fully open by the actuator and
-            # robosuite's reset pose of the fingers (sawyer's reset is 15 mm wider than its open)
-            hi = max(hi, _reset_gap(name))
-            registry["embodiments"][name]["gripper"]["width_range"] = [round(lo, 6), round(hi, 6)]
-    if not args.check_only:
-        REGISTRY.write_text(format_registry_json(registry), encoding="utf-8")
-    return 0 if worst < 1e-3 else 1
+        configs[name] = pad_gripper(configs[name], ROBOTS[name])
+        print(f"{name}: {len(configs[name].gripper.pads)} pad links -> {configs[name].urdf_path}")
+    atomic_write_text(BUILTIN_REGISTRY, registry_to_json(configs))
+    return 0
 
 
 if __name__ == "__main__":

@@ -75,8 +75,7 @@ def test_entry_matches_the_simulator(name: str) -> None:
         assert (mark >= 0) == bool(c.gripper.pads)
         arm = shipped[:mark] + "</robot>\n" if mark >= 0 else shipped
         assert body(arm) == body(ex.urdf), (
-            f"{c.urdf_path} is stale: run tools/export_builtin_urdfs.py, then "
-            "tools/export_gripper_pads.py"
+            f"{c.urdf_path} is stale: run tools/export_builtin_urdfs.py"
         )
 
 

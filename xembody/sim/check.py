@@ -204,9 +204,7 @@ def check_robot(config: RobotConfig, *, samples: int = 200, seed: int = 0) -> Ro
         from xembody.tasks import get_task
 
         grasp = width_to_joint_qpos(config.gripper, float(np.mean(get_task("Lift").grasp_size)))
-    axes = tcp_axes_from_geometry(sim.gripper_geometry(q_home, gripper_qpos=grasp))
-    T_site_tcp = np.eye(4)
-    T_site_tcp[:3, :3] = axes.R_site_tcp
+    T_site_tcp = tcp_axes_from_geometry(sim.gripper_geometry(q_home, gripper_qpos=grasp)).T_site_tcp
     T_home = kin.fk(q_home)  # (4, 4)
 
     T_fk = kin.fk(q)  # (N, 4, 4) T_canonical_tcp

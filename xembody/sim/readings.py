@@ -94,6 +94,13 @@ class TCPAxes:
     approach_residual_deg: float
     closing_residual_deg: float
 
+    @property
+    def T_site_tcp(self) -> np.ndarray:
+        """``(4, 4)``: the TCP in the grip-site frame (same origin, axes ``R_site_tcp``)."""
+        T = np.eye(4)
+        T[:3, :3] = self.R_site_tcp
+        return T
+
 
 def _snap(v: np.ndarray, exclude: tuple[int, ...] = ()) -> tuple[int, float]:
     """Index and sign of the basis axis nearest the unit vector ``v`` (skipping ``exclude``)."""

@@ -42,6 +42,7 @@ import math
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -62,6 +63,11 @@ from xembody.robots.registry import (  # noqa: E402
 )
 from xembody.robots.transforms import Transform  # noqa: E402
 from xembody.robots.workspace import reachable_box  # noqa: E402
+
+if TYPE_CHECKING:
+    from xembody.sim.fetch_reference import FetchSimReference
+    from xembody.sim.readings import TCPAxes
+    from xembody.sim.reference import SimReference
 
 URDF_DIR = ROOT / "xembody" / "robots" / "urdf"
 #: Range written for joints that MuJoCo leaves unlimited (continuous joints): two full turns.
@@ -89,6 +95,59 @@ DESCRIPTIONS = {
 }
 
 
+def arm_config(
+    name: str,
+    sim: SimReference | FetchSimReference,
+    *,
+    urdf: Path,
+    base_link: str,
+    ee_link: str,
+    base_body: str,
+    description: str,
+) -> tuple[RobotConfig, TCPAxes]:
+    """The arm part of a built-in's entry from its simulator reading ``sim`` and ``urdf`` (the
+    chain ``base_link -> ee_link``), and the TCP axes: steps 3 to 5 of the module docstring.
+
+    The chain is read as a registration reads it (:func:`xembody.robots.register.build_config`),
+    ``T_canonical_urdfbase`` is the pose of ``base_body`` (the body the URDF base link stands
+    for), the joint limits are the simulator's, and ``T_ee_tcp`` is the grip site with the TCP
+    axes from the finger geometry at ``sim.init_qpos``, in the frame of the URDF's ``ee_link``
+    there. The gripper and the workspace are placeholders the caller measures.
+    """
+    from xembody.robots.kinematics import Kinematics
+    from xembody.robots.register import build_config
+    from xembody.sim.readings import tcp_axes_from_geometry
+
+    # base: the URDF base link's body, posed in the canonical frame (constant: before any joint)
+    q_home = sim.init_qpos
+    T_cu_all = sim.body_poses(np.stack([q_home, np.zeros_like(q_home)]), base_body)
+    if not np.allclose(T_cu_all[0], T_cu_all[1], atol=1e-12):
+        raise RuntimeError(f"{name}: body {base_body} moves with the arm joints")
+    config, _, _ = build_config(
+        name,
+        urdf=urdf,
+        ee_link=ee_link,
+        base_link=base_link,
+        gripper_width=(0.0, 1.0),  # a gripper (its action dim unmasked); measured by the caller
+        base_transform=Transform.from_matrix(T_cu_all[0]),
+        description=description,
+    )
+    arm_joints = sim.arm_joints
+    if len(config.joint_names) != len(arm_joints):
+        raise RuntimeError(
+            f"{name}: URDF has {len(config.joint_names)} joints, sim {len(arm_joints)}"
+        )
+    limits = tuple(r if r is not None else UNLIMITED_RANGE for r in sim.joint_ranges())
+    config = dataclasses.replace(config, joint_limits=limits)
+
+    # TCP: grip site + axes from the finger pads, at the default pose
+    geometry = sim.gripper_geometry(q_home)
+    axes = tcp_axes_from_geometry(geometry)
+    T_c_ee = Kinematics(config).fk(q_home)
+    T_ee_tcp = Transform.from_matrix(np.linalg.inv(T_c_ee) @ geometry.site[0] @ axes.T_site_tcp)
+    return dataclasses.replace(config, T_ee_tcp=T_ee_tcp), axes
+
+
 def build_entry(name: str, robot: str, *, urdf_dir: Path) -> tuple[RobotConfig, dict]:
     """The registry entry of built-in ``name`` (robosuite ``robot``) and what was measured; an
     exported URDF is written to ``urdf_dir`` (its entry names ``package:xembody/robots/urdf/``)."""
@@ -96,15 +155,8 @@ def build_entry(name: str, robot: str, *, urdf_dir: Path) -> tuple[RobotConfig, 
     from export_gripper_pads import pad_gripper
 
     from xembody.robots.kinematics import Kinematics
-    from xembody.robots.register import build_config
     from xembody.sim.mjcf_export import export_serial_urdf
-    from xembody.sim.reference import (
-        BASE_BODY,
-        GRIPPER_PREFIX,
-        ROBOT_PREFIX,
-        SimReference,
-        tcp_axes_from_geometry,
-    )
+    from xembody.sim.reference import BASE_BODY, GRIPPER_PREFIX, ROBOT_PREFIX, SimReference
 
     sim = SimReference(robot)
     info: dict = {"robot": robot, "gripper": sim.gripper, "base_frame": sim.base_frame_check}
@@ -134,37 +186,16 @@ def build_entry(name: str, robot: str, *, urdf_dir: Path) -> tuple[RobotConfig, 
         urdf_path = urdf_dir / f"{name}.urdf"
         atomic_write_text(urdf_path, exported.urdf)
 
-    # base: the URDF base link's body, posed in the canonical frame (constant: before any joint)
-    q_home = sim.init_qpos
-    T_cu_all = sim.body_poses(np.stack([q_home, np.zeros_like(q_home)]), sim_base_body)
-    if not np.allclose(T_cu_all[0], T_cu_all[1], atol=1e-12):
-        raise RuntimeError(f"{name}: body {sim_base_body} moves with the arm joints")
-    T_canonical_urdfbase = Transform.from_matrix(T_cu_all[0])
-
-    # the arm chain as a registration reads it (URDF validated, joints walked base -> ee), with
-    # the simulator's joint limits
-    config, _, _ = build_config(
+    config, axes = arm_config(
         name,
+        sim,
         urdf=urdf_path,
-        ee_link=ee_link,
         base_link=base_link,
-        gripper_width=(0.0, 1.0),  # a gripper (its action dim unmasked); measured below
-        base_transform=T_canonical_urdfbase,
+        ee_link=ee_link,
+        base_body=sim_base_body,
         description=DESCRIPTIONS[name],
     )
-    if len(config.joint_names) != len(sim.arm_joints):
-        raise RuntimeError(
-            f"{name}: URDF has {len(config.joint_names)} joints, sim {len(sim.arm_joints)}"
-        )
-    limits = tuple(r if r is not None else UNLIMITED_RANGE for r in sim.joint_ranges())
-    config = dataclasses.replace(config, joint_limits=limits)
-
-    # TCP: grip site + axes from the finger pads, at the default pose
-    geometry = sim.gripper_geometry(q_home)
-    axes = tcp_axes_from_geometry(geometry)
-    T_c_ee = Kinematics(config).fk(q_home)
-    T_ee_tcp = Transform.from_matrix(np.linalg.inv(T_c_ee) @ geometry.site[0] @ axes.T_site_tcp)
-    config = dataclasses.replace(config, T_ee_tcp=T_ee_tcp)
+    q_home = sim.init_qpos
     info["tcp_axes"] = axes
 
     # gripper: driven open and closed in the sim; linkage grippers: the finger-pad gap

@@ -26,6 +26,7 @@ The entry is written into ``xembody/embodiment_registry.json`` (other entries ke
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -37,15 +38,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from export_builtin_urdfs import UNLIMITED_RANGE  # noqa: E402
+from export_builtin_urdfs import arm_config  # noqa: E402
 
+from xembody._atomic import atomic_write_text  # noqa: E402
 from xembody.robots.config import GripperConfig, RobotConfig, SimulatorSpec  # noqa: E402
 from xembody.robots.registry import (  # noqa: E402
     BUILTIN_REGISTRY,
     parse_registry_text,
     registry_to_json,
 )
-from xembody.robots.transforms import Transform  # noqa: E402
 from xembody.robots.workspace import reachable_box  # noqa: E402
 
 NAME = "fetch"
@@ -57,14 +58,14 @@ DESCRIPTION = (
 )
 
 
-def build_entry(*, write_urdf: bool) -> tuple[RobotConfig, dict]:
+def build_entry(*, urdf_path: Path) -> tuple[RobotConfig, dict]:
+    """The ``fetch`` entry and what was measured; the exported URDF is written to ``urdf_path``."""
     import gymnasium_robotics
     import mujoco
 
     from xembody.robots.kinematics import Kinematics
     from xembody.sim import fetch_reference as ref
     from xembody.sim.mjcf_export import export_serial_urdf
-    from xembody.sim.reference import tcp_axes_from_geometry
 
     sim = ref.FetchSimReference("FetchPickAndPlace")
     exported = export_serial_urdf(
@@ -81,30 +82,17 @@ def build_entry(*, write_urdf: bool) -> tuple[RobotConfig, dict]:
     )
     if exported.mj_joint_names != ref.ARM_JOINTS:
         raise RuntimeError(f"exported joints {exported.mj_joint_names} != {ref.ARM_JOINTS}")
-    if write_urdf:
-        URDF_PATH.write_text(exported.urdf, encoding="utf-8")
-        urdf_path = URDF_PATH
-    else:
-        urdf_path = Path(tempfile.mkdtemp()) / "fetch.urdf"
-        urdf_path.write_text(exported.urdf, encoding="utf-8")
-    limits = tuple(r if r is not None else UNLIMITED_RANGE for r in sim.joint_ranges())
+    atomic_write_text(urdf_path, exported.urdf)
+    config, axes = arm_config(
+        NAME,
+        sim,
+        urdf=urdf_path,
+        base_link=exported.base_link,
+        ee_link=exported.ee_link,
+        base_body=ref.BASE_BODY,
+        description=DESCRIPTION,
+    )
     q_home = sim.init_qpos
-    T_cu = sim.body_poses(np.stack([q_home, np.zeros_like(q_home)]), ref.BASE_BODY)
-    if not np.allclose(T_cu[0], T_cu[1], atol=1e-12):
-        raise RuntimeError(f"{ref.BASE_BODY} moves with the arm joints")
-    T_canonical_urdfbase = Transform.from_matrix(T_cu[0])
-
-    geometry = sim.gripper_geometry(q_home)
-    axes = tcp_axes_from_geometry(geometry)
-    T_site_tcp = np.eye(4)
-    T_site_tcp[:3, :3] = axes.R_site_tcp
-    probe = RobotConfig(
-        name=NAME, urdf=str(urdf_path), base_link=exported.base_link, ee_link=exported.ee_link,
-        joint_names=exported.joint_names, joint_limits=limits,
-        T_canonical_urdfbase=T_canonical_urdfbase,
-    )  # fmt: skip
-    T_c_ee = Kinematics(probe).fk(q_home)
-    T_ee_tcp = Transform.from_matrix(np.linalg.inv(T_c_ee) @ geometry.site[0] @ T_site_tcp)
 
     g = sim.measure_gripper_range()
     gripper = GripperConfig(
@@ -125,29 +113,17 @@ def build_entry(*, write_urdf: bool) -> tuple[RobotConfig, dict]:
     table_y = (centre[1] - half[1], centre[1] + half[1])
     table_top = float(centre[2] + half[2])
     table_box = {"x": table_x, "y": table_y, "z_top": table_top}
-    cfg_ws = RobotConfig(
-        name=NAME, urdf=str(urdf_path), base_link=exported.base_link, ee_link=exported.ee_link,
-        joint_names=exported.joint_names, joint_limits=limits,
-        T_canonical_urdfbase=T_canonical_urdfbase, T_ee_tcp=T_ee_tcp,
-    )  # fmt: skip
-    workspace, frac = reachable_box(Kinematics(cfg_ws), table_x, table_y, table_top, q_home, seed=0)
-    config = RobotConfig(
-        name=NAME,
+    workspace, frac = reachable_box(Kinematics(config), table_x, table_y, table_top, q_home, seed=0)
+    config = dataclasses.replace(
+        config,
         urdf="package:xembody/robots/urdf/fetch.urdf",
-        base_link=exported.base_link,
-        ee_link=exported.ee_link,
-        joint_names=exported.joint_names,
-        joint_limits=tuple((float(lo), float(hi)) for lo, hi in limits),
         gripper=gripper,
-        T_canonical_urdfbase=T_canonical_urdfbase,
-        T_ee_tcp=T_ee_tcp,
         control_hz=round(1.0 / (0.002 * ref.N_SUBSTEPS), 6),
         workspace=workspace,
         action_mask=ACTION_MASK,
         simulator=SimulatorSpec(
             backend="gymnasium_robotics", robot="FetchPickAndPlace", gripper="FetchGripper"
         ),
-        description=DESCRIPTION,
     )
     info = {"axes": axes, "gripper": g, "table": table_box, "reachable": frac,
             "base": sim.base_frame_check}  # fmt: skip
@@ -164,7 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     configs = dict(parse_registry_text(text, BUILTIN_REGISTRY))
     if set(existing.get("embodiments", {})) != set(configs):
         raise RuntimeError("registry did not parse completely")
-    config, info = build_entry(write_urdf=not args.dry_run)
+    with tempfile.TemporaryDirectory() as scratch:
+        urdf_path = Path(scratch) / "fetch.urdf" if args.dry_run else URDF_PATH
+        config, info = build_entry(urdf_path=urdf_path)
     configs[NAME] = config
     ax, g = info["axes"], info["gripper"]
     print(
@@ -178,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.dry_run:
         print(json.dumps(json.loads(out)["embodiments"][NAME], indent=2))
         return 0
-    BUILTIN_REGISTRY.write_text(out, encoding="utf-8")
+    atomic_write_text(BUILTIN_REGISTRY, out)
     print(f"wrote {BUILTIN_REGISTRY} ({len(configs)} entries) and {URDF_PATH}")
     return 0
 

@@ -17,8 +17,8 @@ Per setting, one run of ``EPISODES_PER_WORKER`` episodes per worker:
 - **start-up**: the run's wall seconds beyond its steps at the steady rate (process start,
   imports, environment creation and gripper calibration, and the final merge of the session).
 
-The floor is the environment stepped by the expert with nothing recorded, in this process, from
-its first step (the most a collector can reach per process).
+The floor is the environment stepped by the expert with nothing recorded, in this process, after
+one warm-up episode (the most a collector can reach per process).
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ EPISODES_PER_WORKER = {True: 16, False: 32}
 
 
 def _env_rate(steps: int = 300) -> float:
+    """Steps/s of the env and expert alone, after one warm-up episode (first-call compilation)."""
     import numpy as np
 
     from xembody.envs import make, make_expert
@@ -51,8 +52,8 @@ def _env_rate(steps: int = 300) -> float:
             expert.reset()
             obs, _ = env.reset(seed=seed)
             seed += 1
-            if n == 0:
-                start = time.perf_counter()
+            if seed == 2:  # the warm-up episode is over
+                n, start = 0, time.perf_counter()
         obs, _, term, trunc, _ = env.step(np.asarray(expert.act(obs), dtype=np.float32))
         done = term or trunc
         n += 1

@@ -3,7 +3,8 @@
 collect (scripted experts, three robots, Lift) -> build ``xdemo`` (each embodiment and ``all``) ->
 validate -> the pooled-vs-single diagnostic, low-dimensional or (``--obs image``) from two
 cameras' pixels. Each stage skips work already done.
-Each stage's wall time and the cores it used are printed and written to ``demo-timings.json``.
+Each stage's wall time and the cores it used are printed and written to ``demo-timings.json``,
+with the stage's ``xembody`` arguments.
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ def _run(args: argparse.Namespace) -> int:
     ]  # fmt: skip
     from xembody.cli import COMMAND_MODULES
 
-    timings: dict[str, dict[str, float]] = {}
+    timings: dict[str, dict[str, float | list[str]]] = {}
     for name, argv in steps:
         if name not in COMMAND_MODULES:
             print(f"\n== {name}: not available in this version, skipped ==")
@@ -131,7 +132,8 @@ def _run(args: argparse.Namespace) -> int:
         code = cli(argv)
         wall, cpu = time.perf_counter() - wall, _cpu_seconds() - cpu
         timings[name] = {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
-                         "cores": round(cpu / wall, 2) if wall > 0 else 0.0}  # fmt: skip
+                         "cores": round(cpu / wall, 2) if wall > 0 else 0.0,
+                         "argv": argv}  # fmt: skip
         print(f"== {name}: {wall:.0f} s, {cpu / wall if wall > 0 else 0:.1f} cores used ==")
         if code not in (0, None):
             print(f"stage {name} failed with exit status {code}")

@@ -230,3 +230,13 @@ def test_two_workers_give_the_serial_results(
         Path(result.config.out) / "diagnose.txt"
     ).read_text()
     assert not list(tmp_path.glob(".xembody-policies-*"))  # the workers' data files are gone
+
+
+def test_kinds_trains_only_the_kinds_asked_for(data_dir: Path, tmp_path: Path) -> None:
+    res = run_diagnostic(_config(data_dir, tmp_path, kinds=("single",), closed_loop=False))
+    assert [(r.name, r.kind) for r in res.runs] == [("panda", "single"), ("ur5e", "single")]
+    assert res.verdicts == () and res.offline_verdicts == ()  # a verdict needs pooled as well
+    assert json.loads((tmp_path / "diagnose.json").read_text())["config"]["kinds"] == ["single"]
+    for bad in (("single", "pooledd"), ()):
+        with pytest.raises(ConfigError, match="kinds: expected a non-empty subset of single"):
+            run_diagnostic(_config(data_dir, tmp_path / "bad", kinds=bad))

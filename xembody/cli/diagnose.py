@@ -141,6 +141,13 @@ def register(subparsers: Any) -> None:
         help="skip the extra pooled policy with a one-hot embodiment input (reported beside the "
         "embodiment-blind pooled verdict)",
     )
+    p.add_argument(
+        "--kinds",
+        default=None,
+        metavar="KINDS",
+        help="comma-separated kinds of policy to train, of single, pooled, pooled-onehot, "
+        "leave-one-out (default: all; the pooled-vs-single verdicts need single and pooled)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--seeds",
@@ -232,6 +239,7 @@ def _run(args: argparse.Namespace) -> int:
         closed_loop=not args.no_closed_loop,
         successful_only=not args.include_failures,
         onehot=not args.no_onehot,
+        kinds=None if args.kinds is None else tuple(k.strip() for k in args.kinds.split(",")),
     )
     result = run_diagnostic(config, progress=not args.no_progress)
     print(result.table())

@@ -101,6 +101,9 @@ class DiagnoseConfig:
     budget: str = "steps"
     #: also train the pooled policy with a one-hot embodiment input (reported beside the verdict)
     onehot: bool = True
+    #: the kinds of policy to train (:data:`PLAN_KINDS`); None: every kind of the plan. A verdict
+    #: needs "single" and "pooled"
+    kinds: tuple[str, ...] | None = None
     #: processes that train the policies and run their rollouts (1: this process), each on one
     #: thread (:mod:`xembody.diagnose.policies`); the results do not depend on it
     workers: int = 1
@@ -305,6 +308,10 @@ class PlanItem:
     target: str | None = None  # low-data transfer: this robot keeps only its first K episodes
 
 
+#: the kinds of policy a plan holds (``PlanItem.kind``)
+PLAN_KINDS = ("single", "pooled", "pooled-onehot", "leave-one-out")
+
+
 def training_plan(
     robots: tuple[str, ...], *, onehot: bool = False, target_episodes: int | None = None
 ) -> list[PlanItem]:
@@ -388,6 +395,12 @@ def run_diagnostic(config: DiagnoseConfig, *, progress: bool = True) -> Diagnose
 
     if config.budget not in BUDGETS:
         raise ConfigError(f"budget: expected one of {BUDGETS}, found {config.budget!r}")
+    unknown = sorted(set(config.kinds or ()) - set(PLAN_KINDS))
+    if unknown or config.kinds == ():
+        raise ConfigError(
+            f"kinds: expected a non-empty subset of {', '.join(PLAN_KINDS)}, found "
+            f"{', '.join(unknown) or 'none'}"
+        )
     for name in ("xdemo/all", *(f"xdemo/{r}" for r in config.robots)):
         locate(name, config.data_dir)  # a missing dataset: an error before any worker starts
     config = config.resolved()  # the results record what was used
@@ -454,7 +467,11 @@ def _run_diagnostic(config: DiagnoseConfig, progress: bool, pool: Any) -> Diagno
     first = single_train[robots[0]][0]
     image_size = None if first.images is None else int(first.images.shape[-1])
     cameras = 1 if first.images is None else int(first.images.shape[1])
-    plan = training_plan(robots, onehot=config.onehot, target_episodes=K)
+    plan = [
+        item
+        for item in training_plan(robots, onehot=config.onehot, target_episodes=K)
+        if config.kinds is None or item.kind in config.kinds
+    ]
     seeds = range(config.seed, config.seed + config.seeds)
 
     def item_episodes(item: PlanItem) -> list[EpisodeArrays]:
@@ -678,6 +695,7 @@ def plot_success(result: DiagnoseResult, path: Path) -> None:
 
 __all__ = [
     "BUDGETS",
+    "PLAN_KINDS",
     "DiagnoseConfig",
     "DiagnoseResult",
     "PlanItem",

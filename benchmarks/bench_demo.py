@@ -2,17 +2,19 @@
 wall seconds and the cores it used (CPU seconds of the process and its workers / wall seconds),
 and the demo's diagnose phase with 2 workers against the same phase with 1.
 
-Runs ``python -m xembody demo --workdir <temporary dir>`` (the demo's defaults, 2 workers) in a
-new process and reads the ``demo-timings.json`` it writes. Then runs the diagnose stage again,
-with the arguments it records there but ``--workers 1`` and another ``--out``, as ``python -m
-xembody diagnose`` in a new process (its start-up included); the two ``diagnose.json`` must be
-equal but for those two settings. It takes as long as the demo plus a serial diagnose; ``python -m
+Runs ``python -m xembody demo --workdir DIR`` (the demo's defaults, 2 workers) in a new process
+and reads the ``demo-timings.json`` it writes. DIR is temporary, or ``$XEMBODY_BENCH_DEMO_WORKDIR``
+(it must not exist yet, and is kept). Then runs the diagnose stage again, with the arguments it
+records there but ``--workers 1`` and another ``--out``, as ``python -m xembody diagnose`` in a new
+process (its start-up included); the two ``diagnose.json`` must be equal but for those two
+settings. It takes as long as the demo plus a serial diagnose; ``python -m
 benchmarks demo`` runs it alone.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -27,8 +29,13 @@ STAGES = ("collect", "build", "validate", "diagnose")
 def run() -> list[BenchRow]:
     from xembody.cli.demo import TIMINGS_FILE
 
+    kept = os.environ.get("XEMBODY_BENCH_DEMO_WORKDIR")
     with tempfile.TemporaryDirectory(prefix="bench_demo_") as tmp:
-        work = Path(tmp) / "demo"
+        work = Path(kept) if kept else Path(tmp) / "demo"
+        if kept and work.exists():
+            raise RuntimeError(
+                f"$XEMBODY_BENCH_DEMO_WORKDIR: {work} exists; the demo needs a fresh one"
+            )
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "xembody", "demo", "--workdir", str(work)],
                        check=True, stdout=subprocess.DEVNULL)  # fmt: skip

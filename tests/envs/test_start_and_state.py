@@ -166,6 +166,32 @@ def test_small_arm_lifts_put_the_cube_and_the_start_in_front_of_every_arm(task: 
     assert np.linalg.norm(starts["panda", 0][:3, 3] - nominal[:3, 3]) < 0.02 * np.sqrt(3) + 1e-9
 
 
+def test_the_start_posture_leaves_joint_range_at_the_grasp_poses(
+    arms: dict[str, XEmbodyEnv],
+) -> None:
+    """An arm keeps its usual posture (IK from robosuite's initial joints) where that posture
+    leaves every joint range at the task's grasp poses (every arm on Lift); Panda's usual posture
+    on LiftLow reaches the near cubes only with its elbow and wrist at their limits, and its
+    start takes another, contact-free, with range left."""
+    from xembody.envs.env import START_LIMIT_MARGIN
+
+    for name, env in arms.items():
+        usual, _ = env.contact_free_ik(env.task.start_pose(), env._home_qpos)
+        assert usual is not None and env.limit_margin(usual) >= START_LIMIT_MARGIN, name
+        np.testing.assert_array_equal(env.nominal_start(), usual, err_msg=name)
+    env = xe.make("LiftLow", "panda", obs_mode="lowdim")
+    try:
+        usual, _ = env.contact_free_ik(env.task.start_pose(), env._home_qpos)
+        assert usual is not None and env.limit_margin(usual) < START_LIMIT_MARGIN
+        assert env.limit_margin(env.nominal_start()) >= 2 * START_LIMIT_MARGIN
+        obs, _ = env.reset(seed=0)
+        assert not env.arm_contacts(obs["joint_state"].astype(np.float64))
+        T = env.fk_T_canonical_tcp()
+        assert np.linalg.norm(T[:3, 3] - env.task.start_pose()[:3, 3]) < 0.05
+    finally:
+        env.close()
+
+
 def test_lift_low_expert_hovers_and_lifts_low() -> None:
     """LiftLow's expert (Lift's, with the task's hover 4.5 cm and lift 5 cm) lifts the cube on
     panda without the TCP rising above the hover height more than the lift needs: with Lift's

@@ -70,8 +70,13 @@ GRIPPER_SPEED = 0.2
 #: Seed of robosuite's model construction (scene randomization drawn once per env).
 MODEL_SEED = 0
 
-#: random IK starts tried when the nominal start's solution touches something
+#: random IK starts tried when the nominal start's solution touches something, or keeps too
+#: little joint range for the task's grasp poses
 START_IK_SEEDS = 64
+#: the least range (rad, or m for a prismatic joint) the nominal start's posture must leave every
+#: joint at the task's start and grasp poses (:meth:`XEmbodyEnv.limit_margin`); below it the
+#: contact-free start with the most range is taken instead
+START_LIMIT_MARGIN = 0.1
 #: per process: (robosuite robot, gripper) -> (gripper calibration, open gripper joints)
 _GRIPPER_CALIBRATIONS: dict[tuple[str, str], tuple[GripperCalibration, np.ndarray]] = {}
 
@@ -399,28 +404,74 @@ class XEmbodyEnv(SimArmEnv):
     def start_joints(self, T_start: np.ndarray) -> np.ndarray:
         """Arm joints ``(dof,)`` whose URDF TCP is ``T_start  # (4, 4)`` (IK, checked).
 
-        IK starts from the solution for the task's nominal start pose, itself found once from
-        robosuite's initial joints, so every episode keeps the arm's usual elbow configuration.
-        Where a solution touches the arm itself, the mount or the table (UR3 at LiftNear's start:
-        a finger on its upper arm), it is replaced by the contact-free solution nearest the
-        preferred joints among :data:`START_IK_SEEDS` random IK starts (:meth:`contact_free_ik`).
+        IK starts from the solution for the task's nominal start pose (:meth:`nominal_start`),
+        so every episode keeps one elbow configuration. Where a solution touches the arm itself,
+        the mount or the table (UR3 at LiftNear's start: a finger on its upper arm), it is
+        replaced by the contact-free solution nearest the preferred joints among
+        :data:`START_IK_SEEDS` random IK starts (:meth:`contact_free_ik`).
         """
-        assert self._kin is not None  # checked in __init__
-        if self._q_start_nominal is None:
-            q, why = self.contact_free_ik(self.task.start_pose(), self._home_qpos)
-            if q is None:
-                raise EnvError(
-                    f"robot {self.robot.name!r}: task {self.task.name!r} start TCP position "
-                    f"{list(self.task.start_position)} (gripper down): {why}; use start='native'"
-                )
-            self._q_start_nominal = q
-        q, why = self.contact_free_ik(T_start, self._q_start_nominal, max_iters=100)
+        q, why = self.contact_free_ik(T_start, self.nominal_start(), max_iters=100)
         if q is None:
             raise EnvError(
                 f"robot {self.robot.name!r}: perturbed start TCP {T_start[:3, 3].round(4).tolist()}"
                 f" (gripper down): {why}"
             )
         return q
+
+    def nominal_start(self) -> np.ndarray:
+        """The arm joints ``(dof,)`` of the task's nominal start pose, found once per env.
+
+        IK from robosuite's initial joints (the arm's usual posture), contact-free
+        (:meth:`contact_free_ik`). Where that posture leaves a joint less than
+        :data:`START_LIMIT_MARGIN` of its range at the task's start or grasp poses
+        (:meth:`limit_margin`; Panda on LiftLow, elbow and wrist folded to their limits), the
+        contact-free solution with the largest margin among :data:`START_IK_SEEDS` random IK
+        starts is taken, if it has more. The OSC's null space holds the arm near these joints.
+        """
+        if self._q_start_nominal is not None:
+            return self._q_start_nominal
+        target = self.task.start_pose()
+        q, why = self.contact_free_ik(target, self._home_qpos)
+        if q is None:
+            raise EnvError(
+                f"robot {self.robot.name!r}: task {self.task.name!r} start TCP position "
+                f"{list(self.task.start_position)} (gripper down): {why}; use start='native'"
+            )
+        if self.limit_margin(q) < START_LIMIT_MARGIN:
+            q = max([q, *self._contact_free_solutions(target)], key=self.limit_margin)
+        self._q_start_nominal = q
+        return q
+
+    def limit_margin(self, q: np.ndarray) -> float:
+        """The least distance to a joint limit (rad or m) at joints ``q  # (dof,)`` and at the
+        task's grasp poses solved by IK from them (:func:`~xembody.envs.reach.region_poses`;
+        a pose not reached counts as no margin)."""
+        from xembody.envs.reach import region_poses
+
+        assert self._kin is not None
+        lo, hi = self._kin.lower, self._kin.upper
+        margin = float(np.min(np.minimum(q - lo, hi - q)))
+        if self.task.reach_region is None:
+            return margin
+        targets, _ = region_poses(self.task.reach_region)
+        solved = self._kin.ik(targets, q, max_iters=300)
+        qs = np.asarray(solved.q)
+        per_pose = np.min(np.minimum(qs - lo, hi - qs), axis=1)
+        per_pose = np.where(np.asarray(solved.converged), per_pose, 0.0)
+        return min(margin, float(per_pose.min()))
+
+    def _contact_free_solutions(self, target: np.ndarray) -> list[np.ndarray]:
+        """The contact-free IK solutions of ``target  # (4, 4)`` from :data:`START_IK_SEEDS`
+        random joints within the limits (a fixed seed: the same list every time)."""
+        assert self._kin is not None
+        lo, hi = np.maximum(self._kin.lower, -np.pi), np.minimum(self._kin.upper, np.pi)
+        seeds = np.random.default_rng(0).uniform(lo, hi, size=(START_IK_SEEDS, self._kin.dof))
+        tried = self._kin.ik(np.repeat(target[None], len(seeds), 0), seeds, max_iters=300)
+        return [
+            np.asarray(q, dtype=np.float64)
+            for q, ok in zip(np.asarray(tried.q), np.asarray(tried.converged), strict=True)
+            if ok and not self.arm_contacts(q)
+        ]
 
     def contact_free_ik(
         self, target: np.ndarray, q0: np.ndarray | None = None, *, max_iters: int = 300
@@ -434,14 +485,7 @@ class XEmbodyEnv(SimArmEnv):
         first = self._kin.ik(target, q0, max_iters=max_iters)
         if first.converged and not self.arm_contacts(np.asarray(first.q)):
             return np.asarray(first.q, dtype=np.float64), ""
-        lo, hi = np.maximum(self._kin.lower, -np.pi), np.minimum(self._kin.upper, np.pi)
-        seeds = np.random.default_rng(0).uniform(lo, hi, size=(START_IK_SEEDS, len(q0)))
-        tried = self._kin.ik(np.repeat(target[None], len(seeds), 0), seeds, max_iters=300)
-        free = [
-            np.asarray(q, dtype=np.float64)
-            for q, ok in zip(np.asarray(tried.q), np.asarray(tried.converged), strict=True)
-            if ok and not self.arm_contacts(q)
-        ]
+        free = self._contact_free_solutions(target)
         if free:
             return min(free, key=lambda q: float(np.linalg.norm(q - q0))), ""
         touching = self.arm_contacts(np.asarray(first.q)) if first.converged else []

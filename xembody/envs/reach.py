@@ -25,7 +25,13 @@ from xembody.errors import EnvError
 from xembody.normalize.rotations import rpy_to_matrix
 from xembody.robots.config import RobotConfig
 
-__all__ = ["YAWS_DEG", "reach_region", "refuse_unreachable", "task_reach_problems"]
+__all__ = [
+    "YAWS_DEG",
+    "reach_region",
+    "refuse_unreachable",
+    "region_poses",
+    "task_reach_problems",
+]
 #: gripper yaws (deg) about canonical z tried at each corner
 YAWS_DEG: tuple[float, ...] = (-45.0, 0.0, 45.0)
 #: IK starts per pose: the initial joints and random joints within the limits
@@ -42,14 +48,11 @@ def reach_region(task: str) -> tuple[tuple[float, float], ...] | None:
     return None if spec is None else spec.reach_region
 
 
-def task_reach_problems(config: RobotConfig, task: str) -> list[str]:
-    """Why ``config``'s arm cannot do ``task`` (empty: it can, or the task is not checked)."""
-    from xembody.robots.kinematics import kinematics_for
-
-    region = reach_region(task)
-    if region is None:
-        return []
-    kin = kinematics_for(config)
+def region_poses(
+    region: tuple[tuple[float, float], ...],
+) -> tuple[np.ndarray, list[tuple[tuple[float, ...], float]]]:
+    """The grasp poses a task region asks of an arm: ``(T (n, 4, 4), [(corner, yaw deg), ...])``,
+    the TCP pointing down at each corner of the box, yawed by each of :data:`YAWS_DEG`."""
     down = np.diag([1.0, -1.0, -1.0])
     targets, labels = [], []
     for corner in product(*region):
@@ -59,6 +62,18 @@ def task_reach_problems(config: RobotConfig, task: str) -> list[str]:
             T[:3, 3] = corner
             targets.append(T)
             labels.append((corner, yaw))
+    return np.stack(targets), labels
+
+
+def task_reach_problems(config: RobotConfig, task: str) -> list[str]:
+    """Why ``config``'s arm cannot do ``task`` (empty: it can, or the task is not checked)."""
+    from xembody.robots.kinematics import kinematics_for
+
+    region = reach_region(task)
+    if region is None:
+        return []
+    kin = kinematics_for(config)
+    targets, labels = region_poses(region)
     sim = config.simulator
     home = np.array(sim.init_qpos) if sim is not None and sim.init_qpos else None
     if home is None:
@@ -69,7 +84,7 @@ def task_reach_problems(config: RobotConfig, task: str) -> list[str]:
     seeds = np.concatenate([home[None], rng.uniform(lo, hi, size=(IK_SEEDS - 1, kin.dof))])
     n = len(targets)
     result = kin.ik(
-        np.repeat(np.stack(targets), IK_SEEDS, axis=0),
+        np.repeat(targets, IK_SEEDS, axis=0),
         np.tile(seeds, (n, 1)),
         max_iters=300,
         tol_pos=REACH_TOL_M,

@@ -84,7 +84,8 @@ def policy_fn(
     are temporally ensembled (the returned function has ``reset()`` for each new episode).
     ``extra`` ``(E,)`` is appended to the policy features (e.g. a one-hot embodiment input). A
     model whose spec has ``history > 1`` sees the episode's earlier frames as in training
-    (:func:`~xembody.diagnose.models.with_history`); ``reset()`` forgets them."""
+    (:func:`~xembody.diagnose.models.with_history`); ``reset()`` forgets them. An output no
+    training sample supervised (the model's ``learnt`` buffer) commands zero motion."""
     spec = getattr(model, "spec", None)
     chunk = int(getattr(spec, "chunk", 1))
     history = int(getattr(spec, "history", 1))
@@ -93,6 +94,8 @@ def policy_fn(
     ensemble = ChunkEnsemble(chunk) if chunk > 1 else None
     tail = None if extra is None else np.asarray(extra, dtype=np.float32).reshape(1, -1)
     past: list[np.ndarray] = []  # this episode's policy features, the last ``history`` frames
+    learnt = getattr(model, "learnt", None)
+    keep = None if learnt is None or bool(learnt.all()) else learnt.numpy().astype(np.float64)
 
     @torch.no_grad()
     def act(obs: dict) -> np.ndarray:
@@ -109,6 +112,8 @@ def policy_fn(
             cams = [obs["image"]] + ([obs["wrist_image"]] if "wrist_image" in obs else [])
             imgs = torch.from_numpy(np.stack(cams)[None].transpose(0, 1, 4, 2, 3).copy())
         out = model(torch.from_numpy(x), imgs)[0].numpy().astype(np.float64)
+        if keep is not None:
+            out = out * keep
         a = out[:ACTION_DIM] if ensemble is None else ensemble(out)
         return clip_action(a).astype(np.float32)
 

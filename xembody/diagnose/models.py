@@ -126,6 +126,14 @@ class _Standardize(nn.Module):
         return (x - self.mean) / self.std
 
 
+def _learnt_outputs(policy: nn.Module, spec: PolicySpec) -> None:
+    """Give ``policy`` the buffer ``learnt`` ``(7 * chunk,)``: 1 for an output some training
+    sample supervised, 0 for one that none did (a dimension every training episode's
+    ``action_mask`` masks, such as SO-101's ``droll``). :func:`~xembody.diagnose.train.train_bc`
+    sets it; the rollouts command zero motion where it is 0."""
+    policy.register_buffer("learnt", torch.ones(ACTION_DIM * spec.chunk))
+
+
 class LowDimPolicy(nn.Module):
     """A 2-hidden-layer MLP on ``state`` + ``object_state``: ``(B, obs_dim) -> (B, 7 * chunk)``."""
 
@@ -133,6 +141,7 @@ class LowDimPolicy(nn.Module):
         super().__init__()
         self.spec = spec
         self.norm = _Standardize(spec.obs_dim)
+        _learnt_outputs(self, spec)
         self.net = nn.Sequential(
             nn.Linear(spec.obs_dim, spec.hidden),
             nn.ReLU(),
@@ -243,6 +252,7 @@ class ImagePolicy(nn.Module):
             ConvEncoder() if spec.encoder == "conv" else ImageEncoder()
         )
         self.norm = _Standardize(spec.obs_dim)
+        _learnt_outputs(self, spec)
         feat = self.encoder.out_dim * spec.cameras + spec.obs_dim
         self.head = nn.Sequential(
             nn.Linear(feat, spec.hidden),

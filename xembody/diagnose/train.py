@@ -98,6 +98,7 @@ def train_bc(
             bar.update(step - shown)
             shown = step
     bar.close()
+    model.learnt.copy_((sample_mask.sum(0) > 0).float())  # type: ignore[operator,union-attr]
     model.eval()
     return model.cpu()
 
